@@ -1,0 +1,1 @@
+"""Symbolic derivation of the 12-DOF vehicle model and its export to CasADi (generated/)."""

@@ -1,0 +1,14 @@
+"""Force elements of the vehicle model; each returns loads for the equations of motion."""
+
+from .base import ExtraState, ForceElement, ModelContext
+from .chassis import AeroDrag, Gravity
+from .driveline import Driveline
+from .engine import ENGINES, Engine
+from .steering import SteeringSystem
+from .suspension import Suspension
+from .tyre import TYRE_LAWS, Tyres, WheelTorques
+
+__all__ = [
+    "AeroDrag", "Driveline", "ENGINES", "Engine", "ExtraState", "ForceElement", "Gravity",
+    "ModelContext", "SteeringSystem", "Suspension", "TYRE_LAWS", "Tyres", "WheelTorques",
+]

@@ -1,0 +1,112 @@
+"""Tyre forces in the road plane (eq 8-10) and the self-aligning moment.
+
+Slip of wheel i from its centre velocity in its own heading (eq 8-9), with the
+max(|v_x|, v_eps) of the paper replaced by the smooth sqrt(v_x^2 + v_eps^2):
+
+    kappa_i = (r_w * dgamma_i/dt - v_x,i) / sqrt(v_x,i^2 + v_eps^2)
+    tan(alpha_i) = v_y,i / sqrt(v_x,i^2 + v_eps^2)
+
+Combined slip is isotropic: s = (kappa, tan alpha), sigma = |s| (regularised by
+sigma_eps), and the resultant is F = mu * N * g(sigma) with a shape function
+0 <= g < 1, directed along (kappa, -tan alpha). Hence eq 10, Fx^2 + Fy^2 <= (mu N)^2,
+holds for every input, and the resultant is exactly opposite to the slip velocity of
+the contact point, (v_x - r_w dgamma/dt, v_y), so it opposes sliding. Shape functions:
+
+- ``magic_formula``: g = sin(C atan(B sigma - E (B sigma - atan(B sigma)))), Pacejka's
+  Magic Formula applied to the combined slip magnitude (similarity method);
+- ``tanh``: g = tanh(K_s sigma / mu), a smooth saturating brush-type law whose slope
+  at zero is K_s per unit load.
+
+To add a tyre law, add one function to ``TYRE_LAWS``.
+
+The lateral force acts a pneumatic trail t_p behind the contact point, which gives the
+self-aligning moment -t_p * Fy about the road normal; at the front the caster trail t_c
+adds to it about the kingpin (the paper's steering stabilising moments, eq 11).
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+from sympy.physics.mechanics import Force, Torque
+
+from ..kinematics import FRONT, WHEELS
+from .base import ModelContext
+
+
+def magic_formula(sigma, p):
+    Bs = p["B_mf"] * sigma
+    return sp.sin(p["C_mf"] * sp.atan(Bs - p["E_mf"] * (Bs - sp.atan(Bs))))
+
+
+def tanh_law(sigma, p):
+    return sp.tanh(p["K_s"] * sigma / p["mu"])
+
+
+#: Shape functions g(sigma, parameters) of the combined slip magnitude.
+TYRE_LAWS = {"magic_formula": magic_formula, "tanh": tanh_law}
+
+#: Parameters each law uses (besides mu, v_eps, sigma_eps).
+TYRE_LAW_PARAMETERS = {"magic_formula": ("B_mf", "C_mf", "E_mf"), "tanh": ("K_s",)}
+
+
+class Tyres:
+    name = "tyres"
+
+    def __init__(self, law: str = "magic_formula"):
+        if law not in TYRE_LAWS:
+            raise ValueError(f"unknown tyre law {law!r}; choose one of {sorted(TYRE_LAWS)}")
+        self.law = law
+
+    def to_loads(self, ctx: ModelContext) -> list:
+        p, kin, s = ctx.p, ctx.kin, ctx.sym
+        N = kin.N
+        shape = TYRE_LAWS[self.law]
+        loads = []
+        for i in WHEELS:
+            w = kin.wheels[i]
+            v_W = w.centre.vel(N)
+            vx = ctx.define(f"vx_w{i}", v_W.dot(w.heading), "m/s", f"longitudinal velocity of wheel centre {i}")
+            vy = ctx.define(f"vy_w{i}", v_W.dot(w.lateral), "m/s", f"lateral velocity of wheel centre {i}")
+            vden = sp.sqrt(vx**2 + p["v_eps"] ** 2)  # eq 8-9, smooth max(|v_x|, v_eps)
+            kappa = ctx.define(f"kappa{i}", (p["r_w"] * s.speed(f"gamma{i}") - vx) / vden, "-",
+                               f"longitudinal slip ratio of wheel {i} (eq 8)")
+            tan_a = ctx.define(f"tan_alpha{i}", vy / vden, "-", f"tangent of the slip angle of wheel {i} (eq 9)")
+            ctx.define(f"alpha{i}", sp.atan(tan_a), "rad", f"slip angle of wheel {i} (eq 9)")
+            sigma = ctx.define(f"sigma{i}", sp.sqrt(kappa**2 + tan_a**2 + p["sigma_eps"] ** 2), "-",
+                               f"combined slip magnitude of wheel {i}")
+            F = ctx.define(f"F{i}", p["mu"] * ctx.quantity(f"N{i}") * shape(sigma, p), "N",
+                           f"resultant tyre force of wheel {i} (eq 10: F <= mu N)")
+            Fx = ctx.define(f"Fx{i}", F * kappa / sigma, "N", f"longitudinal tyre force of wheel {i}")
+            Fy = ctx.define(f"Fy{i}", -F * tan_a / sigma, "N", f"lateral tyre force of wheel {i}")
+            loads.append(Force(w.contact_wheel, Fx * w.heading + Fy * w.lateral))
+            trail = p["t_p"] + (p["t_c"] if i in FRONT else 0)
+            Mz = ctx.define(f"Mz{i}", -trail * Fy, "N*m",
+                            f"aligning moment of wheel {i} about the road normal" + (" and kingpin" if i in FRONT else ""))
+            loads.append(Torque(w.knuckle, Mz * N.z))
+        return loads
+
+
+class WheelTorques:
+    """Rolling resistance f_r N_i r_w and brake torque, both opposing spin (eq 6).
+
+    sign(dgamma/dt) is smoothed as tanh(dgamma/dt / omega_eps). Rolling resistance is a
+    moment from the road on the wheel; the brake torque acts between wheel and knuckle
+    (front) or chassis (rear). The brake torque M_b is split by brake_front.
+    """
+
+    name = "wheel_torques"
+
+    def to_loads(self, ctx: ModelContext) -> list:
+        p, kin, s = ctx.p, ctx.kin, ctx.sym
+        loads = []
+        for i in WHEELS:
+            w = kin.wheels[i]
+            sgn = sp.tanh(s.speed(f"gamma{i}") / p["omega_eps"])
+            M_r = ctx.define(f"M_r{i}", p["f_r"] * ctx.quantity(f"N{i}") * p["r_w"] * sgn, "N*m",
+                             f"rolling-resistance moment of wheel {i} (eq 6)")
+            share = p["brake_front"] / 2 if i in FRONT else (1 - p["brake_front"]) / 2
+            M_bi = ctx.define(f"M_b{i}", share * ctx.u["M_b"] * sgn, "N*m", f"brake torque of wheel {i} (eq 6)")
+            axle = w.knuckle.y
+            loads.append(Torque(w.frame, -(M_r + M_bi) * axle))
+            loads.append(Torque(w.knuckle, M_bi * axle))
+        return loads

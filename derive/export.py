@@ -1,0 +1,218 @@
+"""Write a model set (generated/ or a user's folder) and check it for staleness.
+
+A model set is a folder with ``manifest.json``, ``__init__.py`` and one sub-folder per
+variant holding the serialised CasADi Functions (``*.casadi``) and ``equations.md``.
+The manifest records a sha256 of derive/'s sources and the SymPy and CasADi versions
+(so a change of the model is seen without deriving again), and the sha256 of every
+file written (so a hand edit is seen too).
+
+Writing is atomic at folder level: the set is written to a temporary sibling folder and
+swapped in by renames only when complete, so an interrupted or failing derive leaves
+the previous set intact.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import casadi as ca
+import sympy as sp
+
+from . import __file__ as _derive_init
+from .casadi_export import casadi_functions, render_markdown
+from .errors import DerivationError
+from .model import VARIANTS, ModelSpec, build_model
+from .parameters import PARAMETERS
+from .symbols import COORDINATE_UNITS, COORDINATES, INPUTS, speed_name
+
+FORMAT = 1
+DERIVE_DIR = Path(_derive_init).resolve().parent
+FUNCTION_FILES = ("dae", "jac_dae", "outputs", "energy")
+INIT_TEXT = '''"""Generated model set: CasADi Functions of the vehicle model.
+
+Written by `vehicle-eom derive`; do not edit (manifest.json holds the hashes that
+`vehicle-eom derive --check` compares). Loaded by vehicle_eom.runtime.
+"""
+'''
+
+
+def source_hash() -> str:
+    """sha256 of everything that determines the generated files."""
+    h = hashlib.sha256()
+    for path in sorted(DERIVE_DIR.rglob("*.py")):
+        h.update(path.relative_to(DERIVE_DIR).as_posix().encode())
+        h.update(b"\0")
+        h.update(path.read_bytes())
+        h.update(b"\0")
+    h.update(f"format={FORMAT};sympy={sp.__version__};casadi={ca.__version__}".encode())
+    return h.hexdigest()
+
+
+def file_hash(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@dataclass
+class StageTimer:
+    """Collects the wall time of each named stage; optionally shows a progress bar."""
+
+    show: bool = True
+    times: dict[str, float] = field(default_factory=dict)
+
+    def run(self, stages, label):
+        """Iterate over ``stages`` with a progress bar (tqdm) when ``show``."""
+        if not self.show:
+            return stages
+        from tqdm import tqdm
+
+        return tqdm(stages, desc=label, unit="variant", leave=True)
+
+    def add(self, name: str, seconds: float) -> None:
+        self.times[name] = self.times.get(name, 0.0) + seconds
+
+
+def _variant_manifest(model, files: dict[str, str]) -> dict:
+    sym = model.sym
+    states = [{"name": c, "unit": COORDINATE_UNITS[c], "description": f"coordinate {c}"} for c in COORDINATES]
+    states += [{"name": speed_name(c), "unit": COORDINATE_UNITS[c] + "/s", "description": f"rate of {c}"}
+               for c in COORDINATES]
+    states += [{"name": s.symbol.name, "unit": s.unit, "description": s.description} for s in model.states]
+    used = model.used_parameters()
+    return {
+        "spec": {"approach": model.spec.approach, "tyre": model.spec.tyre,
+                 "steering": model.spec.steering, "driven_axle": model.spec.driven_axle},
+        "states": states,
+        "algebraic": [{"name": n, "unit": COORDINATE_UNITS[c] + "/s^2"}
+                      for n, c in zip(model.algebraic_names, COORDINATES)],
+        "outputs": [{"name": k, "unit": model.output_units[k]} for k in model.outputs],
+        "unused_parameters": [p.name for p in PARAMETERS if p.name not in used],
+        "quantities": [{"name": q.name, "unit": q.unit, "description": q.description} for q in model.quantities],
+        "files": files,
+        "n_ops": {"mass_matrix": int(sp.count_ops(model.mass_matrix)),
+                  "forcing": int(sum(sp.count_ops(e) for e in model.forcing))},
+    }
+
+
+
+def write_model_set(out: Path, variants=VARIANTS, show_progress: bool = True, _fail_after=None) -> dict:
+    """Derive ``variants`` and write them to ``out`` atomically.
+
+    Returns the stage times in seconds. ``_fail_after`` (tests only) raises after that
+    many variants, to show that the previous set survives a failure.
+    """
+    out = Path(out).resolve()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    timer = StageTimer(show_progress)
+    cache: dict = {}
+    try:
+        manifest = {
+            "format": FORMAT,
+            "source_hash": source_hash(),
+            "sympy": sp.__version__,
+            "casadi": ca.__version__,
+            "coordinates": list(COORDINATES),
+            "inputs": [{"name": n, "unit": u, "description": d} for n, u, d in INPUTS],
+            "parameters": [
+                {"name": p.name, "unit": p.unit, "description": p.description, "default": p.default,
+                 "source": p.source, "low": _num(p.low), "high": _num(p.high), "strict_low": p.strict_low}
+                for p in PARAMETERS
+            ],
+            "variants": {},
+        }
+        for count, spec in enumerate(timer.run(list(variants), "derive")):
+            if _fail_after is not None and count >= _fail_after:
+                raise DerivationError(f"forced failure after {count} variants (test)")
+            t0 = time.perf_counter()
+            model = build_model(spec, cache=cache)
+            t1 = time.perf_counter()
+            timer.add("sympy: equations of motion", t1 - t0)
+            fns = casadi_functions(model)
+            t2 = time.perf_counter()
+            timer.add("casadi: translation", t2 - t1)
+            vdir = tmp / spec.name
+            vdir.mkdir()
+            files = {}
+            for name in FUNCTION_FILES:
+                path = vdir / f"{name}.casadi"
+                fns[name].save(str(path))
+                files[path.name] = file_hash(path)
+            md = vdir / "equations.md"
+            md.write_text(render_markdown(model), encoding="utf-8")
+            files[md.name] = file_hash(md)
+            timer.add("write files", time.perf_counter() - t2)
+            manifest["variants"][spec.name] = _variant_manifest(model, files)
+        (tmp / "__init__.py").write_text(INIT_TEXT, encoding="utf-8")
+        (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1, sort_keys=False) + "\n", encoding="utf-8")
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    _swap(tmp, out)
+    return timer.times
+
+
+def _num(x: float):
+    return x if abs(x) != float("inf") else ("inf" if x > 0 else "-inf")
+
+
+def _swap(new: Path, out: Path) -> None:
+    old = out.parent / f".{out.name}.old-{os.getpid()}"
+    if out.exists():
+        os.rename(out, old)
+    try:
+        os.rename(new, out)
+    except BaseException:
+        if old.exists():
+            os.rename(old, out)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def check_model_set(path: Path, variants=None) -> list[str]:
+    """Return the reasons ``path`` is stale (empty when it is current).
+
+    Compares the manifest's source hash and versions with derive/ and this
+    environment, the list of variants, and every file's sha256.
+    """
+    path = Path(path)
+    manifest_path = path / "manifest.json"
+    if not manifest_path.exists():
+        return [f"{manifest_path} is missing; run `vehicle-eom derive`"]
+    try:
+        manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as err:
+        return [f"{manifest_path} is not valid JSON ({err}); run `vehicle-eom derive`"]
+    problems = []
+    if manifest.get("format") != FORMAT:
+        problems.append(f"format {manifest.get('format')} != {FORMAT}")
+    for key, have in (("sympy", sp.__version__), ("casadi", ca.__version__)):
+        if manifest.get(key) != have:
+            problems.append(f"written with {key} {manifest.get(key)}, this environment has {have}")
+    if manifest.get("source_hash") != source_hash():
+        problems.append("derive/ sources changed since the set was written (source hash differs)")
+    wanted = [v.name for v in (variants if variants is not None else VARIANTS)]
+    have_v = list(manifest.get("variants", {}))
+    missing = [v for v in wanted if v not in have_v]
+    if missing:
+        problems.append(f"variants missing: {', '.join(missing)}")
+    for vname, vinfo in manifest.get("variants", {}).items():
+        for fname, digest in vinfo.get("files", {}).items():
+            fpath = path / vname / fname
+            if not fpath.exists():
+                problems.append(f"{fpath} is missing")
+            elif file_hash(fpath) != digest:
+                problems.append(f"{fpath} was changed after it was generated")
+    return problems
+
+
+def variants_from_names(names) -> list[ModelSpec]:
+    return [ModelSpec.from_name(n) for n in names]

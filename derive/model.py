@@ -1,0 +1,255 @@
+"""The vehicle model: which force elements it has, and its symbolic equations.
+
+To change the model, edit `elements()` below (the list of force elements) or the
+element's own module in derive/elements/, then run ``vehicle-eom derive``. A model
+variant is a `ModelSpec`; `VARIANTS` lists the ones exported to generated/.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from . import elements as el
+from .errors import DerivationError
+from .kinematics import WHEELS, build_kinematics
+from .lagrange import generalized_forces, mass_matrix, velocity_terms
+from .parameters import PARAMETERS
+from .symbols import COORDINATES, INPUTS, Quantity, SymbolTable, accel_name, speed_name
+
+#: Short names of the engine approaches, as used on the command line and in variants.
+APPROACHES = {"1": "quasi_steady", "1l": "quasi_steady_linear", "2": "transient_fuel", "2s": "fuel_state"}
+TYRE_SHORT = {"mf": "magic_formula", "tanh": "tanh"}
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """One variant of the model.
+
+    Parameters
+    ----------
+    approach : {"1", "1l", "2", "2s"}
+        Engine representation: Approach 1 on eq 15-16 or on eq 13; Approach 2 by eq 18
+        or by its fuel-delivery state form.
+    tyre : {"mf", "tanh"}
+        Tyre law: Magic Formula or the smooth saturating tanh law.
+    steering : {"parallel", "ackermann"}
+    driven_axle : {"rear", "front"}
+    """
+
+    approach: str = "1"
+    tyre: str = "mf"
+    steering: str = "parallel"
+    driven_axle: str = "rear"
+
+    def __post_init__(self):
+        if self.approach not in APPROACHES:
+            raise DerivationError(f"unknown approach {self.approach!r}; choose one of {sorted(APPROACHES)}")
+        if self.tyre not in TYRE_SHORT:
+            raise DerivationError(f"unknown tyre law {self.tyre!r}; choose one of {sorted(TYRE_SHORT)}")
+        if self.steering not in ("parallel", "ackermann"):
+            raise DerivationError(f"unknown steering {self.steering!r}; use 'parallel' or 'ackermann'")
+        if self.driven_axle not in ("rear", "front"):
+            raise DerivationError(f"unknown driven axle {self.driven_axle!r}; use 'rear' or 'front'")
+
+    @property
+    def name(self) -> str:
+        """Variant name, e.g. ``a1-mf`` (options other than the defaults are appended)."""
+        parts = [f"a{self.approach}", self.tyre]
+        if self.steering != "parallel":
+            parts.append(self.steering)
+        if self.driven_axle != "rear":
+            parts.append(f"{self.driven_axle}wd")
+        return "-".join(parts)
+
+    @classmethod
+    def from_name(cls, name: str) -> "ModelSpec":
+        bits = name.split("-")
+        if len(bits) < 2 or not bits[0].startswith("a"):
+            raise DerivationError(f"cannot read variant name {name!r}; expected e.g. 'a1-mf' or 'a2-tanh-ackermann'")
+        kw = {"approach": bits[0][1:], "tyre": bits[1]}
+        for b in bits[2:]:
+            if b == "ackermann":
+                kw["steering"] = b
+            elif b == "frontwd":
+                kw["driven_axle"] = "front"
+            else:
+                raise DerivationError(f"unknown option {b!r} in variant name {name!r}")
+        return cls(**kw)
+
+
+#: The variants exported to generated/: every engine approach with both tyre laws.
+VARIANTS: tuple[ModelSpec, ...] = tuple(
+    ModelSpec(approach=a, tyre=t) for a, t in itertools.product(APPROACHES, TYRE_SHORT)
+)
+
+
+def elements(spec: ModelSpec) -> list:
+    """The force elements of the model, in the order their quantities are defined."""
+    return [
+        el.Gravity(),
+        el.AeroDrag(),
+        el.Suspension(),
+        el.Tyres(TYRE_SHORT[spec.tyre]),
+        el.WheelTorques(),
+        el.SteeringSystem(),
+        el.Driveline(spec.driven_axle),
+        el.Engine(APPROACHES[spec.approach]),
+    ]
+
+
+@dataclass
+class SymbolicModel:
+    """The equations of one variant in plain SymPy symbols.
+
+    M(q) q'' = f, with f = Q - c; extra first-order states d(s)/dt = rhs; named
+    quantities (in definition order) that f, the rhs and the outputs refer to.
+    """
+
+    spec: ModelSpec
+    sym: SymbolTable
+    mass_matrix: sp.Matrix
+    forcing: sp.Matrix
+    generalized_forces: sp.Matrix
+    quantities: list[Quantity]
+    states: list[el.ExtraState]
+    outputs: dict[str, sp.Expr]
+    output_units: dict[str, str]
+    energy: dict[str, sp.Expr]
+    loads: list = field(repr=False, default_factory=list)
+    kinematics: object = field(repr=False, default=None)
+
+    @property
+    def state_names(self) -> list[str]:
+        return list(COORDINATES) + [speed_name(c) for c in COORDINATES] + [s.symbol.name for s in self.states]
+
+    @property
+    def algebraic_names(self) -> list[str]:
+        return [accel_name(c) for c in COORDINATES]
+
+    def used_parameters(self) -> set[str]:
+        exprs = [*self.mass_matrix, *self.forcing, *(q.expr for q in self.quantities),
+                 *(s.rhs for s in self.states), *self.outputs.values()]
+        names = set()
+        for e in exprs:
+            names |= {s.name for s in sp.sympify(e).free_symbols}
+        return {p.name for p in PARAMETERS} & names
+
+
+def build_model(spec: ModelSpec, progress=None, cache: dict | None = None) -> SymbolicModel:
+    """Derive the equations of motion of one variant.
+
+    Parameters
+    ----------
+    spec : ModelSpec
+    progress : callable, optional
+        Called as ``progress(stage_name)`` when a stage starts.
+    cache : dict, optional
+        Caller-owned cache of the mechanics (M, Q, c). Variants that differ only in
+        the laws behind the named quantities (tyre law, engine approach) have the same
+        loads and share it.
+    """
+    say = progress or (lambda stage: None)
+    say("kinematics")
+    sym = SymbolTable()
+    kin = build_kinematics(sym, spec.steering)
+    ctx = el.ModelContext(kin)
+    say("force elements")
+    loads = []
+    for element in elements(spec):
+        loads += element.to_loads(ctx)
+    say("Lagrange's equations")
+    key = (spec.steering, str(loads))
+    if cache is not None and key in cache:
+        M, Q, c = cache[key]
+    else:
+        M = mass_matrix(kin)
+        Q = generalized_forces(kin, loads)
+        c = velocity_terms(M, sym.q, sym.qd)
+        if cache is not None:
+            cache[key] = (M, Q, c)
+    f = Q - c
+    quantities = [Quantity(q.symbol, sym.to_plain(q.expr), q.unit, q.description) for q in ctx.quantities]
+    states = [el.ExtraState(s.symbol, sym.to_plain(s.rhs), s.unit, s.description) for s in ctx.states]
+    say("outputs")
+    outputs, units = _outputs(kin, ctx)
+    qd = sp.Matrix(sym.qd)
+    energy = {
+        "E_kin": (qd.T * M * qd)[0] / 2,
+        "V_grav": sym.to_plain(ctx.potentials.get("gravity", sp.Integer(0))),
+        "V_el": sym.to_plain(sum((v for k, v in ctx.potentials.items() if k != "gravity"), sp.Integer(0))),
+        "P_loads": (qd.T * Q)[0],
+    }
+    model = SymbolicModel(spec, sym, M, f, Q, quantities, states, outputs, units, energy, loads, kin)
+    validate(model)
+    return model
+
+
+def _outputs(kin, ctx) -> tuple[dict[str, sp.Expr], dict[str, str]]:
+    """Expressions of MODEL.md's output vocabulary (columns of every CSV)."""
+    sym = kin.sym
+    N, B = kin.N, kin.B
+    P = sym.to_plain
+    qn = dict(zip(COORDINATES, sym.q))
+    qdn = dict(zip(COORDINATES, sym.qd))
+    qddn = dict(zip(COORDINATES, sym.qdd))
+    v_G = kin.G.vel(N)
+    a_G = qddn["x_c"] * N.x + qddn["y_c"] * N.y + qddn["z_c"] * N.z
+    Qs = {q.name: q.symbol for q in ctx.quantities}
+    vx_b = P(v_G.dot(B.x))
+    vy_b = P(v_G.dot(B.y))
+    out: dict[str, tuple[sp.Expr, str]] = {
+        "t": (sym.t, "s"),
+        "x_c": (qn["x_c"], "m"), "y_c": (qn["y_c"], "m"), "z_c": (qn["z_c"], "m"),
+        "psi": (qn["psi"], "rad"), "theta": (qn["theta"], "rad"), "phi": (qn["phi"], "rad"),
+        "v": (Qs["v"], "m/s"), "vx_b": (vx_b, "m/s"), "vy_b": (vy_b, "m/s"),
+        "ax_b": (P(a_G.dot(B.x)), "m/s^2"), "ay_b": (P(a_G.dot(B.y)), "m/s^2"),
+        "yaw_rate": (P(B.ang_vel_in(N).dot(B.z)), "rad/s"),
+        "beta": (sp.atan2(vy_b, vx_b), "rad"),
+        "delta": (qn["delta"], "rad"),
+    }
+    for i in WHEELS:
+        out[f"omega_w{i}"] = (qdn[f"gamma{i}"], "rad/s")
+    for name in ("N", "Fx", "Fy", "kappa", "alpha"):
+        for i in WHEELS:
+            unit = {"N": "N", "Fx": "N", "Fy": "N", "kappa": "-", "alpha": "rad"}[name]
+            out[f"{name}{i}"] = (Qs[f"{name}{i}"], unit)
+    out.update({
+        "omega_d": (Qs["omega_d"], "rad/s"), "n_d": (Qs["n_d"], "rpm"),
+        "M_e": (Qs["M_e"], "N*m"), "M_c": (Qs["M_c"], "N*m"),
+        "q_c": (Qs["q_c"], "kg"), "h": (Qs["h"], "m"),
+        "phi_p": (sym.u["phi_p"], "rad"), "delta_sw": (sym.u["delta_sw"], "rad"),
+        "gear": (sym.u["gear"], "-"),
+    })
+    return {k: v[0] for k, v in out.items()}, {k: v[1] for k, v in out.items()}
+
+
+def validate(model: SymbolicModel) -> None:
+    """Check that every free symbol is declared, and that quantities are defined in order.
+
+    All problems are collected and raised together in one DerivationError.
+    """
+    sym = model.sym
+    base = {sym.t, *sym.q, *sym.qd, *sym.u.values(), *sym.p.values(), *(s.symbol for s in model.states)}
+    problems = []
+    known = set(base)
+    for q in model.quantities:
+        extra = q.expr.free_symbols - known
+        if extra:
+            problems.append(f"quantity {q.name!r} uses undeclared or later-defined symbols "
+                            f"{sorted(s.name for s in extra)}")
+        known.add(q.symbol)
+    for label, exprs in (("mass matrix", list(model.mass_matrix)), ("forcing", list(model.forcing)),
+                         ("state equations", [s.rhs for s in model.states])):
+        extra = set().union(*(sp.sympify(e).free_symbols for e in exprs)) - known
+        if extra:
+            problems.append(f"{label} uses undeclared symbols {sorted(s.name for s in extra)}")
+    extra = set().union(*(sp.sympify(e).free_symbols for e in model.outputs.values())) - known - set(sym.qdd)
+    if extra:
+        problems.append(f"outputs use undeclared symbols {sorted(s.name for s in extra)}")
+    if any(isinstance(a, sp.Derivative) for e in model.forcing for a in sp.preorder_traversal(e)):
+        problems.append("forcing still contains time derivatives; a load was not moved to plain symbols")
+    if problems:
+        raise DerivationError(f"model {model.spec.name} is not valid:\n  - " + "\n  - ".join(problems))
