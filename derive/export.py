@@ -13,7 +13,6 @@ the previous set intact.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shutil
@@ -24,15 +23,13 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from . import __file__ as _derive_init
 from .casadi_export import casadi_functions, render_markdown
 from .errors import DerivationError
+from .hashing import FORMAT, file_hash, source_hash
 from .model import VARIANTS, ModelSpec, build_model
 from .parameters import PARAMETERS
 from .symbols import COORDINATE_UNITS, COORDINATES, INPUTS, speed_name
 
-FORMAT = 1
-DERIVE_DIR = Path(_derive_init).resolve().parent
 FUNCTION_FILES = ("dae", "jac_dae", "outputs", "energy")
 INIT_TEXT = '''"""Generated model set: CasADi Functions of the vehicle model.
 
@@ -40,22 +37,6 @@ Written by `vehicle-eom derive`; do not edit (manifest.json holds the hashes tha
 `vehicle-eom derive --check` compares). Loaded by vehicle_eom.runtime.
 """
 '''
-
-
-def source_hash() -> str:
-    """sha256 of everything that determines the generated files."""
-    h = hashlib.sha256()
-    for path in sorted(DERIVE_DIR.rglob("*.py")):
-        h.update(path.relative_to(DERIVE_DIR).as_posix().encode())
-        h.update(b"\0")
-        h.update(path.read_bytes())
-        h.update(b"\0")
-    h.update(f"format={FORMAT};sympy={sp.__version__};casadi={ca.__version__}".encode())
-    return h.hexdigest()
-
-
-def file_hash(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 @dataclass

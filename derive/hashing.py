@@ -1,0 +1,30 @@
+"""The source hash that ties a model set to the derive/ sources that wrote it.
+
+Kept free of SymPy and CasADi imports so the runtime can check staleness cheaply.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from importlib.metadata import version
+from pathlib import Path
+
+FORMAT = 1
+DERIVE_DIR = Path(__file__).resolve().parent
+
+
+def source_hash() -> str:
+    """sha256 of the derive/ sources, the export format and the SymPy and CasADi versions."""
+    h = hashlib.sha256()
+    for path in sorted(DERIVE_DIR.rglob("*.py")):
+        h.update(path.relative_to(DERIVE_DIR).as_posix().encode())
+        h.update(b"\0")
+        h.update(path.read_bytes())
+        h.update(b"\0")
+    h.update(f"format={FORMAT};sympy={version('sympy')};casadi={version('casadi')}".encode())
+    return h.hexdigest()
+
+
+def file_hash(path: Path) -> str:
+    """sha256 of one file."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()

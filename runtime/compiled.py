@@ -1,0 +1,64 @@
+"""Compiled mode: C code generated from a CasADi Function, built with the system compiler.
+
+The C source (the function with its Jacobian and first-order forward and reverse
+derivatives, which IDAS and the sensitivity code call) is hashed with the compiler
+flags; the shared library is cached under that sha256, outside the repository
+(``$VEHICLE_EOM_CACHE`` or ``~/.cache/vehicle-eom``), and loaded with casadi.external.
+The hash is also written into the first line of the C file. Without a C compiler the
+interpreted Function is returned with a message saying so.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+
+CFLAGS = ("-O2", "-fPIC", "-shared")
+
+
+def cache_dir() -> Path:
+    root = os.environ.get("VEHICLE_EOM_CACHE")
+    return Path(root) if root else Path.home() / ".cache" / "vehicle-eom"
+
+
+def find_compiler() -> str | None:
+    for cc in (os.environ.get("CC"), "gcc", "cc", "clang"):
+        if cc and shutil.which(cc):
+            return cc
+    return None
+
+
+def compile_function(fn: ca.Function, name: str) -> tuple[ca.Function, str]:
+    """Return (compiled Function, message); falls back to ``fn`` without a compiler."""
+    cc = find_compiler()
+    if cc is None:
+        return fn, ("no C compiler found (tried $CC, gcc, cc, clang): running the interpreted model. "
+                    "Install gcc for the compiled mode")
+    with tempfile.TemporaryDirectory() as tmp:
+        cname = f"{name}.c"
+        cg = ca.CodeGenerator(cname, {"with_header": False})
+        cg.add(fn)
+        cg.add(fn.jacobian())
+        cg.add(fn.forward(1))
+        cg.add(fn.reverse(1))
+        cg.generate(tmp + os.sep)
+        source = (Path(tmp) / cname).read_text()
+    digest = hashlib.sha256((source + "|" + cc + "|" + " ".join(CFLAGS)).encode()).hexdigest()
+    folder = cache_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    lib = folder / f"{name}-{digest[:16]}.so"
+    if not lib.exists():
+        src = folder / f"{name}-{digest[:16]}.c"
+        src.write_text(f"/* sha256 {digest} */\n" + source)
+        tmp_lib = folder / f".{lib.name}.{os.getpid()}.tmp"
+        proc = subprocess.run([cc, *CFLAGS, str(src), "-o", str(tmp_lib), "-lm"], capture_output=True, text=True)
+        if proc.returncode != 0:
+            return fn, f"compiling {src} with {cc} failed ({proc.stderr.strip()[:500]}): running interpreted"
+        os.replace(tmp_lib, lib)
+    return ca.external(fn.name(), str(lib)), f"compiled model {lib}"

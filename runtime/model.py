@@ -1,0 +1,200 @@
+"""Load a model variant from a model set (generated/ or a folder given by --generated).
+
+The loader checks the manifest before anything is used: a missing set, files changed
+after they were written, a set written for other derive/ sources, or one written by
+another CasADi version are errors that say to run ``vehicle-eom derive``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from .errors import ModelFileError, ParameterError
+
+DEFAULT_VARIANT = "a1-mf"
+
+
+def default_model_dir() -> Path:
+    """The model set shipped with the package (vehicle_eom.generated)."""
+    import vehicle_eom.generated as generated
+
+    return Path(next(iter(generated.__path__))).resolve()
+
+
+def read_manifest(model_dir: Path | None = None) -> dict:
+    """Read and return manifest.json of a model set, with a clear error if unusable."""
+    model_dir = Path(model_dir) if model_dir is not None else default_model_dir()
+    path = model_dir / "manifest.json"
+    if not path.exists():
+        raise ModelFileError(f"no model set at {model_dir} ({path.name} is missing); run `vehicle-eom derive`"
+                             + (f" --out {model_dir}" if model_dir != default_model_dir() else ""))
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as err:
+        raise ModelFileError(f"{path} is not valid JSON ({err}); run `vehicle-eom derive` to rewrite it") from err
+
+
+def staleness(model_dir: Path, manifest: dict, variant: str | None = None) -> list[str]:
+    """Reasons a model set cannot be trusted (empty list when it is current)."""
+    from ..derive.hashing import file_hash, source_hash  # no SymPy import
+
+    problems = []
+    if manifest.get("casadi") != ca.__version__:
+        problems.append(f"it was written by CasADi {manifest.get('casadi')}, this is CasADi {ca.__version__}")
+    if manifest.get("source_hash") != source_hash():
+        problems.append("derive/ changed since it was written")
+    variants = [variant] if variant else list(manifest.get("variants", {}))
+    for v in variants:
+        for fname, digest in manifest["variants"][v]["files"].items():
+            path = model_dir / v / fname
+            if not path.exists():
+                problems.append(f"{path} is missing")
+            elif file_hash(path) != digest:
+                problems.append(f"{path} was changed after it was generated")
+    return problems
+
+
+@dataclass
+class Model:
+    """One loaded variant: its CasADi Functions and the names of its packed vectors.
+
+    Packed vectors are read and written by name with `pack_*`/`unpack_*`; the order is
+    the manifest's.
+    """
+
+    variant: str
+    model_dir: Path
+    manifest: dict
+    dae: ca.Function
+    outputs: ca.Function
+    energy: ca.Function
+    _jac: ca.Function | None = field(default=None, repr=False)
+
+    @property
+    def info(self) -> dict:
+        return self.manifest["variants"][self.variant]
+
+    @property
+    def spec(self) -> dict:
+        return self.info["spec"]
+
+    @property
+    def state_names(self) -> list[str]:
+        return [s["name"] for s in self.info["states"]]
+
+    @property
+    def algebraic_names(self) -> list[str]:
+        return [s["name"] for s in self.info["algebraic"]]
+
+    @property
+    def input_names(self) -> list[str]:
+        return [s["name"] for s in self.manifest["inputs"]]
+
+    @property
+    def parameter_names(self) -> list[str]:
+        return [p["name"] for p in self.manifest["parameters"]]
+
+    @property
+    def output_names(self) -> list[str]:
+        return [o["name"] for o in self.info["outputs"]]
+
+    @property
+    def coordinates(self) -> list[str]:
+        return list(self.manifest["coordinates"])
+
+    @property
+    def nx(self) -> int:
+        return len(self.state_names)
+
+    @property
+    def nz(self) -> int:
+        return len(self.algebraic_names)
+
+    @property
+    def jac_dae(self) -> ca.Function:
+        """Jacobians of ode and alg with respect to x, z and p (loaded on first use)."""
+        if self._jac is None:
+            self._jac = ca.Function.load(str(self.model_dir / self.variant / "jac_dae.casadi"))
+        return self._jac
+
+    def defaults(self) -> dict[str, float]:
+        return {p["name"]: float(p["default"]) for p in self.manifest["parameters"]}
+
+    def _pack(self, names: list[str], values: dict, what: str, fill: dict | None = None) -> np.ndarray:
+        out = np.empty(len(names))
+        unknown = sorted(set(values) - set(names))
+        if unknown:
+            raise ParameterError(f"unknown {what} name(s) {unknown}; known names: {', '.join(names)}")
+        for k, n in enumerate(names):
+            if n in values:
+                out[k] = values[n]
+            elif fill is not None and n in fill:
+                out[k] = fill[n]
+            else:
+                raise ParameterError(f"{what} {n!r} has no value")
+        return out
+
+    def pack_parameters(self, values: dict) -> np.ndarray:
+        """Parameter vector from a dict; missing names take the manifest's defaults."""
+        return self._pack(self.parameter_names, values, "parameter", self.defaults())
+
+    def pack_state(self, values: dict) -> np.ndarray:
+        return self._pack(self.state_names, values, "state", {n: 0.0 for n in self.state_names})
+
+    def unpack_state(self, x) -> dict[str, float]:
+        x = np.asarray(x, dtype=float).ravel()
+        return dict(zip(self.state_names, x))
+
+    def pack_inputs(self, values: dict) -> np.ndarray:
+        return self._pack(self.input_names, values, "input")
+
+    def mass_forcing(self, t, x, u, p):
+        """M(q) and f(t, x, u, p) recovered from the DAE residual alg = M z - f."""
+        z = ca.SX.sym("z", self.nz)
+        alg = self.dae(t, x, z, u, p)[1]
+        fn = ca.Function("mf", [z], [ca.jacobian(alg, z), -ca.substitute(alg, z, ca.DM.zeros(self.nz))])
+        M, f = fn(ca.DM.zeros(self.nz))
+        return np.array(M), np.array(f).ravel()
+
+
+def load_model(variant: str = DEFAULT_VARIANT, model_dir: Path | None = None, check: bool = True) -> Model:
+    """Load ``variant`` from a model set, after checking that the set is current.
+
+    Parameters
+    ----------
+    variant : str
+        Variant name, e.g. ``a1-mf`` (Approach 1, Magic Formula) or ``a2-tanh``.
+    model_dir : path, optional
+        Model set folder; the package's generated/ by default.
+    check : bool
+        Check the manifest's hashes and CasADi version (default True).
+    """
+    model_dir = Path(model_dir) if model_dir is not None else default_model_dir()
+    manifest = read_manifest(model_dir)
+    if variant not in manifest.get("variants", {}):
+        raise ModelFileError(
+            f"variant {variant!r} is not in {model_dir}; it has {', '.join(manifest.get('variants', {}))}. "
+            f"Derive it with `vehicle-eom derive --variant {variant} --out DIR` and pass --generated DIR"
+        )
+    if check:
+        problems = staleness(model_dir, manifest, variant)
+        if problems:
+            raise ModelFileError(f"the model set at {model_dir} is stale: " + "; ".join(problems)
+                                 + ". Run `vehicle-eom derive`"
+                                 + ("" if model_dir == default_model_dir() else f" --out {model_dir}"))
+    vdir = model_dir / variant
+    try:
+        fns = {n: ca.Function.load(str(vdir / f"{n}.casadi")) for n in ("dae", "outputs", "energy")}
+    except RuntimeError as err:
+        raise ModelFileError(f"cannot read the CasADi functions in {vdir} ({err}); run `vehicle-eom derive`") from err
+    return Model(variant, model_dir, manifest, fns["dae"], fns["outputs"], fns["energy"])
+
+
+def variant_name(approach: str = "1", tyre: str = "mf") -> str:
+    """Variant name from the command-line choices (``--approach``, ``--tyre``)."""
+    return f"a{approach}-{tyre}"

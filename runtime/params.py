@@ -1,0 +1,104 @@
+"""Parameter sets: the manifest's defaults, overridden by TOML files or dicts.
+
+A parameter file is TOML with the parameters at top level or in a ``[parameters]``
+table (as ``vehicle-eom fit`` writes them)::
+
+    [parameters]
+    m = 1450.0      # kg
+    alpha = 0.8     # 1/s
+
+Unknown names are errors that suggest the closest known name; NaN, infinite and
+non-physical values are errors naming the parameter and its allowed range.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from pathlib import Path
+
+from .errors import ParameterError
+
+
+def _bound(x) -> float:
+    if isinstance(x, str):
+        return math.inf if x == "inf" else -math.inf
+    return float(x)
+
+
+def parameter_table(manifest: dict) -> dict[str, dict]:
+    """Name -> manifest entry (unit, description, default, source, low, high)."""
+    return {p["name"]: p for p in manifest["parameters"]}
+
+
+def check_value(entry: dict, value, where: str = "") -> float:
+    """Validate one value against the manifest entry; return it as float."""
+    name = entry["name"]
+    loc = f" in {where}" if where else ""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"parameter {name!r}{loc} must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ParameterError(f"parameter {name!r}{loc} must be finite, got {value!r}")
+    low, high = _bound(entry["low"]), _bound(entry["high"])
+    strict = entry.get("strict_low", False)
+    if (strict and value <= low) or value < low or value > high:
+        lo = "(" if strict else "["
+        raise ParameterError(
+            f"parameter {name!r}{loc} = {value!r} is outside its allowed range {lo}{low}, {high}] "
+            f"({entry['unit']}; {entry['description']}); the default is {entry['default']}"
+        )
+    return value
+
+
+def validate_overrides(manifest: dict, overrides: dict, where: str = "") -> dict[str, float]:
+    """Check names and values of ``overrides``; return them as floats."""
+    table = parameter_table(manifest)
+    out = {}
+    loc = f" in {where}" if where else ""
+    for name, value in overrides.items():
+        if name not in table:
+            close = difflib.get_close_matches(name, table, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else "; `vehicle-eom params` lists them"
+            raise ParameterError(f"unknown parameter {name!r}{loc}{hint}")
+        out[name] = check_value(table[name], value, where)
+    return out
+
+
+def read_parameter_file(path: Path, manifest: dict) -> dict[str, float]:
+    """Read a TOML parameter file and validate it against the manifest."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError as err:
+        raise ParameterError(f"parameter file {path} does not exist") from err
+    except tomllib.TOMLDecodeError as err:
+        raise ParameterError(f"parameter file {path} is not valid TOML: {err}") from err
+    if "parameters" in data:
+        extra = sorted(set(data) - {"parameters", "meta"})
+        if extra:
+            raise ParameterError(f"parameter file {path}: unexpected top-level keys {extra}; "
+                                 "put every parameter inside the [parameters] table")
+        data = data["parameters"]
+    return validate_overrides(manifest, data, str(path))
+
+
+def resolve_parameters(manifest: dict, files=(), overrides: dict | None = None) -> dict[str, float]:
+    """Defaults, then each file in order, then ``overrides``; all validated."""
+    values = {p["name"]: float(p["default"]) for p in manifest["parameters"]}
+    for f in files:
+        values.update(read_parameter_file(f, manifest))
+    if overrides:
+        values.update(validate_overrides(manifest, overrides, "overrides"))
+    return values
+
+
+def format_toml(values: dict[str, float], manifest: dict, header: str = "") -> str:
+    """A parameter file `simulate` accepts, with unit and description as comments."""
+    table = parameter_table(manifest)
+    lines = [f"# {line}" for line in header.splitlines()] + ["[parameters]"]
+    for name, value in values.items():
+        e = table[name]
+        lines.append(f"{name} = {float(value)!r}  # {e['unit']}; {e['description']}")
+    return "\n".join(lines) + "\n"

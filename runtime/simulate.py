@@ -1,0 +1,297 @@
+"""Integrate a loaded model with SUNDIALS IDAS through CasADi.
+
+The run is cut into segments at every input breakpoint (piece boundaries of the
+maneuvers) and at least every ``max_chunk`` seconds. Each segment is one IDAS call on
+the output times inside it, restarting from the previous segment's last state with a
+consistent initialisation of the algebraic accelerations. Because IDAS raises on failure
+and returns nothing of that call, a failing segment is retried one output interval at a
+time, so a failure returns everything up to the last output time reached.
+
+The integrators are cached per relative time grid in a bounded cache held by the
+`Simulator`; the segment's start time and the inputs' piece coefficients are parameters,
+so one integrator serves every segment of the same length.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .compiled import compile_function
+from .errors import ParameterError, SimulationError
+from .maneuvers import Constant, Maneuver
+from .model import Model
+from .solution import Solution
+from .trim import trim_state
+
+N_COEF = 5  # c0, c1, A, w, phase of a maneuver piece
+
+
+@dataclass(frozen=True, kw_only=True)
+class SolverOptions:
+    """Settings of the IDAS integration (immutable, validated).
+
+    Parameters
+    ----------
+    rtol, atol : float
+        IDAS relative and absolute tolerances.
+    max_chunk : float
+        Longest IDAS call (s); shorter chunks lose less on a failure.
+    compiled : bool
+        Use C code generated from the DAE, compiled and loaded with casadi.external.
+    max_num_steps : int
+        IDAS step limit per call.
+    cache_size : int
+        Number of integrators kept.
+    """
+
+    rtol: float = 1e-6
+    atol: float = 1e-8
+    max_chunk: float = 2.0
+    compiled: bool = False
+    max_num_steps: int = 20000
+    cache_size: int = 32
+
+    def __post_init__(self):
+        for name in ("rtol", "atol", "max_chunk"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ParameterError(f"solver option {name} must be a positive number, got {v!r}")
+        if self.max_num_steps < 1 or self.cache_size < 1:
+            raise ParameterError("solver options max_num_steps and cache_size must be >= 1")
+
+
+def output_grid(t0: float, t_end: float, dt: float) -> np.ndarray:
+    """Output times t0, t0 + dt, ..., t_end (the last one exact)."""
+    if not dt > 0:
+        raise ParameterError(f"output step must be > 0 s, got {dt!r}")
+    if not t_end > t0:
+        raise ParameterError(f"duration must be > 0 s (t_end {t_end} <= t0 {t0})")
+    n = int(math.floor((t_end - t0) / dt + 1e-9))
+    t = t0 + dt * np.arange(n + 1)
+    if t_end - t[-1] > 1e-9 * max(1.0, dt):
+        t = np.append(t, t_end)
+    t[-1] = t_end
+    return t
+
+
+class Simulator:
+    """Run a loaded model; holds the integrator cache and the helper functions.
+
+    Parameters
+    ----------
+    model : Model
+        A variant loaded with `load_model`.
+    options : SolverOptions, optional
+    """
+
+    def __init__(self, model: Model, options: SolverOptions | None = None):
+        self.model = model
+        self.options = options or SolverOptions()
+        self._integrators: OrderedDict = OrderedDict()
+        self._seg_dae = None
+        self._helpers = None
+        self.compile_message = ""
+
+    # ------------------------------------------------------------------ building
+    def segment_dae(self) -> ca.Function:
+        """DAE of one segment: (t=tau, x, z, p=[p; t_seg; piece coefficients]) -> (ode, alg)."""
+        if self._seg_dae is None:
+            m = self.model
+            nu, npar = len(m.input_names), len(m.parameter_names)
+            tau = ca.SX.sym("t")
+            x = ca.SX.sym("x", m.nx)
+            z = ca.SX.sym("z", m.nz)
+            pe = ca.SX.sym("p", npar + 1 + N_COEF * nu)
+            p, t_seg, c = pe[:npar], pe[npar], pe[npar + 1:]
+            u = [c[N_COEF * k] + c[N_COEF * k + 1] * tau + c[N_COEF * k + 2] * ca.sin(c[N_COEF * k + 3] * tau
+                                                                                     + c[N_COEF * k + 4])
+                 for k in range(nu)]
+            ode, alg = m.dae(t_seg + tau, x, z, ca.vertcat(*u), p)
+            fn = ca.Function("seg_dae", [tau, x, z, pe, ca.SX(0, 1)], [ode, alg, ca.SX(0, 1), ca.SX(0, 1)],
+                             ["t", "x", "z", "p", "u"], ["ode", "alg", "quad", "zero"])
+            if self.options.compiled:
+                fn, self.compile_message = compile_function(fn, f"{m.variant}_seg_dae")
+            self._seg_dae = fn
+        return self._seg_dae
+
+    def _integrator(self, grid: tuple[float, ...]) -> ca.Function:
+        key = tuple(round(g, 12) for g in grid)
+        cache = self._integrators
+        if key in cache:
+            cache.move_to_end(key)
+            return cache[key]
+        opts = {"abstol": self.options.atol, "reltol": self.options.rtol,
+                "max_num_steps": self.options.max_num_steps, "calc_ic": True,
+                "suppress_algebraic": True}
+        F = ca.integrator("idas_segment", "idas", self.segment_dae(), 0.0, list(key), opts)
+        cache[key] = F
+        if len(cache) > self.options.cache_size:
+            cache.popitem(last=False)
+        return F
+
+    def helpers(self):
+        """(consistent_z, outputs) Functions mapped over time points."""
+        if self._helpers is None:
+            m = self.model
+            t = ca.MX.sym("t")
+            x = ca.MX.sym("x", m.nx)
+            u = ca.MX.sym("u", len(m.input_names))
+            p = ca.MX.sym("p", len(m.parameter_names))
+            zs = ca.SX.sym("z", m.nz)
+            ts, xs, us, ps = ca.SX.sym("t"), ca.SX.sym("x", m.nx), ca.SX.sym("u", u.numel()), ca.SX.sym("p", p.numel())
+            alg = m.dae(ts, xs, zs, us, ps)[1]
+            Mf = ca.Function("Mf", [ts, xs, us, ps],
+                             [ca.jacobian(alg, zs), -ca.substitute(alg, zs, ca.SX.zeros(m.nz))])
+            M, f = Mf(t, x, u, p)
+            zc = ca.Function("consistent_z", [t, x, u, p], [ca.solve(M, f, "qr")])
+            self._helpers = (zc, m.outputs)
+        return self._helpers
+
+    # ------------------------------------------------------------------ running
+    def run(self, *, inputs: dict[str, Maneuver], parameters: np.ndarray, duration: float,
+            output_step: float = 0.05, initial_speed: float = 5.0, t0: float = 0.0,
+            x0: np.ndarray | None = None, throw: bool = True, progress=None) -> Solution:
+        """Integrate from a trimmed start (or ``x0``) over ``duration`` seconds.
+
+        Parameters
+        ----------
+        inputs : dict
+            Maneuver per input name (delta_sw, phi_p, M_b, gear); missing ones are 0,
+            except gear (2).
+        parameters : ndarray
+            Packed parameter vector (`Model.pack_parameters`).
+        duration, output_step, t0 : float
+            Time span and output step (s).
+        initial_speed : float
+            Speed of the trimmed start (m/s); ignored when ``x0`` is given.
+        throw : bool
+            Raise SimulationError on failure (default); else return the partial
+            Solution with status -1.
+        progress : callable, optional
+            Called with the time reached after every segment.
+        """
+        m = self.model
+        p = np.asarray(parameters, dtype=float)
+        if p.shape != (len(m.parameter_names),):
+            raise ParameterError(f"parameter vector has shape {p.shape}, expected ({len(m.parameter_names)},)")
+        unknown = sorted(set(inputs) - set(m.input_names))
+        if unknown:
+            raise ParameterError(f"unknown input(s) {unknown}; inputs are {', '.join(m.input_names)}")
+        man = [inputs.get(n, Constant(2.0 if n == "gear" else 0.0)) for n in m.input_names]
+        t_out = output_grid(t0, t0 + duration, output_step)
+        t_end = t_out[-1]
+        breaks = sorted({b for mv in man for b in mv.breakpoints() if t0 < b < t_end})
+        u0 = np.array([mv.piece_at(t0).value(t0) for mv in man])
+        if x0 is None:
+            gear0 = float(man[m.input_names.index("gear")].piece_at(t0).value(t0))
+            x0, _ = trim_state(m, p, u0, initial_speed, gear0, t0)
+        x_cur = np.asarray(x0, dtype=float).copy()
+        z_guess = np.zeros(m.nz)
+
+        # segment boundaries: breakpoints and chunks of at most max_chunk
+        bounds = [t0]
+        for b in breaks + [t_end]:
+            a = bounds[-1]
+            n = max(1, int(math.ceil((b - a) / self.options.max_chunk - 1e-9)))
+            for k in range(1, n):
+                # cut chunks at output times so integrators are shared between chunks
+                cut = a + k * (b - a) / n
+                j = int(np.argmin(np.abs(t_out - cut)))
+                if a < t_out[j] < b:
+                    cut = t_out[j]
+                if cut > bounds[-1]:
+                    bounds.append(float(cut))
+            bounds.append(float(b))
+        xs = [x_cur.copy()]
+        ts = [t0]
+        failure = None
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            inside = t_out[(t_out > a + 1e-12) & (t_out <= b + 1e-12)]
+            grid = [float(t - a) for t in inside]
+            n_keep = len(grid)
+            if not grid or abs(grid[-1] - (b - a)) > 1e-12:
+                grid.append(b - a)
+            pe = self._segment_parameters(p, man, a)
+            try:
+                res = self._integrator(tuple(grid))(x0=x_cur, z0=z_guess, p=pe)
+                X = np.array(res["xf"])
+                Z = np.array(res["zf"])
+            except RuntimeError as err:
+                X, Z, failure = self._retry_stepwise(x_cur, z_guess, pe, grid, a, err)
+            for k in range(min(n_keep, X.shape[1])):
+                xs.append(X[:, k])
+                ts.append(float(inside[k]))
+            if failure is not None:
+                break
+            x_cur = X[:, -1]
+            z_guess = Z[:, -1]
+            if progress is not None:
+                progress(b)
+        sol = self._solution(np.array(ts), np.column_stack(xs), man, p)
+        if failure is not None:
+            t_fail, err = failure
+            sol.status = -1
+            state = m.unpack_state(sol.x[:, -1])
+            sol.message = (f"IDAS failed at t = {t_fail:.6g} s: {_short(err)}. The solution holds the run up to "
+                           f"t = {sol.t[-1]:.6g} s. Try a smaller --output-step near the failure, tighter or "
+                           f"looser tolerances, or check the inputs and parameters")
+            if throw:
+                raise SimulationError(sol.message, solution=sol, t_fail=t_fail, state=state) from err
+        return sol
+
+    def _segment_parameters(self, p, man, a):
+        coefs = []
+        for mv in man:
+            coefs += list(mv.piece_at(a).rebased(a))
+        return np.concatenate([p, [a], coefs])
+
+    def _retry_stepwise(self, x, z, pe, grid, a, err):
+        """Integrate the failing segment one output interval at a time."""
+        cols_x, cols_z = [], []
+        prev = 0.0
+        for g in grid:
+            pe_k = pe.copy()
+            npar = len(self.model.parameter_names)
+            pe_k[npar] = a + prev
+            # move the piece origin to the interval start
+            nu = len(self.model.input_names)
+            for k in range(nu):
+                c0, c1, A, w, ph = pe[npar + 1 + N_COEF * k: npar + 1 + N_COEF * (k + 1)]
+                pe_k[npar + 1 + N_COEF * k: npar + 1 + N_COEF * (k + 1)] = (c0 + c1 * prev, c1, A, w, ph + w * prev)
+            try:
+                res = self._integrator((g - prev,))(x0=x, z0=z, p=pe_k)
+            except RuntimeError as err2:
+                X = np.column_stack(cols_x) if cols_x else np.zeros((len(x), 0))
+                Z = np.column_stack(cols_z) if cols_z else np.zeros((len(z), 0))
+                return X, Z, (a + prev, err2)
+            x = np.array(res["xf"]).ravel()
+            z = np.array(res["zf"]).ravel()
+            cols_x.append(x)
+            cols_z.append(z)
+            prev = g
+        return np.column_stack(cols_x), np.column_stack(cols_z), None
+
+    def _solution(self, t, X, man, p) -> Solution:
+        m = self.model
+        zc, outputs = self.helpers()
+        U = np.vstack([mv(t) for mv in man]) if len(t) else np.zeros((len(man), 0))
+        n = len(t)
+        Z = np.array(zc.map(n)(t[None, :], X, U, np.repeat(p[:, None], n, axis=1)))
+        Y = np.array(outputs.map(n)(t[None, :], X, Z, U, np.repeat(p[:, None], n, axis=1)))
+        names = m.output_names
+        cols = {name: Y[k] for k, name in enumerate(names)}
+        units = {o["name"]: o["unit"] for o in m.info["outputs"]}
+        return Solution(t, cols, X, m.state_names, units)
+
+
+def _short(err: Exception) -> str:
+    text = str(err).strip().splitlines()
+    for line in reversed(text):
+        if "IDA" in line or "failed" in line.lower():
+            return line.strip()
+    return text[-1].strip() if text else repr(err)

@@ -1,0 +1,92 @@
+"""The trimmed initial state of a run (MODEL.md, "Initial state").
+
+Given the initial speed, gear and inputs, solve for the positions that make the start
+quiet, with Newton's method on the generated DAE residual:
+
+- ride height z_c, pitch theta and roll phi such that z_c'' = theta'' = phi'' = 0
+  (static equilibrium under gravity, including the squat from the initial drive torque);
+- steer angle delta such that delta'' = 0 (steering system against aligning moments);
+- crank angle phi_d, i.e. the driveline pre-wind, such that the driveline twist does
+  not accelerate: phi_d'' / (i_g i_0) = mean driven-wheel acceleration;
+
+with the wheels free-rolling at the initial speed (r_w gamma_i' = v0), the engine at
+omega_d = i_g i_0 v0 / r_w, and the algebraic accelerations consistent (M z = f).
+An extra engine state (Approach 2 in state form) starts at its steady value.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from .errors import SimulationError
+from .model import Model
+
+POSITIONS = ("z_c", "theta", "phi", "delta", "phi_d")
+
+
+def driven_wheels(model: Model) -> tuple[int, int]:
+    return (1, 2) if model.spec.get("driven_axle") == "front" else (3, 4)
+
+
+def trim_state(model: Model, p: np.ndarray, u0: np.ndarray, speed: float, gear: float, t0: float = 0.0):
+    """Return (x0, z0) of a trimmed start at ``speed`` (m/s) in ``gear``.
+
+    Raises SimulationError if Newton's method does not converge (e.g. a parameter set
+    for which the car has no static equilibrium).
+    """
+    P = dict(zip(model.parameter_names, p))
+    names = model.state_names
+    nx, nz = model.nx, model.nz
+    i_g = P[f"i_g{int(round(gear))}"]
+    ratio = i_g * P["i_0"]
+    x_fixed = {n: 0.0 for n in names}
+    x_fixed["x_c_dot"] = speed
+    for i in (1, 2, 3, 4):
+        x_fixed[f"gamma{i}_dot"] = speed / P["r_w"]
+    x_fixed["phi_d_dot"] = ratio * speed / P["r_w"]
+
+    w = ca.SX.sym("w", len(POSITIONS) + nz)
+    x = ca.SX(np.array([x_fixed[n] for n in names]))
+    for k, n in enumerate(POSITIONS):
+        x[names.index(n)] = w[k]
+    z = w[len(POSITIONS):]
+    extra = [n for n in names[24:]]
+    ode, alg = model.dae(t0, x, z, u0, p)
+    if extra:  # engine state at its steady value: d(state)/dt = 0 with state unknown
+        ws = ca.SX.sym("ws", len(extra))
+        for k, n in enumerate(extra):
+            x[names.index(n)] = ws[k]
+        ode, alg = model.dae(t0, x, z, u0, p)
+        w = ca.vertcat(w, ws)
+    zi = {n: k for k, n in enumerate(model.algebraic_names)}
+    left, right = driven_wheels(model)
+    cond = [z[zi["z_c_ddot"]], z[zi["theta_ddot"]], z[zi["phi_ddot"]], z[zi["delta_ddot"]],
+            z[zi["phi_d_ddot"]] / ratio - (z[zi[f"gamma{left}_ddot"]] + z[zi[f"gamma{right}_ddot"]]) / 2]
+    res = ca.vertcat(alg, *cond, *(ode[24:] if extra else []))
+    G = ca.Function("trim_residual", [w], [res])
+    solver = ca.rootfinder("trim", "newton", G, {"abstol": 1e-9, "max_iter": 50, "error_on_fail": True})
+    w0 = np.zeros(w.numel())
+    w0[0] = P["h"]
+    # pre-wind guess from a moderate torque; Newton does the rest
+    w0[4] = ratio * 50.0 * ratio / P["k_dl"]
+    if extra:
+        w0[-len(extra):] = P.get("q0", 0.0) or 1e-5
+    try:
+        sol = np.array(solver(w0)).ravel()
+    except RuntimeError as err:
+        raise SimulationError(
+            f"the trimmed initial state could not be found (Newton on ride height, pitch, roll, steer and "
+            f"driveline pre-wind did not converge at v0 = {speed} m/s, gear {gear}); check the parameters "
+            f"(e.g. stiffnesses, mass, geometry) and the initial inputs"
+        ) from err
+    x0 = np.array([x_fixed[n] for n in names])
+    for k, n in enumerate(POSITIONS):
+        x0[names.index(n)] = sol[k]
+    z0 = sol[len(POSITIONS):len(POSITIONS) + nz]
+    if extra:
+        for k, n in enumerate(extra):
+            x0[names.index(n)] = sol[len(POSITIONS) + nz + k]
+    if not np.all(np.isfinite(x0)) or nx != len(x0):
+        raise SimulationError("the trimmed initial state is not finite; check the parameters")
+    return x0, z0
