@@ -25,6 +25,7 @@ import sympy as sp
 
 from .casadi_export import casadi_functions, render_markdown
 from .errors import DerivationError
+from .check import check_model_set  # noqa: F401  (re-exported)
 from .hashing import FORMAT, file_hash, source_hash
 from .model import VARIANTS, ModelSpec, build_model
 from .parameters import PARAMETERS
@@ -156,43 +157,6 @@ def _swap(new: Path, out: Path) -> None:
             os.rename(old, out)
         raise
     shutil.rmtree(old, ignore_errors=True)
-
-
-def check_model_set(path: Path, variants=None) -> list[str]:
-    """Return the reasons ``path`` is stale (empty when it is current).
-
-    Compares the manifest's source hash and versions with derive/ and this
-    environment, the list of variants, and every file's sha256.
-    """
-    path = Path(path)
-    manifest_path = path / "manifest.json"
-    if not manifest_path.exists():
-        return [f"{manifest_path} is missing; run `vehicle-eom derive`"]
-    try:
-        manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as err:
-        return [f"{manifest_path} is not valid JSON ({err}); run `vehicle-eom derive`"]
-    problems = []
-    if manifest.get("format") != FORMAT:
-        problems.append(f"format {manifest.get('format')} != {FORMAT}")
-    for key, have in (("sympy", sp.__version__), ("casadi", ca.__version__)):
-        if manifest.get(key) != have:
-            problems.append(f"written with {key} {manifest.get(key)}, this environment has {have}")
-    if manifest.get("source_hash") != source_hash():
-        problems.append("derive/ sources changed since the set was written (source hash differs)")
-    wanted = [v.name for v in (variants if variants is not None else VARIANTS)]
-    have_v = list(manifest.get("variants", {}))
-    missing = [v for v in wanted if v not in have_v]
-    if missing:
-        problems.append(f"variants missing: {', '.join(missing)}")
-    for vname, vinfo in manifest.get("variants", {}).items():
-        for fname, digest in vinfo.get("files", {}).items():
-            fpath = path / vname / fname
-            if not fpath.exists():
-                problems.append(f"{fpath} is missing")
-            elif file_hash(fpath) != digest:
-                problems.append(f"{fpath} was changed after it was generated")
-    return problems
 
 
 def variants_from_names(names) -> list[ModelSpec]:

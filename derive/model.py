@@ -2,12 +2,11 @@
 
 To change the model, edit `elements()` below (the list of force elements) or the
 element's own module in derive/elements/, then run ``vehicle-eom derive``. A model
-variant is a `ModelSpec`; `VARIANTS` lists the ones exported to generated/.
+variant is a `ModelSpec` (derive/variants.py); `VARIANTS` lists the ones exported.
 """
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass, field
 
 import sympy as sp
@@ -17,74 +16,10 @@ from .errors import DerivationError
 from .kinematics import WHEELS, build_kinematics
 from .lagrange import generalized_forces, mass_matrix, velocity_terms
 from .parameters import PARAMETERS
-from .symbols import COORDINATES, INPUTS, Quantity, SymbolTable, accel_name, speed_name
+from .symbols import COORDINATES, Quantity, SymbolTable, accel_name, speed_name
+from .variants import APPROACHES, TYRE_SHORT, VARIANTS, ModelSpec
 
-#: Short names of the engine approaches, as used on the command line and in variants.
-APPROACHES = {"1": "quasi_steady", "1l": "quasi_steady_linear", "2": "transient_fuel", "2s": "fuel_state"}
-TYRE_SHORT = {"mf": "magic_formula", "tanh": "tanh"}
-
-
-@dataclass(frozen=True)
-class ModelSpec:
-    """One variant of the model.
-
-    Parameters
-    ----------
-    approach : {"1", "1l", "2", "2s"}
-        Engine representation: Approach 1 on eq 15-16 or on eq 13; Approach 2 by eq 18
-        or by its fuel-delivery state form.
-    tyre : {"mf", "tanh"}
-        Tyre law: Magic Formula or the smooth saturating tanh law.
-    steering : {"parallel", "ackermann"}
-    driven_axle : {"rear", "front"}
-    """
-
-    approach: str = "1"
-    tyre: str = "mf"
-    steering: str = "parallel"
-    driven_axle: str = "rear"
-
-    def __post_init__(self):
-        if self.approach not in APPROACHES:
-            raise DerivationError(f"unknown approach {self.approach!r}; choose one of {sorted(APPROACHES)}")
-        if self.tyre not in TYRE_SHORT:
-            raise DerivationError(f"unknown tyre law {self.tyre!r}; choose one of {sorted(TYRE_SHORT)}")
-        if self.steering not in ("parallel", "ackermann"):
-            raise DerivationError(f"unknown steering {self.steering!r}; use 'parallel' or 'ackermann'")
-        if self.driven_axle not in ("rear", "front"):
-            raise DerivationError(f"unknown driven axle {self.driven_axle!r}; use 'rear' or 'front'")
-
-    @property
-    def name(self) -> str:
-        """Variant name, e.g. ``a1-mf`` (options other than the defaults are appended)."""
-        parts = [f"a{self.approach}", self.tyre]
-        if self.steering != "parallel":
-            parts.append(self.steering)
-        if self.driven_axle != "rear":
-            parts.append(f"{self.driven_axle}wd")
-        return "-".join(parts)
-
-    @classmethod
-    def from_name(cls, name: str) -> "ModelSpec":
-        bits = name.split("-")
-        if len(bits) < 2 or not bits[0].startswith("a"):
-            raise DerivationError(f"cannot read variant name {name!r}; expected e.g. 'a1-mf' or 'a2-tanh-ackermann'")
-        kw = {"approach": bits[0][1:], "tyre": bits[1]}
-        for b in bits[2:]:
-            if b == "ackermann":
-                kw["steering"] = b
-            elif b == "frontwd":
-                kw["driven_axle"] = "front"
-            else:
-                raise DerivationError(f"unknown option {b!r} in variant name {name!r}")
-        return cls(**kw)
-
-
-#: The variants exported to generated/: every engine approach with both tyre laws.
-VARIANTS: tuple[ModelSpec, ...] = tuple(
-    ModelSpec(approach=a, tyre=t) for a, t in itertools.product(APPROACHES, TYRE_SHORT)
-)
-
+__all__ = ["APPROACHES", "TYRE_SHORT", "VARIANTS", "ModelSpec", "SymbolicModel", "build_model", "elements"]
 
 def elements(spec: ModelSpec) -> list:
     """The force elements of the model, in the order their quantities are defined."""

@@ -115,7 +115,7 @@ class Simulator:
             fn = ca.Function("seg_dae", [tau, x, z, pe, ca.SX(0, 1)], [ode, alg, ca.SX(0, 1), ca.SX(0, 1)],
                              ["t", "x", "z", "p", "u"], ["ode", "alg", "quad", "zero"])
             if self.options.compiled:
-                fn, self.compile_message = compile_function(fn, f"{m.variant}_seg_dae")
+                fn, self.compile_message = compile_function(fn, "seg_dae_" + m.variant.replace("-", "_"))
             self._seg_dae = fn
         return self._seg_dae
 
@@ -207,6 +207,7 @@ class Simulator:
                 if cut > bounds[-1]:
                     bounds.append(float(cut))
             bounds.append(float(b))
+        self.segment_dae()  # build (and compile) before the first IDAS call
         xs = [x_cur.copy()]
         ts = [t0]
         failure = None

@@ -1,0 +1,49 @@
+"""Staleness check of a model set, without SymPy (``vehicle-eom derive --check``)."""
+
+from __future__ import annotations
+
+import json
+from importlib.metadata import version
+from pathlib import Path
+
+from .hashing import FORMAT, file_hash, source_hash
+from .variants import VARIANTS
+
+
+def check_model_set(path: Path, variants=None) -> list[str]:
+    """Return the reasons ``path`` is stale (empty when it is current).
+
+    Compares the manifest's source hash and versions with derive/ and this
+    environment, the list of variants, and every file's sha256.
+    """
+    path = Path(path)
+    manifest_path = path / "manifest.json"
+    if not manifest_path.exists():
+        return [f"{manifest_path} is missing; run `vehicle-eom derive`"]
+    try:
+        manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as err:
+        return [f"{manifest_path} is not valid JSON ({err}); run `vehicle-eom derive`"]
+    problems = []
+    if manifest.get("format") != FORMAT:
+        problems.append(f"format {manifest.get('format')} != {FORMAT}")
+    for key, have in (("sympy", version('sympy')), ("casadi", version('casadi'))):
+        if manifest.get(key) != have:
+            problems.append(f"written with {key} {manifest.get(key)}, this environment has {have}")
+    if manifest.get("source_hash") != source_hash():
+        problems.append("derive/ sources changed since the set was written (source hash differs)")
+    wanted = [v.name for v in (variants if variants is not None else VARIANTS)]
+    have_v = list(manifest.get("variants", {}))
+    missing = [v for v in wanted if v not in have_v]
+    if missing:
+        problems.append(f"variants missing: {', '.join(missing)}")
+    for vname, vinfo in manifest.get("variants", {}).items():
+        for fname, digest in vinfo.get("files", {}).items():
+            fpath = path / vname / fname
+            if not fpath.exists():
+                problems.append(f"{fpath} is missing")
+            elif file_hash(fpath) != digest:
+                problems.append(f"{fpath} was changed after it was generated")
+    return problems
+
+

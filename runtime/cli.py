@@ -1,0 +1,220 @@
+"""The ``vehicle-eom`` command and its subcommands.
+
+derive           regenerate generated/ (or --out DIR) from derive/; --check for staleness
+params           list every parameter with value, unit, description and source
+simulate         run a scenario, write timeseries.csv, summary.json and plots
+compare          the paper's experiment with both approaches (the main job)
+calibrate-paper  recalibrate the paper scenario's transient parameters
+bench            benchmarks (derive, simulate)
+
+Only ``derive`` imports SymPy (lazily), so the other commands start fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from .errors import SimulationError, VehicleEOMError
+
+
+def _add_model_args(p, approach=True):
+    p.add_argument("--generated", type=Path, default=None, metavar="DIR",
+                   help="model set to load (default: the package's generated/)")
+    if approach:
+        p.add_argument("--approach", choices=["1", "1l", "2", "2s"], default=None,
+                       help="engine approach: 1 quasi-steady (eq 15-16), 1l quasi-steady on eq 13, "
+                            "2 transient fuel delivery (eq 18), 2s its state form (default: the scenario's)")
+        p.add_argument("--tyre", choices=["mf", "tanh"], default=None,
+                       help="tyre law: Magic Formula or the tanh law (default: the scenario's)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="vehicle-eom", description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    d = sub.add_parser("derive", help="derive the equations and write the model set")
+    d.add_argument("--out", type=Path, default=None, metavar="DIR", help="write here instead of generated/")
+    d.add_argument("--variant", action="append", default=None, metavar="NAME",
+                   help="variant(s) to derive, e.g. a1-mf or a2-tanh-ackermann (default: all standard variants)")
+    d.add_argument("--check", action="store_true", help="only check that the model set matches derive/")
+    d.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    pa = sub.add_parser("params", help="list the parameters")
+    pa.add_argument("--format", choices=["table", "json", "toml"], default="table")
+    pa.add_argument("--params", type=Path, action="append", default=[], metavar="FILE",
+                    help="parameter file(s) to apply before listing")
+    _add_model_args(pa, approach=False)
+
+    s = sub.add_parser("simulate", help="run a scenario")
+    s.add_argument("--scenario", required=True, help="built-in scenario name (e.g. paper) or a TOML file")
+    s.add_argument("--params", type=Path, action="append", default=[], metavar="FILE", help="parameter file(s)")
+    s.add_argument("--out", type=Path, required=True, metavar="DIR")
+    s.add_argument("--compiled", action="store_true", help="compile the DAE to C (cached) and run that")
+    s.add_argument("--rtol", type=float, default=1e-6)
+    s.add_argument("--atol", type=float, default=1e-8)
+    s.add_argument("--no-plots", action="store_true")
+    _add_model_args(s)
+
+    c = sub.add_parser("compare", help="the paper's experiment: both approaches under identical conditions")
+    c.add_argument("--out", type=Path, default=Path("out/compare"), metavar="DIR",
+                   help="output folder (default: out/compare)")
+    c.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
+    c.add_argument("--scenario", default="paper")
+    c.add_argument("--compiled", action="store_true")
+    c.add_argument("--tyre", choices=["mf", "tanh"], default=None)
+    c.add_argument("--generated", type=Path, default=None, metavar="DIR")
+
+    cp = sub.add_parser("calibrate-paper", help="calibrate the paper scenario's transient parameters")
+    cp.add_argument("--dry-run", action="store_true", help="print the result, do not rewrite paper.toml")
+
+    b = sub.add_parser("bench", help="benchmarks; prints a table of medians")
+    b.add_argument("what", choices=["derive", "simulate"], help="which benchmark")
+    b.add_argument("--repeat", type=int, default=None, help="repetitions (default per benchmark)")
+    b.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except SimulationError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 3
+    except VehicleEOMError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted; files on disk are unchanged or complete", file=sys.stderr)
+        return 130
+
+
+def cmd_derive(args) -> int:
+    from ..derive.check import check_model_set
+    from ..derive.variants import VARIANTS, ModelSpec
+    from .model import default_model_dir
+
+    out = args.out or default_model_dir()
+    variants = [ModelSpec.from_name(v) for v in args.variant] if args.variant else list(VARIANTS)
+    if args.check:
+        t0 = time.perf_counter()
+        problems = check_model_set(out, variants)
+        dt = time.perf_counter() - t0
+        if problems:
+            print(f"{out} is stale:", file=sys.stderr)
+            for p in problems:
+                print(f"  - {p}", file=sys.stderr)
+            print("run `vehicle-eom derive`" + (f" --out {out}" if args.out else "") + " and commit the result",
+                  file=sys.stderr)
+            return 1
+        print(f"{out} matches derive/ ({len(variants)} variants, checked in {dt:.2f} s)")
+        return 0
+    from ..derive.export import write_model_set
+
+    t0 = time.perf_counter()
+    times = write_model_set(out, variants, show_progress=not args.no_progress)
+    total = time.perf_counter() - t0
+    print(f"wrote {len(variants)} variants to {out}")
+    for stage, sec in times.items():
+        print(f"  {stage:32s} {sec:7.2f} s")
+    print(f"  {'total':32s} {total:7.2f} s")
+    return 0
+
+
+def cmd_params(args) -> int:
+    from .model import read_manifest
+    from .params import format_toml, resolve_parameters
+
+    manifest = read_manifest(args.generated)
+    values = resolve_parameters(manifest, args.params)
+    table = {p["name"]: p for p in manifest["parameters"]}
+    if args.format == "json":
+        print(json.dumps([table[n] | {"value": v} for n, v in values.items()], indent=1))
+    elif args.format == "toml":
+        print(format_toml(values, manifest, "vehicle-eom parameters"), end="")
+    else:
+        print(f"{'name':12s} {'value':>12s} {'unit':14s} description [source]")
+        for n, v in values.items():
+            e = table[n]
+            print(f"{n:12s} {v:12.6g} {e['unit']:14s} {e['description']} [{e['source']}]")
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    from . import plots
+    from .run import simulate_scenario
+    from .simulate import SolverOptions
+
+    opts = SolverOptions(rtol=args.rtol, atol=args.atol, compiled=args.compiled)
+    t0 = time.perf_counter()
+    sol = simulate_scenario(args.scenario, approach=args.approach, tyre=args.tyre, param_files=args.params,
+                            model_dir=args.generated, options=opts, throw=False)
+    wall = time.perf_counter() - t0
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    sol.to_csv(out / "timeseries.csv")
+    sol.meta["wall_time_s"] = wall
+    sol.write_summary(out / "summary.json")
+    if not args.no_plots and len(sol.t) > 1:
+        plots.overview(sol, out / "overview.png", f"{sol.meta['scenario']} ({sol.meta['variant']})")
+    if sol.meta.get("compile_message"):
+        print(sol.meta["compile_message"])
+    s = sol.summary()
+    print(f"{sol.meta['scenario']} [{sol.meta['variant']}]: t = {s['t_end']:.3f} s, "
+          f"v {s.get('v_initial', float('nan')):.3f} -> {s.get('v_final', float('nan')):.3f} m/s, "
+          f"wrote {out}/timeseries.csv, summary.json ({wall:.2f} s)")
+    if not sol.success:
+        print(f"error: {sol.message}", file=sys.stderr)
+        return 3
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from .experiment import format_table, run_comparison
+
+    t0 = time.perf_counter()
+    sols, summaries, checks = run_comparison(args.out, scenario=args.scenario, param_files=args.params,
+                                             model_dir=args.generated, compiled=args.compiled, tyre=args.tyre)
+    wall = time.perf_counter() - t0
+    print(f"The paper's experiment ({args.scenario}), both approaches under identical conditions:\n")
+    print(format_table(summaries))
+    print()
+    for text, ok in checks:
+        print(f"  [{'ok' if ok else 'FAIL'}] {text}")
+    print(f"\nwrote {args.out}/approach1.csv, approach2.csv, fig3.png, fig4.png, summary.json ({wall:.2f} s)")
+    failed = [s for s in sols.values() if not s.success]
+    for s in failed:
+        print(f"error: {s.meta.get('variant')}: {s.message}", file=sys.stderr)
+    if failed:
+        return 3
+    return 0 if all(ok for _, ok in checks) else 1
+
+
+def cmd_calibrate(args) -> int:
+    from .calibration import calibrate, write_paper_scenario
+
+    print("calibrating the paper scenario's transient parameters (least squares):")
+    values = calibrate(verbose=True)
+    print(json.dumps(values, indent=2))
+    if not args.dry_run:
+        print(f"wrote {write_paper_scenario(values)}")
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from .bench import run_bench
+
+    return run_bench(args.what, repeat=args.repeat, as_json=args.json)
+
+
+COMMANDS = {"derive": cmd_derive, "params": cmd_params, "simulate": cmd_simulate, "compare": cmd_compare,
+            "calibrate-paper": cmd_calibrate, "bench": cmd_bench}
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

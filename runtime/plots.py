@@ -1,0 +1,109 @@
+"""Figures: replicas of the paper's Fig. 3 and Fig. 4, and an overview of any run."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+
+def _save(fig, path: Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=120)
+        os.replace(tmp, path)
+    finally:
+        plt.close(fig)
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
+
+
+def figure3(sol, path: Path) -> Path:
+    """Paper Fig. 3: effective torque (a) and cyclic fuel delivery (b) against time, Approach 2."""
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
+    ax[0].plot(sol.t, sol["M_e"], color="C1")
+    ax[0].set(xlabel="t [s]", ylabel="M_e [N·m]", title="(a) effective engine torque")
+    ax[1].plot(sol.t, sol["q_c"] * 1e6, color="C1")
+    ax[1].set(xlabel="t [s]", ylabel="q_c [mg per stroke]", title="(b) cyclic fuel delivery (eq 18)")
+    for a in ax:
+        a.grid(alpha=0.3)
+    fig.suptitle("Transient engine response, Approach 2")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def figure4(sols: dict, path: Path) -> Path:
+    """Paper Fig. 4: trajectory (a) and speed (b) of both approaches."""
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    for label, sol in sols.items():
+        ax[0].plot(sol["x_c"], sol["y_c"], label=label)
+        ax[1].plot(sol.t, sol["v"], label=label)
+    ax[0].set(xlabel="x_c [m]", ylabel="y_c [m]", title="(a) trajectory of the centre of mass")
+    ax[0].set_aspect("equal", adjustable="datalim")
+    ax[1].set(xlabel="t [s]", ylabel="v [m/s]", title="(b) speed")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend()
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def overview(sol, path: Path, title: str = "") -> Path:
+    """Six panels: speed, trajectory, yaw rate and sideslip, normal loads, tyre forces, engine."""
+    fig, ax = plt.subplots(2, 3, figsize=(14, 7))
+    t = sol.t
+    ax[0, 0].plot(t, sol["v"])
+    ax[0, 0].set(xlabel="t [s]", ylabel="v [m/s]", title="speed")
+    ax[0, 1].plot(sol["x_c"], sol["y_c"])
+    ax[0, 1].set(xlabel="x_c [m]", ylabel="y_c [m]", title="trajectory")
+    ax[0, 1].set_aspect("equal", adjustable="datalim")
+    ax[0, 2].plot(t, sol["yaw_rate"], label="yaw rate [rad/s]")
+    ax[0, 2].plot(t, sol["beta"], label="sideslip [rad]")
+    ax[0, 2].plot(t, sol["delta"], label="steer δ [rad]")
+    ax[0, 2].set(xlabel="t [s]", title="lateral response")
+    ax[0, 2].legend(fontsize=8)
+    for i in (1, 2, 3, 4):
+        ax[1, 0].plot(t, sol[f"N{i}"], label=f"N{i}")
+        ax[1, 1].plot(t, sol[f"Fx{i}"], label=f"Fx{i}")
+        ax[1, 1].plot(t, sol[f"Fy{i}"], "--", label=f"Fy{i}")
+    ax[1, 0].set(xlabel="t [s]", ylabel="N [N]", title="normal loads")
+    ax[1, 0].legend(fontsize=8)
+    ax[1, 1].set(xlabel="t [s]", ylabel="[N]", title="tyre forces (wheel axes)")
+    ax[1, 1].legend(fontsize=7, ncol=2)
+    ax[1, 2].plot(t, sol["M_e"], label="M_e [N·m]")
+    ax[1, 2].plot(t, sol["M_c"], label="M_c [N·m]")
+    ax2 = ax[1, 2].twinx()
+    ax2.plot(t, sol["n_d"], color="C3", alpha=0.6, label="n_d [rpm]")
+    ax2.set_ylabel("n_d [rpm]")
+    ax[1, 2].set(xlabel="t [s]", title="engine")
+    ax[1, 2].legend(fontsize=8, loc="upper left")
+    for a in ax.ravel():
+        a.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def speed_compare(t, a, b, labels, path: Path, ylabel="v [m/s]") -> Path:
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(t, a, label=labels[0])
+    ax.plot(t, b, "--", label=labels[1])
+    ax.set(xlabel="t [s]", ylabel=ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+

@@ -1,0 +1,40 @@
+"""One call from a scenario to a Solution: load the variant, resolve parameters, run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .model import load_model
+from .params import resolve_parameters, validate_overrides
+from .scenario import Scenario, load_scenario
+from .simulate import Simulator, SolverOptions
+from .solution import Solution
+
+
+def prepare(scenario: Scenario | str, *, approach: str | None = None, tyre: str | None = None,
+            param_files=(), overrides: dict | None = None, model_dir: Path | None = None):
+    """Return (scenario, model, packed parameters, parameter dict) for a run."""
+    sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
+    model = load_model(sc.variant(approach, tyre), model_dir)
+    values = resolve_parameters(model.manifest, param_files)
+    values.update(validate_overrides(model.manifest, sc.parameters, f"scenario {sc.name!r} [parameters]"))
+    for f in param_files:  # files given by the user win over the scenario's own overrides
+        values.update(resolve_parameters(model.manifest, [f]) | {})
+    if overrides:
+        values.update(validate_overrides(model.manifest, overrides, "overrides"))
+    return sc, model, model.pack_parameters(values), values
+
+
+def simulate_scenario(scenario: Scenario | str, *, approach: str | None = None, tyre: str | None = None,
+                      param_files=(), overrides: dict | None = None, model_dir: Path | None = None,
+                      options: SolverOptions | None = None, simulator: Simulator | None = None,
+                      throw: bool = True, progress=None) -> Solution:
+    """Run a scenario (built-in name, path, or Scenario) and return its Solution."""
+    sc, model, p, values = prepare(scenario, approach=approach, tyre=tyre, param_files=param_files,
+                                   overrides=overrides, model_dir=model_dir)
+    sim = simulator if simulator is not None and simulator.model.variant == model.variant else Simulator(model, options)
+    sol = sim.run(inputs=sc.inputs, parameters=p, duration=sc.duration, output_step=sc.output_step,
+                  initial_speed=sc.initial_speed, throw=throw, progress=progress)
+    sol.meta.update({"scenario": sc.name, "variant": model.variant,
+                     "compiled": bool(sim.options.compiled), "compile_message": sim.compile_message})
+    return sol

@@ -1,0 +1,121 @@
+"""Scenarios: what a run does (duration, output step, initial speed, inputs).
+
+A scenario is a TOML file::
+
+    [scenario]
+    name = "my-test"
+    duration = 10.0        # s
+    output_step = 0.02     # s
+    initial_speed = 5.0    # m/s
+    approach = "1"         # engine approach (1, 1l, 2, 2s); --approach overrides
+    tyre = "mf"            # tyre law (mf, tanh); --tyre overrides
+
+    [inputs]
+    gear = 2               # a number is a constant input
+    [inputs.delta_sw]      # or a maneuver table: constant, ramp, step, staircase,
+    kind = "ramp"          # sine, sine_with_dwell, table (file = "x.csv", column = "...")
+    t_start = 0.0
+    t_end = 1.0
+    start_value = 0.0
+    end_value = 0.5
+
+    [parameters]           # optional parameter overrides of this scenario
+    mu = 0.9
+
+Built-in scenarios live in runtime/scenarios/ and are named without the extension
+(``paper`` is the paper's experiment).
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import ScenarioError
+from .maneuvers import Maneuver, maneuver_from_dict
+
+BUILTIN_DIR = Path(__file__).resolve().parent / "scenarios"
+SCENARIO_KEYS = {"name", "description", "duration", "output_step", "initial_speed", "approach", "tyre"}
+INPUT_NAMES = ("delta_sw", "phi_p", "M_b", "gear")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    name: str
+    duration: float
+    output_step: float = 0.02
+    initial_speed: float = 5.0
+    approach: str = "1"
+    tyre: str = "mf"
+    inputs: dict[str, Maneuver] = field(default_factory=dict)
+    parameters: dict[str, float] = field(default_factory=dict)
+    description: str = ""
+    source: str = ""
+
+    def __post_init__(self):
+        for key in ("duration", "output_step"):
+            v = getattr(self, key)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ScenarioError(f"scenario {self.name!r}: {key} must be a positive number of seconds, got {v!r}")
+        if not (math.isfinite(self.initial_speed) and self.initial_speed >= 0):
+            raise ScenarioError(f"scenario {self.name!r}: initial_speed must be >= 0 m/s, got {self.initial_speed!r}")
+
+    def variant(self, approach: str | None = None, tyre: str | None = None) -> str:
+        return f"a{approach or self.approach}-{tyre or self.tyre}"
+
+
+def builtin_names() -> list[str]:
+    return sorted(p.stem for p in BUILTIN_DIR.glob("*.toml"))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """A built-in scenario by name, or a scenario TOML file by path."""
+    path = Path(name_or_path)
+    if not path.suffix and not path.exists():
+        candidate = BUILTIN_DIR / f"{name_or_path}.toml"
+        if not candidate.exists():
+            close = difflib.get_close_matches(str(name_or_path), builtin_names(), n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ScenarioError(f"no built-in scenario {str(name_or_path)!r} (built-in: {', '.join(builtin_names())})"
+                                f"{hint}; or give the path of a scenario TOML file")
+        path = candidate
+    if not path.exists():
+        raise ScenarioError(f"scenario file {path} does not exist")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"scenario file {path} is not valid TOML: {err}") from err
+    return scenario_from_dict(data, str(path), path.parent)
+
+
+def scenario_from_dict(data: dict, where: str = "scenario", base_dir: Path | None = None) -> Scenario:
+    extra = sorted(set(data) - {"scenario", "inputs", "parameters"})
+    if extra:
+        raise ScenarioError(f"{where}: unknown top-level table(s) {extra}; expected [scenario], [inputs], [parameters]")
+    sc = dict(data.get("scenario", {}))
+    unknown = sorted(set(sc) - SCENARIO_KEYS)
+    if unknown:
+        hints = [f"{k!r} (did you mean {difflib.get_close_matches(k, SCENARIO_KEYS, n=1)[0]!r}?)"
+                 if difflib.get_close_matches(k, SCENARIO_KEYS, n=1) else repr(k) for k in unknown]
+        raise ScenarioError(f"{where}: unknown key(s) in [scenario]: {', '.join(hints)}")
+    if "duration" not in sc:
+        raise ScenarioError(f"{where}: [scenario] needs duration (s)")
+    inputs = {}
+    for name, spec in data.get("inputs", {}).items():
+        if name not in INPUT_NAMES:
+            close = difflib.get_close_matches(name, INPUT_NAMES, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ScenarioError(f"{where}: unknown input {name!r} (inputs: {', '.join(INPUT_NAMES)}){hint}")
+        inputs[name] = maneuver_from_dict(spec, f"{where}: inputs.{name}", base_dir)
+    params = data.get("parameters", {})
+    return Scenario(
+        name=str(sc.get("name", Path(where).stem)),
+        description=str(sc.get("description", "")),
+        duration=sc["duration"], output_step=sc.get("output_step", 0.02),
+        initial_speed=float(sc.get("initial_speed", 5.0)),
+        approach=str(sc.get("approach", "1")), tyre=str(sc.get("tyre", "mf")),
+        inputs=inputs, parameters=dict(params), source=where,
+    )
