@@ -133,6 +133,10 @@ def write_model_set(out: Path, variants=VARIANTS, show_progress: bool = True, _f
             files[md.name] = file_hash(md)
             timer.add("write files", time.perf_counter() - t2)
             manifest["variants"][spec.name] = _variant_manifest(model, files)
+        unused_everywhere = set.intersection(*(set(v["unused_parameters"]) for v in manifest["variants"].values()))
+        if len(variants) == len(VARIANTS) and unused_everywhere:
+            raise DerivationError(f"parameters declared in derive/parameters.py but used by no variant: "
+                                  f"{sorted(unused_everywhere)}; use them or remove them")
         (tmp / "__init__.py").write_text(INIT_TEXT, encoding="utf-8")
         (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1, sort_keys=False) + "\n", encoding="utf-8")
     except BaseException:

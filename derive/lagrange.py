@@ -40,7 +40,7 @@ def mass_matrix(kin: Kinematics) -> sp.Matrix:
         Jw = w.jacobian(qd)
         I = sym.to_plain(body.central_inertia.to_matrix(frame))
         M += Jw.T * I * Jw
-    return M.applyfunc(sp.expand_trig).applyfunc(sp.expand)
+    return M
 
 
 def inertia_frame(kin: Kinematics, body) -> object:

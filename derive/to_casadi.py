@@ -182,6 +182,12 @@ class SympyToCasadi:
             return _nary(ca.logic_or)(args, node)
         if t is sp.Not:
             return ca.logic_not(args[0])
+        if t is sp.ITE:
+            return ca.if_else(args[0], args[1], args[2])
+        if t is sp.Xor:
+            return _nary(lambda a, b: ca.logic_and(ca.logic_or(a, b), ca.logic_not(ca.logic_and(a, b))))(args, node)
+        if t is sp.Implies:
+            return ca.logic_or(ca.logic_not(args[0]), args[1])
         if t is sp.Heaviside:
             return ca.if_else(args[0] > 0, 1, ca.if_else(args[0] < 0, 0, 0.5))
         raise TypeError(f"SymPy node {t.__name__} ({node}) has no CasADi translation; "

@@ -57,6 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--compiled", action="store_true", help="compile the DAE to C (cached) and run that")
     s.add_argument("--rtol", type=float, default=1e-6)
     s.add_argument("--atol", type=float, default=1e-8)
+    s.add_argument("--max-steps", type=int, default=20000, help="IDAS step limit per segment")
     s.add_argument("--no-plots", action="store_true")
     _add_model_args(s)
 
@@ -150,7 +151,7 @@ def cmd_simulate(args) -> int:
     from .run import simulate_scenario
     from .simulate import SolverOptions
 
-    opts = SolverOptions(rtol=args.rtol, atol=args.atol, compiled=args.compiled)
+    opts = SolverOptions(rtol=args.rtol, atol=args.atol, compiled=args.compiled, max_num_steps=args.max_steps)
     t0 = time.perf_counter()
     sol = simulate_scenario(args.scenario, approach=args.approach, tyre=args.tyre, param_files=args.params,
                             model_dir=args.generated, options=opts, throw=False)

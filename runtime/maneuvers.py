@@ -258,6 +258,8 @@ KINDS = {c.kind: c for c in (Constant, Ramp, Step, Staircase, Sine, SineWithDwel
 def maneuver_from_dict(d, where: str = "", base_dir: Path | None = None) -> Maneuver:
     """Build a maneuver from a scenario entry (a number means a constant)."""
     if isinstance(d, (int, float)) and not isinstance(d, bool):
+        if not math.isfinite(d):
+            raise ScenarioError(f"{where}: a constant input must be finite, got {d!r}")
         return Constant(float(d))
     if not isinstance(d, dict) or "kind" not in d:
         raise ScenarioError(f"{where}: expected a number or a table with a 'kind' key "
@@ -271,6 +273,11 @@ def maneuver_from_dict(d, where: str = "", base_dir: Path | None = None) -> Mane
         if base_dir is not None and not path.is_absolute():
             path = base_dir / path
         return Table.from_csv(path, d.pop("column"), d.pop("time_column", "t"))
+    for key, value in d.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(f"{where}: field {key!r} must be a number, got {value!r}")
+        if not math.isfinite(value) and not (key == "cycles" and value == math.inf):
+            raise ScenarioError(f"{where}: field {key!r} must be finite, got {value!r}")
     try:
         return KINDS[kind](**d)
     except TypeError as err:

@@ -234,6 +234,7 @@ class Simulator:
             if progress is not None:
                 progress(b)
         sol = self._solution(np.array(ts), np.column_stack(xs), man, p)
+        sol.meta["segments"] = bounds
         if failure is not None:
             t_fail, err = failure
             sol.status = -1

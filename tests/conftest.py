@@ -1,0 +1,43 @@
+"""Shared fixtures: the loaded models and helpers for conservative parameter sets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vehicle_eom.runtime.model import load_model
+from vehicle_eom.runtime.simulate import Simulator
+
+
+@pytest.fixture(scope="session")
+def model():
+    return load_model("a1-mf")
+
+
+@pytest.fixture(scope="session")
+def model_tanh():
+    return load_model("a1-tanh")
+
+
+@pytest.fixture(scope="session")
+def sim(model):
+    return Simulator(model)
+
+
+@pytest.fixture(scope="session")
+def sim_tanh(model_tanh):
+    return Simulator(model_tanh)
+
+
+def conservative(model, **extra) -> np.ndarray:
+    """Parameters with every non-conservative element switched off.
+
+    No drag, damping, rolling resistance or engine torque; tyres without friction
+    (mu tiny: wheels spin freely); the lift-off clamp and full-load cap sharpened so the
+    elastic energy 1/2 c delta^2 is exact while every corner is loaded.
+    """
+    values = {"w_x": 0.0, "w_y": 0.0, "beta_ok_f": 0.0, "beta_ok_r": 0.0, "f_r": 0.0, "mu": 1e-12,
+              "c_s": 0.0, "c_dl": 0.0, "N_eps": 1e-9, "M_eps": 1e-12}
+    values |= {f"a{i}": 0.0 for i in range(1, 7)}
+    values |= extra
+    return model.pack_parameters(values)
