@@ -9,7 +9,8 @@ are in the manifest:
 - ``jac_dae``: the Jacobians of ode and alg with respect to x, z and p.
 - ``outputs``: (t, x, z, u, p) -> y, every column of MODEL.md's output vocabulary.
 - ``energy``: (t, x, u, p) -> (E_kin, V_grav, V_el, P_loads), for energy checks:
-  d(E_kin + V_grav)/dt = P_loads, the power of every load except gravity.
+  d(E_kin)/dt = P_loads, the power of every load (gravity included), and
+  d(E_kin + V_grav + V_el)/dt = 0 when every element is conservative.
 """
 
 from __future__ import annotations

@@ -154,7 +154,7 @@ def _outputs(kin, ctx) -> tuple[dict[str, sp.Expr], dict[str, str]]:
     out.update({
         "omega_d": (Qs["omega_d"], "rad/s"), "n_d": (Qs["n_d"], "rpm"),
         "M_e": (Qs["M_e"], "N*m"), "M_c": (Qs["M_c"], "N*m"),
-        "q_c": (Qs["q_c"], "kg"), "h": (Qs["h"], "m"),
+        "q_c": (Qs["q_c"], "kg"), "h": (Qs["h_rack"], "m"),
         "phi_p": (sym.u["phi_p"], "rad"), "delta_sw": (sym.u["delta_sw"], "rad"),
         "gear": (sym.u["gear"], "-"),
     })
@@ -169,6 +169,10 @@ def validate(model: SymbolicModel) -> None:
     sym = model.sym
     base = {sym.t, *sym.q, *sym.qd, *sym.u.values(), *sym.p.values(), *(s.symbol for s in model.states)}
     problems = []
+    base_names = {s.name for s in base}
+    for q in model.quantities:
+        if q.name in base_names:
+            problems.append(f"quantity {q.name!r} has the name of a state, input or parameter; rename it")
     known = set(base)
     for q in model.quantities:
         extra = q.expr.free_symbols - known

@@ -94,6 +94,16 @@ def test_every_parameter_used_by_some_variant(model):
     assert "K_s" in model.manifest["variants"]["a1-mf"]["unused_parameters"]
 
 
+def test_quantity_may_not_shadow_a_parameter():
+    from vehicle_eom.derive import elements as el
+    from vehicle_eom.derive.kinematics import build_kinematics
+    from vehicle_eom.derive.symbols import SymbolTable
+
+    ctx = el.ModelContext(build_kinematics(SymbolTable()))
+    with pytest.raises(ValueError, match="shadow"):
+        ctx.define("h", sp.Integer(1), "m", "clashes with the centre-of-mass height")
+
+
 def test_bad_spec_is_an_error():
     with pytest.raises(DerivationError, match="tyre"):
         ModelSpec(tyre="pacejka96")

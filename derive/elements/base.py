@@ -66,6 +66,9 @@ class ModelContext:
         """Define the named quantity ``name = expr`` and return its symbol."""
         if any(q.name == name for q in self.quantities):
             raise ValueError(f"quantity {name!r} is defined twice; each element must use its own names")
+        if name in self.p or name in self.u or name in {s.name for s in self.sym.q}:
+            raise ValueError(f"quantity {name!r} would shadow the parameter, input or coordinate of that name; "
+                             "choose another name")
         symbol = sp.Symbol(name, real=True)
         self.quantities.append(Quantity(symbol, sp.sympify(expr), unit, description))
         return symbol

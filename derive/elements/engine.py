@@ -60,7 +60,8 @@ class Engine:
         p, kin, s = ctx.p, ctx.kin, ctx.sym
         w_d = ctx.define("omega_d", s.speed("phi_d"), "rad/s", "crank speed (eq 12)")
         n_d = ctx.define("n_d", 30 * w_d / sp.pi, "rpm", "crank speed in rpm (eq 13-14 only)")
-        h = ctx.define("h", p["i_r"] * ctx.u["phi_p"], "m", "fuel-rack position h = i_r phi_p")
+        # the paper's h; named h_rack here because h is also the centre-of-mass height
+        h = ctx.define("h_rack", p["i_r"] * ctx.u["phi_p"], "m", "fuel-rack position h = i_r phi_p")
         w_p = ctx.define("omega_p", p["i_p"] * w_d, "rad/s", "injection-pump speed (eq 17)")
         q_ss = cyclic_fuel_delivery(p, w_p, h)
         if self.approach in ("quasi_steady", "quasi_steady_linear"):
