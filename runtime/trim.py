@@ -8,9 +8,13 @@ quiet, with Newton's method on the generated DAE residual:
 - steer angle delta such that delta'' = 0 (steering system against aligning moments);
 - crank angle phi_d, i.e. the driveline pre-wind, such that the driveline twist does
   not accelerate: phi_d'' / (i_g i_0) = mean driven-wheel acceleration;
+- wheel speeds gamma_i' such that each wheel keeps rolling with the car,
+  r_w gamma_i'' = x_c'': the wheels roll at the initial speed with the small steady slip
+  that carries the drive and rolling-resistance torques (free rolling, r_w gamma_i' = v0,
+  when there is no torque), so no slip transient starts the run;
 
-with the wheels free-rolling at the initial speed (r_w gamma_i' = v0), the engine at
-omega_d = i_g i_0 v0 / r_w, and the algebraic accelerations consistent (M z = f).
+with the engine at omega_d = i_g i_0 v0 / r_w and the algebraic accelerations
+consistent (M z = f).
 An extra engine state (Approach 2 in state form) starts at its steady value.
 """
 
@@ -22,7 +26,7 @@ import numpy as np
 from .errors import SimulationError
 from .model import Model
 
-POSITIONS = ("z_c", "theta", "phi", "delta", "phi_d")
+POSITIONS = ("z_c", "theta", "phi", "delta", "phi_d", "gamma1_dot", "gamma2_dot", "gamma3_dot", "gamma4_dot")
 
 
 def driven_wheels(model: Model) -> tuple[int, int]:
@@ -63,6 +67,7 @@ def trim_state(model: Model, p: np.ndarray, u0: np.ndarray, speed: float, gear: 
     left, right = driven_wheels(model)
     cond = [z[zi["z_c_ddot"]], z[zi["theta_ddot"]], z[zi["phi_ddot"]], z[zi["delta_ddot"]],
             z[zi["phi_d_ddot"]] / ratio - (z[zi[f"gamma{left}_ddot"]] + z[zi[f"gamma{right}_ddot"]]) / 2]
+    cond += [P["r_w"] * z[zi[f"gamma{i}_ddot"]] - z[zi["x_c_ddot"]] for i in (1, 2, 3, 4)]
     res = ca.vertcat(alg, *cond, *(ode[24:] if extra else []))
     G = ca.Function("trim_residual", [w], [res])
     solver = ca.rootfinder("trim", "newton", G, {"abstol": 1e-9, "max_iter": 50, "error_on_fail": True})
@@ -70,6 +75,7 @@ def trim_state(model: Model, p: np.ndarray, u0: np.ndarray, speed: float, gear: 
     w0[0] = P["h"]
     # pre-wind guess from a moderate torque; Newton does the rest
     w0[4] = ratio * 50.0 * ratio / P["k_dl"]
+    w0[5:9] = speed / P["r_w"]
     if extra:
         w0[-len(extra):] = P.get("q0", 0.0) or 1e-5
     try:
