@@ -34,8 +34,12 @@ def find_compiler() -> str | None:
     return None
 
 
-def compile_function(fn: ca.Function, name: str) -> tuple[ca.Function, str]:
-    """Return (compiled Function, message); falls back to ``fn`` without a compiler."""
+def compile_function(fn: ca.Function, name: str, derivatives: bool = True) -> tuple[ca.Function, str]:
+    """Return (compiled Function, message); falls back to ``fn`` without a compiler.
+
+    With ``derivatives`` the Jacobian and first-order forward and reverse derivatives
+    are compiled too (IDAS and the sensitivities need them).
+    """
     cc = find_compiler()
     if cc is None:
         return fn, ("no C compiler found (tried $CC, gcc, cc, clang): running the interpreted model. "
@@ -44,9 +48,10 @@ def compile_function(fn: ca.Function, name: str) -> tuple[ca.Function, str]:
         cname = f"{name}.c"
         cg = ca.CodeGenerator(cname, {"with_header": False})
         cg.add(fn)
-        cg.add(fn.jacobian())
-        cg.add(fn.forward(1))
-        cg.add(fn.reverse(1))
+        if derivatives:
+            cg.add(fn.jacobian())
+            cg.add(fn.forward(1))
+            cg.add(fn.reverse(1))
         cg.generate(tmp + os.sep)
         source = (Path(tmp) / cname).read_text()
     digest = hashlib.sha256((source + "|" + cc + "|" + " ".join(CFLAGS)).encode()).hexdigest()

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -59,30 +60,35 @@ class Maneuver:
         raise NotImplementedError
 
     def pieces(self) -> list[Piece]:
+        return list(self._normalised)
+
+    @cached_property
+    def _normalised(self) -> tuple[Piece, ...]:
         raw = sorted(self._pieces(), key=lambda p: p.start)
         before = [p for p in raw if p.start <= 0.0]
         first = before[-1] if before else raw[0]
         c = first.rebased(0.0) if before else (first.c0, first.c1, first.A, first.w, first.phase)
-        return [Piece(0.0, *c)] + [p for p in raw if p.start > 0.0]
+        return (Piece(0.0, *c), *(p for p in raw if p.start > 0.0))
+
+    @cached_property
+    def _starts(self) -> np.ndarray:
+        return np.array([p.start for p in self._normalised])
 
     def piece_at(self, t: float) -> Piece:
-        ps = self.pieces()
-        current = ps[0]
-        for p in ps[1:]:
-            if p.start <= t + 1e-12:
-                current = p
-            else:
-                break
-        return current
+        """The piece in force at t (right-continuous: at a step, the new value)."""
+        k = int(np.searchsorted(self._starts, t + 1e-12, side="right")) - 1
+        return self._normalised[max(k, 0)]
 
     def breakpoints(self) -> list[float]:
-        return [p.start for p in self.pieces()[1:]]
+        return [p.start for p in self._normalised[1:]]
 
     def __call__(self, t):
         t = np.atleast_1d(np.asarray(t, dtype=float))
+        idx = np.maximum(np.searchsorted(self._starts, t + 1e-12, side="right") - 1, 0)
         out = np.empty_like(t)
-        for k, tk in enumerate(t):
-            out[k] = self.piece_at(tk).value(tk)
+        for k in np.unique(idx):
+            sel = idx == k
+            out[sel] = self._normalised[k].value(t[sel])
         return out
 
 

@@ -26,7 +26,7 @@ from .errors import ParameterError, SimulationError
 from .maneuvers import Constant, Maneuver
 from .model import Model
 from .solution import Solution
-from .trim import trim_state
+from .trim import trim_solver, trim_state
 
 N_COEF = 5  # c0, c1, A, w, phase of a maneuver piece
 
@@ -40,7 +40,8 @@ class SolverOptions:
     rtol, atol : float
         IDAS relative and absolute tolerances.
     max_chunk : float
-        Longest IDAS call (s); shorter chunks lose less on a failure.
+        Longest IDAS call (s). A failing call is retried one output interval at a
+        time, so this only bounds the work lost before the retry.
     compiled : bool
         Use C code generated from the DAE, compiled and loaded with casadi.external.
     max_num_steps : int
@@ -51,7 +52,7 @@ class SolverOptions:
 
     rtol: float = 1e-6
     atol: float = 1e-8
-    max_chunk: float = 2.0
+    max_chunk: float = 10.0
     compiled: bool = False
     max_num_steps: int = 20000
     cache_size: int = 32
@@ -95,6 +96,8 @@ class Simulator:
         self._integrators: OrderedDict = OrderedDict()
         self._seg_dae = None
         self._helpers = None
+        self._trim = None
+        self._mapped: OrderedDict = OrderedDict()
         self.compile_message = ""
 
     # ------------------------------------------------------------------ building
@@ -135,21 +138,25 @@ class Simulator:
         return F
 
     def helpers(self):
-        """(consistent_z, outputs) Functions mapped over time points."""
+        """(mass_forcing, outputs) Functions of one time point (compiled in compiled mode).
+
+        mass_forcing: (t, x, u, p) -> (M, f), recovered from the DAE residual; the
+        consistent accelerations of the outputs are z = M^-1 f, solved in NumPy.
+        """
         if self._helpers is None:
             m = self.model
-            t = ca.MX.sym("t")
-            x = ca.MX.sym("x", m.nx)
-            u = ca.MX.sym("u", len(m.input_names))
-            p = ca.MX.sym("p", len(m.parameter_names))
             zs = ca.SX.sym("z", m.nz)
-            ts, xs, us, ps = ca.SX.sym("t"), ca.SX.sym("x", m.nx), ca.SX.sym("u", u.numel()), ca.SX.sym("p", p.numel())
+            ts, xs = ca.SX.sym("t"), ca.SX.sym("x", m.nx)
+            us, ps = ca.SX.sym("u", len(m.input_names)), ca.SX.sym("p", len(m.parameter_names))
             alg = m.dae(ts, xs, zs, us, ps)[1]
-            Mf = ca.Function("Mf", [ts, xs, us, ps],
+            Mf = ca.Function("mass_forcing", [ts, xs, us, ps],
                              [ca.jacobian(alg, zs), -ca.substitute(alg, zs, ca.SX.zeros(m.nz))])
-            M, f = Mf(t, x, u, p)
-            zc = ca.Function("consistent_z", [t, x, u, p], [ca.solve(M, f, "qr")])
-            self._helpers = (zc, m.outputs)
+            out = m.outputs
+            if self.options.compiled:
+                tag = m.variant.replace("-", "_")
+                Mf, _ = compile_function(Mf, f"mass_forcing_{tag}", derivatives=False)
+                out, _ = compile_function(out, f"outputs_{tag}", derivatives=False)
+            self._helpers = (Mf, out)
         return self._helpers
 
     # ------------------------------------------------------------------ running
@@ -189,7 +196,9 @@ class Simulator:
         u0 = np.array([mv.piece_at(t0).value(t0) for mv in man])
         if x0 is None:
             gear0 = float(man[m.input_names.index("gear")].piece_at(t0).value(t0))
-            x0, _ = trim_state(m, p, u0, initial_speed, gear0, t0)
+            if self._trim is None:
+                self._trim = trim_solver(m)
+            x0, _ = trim_state(m, p, u0, initial_speed, gear0, t0, solver=self._trim)
         x_cur = np.asarray(x0, dtype=float).copy()
         z_guess = np.zeros(m.nz)
 
@@ -280,11 +289,20 @@ class Simulator:
 
     def _solution(self, t, X, man, p) -> Solution:
         m = self.model
-        zc, outputs = self.helpers()
+        Mf, outputs = self.helpers()
         U = np.vstack([mv(t) for mv in man]) if len(t) else np.zeros((len(man), 0))
         n = len(t)
-        Z = np.array(zc.map(n)(t[None, :], X, U, np.repeat(p[:, None], n, axis=1)))
-        Y = np.array(outputs.map(n)(t[None, :], X, Z, U, np.repeat(p[:, None], n, axis=1)))
+        if n not in self._mapped:
+            self._mapped[n] = (Mf.map(n), outputs.map(n))
+            if len(self._mapped) > self.options.cache_size:
+                self._mapped.popitem(last=False)
+        mfmap, ymap = self._mapped[n]
+        P = np.repeat(p[:, None], n, axis=1)
+        Ms, fs = mfmap(t[None, :], X, U, P)
+        nz = m.nz
+        Ms = np.array(Ms).reshape(nz, n, nz).transpose(1, 0, 2)  # [M_0 | M_1 | ...] -> (n, nz, nz)
+        Z = np.linalg.solve(Ms, np.array(fs).T[:, :, None])[:, :, 0].T
+        Y = np.array(ymap(t[None, :], X, Z, U, P))
         names = m.output_names
         cols = {name: Y[k] for k, name in enumerate(names)}
         units = {o["name"]: o["unit"] for o in m.info["outputs"]}

@@ -33,7 +33,40 @@ def driven_wheels(model: Model) -> tuple[int, int]:
     return (1, 2) if model.spec.get("driven_axle") == "front" else (3, 4)
 
 
-def trim_state(model: Model, p: np.ndarray, u0: np.ndarray, speed: float, gear: float, t0: float = 0.0):
+def trim_solver(model: Model) -> ca.Function:
+    """Newton solver of the trim conditions; parameters [p; u0; speed; ratio; t0].
+
+    Built once per model (`Simulator` keeps it); its unknowns are `POSITIONS`, the
+    algebraic accelerations and any extra engine state.
+    """
+    names = model.state_names
+    npar, nu = len(model.parameter_names), len(model.input_names)
+    extra = names[24:]
+    w = ca.SX.sym("w", len(POSITIONS) + model.nz + len(extra))
+    prm = ca.SX.sym("prm", npar + nu + 3)
+    p, u0, speed, ratio, t0 = prm[:npar], prm[npar:npar + nu], prm[npar + nu], prm[npar + nu + 1], prm[npar + nu + 2]
+    r_w = p[model.parameter_names.index("r_w")]
+    x = ca.SX.zeros(model.nx)
+    x[names.index("x_c_dot")] = speed
+    x[names.index("phi_d_dot")] = ratio * speed / r_w
+    for k, n in enumerate(POSITIONS):
+        x[names.index(n)] = w[k]
+    z = w[len(POSITIONS):len(POSITIONS) + model.nz]
+    for k, n in enumerate(extra):
+        x[names.index(n)] = w[len(POSITIONS) + model.nz + k]
+    ode, alg = model.dae(t0, x, z, u0, p)
+    zi = {n: k for k, n in enumerate(model.algebraic_names)}
+    left, right = driven_wheels(model)
+    cond = [z[zi["z_c_ddot"]], z[zi["theta_ddot"]], z[zi["phi_ddot"]], z[zi["delta_ddot"]],
+            z[zi["phi_d_ddot"]] / ratio - (z[zi[f"gamma{left}_ddot"]] + z[zi[f"gamma{right}_ddot"]]) / 2]
+    cond += [r_w * z[zi[f"gamma{i}_ddot"]] - z[zi["x_c_ddot"]] for i in (1, 2, 3, 4)]
+    res = ca.vertcat(alg, *cond, ode[24:])  # extra states at their steady value
+    G = ca.Function("trim_residual", [w, prm], [res])
+    return ca.rootfinder("trim", "newton", G, {"abstol": 1e-9, "max_iter": 50, "error_on_fail": True})
+
+
+def trim_state(model: Model, p: np.ndarray, u0: np.ndarray, speed: float, gear: float, t0: float = 0.0,
+               solver: ca.Function | None = None):
     """Return (x0, z0) of a trimmed start at ``speed`` (m/s) in ``gear``.
 
     Raises SimulationError if Newton's method does not converge (e.g. a parameter set
@@ -41,58 +74,32 @@ def trim_state(model: Model, p: np.ndarray, u0: np.ndarray, speed: float, gear: 
     """
     P = dict(zip(model.parameter_names, p))
     names = model.state_names
-    nx, nz = model.nx, model.nz
-    i_g = P[f"i_g{int(round(gear))}"]
-    ratio = i_g * P["i_0"]
-    x_fixed = {n: 0.0 for n in names}
-    x_fixed["x_c_dot"] = speed
-    for i in (1, 2, 3, 4):
-        x_fixed[f"gamma{i}_dot"] = speed / P["r_w"]
-    x_fixed["phi_d_dot"] = ratio * speed / P["r_w"]
-
-    w = ca.SX.sym("w", len(POSITIONS) + nz)
-    x = ca.SX(np.array([x_fixed[n] for n in names]))
-    for k, n in enumerate(POSITIONS):
-        x[names.index(n)] = w[k]
-    z = w[len(POSITIONS):]
-    extra = [n for n in names[24:]]
-    ode, alg = model.dae(t0, x, z, u0, p)
-    if extra:  # engine state at its steady value: d(state)/dt = 0 with state unknown
-        ws = ca.SX.sym("ws", len(extra))
-        for k, n in enumerate(extra):
-            x[names.index(n)] = ws[k]
-        ode, alg = model.dae(t0, x, z, u0, p)
-        w = ca.vertcat(w, ws)
-    zi = {n: k for k, n in enumerate(model.algebraic_names)}
-    left, right = driven_wheels(model)
-    cond = [z[zi["z_c_ddot"]], z[zi["theta_ddot"]], z[zi["phi_ddot"]], z[zi["delta_ddot"]],
-            z[zi["phi_d_ddot"]] / ratio - (z[zi[f"gamma{left}_ddot"]] + z[zi[f"gamma{right}_ddot"]]) / 2]
-    cond += [P["r_w"] * z[zi[f"gamma{i}_ddot"]] - z[zi["x_c_ddot"]] for i in (1, 2, 3, 4)]
-    res = ca.vertcat(alg, *cond, *(ode[24:] if extra else []))
-    G = ca.Function("trim_residual", [w], [res])
-    solver = ca.rootfinder("trim", "newton", G, {"abstol": 1e-9, "max_iter": 50, "error_on_fail": True})
-    w0 = np.zeros(w.numel())
+    extra = names[24:]
+    ratio = P[f"i_g{int(round(gear))}"] * P["i_0"]
+    solver = solver if solver is not None else trim_solver(model)
+    w0 = np.zeros(len(POSITIONS) + model.nz + len(extra))
     w0[0] = P["h"]
-    # pre-wind guess from a moderate torque; Newton does the rest
-    w0[4] = ratio * 50.0 * ratio / P["k_dl"]
+    w0[4] = ratio * 50.0 * ratio / P["k_dl"]  # pre-wind guess for a moderate torque
     w0[5:9] = speed / P["r_w"]
     if extra:
         w0[-len(extra):] = P.get("q0", 0.0) or 1e-5
+    prm = np.concatenate([p, u0, [speed, ratio, t0]])
     try:
-        sol = np.array(solver(w0)).ravel()
+        sol = np.array(solver(w0, prm)).ravel()
     except RuntimeError as err:
         raise SimulationError(
-            f"the trimmed initial state could not be found (Newton on ride height, pitch, roll, steer and "
-            f"driveline pre-wind did not converge at v0 = {speed} m/s, gear {gear}); check the parameters "
-            f"(e.g. stiffnesses, mass, geometry) and the initial inputs"
+            f"the trimmed initial state could not be found (Newton on ride height, pitch, roll, steer, wheel "
+            f"speeds and driveline pre-wind did not converge at v0 = {speed} m/s, gear {gear}); check the "
+            f"parameters (e.g. stiffnesses, mass, geometry) and the initial inputs"
         ) from err
-    x0 = np.array([x_fixed[n] for n in names])
+    x0 = np.zeros(model.nx)
+    x0[names.index("x_c_dot")] = speed
+    x0[names.index("phi_d_dot")] = ratio * speed / P["r_w"]
     for k, n in enumerate(POSITIONS):
         x0[names.index(n)] = sol[k]
-    z0 = sol[len(POSITIONS):len(POSITIONS) + nz]
-    if extra:
-        for k, n in enumerate(extra):
-            x0[names.index(n)] = sol[len(POSITIONS) + nz + k]
-    if not np.all(np.isfinite(x0)) or nx != len(x0):
+    z0 = sol[len(POSITIONS):len(POSITIONS) + model.nz]
+    for k, n in enumerate(extra):
+        x0[names.index(n)] = sol[len(POSITIONS) + model.nz + k]
+    if not np.all(np.isfinite(x0)):
         raise SimulationError("the trimmed initial state is not finite; check the parameters")
     return x0, z0

@@ -19,8 +19,9 @@ U_REST = np.array([0.0, 0.0, 0.0, 2.0])
 
 
 def _outputs(model, sim, t, x, u, p):
-    zc, out = sim.helpers()
-    z = np.array(zc(t, x, u, p)).ravel()
+    Mf, out = sim.helpers()
+    M, f = Mf(t, x, u, p)
+    z = np.linalg.solve(np.array(M), np.array(f).ravel())
     y = np.array(out(t, x, z, u, p)).ravel()
     return dict(zip(model.output_names, y)), z
 

@@ -1,0 +1,166 @@
+"""Benchmarks: ``vehicle-eom bench derive`` and ``vehicle-eom bench simulate``.
+
+Each prints a table of medians (and JSON with --json). ``simulate`` measures the paper
+scenario (10 s simulated, both approaches) interpreted and compiled, and a baseline in
+the same run: the same equations through sympy.lambdify and scipy's solve_ivp (BDF),
+integrated segment by segment between the same input breakpoints. The baseline is the
+one place the runtime reaches into derive/ (it measures the SymPy route).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _machine() -> str:
+    return f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+def bench_derive(repeat: int) -> dict:
+    """Time `vehicle-eom derive` from scratch (fresh process) and `derive --check`."""
+    rows = {}
+    totals, stages = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(repeat):
+            out = Path(tmp) / f"set{k}"
+            t0 = time.perf_counter()
+            proc = subprocess.run([sys.executable, "-m", "vehicle_eom.runtime.cli", "derive", "--out", str(out),
+                                   "--no-progress"], capture_output=True, text=True, check=True)
+            totals.append(time.perf_counter() - t0)
+            stages.append({line.rsplit(None, 2)[0].strip(): float(line.split()[-2])
+                           for line in proc.stdout.splitlines()[1:] if line.strip().endswith(" s")})
+        checks = []
+        for _ in range(max(3, repeat)):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "vehicle_eom.runtime.cli", "derive", "--check", "--out",
+                            str(Path(tmp) / "set0")], capture_output=True, check=True)
+            checks.append(time.perf_counter() - t0)
+    for name in stages[0]:
+        rows[f"derive: {name}"] = statistics.median(s[name] for s in stages)
+    rows["derive all variants, fresh process (wall)"] = statistics.median(totals)
+    rows["derive --check, fresh process (wall)"] = statistics.median(checks)
+    return {"machine": _machine(), "repeat": repeat, "seconds": rows,
+            "targets": {"derive all variants, fresh process (wall)": 30.0, "derive --check, fresh process (wall)": 2.0}}
+
+
+def _paper_runs():
+    from .run import prepare
+    from .scenario import load_scenario
+
+    sc = load_scenario("paper")
+    return sc, {a: prepare(sc, approach=a) for a in ("1", "2")}
+
+
+def _time_runs(sim, sc, p, repeat):
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        sol = sim.run(inputs=sc.inputs, parameters=p, duration=sc.duration, output_step=sc.output_step,
+                      initial_speed=sc.initial_speed)
+        times.append(time.perf_counter() - t0)
+    return times, sol
+
+
+def _baseline(spec_approach, sc, p, model, x0):
+    """solve_ivp (BDF) on lambdified equations, between the same breakpoints."""
+    from scipy.integrate import solve_ivp
+
+    from ..derive.baseline import lambdified_rhs
+    from ..derive.variants import ModelSpec
+
+    t_build = time.perf_counter()
+    rhs, n = lambdified_rhs(ModelSpec(approach=spec_approach, tyre=sc.tyre))
+    build = time.perf_counter() - t_build
+    man = [sc.inputs.get(name) for name in model.input_names]
+    from .maneuvers import Constant
+
+    man = [m if m is not None else Constant(2.0 if name == "gear" else 0.0) for m, name in zip(man, model.input_names)]
+    breaks = sorted({b for m in man for b in m.breakpoints() if 0 < b < sc.duration})
+    bounds = [0.0, *breaks, sc.duration]
+    t0 = time.perf_counter()
+    x = np.array(x0, dtype=float)
+    nfev = 0
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        u_of = [m.piece_at(a) for m in man]
+
+        def f(t, y, u_of=u_of):
+            return rhs(t, y, [pc.value(t) for pc in u_of], p)
+
+        res = solve_ivp(f, (a, b), x, method="BDF", rtol=1e-6, atol=1e-8)
+        if not res.success:
+            raise RuntimeError(f"baseline solve_ivp failed: {res.message}")
+        nfev += res.nfev
+        x = res.y[:, -1]
+    return time.perf_counter() - t0, build, x, nfev
+
+
+def bench_simulate(repeat: int, baseline: bool = True) -> dict:
+    from .simulate import Simulator, SolverOptions
+    from .trim import trim_state
+
+    sc, prepared = _paper_runs()
+    rows, extra = {}, {}
+    for a, (_, model, p, _) in prepared.items():
+        sim = Simulator(model)
+        first, sol = _time_runs(sim, sc, p, 1)
+        rows[f"Approach {a}: interpreted, first run (builds integrators)"] = first[0]
+        warm, sol = _time_runs(sim, sc, p, repeat)
+        rows[f"Approach {a}: interpreted"] = statistics.median(warm)
+        csim = Simulator(model, SolverOptions(compiled=True))
+        t0 = time.perf_counter()
+        csim.segment_dae()
+        rows[f"Approach {a}: compile (cached after the first time)"] = time.perf_counter() - t0
+        _time_runs(csim, sc, p, 1)
+        ctimes, csol = _time_runs(csim, sc, p, repeat)
+        rows[f"Approach {a}: compiled"] = statistics.median(ctimes)
+        extra[f"approach{a}_compile_message"] = csim.compile_message
+        extra[f"approach{a}_v_final"] = float(sol["v"][-1])
+        if baseline:
+            man = dict(sc.inputs)
+            u0 = np.array([man[n].piece_at(0.0).value(0.0) if n in man else (2.0 if n == "gear" else 0.0)
+                           for n in model.input_names])
+            x0, _ = trim_state(model, p, u0, sc.initial_speed, u0[model.input_names.index("gear")])
+            bt, build, xb, nfev = _baseline(a, sc, p, model, x0)
+            rows[f"Approach {a}: baseline lambdify + solve_ivp BDF"] = bt
+            rows[f"Approach {a}: baseline, lambdify build"] = build
+            vx = xb[model.state_names.index("x_c_dot")]
+            extra[f"approach{a}_baseline_vx_final"] = float(vx)
+            extra[f"approach{a}_baseline_nfev"] = nfev
+            extra[f"approach{a}_ratio_baseline_over_compiled"] = bt / rows[f"Approach {a}: compiled"]
+            extra[f"approach{a}_ratio_baseline_over_interpreted"] = bt / rows[f"Approach {a}: interpreted"]
+    return {"machine": _machine(), "repeat": repeat, "seconds": rows, "extra": extra,
+            "targets": {"compiled, per 10 s run": 0.020, "baseline / compiled": 50.0}}
+
+
+def _print(result: dict) -> None:
+    print(f"machine: {result['machine']}; medians of {result['repeat']} runs")
+    print(f"{'benchmark':62s} {'median':>12s}")
+    for name, sec in result["seconds"].items():
+        print(f"{name:62s} {sec * 1e3:10.2f} ms" if sec < 1 else f"{name:62s} {sec:10.3f} s ")
+    for name, value in result.get("extra", {}).items():
+        if "ratio" in name:
+            print(f"{name:62s} {value:10.1f} x")
+    for name, target in result.get("targets", {}).items():
+        print(f"target: {name} <= {target}" if "/" not in name else f"target: {name} >= {target}")
+
+
+def run_bench(what: str, repeat: int | None = None, as_json: bool = False) -> int:
+    if what == "derive":
+        result = bench_derive(repeat or 1)
+    else:
+        result = bench_simulate(repeat or 7)
+    if as_json:
+        print(json.dumps(result, indent=2))
+    else:
+        _print(result)
+    return 0
