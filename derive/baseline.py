@@ -25,8 +25,14 @@ def lambdified_rhs(spec: ModelSpec):
     M = model.mass_matrix.xreplace(subs)
     f = model.forcing.xreplace(subs)
     rhs_extra = [s.rhs.xreplace(subs) for s in model.states]
-    args = [sym.t, *sym.q, *sym.qd, *(s.symbol for s in model.states), *sym.u.values(),
-            *(sym.p[p.name] for p in PARAMETERS)]
+    args = [
+        sym.t,
+        *sym.q,
+        *sym.qd,
+        *(s.symbol for s in model.states),
+        *sym.u.values(),
+        *(sym.p[p.name] for p in PARAMETERS),
+    ]
     fM = sp.lambdify(args, M, "numpy", cse=True)
     ff = sp.lambdify(args, f, "numpy", cse=True)
     fe = sp.lambdify(args, rhs_extra, "numpy", cse=True) if rhs_extra else None
@@ -36,6 +42,6 @@ def lambdified_rhs(spec: ModelSpec):
         a = (t, *x, *u, *p)
         qdd = np.linalg.solve(np.asarray(fM(*a), dtype=float), np.asarray(ff(*a), dtype=float).ravel())
         extra = np.asarray(fe(*a), dtype=float).ravel() if fe is not None else np.zeros(0)
-        return np.concatenate([x[nq:2 * nq], qdd, extra])
+        return np.concatenate([x[nq : 2 * nq], qdd, extra])
 
     return rhs, 2 * nq + len(model.states)

@@ -27,7 +27,7 @@ def check_model_set(path: Path, variants=None) -> list[str]:
     problems = []
     if manifest.get("format") != FORMAT:
         problems.append(f"format {manifest.get('format')} != {FORMAT}")
-    for key, have in (("sympy", version('sympy')), ("casadi", version('casadi'))):
+    for key, have in (("sympy", version("sympy")), ("casadi", version("casadi"))):
         if manifest.get(key) != have:
             problems.append(f"written with {key} {manifest.get(key)}, this environment has {have}")
     if manifest.get("source_hash") != source_hash():
@@ -45,5 +45,3 @@ def check_model_set(path: Path, variants=None) -> list[str]:
             elif file_hash(fpath) != digest:
                 problems.append(f"{fpath} was changed after it was generated")
     return problems
-
-

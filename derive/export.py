@@ -24,8 +24,8 @@ import casadi as ca
 import sympy as sp
 
 from .casadi_export import casadi_functions, render_markdown
-from .errors import DerivationError
 from .check import check_model_set  # noqa: F401  (re-exported)
+from .errors import DerivationError
 from .hashing import FORMAT, file_hash, source_hash
 from .model import VARIANTS, ModelSpec, build_model
 from .parameters import PARAMETERS
@@ -60,26 +60,32 @@ class StageTimer:
 
 
 def _variant_manifest(model, files: dict[str, str]) -> dict:
-    sym = model.sym
     states = [{"name": c, "unit": COORDINATE_UNITS[c], "description": f"coordinate {c}"} for c in COORDINATES]
-    states += [{"name": speed_name(c), "unit": COORDINATE_UNITS[c] + "/s", "description": f"rate of {c}"}
-               for c in COORDINATES]
+    states += [
+        {"name": speed_name(c), "unit": COORDINATE_UNITS[c] + "/s", "description": f"rate of {c}"} for c in COORDINATES
+    ]
     states += [{"name": s.symbol.name, "unit": s.unit, "description": s.description} for s in model.states]
     used = model.used_parameters()
     return {
-        "spec": {"approach": model.spec.approach, "tyre": model.spec.tyre,
-                 "steering": model.spec.steering, "driven_axle": model.spec.driven_axle},
+        "spec": {
+            "approach": model.spec.approach,
+            "tyre": model.spec.tyre,
+            "steering": model.spec.steering,
+            "driven_axle": model.spec.driven_axle,
+        },
         "states": states,
-        "algebraic": [{"name": n, "unit": COORDINATE_UNITS[c] + "/s^2"}
-                      for n, c in zip(model.algebraic_names, COORDINATES)],
+        "algebraic": [
+            {"name": n, "unit": COORDINATE_UNITS[c] + "/s^2"} for n, c in zip(model.algebraic_names, COORDINATES)
+        ],
         "outputs": [{"name": k, "unit": model.output_units[k]} for k in model.outputs],
         "unused_parameters": [p.name for p in PARAMETERS if p.name not in used],
         "quantities": [{"name": q.name, "unit": q.unit, "description": q.description} for q in model.quantities],
         "files": files,
-        "n_ops": {"mass_matrix": int(sp.count_ops(model.mass_matrix)),
-                  "forcing": int(sum(sp.count_ops(e) for e in model.forcing))},
+        "n_ops": {
+            "mass_matrix": int(sp.count_ops(model.mass_matrix)),
+            "forcing": int(sum(sp.count_ops(e) for e in model.forcing)),
+        },
     }
-
 
 
 def write_model_set(out: Path, variants=VARIANTS, show_progress: bool = True, _fail_after=None) -> dict:
@@ -105,8 +111,16 @@ def write_model_set(out: Path, variants=VARIANTS, show_progress: bool = True, _f
             "coordinates": list(COORDINATES),
             "inputs": [{"name": n, "unit": u, "description": d} for n, u, d in INPUTS],
             "parameters": [
-                {"name": p.name, "unit": p.unit, "description": p.description, "default": p.default,
-                 "source": p.source, "low": _num(p.low), "high": _num(p.high), "strict_low": p.strict_low}
+                {
+                    "name": p.name,
+                    "unit": p.unit,
+                    "description": p.description,
+                    "default": p.default,
+                    "source": p.source,
+                    "low": _num(p.low),
+                    "high": _num(p.high),
+                    "strict_low": p.strict_low,
+                }
                 for p in PARAMETERS
             ],
             "variants": {},
@@ -135,8 +149,10 @@ def write_model_set(out: Path, variants=VARIANTS, show_progress: bool = True, _f
             manifest["variants"][spec.name] = _variant_manifest(model, files)
         unused_everywhere = set.intersection(*(set(v["unused_parameters"]) for v in manifest["variants"].values()))
         if len(variants) == len(VARIANTS) and unused_everywhere:
-            raise DerivationError(f"parameters declared in derive/parameters.py but used by no variant: "
-                                  f"{sorted(unused_everywhere)}; use them or remove them")
+            raise DerivationError(
+                f"parameters declared in derive/parameters.py but used by no variant: "
+                f"{sorted(unused_everywhere)}; use them or remove them"
+            )
         (tmp / "__init__.py").write_text(INIT_TEXT, encoding="utf-8")
         (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1, sort_keys=False) + "\n", encoding="utf-8")
     except BaseException:

@@ -21,6 +21,7 @@ from .variants import APPROACHES, TYRE_SHORT, VARIANTS, ModelSpec
 
 __all__ = ["APPROACHES", "TYRE_SHORT", "VARIANTS", "ModelSpec", "SymbolicModel", "build_model", "elements"]
 
+
 def elements(spec: ModelSpec) -> list:
     """The force elements of the model, in the order their quantities are defined."""
     return [
@@ -65,8 +66,13 @@ class SymbolicModel:
         return [accel_name(c) for c in COORDINATES]
 
     def used_parameters(self) -> set[str]:
-        exprs = [*self.mass_matrix, *self.forcing, *(q.expr for q in self.quantities),
-                 *(s.rhs for s in self.states), *self.outputs.values()]
+        exprs = [
+            *self.mass_matrix,
+            *self.forcing,
+            *(q.expr for q in self.quantities),
+            *(s.rhs for s in self.states),
+            *self.outputs.values(),
+        ]
         names = set()
         for e in exprs:
             names |= {s.name for s in sp.sympify(e).free_symbols}
@@ -137,10 +143,17 @@ def _outputs(kin, ctx) -> tuple[dict[str, sp.Expr], dict[str, str]]:
     vy_b = P(v_G.dot(B.y))
     out: dict[str, tuple[sp.Expr, str]] = {
         "t": (sym.t, "s"),
-        "x_c": (qn["x_c"], "m"), "y_c": (qn["y_c"], "m"), "z_c": (qn["z_c"], "m"),
-        "psi": (qn["psi"], "rad"), "theta": (qn["theta"], "rad"), "phi": (qn["phi"], "rad"),
-        "v": (Qs["v"], "m/s"), "vx_b": (vx_b, "m/s"), "vy_b": (vy_b, "m/s"),
-        "ax_b": (P(a_G.dot(B.x)), "m/s^2"), "ay_b": (P(a_G.dot(B.y)), "m/s^2"),
+        "x_c": (qn["x_c"], "m"),
+        "y_c": (qn["y_c"], "m"),
+        "z_c": (qn["z_c"], "m"),
+        "psi": (qn["psi"], "rad"),
+        "theta": (qn["theta"], "rad"),
+        "phi": (qn["phi"], "rad"),
+        "v": (Qs["v"], "m/s"),
+        "vx_b": (vx_b, "m/s"),
+        "vy_b": (vy_b, "m/s"),
+        "ax_b": (P(a_G.dot(B.x)), "m/s^2"),
+        "ay_b": (P(a_G.dot(B.y)), "m/s^2"),
         "yaw_rate": (P(B.ang_vel_in(N).dot(B.z)), "rad/s"),
         "beta": (sp.atan2(vy_b, vx_b), "rad"),
         "delta": (qn["delta"], "rad"),
@@ -151,13 +164,19 @@ def _outputs(kin, ctx) -> tuple[dict[str, sp.Expr], dict[str, str]]:
         for i in WHEELS:
             unit = {"N": "N", "Fx": "N", "Fy": "N", "kappa": "-", "alpha": "rad"}[name]
             out[f"{name}{i}"] = (Qs[f"{name}{i}"], unit)
-    out.update({
-        "omega_d": (Qs["omega_d"], "rad/s"), "n_d": (Qs["n_d"], "rpm"),
-        "M_e": (Qs["M_e"], "N*m"), "M_c": (Qs["M_c"], "N*m"),
-        "q_c": (Qs["q_c"], "kg"), "h": (Qs["h_rack"], "m"),
-        "phi_p": (sym.u["phi_p"], "rad"), "delta_sw": (sym.u["delta_sw"], "rad"),
-        "gear": (sym.u["gear"], "-"),
-    })
+    out.update(
+        {
+            "omega_d": (Qs["omega_d"], "rad/s"),
+            "n_d": (Qs["n_d"], "rpm"),
+            "M_e": (Qs["M_e"], "N*m"),
+            "M_c": (Qs["M_c"], "N*m"),
+            "q_c": (Qs["q_c"], "kg"),
+            "h": (Qs["h_rack"], "m"),
+            "phi_p": (sym.u["phi_p"], "rad"),
+            "delta_sw": (sym.u["delta_sw"], "rad"),
+            "gear": (sym.u["gear"], "-"),
+        }
+    )
     return {k: v[0] for k, v in out.items()}, {k: v[1] for k, v in out.items()}
 
 
@@ -177,11 +196,15 @@ def validate(model: SymbolicModel) -> None:
     for q in model.quantities:
         extra = q.expr.free_symbols - known
         if extra:
-            problems.append(f"quantity {q.name!r} uses undeclared or later-defined symbols "
-                            f"{sorted(s.name for s in extra)}")
+            problems.append(
+                f"quantity {q.name!r} uses undeclared or later-defined symbols {sorted(s.name for s in extra)}"
+            )
         known.add(q.symbol)
-    for label, exprs in (("mass matrix", list(model.mass_matrix)), ("forcing", list(model.forcing)),
-                         ("state equations", [s.rhs for s in model.states])):
+    for label, exprs in (
+        ("mass matrix", list(model.mass_matrix)),
+        ("forcing", list(model.forcing)),
+        ("state equations", [s.rhs for s in model.states]),
+    ):
         extra = set().union(*(sp.sympify(e).free_symbols for e in exprs)) - known
         if extra:
             problems.append(f"{label} uses undeclared symbols {sorted(s.name for s in extra)}")

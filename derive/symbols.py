@@ -17,11 +17,18 @@ from .parameters import PARAMETERS
 
 #: The twelve generalised coordinates in their fixed order (MODEL.md table).
 COORDINATES: tuple[str, ...] = (
-    "x_c", "y_c", "z_c",          # centre of mass in N
-    "psi", "theta", "phi",        # yaw, pitch, roll (ZYX Tait-Bryan)
-    "gamma1", "gamma2", "gamma3", "gamma4",  # wheel spin angles, 1 FL, 2 FR, 3 RL, 4 RR
-    "delta",                      # steer angle about the kingpins (eq 11)
-    "phi_d",                      # crank angle (eq 12)
+    "x_c",
+    "y_c",
+    "z_c",  # centre of mass in N
+    "psi",
+    "theta",
+    "phi",  # yaw, pitch, roll (ZYX Tait-Bryan)
+    "gamma1",
+    "gamma2",
+    "gamma3",
+    "gamma4",  # wheel spin angles, 1 FL, 2 FR, 3 RL, 4 RR
+    "delta",  # steer angle about the kingpins (eq 11)
+    "phi_d",  # crank angle (eq 12)
 )
 
 #: Inputs u(t) given by the driver or the test programme.
@@ -34,9 +41,18 @@ INPUTS: tuple[tuple[str, str, str], ...] = (
 
 #: Coordinate units, for the manifest and CSV documentation.
 COORDINATE_UNITS = {
-    "x_c": "m", "y_c": "m", "z_c": "m", "psi": "rad", "theta": "rad", "phi": "rad",
-    "gamma1": "rad", "gamma2": "rad", "gamma3": "rad", "gamma4": "rad",
-    "delta": "rad", "phi_d": "rad",
+    "x_c": "m",
+    "y_c": "m",
+    "z_c": "m",
+    "psi": "rad",
+    "theta": "rad",
+    "phi": "rad",
+    "gamma1": "rad",
+    "gamma2": "rad",
+    "gamma3": "rad",
+    "gamma4": "rad",
+    "delta": "rad",
+    "phi_d": "rad",
 }
 
 

@@ -18,12 +18,25 @@ import casadi as ca
 import sympy as sp
 
 _UNARY = {
-    sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan,
-    sp.asin: ca.asin, sp.acos: ca.acos, sp.atan: ca.atan,
-    sp.sinh: ca.sinh, sp.cosh: ca.cosh, sp.tanh: ca.tanh,
-    sp.asinh: ca.asinh, sp.acosh: ca.acosh, sp.atanh: ca.atanh,
-    sp.exp: ca.exp, sp.log: ca.log, sp.Abs: ca.fabs, sp.sign: ca.sign,
-    sp.floor: ca.floor, sp.ceiling: ca.ceil, sp.erf: ca.erf,
+    sp.sin: ca.sin,
+    sp.cos: ca.cos,
+    sp.tan: ca.tan,
+    sp.asin: ca.asin,
+    sp.acos: ca.acos,
+    sp.atan: ca.atan,
+    sp.sinh: ca.sinh,
+    sp.cosh: ca.cosh,
+    sp.tanh: ca.tanh,
+    sp.asinh: ca.asinh,
+    sp.acosh: ca.acosh,
+    sp.atanh: ca.atanh,
+    sp.exp: ca.exp,
+    sp.log: ca.log,
+    sp.Abs: ca.fabs,
+    sp.sign: ca.sign,
+    sp.floor: ca.floor,
+    sp.ceiling: ca.ceil,
+    sp.erf: ca.erf,
 }
 
 _RELATIONAL = {
@@ -138,8 +151,9 @@ class SympyToCasadi:
 
     def _leaf(self, node):
         if node.is_Symbol:
-            raise TypeError(f"symbol {node.name!r} has no CasADi value; declare it as a state, input, "
-                            "parameter or quantity")
+            raise TypeError(
+                f"symbol {node.name!r} has no CasADi value; declare it as a state, input, parameter or quantity"
+            )
         if node.is_Number:
             return ca.SX(float(node))
         if node is sp.pi:
@@ -190,5 +204,6 @@ class SympyToCasadi:
             return ca.logic_or(ca.logic_not(args[0]), args[1])
         if t is sp.Heaviside:
             return ca.if_else(args[0] > 0, 1, ca.if_else(args[0] < 0, 0, 0.5))
-        raise TypeError(f"SymPy node {t.__name__} ({node}) has no CasADi translation; "
-                        "add a rule in derive/to_casadi.py")
+        raise TypeError(
+            f"SymPy node {t.__name__} ({node}) has no CasADi translation; add a rule in derive/to_casadi.py"
+        )

@@ -56,7 +56,7 @@ class ModelSpec:
         return "-".join(parts)
 
     @classmethod
-    def from_name(cls, name: str) -> "ModelSpec":
+    def from_name(cls, name: str) -> ModelSpec:
         bits = name.split("-")
         if len(bits) < 2 or not bits[0].startswith("a"):
             raise DerivationError(f"cannot read variant name {name!r}; expected e.g. 'a1-mf' or 'a2-tanh-ackermann'")
@@ -75,5 +75,3 @@ class ModelSpec:
 VARIANTS: tuple[ModelSpec, ...] = tuple(
     ModelSpec(approach=a, tyre=t) for a, t in itertools.product(APPROACHES, TYRE_SHORT)
 )
-
-

@@ -4,11 +4,24 @@ Never imports SymPy: everything symbolic was done by vehicle_eom.derive.
 """
 
 from .errors import (
-    DataError, FitError, ModelFileError, ParameterError, ScenarioError, SimulationError, VehicleEOMError,
+    DataError,
+    FitError,
+    ModelFileError,
+    ParameterError,
+    ScenarioError,
+    SimulationError,
+    VehicleEOMError,
 )
 from .model import Model, load_model
 
 __all__ = [
-    "DataError", "FitError", "Model", "ModelFileError", "ParameterError", "ScenarioError", "SimulationError",
-    "VehicleEOMError", "load_model",
+    "DataError",
+    "FitError",
+    "Model",
+    "ModelFileError",
+    "ParameterError",
+    "ScenarioError",
+    "SimulationError",
+    "VehicleEOMError",
+    "load_model",
 ]

@@ -34,23 +34,47 @@ def bench_derive(repeat: int) -> dict:
         for k in range(repeat):
             out = Path(tmp) / f"set{k}"
             t0 = time.perf_counter()
-            proc = subprocess.run([sys.executable, "-m", "vehicle_eom.runtime.cli", "derive", "--out", str(out),
-                                   "--no-progress"], capture_output=True, text=True, check=True)
+            proc = subprocess.run(
+                [sys.executable, "-m", "vehicle_eom.runtime.cli", "derive", "--out", str(out), "--no-progress"],
+                capture_output=True,
+                text=True,
+                check=True,
+            )
             totals.append(time.perf_counter() - t0)
-            stages.append({line.rsplit(None, 2)[0].strip(): float(line.split()[-2])
-                           for line in proc.stdout.splitlines()[1:] if line.strip().endswith(" s")})
+            stages.append(
+                {
+                    line.rsplit(None, 2)[0].strip(): float(line.split()[-2])
+                    for line in proc.stdout.splitlines()[1:]
+                    if line.strip().endswith(" s")
+                }
+            )
         checks = []
         for _ in range(max(3, repeat)):
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "vehicle_eom.runtime.cli", "derive", "--check", "--out",
-                            str(Path(tmp) / "set0")], capture_output=True, check=True)
+            subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "vehicle_eom.runtime.cli",
+                    "derive",
+                    "--check",
+                    "--out",
+                    str(Path(tmp) / "set0"),
+                ],
+                capture_output=True,
+                check=True,
+            )
             checks.append(time.perf_counter() - t0)
     for name in stages[0]:
         rows[f"derive: {name}"] = statistics.median(s[name] for s in stages)
     rows["derive all variants, fresh process (wall)"] = statistics.median(totals)
     rows["derive --check, fresh process (wall)"] = statistics.median(checks)
-    return {"machine": _machine(), "repeat": repeat, "seconds": rows,
-            "targets": {"derive all variants, fresh process (wall)": 30.0, "derive --check, fresh process (wall)": 2.0}}
+    return {
+        "machine": _machine(),
+        "repeat": repeat,
+        "seconds": rows,
+        "targets": {"derive all variants, fresh process (wall)": 30.0, "derive --check, fresh process (wall)": 2.0},
+    }
 
 
 def _paper_runs():
@@ -65,8 +89,13 @@ def _time_runs(sim, sc, p, repeat):
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        sol = sim.run(inputs=sc.inputs, parameters=p, duration=sc.duration, output_step=sc.output_step,
-                      initial_speed=sc.initial_speed)
+        sol = sim.run(
+            inputs=sc.inputs,
+            parameters=p,
+            duration=sc.duration,
+            output_step=sc.output_step,
+            initial_speed=sc.initial_speed,
+        )
         times.append(time.perf_counter() - t0)
     return times, sol
 
@@ -127,8 +156,12 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
         extra[f"approach{a}_v_final"] = float(sol["v"][-1])
         if baseline:
             man = dict(sc.inputs)
-            u0 = np.array([man[n].piece_at(0.0).value(0.0) if n in man else (2.0 if n == "gear" else 0.0)
-                           for n in model.input_names])
+            u0 = np.array(
+                [
+                    man[n].piece_at(0.0).value(0.0) if n in man else (2.0 if n == "gear" else 0.0)
+                    for n in model.input_names
+                ]
+            )
             x0, _ = trim_state(model, p, u0, sc.initial_speed, u0[model.input_names.index("gear")])
             bt, build, xb, nfev = _baseline(a, sc, p, model, x0)
             rows[f"Approach {a}: baseline lambdify + solve_ivp BDF"] = bt
@@ -138,8 +171,13 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
             extra[f"approach{a}_baseline_nfev"] = nfev
             extra[f"approach{a}_ratio_baseline_over_compiled"] = bt / rows[f"Approach {a}: compiled"]
             extra[f"approach{a}_ratio_baseline_over_interpreted"] = bt / rows[f"Approach {a}: interpreted"]
-    return {"machine": _machine(), "repeat": repeat, "seconds": rows, "extra": extra,
-            "targets": {"compiled, per 10 s run": 0.020, "baseline / compiled": 50.0}}
+    return {
+        "machine": _machine(),
+        "repeat": repeat,
+        "seconds": rows,
+        "extra": extra,
+        "targets": {"compiled, per 10 s run": 0.020, "baseline / compiled": 50.0},
+    }
 
 
 def _print(result: dict) -> None:

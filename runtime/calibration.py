@@ -37,11 +37,19 @@ def _runs(theta, sims, base):
     pedal_end, duration, alpha, q0, q1 = theta
     out = {}
     for a in ("1", "2"):
-        sc = replace(base, inputs=base.inputs | {"phi_p": Staircase(0.0, duration, PEDAL_START, pedal_end, STEPS)},
-                     parameters=base.parameters | {"alpha": alpha, "q0": q0, "q1": q1})
+        sc = replace(
+            base,
+            inputs=base.inputs | {"phi_p": Staircase(0.0, duration, PEDAL_START, pedal_end, STEPS)},
+            parameters=base.parameters | {"alpha": alpha, "q0": q0, "q1": q1},
+        )
         sc_, model, p, _ = prepare(sc, approach=a)
-        out[a] = sims[a].run(inputs=sc_.inputs, parameters=p, duration=sc_.duration,
-                             output_step=sc_.output_step, initial_speed=sc_.initial_speed)
+        out[a] = sims[a].run(
+            inputs=sc_.inputs,
+            parameters=p,
+            duration=sc_.duration,
+            output_step=sc_.output_step,
+            initial_speed=sc_.initial_speed,
+        )
     return out
 
 
@@ -60,25 +68,42 @@ def calibrate(verbose: bool = True) -> dict:
     def residual(s):
         theta = theta0 + s * scale
         r = _runs(theta, sims, base)
-        res = [(r["1"]["v"][-1] - TARGETS["1"]) / 0.05, (r["2"]["v"][-1] - TARGETS["2"]) / 0.05,
-               (theta[3] - r["1"]["q_c"][0]) / 1e-7, (theta[1] - 4.0) / 2.0, (theta[2] - 1.0) / 0.5]
+        res = [
+            (r["1"]["v"][-1] - TARGETS["1"]) / 0.05,
+            (r["2"]["v"][-1] - TARGETS["2"]) / 0.05,
+            (theta[3] - r["1"]["q_c"][0]) / 1e-7,
+            (theta[1] - 4.0) / 2.0,
+            (theta[2] - 1.0) / 0.5,
+        ]
         if verbose:
-            print(f"  pedal_end={theta[0]:.4f} T={theta[1]:.3f} alpha={theta[2]:.3f} q0={theta[3]:.4g} "
-                  f"q1={theta[4]:.4g} -> v1={r['1']['v'][-1]:.3f} v2={r['2']['v'][-1]:.3f}", flush=True)
+            print(
+                f"  pedal_end={theta[0]:.4f} T={theta[1]:.3f} alpha={theta[2]:.3f} q0={theta[3]:.4g} "
+                f"q1={theta[4]:.4g} -> v1={r['1']['v'][-1]:.3f} v2={r['2']['v'][-1]:.3f}",
+                flush=True,
+            )
         return np.array(res)
 
     fit = least_squares(residual, np.zeros(5), x_scale=1.0, diff_step=1e-3, xtol=1e-8, max_nfev=60)
     theta = theta0 + fit.x * scale
     r = _runs(theta, sims, base)
-    return {"pedal_start": PEDAL_START, "pedal_end": float(theta[0]), "duration": float(theta[1]), "steps": STEPS,
-            "alpha": float(theta[2]), "q0": float(theta[3]), "q1": float(theta[4]),
-            "v_final_1": float(r["1"]["v"][-1]), "v_final_2": float(r["2"]["v"][-1]), "cost": float(fit.cost)}
+    return {
+        "pedal_start": PEDAL_START,
+        "pedal_end": float(theta[0]),
+        "duration": float(theta[1]),
+        "steps": STEPS,
+        "alpha": float(theta[2]),
+        "q0": float(theta[3]),
+        "q1": float(theta[4]),
+        "v_final_1": float(r["1"]["v"][-1]),
+        "v_final_2": float(r["2"]["v"][-1]),
+        "cost": float(fit.cost),
+    }
 
 
 def write_paper_scenario(values: dict) -> str:
     """Rewrite runtime/scenarios/paper.toml with calibrated values; returns the path."""
     path = BUILTIN_DIR / "paper.toml"
-    text = f'''# The paper's experiment (section 4): identical conditions for both approaches.
+    text = f"""# The paper's experiment (section 4): identical conditions for both approaches.
 # Initial speed 5 m/s in second gear, a steering input that gives stable curvilinear
 # motion, and a pedal transient from part load towards full load over 10 s.
 # The transient parameters (pedal staircase, and alpha, q0, q1 of eq 18) are
@@ -118,6 +143,6 @@ steps = {values["steps"]}
 q0 = {values["q0"]!r}
 q1 = {values["q1"]!r}
 alpha = {values["alpha"]!r}
-'''
+"""
     atomic_write_text(path, text)
     return str(path)

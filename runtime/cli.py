@@ -22,32 +22,57 @@ from .errors import SimulationError, VehicleEOMError
 
 
 def _add_model_args(p, approach=True):
-    p.add_argument("--generated", type=Path, default=None, metavar="DIR",
-                   help="model set to load (default: the package's generated/)")
+    p.add_argument(
+        "--generated",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="model set to load (default: the package's generated/)",
+    )
     if approach:
-        p.add_argument("--approach", choices=["1", "1l", "2", "2s"], default=None,
-                       help="engine approach: 1 quasi-steady (eq 15-16), 1l quasi-steady on eq 13, "
-                            "2 transient fuel delivery (eq 18), 2s its state form (default: the scenario's)")
-        p.add_argument("--tyre", choices=["mf", "tanh"], default=None,
-                       help="tyre law: Magic Formula or the tanh law (default: the scenario's)")
+        p.add_argument(
+            "--approach",
+            choices=["1", "1l", "2", "2s"],
+            default=None,
+            help="engine approach: 1 quasi-steady (eq 15-16), 1l quasi-steady on eq 13, "
+            "2 transient fuel delivery (eq 18), 2s its state form (default: the scenario's)",
+        )
+        p.add_argument(
+            "--tyre",
+            choices=["mf", "tanh"],
+            default=None,
+            help="tyre law: Magic Formula or the tanh law (default: the scenario's)",
+        )
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="vehicle-eom", description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="vehicle-eom", description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     sub = ap.add_subparsers(dest="command", required=True)
 
     d = sub.add_parser("derive", help="derive the equations and write the model set")
     d.add_argument("--out", type=Path, default=None, metavar="DIR", help="write here instead of generated/")
-    d.add_argument("--variant", action="append", default=None, metavar="NAME",
-                   help="variant(s) to derive, e.g. a1-mf or a2-tanh-ackermann (default: all standard variants)")
+    d.add_argument(
+        "--variant",
+        action="append",
+        default=None,
+        metavar="NAME",
+        help="variant(s) to derive, e.g. a1-mf or a2-tanh-ackermann (default: all standard variants)",
+    )
     d.add_argument("--check", action="store_true", help="only check that the model set matches derive/")
     d.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     pa = sub.add_parser("params", help="list the parameters")
     pa.add_argument("--format", choices=["table", "json", "toml"], default="table")
-    pa.add_argument("--params", type=Path, action="append", default=[], metavar="FILE",
-                    help="parameter file(s) to apply before listing")
+    pa.add_argument(
+        "--params",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="parameter file(s) to apply before listing",
+    )
     _add_model_args(pa, approach=False)
 
     s = sub.add_parser("simulate", help="run a scenario")
@@ -62,8 +87,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_args(s)
 
     c = sub.add_parser("compare", help="the paper's experiment: both approaches under identical conditions")
-    c.add_argument("--out", type=Path, default=Path("out/compare"), metavar="DIR",
-                   help="output folder (default: out/compare)")
+    c.add_argument(
+        "--out", type=Path, default=Path("out/compare"), metavar="DIR", help="output folder (default: out/compare)"
+    )
     c.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
     c.add_argument("--scenario", default="paper")
     c.add_argument("--compiled", action="store_true")
@@ -110,8 +136,10 @@ def cmd_derive(args) -> int:
             print(f"{out} is stale:", file=sys.stderr)
             for p in problems:
                 print(f"  - {p}", file=sys.stderr)
-            print("run `vehicle-eom derive`" + (f" --out {out}" if args.out else "") + " and commit the result",
-                  file=sys.stderr)
+            print(
+                "run `vehicle-eom derive`" + (f" --out {out}" if args.out else "") + " and commit the result",
+                file=sys.stderr,
+            )
             return 1
         print(f"{out} matches derive/ ({len(variants)} variants, checked in {dt:.2f} s)")
         return 0
@@ -153,8 +181,15 @@ def cmd_simulate(args) -> int:
 
     opts = SolverOptions(rtol=args.rtol, atol=args.atol, compiled=args.compiled, max_num_steps=args.max_steps)
     t0 = time.perf_counter()
-    sol = simulate_scenario(args.scenario, approach=args.approach, tyre=args.tyre, param_files=args.params,
-                            model_dir=args.generated, options=opts, throw=False)
+    sol = simulate_scenario(
+        args.scenario,
+        approach=args.approach,
+        tyre=args.tyre,
+        param_files=args.params,
+        model_dir=args.generated,
+        options=opts,
+        throw=False,
+    )
     wall = time.perf_counter() - t0
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -166,9 +201,11 @@ def cmd_simulate(args) -> int:
     if sol.meta.get("compile_message"):
         print(sol.meta["compile_message"])
     s = sol.summary()
-    print(f"{sol.meta['scenario']} [{sol.meta['variant']}]: t = {s['t_end']:.3f} s, "
-          f"v {s.get('v_initial', float('nan')):.3f} -> {s.get('v_final', float('nan')):.3f} m/s, "
-          f"wrote {out}/timeseries.csv, summary.json ({wall:.2f} s)")
+    print(
+        f"{sol.meta['scenario']} [{sol.meta['variant']}]: t = {s['t_end']:.3f} s, "
+        f"v {s.get('v_initial', float('nan')):.3f} -> {s.get('v_final', float('nan')):.3f} m/s, "
+        f"wrote {out}/timeseries.csv, summary.json ({wall:.2f} s)"
+    )
     if not sol.success:
         print(f"error: {sol.message}", file=sys.stderr)
         return 3
@@ -179,8 +216,14 @@ def cmd_compare(args) -> int:
     from .experiment import format_table, run_comparison
 
     t0 = time.perf_counter()
-    sols, summaries, checks = run_comparison(args.out, scenario=args.scenario, param_files=args.params,
-                                             model_dir=args.generated, compiled=args.compiled, tyre=args.tyre)
+    sols, summaries, checks = run_comparison(
+        args.out,
+        scenario=args.scenario,
+        param_files=args.params,
+        model_dir=args.generated,
+        compiled=args.compiled,
+        tyre=args.tyre,
+    )
     wall = time.perf_counter() - t0
     print(f"The paper's experiment ({args.scenario}), both approaches under identical conditions:\n")
     print(format_table(summaries))
@@ -213,8 +256,14 @@ def cmd_bench(args) -> int:
     return run_bench(args.what, repeat=args.repeat, as_json=args.json)
 
 
-COMMANDS = {"derive": cmd_derive, "params": cmd_params, "simulate": cmd_simulate, "compare": cmd_compare,
-            "calibrate-paper": cmd_calibrate, "bench": cmd_bench}
+COMMANDS = {
+    "derive": cmd_derive,
+    "params": cmd_params,
+    "simulate": cmd_simulate,
+    "compare": cmd_compare,
+    "calibrate-paper": cmd_calibrate,
+    "bench": cmd_bench,
+}
 
 
 if __name__ == "__main__":  # pragma: no cover

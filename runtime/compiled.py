@@ -42,8 +42,10 @@ def compile_function(fn: ca.Function, name: str, derivatives: bool = True) -> tu
     """
     cc = find_compiler()
     if cc is None:
-        return fn, ("no C compiler found (tried $CC, gcc, cc, clang): running the interpreted model. "
-                    "Install gcc for the compiled mode")
+        return fn, (
+            "no C compiler found (tried $CC, gcc, cc, clang): running the interpreted model. "
+            "Install gcc for the compiled mode"
+        )
     with tempfile.TemporaryDirectory() as tmp:
         cname = f"{name}.c"
         cg = ca.CodeGenerator(cname, {"with_header": False})

@@ -33,8 +33,9 @@ def run_comparison(out: Path, *, scenario="paper", param_files=(), model_dir=Non
     opts = SolverOptions(compiled=compiled)
     sols, summaries = {}, {}
     for a in ("1", "2"):
-        sol = simulate_scenario(scenario, approach=a, tyre=tyre, param_files=param_files,
-                                model_dir=model_dir, options=opts, throw=False)
+        sol = simulate_scenario(
+            scenario, approach=a, tyre=tyre, param_files=param_files, model_dir=model_dir, options=opts, throw=False
+        )
         sol.to_csv(out / f"approach{a}.csv")
         sols[a] = sol
         summaries[a] = sol.summary()
@@ -54,13 +55,22 @@ def paper_checks(summaries: dict) -> list[tuple[str, bool]]:
     if s1["status"] == 0 and s2["status"] == 0:
         for a, s in summaries.items():
             target = PAPER["v_final"][a]
-            checks.append((f"Approach {a}: {s['v_initial']:.2f} -> {s['v_final']:.2f} m/s "
-                           f"(paper: about 5 -> {target:.0f}, within {tol})",
-                           abs(s["v_initial"] - 5.0) <= tol and abs(s["v_final"] - target) <= tol))
-        checks.append(("Approach 2 has the larger lateral displacement",
-                       s2["lateral_displacement"] > s1["lateral_displacement"]))
-        checks.append(("both stable: |sideslip| < 0.1 rad and all wheels on the road",
-                       all(s["peak_abs_sideslip"] < 0.1 and s["min_normal_load"] > 0 for s in (s1, s2))))
+            checks.append(
+                (
+                    f"Approach {a}: {s['v_initial']:.2f} -> {s['v_final']:.2f} m/s "
+                    f"(paper: about 5 -> {target:.0f}, within {tol})",
+                    abs(s["v_initial"] - 5.0) <= tol and abs(s["v_final"] - target) <= tol,
+                )
+            )
+        checks.append(
+            ("Approach 2 has the larger lateral displacement", s2["lateral_displacement"] > s1["lateral_displacement"])
+        )
+        checks.append(
+            (
+                "both stable: |sideslip| < 0.1 rad and all wheels on the road",
+                all(s["peak_abs_sideslip"] < 0.1 and s["min_normal_load"] > 0 for s in (s1, s2)),
+            )
+        )
     return checks
 
 

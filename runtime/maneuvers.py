@@ -117,8 +117,11 @@ class Ramp(Maneuver):
 
     def _pieces(self):
         slope = (self.end_value - self.start_value) / (self.t_end - self.t_start)
-        return [Piece(min(self.t_start, 0.0) - 1.0, self.start_value),
-                Piece(self.t_start, self.start_value, slope), Piece(self.t_end, self.end_value)]
+        return [
+            Piece(min(self.t_start, 0.0) - 1.0, self.start_value),
+            Piece(self.t_start, self.start_value, slope),
+            Piece(self.t_end, self.end_value),
+        ]
 
 
 @dataclass(frozen=True)
@@ -181,8 +184,10 @@ class Sine(Maneuver):
 
     def _pieces(self):
         w = 2 * math.pi * self.frequency
-        ps = [Piece(min(self.t_start, 0.0) - 1.0, self.offset),
-              Piece(self.t_start, self.offset, 0.0, self.amplitude, w, 0.0)]
+        ps = [
+            Piece(min(self.t_start, 0.0) - 1.0, self.offset),
+            Piece(self.t_start, self.offset, 0.0, self.amplitude, w, 0.0),
+        ]
         if math.isfinite(self.cycles):
             ps.append(Piece(self.t_start + self.cycles / self.frequency, self.offset))
         return ps
@@ -241,7 +246,7 @@ class Table(Maneuver):
         return ps
 
     @classmethod
-    def from_csv(cls, path: Path, column: str, time_column: str = "t") -> "Table":
+    def from_csv(cls, path: Path, column: str, time_column: str = "t") -> Table:
         path = Path(path)
         try:
             data = np.genfromtxt(path, delimiter=",", names=True, dtype=float, encoding="utf-8")
@@ -268,8 +273,9 @@ def maneuver_from_dict(d, where: str = "", base_dir: Path | None = None) -> Mane
             raise ScenarioError(f"{where}: a constant input must be finite, got {d!r}")
         return Constant(float(d))
     if not isinstance(d, dict) or "kind" not in d:
-        raise ScenarioError(f"{where}: expected a number or a table with a 'kind' key "
-                            f"(one of {', '.join(KINDS)}), got {d!r}")
+        raise ScenarioError(
+            f"{where}: expected a number or a table with a 'kind' key (one of {', '.join(KINDS)}), got {d!r}"
+        )
     d = dict(d)
     kind = d.pop("kind")
     if kind not in KINDS:

@@ -31,8 +31,10 @@ def read_manifest(model_dir: Path | None = None) -> dict:
     model_dir = Path(model_dir) if model_dir is not None else default_model_dir()
     path = model_dir / "manifest.json"
     if not path.exists():
-        raise ModelFileError(f"no model set at {model_dir} ({path.name} is missing); run `vehicle-eom derive`"
-                             + (f" --out {model_dir}" if model_dir != default_model_dir() else ""))
+        raise ModelFileError(
+            f"no model set at {model_dir} ({path.name} is missing); run `vehicle-eom derive`"
+            + (f" --out {model_dir}" if model_dir != default_model_dir() else "")
+        )
     try:
         return json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as err:
@@ -184,9 +186,12 @@ def load_model(variant: str = DEFAULT_VARIANT, model_dir: Path | None = None, ch
     if check:
         problems = staleness(model_dir, manifest, variant)
         if problems:
-            raise ModelFileError(f"the model set at {model_dir} is stale: " + "; ".join(problems)
-                                 + ". Run `vehicle-eom derive`"
-                                 + ("" if model_dir == default_model_dir() else f" --out {model_dir}"))
+            raise ModelFileError(
+                f"the model set at {model_dir} is stale: "
+                + "; ".join(problems)
+                + ". Run `vehicle-eom derive`"
+                + ("" if model_dir == default_model_dir() else f" --out {model_dir}")
+            )
     vdir = model_dir / variant
     try:
         fns = {n: ca.Function.load(str(vdir / f"{n}.casadi")) for n in ("dae", "outputs", "energy")}

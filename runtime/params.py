@@ -78,8 +78,10 @@ def read_parameter_file(path: Path, manifest: dict) -> dict[str, float]:
     if "parameters" in data:
         extra = sorted(set(data) - {"parameters", "meta"})
         if extra:
-            raise ParameterError(f"parameter file {path}: unexpected top-level keys {extra}; "
-                                 "put every parameter inside the [parameters] table")
+            raise ParameterError(
+                f"parameter file {path}: unexpected top-level keys {extra}; "
+                "put every parameter inside the [parameters] table"
+            )
         data = data["parameters"]
     return validate_overrides(manifest, data, str(path))
 

@@ -12,7 +12,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
-
 def _save(fig, path: Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -104,6 +103,3 @@ def speed_compare(t, a, b, labels, path: Path, ylabel="v [m/s]") -> Path:
     ax.legend()
     fig.tight_layout()
     return _save(fig, path)
-
-
-

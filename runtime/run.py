@@ -11,8 +11,15 @@ from .simulate import Simulator, SolverOptions
 from .solution import Solution
 
 
-def prepare(scenario: Scenario | str, *, approach: str | None = None, tyre: str | None = None,
-            param_files=(), overrides: dict | None = None, model_dir: Path | None = None):
+def prepare(
+    scenario: Scenario | str,
+    *,
+    approach: str | None = None,
+    tyre: str | None = None,
+    param_files=(),
+    overrides: dict | None = None,
+    model_dir: Path | None = None,
+):
     """Return (scenario, model, packed parameters, parameter dict) for a run."""
     sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
     model = load_model(sc.variant(approach, tyre), model_dir)
@@ -25,16 +32,39 @@ def prepare(scenario: Scenario | str, *, approach: str | None = None, tyre: str 
     return sc, model, model.pack_parameters(values), values
 
 
-def simulate_scenario(scenario: Scenario | str, *, approach: str | None = None, tyre: str | None = None,
-                      param_files=(), overrides: dict | None = None, model_dir: Path | None = None,
-                      options: SolverOptions | None = None, simulator: Simulator | None = None,
-                      throw: bool = True, progress=None) -> Solution:
+def simulate_scenario(
+    scenario: Scenario | str,
+    *,
+    approach: str | None = None,
+    tyre: str | None = None,
+    param_files=(),
+    overrides: dict | None = None,
+    model_dir: Path | None = None,
+    options: SolverOptions | None = None,
+    simulator: Simulator | None = None,
+    throw: bool = True,
+    progress=None,
+) -> Solution:
     """Run a scenario (built-in name, path, or Scenario) and return its Solution."""
-    sc, model, p, values = prepare(scenario, approach=approach, tyre=tyre, param_files=param_files,
-                                   overrides=overrides, model_dir=model_dir)
+    sc, model, p, values = prepare(
+        scenario, approach=approach, tyre=tyre, param_files=param_files, overrides=overrides, model_dir=model_dir
+    )
     sim = simulator if simulator is not None and simulator.model.variant == model.variant else Simulator(model, options)
-    sol = sim.run(inputs=sc.inputs, parameters=p, duration=sc.duration, output_step=sc.output_step,
-                  initial_speed=sc.initial_speed, throw=throw, progress=progress)
-    sol.meta.update({"scenario": sc.name, "variant": model.variant,
-                     "compiled": bool(sim.options.compiled), "compile_message": sim.compile_message})
+    sol = sim.run(
+        inputs=sc.inputs,
+        parameters=p,
+        duration=sc.duration,
+        output_step=sc.output_step,
+        initial_speed=sc.initial_speed,
+        throw=throw,
+        progress=progress,
+    )
+    sol.meta.update(
+        {
+            "scenario": sc.name,
+            "variant": model.variant,
+            "compiled": bool(sim.options.compiled),
+            "compile_message": sim.compile_message,
+        }
+    )
     return sol

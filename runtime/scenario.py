@@ -79,8 +79,10 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         if not candidate.exists():
             close = difflib.get_close_matches(str(name_or_path), builtin_names(), n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise ScenarioError(f"no built-in scenario {str(name_or_path)!r} (built-in: {', '.join(builtin_names())})"
-                                f"{hint}; or give the path of a scenario TOML file")
+            raise ScenarioError(
+                f"no built-in scenario {str(name_or_path)!r} (built-in: {', '.join(builtin_names())})"
+                f"{hint}; or give the path of a scenario TOML file"
+            )
         path = candidate
     if not path.exists():
         raise ScenarioError(f"scenario file {path} does not exist")
@@ -98,8 +100,12 @@ def scenario_from_dict(data: dict, where: str = "scenario", base_dir: Path | Non
     sc = dict(data.get("scenario", {}))
     unknown = sorted(set(sc) - SCENARIO_KEYS)
     if unknown:
-        hints = [f"{k!r} (did you mean {difflib.get_close_matches(k, SCENARIO_KEYS, n=1)[0]!r}?)"
-                 if difflib.get_close_matches(k, SCENARIO_KEYS, n=1) else repr(k) for k in unknown]
+        hints = [
+            f"{k!r} (did you mean {difflib.get_close_matches(k, SCENARIO_KEYS, n=1)[0]!r}?)"
+            if difflib.get_close_matches(k, SCENARIO_KEYS, n=1)
+            else repr(k)
+            for k in unknown
+        ]
         raise ScenarioError(f"{where}: unknown key(s) in [scenario]: {', '.join(hints)}")
     if "duration" not in sc:
         raise ScenarioError(f"{where}: [scenario] needs duration (s)")
@@ -114,8 +120,12 @@ def scenario_from_dict(data: dict, where: str = "scenario", base_dir: Path | Non
     return Scenario(
         name=str(sc.get("name", Path(where).stem)),
         description=str(sc.get("description", "")),
-        duration=sc["duration"], output_step=sc.get("output_step", 0.02),
+        duration=sc["duration"],
+        output_step=sc.get("output_step", 0.02),
         initial_speed=float(sc.get("initial_speed", 5.0)),
-        approach=str(sc.get("approach", "1")), tyre=str(sc.get("tyre", "mf")),
-        inputs=inputs, parameters=dict(params), source=where,
+        approach=str(sc.get("approach", "1")),
+        tyre=str(sc.get("tyre", "mf")),
+        inputs=inputs,
+        parameters=dict(params),
+        source=where,
     )

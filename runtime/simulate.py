@@ -110,13 +110,21 @@ class Simulator:
             x = ca.SX.sym("x", m.nx)
             z = ca.SX.sym("z", m.nz)
             pe = ca.SX.sym("p", npar + 1 + N_COEF * nu)
-            p, t_seg, c = pe[:npar], pe[npar], pe[npar + 1:]
-            u = [c[N_COEF * k] + c[N_COEF * k + 1] * tau + c[N_COEF * k + 2] * ca.sin(c[N_COEF * k + 3] * tau
-                                                                                     + c[N_COEF * k + 4])
-                 for k in range(nu)]
+            p, t_seg, c = pe[:npar], pe[npar], pe[npar + 1 :]
+            u = [
+                c[N_COEF * k]
+                + c[N_COEF * k + 1] * tau
+                + c[N_COEF * k + 2] * ca.sin(c[N_COEF * k + 3] * tau + c[N_COEF * k + 4])
+                for k in range(nu)
+            ]
             ode, alg = m.dae(t_seg + tau, x, z, ca.vertcat(*u), p)
-            fn = ca.Function("seg_dae", [tau, x, z, pe, ca.SX(0, 1)], [ode, alg, ca.SX(0, 1), ca.SX(0, 1)],
-                             ["t", "x", "z", "p", "u"], ["ode", "alg", "quad", "zero"])
+            fn = ca.Function(
+                "seg_dae",
+                [tau, x, z, pe, ca.SX(0, 1)],
+                [ode, alg, ca.SX(0, 1), ca.SX(0, 1)],
+                ["t", "x", "z", "p", "u"],
+                ["ode", "alg", "quad", "zero"],
+            )
             if self.options.compiled:
                 fn, self.compile_message = compile_function(fn, "seg_dae_" + m.variant.replace("-", "_"))
             self._seg_dae = fn
@@ -128,9 +136,13 @@ class Simulator:
         if key in cache:
             cache.move_to_end(key)
             return cache[key]
-        opts = {"abstol": self.options.atol, "reltol": self.options.rtol,
-                "max_num_steps": self.options.max_num_steps, "calc_ic": True,
-                "suppress_algebraic": True}
+        opts = {
+            "abstol": self.options.atol,
+            "reltol": self.options.rtol,
+            "max_num_steps": self.options.max_num_steps,
+            "calc_ic": True,
+            "suppress_algebraic": True,
+        }
         F = ca.integrator("idas_segment", "idas", self.segment_dae(), 0.0, list(key), opts)
         cache[key] = F
         if len(cache) > self.options.cache_size:
@@ -149,8 +161,9 @@ class Simulator:
             ts, xs = ca.SX.sym("t"), ca.SX.sym("x", m.nx)
             us, ps = ca.SX.sym("u", len(m.input_names)), ca.SX.sym("p", len(m.parameter_names))
             alg = m.dae(ts, xs, zs, us, ps)[1]
-            Mf = ca.Function("mass_forcing", [ts, xs, us, ps],
-                             [ca.jacobian(alg, zs), -ca.substitute(alg, zs, ca.SX.zeros(m.nz))])
+            Mf = ca.Function(
+                "mass_forcing", [ts, xs, us, ps], [ca.jacobian(alg, zs), -ca.substitute(alg, zs, ca.SX.zeros(m.nz))]
+            )
             out = m.outputs
             if self.options.compiled:
                 tag = m.variant.replace("-", "_")
@@ -160,9 +173,19 @@ class Simulator:
         return self._helpers
 
     # ------------------------------------------------------------------ running
-    def run(self, *, inputs: dict[str, Maneuver], parameters: np.ndarray, duration: float,
-            output_step: float = 0.05, initial_speed: float = 5.0, t0: float = 0.0,
-            x0: np.ndarray | None = None, throw: bool = True, progress=None) -> Solution:
+    def run(
+        self,
+        *,
+        inputs: dict[str, Maneuver],
+        parameters: np.ndarray,
+        duration: float,
+        output_step: float = 0.05,
+        initial_speed: float = 5.0,
+        t0: float = 0.0,
+        x0: np.ndarray | None = None,
+        throw: bool = True,
+        progress=None,
+    ) -> Solution:
         """Integrate from a trimmed start (or ``x0``) over ``duration`` seconds.
 
         Parameters
@@ -248,9 +271,11 @@ class Simulator:
             t_fail, err = failure
             sol.status = -1
             state = m.unpack_state(sol.x[:, -1])
-            sol.message = (f"IDAS failed at t = {t_fail:.6g} s: {_short(err)}. The solution holds the run up to "
-                           f"t = {sol.t[-1]:.6g} s. Try a smaller --output-step near the failure, tighter or "
-                           f"looser tolerances, or check the inputs and parameters")
+            sol.message = (
+                f"IDAS failed at t = {t_fail:.6g} s: {_short(err)}. The solution holds the run up to "
+                f"t = {sol.t[-1]:.6g} s. Try a smaller --output-step near the failure, tighter or "
+                f"looser tolerances, or check the inputs and parameters"
+            )
             if throw:
                 raise SimulationError(sol.message, solution=sol, t_fail=t_fail, state=state) from err
         return sol
@@ -272,8 +297,8 @@ class Simulator:
             # move the piece origin to the interval start
             nu = len(self.model.input_names)
             for k in range(nu):
-                c0, c1, A, w, ph = pe[npar + 1 + N_COEF * k: npar + 1 + N_COEF * (k + 1)]
-                pe_k[npar + 1 + N_COEF * k: npar + 1 + N_COEF * (k + 1)] = (c0 + c1 * prev, c1, A, w, ph + w * prev)
+                c0, c1, A, w, ph = pe[npar + 1 + N_COEF * k : npar + 1 + N_COEF * (k + 1)]
+                pe_k[npar + 1 + N_COEF * k : npar + 1 + N_COEF * (k + 1)] = (c0 + c1 * prev, c1, A, w, ph + w * prev)
             try:
                 res = self._integrator((g - prev,))(x0=x, z0=z, p=pe_k)
             except RuntimeError as err2:

@@ -89,19 +89,24 @@ class Solution:
         """Headline numbers of the run."""
         c = self.columns
         out = {
-            "status": self.status, "message": self.message,
+            "status": self.status,
+            "message": self.message,
             "t_end": float(self.t[-1]) if len(self.t) else None,
         }
         if len(self.t):
-            out.update({
-                "v_initial": float(c["v"][0]), "v_final": float(c["v"][-1]),
-                "x_final": float(c["x_c"][-1]), "y_final": float(c["y_c"][-1]),
-                "lateral_displacement": float(np.max(np.abs(c["y_c"] - c["y_c"][0]))),
-                "peak_abs_sideslip": float(np.max(np.abs(c["beta"]))),
-                "peak_abs_yaw_rate": float(np.max(np.abs(c["yaw_rate"]))),
-                "min_normal_load": float(min(np.min(c[f"N{i}"]) for i in (1, 2, 3, 4))),
-                "peak_M_e": float(np.max(c["M_e"])),
-            })
+            out.update(
+                {
+                    "v_initial": float(c["v"][0]),
+                    "v_final": float(c["v"][-1]),
+                    "x_final": float(c["x_c"][-1]),
+                    "y_final": float(c["y_c"][-1]),
+                    "lateral_displacement": float(np.max(np.abs(c["y_c"] - c["y_c"][0]))),
+                    "peak_abs_sideslip": float(np.max(np.abs(c["beta"]))),
+                    "peak_abs_yaw_rate": float(np.max(np.abs(c["yaw_rate"]))),
+                    "min_normal_load": float(min(np.min(c[f"N{i}"]) for i in (1, 2, 3, 4))),
+                    "peak_M_e": float(np.max(c["M_e"])),
+                }
+            )
         out.update(self.meta)
         return out
 

@@ -44,29 +44,41 @@ def trim_solver(model: Model) -> ca.Function:
     extra = names[24:]
     w = ca.SX.sym("w", len(POSITIONS) + model.nz + len(extra))
     prm = ca.SX.sym("prm", npar + nu + 3)
-    p, u0, speed, ratio, t0 = prm[:npar], prm[npar:npar + nu], prm[npar + nu], prm[npar + nu + 1], prm[npar + nu + 2]
+    p, u0, speed, ratio, t0 = prm[:npar], prm[npar : npar + nu], prm[npar + nu], prm[npar + nu + 1], prm[npar + nu + 2]
     r_w = p[model.parameter_names.index("r_w")]
     x = ca.SX.zeros(model.nx)
     x[names.index("x_c_dot")] = speed
     x[names.index("phi_d_dot")] = ratio * speed / r_w
     for k, n in enumerate(POSITIONS):
         x[names.index(n)] = w[k]
-    z = w[len(POSITIONS):len(POSITIONS) + model.nz]
+    z = w[len(POSITIONS) : len(POSITIONS) + model.nz]
     for k, n in enumerate(extra):
         x[names.index(n)] = w[len(POSITIONS) + model.nz + k]
     ode, alg = model.dae(t0, x, z, u0, p)
     zi = {n: k for k, n in enumerate(model.algebraic_names)}
     left, right = driven_wheels(model)
-    cond = [z[zi["z_c_ddot"]], z[zi["theta_ddot"]], z[zi["phi_ddot"]], z[zi["delta_ddot"]],
-            z[zi["phi_d_ddot"]] / ratio - (z[zi[f"gamma{left}_ddot"]] + z[zi[f"gamma{right}_ddot"]]) / 2]
+    cond = [
+        z[zi["z_c_ddot"]],
+        z[zi["theta_ddot"]],
+        z[zi["phi_ddot"]],
+        z[zi["delta_ddot"]],
+        z[zi["phi_d_ddot"]] / ratio - (z[zi[f"gamma{left}_ddot"]] + z[zi[f"gamma{right}_ddot"]]) / 2,
+    ]
     cond += [r_w * z[zi[f"gamma{i}_ddot"]] - z[zi["x_c_ddot"]] for i in (1, 2, 3, 4)]
     res = ca.vertcat(alg, *cond, ode[24:])  # extra states at their steady value
     G = ca.Function("trim_residual", [w, prm], [res])
     return ca.rootfinder("trim", "newton", G, {"abstol": 1e-9, "max_iter": 50, "error_on_fail": True})
 
 
-def trim_state(model: Model, p: np.ndarray, u0: np.ndarray, speed: float, gear: float, t0: float = 0.0,
-               solver: ca.Function | None = None):
+def trim_state(
+    model: Model,
+    p: np.ndarray,
+    u0: np.ndarray,
+    speed: float,
+    gear: float,
+    t0: float = 0.0,
+    solver: ca.Function | None = None,
+):
     """Return (x0, z0) of a trimmed start at ``speed`` (m/s) in ``gear``.
 
     Raises SimulationError if Newton's method does not converge (e.g. a parameter set
@@ -82,7 +94,7 @@ def trim_state(model: Model, p: np.ndarray, u0: np.ndarray, speed: float, gear: 
     w0[4] = ratio * 50.0 * ratio / P["k_dl"]  # pre-wind guess for a moderate torque
     w0[5:9] = speed / P["r_w"]
     if extra:
-        w0[-len(extra):] = P.get("q0", 0.0) or 1e-5
+        w0[-len(extra) :] = P.get("q0", 0.0) or 1e-5
     prm = np.concatenate([p, u0, [speed, ratio, t0]])
     try:
         sol = np.array(solver(w0, prm)).ravel()
@@ -97,7 +109,7 @@ def trim_state(model: Model, p: np.ndarray, u0: np.ndarray, speed: float, gear: 
     x0[names.index("phi_d_dot")] = ratio * speed / P["r_w"]
     for k, n in enumerate(POSITIONS):
         x0[names.index(n)] = sol[k]
-    z0 = sol[len(POSITIONS):len(POSITIONS) + model.nz]
+    z0 = sol[len(POSITIONS) : len(POSITIONS) + model.nz]
     for k, n in enumerate(extra):
         x0[names.index(n)] = sol[len(POSITIONS) + model.nz + k]
     if not np.all(np.isfinite(x0)):

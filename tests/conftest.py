@@ -36,8 +36,18 @@ def conservative(model, **extra) -> np.ndarray:
     (mu tiny: wheels spin freely); the lift-off clamp and full-load cap sharpened so the
     elastic energy 1/2 c delta^2 is exact while every corner is loaded.
     """
-    values = {"w_x": 0.0, "w_y": 0.0, "beta_ok_f": 0.0, "beta_ok_r": 0.0, "f_r": 0.0, "mu": 1e-12,
-              "c_s": 0.0, "c_dl": 0.0, "N_eps": 1e-9, "M_eps": 1e-12}
+    values = {
+        "w_x": 0.0,
+        "w_y": 0.0,
+        "beta_ok_f": 0.0,
+        "beta_ok_r": 0.0,
+        "f_r": 0.0,
+        "mu": 1e-12,
+        "c_s": 0.0,
+        "c_dl": 0.0,
+        "N_eps": 1e-9,
+        "M_eps": 1e-12,
+    }
     values |= {f"a{i}": 0.0 for i in range(1, 7)}
     values |= extra
     return model.pack_parameters(values)

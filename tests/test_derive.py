@@ -22,8 +22,27 @@ def _random_values(symbols, rng):
     vals = {}
     for s in symbols:
         v = rng.uniform(-1.0, 1.0)
-        if s.name in ("m", "a", "b", "h", "r_w", "t_f", "t_r", "I_xx", "I_yy", "I_zz", "I_w", "I_d", "I_theta",
-                      "i_0", "i_g1", "i_g2", "i_g3", "i_g4", "i_g5"):
+        if s.name in (
+            "m",
+            "a",
+            "b",
+            "h",
+            "r_w",
+            "t_f",
+            "t_r",
+            "I_xx",
+            "I_yy",
+            "I_zz",
+            "I_w",
+            "I_d",
+            "I_theta",
+            "i_0",
+            "i_g1",
+            "i_g2",
+            "i_g3",
+            "i_g4",
+            "i_g5",
+        ):
             v = rng.uniform(0.5, 2.0)
         vals[s] = v
     return vals

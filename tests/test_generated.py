@@ -32,8 +32,17 @@ def small_set(tmp_path_factory):
 
 def _derive(out, seed):
     env = dict(os.environ, PYTHONHASHSEED=str(seed))
-    cmd = [sys.executable, "-m", "vehicle_eom.runtime.cli", "derive", "--out", str(out), "--variant", "a1-tanh",
-           "--no-progress"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "vehicle_eom.runtime.cli",
+        "derive",
+        "--out",
+        str(out),
+        "--variant",
+        "a1-tanh",
+        "--no-progress",
+    ]
     subprocess.run(cmd, check=True, env=env, capture_output=True)
 
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
-
 from conftest import conservative
+
 from vehicle_eom.runtime.maneuvers import Constant, Ramp
 from vehicle_eom.runtime.simulate import Simulator, SolverOptions
 from vehicle_eom.runtime.trim import trim_state
@@ -104,10 +104,25 @@ def test_energy_conserved_over_10s_through_idas(model):
     x0 = np.zeros(model.nx)
     names = model.state_names
     # bounce, pitch, roll, spin, steer and crank all excited, the car rolling forward
-    for n, v in {"z_c": P["h"] - 0.03, "theta": 0.01, "phi": -0.015, "delta": 0.01, "phi_d": 0.3,
-                 "x_c_dot": 10.0, "y_c_dot": 0.5, "z_c_dot": 0.1, "theta_dot": 0.1, "phi_dot": -0.2,
-                 "psi_dot": 0.05, "gamma1_dot": 30.0, "gamma2_dot": 31.0, "gamma3_dot": 29.0, "gamma4_dot": 33.0,
-                 "delta_dot": 0.2, "phi_d_dot": 200.0}.items():
+    for n, v in {
+        "z_c": P["h"] - 0.03,
+        "theta": 0.01,
+        "phi": -0.015,
+        "delta": 0.01,
+        "phi_d": 0.3,
+        "x_c_dot": 10.0,
+        "y_c_dot": 0.5,
+        "z_c_dot": 0.1,
+        "theta_dot": 0.1,
+        "phi_dot": -0.2,
+        "psi_dot": 0.05,
+        "gamma1_dot": 30.0,
+        "gamma2_dot": 31.0,
+        "gamma3_dot": 29.0,
+        "gamma4_dot": 33.0,
+        "delta_dot": 0.2,
+        "phi_d_dot": 200.0,
+    }.items():
         x0[names.index(n)] = v
     u = np.array([0.1, 0.0, 0.0, 2.0])
     sol = sim.run(inputs={"delta_sw": Constant(0.1)}, parameters=p, duration=10.0, output_step=0.1, x0=x0)
@@ -153,8 +168,13 @@ def test_linear_range_matches_single_track(model_tanh, sim_tanh, v0):
     model = model_tanh
     P = model.defaults() | {"w_x": 0.0, "w_y": 0.0, "f_r": 0.0, "M_eps": 1e-9} | {f"a{i}": 0.0 for i in range(1, 7)}
     p = model.pack_parameters(P)
-    sol = sim_tanh.run(inputs={"delta_sw": Ramp(0.0, 0.5, 0.0, 0.15), "gear": Constant(4)}, parameters=p,
-                       duration=6.0, output_step=0.1, initial_speed=v0)
+    sol = sim_tanh.run(
+        inputs={"delta_sw": Ramp(0.0, 0.5, 0.0, 0.15), "gear": Constant(4)},
+        parameters=p,
+        duration=6.0,
+        output_step=0.1,
+        initial_speed=v0,
+    )
     k = -1
     gain_sim = sol["yaw_rate"][k] / sol["delta"][k]
     gain_lin, K = _single_track_yaw_gain(P, sol["v"][k])
@@ -175,8 +195,13 @@ def test_mirror_symmetry(model):
     p = model.pack_parameters({"I_d": 1e-5})
     runs = {}
     for sign in (1, -1):
-        runs[sign] = sim.run(inputs={"delta_sw": Ramp(0.0, 1.0, 0.0, sign * 1.5), "phi_p": Constant(0.07)},
-                             parameters=p, duration=4.0, output_step=0.1, initial_speed=8.0)
+        runs[sign] = sim.run(
+            inputs={"delta_sw": Ramp(0.0, 1.0, 0.0, sign * 1.5), "phi_p": Constant(0.07)},
+            parameters=p,
+            duration=4.0,
+            output_step=0.1,
+            initial_speed=8.0,
+        )
     L, R = runs[1], runs[-1]
     assert np.abs(L["y_c"]).max() > 2.0
     for name in ("x_c", "v", "z_c", "theta", "vx_b", "M_e"):
@@ -192,8 +217,13 @@ def test_gear_kinematics_in_steady_running(model, sim):
     p = model.pack_parameters({})
     P = model.defaults()
     for gear in (2, 3):
-        sol = sim.run(inputs={"phi_p": Constant(0.07), "gear": Constant(gear)}, parameters=p, duration=4.0,
-                      output_step=0.1, initial_speed=10.0)
+        sol = sim.run(
+            inputs={"phi_p": Constant(0.07), "gear": Constant(gear)},
+            parameters=p,
+            duration=4.0,
+            output_step=0.1,
+            initial_speed=10.0,
+        )
         ratio = P[f"i_g{gear}"] * P["i_0"]
         wheels = (sol["omega_w3"] + sol["omega_w4"]) / 2
         np.testing.assert_allclose(sol["omega_d"][10:], ratio * wheels[10:], rtol=2e-3)

@@ -47,8 +47,14 @@ def test_paper_headline_numbers(comparison):
 
 
 def test_paper_checks_can_fail():
-    good = {"status": 0, "v_initial": 5.0, "v_final": 13.0, "lateral_displacement": 40.0,
-            "peak_abs_sideslip": 0.02, "min_normal_load": 2000.0}
+    good = {
+        "status": 0,
+        "v_initial": 5.0,
+        "v_final": 13.0,
+        "lateral_displacement": 40.0,
+        "peak_abs_sideslip": 0.02,
+        "min_normal_load": 2000.0,
+    }
     bad = dict(good, v_final=14.0, lateral_displacement=30.0)
     assert all(ok for _, ok in paper_checks({"1": good, "2": dict(good, v_final=15.0, lateral_displacement=50)}))
     assert not all(ok for _, ok in paper_checks({"1": good, "2": bad}))
@@ -96,17 +102,30 @@ def test_breakpoints_land_exactly(model):
     sim = Simulator(model, SolverOptions(rtol=1e-9, atol=1e-10))
     p = model.pack_parameters({})
     t_step = 1.234
-    full = sim.run(inputs={"phi_p": Step(t_step, 0.05, 0.09)}, parameters=p, duration=2.0, output_step=0.1,
-                   initial_speed=8.0)
+    full = sim.run(
+        inputs={"phi_p": Step(t_step, 0.05, 0.09)}, parameters=p, duration=2.0, output_step=0.1, initial_speed=8.0
+    )
     assert t_step in full.meta["segments"]
-    first = sim.run(inputs={"phi_p": Constant(0.05)}, parameters=p, duration=t_step, output_step=t_step,
-                    initial_speed=8.0)
-    second = sim.run(inputs={"phi_p": Constant(0.09)}, parameters=p, duration=2.0 - t_step, output_step=0.1,
-                     t0=t_step, x0=first.x[:, -1])
+    first = sim.run(
+        inputs={"phi_p": Constant(0.05)}, parameters=p, duration=t_step, output_step=t_step, initial_speed=8.0
+    )
+    second = sim.run(
+        inputs={"phi_p": Constant(0.09)},
+        parameters=p,
+        duration=2.0 - t_step,
+        output_step=0.1,
+        t0=t_step,
+        x0=first.x[:, -1],
+    )
     np.testing.assert_allclose(full.x[:, -1], second.x[:, -1], rtol=1e-6, atol=1e-7)
     # the output at a step time shows the value after the step
-    stair = sim.run(inputs={"phi_p": Staircase(0.0, 1.0, 0.05, 0.09, 4)}, parameters=p, duration=1.0,
-                    output_step=0.05, initial_speed=8.0)
+    stair = sim.run(
+        inputs={"phi_p": Staircase(0.0, 1.0, 0.05, 0.09, 4)},
+        parameters=p,
+        duration=1.0,
+        output_step=0.05,
+        initial_speed=8.0,
+    )
     np.testing.assert_allclose(stair["phi_p"][stair.t.searchsorted(0.5 - 1e-9)], 0.05 + 3 * 0.01)
     assert set(np.round([0.25, 0.5, 0.75], 9)) <= set(np.round(stair.meta["segments"], 9))
 
@@ -134,8 +153,9 @@ def test_forced_failure_returns_partial_solution(model):
     assert err.solution.t[-1] == pytest.approx(1.4) and len(err.solution.t) == 15
     assert err.solution.status == -1 and "t = 1.4" in str(err)
     assert set(err.state) >= {"x_c", "x_c_dot"} and math.isfinite(err.state["x_c"])
-    sol = sim.run(inputs={"phi_p": Constant(0.05)}, parameters=p, duration=3.0, output_step=0.1,
-                  initial_speed=8.0, throw=False)
+    sol = sim.run(
+        inputs={"phi_p": Constant(0.05)}, parameters=p, duration=3.0, output_step=0.1, initial_speed=8.0, throw=False
+    )
     assert sol.status == -1 and sol.t[-1] == pytest.approx(1.4)
 
 
@@ -163,15 +183,18 @@ def test_cli_simulate_and_params(tmp_path, capsys):
     assert values["m"] == 1400.0 and len(values) > 60
 
 
-@pytest.mark.parametrize("content, pattern", [
-    ("[parameters]\nalpah = 1.2\n", "unknown parameter 'alpah'.*did you mean 'alpha'"),
-    ("m = nan\n", "'m'.*finite"),
-    ("m = -5.0\n", "'m' .*outside its allowed range"),
-    ("mu = 0.0\n", "'mu' .*outside"),
-    ("k_dl = -1\n", "'k_dl'"),
-    ("m = 'heavy'\n", "'m'.*must be a number"),
-    ("m = = 3\n", "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    "content, pattern",
+    [
+        ("[parameters]\nalpah = 1.2\n", "unknown parameter 'alpah'.*did you mean 'alpha'"),
+        ("m = nan\n", "'m'.*finite"),
+        ("m = -5.0\n", "'m' .*outside its allowed range"),
+        ("mu = 0.0\n", "'mu' .*outside"),
+        ("k_dl = -1\n", "'k_dl'"),
+        ("m = 'heavy'\n", "'m'.*must be a number"),
+        ("m = = 3\n", "not valid TOML"),
+    ],
+)
 def test_bad_parameter_files(tmp_path, content, pattern):
     from vehicle_eom.runtime.model import read_manifest
 
@@ -181,18 +204,26 @@ def test_bad_parameter_files(tmp_path, content, pattern):
         resolve_parameters(read_manifest(), [path])
 
 
-@pytest.mark.parametrize("content, pattern", [
-    ("[scenario]\nduraton = 5\n", "duraton.*did you mean 'duration'"),
-    ("[scenario]\nname='x'\n", "needs duration"),
-    ("[scenario]\nduration = -1\n", "duration must be a positive"),
-    ("[scenario]\nduration = 1\n[inputs]\nsteer = 0.1\n", "unknown input 'steer'"),
-    ("[scenario]\nduration = 1\n[inputs.phi_p]\nkind = 'zigzag'\n", "unknown maneuver kind 'zigzag'"),
-    ("[scenario]\nduration = 1\n[inputs.phi_p]\nkind = 'ramp'\nt_start = 2\nt_end = 1\nstart_value=0\nend_value=1\n",
-     "t_end"),
-    ("[scenario]\nduration = 1\n[inputs.phi_p]\nkind = 'step'\nt_step = 1\nbefore = 0\nafter = nan\n",
-     "'after' must be finite"),
-    ("[scenario]\nduration = 1\n[inputs.phi_p]\nkind = 'step'\nt_step = 1\nbefor = 0\nafter = 1\n", "bad fields"),
-])
+@pytest.mark.parametrize(
+    "content, pattern",
+    [
+        ("[scenario]\nduraton = 5\n", "duraton.*did you mean 'duration'"),
+        ("[scenario]\nname='x'\n", "needs duration"),
+        ("[scenario]\nduration = -1\n", "duration must be a positive"),
+        ("[scenario]\nduration = 1\n[inputs]\nsteer = 0.1\n", "unknown input 'steer'"),
+        ("[scenario]\nduration = 1\n[inputs.phi_p]\nkind = 'zigzag'\n", "unknown maneuver kind 'zigzag'"),
+        (
+            "[scenario]\nduration = 1\n[inputs.phi_p]\nkind = 'ramp'\nt_start = 2\nt_end = 1\n"
+            "start_value=0\nend_value=1\n",
+            "t_end",
+        ),
+        (
+            "[scenario]\nduration = 1\n[inputs.phi_p]\nkind = 'step'\nt_step = 1\nbefore = 0\nafter = nan\n",
+            "'after' must be finite",
+        ),
+        ("[scenario]\nduration = 1\n[inputs.phi_p]\nkind = 'step'\nt_step = 1\nbefor = 0\nafter = 1\n", "bad fields"),
+    ],
+)
 def test_bad_scenario_files(tmp_path, content, pattern):
     path = tmp_path / "bad.toml"
     path.write_text(content)
@@ -218,8 +249,11 @@ def test_table_from_csv_and_maneuver_values(tmp_path):
     with pytest.raises(ScenarioError, match="no column 'steer'"):
         Table.from_csv(csv, "steer")
     swd = SineWithDwell(amplitude=1.0, frequency=0.5, t_start=1.0, dwell=0.5)
-    np.testing.assert_allclose(swd([0.5, 1.5, 2.5, 3.0, 3.25, 3.5, 4.0, 5.0]),
-                               [0, 1, -1, -1, -1 / np.sqrt(2) * 0 - np.cos(np.pi / 4), 0, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(
+        swd([0.5, 1.5, 2.5, 3.0, 3.25, 3.5, 4.0, 5.0]),
+        [0, 1, -1, -1, -1 / np.sqrt(2) * 0 - np.cos(np.pi / 4), 0, 0, 0],
+        atol=1e-12,
+    )
 
 
 def test_solver_options_validated():

@@ -19,22 +19,33 @@ SYMS = (X, Y, Z)
 # functions that are defined on all reals (arguments of the others are made safe below)
 _TOTAL = [sp.sin, sp.cos, sp.atan, sp.tanh, sp.exp, sp.Abs, sp.sinh, sp.asinh, sp.sign]
 _SAFE = [
-    lambda e: sp.sqrt(e**2 + 1), lambda e: sp.log(e**2 + 1), lambda e: sp.asin(sp.tanh(e)),
-    lambda e: sp.acos(sp.tanh(e) / 2), lambda e: sp.tan(sp.atan(e) / 2), lambda e: sp.cosh(sp.tanh(e)),
-    lambda e: sp.atanh(sp.tanh(e) / 2), lambda e: sp.acosh(e**2 + 2), lambda e: 1 / (e**2 + 1),
-    lambda e: (e**2 + 1) ** sp.Rational(-1, 2), lambda e: (e**2 + 1) ** sp.Rational(3, 2),
+    lambda e: sp.sqrt(e**2 + 1),
+    lambda e: sp.log(e**2 + 1),
+    lambda e: sp.asin(sp.tanh(e)),
+    lambda e: sp.acos(sp.tanh(e) / 2),
+    lambda e: sp.tan(sp.atan(e) / 2),
+    lambda e: sp.cosh(sp.tanh(e)),
+    lambda e: sp.atanh(sp.tanh(e) / 2),
+    lambda e: sp.acosh(e**2 + 2),
+    lambda e: 1 / (e**2 + 1),
+    lambda e: (e**2 + 1) ** sp.Rational(-1, 2),
+    lambda e: (e**2 + 1) ** sp.Rational(3, 2),
 ]
 
 
 def _expr_strategy():
-    leaves = st.one_of(st.sampled_from(SYMS), st.integers(-3, 3).map(sp.Integer),
-                       st.fractions(-3, 3, max_denominator=4).map(lambda f: sp.Rational(f.numerator, f.denominator)),
-                       st.floats(-2, 2, allow_nan=False).map(sp.Float))
+    leaves = st.one_of(
+        st.sampled_from(SYMS),
+        st.integers(-3, 3).map(sp.Integer),
+        st.fractions(-3, 3, max_denominator=4).map(lambda f: sp.Rational(f.numerator, f.denominator)),
+        st.floats(-2, 2, allow_nan=False).map(sp.Float),
+    )
 
     def extend(children):
         unary = st.tuples(st.sampled_from(_TOTAL + _SAFE), children).map(lambda t: t[0](t[1]))
-        binary = st.tuples(st.sampled_from(["add", "mul", "pow2", "atan2", "min", "max", "pw"]),
-                           children, children).map(_combine)
+        binary = st.tuples(
+            st.sampled_from(["add", "mul", "pow2", "atan2", "min", "max", "pw"]), children, children
+        ).map(_combine)
         return st.one_of(unary, binary)
 
     return st.recursive(leaves, extend, max_leaves=8)

@@ -9,6 +9,17 @@ from .suspension import Suspension
 from .tyre import TYRE_LAWS, Tyres, WheelTorques
 
 __all__ = [
-    "AeroDrag", "Driveline", "ENGINES", "Engine", "ExtraState", "ForceElement", "Gravity",
-    "ModelContext", "SteeringSystem", "Suspension", "TYRE_LAWS", "Tyres", "WheelTorques",
+    "AeroDrag",
+    "Driveline",
+    "ENGINES",
+    "Engine",
+    "ExtraState",
+    "ForceElement",
+    "Gravity",
+    "ModelContext",
+    "SteeringSystem",
+    "Suspension",
+    "TYRE_LAWS",
+    "Tyres",
+    "WheelTorques",
 ]

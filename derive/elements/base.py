@@ -23,7 +23,7 @@ class ForceElement(Protocol):
 
     name: str
 
-    def to_loads(self, ctx: "ModelContext") -> list:  # pragma: no cover - protocol
+    def to_loads(self, ctx: ModelContext) -> list:  # pragma: no cover - protocol
         ...
 
 
@@ -67,8 +67,9 @@ class ModelContext:
         if any(q.name == name for q in self.quantities):
             raise ValueError(f"quantity {name!r} is defined twice; each element must use its own names")
         if name in self.p or name in self.u or name in {s.name for s in self.sym.q}:
-            raise ValueError(f"quantity {name!r} would shadow the parameter, input or coordinate of that name; "
-                             "choose another name")
+            raise ValueError(
+                f"quantity {name!r} would shadow the parameter, input or coordinate of that name; choose another name"
+            )
         symbol = sp.Symbol(name, real=True)
         self.quantities.append(Quantity(symbol, sp.sympify(expr), unit, description))
         return symbol

@@ -40,6 +40,10 @@ class AeroDrag:
         p, kin, s = ctx.p, ctx.kin, ctx.sym
         N = kin.N
         vx, vy = s.speed("x_c"), s.speed("y_c")
-        v = ctx.define("v", sp.sqrt(vx**2 + vy**2 + _V_REG**2), "m/s",
-                       "speed of the centre of mass in the road plane (regularised by 1 mm/s)")
+        v = ctx.define(
+            "v",
+            sp.sqrt(vx**2 + vy**2 + _V_REG**2),
+            "m/s",
+            "speed of the centre of mass in the road plane (regularised by 1 mm/s)",
+        )
         return [Force(kin.G, -v * (p["w_x"] * vx * N.x + p["w_y"] * vy * N.y))]

@@ -33,14 +33,12 @@ ENGINES = ("quasi_steady", "quasi_steady_linear", "transient_fuel", "fuel_state"
 
 def cyclic_fuel_delivery(p, omega_p, h):
     """Eq 16, kg per stroke."""
-    return (p["b1"] + p["b2"] * omega_p + p["b3"] * h + p["b4"] * omega_p**2
-            + p["b5"] * h**2 + p["b6"] * omega_p * h)
+    return p["b1"] + p["b2"] * omega_p + p["b3"] * h + p["b4"] * omega_p**2 + p["b5"] * h**2 + p["b6"] * omega_p * h
 
 
 def effective_torque(p, q, omega_d):
     """Eq 15, N*m, from q (kg per stroke) and omega_d (rad/s)."""
-    return (p["a1"] + p["a2"] * q + p["a3"] * omega_d + p["a4"] * q**2
-            + p["a5"] * omega_d**2 + p["a6"] * q * omega_d)
+    return p["a1"] + p["a2"] * q + p["a3"] * omega_d + p["a4"] * q**2 + p["a5"] * omega_d**2 + p["a6"] * q * omega_d
 
 
 def full_load_torque(p, n_d):
@@ -67,11 +65,19 @@ class Engine:
         if self.approach in ("quasi_steady", "quasi_steady_linear"):
             q_c = ctx.define("q_c", q_ss, "kg", "cyclic fuel delivery (eq 16)")
         elif self.approach == "transient_fuel":
-            q_c = ctx.define("q_c", p["q0"] + p["q1"] * (1 - sp.exp(-p["alpha"] * ctx.t)), "kg",
-                             "cyclic fuel delivery of the transient (eq 18)")
+            q_c = ctx.define(
+                "q_c",
+                p["q0"] + p["q1"] * (1 - sp.exp(-p["alpha"] * ctx.t)),
+                "kg",
+                "cyclic fuel delivery of the transient (eq 18)",
+            )
         else:
-            state = ctx.add_state("q_fuel", p["alpha"] * (q_ss - sp.Symbol("q_fuel", real=True)), "kg",
-                                  "fuel-delivery state, dq/dt = alpha (q_ss - q) (general eq 18)")
+            state = ctx.add_state(
+                "q_fuel",
+                p["alpha"] * (q_ss - sp.Symbol("q_fuel", real=True)),
+                "kg",
+                "fuel-delivery state, dq/dt = alpha (q_ss - q) (general eq 18)",
+            )
             q_c = ctx.define("q_c", state, "kg", "cyclic fuel delivery (state)")
         if self.approach == "quasi_steady_linear":
             M_part = p["k"] * n_d + p["a_i"] * h  # eq 13

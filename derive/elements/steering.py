@@ -21,8 +21,12 @@ class SteeringSystem:
     def to_loads(self, ctx: ModelContext) -> list:
         p, kin, s = ctx.p, ctx.kin, ctx.sym
         target = ctx.u["delta_sw"] / p["i_s"]
-        M_s = ctx.define("M_s", -p["k_s"] * (s.coord("delta") - target) - p["c_s"] * s.speed("delta"),
-                         "N*m", "steering-system moment on the steer coordinate (eq 11)")
+        M_s = ctx.define(
+            "M_s",
+            -p["k_s"] * (s.coord("delta") - target) - p["c_s"] * s.speed("delta"),
+            "N*m",
+            "steering-system moment on the steer coordinate (eq 11)",
+        )
         ctx.add_potential("steering", p["k_s"] * (s.coord("delta") - target) ** 2 / 2)
         loads = []
         for i in FRONT:

@@ -34,10 +34,13 @@ class Suspension:
             s0 = static_load / c
             height = w.corner.pos_from(O).dot(N.z)
             d = ctx.define(f"delta_ok{i}", s0 - height, "m", f"compression of corner {i} (eq 7)")
-            dd = ctx.define(f"delta_ok{i}_dot", -w.corner.vel(N).dot(N.z), "m/s",
-                            f"compression rate of corner {i}")
-            Ni = ctx.define(f"N{i}", smooth_max0(c * d + beta * dd, p["N_eps"]), "N",
-                            f"normal load of wheel {i} (eq 7, clamped at lift-off)")
+            dd = ctx.define(f"delta_ok{i}_dot", -w.corner.vel(N).dot(N.z), "m/s", f"compression rate of corner {i}")
+            Ni = ctx.define(
+                f"N{i}",
+                smooth_max0(c * d + beta * dd, p["N_eps"]),
+                "N",
+                f"normal load of wheel {i} (eq 7, clamped at lift-off)",
+            )
             ctx.add_potential(f"corner{i}", c * (s0 - height) ** 2 / 2)
             loads.append(Force(w.contact_chassis, Ni * N.z))
         return loads

@@ -68,20 +68,32 @@ class Tyres:
             vx = ctx.define(f"vx_w{i}", v_W.dot(w.heading), "m/s", f"longitudinal velocity of wheel centre {i}")
             vy = ctx.define(f"vy_w{i}", v_W.dot(w.lateral), "m/s", f"lateral velocity of wheel centre {i}")
             vden = sp.sqrt(vx**2 + p["v_eps"] ** 2)  # eq 8-9, smooth max(|v_x|, v_eps)
-            kappa = ctx.define(f"kappa{i}", (p["r_w"] * s.speed(f"gamma{i}") - vx) / vden, "-",
-                               f"longitudinal slip ratio of wheel {i} (eq 8)")
+            kappa = ctx.define(
+                f"kappa{i}",
+                (p["r_w"] * s.speed(f"gamma{i}") - vx) / vden,
+                "-",
+                f"longitudinal slip ratio of wheel {i} (eq 8)",
+            )
             tan_a = ctx.define(f"tan_alpha{i}", vy / vden, "-", f"tangent of the slip angle of wheel {i} (eq 9)")
             ctx.define(f"alpha{i}", sp.atan(tan_a), "rad", f"slip angle of wheel {i} (eq 9)")
-            sigma = ctx.define(f"sigma{i}", sp.sqrt(kappa**2 + tan_a**2 + p["sigma_eps"] ** 2), "-",
-                               f"combined slip magnitude of wheel {i}")
-            F = ctx.define(f"F{i}", p["mu"] * ctx.quantity(f"N{i}") * shape(sigma, p), "N",
-                           f"resultant tyre force of wheel {i} (eq 10: F <= mu N)")
+            sigma = ctx.define(
+                f"sigma{i}",
+                sp.sqrt(kappa**2 + tan_a**2 + p["sigma_eps"] ** 2),
+                "-",
+                f"combined slip magnitude of wheel {i}",
+            )
+            F = ctx.define(
+                f"F{i}",
+                p["mu"] * ctx.quantity(f"N{i}") * shape(sigma, p),
+                "N",
+                f"resultant tyre force of wheel {i} (eq 10: F <= mu N)",
+            )
             Fx = ctx.define(f"Fx{i}", F * kappa / sigma, "N", f"longitudinal tyre force of wheel {i}")
             Fy = ctx.define(f"Fy{i}", -F * tan_a / sigma, "N", f"lateral tyre force of wheel {i}")
             loads.append(Force(w.contact_wheel, Fx * w.heading + Fy * w.lateral))
             trail = p["t_p"] + (p["t_c"] if i in FRONT else 0)
-            Mz = ctx.define(f"Mz{i}", -trail * Fy, "N*m",
-                            f"aligning moment of wheel {i} about the road normal" + (" and kingpin" if i in FRONT else ""))
+            about = "the road normal and kingpin" if i in FRONT else "the road normal"
+            Mz = ctx.define(f"Mz{i}", -trail * Fy, "N*m", f"aligning moment of wheel {i} about {about}")
             loads.append(Torque(w.knuckle, Mz * N.z))
         return loads
 
@@ -102,8 +114,12 @@ class WheelTorques:
         for i in WHEELS:
             w = kin.wheels[i]
             sgn = sp.tanh(s.speed(f"gamma{i}") / p["omega_eps"])
-            M_r = ctx.define(f"M_r{i}", p["f_r"] * ctx.quantity(f"N{i}") * p["r_w"] * sgn, "N*m",
-                             f"rolling-resistance moment of wheel {i} (eq 6)")
+            M_r = ctx.define(
+                f"M_r{i}",
+                p["f_r"] * ctx.quantity(f"N{i}") * p["r_w"] * sgn,
+                "N*m",
+                f"rolling-resistance moment of wheel {i} (eq 6)",
+            )
             share = p["brake_front"] / 2 if i in FRONT else (1 - p["brake_front"]) / 2
             M_bi = ctx.define(f"M_b{i}", share * ctx.u["M_b"] * sgn, "N*m", f"brake torque of wheel {i} (eq 6)")
             axle = w.knuckle.y
