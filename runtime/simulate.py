@@ -242,6 +242,10 @@ class Simulator:
         self.segment_dae()  # build (and compile) before the first IDAS call
         xs = [x_cur.copy()]
         ts = [t0]
+        # IDAS's z at an output time is consistent, except at input breakpoints (it is the
+        # left limit there) and at t0: those are solved again with the new inputs (NaN)
+        zs = [np.full(m.nz, np.nan)]
+        break_set = {round(b, 12) for b in breaks}
         failure = None
         for a, b in zip(bounds[:-1], bounds[1:]):
             inside = t_out[(t_out > a + 1e-12) & (t_out <= b + 1e-12)]
@@ -259,13 +263,14 @@ class Simulator:
             for k in range(min(n_keep, X.shape[1])):
                 xs.append(X[:, k])
                 ts.append(float(inside[k]))
+                zs.append(np.full(m.nz, np.nan) if round(float(inside[k]), 12) in break_set else Z[:, k])
             if failure is not None:
                 break
             x_cur = X[:, -1]
             z_guess = Z[:, -1]
             if progress is not None:
                 progress(b)
-        sol = self._solution(np.array(ts), np.column_stack(xs), man, p)
+        sol = self._solution(np.array(ts), np.column_stack(xs), man, p, np.column_stack(zs))
         sol.meta["segments"] = bounds
         if failure is not None:
             t_fail, err = failure
@@ -312,21 +317,21 @@ class Simulator:
             prev = g
         return np.column_stack(cols_x), np.column_stack(cols_z), None
 
-    def _solution(self, t, X, man, p) -> Solution:
+    def _solution(self, t, X, man, p, Z=None) -> Solution:
         m = self.model
         Mf, outputs = self.helpers()
         U = np.vstack([mv(t) for mv in man]) if len(t) else np.zeros((len(man), 0))
         n = len(t)
         if n not in self._mapped:
-            self._mapped[n] = (Mf.map(n), outputs.map(n))
+            self._mapped[n] = outputs.map(n)
             if len(self._mapped) > self.options.cache_size:
                 self._mapped.popitem(last=False)
-        mfmap, ymap = self._mapped[n]
+        ymap = self._mapped[n]
         P = np.repeat(p[:, None], n, axis=1)
-        Ms, fs = mfmap(t[None, :], X, U, P)
-        nz = m.nz
-        Ms = np.array(Ms).reshape(nz, n, nz).transpose(1, 0, 2)  # [M_0 | M_1 | ...] -> (n, nz, nz)
-        Z = np.linalg.solve(Ms, np.array(fs).T[:, :, None])[:, :, 0].T
+        Z = np.full((m.nz, n), np.nan) if Z is None else np.array(Z, dtype=float)
+        for k in np.flatnonzero(np.isnan(Z).any(axis=0)):  # consistent accelerations: M z = f
+            M, f = Mf(t[k], X[:, k], U[:, k], p)
+            Z[:, k] = np.linalg.solve(np.array(M), np.array(f).ravel())
         Y = np.array(ymap(t[None, :], X, Z, U, P))
         names = m.output_names
         cols = {name: Y[k] for k, name in enumerate(names)}
