@@ -4,6 +4,8 @@ derive           regenerate generated/ (or --out DIR) from derive/; --check for 
 params           list every parameter with value, unit, description and source
 simulate         run a scenario, write timeseries.csv, summary.json and plots
 compare          the paper's experiment with both approaches (the main job)
+fit              fit named parameters to measured time series (IDAS sensitivities)
+fit-map          fit the static engine maps (eq 14-16) to steady-state tables
 calibrate-paper  recalibrate the paper scenario's transient parameters
 bench            benchmarks (derive, simulate)
 
@@ -96,11 +98,43 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--tyre", choices=["mf", "tanh"], default=None)
     c.add_argument("--generated", type=Path, default=None, metavar="DIR")
 
+    f = sub.add_parser("fit", help="fit named parameters to measured time series (IDAS sensitivities)")
+    f.add_argument(
+        "--data",
+        type=Path,
+        action="append",
+        required=True,
+        metavar="FILE.csv",
+        help="measured time series: column t and vocabulary columns (repeat for several experiments)",
+    )
+    f.add_argument("--scenario", required=True, help="scenario reproducing the measurement's inputs")
+    f.add_argument("--params", type=Path, action="append", default=[], metavar="BASE.toml")
+    f.add_argument("--free", required=True, help="comma-separated parameter names, e.g. alpha,q1")
+    f.add_argument("--bounds", default=None, help="e.g. alpha=0.1:10,q1=0:1e-4")
+    f.add_argument("--signals", default=None, help="columns to fit (default: every data column but t)")
+    f.add_argument("--sigma", default=None, help="noise level per signal, e.g. v=0.05,n_d=10 (default: estimated)")
+    f.add_argument("--max-iterations", type=int, default=50)
+    f.add_argument("--out", type=Path, required=True, metavar="DIR")
+    _add_model_args(f)
+
+    fm = sub.add_parser("fit-map", help="fit the static engine maps (eq 14, 15, 16) to tables")
+    fm.add_argument("--data", type=Path, action="append", required=True, metavar="FILE.csv")
+    fm.add_argument(
+        "--map",
+        action="append",
+        default=None,
+        choices=["eq14", "eq15", "eq16"],
+        help="map of each --data file, in order (default: from the columns)",
+    )
+    fm.add_argument("--params", type=Path, action="append", default=[], metavar="BASE.toml")
+    fm.add_argument("--out", type=Path, required=True, metavar="DIR")
+    fm.add_argument("--generated", type=Path, default=None, metavar="DIR")
+
     cp = sub.add_parser("calibrate-paper", help="calibrate the paper scenario's transient parameters")
     cp.add_argument("--dry-run", action="store_true", help="print the result, do not rewrite paper.toml")
 
     b = sub.add_parser("bench", help="benchmarks; prints a table of medians")
-    b.add_argument("what", choices=["derive", "simulate"], help="which benchmark")
+    b.add_argument("what", choices=["derive", "simulate", "fit"], help="which benchmark")
     b.add_argument("--repeat", type=int, default=None, help="repetitions (default per benchmark)")
     b.add_argument("--json", action="store_true", help="print JSON instead of a table")
     return ap
@@ -239,6 +273,81 @@ def cmd_compare(args) -> int:
     return 0 if all(ok for _, ok in checks) else 1
 
 
+def _pairs(text, what):
+    out = {}
+    for item in (text or "").split(","):
+        if not item.strip():
+            continue
+        try:
+            k, v = item.split("=")
+            out[k.strip()] = float(v)
+        except ValueError:
+            raise VehicleEOMError(f"--{what}: cannot read {item!r}; write name=value, e.g. v=0.05") from None
+    return out
+
+
+def cmd_fit(args) -> int:
+    from .data import read_measurement
+    from .fit import Experiment, fit, parse_bounds
+    from .fit_report import write_dynamic_report
+    from .run import prepare
+    from .simulate import Simulator
+
+    sc, model, p, values = prepare(
+        args.scenario, approach=args.approach, tyre=args.tyre, param_files=args.params, model_dir=args.generated
+    )
+    free = [n.strip() for n in args.free.split(",") if n.strip()]
+    sigma = _pairs(args.sigma, "sigma")
+    signals = [s.strip() for s in args.signals.split(",")] if args.signals else None
+    experiments = [
+        Experiment(
+            read_measurement(d, model.output_names, sc.duration, sigma, signals), sc.inputs, sc.initial_speed, str(d)
+        )
+        for d in args.data
+    ]
+    sims = [Simulator(model) for _ in experiments]
+    result = fit(sims, experiments, p, free, parse_bounds(args.bounds, free), args.max_iterations)
+    write_dynamic_report(args.out, result, experiments, values, model.manifest, model.output_names)
+    print(f"\n{'parameter':12s} {'estimate':>14s} {'std. error':>12s}   95 % interval")
+    for n in free:
+        lo, hi = result.interval95[n]
+        print(f"{n:12s} {result.estimate[n]:14.6g} {result.std_error[n]:12.3g}   [{lo:.6g}, {hi:.6g}]")
+    for w in result.warnings:
+        print(f"warning: {w}")
+    print(
+        f"{result.iterations} iterations, {result.simulations} simulations, {result.seconds:.2f} s; "
+        f"wrote {args.out}/fitted.toml, report.md, report.json"
+    )
+    if not result.converged:
+        print(f"error: the fit {result.message}", file=sys.stderr)
+        return 4
+    return 0
+
+
+def cmd_fit_map(args) -> int:
+    from .data import read_table
+    from .fit_report import write_map_report
+    from .mapfit import fit_map_file
+    from .model import read_manifest
+    from .params import resolve_parameters
+
+    manifest = read_manifest(args.generated)
+    values = resolve_parameters(manifest, args.params)
+    maps = args.map or [None] * len(args.data)
+    if len(maps) != len(args.data):
+        raise VehicleEOMError("give one --map per --data file, or none to detect them from the columns")
+    fits = [fit_map_file(d, m) for d, m in zip(args.data, maps)]
+    data = {str(d): read_table(d).columns for d in args.data}
+    write_map_report(args.out, fits, manifest, values, data)
+    for f in fits:
+        print(f"{f.map}: n = {f.n}, R^2 = {f.r2:.6f}")
+        for n, v in f.estimate.items():
+            lo, hi = f.interval95[n]
+            print(f"  {n:6s} {v:14.6g} +- {f.std_error[n]:.3g}   [{lo:.6g}, {hi:.6g}]")
+    print(f"wrote {args.out}/fitted.toml, report.md, report.json, map_family.png")
+    return 0
+
+
 def cmd_calibrate(args) -> int:
     from .calibration import calibrate, write_paper_scenario
 
@@ -261,6 +370,8 @@ COMMANDS = {
     "params": cmd_params,
     "simulate": cmd_simulate,
     "compare": cmd_compare,
+    "fit": cmd_fit,
+    "fit-map": cmd_fit_map,
     "calibrate-paper": cmd_calibrate,
     "bench": cmd_bench,
 }

@@ -209,36 +209,18 @@ class Simulator:
         p = np.asarray(parameters, dtype=float)
         if p.shape != (len(m.parameter_names),):
             raise ParameterError(f"parameter vector has shape {p.shape}, expected ({len(m.parameter_names)},)")
-        unknown = sorted(set(inputs) - set(m.input_names))
-        if unknown:
-            raise ParameterError(f"unknown input(s) {unknown}; inputs are {', '.join(m.input_names)}")
-        man = [inputs.get(n, Constant(2.0 if n == "gear" else 0.0)) for n in m.input_names]
+        man = self.input_list(inputs)
         t_out = output_grid(t0, t0 + duration, output_step)
         t_end = t_out[-1]
         breaks = sorted({b for mv in man for b in mv.breakpoints() if t0 < b < t_end})
         u0 = np.array([mv.piece_at(t0).value(t0) for mv in man])
         if x0 is None:
             gear0 = float(man[m.input_names.index("gear")].piece_at(t0).value(t0))
-            if self._trim is None:
-                self._trim = trim_solver(m)
-            x0, _ = trim_state(m, p, u0, initial_speed, gear0, t0, solver=self._trim)
+            x0, _ = self.trim(p, u0, initial_speed, gear0, t0)
         x_cur = np.asarray(x0, dtype=float).copy()
         z_guess = np.zeros(m.nz)
 
-        # segment boundaries: breakpoints and chunks of at most max_chunk
-        bounds = [t0]
-        for b in breaks + [t_end]:
-            a = bounds[-1]
-            n = max(1, int(math.ceil((b - a) / self.options.max_chunk - 1e-9)))
-            for k in range(1, n):
-                # cut chunks at output times so integrators are shared between chunks
-                cut = a + k * (b - a) / n
-                j = int(np.argmin(np.abs(t_out - cut)))
-                if a < t_out[j] < b:
-                    cut = t_out[j]
-                if cut > bounds[-1]:
-                    bounds.append(float(cut))
-            bounds.append(float(b))
+        bounds = self.segment_bounds(t_out, breaks)
         self.segment_dae()  # build (and compile) before the first IDAS call
         xs = [x_cur.copy()]
         ts = [t0]
@@ -284,6 +266,37 @@ class Simulator:
             if throw:
                 raise SimulationError(sol.message, solution=sol, t_fail=t_fail, state=state) from err
         return sol
+
+    def input_list(self, inputs: dict[str, Maneuver]) -> list[Maneuver]:
+        """Maneuvers in the model's input order; missing inputs are 0 (gear: 2)."""
+        names = self.model.input_names
+        unknown = sorted(set(inputs) - set(names))
+        if unknown:
+            raise ParameterError(f"unknown input(s) {unknown}; inputs are {', '.join(names)}")
+        return [inputs.get(n, Constant(2.0 if n == "gear" else 0.0)) for n in names]
+
+    def segment_bounds(self, t_out: np.ndarray, breaks: list[float]) -> list[float]:
+        """Segment boundaries: the input breakpoints, and chunks of at most max_chunk."""
+        bounds = [float(t_out[0])]
+        for b in [*breaks, float(t_out[-1])]:
+            a = bounds[-1]
+            n = max(1, int(math.ceil((b - a) / self.options.max_chunk - 1e-9)))
+            for k in range(1, n):
+                # cut chunks at output times so integrators are shared between chunks
+                cut = a + k * (b - a) / n
+                j = int(np.argmin(np.abs(t_out - cut)))
+                if a < t_out[j] < b:
+                    cut = t_out[j]
+                if cut > bounds[-1]:
+                    bounds.append(float(cut))
+            bounds.append(float(b))
+        return bounds
+
+    def trim(self, p, u0, speed, gear, t0=0.0):
+        """Trimmed (x0, z0); p may be numeric or CasADi MX (for sensitivities)."""
+        if self._trim is None:
+            self._trim = trim_solver(self.model)
+        return trim_state(self.model, p, u0, speed, gear, t0, solver=self._trim)
 
     def _segment_parameters(self, p, man, a):
         coefs = []

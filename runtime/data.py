@@ -1,0 +1,119 @@
+"""Measured data: CSV time series and steady-state tables, validated on reading.
+
+A measured time series is a CSV file with a header row: a column ``t`` (s) and any
+columns of the output vocabulary (v, n_d, y_c, ...). A steady-state table has the named
+columns a map fit needs (e.g. q, omega_d, M for eq 15). Every problem is an error that
+names the file, the column and the row (rows counted as in a text editor, the header
+being row 1).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import DataError
+
+
+@dataclass(frozen=True)
+class Table:
+    """Columns of a CSV file, by name."""
+
+    path: Path
+    columns: dict[str, np.ndarray]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    def __len__(self) -> int:
+        return len(next(iter(self.columns.values()))) if self.columns else 0
+
+
+def read_table(path: Path, required=(), allowed=None) -> Table:
+    """Read a numeric CSV; check required columns, allowed names and every value."""
+    path = Path(path)
+    if not path.exists():
+        raise DataError(f"data file {path} does not exist")
+    with path.open(newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    if not rows:
+        raise DataError(f"data file {path} is empty; it needs a header row with column names")
+    header = [h.strip() for h in rows[0]]
+    if len(set(header)) != len(header):
+        dup = sorted({h for h in header if header.count(h) > 1})
+        raise DataError(f"data file {path}: duplicate column(s) {dup}")
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise DataError(f"data file {path}: missing column(s) {missing} (columns: {', '.join(header)})")
+    if allowed is not None:
+        unknown = [c for c in header if c not in allowed]
+        if unknown:
+            raise DataError(
+                f"data file {path}: column(s) {unknown} are not in the output vocabulary; "
+                f"rename them to vocabulary names (e.g. v, n_d, y_c, yaw_rate) or drop them"
+            )
+    data = np.empty((len(rows) - 1, len(header)))
+    for r, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise DataError(f"data file {path}, row {r}: {len(row)} values for {len(header)} columns")
+        for c, cell in enumerate(row):
+            try:
+                value = float(cell)
+            except ValueError:
+                raise DataError(f"data file {path}, column {header[c]!r}, row {r}: {cell!r} is not a number") from None
+            if not math.isfinite(value):
+                raise DataError(
+                    f"data file {path}, column {header[c]!r}, row {r}: value is {cell!r}; "
+                    "remove the row or fill the gap"
+                )
+            data[r - 2, c] = value
+    if len(data) == 0:
+        raise DataError(f"data file {path} has a header but no data rows")
+    return Table(path, {h: data[:, k] for k, h in enumerate(header)})
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """One measured time series: times and signals, with optional noise levels."""
+
+    path: Path
+    t: np.ndarray
+    signals: dict[str, np.ndarray]
+    sigma: dict[str, float]
+
+
+def read_measurement(
+    path: Path, vocabulary, duration: float | None = None, sigma: dict | None = None, signals=None
+) -> Measurement:
+    """Read a measured time series and validate it against the vocabulary and scenario."""
+    table = read_table(path, required=("t",), allowed=set(vocabulary))
+    t = table["t"]
+    bad = np.flatnonzero(np.diff(t) <= 0)
+    if bad.size:
+        r = int(bad[0]) + 3
+        raise DataError(
+            f"data file {path}, column 't', row {r}: times must be strictly increasing "
+            f"({t[bad[0] + 1]} after {t[bad[0]]})"
+        )
+    if t[0] < 0:
+        raise DataError(f"data file {path}, column 't', row 2: negative time {t[0]}")
+    if duration is not None and t[-1] > duration + 1e-9:
+        raise DataError(
+            f"data file {path}, column 't', row {len(t) + 1}: time {t[-1]} s is beyond the "
+            f"scenario's duration {duration} s; lengthen the scenario or trim the data"
+        )
+    names = [c for c in table.columns if c != "t"] if signals is None else list(signals)
+    for n in names:
+        if n not in table.columns:
+            raise DataError(f"data file {path}: no column {n!r} to fit (columns: {', '.join(table.columns)})")
+    if not names:
+        raise DataError(f"data file {path}: no signal columns besides 't'")
+    sig = {}
+    for n in names:
+        s = (sigma or {}).get(n)
+        sig[n] = float(s) if s is not None else float("nan")  # nan: estimate from the residuals
+    return Measurement(Path(path), t, {n: table[n] for n in names}, sig)

@@ -1,0 +1,387 @@
+"""Dynamic parameter identification from measured time series, with exact gradients.
+
+The simulation of each experiment is written as one CasADi MX graph of the free
+parameters: the trim (Newton rootfinder, differentiated by the implicit function
+theorem), the chain of IDAS segment integrations, and the outputs at the measurement
+times. Its Jacobian comes from IDAS forward sensitivities (no finite differences). The
+weighted residuals r = (y_model - y_measured) / sigma are minimised by
+scipy.optimize.least_squares (trust-region reflective, a Levenberg-Marquardt-type
+method that honours bounds) in scaled parameters p / |p_nominal|.
+
+Uncertainty: the covariance is (J^T J)^-1 at the optimum (the inverse Fisher
+information), with sigma per signal either given or estimated from the residuals (then
+the fit is repeated once with those weights). Standard errors, 95 % intervals, the
+correlation matrix, and a warning naming parameter pairs with |correlation| > 0.95 or
+a near-singular information matrix.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .data import Measurement
+from .errors import FitError, ParameterError
+from .simulate import Simulator
+from .trim import POSITIONS
+
+CORRELATION_LIMIT = 0.95
+
+
+@dataclass
+class Experiment:
+    """One measured run and the scenario that reproduces its inputs."""
+
+    measurement: Measurement
+    inputs: dict
+    initial_speed: float
+    name: str = ""
+
+
+def trajectory_function(sim: Simulator, exp: Experiment, p_nominal: np.ndarray, free: list[str]) -> ca.Function:
+    """Function(p_free) -> model signals at the measurement times, stacked by signal."""
+    m = sim.model
+    names = m.parameter_names
+    idx = [names.index(n) for n in free]
+    pf = ca.MX.sym("p_free", len(free))
+    p = ca.MX(ca.DM(p_nominal))
+    for k, j in enumerate(idx):
+        p[j] = pf[k]
+    man = sim.input_list(exp.inputs)
+    t_meas = exp.measurement.t
+    t_out = np.unique(np.concatenate([[0.0], t_meas]))
+    breaks = sorted({b for mv in man for b in mv.breakpoints() if 0 < b < t_out[-1]})
+    bounds = sim.segment_bounds(t_out, breaks)
+    # trim, symbolic in p (numeric start guess from the nominal parameters)
+    u0 = np.array([mv.piece_at(0.0).value(0.0) for mv in man])
+    gear0 = int(round(u0[m.input_names.index("gear")]))
+    x0_num, z0_num = sim.trim(p_nominal, u0, exp.initial_speed, gear0)
+    if sim._trim is None:  # pragma: no cover - sim.trim built it
+        raise FitError("trim solver missing")
+    ratio = p[names.index(f"i_g{gear0}")] * p[names.index("i_0")]
+    w0 = np.concatenate([[x0_num[m.state_names.index(n)] for n in POSITIONS], z0_num, x0_num[24:]])
+    w = sim._trim(w0, ca.vertcat(p, ca.DM(u0), exp.initial_speed, ratio, 0.0))
+    x = ca.MX.zeros(m.nx)
+    x[m.state_names.index("x_c_dot")] = exp.initial_speed
+    x[m.state_names.index("phi_d_dot")] = ratio * exp.initial_speed / p[names.index("r_w")]
+    for k, n in enumerate(POSITIONS):
+        x[m.state_names.index(n)] = w[k]
+    for k in range(m.nx - 24):
+        x[24 + k] = w[len(POSITIONS) + m.nz + k]
+    z_guess = z0_num
+    columns = {0.0: x}
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        inside = t_out[(t_out > a + 1e-12) & (t_out <= b + 1e-12)]
+        grid = [float(t - a) for t in inside]
+        if not grid or abs(grid[-1] - (b - a)) > 1e-12:
+            grid.append(b - a)
+        coefs = []
+        for mv in man:
+            coefs += list(mv.piece_at(a).rebased(a))
+        pe = ca.vertcat(p, a, ca.DM(coefs))
+        res = sim._integrator(tuple(grid))(x0=x, z0=z_guess, p=pe)
+        X = res["xf"]
+        for k, t in enumerate(inside):
+            columns[float(t)] = X[:, k]
+        x = X[:, -1]
+        z_guess = res["zf"][:, -1]  # a consistent start for the next segment's initialisation
+    # outputs at the measurement times, with z = M^-1 f and the right-continuous inputs
+    Mf, outputs = sim.helpers()
+    sel = [m.output_names.index(n) for n in exp.measurement.signals]
+    rows = {n: [] for n in exp.measurement.signals}
+    for t in t_meas:
+        xt = columns[float(t)]
+        ut = ca.DM([mv.piece_at(t).value(t) for mv in man])
+        M, f = Mf(t, xt, ut, p)
+        z = ca.solve(M, f)
+        y = outputs(t, xt, z, ut, p)
+        for n, j in zip(exp.measurement.signals, sel):
+            rows[n].append(y[j])
+    Y = ca.vertcat(*[ca.vertcat(*rows[n]) for n in exp.measurement.signals])
+    return ca.Function("trajectory", [pf], [Y], ["p_free"], ["y"])
+
+
+@dataclass
+class FitResult:
+    free: list[str]
+    estimate: dict[str, float]
+    initial: dict[str, float]
+    std_error: dict[str, float]
+    interval95: dict[str, tuple[float, float]]
+    correlation: np.ndarray
+    sigma: dict[str, float]
+    converged: bool
+    message: str
+    iterations: int
+    simulations: int
+    seconds: float
+    cost: float
+    condition_number: float
+    warnings: list[str] = field(default_factory=list)
+    residuals: dict = field(default_factory=dict)
+    fitted: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        return {
+            "free": self.free,
+            "estimate": self.estimate,
+            "initial": self.initial,
+            "std_error": self.std_error,
+            "interval95": {k: list(v) for k, v in self.interval95.items()},
+            "correlation": self.correlation.tolist(),
+            "sigma": self.sigma,
+            "converged": self.converged,
+            "message": self.message,
+            "iterations": self.iterations,
+            "simulations": self.simulations,
+            "seconds": self.seconds,
+            "cost": self.cost,
+            "condition_number": self.condition_number,
+            "warnings": self.warnings,
+        }
+
+
+def parse_bounds(text: str | None, free: list[str]) -> dict[str, tuple[float, float]]:
+    """``alpha=0.1:10,q1=0:1e-4`` -> {name: (low, high)}."""
+    out = {}
+    if not text:
+        return out
+    for item in text.split(","):
+        try:
+            name, rng = item.split("=")
+            lo, hi = (float(v) if v.strip() else math.inf * (1 if k else -1) for k, v in enumerate(rng.split(":")))
+        except ValueError:
+            raise ParameterError(f"--bounds: cannot read {item!r}; write name=low:high, e.g. alpha=0.1:10") from None
+        if name.strip() not in free:
+            raise ParameterError(f"--bounds: {name.strip()!r} is not a free parameter ({', '.join(free)})")
+        if not lo < hi:
+            raise ParameterError(f"--bounds: {name.strip()}: low {lo} must be below high {hi}")
+        out[name.strip()] = (lo, hi)
+    return out
+
+
+def fit(
+    sims: list[Simulator],
+    experiments: list[Experiment],
+    p_nominal: np.ndarray,
+    free: list[str],
+    bounds: dict | None = None,
+    max_iterations: int = 50,
+    progress=print,
+) -> FitResult:
+    """Fit ``free`` parameters (by name) to all experiments at once."""
+    from scipy.optimize import least_squares
+
+    model = sims[0].model
+    names = model.parameter_names
+    unknown = [n for n in free if n not in names]
+    if unknown:
+        raise ParameterError(f"unknown free parameter(s) {unknown}; `vehicle-eom params` lists them")
+    if not free:
+        raise FitError("no free parameters: name them with --free, e.g. --free alpha,q1")
+    idx = [names.index(n) for n in free]
+    p0 = np.asarray(p_nominal, dtype=float)
+    scale = np.array([abs(p0[j]) if p0[j] != 0 else 1.0 for j in idx])
+    bounds = bounds or {}
+    table = {e["name"]: e for e in model.manifest["parameters"]}
+
+    def _b(n, k):
+        e = table[n]
+        lo = -math.inf if e["low"] in ("-inf",) else float(e["low"])
+        hi = math.inf if e["high"] in ("inf",) else float(e["high"])
+        lo, hi = bounds.get(n, (lo, hi))
+        return lo, hi
+
+    lb = np.array([_b(n, 0)[0] for n in free]) / scale
+    ub = np.array([_b(n, 0)[1] for n in free]) / scale
+    strict = np.array([table[n].get("strict_low", False) for n in free])
+    lb = np.where(np.isfinite(lb) & strict, lb + 1e-9 * (np.abs(lb) + 1), lb)
+    theta0 = np.clip(p0[idx] / scale, lb, ub)
+
+    t0 = time.perf_counter()
+    progress(f"building the sensitivity graph for {len(experiments)} experiment(s), free: {', '.join(free)}")
+    trajs = [trajectory_function(s, e, p0, free) for s, e in zip(sims, experiments)]
+    thetas = ca.MX.sym("theta", len(free))
+    Ys = [tr(thetas * ca.DM(scale)) for tr in trajs]
+    Yall = ca.vertcat(*Ys)
+    FJ = ca.Function("fj", [thetas], [Yall, ca.jacobian(Yall, thetas)])
+    meas = np.concatenate(
+        [np.concatenate([e.measurement.signals[n] for n in e.measurement.signals]) for e in experiments]
+    )
+    labels = [
+        (k, n) for k, e in enumerate(experiments) for n in e.measurement.signals for _ in range(len(e.measurement.t))
+    ]
+    keys = sorted({(k, n) for k, n in labels})
+    label_idx = {key: np.array([i for i, lab in enumerate(labels) if lab == key]) for key in keys}
+    given = {(k, n): e.measurement.sigma[n] for k, e in enumerate(experiments) for n in e.measurement.signals}
+    sigma = {
+        key: (given[key] if math.isfinite(given[key]) else max(1e-12, 0.01 * np.abs(meas[ix]).max()))
+        for key, ix in label_idx.items()
+    }
+    counter = {"sim": 0, "it": 0}
+    cache = {}
+
+    def evaluate(theta):
+        key = theta.tobytes()
+        if key not in cache:
+            counter["sim"] += 1
+            try:
+                y, J = FJ(theta)
+            except RuntimeError as err:
+                raise FitError(
+                    f"a simulation failed during the fit at {dict(zip(free, theta * scale))}: "
+                    f"{str(err).splitlines()[-1]}"
+                ) from err
+            cache.clear()
+            cache[key] = (np.array(y).ravel(), np.array(J))
+        return cache[key]
+
+    def weights():
+        w = np.empty(len(meas))
+        for key, ix in label_idx.items():
+            w[ix] = 1.0 / sigma[key]
+        return w
+
+    def fun(theta):
+        y, _ = evaluate(theta)
+        r = (y - meas) * W
+        counter["it"] += 1
+        progress(
+            f"  evaluation {counter['it']:3d}: cost {0.5 * r @ r:.6g}  "
+            + ", ".join(f"{n}={v:.6g}" for n, v in zip(free, theta * scale))
+        )
+        return r
+
+    def jac(theta):
+        _, J = evaluate(theta)
+        return J * W[:, None]
+
+    estimate_sigma = any(not math.isfinite(v) for v in given.values())
+    passes = 2 if estimate_sigma else 1
+    theta = theta0
+    sol = None
+    for _ in range(passes):
+        W = weights()
+        sol = least_squares(
+            fun,
+            theta,
+            jac=jac,
+            bounds=(lb, ub),
+            method="trf",
+            x_scale="jac",
+            max_nfev=max_iterations,
+            xtol=1e-10,
+            ftol=1e-12,
+            gtol=1e-10,
+        )
+        theta = sol.x
+        if estimate_sigma:
+            y, _ = evaluate(theta)
+            dof = max(1, len(meas) - len(free))
+            for key, ix in label_idx.items():
+                if not math.isfinite(given[key]):
+                    rms = math.sqrt(np.sum((y[ix] - meas[ix]) ** 2) / max(1.0, len(ix) * dof / len(meas)))
+                    sigma[key] = max(rms, 1e-12)
+    W = weights()
+    y, J = evaluate(theta)
+    Jw = J * W[:, None]
+    info = Jw.T @ Jw
+    cond = float(np.linalg.cond(info)) if info.size else float("nan")
+    cov_theta = np.linalg.pinv(info, rcond=1e-14)
+    cov = cov_theta * np.outer(scale, scale)
+    se = np.sqrt(np.clip(np.diag(cov), 0, None))
+    est = theta * scale
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(se, se)
+    from scipy.stats import t as student
+
+    dof = max(1, len(meas) - len(free))
+    q = float(student.ppf(0.975, dof))
+    warnings = []
+    for i in range(len(free)):
+        for j in range(i + 1, len(free)):
+            if abs(corr[i, j]) > CORRELATION_LIMIT:
+                warnings.append(
+                    f"{free[i]} and {free[j]} are not separately identifiable from these data "
+                    f"(correlation {corr[i, j]:+.4f})"
+                )
+    if cond > 1e12:
+        warnings.append(
+            f"the information matrix is near-singular (condition number {cond:.3g}); "
+            "some combination of the free parameters is not determined by the data"
+        )
+    converged = bool(sol.success) and sol.status > 0
+    message = sol.message if converged else f"did not converge: {sol.message}; the last iterate is reported"
+    res = {}
+    fitted = {}
+    offset = 0
+    for k, e in enumerate(experiments):
+        for n in e.measurement.signals:
+            ln = len(e.measurement.t)
+            fitted[(k, n)] = y[offset : offset + ln]
+            res[(k, n)] = y[offset : offset + ln] - meas[offset : offset + ln]
+            offset += ln
+    return FitResult(
+        free=list(free),
+        estimate=dict(zip(free, map(float, est))),
+        initial=dict(zip(free, map(float, p0[idx]))),
+        std_error=dict(zip(free, map(float, se))),
+        interval95={n: (float(v - q * s), float(v + q * s)) for n, v, s in zip(free, est, se)},
+        correlation=corr,
+        sigma={f"{k}:{n}": float(v) for (k, n), v in sigma.items()},
+        converged=converged,
+        message=message,
+        iterations=int(sol.nfev),
+        simulations=counter["sim"],
+        seconds=time.perf_counter() - t0,
+        cost=float(sol.cost),
+        condition_number=cond,
+        warnings=warnings,
+        residuals=res,
+        fitted=fitted,
+    )
+
+
+def finite_difference_check(traj: ca.Function, theta: np.ndarray, step: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """(IDAS sensitivities, central finite differences) of a trajectory Function."""
+    J = np.array(ca.Function("j", [traj.mx_in(0)], [ca.jacobian(traj(traj.mx_in(0)), traj.mx_in(0))])(theta))
+    fd = np.empty_like(J)
+    for k in range(len(theta)):
+        h = step * (abs(theta[k]) if theta[k] != 0 else 1.0)
+        e = np.zeros(len(theta))
+        e[k] = h
+        fd[:, k] = (np.array(traj(theta + e)).ravel() - np.array(traj(theta - e)).ravel()) / (2 * h)
+    return J, fd
+
+
+def synthetic_experiment(
+    sim: Simulator,
+    inputs: dict,
+    p: np.ndarray,
+    duration: float,
+    dt: float,
+    signals: dict[str, float],
+    rng: np.random.Generator,
+    initial_speed: float = 5.0,
+    name: str = "synthetic",
+) -> Experiment:
+    """A measurement made by the simulator itself, with seeded Gaussian noise (sigma per signal)."""
+    sol = sim.run(inputs=inputs, parameters=p, duration=duration, output_step=dt, initial_speed=initial_speed)
+    t = sol.t[1:]
+    data = {n: sol[n][1:] + rng.normal(0.0, s, len(t)) for n, s in signals.items()}
+    return Experiment(Measurement(None, t, data, dict(signals)), inputs, initial_speed, name)
+
+
+def write_measurement_csv(path, exp: Experiment) -> None:
+    """Write an experiment's measurement as a CSV file `fit --data` reads."""
+    from .solution import atomic_write_text
+
+    names = list(exp.measurement.signals)
+    rows = [",".join(["t", *names])]
+    for k, t in enumerate(exp.measurement.t):
+        rows.append(",".join(f"{v:.12g}" for v in [t, *(exp.measurement.signals[n][k] for n in names)]))
+    atomic_write_text(path, "\n".join(rows) + "\n")

@@ -1,0 +1,115 @@
+"""Files a fit writes: fitted.toml, report.md, report.json and plots."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .params import format_toml
+from .plots import _save
+from .solution import atomic_write_text
+
+
+def _table_md(names, est, se, ci, initial=None):
+    head = "| parameter | " + ("initial | " if initial else "") + "estimate | std. error | 95 % interval |"
+    lines = [head, "|---" * (5 if initial else 4) + "|"]
+    for n in names:
+        init = f"{initial[n]:.6g} | " if initial else ""
+        lines.append(f"| {n} | {init}{est[n]:.6g} | {se[n]:.3g} | [{ci[n][0]:.6g}, {ci[n][1]:.6g}] |")
+    return lines
+
+
+def write_dynamic_report(out: Path, result, experiments, base_values: dict, manifest: dict, model_outputs) -> None:
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    values = dict(base_values) | result.estimate
+    header = (
+        "parameters fitted by `vehicle-eom fit`"
+        + ("" if result.converged else " (NOT CONVERGED: last iterate)")
+        + f"\nfree: {', '.join(result.free)}"
+    )
+    atomic_write_text(out / "fitted.toml", format_toml(values, manifest, header))
+    atomic_write_text(out / "report.json", json.dumps(result.to_json(), indent=2) + "\n")
+    lines = [
+        "# Parameter fit",
+        "",
+        f"- status: {'converged' if result.converged else 'NOT converged'} ({result.message})",
+        f"- {result.iterations} iterations, {result.simulations} simulations with sensitivities, "
+        f"{result.seconds:.2f} s",
+        f"- final cost {result.cost:.6g}, information condition number {result.condition_number:.3g}",
+        "",
+    ]
+    lines += _table_md(result.free, result.estimate, result.std_error, result.interval95, result.initial)
+    lines += ["", "## Correlation", "", "| | " + " | ".join(result.free) + " |", "|---" * (len(result.free) + 1) + "|"]
+    for i, n in enumerate(result.free):
+        lines.append(
+            f"| {n} | " + " | ".join(f"{result.correlation[i, j]:+.3f}" for j in range(len(result.free))) + " |"
+        )
+    if result.warnings:
+        lines += ["", "## Warnings", ""] + [f"- {w}" for w in result.warnings]
+    lines += ["", "## Residuals", "", "| experiment | signal | sigma | RMS residual |", "|---|---|---|---|"]
+    for (k, n), r in result.residuals.items():
+        lines.append(f"| {k} | {n} | {result.sigma[f'{k}:{n}']:.4g} | {np.sqrt(np.mean(r**2)):.4g} |")
+    for k, exp in enumerate(experiments):
+        sigs = list(exp.measurement.signals)
+        fig, ax = plt.subplots(len(sigs), 1, figsize=(8, 2.8 * len(sigs)), squeeze=False)
+        for a, n in zip(ax[:, 0], sigs):
+            a.plot(exp.measurement.t, exp.measurement.signals[n], ".", ms=3, label="measured")
+            a.plot(exp.measurement.t, result.fitted[(k, n)], "-", label="fitted")
+            a.set(xlabel="t [s]", ylabel=n)
+            a.grid(alpha=0.3)
+            a.legend()
+        fig.suptitle(f"experiment {k}: {exp.name}")
+        fig.tight_layout()
+        _save(fig, out / f"fit_experiment{k}.png")
+        lines += ["", f"![experiment {k}](fit_experiment{k}.png)"]
+    atomic_write_text(out / "report.md", "\n".join(lines) + "\n")
+
+
+def write_map_report(out: Path, fits: list, manifest: dict, base_values: dict, data: dict) -> None:
+    """fitted.toml, report.md/json and the family plot (paper Fig. 2 style)."""
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    est = {}
+    for f in fits:
+        est |= f.estimate
+    atomic_write_text(
+        out / "fitted.toml",
+        format_toml(dict(base_values) | est, manifest, "engine maps fitted by `vehicle-eom fit-map`"),
+    )
+    atomic_write_text(out / "report.json", json.dumps([f.to_json() for f in fits], indent=2) + "\n")
+    lines = ["# Engine map fit", ""]
+    for f in fits:
+        lines += [f"## {f.map}: n = {f.n}, R² = {f.r2:.6f}, residual sigma = {f.sigma:.4g}", ""]
+        lines += _table_md(list(f.estimate), f.estimate, f.std_error, f.interval95)
+        lines.append("")
+    P = dict(base_values) | est
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    n = np.linspace(800, 4500, 200)
+    w = n * np.pi / 30
+    M_fl = P["a_fl1"] + P["a_fl2"] * n + P["a_fl3"] * n**2
+    for h in np.linspace(0.1, 1.0, 6) * 0.012:
+        wp = P["i_p"] * w
+        q = P["b1"] + P["b2"] * wp + P["b3"] * h + P["b4"] * wp**2 + P["b5"] * h**2 + P["b6"] * wp * h
+        M = P["a1"] + P["a2"] * q + P["a3"] * w + P["a4"] * q**2 + P["a5"] * w**2 + P["a6"] * q * w
+        ax.plot(n, np.minimum(M, M_fl), color="C0", lw=1)
+        ax.annotate(f"h={h * 1e3:.1f} mm", (n[-1], min(M[-1], M_fl[-1])), fontsize=7)
+    ax.plot(n, M_fl, color="k", lw=2, label="full load (eq 14)")
+    for name, cols in data.items():
+        if "omega_d" in cols and "M" in cols:
+            ax.plot(cols["omega_d"] * 30 / np.pi, cols["M"], ".", ms=3, color="C1", label=f"data ({name})")
+        elif "n_d" in cols and "M" in cols:
+            ax.plot(cols["n_d"], cols["M"], "x", ms=4, color="C3", label=f"data ({name})")
+    ax.set(xlabel="n_d [rpm]", ylabel="M [N·m]", title="fitted partial characteristics (eq 15-16) and full load")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    _save(fig, out / "map_family.png")
+    lines.append("![partial characteristics](map_family.png)")
+    atomic_write_text(out / "report.md", "\n".join(lines) + "\n")
