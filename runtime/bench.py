@@ -180,14 +180,54 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
     }
 
 
+def bench_fit(repeat: int) -> dict:
+    """Fits to a synthetic 10 s trace of v and n_d (Approach 2, paper scenario, seeded noise)."""
+    from .fit import fit, synthetic_experiment
+    from .maneuvers import Constant
+    from .run import prepare
+    from .simulate import Simulator
+
+    sc, model, p_true, _ = prepare("paper", approach="2")
+    sim = Simulator(model)
+    rng = np.random.default_rng(2026)
+    noise = {"v": 0.05, "n_d": 10.0}
+    exp = synthetic_experiment(sim, sc.inputs, p_true, 10.0, 0.1, noise, rng)
+    # one 10 s trace cannot separate six map coefficients (they act along one curve of
+    # (q, omega_d)); three traces in gears 2, 3 and 4 can
+    gears = [synthetic_experiment(sim, sc.inputs | {"gear": Constant(g)}, p_true, 10.0, 0.1, noise, rng,
+                                  initial_speed=v0, name=f"gear {g}") for g, v0 in ((2, 5.0), (3, 8.0), (4, 11.0))]
+    cases = {"alpha, q0, q1": (["alpha", "q0", "q1"], [0.6, 1.2, 0.7], [exp]),
+             "a1..a6 and alpha (3 traces)": ([f"a{i}" for i in range(1, 7)] + ["alpha"],
+                                             [1.1, 0.95, 1.2, 0.9, 1.1, 0.9, 0.7], gears)}
+    rows, extra = {}, {}
+    for label, (free, factors, exps) in cases.items():
+        idx = [model.parameter_names.index(n) for n in free]
+        start = p_true.copy()
+        start[idx] = p_true[idx] * np.array(factors)
+        times = []
+        for _ in range(repeat):
+            r = fit([Simulator(model) for _ in exps], exps, start, free, progress=lambda s: None)
+            times.append(r.seconds)
+        rows[f"fit {label}"] = statistics.median(times)
+        extra[f"{label}: iterations"] = r.iterations
+        extra[f"{label}: simulations"] = r.simulations
+        extra[f"{label}: converged"] = r.converged
+        extra[f"{label}: max |estimate - true| / std. error"] = float(max(
+            abs(r.estimate[n] - p_true[j]) / r.std_error[n] for n, j in zip(free, idx)))
+    return {"machine": _machine(), "repeat": repeat, "seconds": rows, "extra": extra,
+            "targets": {"fit alpha, q0, q1": 5.0, "fit a1..a6 and alpha (3 traces)": 60.0}}
+
+
 def _print(result: dict) -> None:
     print(f"machine: {result['machine']}; medians of {result['repeat']} runs")
     print(f"{'benchmark':62s} {'median':>12s}")
     for name, sec in result["seconds"].items():
         print(f"{name:62s} {sec * 1e3:10.2f} ms" if sec < 1 else f"{name:62s} {sec:10.3f} s ")
     for name, value in result.get("extra", {}).items():
-        if "ratio" in name:
+        if name.startswith("approach") and "ratio" in name:
             print(f"{name:62s} {value:10.1f} x")
+        elif not name.endswith("message") and "baseline_vx" not in name and "v_final" not in name:
+            print(f"{name:62s} {value!s:>12s}")
     for name, target in result.get("targets", {}).items():
         print(f"target: {name} <= {target}" if "/" not in name else f"target: {name} >= {target}")
 
@@ -195,6 +235,8 @@ def _print(result: dict) -> None:
 def run_bench(what: str, repeat: int | None = None, as_json: bool = False) -> int:
     if what == "derive":
         result = bench_derive(repeat or 1)
+    elif what == "fit":
+        result = bench_fit(repeat or 1)
     else:
         result = bench_simulate(repeat or 7)
     if as_json:

@@ -208,7 +208,9 @@ def fit(
     thetas = ca.MX.sym("theta", len(free))
     Ys = [tr(thetas * ca.DM(scale)) for tr in trajs]
     Yall = ca.vertcat(*Ys)
-    FJ = ca.Function("fj", [thetas], [Yall, ca.jacobian(Yall, thetas)])
+    # residuals alone are cheap; the Jacobian (IDAS forward sensitivities) only when asked
+    F_y = ca.Function("y", [thetas], [Yall])
+    F_j = ca.Function("j", [thetas], [ca.jacobian(Yall, thetas)])
     meas = np.concatenate(
         [np.concatenate([e.measurement.signals[n] for n in e.measurement.signals]) for e in experiments]
     )
@@ -222,23 +224,28 @@ def fit(
         key: (given[key] if math.isfinite(given[key]) else max(1e-12, 0.01 * np.abs(meas[ix]).max()))
         for key, ix in label_idx.items()
     }
-    counter = {"sim": 0, "it": 0}
+    counter = {"sim": 0, "sens": 0, "it": 0}
     cache = {}
 
-    def evaluate(theta):
+    def _call(fn, theta, what):
+        try:
+            return np.array(fn(theta))
+        except RuntimeError as err:
+            raise FitError(f"a simulation failed during the fit ({what}) at {dict(zip(free, theta * scale))}: "
+                           f"{str(err).strip().splitlines()[-1]}") from err
+
+    def evaluate(theta, jacobian=False):
         key = theta.tobytes()
-        if key not in cache:
-            counter["sim"] += 1
-            try:
-                y, J = FJ(theta)
-            except RuntimeError as err:
-                raise FitError(
-                    f"a simulation failed during the fit at {dict(zip(free, theta * scale))}: "
-                    f"{str(err).splitlines()[-1]}"
-                ) from err
+        if cache.get("key") != key:
             cache.clear()
-            cache[key] = (np.array(y).ravel(), np.array(J))
-        return cache[key]
+            cache["key"] = key
+        if "y" not in cache:
+            counter["sim"] += 1
+            cache["y"] = _call(F_y, theta, "simulation").ravel()
+        if jacobian and "J" not in cache:
+            counter["sens"] += 1
+            cache["J"] = _call(F_j, theta, "sensitivities")
+        return cache["y"], cache.get("J")
 
     def weights():
         w = np.empty(len(meas))
@@ -257,7 +264,7 @@ def fit(
         return r
 
     def jac(theta):
-        _, J = evaluate(theta)
+        _, J = evaluate(theta, jacobian=True)
         return J * W[:, None]
 
     estimate_sigma = any(not math.isfinite(v) for v in given.values())
@@ -287,7 +294,7 @@ def fit(
                     rms = math.sqrt(np.sum((y[ix] - meas[ix]) ** 2) / max(1.0, len(ix) * dof / len(meas)))
                     sigma[key] = max(rms, 1e-12)
     W = weights()
-    y, J = evaluate(theta)
+    y, J = evaluate(theta, jacobian=True)
     Jw = J * W[:, None]
     info = Jw.T @ Jw
     cond = float(np.linalg.cond(info)) if info.size else float("nan")
