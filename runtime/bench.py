@@ -194,11 +194,20 @@ def bench_fit(repeat: int) -> dict:
     exp = synthetic_experiment(sim, sc.inputs, p_true, 10.0, 0.1, noise, rng)
     # one 10 s trace cannot separate six map coefficients (they act along one curve of
     # (q, omega_d)); three traces in gears 2, 3 and 4 can
-    gears = [synthetic_experiment(sim, sc.inputs | {"gear": Constant(g)}, p_true, 10.0, 0.1, noise, rng,
-                                  initial_speed=v0, name=f"gear {g}") for g, v0 in ((2, 5.0), (3, 8.0), (4, 11.0))]
-    cases = {"alpha, q0, q1": (["alpha", "q0", "q1"], [0.6, 1.2, 0.7], [exp]),
-             "a1..a6 and alpha (3 traces)": ([f"a{i}" for i in range(1, 7)] + ["alpha"],
-                                             [1.1, 0.95, 1.2, 0.9, 1.1, 0.9, 0.7], gears)}
+    gears = [
+        synthetic_experiment(
+            sim, sc.inputs | {"gear": Constant(g)}, p_true, 10.0, 0.1, noise, rng, initial_speed=v0, name=f"gear {g}"
+        )
+        for g, v0 in ((2, 5.0), (3, 8.0), (4, 11.0))
+    ]
+    cases = {
+        "alpha, q0, q1": (["alpha", "q0", "q1"], [0.6, 1.2, 0.7], [exp]),
+        "a1..a6 and alpha (3 traces)": (
+            [f"a{i}" for i in range(1, 7)] + ["alpha"],
+            [1.1, 0.95, 1.2, 0.9, 1.1, 0.9, 0.7],
+            gears,
+        ),
+    }
     rows, extra = {}, {}
     for label, (free, factors, exps) in cases.items():
         idx = [model.parameter_names.index(n) for n in free]
@@ -212,10 +221,16 @@ def bench_fit(repeat: int) -> dict:
         extra[f"{label}: iterations"] = r.iterations
         extra[f"{label}: simulations"] = r.simulations
         extra[f"{label}: converged"] = r.converged
-        extra[f"{label}: max |estimate - true| / std. error"] = float(max(
-            abs(r.estimate[n] - p_true[j]) / r.std_error[n] for n, j in zip(free, idx)))
-    return {"machine": _machine(), "repeat": repeat, "seconds": rows, "extra": extra,
-            "targets": {"fit alpha, q0, q1": 5.0, "fit a1..a6 and alpha (3 traces)": 60.0}}
+        extra[f"{label}: max |estimate - true| / std. error"] = float(
+            max(abs(r.estimate[n] - p_true[j]) / r.std_error[n] for n, j in zip(free, idx))
+        )
+    return {
+        "machine": _machine(),
+        "repeat": repeat,
+        "seconds": rows,
+        "extra": extra,
+        "targets": {"fit alpha, q0, q1": 5.0, "fit a1..a6 and alpha (3 traces)": 60.0},
+    }
 
 
 def _print(result: dict) -> None:

@@ -199,7 +199,8 @@ def fit(
     lb = np.array([_b(n, 0)[0] for n in free]) / scale
     ub = np.array([_b(n, 0)[1] for n in free]) / scale
     strict = np.array([table[n].get("strict_low", False) for n in free])
-    lb = np.where(np.isfinite(lb) & strict, lb + 1e-9 * (np.abs(lb) + 1), lb)
+    shift = strict & np.isfinite(lb)
+    lb[shift] += 1e-9 * (np.abs(lb[shift]) + 1)  # strictly positive parameters stay off zero
     theta0 = np.clip(p0[idx] / scale, lb, ub)
 
     t0 = time.perf_counter()
@@ -231,8 +232,10 @@ def fit(
         try:
             return np.array(fn(theta))
         except RuntimeError as err:
-            raise FitError(f"a simulation failed during the fit ({what}) at {dict(zip(free, theta * scale))}: "
-                           f"{str(err).strip().splitlines()[-1]}") from err
+            raise FitError(
+                f"a simulation failed during the fit ({what}) at {dict(zip(free, theta * scale))}: "
+                f"{str(err).strip().splitlines()[-1]}"
+            ) from err
 
     def evaluate(theta, jacobian=False):
         key = theta.tobytes()
