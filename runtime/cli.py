@@ -83,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", type=Path, required=True, metavar="DIR")
     s.add_argument("--compiled", action="store_true", help="compile the DAE to C (cached) and run that")
     s.add_argument("--rtol", type=float, default=1e-6)
-    s.add_argument("--atol", type=float, default=1e-8)
+    s.add_argument("--atol", type=float, default=1e-6)
     s.add_argument("--max-steps", type=int, default=20000, help="IDAS step limit per segment")
     s.add_argument("--no-plots", action="store_true")
     _add_model_args(s)

@@ -29,6 +29,7 @@ from .solution import Solution
 from .trim import trim_solver, trim_state
 
 N_COEF = 5  # c0, c1, A, w, phase of a maneuver piece
+NOMINAL_SCALE = {"kg": 1e-5}  # nominal magnitude of states by unit (cyclic fuel delivery)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -51,7 +52,7 @@ class SolverOptions:
     """
 
     rtol: float = 1e-6
-    atol: float = 1e-8
+    atol: float = 1e-6
     max_chunk: float = 10.0
     compiled: bool = False
     max_num_steps: int = 20000
@@ -137,7 +138,7 @@ class Simulator:
             cache.move_to_end(key)
             return cache[key]
         opts = {
-            "abstol": self.options.atol,
+            "abstol": float(self.absolute_tolerances().min()),
             "reltol": self.options.rtol,
             "max_num_steps": self.options.max_num_steps,
             "calc_ic": True,
@@ -148,6 +149,17 @@ class Simulator:
         if len(cache) > self.options.cache_size:
             cache.popitem(last=False)
         return F
+
+    def absolute_tolerances(self) -> np.ndarray:
+        """atol per state and algebraic variable, scaled by the state's nominal magnitude.
+
+        Every state is of order one in its SI unit except the fuel-delivery state (kg per
+        stroke, about 1e-5). IDAS gets the smallest of these as its scalar tolerance (a
+        per-component vector would not carry over to the forward-sensitivity system).
+        """
+        m = self.model
+        units = [s["unit"] for s in m.info["states"]] + [a["unit"] for a in m.info["algebraic"]]
+        return np.array([self.options.atol * NOMINAL_SCALE.get(u, 1.0) for u in units])
 
     def helpers(self):
         """(mass_forcing, outputs) Functions of one time point (compiled in compiled mode).
