@@ -47,6 +47,9 @@ class SolverOptions:
         Use C code generated from the DAE, compiled and loaded with casadi.external.
     max_num_steps : int
         IDAS step limit per call.
+    initial_step : float
+        First step after each (re)start (s); IDAS's own estimate is often far too
+        small after a breakpoint.
     cache_size : int
         Number of integrators kept.
     """
@@ -56,10 +59,11 @@ class SolverOptions:
     max_chunk: float = 10.0
     compiled: bool = False
     max_num_steps: int = 20000
+    initial_step: float = 1e-4
     cache_size: int = 32
 
     def __post_init__(self):
-        for name in ("rtol", "atol", "max_chunk"):
+        for name in ("rtol", "atol", "max_chunk", "initial_step"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ParameterError(f"solver option {name} must be a positive number, got {v!r}")
@@ -143,6 +147,7 @@ class Simulator:
             "max_num_steps": self.options.max_num_steps,
             "calc_ic": True,
             "suppress_algebraic": True,
+            "step0": self.options.initial_step,
         }
         F = ca.integrator("idas_segment", "idas", self.segment_dae(), 0.0, list(key), opts)
         cache[key] = F

@@ -80,12 +80,30 @@ def test_trimmed_start_has_no_bounce(model, sim):
 def test_compiled_equals_interpreted(model, tmp_path, monkeypatch):
     monkeypatch.setenv("VEHICLE_EOM_CACHE", str(tmp_path))
     sc = load_scenario("paper")
-    a = simulate_scenario(sc, options=SolverOptions())
-    b = simulate_scenario(sc, options=SolverOptions(compiled=True))
+    # the residual functions agree bit for bit; IDAS's Newton iterations use Jacobians
+    # evaluated in a different order of operations, so trajectories agree to the Newton
+    # tolerance: compare at tight tolerances (states to 5e-9, every output to 2e-8)
+    a = simulate_scenario(sc, options=SolverOptions(rtol=1e-10, atol=1e-10))
+    b = simulate_scenario(sc, options=SolverOptions(rtol=1e-10, atol=1e-10, compiled=True))
     assert b.meta["compile_message"].startswith("compiled model")
+    state_scale = np.maximum(1.0, np.abs(a.x).max(axis=1))[:, None]
+    assert np.max(np.abs(a.x - b.x) / state_scale) <= 5e-9
     for name in VOCABULARY:
         scale = max(1.0, np.abs(a[name]).max())
-        assert np.abs(a[name] - b[name]).max() <= 1e-9 * scale, name
+        assert np.abs(a[name] - b[name]).max() <= 2e-8 * scale, name
+
+
+def test_compiled_residual_is_bitwise_identical(model):
+    a, b = Simulator(model), Simulator(model, SolverOptions(compiled=True))
+    fa, fb = a.segment_dae(), b.segment_dae()
+    rng = np.random.default_rng(0)
+    p = model.pack_parameters({})
+    for _ in range(50):
+        x = rng.uniform(-1, 1, model.nx)
+        x[2], x[12] = 0.5, rng.uniform(3, 20)
+        args = (0.1, x, rng.uniform(-1, 1, 12), np.concatenate([p, [0.3], rng.uniform(0, 1, 20)]), [])
+        for ra, rb in zip(fa(*args)[:2], fb(*args)[:2]):
+            assert np.array_equal(np.array(ra), np.array(rb))
 
 
 def test_compiled_falls_back_without_compiler(model, monkeypatch):
