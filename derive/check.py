@@ -6,7 +6,7 @@ import json
 from importlib.metadata import version
 from pathlib import Path
 
-from .hashing import FORMAT, file_hash, source_hash
+from .hashing import FORMAT, changed_files, source_hash
 from .variants import VARIANTS
 
 
@@ -37,11 +37,5 @@ def check_model_set(path: Path, variants=None) -> list[str]:
     missing = [v for v in wanted if v not in have_v]
     if missing:
         problems.append(f"variants missing: {', '.join(missing)}")
-    for vname, vinfo in manifest.get("variants", {}).items():
-        for fname, digest in vinfo.get("files", {}).items():
-            fpath = path / vname / fname
-            if not fpath.exists():
-                problems.append(f"{fpath} is missing")
-            elif file_hash(fpath) != digest:
-                problems.append(f"{fpath} was changed after it was generated")
+    problems += changed_files(path, manifest, list(manifest.get("variants", {})))
     return problems

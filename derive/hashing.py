@@ -28,3 +28,16 @@ def source_hash() -> str:
 def file_hash(path: Path) -> str:
     """sha256 of one file."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def changed_files(model_dir: Path, manifest: dict, variants) -> list[str]:
+    """Files of ``variants`` that are missing or differ from the manifest's sha256."""
+    problems = []
+    for v in variants:
+        for fname, digest in manifest["variants"][v].get("files", {}).items():
+            path = Path(model_dir) / v / fname
+            if not path.exists():
+                problems.append(f"{path} is missing")
+            elif file_hash(path) != digest:
+                problems.append(f"{path} was changed after it was generated")
+    return problems

@@ -89,13 +89,7 @@ def _time_runs(sim, sc, p, repeat):
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        sol = sim.run(
-            inputs=sc.inputs,
-            parameters=p,
-            duration=sc.duration,
-            output_step=sc.output_step,
-            initial_speed=sc.initial_speed,
-        )
+        sol = sim.run_scenario(sc, p)
         times.append(time.perf_counter() - t0)
     return times, sol
 

@@ -43,13 +43,7 @@ def _runs(theta, sims, base):
             parameters=base.parameters | {"alpha": alpha, "q0": q0, "q1": q1},
         )
         sc_, model, p, _ = prepare(sc, approach=a)
-        out[a] = sims[a].run(
-            inputs=sc_.inputs,
-            parameters=p,
-            duration=sc_.duration,
-            output_step=sc_.output_step,
-            initial_speed=sc_.initial_speed,
-        )
+        out[a] = sims[a].run_scenario(sc_, p)
     return out
 
 

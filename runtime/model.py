@@ -43,21 +43,14 @@ def read_manifest(model_dir: Path | None = None) -> dict:
 
 def staleness(model_dir: Path, manifest: dict, variant: str | None = None) -> list[str]:
     """Reasons a model set cannot be trusted (empty list when it is current)."""
-    from ..derive.hashing import file_hash, source_hash  # no SymPy import
+    from ..derive.hashing import changed_files, source_hash  # no SymPy import
 
     problems = []
     if manifest.get("casadi") != ca.__version__:
         problems.append(f"it was written by CasADi {manifest.get('casadi')}, this is CasADi {ca.__version__}")
     if manifest.get("source_hash") != source_hash():
         problems.append("derive/ changed since it was written")
-    variants = [variant] if variant else list(manifest.get("variants", {}))
-    for v in variants:
-        for fname, digest in manifest["variants"][v]["files"].items():
-            path = model_dir / v / fname
-            if not path.exists():
-                problems.append(f"{path} is missing")
-            elif file_hash(path) != digest:
-                problems.append(f"{path} was changed after it was generated")
+    problems += changed_files(model_dir, manifest, [variant] if variant else list(manifest.get("variants", {})))
     return problems
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .model import load_model
-from .params import resolve_parameters, validate_overrides
+from .params import read_parameter_file, resolve_parameters, validate_overrides
 from .scenario import Scenario, load_scenario
 from .simulate import Simulator, SolverOptions
 from .solution import Solution
@@ -23,10 +23,11 @@ def prepare(
     """Return (scenario, model, packed parameters, parameter dict) for a run."""
     sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
     model = load_model(sc.variant(approach, tyre), model_dir)
-    values = resolve_parameters(model.manifest, param_files)
+    # defaults, then the scenario's own overrides, then the user's files, then overrides
+    values = resolve_parameters(model.manifest)
     values.update(validate_overrides(model.manifest, sc.parameters, f"scenario {sc.name!r} [parameters]"))
-    for f in param_files:  # files given by the user win over the scenario's own overrides
-        values.update(resolve_parameters(model.manifest, [f]) | {})
+    for f in param_files:
+        values.update(read_parameter_file(f, model.manifest))
     if overrides:
         values.update(validate_overrides(model.manifest, overrides, "overrides"))
     return sc, model, model.pack_parameters(values), values
@@ -50,15 +51,7 @@ def simulate_scenario(
         scenario, approach=approach, tyre=tyre, param_files=param_files, overrides=overrides, model_dir=model_dir
     )
     sim = simulator if simulator is not None and simulator.model.variant == model.variant else Simulator(model, options)
-    sol = sim.run(
-        inputs=sc.inputs,
-        parameters=p,
-        duration=sc.duration,
-        output_step=sc.output_step,
-        initial_speed=sc.initial_speed,
-        throw=throw,
-        progress=progress,
-    )
+    sol = sim.run_scenario(sc, p, throw=throw, progress=progress)
     sol.meta.update(
         {
             "scenario": sc.name,

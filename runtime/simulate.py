@@ -284,6 +284,17 @@ class Simulator:
                 raise SimulationError(sol.message, solution=sol, t_fail=t_fail, state=state) from err
         return sol
 
+    def run_scenario(self, scenario, parameters: np.ndarray, **kwargs) -> Solution:
+        """`run` with the inputs, duration, output step and initial speed of a Scenario."""
+        return self.run(
+            inputs=scenario.inputs,
+            parameters=parameters,
+            duration=scenario.duration,
+            output_step=scenario.output_step,
+            initial_speed=scenario.initial_speed,
+            **kwargs,
+        )
+
     def input_list(self, inputs: dict[str, Maneuver]) -> list[Maneuver]:
         """Maneuvers in the model's input order; missing inputs are 0 (gear: 2)."""
         names = self.model.input_names
