@@ -214,6 +214,7 @@ def bench_fit(repeat: int) -> dict:
         rows[f"fit {label}"] = statistics.median(times)
         extra[f"{label}: iterations"] = r.iterations
         extra[f"{label}: simulations"] = r.simulations
+        extra[f"{label}: sensitivity runs"] = r.sensitivity_runs
         extra[f"{label}: converged"] = r.converged
         extra[f"{label}: max |estimate - true| / std. error"] = float(
             max(abs(r.estimate[n] - p_true[j]) / r.std_error[n] for n, j in zip(free, idx))

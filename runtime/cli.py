@@ -315,7 +315,8 @@ def cmd_fit(args) -> int:
     for w in result.warnings:
         print(f"warning: {w}")
     print(
-        f"{result.iterations} iterations, {result.simulations} simulations, {result.seconds:.2f} s; "
+        f"{result.iterations} iterations, {result.simulations} simulations ({result.sensitivity_runs} with "
+        f"sensitivities), {result.seconds:.2f} s; "
         f"wrote {args.out}/fitted.toml, report.md, report.json"
     )
     if not result.converged:

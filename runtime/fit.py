@@ -118,6 +118,7 @@ class FitResult:
     message: str
     iterations: int
     simulations: int
+    sensitivity_runs: int
     seconds: float
     cost: float
     condition_number: float
@@ -138,6 +139,7 @@ class FitResult:
             "message": self.message,
             "iterations": self.iterations,
             "simulations": self.simulations,
+            "sensitivity_runs": self.sensitivity_runs,
             "seconds": self.seconds,
             "cost": self.cost,
             "condition_number": self.condition_number,
@@ -282,7 +284,7 @@ def fit(
             jac=jac,
             bounds=(lb, ub),
             method="trf",
-            x_scale="jac",
+            x_scale=1.0,
             max_nfev=max_iterations,
             xtol=1e-10,
             ftol=1e-12,
@@ -347,6 +349,7 @@ def fit(
         message=message,
         iterations=int(sol.nfev),
         simulations=counter["sim"],
+        sensitivity_runs=counter["sens"],
         seconds=time.perf_counter() - t0,
         cost=float(sol.cost),
         condition_number=cond,

@@ -38,7 +38,8 @@ def write_dynamic_report(out: Path, result, experiments, base_values: dict, mani
         "# Parameter fit",
         "",
         f"- status: {'converged' if result.converged else 'NOT converged'} ({result.message})",
-        f"- {result.iterations} iterations, {result.simulations} simulations with sensitivities, "
+        f"- {result.iterations} iterations, {result.simulations} simulations, {result.sensitivity_runs} "
+        "of them with IDAS forward sensitivities, "
         f"{result.seconds:.2f} s",
         f"- final cost {result.cost:.6g}, information condition number {result.condition_number:.3g}",
         "",
