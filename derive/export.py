@@ -125,16 +125,20 @@ def write_model_set(out: Path, variants=VARIANTS, show_progress: bool = True, _f
             ],
             "variants": {},
         }
-        for count, spec in enumerate(timer.run(list(variants), "derive")):
+        bar = timer.run(list(variants), "derive")
+        stage = getattr(bar, "set_postfix_str", lambda text: None)
+        for count, spec in enumerate(bar):
             if _fail_after is not None and count >= _fail_after:
                 raise DerivationError(f"forced failure after {count} variants (test)")
             t0 = time.perf_counter()
-            model = build_model(spec, cache=cache)
+            model = build_model(spec, cache=cache, progress=lambda name, v=spec.name, show=stage: show(f"{v}: {name}"))
+            stage(f"{spec.name}: CasADi translation")
             t1 = time.perf_counter()
             timer.add("sympy: equations of motion", t1 - t0)
             fns = casadi_functions(model)
             t2 = time.perf_counter()
             timer.add("casadi: translation", t2 - t1)
+            stage(f"{spec.name}: writing files")
             vdir = tmp / spec.name
             vdir.mkdir()
             files = {}
