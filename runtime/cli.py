@@ -6,6 +6,8 @@ simulate         run a scenario, write timeseries.csv, summary.json and plots
 compare          the paper's experiment with both approaches (the main job)
 fit              fit named parameters to measured time series (IDAS sensitivities)
 fit-map          fit the static engine maps (eq 14-16) to steady-state tables
+sensitivity      local normalised sensitivities over time (IDAS forward sensitivities)
+sweep            global sweeps (grid, random, LHS, Sobol, Morris) on a pool or a Dask cluster
 calibrate-paper  recalibrate the paper scenario's transient parameters
 bench            benchmarks (derive, simulate)
 
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -129,6 +132,34 @@ def build_parser() -> argparse.ArgumentParser:
     fm.add_argument("--params", type=Path, action="append", default=[], metavar="BASE.toml")
     fm.add_argument("--out", type=Path, required=True, metavar="DIR")
     fm.add_argument("--generated", type=Path, default=None, metavar="DIR")
+
+    se = sub.add_parser("sensitivity", help="local normalised sensitivities (p/y) dy/dp over time")
+    se.add_argument("--scenario", required=True)
+    se.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
+    se.add_argument("--outputs", default="v,y_c,yaw_rate", help="vocabulary columns (default v,y_c,yaw_rate)")
+    se.add_argument("--free", default=None, help="parameters (default: every parameter the variant uses)")
+    se.add_argument("--times", default=None, help="rank at these times (s), e.g. 2,5,10 (default: time average)")
+    se.add_argument("--output-step", type=float, default=0.1)
+    se.add_argument("--out", type=Path, required=True, metavar="DIR")
+    _add_model_args(se)
+
+    sw = sub.add_parser("sweep", help="global sweep over parameter ranges (grid, random, lhs, sobol, morris)")
+    sw.add_argument("--design", choices=["grid", "random", "lhs", "sobol", "morris"], required=True)
+    sw.add_argument(
+        "--n", type=int, required=True, help="samples (sobol: base N, a power of two; morris: trajectories)"
+    )
+    sw.add_argument("--ranges", type=Path, required=True, help="TOML with [ranges] name = [low, high]")
+    sw.add_argument("--scenario", required=True)
+    sw.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
+    sw.add_argument("--out", type=Path, required=True, metavar="DIR")
+    sw.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local worker processes")
+    sw.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on this dask.distributed scheduler")
+    sw.add_argument("--batch-size", type=int, default=16)
+    sw.add_argument("--seed", type=int, default=0)
+    sw.add_argument("--metric", default="v_final", help="metric for the Sobol or Morris indices")
+    sw.add_argument("--output-step", type=float, default=0.1)
+    sw.add_argument("--compiled", action="store_true")
+    _add_model_args(sw)
 
     cp = sub.add_parser("calibrate-paper", help="calibrate the paper scenario's transient parameters")
     cp.add_argument("--dry-run", action="store_true", help="print the result, do not rewrite paper.toml")
@@ -349,6 +380,64 @@ def cmd_fit_map(args) -> int:
     return 0
 
 
+def cmd_sensitivity(args) -> int:
+    from .run import prepare
+    from .sensitivity import local_sensitivities, ranking, write_sensitivity_report
+    from .simulate import Simulator
+
+    sc, model, p, _ = prepare(
+        args.scenario, approach=args.approach, tyre=args.tyre, param_files=args.params, model_dir=args.generated
+    )
+    unused = set(model.info["unused_parameters"])
+    names = (
+        [n.strip() for n in args.free.split(",")]
+        if args.free
+        else [n for n in model.parameter_names if n not in unused]
+    )
+    outputs = [o.strip() for o in args.outputs.split(",")]
+    times = [float(t) for t in args.times.split(",")] if args.times else None
+    print(f"forward sensitivities of {', '.join(outputs)} to {len(names)} parameters ...", flush=True)
+    t0 = time.perf_counter()
+    result = local_sensitivities(Simulator(model), sc, p, outputs, names, args.output_step)
+    write_sensitivity_report(args.out, result, times)
+    for o in outputs:
+        top = ", ".join(f"{n} {v:.3g}" for n, v in ranking(result, o, times)[:5])
+        print(f"  {o}: {top}")
+    print(f"wrote {args.out}/report.md, ranking.json, sensitivities.npz and plots ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from .model import load_model
+    from .scenario import load_scenario
+    from .sweep import Task, analyze, make_design, read_ranges, run_sweep
+    from .sweep_report import write_sweep_report
+
+    sc = load_scenario(args.scenario)
+    model = load_model(sc.variant(args.approach, args.tyre), args.generated)
+    ranges = read_ranges(args.ranges, model.manifest)
+    design = make_design(args.design, ranges, args.n, args.seed)
+    task = Task(
+        str(args.scenario),
+        args.approach,
+        args.tyre,
+        tuple(map(str, args.params)),
+        str(args.generated) if args.generated else None,
+        tuple(ranges),
+        args.compiled,
+        args.output_step,
+    )
+    print(f"{args.design} design: {len(design.samples)} runs of {sc.name} over {', '.join(ranges)}", flush=True)
+    ds = run_sweep(design, task, args.out, workers=args.workers, scheduler=args.scheduler, batch_size=args.batch_size)
+    indices = None
+    if args.design in ("sobol", "morris"):
+        indices = analyze(design, ds[args.metric].values, args.seed)
+    write_sweep_report(args.out, design, ds, args.metric, indices)
+    n_failed = int(ds["failed"].sum())
+    print(f"{len(design.samples)} runs, {n_failed} failed; wrote {args.out}/sweep.nc, report.md")
+    return 0
+
+
 def cmd_calibrate(args) -> int:
     from .calibration import calibrate, write_paper_scenario
 
@@ -372,6 +461,8 @@ COMMANDS = {
     "simulate": cmd_simulate,
     "compare": cmd_compare,
     "fit": cmd_fit,
+    "sensitivity": cmd_sensitivity,
+    "sweep": cmd_sweep,
     "fit-map": cmd_fit_map,
     "calibrate-paper": cmd_calibrate,
     "bench": cmd_bench,

@@ -1,0 +1,117 @@
+"""Local sensitivities of chosen outputs to parameters, from IDAS forward sensitivities.
+
+S_ij(t) = (p_j / y_i(t)) * dy_i/dp_j (t), the relative change of output i per relative
+change of parameter j. Where an output passes through zero (y_c at the start, yaw rate
+before the steering input) the instantaneous normalisation is undefined, so y_i(t) is
+replaced by max(|y_i(t)|, 0.01 * max_t |y_i|): the sensitivity is then relative to the
+signal's own scale there. Parameters whose nominal value is zero are normalised by 1.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .data import Measurement
+from .fit import Experiment, trajectory_function
+from .simulate import Simulator
+from .solution import atomic_write_text
+
+
+def local_sensitivities(
+    sim: Simulator, scenario, p: np.ndarray, outputs: list[str], names: list[str], dt: float | None = None
+) -> dict:
+    """Return {"t", "y": {out: (n_t,)}, "dy_dp": {out: (n_t, n_p)}, "S": {out: (n_t, n_p)}}."""
+    model = sim.model
+    unknown = [o for o in outputs if o not in model.output_names]
+    if unknown:
+        raise ValueError(f"unknown output(s) {unknown}; outputs are {', '.join(model.output_names)}")
+    dt = dt or scenario.output_step
+    t = np.arange(1, int(np.floor(scenario.duration / dt + 1e-9)) + 1) * dt
+    meas = Measurement(None, t, {o: np.zeros(len(t)) for o in outputs}, {o: 1.0 for o in outputs})
+    traj = trajectory_function(sim, Experiment(meas, scenario.inputs, scenario.initial_speed), p, names)
+    import casadi as ca
+
+    th = ca.MX.sym("p", len(names))
+    fn = ca.Function("sens", [th], [traj(th), ca.jacobian(traj(th), th)])
+    theta = np.array([p[model.parameter_names.index(n)] for n in names])
+    y, J = (np.array(v) for v in fn(theta))
+    y = y.ravel()
+    out = {"t": t, "names": list(names), "y": {}, "dy_dp": {}, "S": {}}
+    scale_p = np.where(theta != 0, theta, 1.0)
+    for k, o in enumerate(outputs):
+        sl = slice(k * len(t), (k + 1) * len(t))
+        yo, Jo = y[sl], J[sl]
+        ref = np.maximum(np.abs(yo), 0.01 * max(np.abs(yo).max(), 1e-300))
+        out["y"][o] = yo
+        out["dy_dp"][o] = Jo
+        out["S"][o] = Jo * scale_p[None, :] / ref[:, None]
+    return out
+
+
+def ranking(result: dict, output: str, times=None) -> list[tuple[str, float]]:
+    """Parameters by |S| at chosen times (largest over them) or by time-integrated |S|."""
+    S = np.abs(result["S"][output])
+    t = result["t"]
+    if times:
+        idx = [int(np.argmin(np.abs(t - tt))) for tt in times]
+        score = S[idx].max(axis=0)
+    else:
+        score = np.trapezoid(S, t, axis=0) / (t[-1] - t[0] if len(t) > 1 else 1.0)
+    order = np.argsort(score)[::-1]
+    return [(result["names"][j], float(score[j])) for j in order]
+
+
+def write_sensitivity_report(out: Path, result: dict, times=None, top: int = 12) -> None:
+    import matplotlib.pyplot as plt
+
+    from .plots import _save
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    lines = [
+        "# Local sensitivities",
+        "",
+        "S = (p / y) dy/dp; ranking by " + (f"max |S| at t = {times} s" if times else "time-averaged |S|"),
+        "",
+    ]
+    summary = {}
+    for o in result["S"]:
+        rank = ranking(result, o, times)
+        summary[o] = rank
+        lines += [f"## {o}", "", "| rank | parameter | score |", "|---|---|---|"]
+        lines += [f"| {k + 1} | {n} | {s:.4g} |" for k, (n, s) in enumerate(rank[:top])]
+        lines.append("")
+        names = [n for n, _ in rank[:top]]
+        cols = [result["names"].index(n) for n in names]
+        fig, ax = plt.subplots(1, 2, figsize=(13, 4.5))
+        im = ax[0].imshow(
+            result["S"][o][:, cols].T,
+            aspect="auto",
+            cmap="RdBu_r",
+            extent=[result["t"][0], result["t"][-1], len(cols) - 0.5, -0.5],
+            vmin=-np.abs(result["S"][o][:, cols]).max(),
+            vmax=np.abs(result["S"][o][:, cols]).max(),
+        )
+        ax[0].set_yticks(range(len(cols)), names)
+        ax[0].set(xlabel="t [s]", title=f"normalised sensitivity of {o}")
+        fig.colorbar(im, ax=ax[0])
+        for j, n in zip(cols, names):
+            ax[1].plot(result["t"], result["S"][o][:, j], label=n)
+        ax[1].set(xlabel="t [s]", ylabel="(p/y) dy/dp", title="time histories")
+        ax[1].grid(alpha=0.3)
+        ax[1].legend(fontsize=7, ncol=2)
+        fig.tight_layout()
+        _save(fig, out / f"sensitivity_{o}.png")
+        lines.append(f"![{o}](sensitivity_{o}.png)")
+    atomic_write_text(out / "report.md", "\n".join(lines) + "\n")
+    atomic_write_text(out / "ranking.json", json.dumps(summary, indent=1) + "\n")
+    np.savez(
+        out / "sensitivities.npz",
+        t=result["t"],
+        names=np.array(result["names"]),
+        **{f"S_{o}": v for o, v in result["S"].items()},
+        **{f"y_{o}": v for o, v in result["y"].items()},
+    )

@@ -1,0 +1,336 @@
+"""Global parameter sweeps: designs, execution on a process pool or a Dask cluster, analysis.
+
+A sweep evaluates the scenario at every sample of a design over named parameter ranges
+(``ranges.toml``: a table ``[ranges]`` of ``name = [low, high]``). Samples run in batches;
+each finished batch is written to ``DIR/runs/batch_NNNNN.npz`` (atomically), so an
+interrupted sweep resumes where it stopped and nothing finished is lost. A sample that
+fails (IDAS error, invalid parameter) is recorded with its error and does not stop the
+sweep. The assembled results are an xarray Dataset (sample x time for chosen signals,
+per-sample metrics, the sampled parameters, status and error text), saved to NetCDF.
+
+Designs: grid, random, Latin hypercube (scipy.stats.qmc), Sobol (SALib's
+sobol.sample, N a power of two) and Morris (SALib). Analysis: Sobol first-order and total
+indices and Morris mu*/sigma, with confidence intervals, by SALib.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+import tempfile
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ParameterError, ScenarioError
+
+DESIGNS = ("grid", "random", "lhs", "sobol", "morris")
+SIGNALS = ("v", "y_c", "yaw_rate")
+METRICS = ("v_final", "lateral_displacement", "peak_abs_sideslip", "min_normal_load")
+
+
+@dataclass(frozen=True)
+class Design:
+    kind: str
+    names: tuple[str, ...]
+    bounds: np.ndarray  # (k, 2)
+    samples: np.ndarray  # (n, k)
+    seed: int
+
+    @property
+    def problem(self) -> dict:
+        return {"num_vars": len(self.names), "names": list(self.names), "bounds": self.bounds.tolist()}
+
+
+def read_ranges(path: Path, manifest: dict | None = None) -> dict[str, tuple[float, float]]:
+    """Read ``[ranges]`` from TOML; names are checked against the manifest."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError as err:
+        raise ScenarioError(f"ranges file {path} does not exist") from err
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"ranges file {path} is not valid TOML: {err}") from err
+    table = data.get("ranges")
+    if not isinstance(table, dict) or not table:
+        raise ScenarioError(f"ranges file {path}: needs a [ranges] table of name = [low, high]")
+    known = {p["name"] for p in manifest["parameters"]} if manifest else None
+    out = {}
+    for name, rng in table.items():
+        if known is not None and name not in known:
+            import difflib
+
+            close = difflib.get_close_matches(name, known, n=1)
+            raise ParameterError(
+                f"ranges file {path}: unknown parameter {name!r}" + (f"; did you mean {close[0]!r}?" if close else "")
+            )
+        if not (
+            isinstance(rng, list)
+            and len(rng) == 2
+            and all(isinstance(v, (int, float)) for v in rng)
+            and rng[0] < rng[1]
+            and all(math.isfinite(v) for v in rng)
+        ):
+            raise ScenarioError(f"ranges file {path}: {name} must be [low, high] with low < high, got {rng!r}")
+        out[name] = (float(rng[0]), float(rng[1]))
+    return out
+
+
+def make_design(kind: str, ranges: dict[str, tuple[float, float]], n: int, seed: int = 0) -> Design:
+    """Samples of a design; ``n`` is the sample count (grid: total points; sobol/morris: base N)."""
+    if kind not in DESIGNS:
+        raise ScenarioError(f"unknown design {kind!r}; choose one of {', '.join(DESIGNS)}")
+    names = tuple(ranges)
+    bounds = np.array([ranges[k] for k in names], dtype=float)
+    k = len(names)
+    lo, hi = bounds[:, 0], bounds[:, 1]
+    if kind == "grid":
+        levels = max(2, int(round(n ** (1 / k))))
+        axes = [np.linspace(a, b, levels) for a, b in bounds]
+        samples = np.array(list(itertools.product(*axes)))
+    elif kind == "random":
+        samples = lo + (hi - lo) * np.random.default_rng(seed).random((n, k))
+    elif kind == "lhs":
+        from scipy.stats import qmc
+
+        samples = qmc.scale(qmc.LatinHypercube(d=k, seed=np.random.default_rng(seed)).random(n), lo, hi)
+    elif kind == "sobol":
+        from SALib.sample import sobol
+
+        if n < 2 or n & (n - 1):
+            raise ScenarioError(
+                f"sobol design: n must be a power of two (got {n}); try {2 ** round(math.log2(max(n, 2)))}"
+            )
+        samples = sobol.sample(
+            {"num_vars": k, "names": list(names), "bounds": bounds.tolist()}, n, calc_second_order=False, seed=seed
+        )
+    else:
+        from SALib.sample import morris
+
+        samples = morris.sample(
+            {"num_vars": k, "names": list(names), "bounds": bounds.tolist()}, n, num_levels=4, seed=seed
+        )
+    return Design(kind, names, bounds, np.asarray(samples, dtype=float), seed)
+
+
+def analyze(design: Design, y: np.ndarray, seed: int = 0) -> dict:
+    """Sobol S1/ST or Morris mu*/sigma of one metric, with confidence intervals."""
+    ok = np.isfinite(y)
+    if not ok.all():
+        raise ScenarioError(
+            f"{(~ok).sum()} samples failed; Sobol and Morris indices need every sample. "
+            "Narrow the ranges or look at the failed samples' errors"
+        )
+    if design.kind == "sobol":
+        from SALib.analyze import sobol
+
+        r = sobol.analyze(design.problem, y, calc_second_order=False, seed=seed)
+        return {"S1": r["S1"], "S1_conf": r["S1_conf"], "ST": r["ST"], "ST_conf": r["ST_conf"]}
+    if design.kind == "morris":
+        from SALib.analyze import morris
+
+        r = morris.analyze(design.problem, design.samples, y, num_levels=4, seed=seed)
+        return {
+            "mu_star": np.asarray(r["mu_star"]),
+            "mu_star_conf": np.asarray(r["mu_star_conf"]),
+            "sigma": np.asarray(r["sigma"]),
+        }
+    raise ScenarioError(f"indices need a sobol or morris design, not {design.kind!r}")
+
+
+# --------------------------------------------------------------------------- evaluation
+@dataclass(frozen=True)
+class Task:
+    """What a worker needs to run samples: all plain data, so it pickles to any worker."""
+
+    scenario: str
+    approach: str | None
+    tyre: str | None
+    param_files: tuple[str, ...]
+    model_dir: str | None
+    names: tuple[str, ...]
+    compiled: bool
+    output_step: float
+
+
+_WORKER_SIMS: dict = {}  # per worker process: one loaded model and simulator per task
+
+
+def _simulator(task: Task):
+    key = task
+    if key not in _WORKER_SIMS:
+        from .run import prepare
+        from .simulate import Simulator, SolverOptions
+
+        sc, model, p, _ = prepare(
+            task.scenario,
+            approach=task.approach,
+            tyre=task.tyre,
+            param_files=task.param_files,
+            model_dir=Path(task.model_dir) if task.model_dir else None,
+        )
+        _WORKER_SIMS.clear()
+        _WORKER_SIMS[key] = (sc, model, p, Simulator(model, SolverOptions(compiled=task.compiled)))
+    return _WORKER_SIMS[key]
+
+
+def run_batch(task: Task, batch: int, samples: np.ndarray) -> dict:
+    """Run a batch of samples; a failing sample is recorded, not raised."""
+    from .params import validate_overrides
+
+    sc, model, p0, sim = _simulator(task)
+    idx = [model.parameter_names.index(n) for n in task.names]
+    n_t = int(math.floor(sc.duration / task.output_step + 1e-9)) + 1
+    t = np.linspace(0.0, (n_t - 1) * task.output_step, n_t)
+    signals = np.full((len(samples), len(SIGNALS), n_t), np.nan)
+    metrics = np.full((len(samples), len(METRICS)), np.nan)
+    errors = []
+    for k, row in enumerate(samples):
+        try:
+            validate_overrides(model.manifest, dict(zip(task.names, map(float, row))), f"sample {k}")
+            p = p0.copy()
+            p[idx] = row
+            sol = sim.run(
+                inputs=sc.inputs,
+                parameters=p,
+                duration=(n_t - 1) * task.output_step,
+                output_step=task.output_step,
+                initial_speed=sc.initial_speed,
+            )
+            s = sol.summary()
+            metrics[k] = [s[m] for m in METRICS]
+            for j, name in enumerate(SIGNALS):
+                signals[k, j] = sol[name]
+            errors.append("")
+        except Exception as err:  # noqa: BLE001 - a sweep records every failure and goes on
+            errors.append(f"{type(err).__name__}: {str(err).splitlines()[0][:300]}")
+    return {"batch": batch, "t": t, "signals": signals, "metrics": metrics, "errors": np.array(errors)}
+
+
+def _save_batch(folder: Path, result: dict) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"batch_{result['batch']:05d}.npz"
+    fd, tmp = tempfile.mkstemp(prefix=".batch.", suffix=".npz", dir=folder)
+    os.close(fd)
+    np.savez(tmp, **{k: v for k, v in result.items() if k != "batch"})
+    os.replace(tmp, path)
+
+
+def run_sweep(
+    design: Design,
+    task: Task,
+    out: Path,
+    *,
+    workers: int = 1,
+    scheduler: str | None = None,
+    batch_size: int = 16,
+    progress: bool = True,
+    stop_after: int | None = None,
+):
+    """Run every sample not already on disk; return the assembled xarray Dataset.
+
+    ``stop_after`` (tests) stops after that many new batches, as an interruption would.
+    """
+    out = Path(out)
+    runs = out / "runs"
+    batches = [(b, design.samples[i : i + batch_size]) for b, i in enumerate(range(0, len(design.samples), batch_size))]
+    todo = [(b, s) for b, s in batches if not (runs / f"batch_{b:05d}.npz").exists()]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(
+            total=len(design.samples),
+            initial=len(design.samples) - sum(len(s) for _, s in todo),
+            desc="sweep",
+            unit="run",
+        )
+    failed = 0
+    done_batches = 0
+
+    def finished(result):
+        nonlocal failed, done_batches
+        _save_batch(runs, result)
+        done_batches += 1
+        failed += int(np.sum(result["errors"] != ""))
+        if bar is not None:
+            bar.update(len(result["errors"]))
+            bar.set_postfix(failed=failed)
+
+    try:
+        if scheduler or workers > 1:
+            _run_parallel(task, todo, finished, workers, scheduler, stop_after)
+        else:
+            for b, s in todo:
+                if stop_after is not None and done_batches >= stop_after:
+                    break
+                finished(run_batch(task, b, s))
+    finally:
+        if bar is not None:
+            bar.close()
+    if len(list(runs.glob("batch_*.npz"))) < len(batches):
+        return None  # interrupted: the finished batches are on disk
+    return assemble(design, task, out, len(batches))
+
+
+def _run_parallel(task, todo, finished, workers, scheduler, stop_after):
+    if scheduler:
+        from distributed import Client, as_completed
+
+        client = Client(scheduler) if isinstance(scheduler, str) else scheduler
+        futures = [client.submit(run_batch, task, b, s, pure=False) for b, s in todo]
+        for count, fut in enumerate(as_completed(futures)):
+            finished(fut.result())
+            if stop_after is not None and count + 1 >= stop_after:
+                client.cancel(futures)
+                break
+        if isinstance(scheduler, str):
+            client.close()
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as ex:
+        futures = [ex.submit(run_batch, task, b, s) for b, s in todo]
+        for count, fut in enumerate(as_completed(futures)):
+            finished(fut.result())
+            if stop_after is not None and count + 1 >= stop_after:
+                for f in futures:
+                    f.cancel()
+                break
+
+
+def assemble(design: Design, task: Task, out: Path, n_batches: int):
+    """Join the batch files into an xarray Dataset and write DIR/sweep.nc."""
+    import xarray as xr
+
+    parts = [np.load(Path(out) / "runs" / f"batch_{b:05d}.npz") for b in range(n_batches)]
+    t = parts[0]["t"]
+    signals = np.concatenate([p["signals"] for p in parts])
+    metrics = np.concatenate([p["metrics"] for p in parts])
+    errors = np.concatenate([p["errors"] for p in parts]).astype(str)
+    ds = xr.Dataset(
+        {
+            **{s: (("sample", "time"), signals[:, j]) for j, s in enumerate(SIGNALS)},
+            **{m: ("sample", metrics[:, j]) for j, m in enumerate(METRICS)},
+            "parameters": (("sample", "parameter"), design.samples),
+            "failed": ("sample", errors != ""),
+            "error": ("sample", errors),
+        },
+        coords={"sample": np.arange(len(design.samples)), "time": t, "parameter": list(design.names)},
+        attrs={
+            "design": design.kind,
+            "seed": design.seed,
+            "scenario": task.scenario,
+            "bounds": str(design.bounds.tolist()),
+        },
+    )
+    path = Path(out) / "sweep.nc"
+    fd, tmp = tempfile.mkstemp(prefix=".sweep.", suffix=".nc", dir=out)
+    os.close(fd)
+    ds.to_netcdf(tmp, engine="scipy")  # NetCDF3: no HDF5 library needed
+    os.replace(tmp, path)
+    return ds

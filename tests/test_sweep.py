@@ -1,0 +1,195 @@
+"""Global sweeps: identical results on every executor, resumable, correct indices."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vehicle_eom.runtime.errors import ParameterError, ScenarioError
+from vehicle_eom.runtime.sweep import Task, analyze, make_design, read_ranges, run_sweep
+
+RANGES = {"alpha": (0.5, 2.0), "mu": (0.6, 1.0)}
+
+
+def _task(**kw):
+    base = dict(
+        scenario="paper",
+        approach="2",
+        tyre=None,
+        param_files=(),
+        model_dir=None,
+        names=tuple(RANGES),
+        compiled=False,
+        output_step=0.5,
+    )
+    return Task(**(base | kw))
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    design = make_design("lhs", RANGES, 12, seed=3)
+    out = tmp_path_factory.mktemp("serial")
+    return design, run_sweep(design, _task(), out, batch_size=4, progress=False)
+
+
+def test_serial_sweep_dataset(serial):
+    design, ds = serial
+    assert ds.sizes["sample"] == 12 and ds["v"].shape[0] == 12
+    assert not bool(ds["failed"].any())
+    # faster fuel transients give higher final speeds
+    order = np.argsort(design.samples[:, 0])
+    assert ds["v_final"].values[order][-1] > ds["v_final"].values[order][0]
+
+
+def test_pool_and_dask_give_identical_results(serial, tmp_path):
+    from distributed import Client, LocalCluster
+
+    design, ds = serial
+    pool = run_sweep(design, _task(), tmp_path / "pool", workers=2, batch_size=4, progress=False)
+    np.testing.assert_array_equal(pool["v"].values, ds["v"].values)
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        dk = run_sweep(design, _task(), tmp_path / "dask", scheduler=client, batch_size=4, progress=False)
+    np.testing.assert_array_equal(dk["v"].values, ds["v"].values)
+    np.testing.assert_array_equal(dk["v_final"].values, ds["v_final"].values)
+
+
+def test_interrupted_sweep_resumes(serial, tmp_path):
+    design, ds = serial
+    assert run_sweep(design, _task(), tmp_path, batch_size=4, progress=False, stop_after=1) is None
+    assert len(list((tmp_path / "runs").glob("batch_*.npz"))) == 1
+    resumed = run_sweep(design, _task(), tmp_path, batch_size=4, progress=False)
+    np.testing.assert_array_equal(resumed["v"].values, ds["v"].values)
+    assert (tmp_path / "sweep.nc").exists()
+
+
+def test_failed_samples_are_recorded(tmp_path):
+    design = make_design("grid", {"mu": (-0.5, 0.9)}, 2)  # mu = -0.5 is not a valid value
+    ds = run_sweep(design, _task(names=("mu",)), tmp_path, batch_size=2, progress=False)
+    assert ds["failed"].values.tolist() == [True, False]
+    assert "mu" in str(ds["error"].values[0])
+
+
+def test_sobol_indices_of_ishigami():
+    a, b = 7.0, 0.1
+    design = make_design("sobol", {"x1": (-np.pi, np.pi), "x2": (-np.pi, np.pi), "x3": (-np.pi, np.pi)}, 4096, seed=1)
+    x = design.samples
+    y = np.sin(x[:, 0]) + a * np.sin(x[:, 1]) ** 2 + b * x[:, 2] ** 4 * np.sin(x[:, 0])
+    r = analyze(design, y, seed=1)
+    # analytic indices of the Ishigami function
+    var = a**2 / 8 + b * np.pi**4 / 5 + b**2 * np.pi**8 / 18 + 0.5
+    s1 = np.array([0.5 * (1 + b * np.pi**4 / 5) ** 2, a**2 / 8, 0.0]) / var
+    st = (
+        np.array([0.5 * (1 + b * np.pi**4 / 5) ** 2 + 8 * b**2 * np.pi**8 / 225, a**2 / 8, 8 * b**2 * np.pi**8 / 225])
+        / var
+    )
+    np.testing.assert_allclose(r["S1"], s1, atol=0.03)
+    np.testing.assert_allclose(r["ST"], st, atol=0.03)
+
+
+def test_morris_ranks_the_dominant_input():
+    design = make_design("morris", {"x1": (0, 1), "x2": (0, 1), "x3": (0, 1)}, 40, seed=2)
+    x = design.samples
+    r = analyze(design, 10 * x[:, 0] + x[:, 1] + 0.01 * x[:, 2] ** 2, seed=2)
+    assert np.argsort(r["mu_star"]).tolist() == [2, 1, 0]
+    np.testing.assert_allclose(r["mu_star"][0], 10.0, rtol=1e-6)
+
+
+def test_ranges_and_design_errors(tmp_path, model):
+    bad = tmp_path / "r.toml"
+    bad.write_text("[ranges]\nalpah = [0.5, 2.0]\n")
+    with pytest.raises(ParameterError, match="did you mean 'alpha'"):
+        read_ranges(bad, model.manifest)
+    bad.write_text("[ranges]\nalpha = [2.0, 0.5]\n")
+    with pytest.raises(ScenarioError, match="low < high"):
+        read_ranges(bad, model.manifest)
+    with pytest.raises(ScenarioError, match="power of two"):
+        make_design("sobol", RANGES, 100)
+
+
+def test_local_sensitivities_match_finite_differences():
+    from vehicle_eom.runtime.run import prepare
+    from vehicle_eom.runtime.sensitivity import local_sensitivities, ranking
+    from vehicle_eom.runtime.simulate import Simulator, SolverOptions
+
+    sc, model, p, _ = prepare("paper", approach="2")
+    sim = Simulator(model, SolverOptions(rtol=1e-9, atol=1e-10))
+    names = ["alpha", "m", "mu"]
+    r = local_sensitivities(sim, sc, p, ["v", "y_c"], names, dt=0.5)
+    for j, n in enumerate(names):
+        k = model.parameter_names.index(n)
+        h = 1e-4 * abs(p[k])
+        ys = []
+        for sign in (1, -1):
+            q = p.copy()
+            q[k] += sign * h
+            sol = sim.run(
+                inputs=sc.inputs, parameters=q, duration=sc.duration, output_step=0.5, initial_speed=sc.initial_speed
+            )
+            ys.append(sol["v"][1:])
+        fd = (ys[0] - ys[1]) / (2 * h)
+        assert np.abs(r["dy_dp"]["v"][:, j] - fd).max() <= 1e-5 * np.abs(fd).max(), n
+    # heavier cars accelerate less; the fuel transient matters most for the final speed
+    assert r["S"]["v"][-1, names.index("m")] < 0
+    assert ranking(r, "v")[0][0] in ("alpha", "m")
+
+
+def test_cli_sweep_and_sensitivity(tmp_path):
+    from vehicle_eom.runtime.cli import main
+
+    ranges = tmp_path / "ranges.toml"
+    ranges.write_text("[ranges]\nalpha = [0.5, 2.0]\nm = [1300.0, 1500.0]\n")
+    out = tmp_path / "sweep"
+    assert (
+        main(
+            [
+                "sweep",
+                "--design",
+                "morris",
+                "--n",
+                "4",
+                "--ranges",
+                str(ranges),
+                "--scenario",
+                "paper",
+                "--approach",
+                "2",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    for name in ("sweep.nc", "report.md", "indices.json", "indices.png", "scatter.png"):
+        assert (out / name).exists(), name
+    import xarray as xr
+
+    with xr.open_dataset(out / "sweep.nc") as ds:
+        assert ds.sizes["sample"] == 12 and "v_final" in ds
+    assert (
+        main(
+            [
+                "sensitivity",
+                "--scenario",
+                "paper",
+                "--approach",
+                "2",
+                "--free",
+                "alpha,m",
+                "--outputs",
+                "v",
+                "--output-step",
+                "1.0",
+                "--out",
+                str(tmp_path / "sens"),
+            ]
+        )
+        == 0
+    )
+    assert (tmp_path / "sens" / "sensitivity_v.png").exists()
