@@ -228,18 +228,60 @@ def bench_fit(repeat: int) -> dict:
     }
 
 
+def bench_sweep(repeat: int) -> dict:
+    """Sweep throughput (paper scenario, compiled) serial and with 2 workers; local sensitivities."""
+    from .run import prepare
+    from .sensitivity import local_sensitivities
+    from .simulate import Simulator
+    from .sweep import Task, make_design, run_sweep
+
+    ranges = {"alpha": (0.5, 2.0), "mu": (0.7, 1.0), "m": (1300.0, 1500.0)}
+    rows, extra = {}, {}
+    for workers, n in ((1, 32), (2, 64)):
+        design = make_design("random", ranges, n, seed=1)
+        task = Task("paper", "2", None, (), None, tuple(ranges), True, 0.02)
+        run_sweep(
+            make_design("random", ranges, 2, seed=9), task, Path(tempfile.mkdtemp()), workers=1, progress=False
+        )  # compile once, outside the timing
+        rates = []
+        for _ in range(repeat):
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                run_sweep(design, task, Path(tmp), workers=workers, batch_size=16, progress=False)
+                rates.append(n / (time.perf_counter() - t0))
+        extra[f"sweep, {workers} worker(s): runs per second"] = statistics.median(rates)
+        rows[f"sweep of {n} runs, {workers} worker(s)"] = n / statistics.median(rates)
+    sc, model, p, _ = prepare("paper", approach="2")
+    sim = Simulator(model)
+    plain, _ = _time_runs(sim, sc, p, 5)
+    names = [n for n in model.parameter_names if n not in model.info["unused_parameters"]]
+    t0 = time.perf_counter()
+    local_sensitivities(sim, sc, p, ["v", "y_c", "yaw_rate"], names, dt=sc.output_step)
+    sens = time.perf_counter() - t0
+    rows["one plain run (interpreted)"] = statistics.median(plain)
+    rows[f"local sensitivities of v, y_c, yaw_rate to all {len(names)} parameters"] = sens
+    extra["ratio_sensitivities_over_plain_run"] = sens / statistics.median(plain)
+    return {
+        "machine": _machine(),
+        "repeat": repeat,
+        "seconds": rows,
+        "extra": extra,
+        "targets": {"sweep, 2 workers: runs per second": (">=", 100.0), "sensitivities / plain run": ("<=", 10.0)},
+    }
+
+
 def _print(result: dict) -> None:
     print(f"machine: {result['machine']}; medians of {result['repeat']} runs")
     print(f"{'benchmark':62s} {'median':>12s}")
     for name, sec in result["seconds"].items():
         print(f"{name:62s} {sec * 1e3:10.2f} ms" if sec < 1 else f"{name:62s} {sec:10.3f} s ")
     for name, value in result.get("extra", {}).items():
-        if name.startswith("approach") and "ratio" in name:
+        if "ratio" in name and not name.endswith("iterations"):
             print(f"{name:62s} {value:10.1f} x")
         elif not name.endswith("message") and "baseline_vx" not in name and "v_final" not in name:
             print(f"{name:62s} {value!s:>12s}")
-    for name, target in result.get("targets", {}).items():
-        print(f"target: {name} <= {target}" if "/" not in name else f"target: {name} >= {target}")
+    for name, (op, target) in result.get("targets", {}).items():
+        print(f"target: {name} {op} {target}")
 
 
 def run_bench(what: str, repeat: int | None = None, as_json: bool = False) -> int:
@@ -247,6 +289,8 @@ def run_bench(what: str, repeat: int | None = None, as_json: bool = False) -> in
         result = bench_derive(repeat or 1)
     elif what == "fit":
         result = bench_fit(repeat or 1)
+    elif what == "sweep":
+        result = bench_sweep(repeat or 3)
     else:
         result = bench_simulate(repeat or 7)
     if as_json:

@@ -165,7 +165,7 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--dry-run", action="store_true", help="print the result, do not rewrite paper.toml")
 
     b = sub.add_parser("bench", help="benchmarks; prints a table of medians")
-    b.add_argument("what", choices=["derive", "simulate", "fit"], help="which benchmark")
+    b.add_argument("what", choices=["derive", "simulate", "fit", "sweep"], help="which benchmark")
     b.add_argument("--repeat", type=int, default=None, help="repetitions (default per benchmark)")
     b.add_argument("--json", action="store_true", help="print JSON instead of a table")
     return ap
