@@ -36,6 +36,13 @@ def _add_model_args(p, approach=True):
     )
     if approach:
         p.add_argument(
+            "--variant",
+            default=None,
+            metavar="NAME",
+            help="model variant by name, e.g. a1-mf-ackermann from `derive --variant ... --out DIR` "
+            "(wins over --approach and --tyre)",
+        )
+        p.add_argument(
             "--approach",
             choices=["1", "1l", "2", "2s"],
             default=None,
@@ -254,6 +261,7 @@ def cmd_simulate(args) -> int:
         model_dir=args.generated,
         options=opts,
         throw=False,
+        variant=args.variant,
     )
     wall = time.perf_counter() - t0
     out = args.out
@@ -325,7 +333,12 @@ def cmd_fit(args) -> int:
     from .simulate import Simulator
 
     sc, model, p, values = prepare(
-        args.scenario, approach=args.approach, tyre=args.tyre, param_files=args.params, model_dir=args.generated
+        args.scenario,
+        approach=args.approach,
+        tyre=args.tyre,
+        param_files=args.params,
+        model_dir=args.generated,
+        variant=args.variant,
     )
     free = [n.strip() for n in args.free.split(",") if n.strip()]
     sigma = _pairs(args.sigma, "sigma")
@@ -386,7 +399,12 @@ def cmd_sensitivity(args) -> int:
     from .simulate import Simulator
 
     sc, model, p, _ = prepare(
-        args.scenario, approach=args.approach, tyre=args.tyre, param_files=args.params, model_dir=args.generated
+        args.scenario,
+        approach=args.approach,
+        tyre=args.tyre,
+        param_files=args.params,
+        model_dir=args.generated,
+        variant=args.variant,
     )
     unused = set(model.info["unused_parameters"])
     names = (
@@ -414,7 +432,7 @@ def cmd_sweep(args) -> int:
     from .sweep_report import write_sweep_report
 
     sc = load_scenario(args.scenario)
-    model = load_model(sc.variant(args.approach, args.tyre), args.generated)
+    model = load_model(args.variant or sc.variant(args.approach, args.tyre), args.generated)
     ranges = read_ranges(args.ranges, model.manifest)
     design = make_design(args.design, ranges, args.n, args.seed)
     task = Task(
@@ -426,6 +444,7 @@ def cmd_sweep(args) -> int:
         tuple(ranges),
         args.compiled,
         args.output_step,
+        args.variant,
     )
     print(f"{args.design} design: {len(design.samples)} runs of {sc.name} over {', '.join(ranges)}", flush=True)
     ds = run_sweep(design, task, args.out, workers=args.workers, scheduler=args.scheduler, batch_size=args.batch_size)

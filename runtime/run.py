@@ -19,10 +19,15 @@ def prepare(
     param_files=(),
     overrides: dict | None = None,
     model_dir: Path | None = None,
+    variant: str | None = None,
 ):
-    """Return (scenario, model, packed parameters, parameter dict) for a run."""
+    """Return (scenario, model, packed parameters, parameter dict) for a run.
+
+    ``variant`` (e.g. ``a1-mf-ackermann``, a model derived with ``derive --out``) wins over
+    the approach and tyre of the scenario and of the arguments.
+    """
     sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
-    model = load_model(sc.variant(approach, tyre), model_dir)
+    model = load_model(variant or sc.variant(approach, tyre), model_dir)
     # defaults, then the scenario's own overrides, then the user's files, then overrides
     values = resolve_parameters(model.manifest)
     values.update(validate_overrides(model.manifest, sc.parameters, f"scenario {sc.name!r} [parameters]"))
@@ -44,11 +49,18 @@ def simulate_scenario(
     options: SolverOptions | None = None,
     simulator: Simulator | None = None,
     throw: bool = True,
+    variant: str | None = None,
     progress=None,
 ) -> Solution:
     """Run a scenario (built-in name, path, or Scenario) and return its Solution."""
     sc, model, p, values = prepare(
-        scenario, approach=approach, tyre=tyre, param_files=param_files, overrides=overrides, model_dir=model_dir
+        scenario,
+        approach=approach,
+        tyre=tyre,
+        param_files=param_files,
+        overrides=overrides,
+        model_dir=model_dir,
+        variant=variant,
     )
     sim = simulator if simulator is not None and simulator.model.variant == model.variant else Simulator(model, options)
     sol = sim.run_scenario(sc, p, throw=throw, progress=progress)

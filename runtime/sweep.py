@@ -154,6 +154,7 @@ class Task:
     names: tuple[str, ...]
     compiled: bool
     output_step: float
+    variant: str | None = None
 
 
 _WORKER_SIMS: dict = {}  # per worker process: one loaded model and simulator per task
@@ -171,6 +172,7 @@ def _simulator(task: Task):
             tyre=task.tyre,
             param_files=task.param_files,
             model_dir=Path(task.model_dir) if task.model_dir else None,
+            variant=task.variant,
         )
         _WORKER_SIMS.clear()
         _WORKER_SIMS[key] = (sc, model, p, Simulator(model, SolverOptions(compiled=task.compiled)))

@@ -105,3 +105,13 @@ def test_missing_set_and_variant_errors(tmp_path, small_set):
         load_model("a1-mf", tmp_path)
     with pytest.raises(ModelFileError, match="not in"):
         load_model("a2-mf", small_set)
+
+
+def test_commands_run_a_variant_from_another_model_set(small_set, tmp_path):
+    from vehicle_eom.runtime.cli import main
+
+    out = tmp_path / "run"
+    args = ["simulate", "--scenario", "paper", "--generated", str(small_set), "--out", str(out), "--no-plots"]
+    assert main([*args, "--variant", "a1-tanh"]) == 0
+    assert (out / "timeseries.csv").exists()
+    assert main(args) == 2  # the scenario's own variant (a1-mf) is not in that set: a clear error
