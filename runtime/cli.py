@@ -325,14 +325,11 @@ def _pairs(text, what):
     return out
 
 
-def cmd_fit(args) -> int:
-    from .data import read_measurement
-    from .fit import Experiment, fit, parse_bounds
-    from .fit_report import write_dynamic_report
+def _prepare(args):
+    """Scenario, model, packed and named parameters from the common command-line options."""
     from .run import prepare
-    from .simulate import Simulator
 
-    sc, model, p, values = prepare(
+    return prepare(
         args.scenario,
         approach=args.approach,
         tyre=args.tyre,
@@ -340,6 +337,15 @@ def cmd_fit(args) -> int:
         model_dir=args.generated,
         variant=args.variant,
     )
+
+
+def cmd_fit(args) -> int:
+    from .data import read_measurement
+    from .fit import Experiment, fit, parse_bounds
+    from .fit_report import write_dynamic_report
+    from .simulate import Simulator
+
+    sc, model, p, values = _prepare(args)
     free = [n.strip() for n in args.free.split(",") if n.strip()]
     sigma = _pairs(args.sigma, "sigma")
     signals = [s.strip() for s in args.signals.split(",")] if args.signals else None
@@ -394,18 +400,10 @@ def cmd_fit_map(args) -> int:
 
 
 def cmd_sensitivity(args) -> int:
-    from .run import prepare
     from .sensitivity import local_sensitivities, ranking, write_sensitivity_report
     from .simulate import Simulator
 
-    sc, model, p, _ = prepare(
-        args.scenario,
-        approach=args.approach,
-        tyre=args.tyre,
-        param_files=args.params,
-        model_dir=args.generated,
-        variant=args.variant,
-    )
+    sc, model, p, _ = _prepare(args)
     unused = set(model.info["unused_parameters"])
     names = (
         [n.strip() for n in args.free.split(",")]
