@@ -364,16 +364,15 @@ class Simulator:
         U = np.vstack([mv(t) for mv in man]) if len(t) else np.zeros((len(man), 0))
         n = len(t)
         if n not in self._mapped:
-            self._mapped[n] = outputs.map(n)
+            self._mapped[n] = outputs.map("outputs_map", "serial", n, [4], [])  # p shared, not repeated
             if len(self._mapped) > self.options.cache_size:
                 self._mapped.popitem(last=False)
         ymap = self._mapped[n]
-        P = np.repeat(p[:, None], n, axis=1)
         Z = np.full((m.nz, n), np.nan) if Z is None else np.array(Z, dtype=float)
         for k in np.flatnonzero(np.isnan(Z).any(axis=0)):  # consistent accelerations: M z = f
             M, f = Mf(t[k], X[:, k], U[:, k], p)
             Z[:, k] = np.linalg.solve(np.array(M), np.array(f).ravel())
-        Y = np.array(ymap(t[None, :], X, Z, U, P))
+        Y = np.array(ymap(t[None, :], X, Z, U, p))
         names = m.output_names
         cols = {name: Y[k] for k, name in enumerate(names)}
         units = {o["name"]: o["unit"] for o in m.info["outputs"]}
