@@ -73,7 +73,10 @@ def bench_derive(repeat: int) -> dict:
         "machine": _machine(),
         "repeat": repeat,
         "seconds": rows,
-        "targets": {"derive all variants, fresh process (wall)": 30.0, "derive --check, fresh process (wall)": 2.0},
+        "targets": {
+            "derive all variants, fresh process (wall) [s]": ("<=", 30.0),
+            "derive --check, fresh process (wall) [s]": ("<=", 2.0),
+        },
     }
 
 
@@ -94,37 +97,41 @@ def _time_runs(sim, sc, p, repeat):
     return times, sol
 
 
-def _baseline(spec_approach, sc, p, model, x0):
-    """solve_ivp (BDF) on lambdified equations, between the same breakpoints."""
+def _baseline(spec_approach, sc, p, model, x0, repeat=3, rtol=1e-6, atol=1e-6):
+    """solve_ivp (BDF) on lambdified equations, between the same breakpoints, same tolerances.
+
+    Returns (median integration time, lambdify time, final state, right-hand-side calls).
+    """
     from scipy.integrate import solve_ivp
 
     from ..derive.baseline import lambdified_rhs
     from ..derive.variants import ModelSpec
-
-    t_build = time.perf_counter()
-    rhs, n = lambdified_rhs(ModelSpec(approach=spec_approach, tyre=sc.tyre))
-    build = time.perf_counter() - t_build
-    man = [sc.inputs.get(name) for name in model.input_names]
     from .maneuvers import Constant
 
-    man = [m if m is not None else Constant(2.0 if name == "gear" else 0.0) for m, name in zip(man, model.input_names)]
+    t_build = time.perf_counter()
+    rhs, _ = lambdified_rhs(ModelSpec(approach=spec_approach, tyre=sc.tyre))
+    build = time.perf_counter() - t_build
+    man = [sc.inputs.get(name, Constant(2.0 if name == "gear" else 0.0)) for name in model.input_names]
     breaks = sorted({b for m in man for b in m.breakpoints() if 0 < b < sc.duration})
     bounds = [0.0, *breaks, sc.duration]
-    t0 = time.perf_counter()
-    x = np.array(x0, dtype=float)
-    nfev = 0
-    for a, b in zip(bounds[:-1], bounds[1:]):
-        u_of = [m.piece_at(a) for m in man]
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        x = np.array(x0, dtype=float)
+        nfev = 0
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            u_of = [m.piece_at(a) for m in man]
 
-        def f(t, y, u_of=u_of):
-            return rhs(t, y, [pc.value(t) for pc in u_of], p)
+            def f(t, y, u_of=u_of):
+                return rhs(t, y, [pc.value(t) for pc in u_of], p)
 
-        res = solve_ivp(f, (a, b), x, method="BDF", rtol=1e-6, atol=1e-8)
-        if not res.success:
-            raise RuntimeError(f"baseline solve_ivp failed: {res.message}")
-        nfev += res.nfev
-        x = res.y[:, -1]
-    return time.perf_counter() - t0, build, x, nfev
+            res = solve_ivp(f, (a, b), x, method="BDF", rtol=rtol, atol=atol)
+            if not res.success:
+                raise RuntimeError(f"baseline solve_ivp failed: {res.message}")
+            nfev += res.nfev
+            x = res.y[:, -1]
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), build, x, nfev
 
 
 def bench_simulate(repeat: int, baseline: bool = True) -> dict:
@@ -170,7 +177,7 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
         "repeat": repeat,
         "seconds": rows,
         "extra": extra,
-        "targets": {"compiled, per 10 s run": 0.020, "baseline / compiled": 50.0},
+        "targets": {"compiled, per 10 s run [s]": ("<=", 0.020), "baseline / compiled": (">=", 50.0)},
     }
 
 
@@ -224,7 +231,7 @@ def bench_fit(repeat: int) -> dict:
         "repeat": repeat,
         "seconds": rows,
         "extra": extra,
-        "targets": {"fit alpha, q0, q1": 5.0, "fit a1..a6 and alpha (3 traces)": 60.0},
+        "targets": {"fit alpha, q0, q1 [s]": ("<=", 5.0), "fit a1..a6 and alpha (3 traces) [s]": ("<=", 60.0)},
     }
 
 

@@ -277,3 +277,21 @@ def test_table_from_csv_and_maneuver_values(tmp_path):
 def test_solver_options_validated():
     with pytest.raises(ParameterError, match="rtol"):
         SolverOptions(rtol=-1)
+
+
+def test_bench_prints_a_table(monkeypatch, capsys):
+    import vehicle_eom.runtime.bench as bench
+
+    fake = {
+        "machine": "m",
+        "repeat": 1,
+        "seconds": {"x": 0.01},
+        "extra": {"approach1_ratio_a": 3.0},
+        "targets": {"x [s]": ("<=", 0.02)},
+    }
+    for name in ("bench_derive", "bench_simulate", "bench_fit", "bench_sweep"):
+        monkeypatch.setattr(bench, name, lambda repeat, fake=fake: fake)
+    for what in ("derive", "simulate", "fit", "sweep"):
+        assert bench.run_bench(what) == 0
+    out = capsys.readouterr().out
+    assert "target: x [s] <= 0.02" in out and "10.00 ms" in out
