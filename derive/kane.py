@@ -8,7 +8,6 @@ the velocity terms. The generalised speeds are u = q' so both mass matrices coin
 
 from __future__ import annotations
 
-import sympy as sp
 from sympy.physics.mechanics import KanesMethod, dynamicsymbols
 
 from .kinematics import Kinematics
@@ -21,11 +20,7 @@ def kane_equations(kin: Kinematics, loads):
     kd = [qd - ui for qd, ui in zip(sym.qd_dyn, u)]
     km = KanesMethod(kin.N, q_ind=sym.q_dyn, u_ind=u, kd_eqs=kd)
     km.kanes_equations(kin.bodies, loads)
-    back = {}
-    t = dynamicsymbols._t
-    for ui, qd in zip(u, sym.qd_dyn):
-        back[ui.diff(t)] = sp.Symbol(f"{qd}_ddot_tmp")
-        back[ui] = qd
+    back = dict(zip(u, sym.qd_dyn))  # u = q' (the mass matrix and forcing hold no u')
     M = km.mass_matrix.xreplace(back)
     f = km.forcing.xreplace(back)
     return sym.to_plain(M), sym.to_plain(f)
