@@ -66,15 +66,21 @@ def validate_overrides(manifest: dict, overrides: dict, where: str = "") -> dict
     return out
 
 
+def read_toml(path: Path, what: str, error: type[Exception]) -> dict:
+    """Parse a TOML file; a missing file or bad syntax raises ``error`` naming the file."""
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError as err:
+        raise error(f"{what} {path} does not exist") from err
+    except tomllib.TOMLDecodeError as err:
+        raise error(f"{what} {path} is not valid TOML: {err}") from err
+
+
 def read_parameter_file(path: Path, manifest: dict) -> dict[str, float]:
     """Read a TOML parameter file and validate it against the manifest."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError as err:
-        raise ParameterError(f"parameter file {path} does not exist") from err
-    except tomllib.TOMLDecodeError as err:
-        raise ParameterError(f"parameter file {path} is not valid TOML: {err}") from err
+    data = read_toml(path, "parameter file", ParameterError)
     if "parameters" in data:
         extra = sorted(set(data) - {"parameters", "meta"})
         if extra:

@@ -30,12 +30,12 @@ from __future__ import annotations
 
 import difflib
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import ScenarioError
 from .maneuvers import Maneuver, maneuver_from_dict
+from .params import read_toml
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "scenarios"
 SCENARIO_KEYS = {"name", "description", "duration", "output_step", "initial_speed", "approach", "tyre"}
@@ -84,12 +84,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                 f"{hint}; or give the path of a scenario TOML file"
             )
         path = candidate
-    if not path.exists():
-        raise ScenarioError(f"scenario file {path} does not exist")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(f"scenario file {path} is not valid TOML: {err}") from err
+    data = read_toml(path, "scenario file", ScenarioError)
     return scenario_from_dict(data, str(path), path.parent)
 
 

@@ -19,7 +19,6 @@ import itertools
 import math
 import os
 import tempfile
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -47,14 +46,10 @@ class Design:
 
 def read_ranges(path: Path, manifest: dict | None = None) -> dict[str, tuple[float, float]]:
     """Read ``[ranges]`` from TOML; names are checked against the manifest."""
+    from .params import read_toml
+
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError as err:
-        raise ScenarioError(f"ranges file {path} does not exist") from err
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(f"ranges file {path} is not valid TOML: {err}") from err
-    table = data.get("ranges")
+    table = read_toml(path, "ranges file", ScenarioError).get("ranges")
     if not isinstance(table, dict) or not table:
         raise ScenarioError(f"ranges file {path}: needs a [ranges] table of name = [low, high]")
     known = {p["name"] for p in manifest["parameters"]} if manifest else None
