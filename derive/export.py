@@ -27,7 +27,7 @@ from .casadi_export import casadi_functions, render_markdown
 from .check import check_model_set  # noqa: F401  (re-exported)
 from .errors import DerivationError
 from .hashing import FORMAT, file_hash, source_hash
-from .model import VARIANTS, ModelSpec, build_model
+from .model import VARIANTS, build_model
 from .parameters import PARAMETERS
 from .symbols import COORDINATE_UNITS, COORDINATES, INPUTS, speed_name
 
@@ -181,7 +181,3 @@ def _swap(new: Path, out: Path) -> None:
             os.rename(old, out)
         raise
     shutil.rmtree(old, ignore_errors=True)
-
-
-def variants_from_names(names) -> list[ModelSpec]:
-    return [ModelSpec.from_name(n) for n in names]

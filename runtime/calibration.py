@@ -42,8 +42,8 @@ def _runs(theta, sims, base):
             inputs=base.inputs | {"phi_p": Staircase(0.0, duration, PEDAL_START, pedal_end, STEPS)},
             parameters=base.parameters | {"alpha": alpha, "q0": q0, "q1": q1},
         )
-        sc_, model, p, _ = prepare(sc, approach=a)
-        out[a] = sims[a].run_scenario(sc_, p)
+        _, _, p, _ = prepare(sc, model=sims[a].model)
+        out[a] = sims[a].run_scenario(sc, p)
     return out
 
 

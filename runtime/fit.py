@@ -26,6 +26,7 @@ import numpy as np
 
 from .data import Measurement
 from .errors import FitError, ParameterError
+from .params import bound_value
 from .simulate import Simulator
 from .trim import POSITIONS
 
@@ -59,9 +60,7 @@ def trajectory_function(sim: Simulator, exp: Experiment, p_nominal: np.ndarray, 
     # trim, symbolic in p (numeric start guess from the nominal parameters)
     u0 = np.array([mv.piece_at(0.0).value(0.0) for mv in man])
     gear0 = int(round(u0[m.input_names.index("gear")]))
-    x0_num, z0_num = sim.trim(p_nominal, u0, exp.initial_speed, gear0)
-    if sim._trim is None:  # pragma: no cover - sim.trim built it
-        raise FitError("trim solver missing")
+    x0_num, z0_num = sim.trim(p_nominal, u0, exp.initial_speed, gear0)  # also builds sim._trim
     ratio = p[names.index(f"i_g{gear0}")] * p[names.index("i_0")]
     w0 = np.concatenate([[x0_num[m.state_names.index(n)] for n in POSITIONS], z0_num, x0_num[24:]])
     w = sim._trim(w0, ca.vertcat(p, ca.DM(u0), exp.initial_speed, ratio, 0.0))
@@ -191,15 +190,9 @@ def fit(
     bounds = bounds or {}
     table = {e["name"]: e for e in model.manifest["parameters"]}
 
-    def _b(n, k):
-        e = table[n]
-        lo = -math.inf if e["low"] in ("-inf",) else float(e["low"])
-        hi = math.inf if e["high"] in ("inf",) else float(e["high"])
-        lo, hi = bounds.get(n, (lo, hi))
-        return lo, hi
-
-    lb = np.array([_b(n, 0)[0] for n in free]) / scale
-    ub = np.array([_b(n, 0)[1] for n in free]) / scale
+    box = [bounds.get(n, (bound_value(table[n]["low"]), bound_value(table[n]["high"]))) for n in free]
+    lb = np.array([b[0] for b in box]) / scale
+    ub = np.array([b[1] for b in box]) / scale
     strict = np.array([table[n].get("strict_low", False) for n in free])
     shift = strict & np.isfinite(lb)
     lb[shift] += 1e-9 * (np.abs(lb[shift]) + 1)  # strictly positive parameters stay off zero

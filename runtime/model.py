@@ -69,6 +69,7 @@ class Model:
     outputs: ca.Function
     energy: ca.Function
     _jac: ca.Function | None = field(default=None, repr=False)
+    _mf: ca.Function | None = field(default=None, repr=False)
 
     @property
     def info(self) -> dict:
@@ -148,12 +149,22 @@ class Model:
     def pack_inputs(self, values: dict) -> np.ndarray:
         return self._pack(self.input_names, values, "input")
 
+    @property
+    def mass_forcing_function(self) -> ca.Function:
+        """(t, x, u, p) -> (M, f), recovered from the DAE residual alg = M z - f (built once)."""
+        if self._mf is None:
+            z = ca.SX.sym("z", self.nz)
+            t, x = ca.SX.sym("t"), ca.SX.sym("x", self.nx)
+            u, p = ca.SX.sym("u", len(self.input_names)), ca.SX.sym("p", len(self.parameter_names))
+            alg = self.dae(t, x, z, u, p)[1]
+            self._mf = ca.Function(
+                "mass_forcing", [t, x, u, p], [ca.jacobian(alg, z), -ca.substitute(alg, z, ca.SX.zeros(self.nz))]
+            )
+        return self._mf
+
     def mass_forcing(self, t, x, u, p):
-        """M(q) and f(t, x, u, p) recovered from the DAE residual alg = M z - f."""
-        z = ca.SX.sym("z", self.nz)
-        alg = self.dae(t, x, z, u, p)[1]
-        fn = ca.Function("mf", [z], [ca.jacobian(alg, z), -ca.substitute(alg, z, ca.DM.zeros(self.nz))])
-        M, f = fn(ca.DM.zeros(self.nz))
+        """M(q) and f(t, x, u, p) as NumPy arrays."""
+        M, f = self.mass_forcing_function(t, x, u, p)
         return np.array(M), np.array(f).ravel()
 
 

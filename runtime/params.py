@@ -21,7 +21,8 @@ from pathlib import Path
 from .errors import ParameterError
 
 
-def _bound(x) -> float:
+def bound_value(x) -> float:
+    """A manifest bound as float (the manifest stores infinities as 'inf' and '-inf')."""
     if isinstance(x, str):
         return math.inf if x == "inf" else -math.inf
     return float(x)
@@ -41,7 +42,7 @@ def check_value(entry: dict, value, where: str = "") -> float:
     value = float(value)
     if not math.isfinite(value):
         raise ParameterError(f"parameter {name!r}{loc} must be finite, got {value!r}")
-    low, high = _bound(entry["low"]), _bound(entry["high"])
+    low, high = bound_value(entry["low"]), bound_value(entry["high"])
     strict = entry.get("strict_low", False)
     if (strict and value <= low) or value < low or value > high:
         lo = "(" if strict else "["

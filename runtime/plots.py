@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -11,20 +9,16 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from .solution import atomic_path  # noqa: E402
+
 
 def _save(fig, path: Path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=120)
-        os.replace(tmp, path)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=120, format=Path(path).suffix.lstrip(".") or "png")
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    return Path(path)
 
 
 def figure3(sol, path: Path) -> Path:
@@ -90,16 +84,5 @@ def overview(sol, path: Path, title: str = "") -> Path:
         a.grid(alpha=0.3)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    return _save(fig, path)
-
-
-def speed_compare(t, a, b, labels, path: Path, ylabel="v [m/s]") -> Path:
-    fig, ax = plt.subplots(figsize=(6, 4))
-    ax.plot(t, a, label=labels[0])
-    ax.plot(t, b, "--", label=labels[1])
-    ax.set(xlabel="t [s]", ylabel=ylabel)
-    ax.grid(alpha=0.3)
-    ax.legend()
     fig.tight_layout()
     return _save(fig, path)

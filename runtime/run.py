@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .model import load_model
+from .model import Model, load_model
 from .params import read_parameter_file, resolve_parameters, validate_overrides
 from .scenario import Scenario, load_scenario
 from .simulate import Simulator, SolverOptions
@@ -20,14 +20,16 @@ def prepare(
     overrides: dict | None = None,
     model_dir: Path | None = None,
     variant: str | None = None,
+    model: Model | None = None,
 ):
     """Return (scenario, model, packed parameters, parameter dict) for a run.
 
     ``variant`` (e.g. ``a1-mf-ackermann``, a model derived with ``derive --out``) wins over
-    the approach and tyre of the scenario and of the arguments.
+    the approach and tyre of the scenario and of the arguments; an already loaded
+    ``model`` wins over both (repeated runs need not read generated/ again).
     """
     sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
-    model = load_model(variant or sc.variant(approach, tyre), model_dir)
+    model = model or load_model(variant or sc.variant(approach, tyre), model_dir)
     # defaults, then the scenario's own overrides, then the user's files, then overrides
     values = resolve_parameters(model.manifest)
     values.update(validate_overrides(model.manifest, sc.parameters, f"scenario {sc.name!r} [parameters]"))

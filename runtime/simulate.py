@@ -174,14 +174,7 @@ class Simulator:
         """
         if self._helpers is None:
             m = self.model
-            zs = ca.SX.sym("z", m.nz)
-            ts, xs = ca.SX.sym("t"), ca.SX.sym("x", m.nx)
-            us, ps = ca.SX.sym("u", len(m.input_names)), ca.SX.sym("p", len(m.parameter_names))
-            alg = m.dae(ts, xs, zs, us, ps)[1]
-            Mf = ca.Function(
-                "mass_forcing", [ts, xs, us, ps], [ca.jacobian(alg, zs), -ca.substitute(alg, zs, ca.SX.zeros(m.nz))]
-            )
-            out = m.outputs
+            Mf, out = m.mass_forcing_function, m.outputs
             if self.options.compiled:
                 tag = m.variant.replace("-", "_")
                 Mf, _ = compile_function(Mf, f"mass_forcing_{tag}", derivatives=False)

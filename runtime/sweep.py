@@ -17,14 +17,13 @@ from __future__ import annotations
 
 import itertools
 import math
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import ParameterError, ScenarioError
+from .solution import atomic_path
 
 DESIGNS = ("grid", "random", "lhs", "sobol", "morris")
 SIGNALS = ("v", "y_c", "yaw_rate")
@@ -208,12 +207,8 @@ def run_batch(task: Task, batch: int, samples: np.ndarray) -> dict:
 
 
 def _save_batch(folder: Path, result: dict) -> None:
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"batch_{result['batch']:05d}.npz"
-    fd, tmp = tempfile.mkstemp(prefix=".batch.", suffix=".npz", dir=folder)
-    os.close(fd)
-    np.savez(tmp, **{k: v for k, v in result.items() if k != "batch"})
-    os.replace(tmp, path)
+    with atomic_path(folder / f"batch_{result['batch']:05d}.npz") as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, **{k: v for k, v in result.items() if k != "batch"})
 
 
 def run_sweep(
@@ -325,9 +320,6 @@ def assemble(design: Design, task: Task, out: Path, n_batches: int):
             "bounds": str(design.bounds.tolist()),
         },
     )
-    path = Path(out) / "sweep.nc"
-    fd, tmp = tempfile.mkstemp(prefix=".sweep.", suffix=".nc", dir=out)
-    os.close(fd)
-    ds.to_netcdf(tmp, engine="scipy")  # NetCDF3: no HDF5 library needed
-    os.replace(tmp, path)
+    with atomic_path(Path(out) / "sweep.nc") as tmp:
+        ds.to_netcdf(tmp, engine="scipy")  # NetCDF3: no HDF5 library needed
     return ds

@@ -126,63 +126,14 @@ def test_cli_fit_writes_report_and_flags_non_convergence(tmp_path, paper2):
     data = tmp_path / "run.csv"
     write_measurement_csv(data, exp)
     out = tmp_path / "fit"
-    assert (
-        main(
-            [
-                "fit",
-                "--data",
-                str(data),
-                "--scenario",
-                "paper",
-                "--approach",
-                "2",
-                "--free",
-                "alpha,q1",
-                "--sigma",
-                "v=0.05,n_d=10",
-                "--out",
-                str(out),
-            ]
-        )
-        == 0
-    )
+    fit_args = ["fit", "--data", str(data), "--scenario", "paper", "--approach", "2", "--free", "alpha,q1"]
+    assert main([*fit_args, "--sigma", "v=0.05,n_d=10", "--out", str(out)]) == 0
     for name in ("fitted.toml", "report.md", "report.json", "fit_experiment0.png"):
         assert (out / name).exists()
     # the fitted file is a parameter file simulate accepts
-    assert (
-        main(
-            [
-                "simulate",
-                "--scenario",
-                "paper",
-                "--approach",
-                "2",
-                "--params",
-                str(out / "fitted.toml"),
-                "--out",
-                str(tmp_path / "sim"),
-                "--no-plots",
-            ]
-        )
-        == 0
-    )
-    code = main(
-        [
-            "fit",
-            "--data",
-            str(data),
-            "--scenario",
-            "paper",
-            "--approach",
-            "2",
-            "--free",
-            "alpha,q1",
-            "--max-iterations",
-            "1",
-            "--out",
-            str(tmp_path / "fit1"),
-        ]
-    )
+    sim_args = ["simulate", "--scenario", "paper", "--approach", "2", "--params", str(out / "fitted.toml")]
+    assert main([*sim_args, "--out", str(tmp_path / "sim"), "--no-plots"]) == 0
+    code = main([*fit_args, "--max-iterations", "1", "--out", str(tmp_path / "fit1")])
     assert code == 4 and "NOT converged" in (tmp_path / "fit1" / "report.md").read_text()
 
 
