@@ -13,6 +13,7 @@ import sympy as sp
 
 from .model import ModelSpec, build_model
 from .parameters import PARAMETERS
+from .symbols import INPUTS
 
 
 def lambdified_rhs(spec: ModelSpec):
@@ -30,7 +31,7 @@ def lambdified_rhs(spec: ModelSpec):
         *sym.q,
         *sym.qd,
         *(s.symbol for s in model.states),
-        *sym.u.values(),
+        *(sym.u[n] for n, _, _ in INPUTS),
         *(sym.p[p.name] for p in PARAMETERS),
     ]
     fM = sp.lambdify(args, M, "numpy", cse=True)

@@ -8,9 +8,24 @@ are in the manifest:
   (M and f are recovered from alg as d(alg)/dz and -alg at z = 0.)
 - ``jac_dae``: the Jacobians of ode and alg with respect to x, z and p.
 - ``outputs``: (t, x, z, u, p) -> y, every column of MODEL.md's output vocabulary.
-- ``energy``: (t, x, u, p) -> (E_kin, V_grav, V_el, P_loads), for energy checks:
+- ``energy``: (t, x, z, u, p) -> (E_kin, V_grav, V_el, P_loads), for energy checks:
   d(E_kin)/dt = P_loads, the power of every load (gravity included), and
   d(E_kin + V_grav + V_el)/dt = 0 when every element is conservative.
+
+Variable-DOF variants (rolling constraints) extend this: z = [q''; lambda] with one
+multiplier per wheel, u gains the mode inputs mode1..mode4, and alg gains one row per
+wheel,
+
+    m_i (d(vs_i)/dt + vs_i / tau_c) + (1 - m_i) lambda_i / LAMBDA_REF = 0,
+
+the rolling constraint vs_i = 0 at acceleration level with drift stabilisation when the
+wheel rolls (m_i = 1), lambda_i = 0 when it slips (m_i = 0). d(alg)/dz is then
+[[M, -m J^T], [m J, (1 - m) / LAMBDA_REF]] with J = d(vs)/dq', non-singular for every
+combination of modes (J has full row rank: row i holds wheel i's own spin), so IDAS
+sees an index-1 DAE whatever the modes. One more function:
+
+- ``contact``: (t, x, z, u, p) -> (vs, F, F_max, J): sliding velocities, resultant tyre
+  force sqrt(Fx^2 + Fy^2) and friction limit mu N per wheel (the event guards), and J.
 """
 
 from __future__ import annotations
@@ -20,19 +35,22 @@ import sympy as sp
 
 from .model import SymbolicModel
 from .parameters import PARAMETERS
-from .symbols import INPUTS
 from .to_casadi import SympyToCasadi
+
+#: Force scale of the multipliers in the rows of slipping wheels (N).
+LAMBDA_REF = 1000.0
 
 
 def casadi_functions(model: SymbolicModel) -> dict[str, ca.Function]:
     """Build the named CasADi Functions of one variant."""
     sym = model.sym
     nq = len(sym.q)
+    nc = len(model.constraints)
     nx = 2 * nq + len(model.states)
     t = ca.SX.sym("t")
     x = ca.SX.sym("x", nx)
-    z = ca.SX.sym("z", nq)
-    u = ca.SX.sym("u", len(INPUTS))
+    z = ca.SX.sym("z", nq + nc)
+    u = ca.SX.sym("u", len(model.input_names))
     p = ca.SX.sym("p", len(PARAMETERS))
     binding = {sym.t: t}
     for k, s in enumerate(sym.q):
@@ -43,8 +61,10 @@ def casadi_functions(model: SymbolicModel) -> dict[str, ca.Function]:
         binding[s.symbol] = x[2 * nq + k]
     for k, s in enumerate(sym.qdd):
         binding[s] = z[k]
-    for k, (name, _, _) in enumerate(INPUTS):
+    for k, name in enumerate(model.input_names):
         binding[sym.u[name]] = u[k]
+    for k, c in enumerate(model.constraints):
+        binding[c.multiplier] = z[nq + k]
     for k, par in enumerate(PARAMETERS):
         binding[sym.p[par.name]] = p[k]
     tr = SympyToCasadi(binding)
@@ -54,8 +74,20 @@ def casadi_functions(model: SymbolicModel) -> dict[str, ca.Function]:
     M = tr(model.mass_matrix)
     f = tr(model.forcing)
     rhs = [tr(s.rhs) for s in model.states]
-    ode = ca.vertcat(x[nq : 2 * nq], z, *rhs)
-    alg = ca.mtimes(M, z) - f
+    qdd = z[:nq]
+    ode = ca.vertcat(x[nq : 2 * nq], qdd, *rhs)
+    alg = ca.mtimes(M, qdd) - f
+    if nc:
+        q, qd = x[:nq], x[nq : 2 * nq]
+        tau = tr(model.tau_c)
+        vs = ca.vertcat(*[tr(c.speed) for c in model.constraints])
+        J = ca.jacobian(vs, qd)
+        rows = []
+        for k, c in enumerate(model.constraints):
+            m_k = tr(c.mode)
+            vs_dot = ca.jtimes(vs[k], q, qd) + ca.mtimes(J[k, :], qdd)
+            rows.append(m_k * (vs_dot + vs[k] / tau) + (1 - m_k) * z[nq + k] / LAMBDA_REF)
+        alg = ca.vertcat(alg, *rows)
     ode, alg = ca.cse([ode, alg])
     y = ca.cse(ca.vertcat(*[tr(e) for e in model.outputs.values()]))
     energy = [tr(model.energy[k]) for k in ("E_kin", "V_grav", "V_el", "P_loads")]
@@ -77,8 +109,21 @@ def casadi_functions(model: SymbolicModel) -> dict[str, ca.Function]:
         ["dode_dx", "dode_dz", "dode_dp", "dalg_dx", "dalg_dz", "dalg_dp"],
     )
     outputs = ca.Function("outputs", [t, x, z, u, p], [y], io, ["y"])
-    energy_f = ca.Function("energy", [t, x, u, p], energy, ["t", "x", "u", "p"], ["E_kin", "V_grav", "V_el", "P_loads"])
-    return {"dae": dae, "jac_dae": jac, "outputs": outputs, "energy": energy_f}
+    energy_f = ca.Function("energy", [t, x, z, u, p], energy, io, ["E_kin", "V_grav", "V_el", "P_loads"])
+    fns = {"dae": dae, "jac_dae": jac, "outputs": outputs, "energy": energy_f}
+    if nc:
+        wheels = (1, 2, 3, 4)
+        F = ca.vertcat(*[ca.sqrt(tr(sym_q(model, f"Fx{i}")) ** 2 + tr(sym_q(model, f"Fy{i}")) ** 2) for i in wheels])
+        mu = p[[k for k, par in enumerate(PARAMETERS) if par.name == "mu"][0]]
+        F_max = ca.vertcat(*[mu * tr(sym_q(model, f"N{i}")) for i in wheels])
+        outs = ca.cse([vs, F, F_max, J])
+        fns["contact"] = ca.Function("contact", [t, x, z, u, p], outs, io, ["vs", "F", "F_max", "J"])
+    return fns
+
+
+def sym_q(model: SymbolicModel, name: str) -> sp.Symbol:
+    """Symbol of the named quantity ``name``."""
+    return next(q.symbol for q in model.quantities if q.name == name)
 
 
 def render_markdown(model: SymbolicModel) -> str:
@@ -117,6 +162,17 @@ def render_markdown(model: SymbolicModel) -> str:
     ]
     for q in model.quantities:
         lines.append(f"| {q.name} | {q.unit} | {q.description} | `{sp.sstr(q.expr)}` |")
+    if model.constraints:
+        lines += [
+            "",
+            "## Rolling constraints",
+            "",
+            f"Per wheel: m_i (d(vs_i)/dt + vs_i / tau_c) + (1 - m_i) lambda_i / {LAMBDA_REF:g} = 0, "
+            "with Fx_i = m_i lambda_i + (1 - m_i) Fx_slip_i.",
+            "",
+        ]
+        for c in model.constraints:
+            lines.append(f"- {c.name}: {c.speed.name} = 0 while {c.mode.name} = 1; multiplier {c.multiplier.name} [N]")
     if model.states:
         lines += ["", "## Extra states", ""]
         for s in model.states:

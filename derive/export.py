@@ -29,9 +29,8 @@ from .errors import DerivationError
 from .hashing import FORMAT, file_hash, source_hash
 from .model import VARIANTS, build_model
 from .parameters import PARAMETERS
-from .symbols import COORDINATE_UNITS, COORDINATES, INPUTS, speed_name
+from .symbols import COORDINATE_UNITS, COORDINATES, INPUTS, MODE_INPUTS, speed_name
 
-FUNCTION_FILES = ("dae", "jac_dae", "outputs", "energy")
 INIT_TEXT = '''"""Generated model set: CasADi Functions of the vehicle model.
 
 Written by `vehicle-eom derive`; do not edit (manifest.json holds the hashes that
@@ -66,17 +65,19 @@ def _variant_manifest(model, files: dict[str, str]) -> dict:
     ]
     states += [{"name": s.symbol.name, "unit": s.unit, "description": s.description} for s in model.states]
     used = model.used_parameters()
+    inputs, accels = model.input_names, model.algebraic_names
     return {
         "spec": {
             "approach": model.spec.approach,
             "tyre": model.spec.tyre,
             "steering": model.spec.steering,
             "driven_axle": model.spec.driven_axle,
+            "dof": model.spec.dof,
         },
+        "inputs": [{"name": n, "unit": u, "description": d} for n, u, d in INPUTS + MODE_INPUTS if n in inputs],
         "states": states,
-        "algebraic": [
-            {"name": n, "unit": COORDINATE_UNITS[c] + "/s^2"} for n, c in zip(model.algebraic_names, COORDINATES)
-        ],
+        "algebraic": [{"name": n, "unit": COORDINATE_UNITS[c] + "/s^2"} for n, c in zip(accels, COORDINATES)]
+        + [{"name": c.multiplier.name, "unit": "N"} for c in model.constraints],
         "outputs": [{"name": k, "unit": model.output_units[k]} for k in model.outputs],
         "unused_parameters": [p.name for p in PARAMETERS if p.name not in used],
         "quantities": [{"name": q.name, "unit": q.unit, "description": q.description} for q in model.quantities],
@@ -142,7 +143,7 @@ def write_model_set(out: Path, variants=VARIANTS, show_progress: bool = True, _f
             vdir = tmp / spec.name
             vdir.mkdir()
             files = {}
-            for name in FUNCTION_FILES:
+            for name in fns:
                 path = vdir / f"{name}.casadi"
                 fns[name].save(str(path))
                 files[path.name] = file_hash(path)

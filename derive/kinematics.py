@@ -9,6 +9,10 @@ attitude. Wheels: 1 front left, 2 front right, 3 rear left, 4 rear right.
 Geometry: the corner point C_i sits in body axes at (x_i, y_i, -h) from the centre of
 mass G, i.e. on the road at static equilibrium; the wheel centre W_i is r_w above it
 along B.z; the contact point P_i is the projection of C_i onto the road along N.z.
+Tyre forces act at P_i (as a point of the knuckle, so the chassis feels them where the
+road applies them) and turn the wheel with the rolling radius r_w: the distance from
+W_i to P_i also holds the deflection of the equivalent suspension-plus-tyre spring,
+which is no change of the rolling radius.
 Front knuckles turn about a kingpin through W_i parallel to B.z.
 
 Bodies: the chassis carries the whole mass m (sprung and unsprung, as the paper's
@@ -40,7 +44,7 @@ class Wheel:
     centre: Point  # W_i
     corner: Point  # C_i, chassis point
     contact_chassis: Point  # P_i as a point of the chassis (normal load acts here)
-    contact_wheel: Point  # P_i as a point of the wheel (tyre forces act here)
+    contact_knuckle: Point  # P_i as a point of the knuckle (tyre forces act here)
     steer_angle: sp.Expr  # road-wheel angle about the kingpin
     heading: object  # unit vector, wheel's longitudinal direction in the road plane
     lateral: object  # unit vector, road-plane normal x heading
@@ -132,13 +136,13 @@ def build_kinematics(sym: SymbolTable, steering: str = "parallel") -> Kinematics
         height = C.pos_from(O).dot(N.z)
         P_B = C.locatenew(f"P{i}", -height * N.z)
         P_B.v2pt_theory(G, N, B)
-        P_W = Point(f"P{i}w")
-        P_W.set_pos(W, P_B.pos_from(W))
-        P_W.v2pt_theory(W, N, Wf)
+        P_K = Point(f"P{i}k")
+        P_K.set_pos(W, P_B.pos_from(W))
+        P_K.v2pt_theory(W, N, K)
         axle = K.y
         fwd = axle.cross(N.z)
         norm = sp.sqrt(fwd.dot(N.x) ** 2 + fwd.dot(N.y) ** 2)
         heading = fwd / norm
         lateral = N.z.cross(heading)
-        wheels[i] = Wheel(i, K, Wf, W, C, P_B, P_W, angle, heading, lateral)
+        wheels[i] = Wheel(i, K, Wf, W, C, P_B, P_K, angle, heading, lateral)
     return Kinematics(sym, N, B, crank, O, G, wheels, bodies)

@@ -16,7 +16,7 @@ from .errors import DerivationError
 from .kinematics import WHEELS, build_kinematics
 from .lagrange import generalized_forces, mass_matrix, velocity_terms
 from .parameters import PARAMETERS
-from .symbols import COORDINATES, Quantity, SymbolTable, accel_name, speed_name
+from .symbols import COORDINATES, INPUTS, Quantity, SymbolTable, accel_name, speed_name
 from .variants import APPROACHES, TYRE_SHORT, VARIANTS, ModelSpec
 
 __all__ = ["APPROACHES", "TYRE_SHORT", "VARIANTS", "ModelSpec", "SymbolicModel", "build_model", "elements"]
@@ -28,7 +28,7 @@ def elements(spec: ModelSpec) -> list:
         el.Gravity(),
         el.AeroDrag(),
         el.Suspension(),
-        el.Tyres(TYRE_SHORT[spec.tyre]),
+        el.Tyres(TYRE_SHORT[spec.tyre], rolling_constraints=spec.dof == "variable"),
         el.WheelTorques(),
         el.SteeringSystem(),
         el.Driveline(spec.driven_axle),
@@ -56,6 +56,10 @@ class SymbolicModel:
     energy: dict[str, sp.Expr]
     loads: list = field(repr=False, default_factory=list)
     kinematics: object = field(repr=False, default=None)
+    #: rolling constraints (variable-DOF variants), and the time constant of their
+    #: drift stabilisation: m_i (ds_i/dt + s_i / tau_c) + (1 - m_i) lambda_i / LAMBDA_REF = 0
+    constraints: list = field(default_factory=list)
+    tau_c: sp.Expr | None = None
 
     @property
     def state_names(self) -> list[str]:
@@ -63,7 +67,11 @@ class SymbolicModel:
 
     @property
     def algebraic_names(self) -> list[str]:
-        return [accel_name(c) for c in COORDINATES]
+        return [accel_name(c) for c in COORDINATES] + [c.multiplier.name for c in self.constraints]
+
+    @property
+    def input_names(self) -> list[str]:
+        return [n for n, _, _ in INPUTS] + [c.mode.name for c in self.constraints]
 
     def used_parameters(self) -> set[str]:
         exprs = [
@@ -72,6 +80,7 @@ class SymbolicModel:
             *(q.expr for q in self.quantities),
             *(s.rhs for s in self.states),
             *self.outputs.values(),
+            *([self.tau_c] if self.constraints else []),
         ]
         names = set()
         for e in exprs:
@@ -124,6 +133,7 @@ def build_model(spec: ModelSpec, progress=None, cache: dict | None = None) -> Sy
         "P_loads": (qd.T * Q)[0],
     }
     model = SymbolicModel(spec, sym, M, f, Q, quantities, states, outputs, units, energy, loads, kin)
+    model.constraints, model.tau_c = list(ctx.constraints), sym.p["tau_c"]
     validate(model)
     return model
 
@@ -177,6 +187,12 @@ def _outputs(kin, ctx) -> tuple[dict[str, sp.Expr], dict[str, str]]:
             "gear": (sym.u["gear"], "-"),
         }
     )
+    if ctx.constraints:  # variable-DOF variants: modes, number of DOF, sliding velocities
+        for c in ctx.constraints:
+            out[c.mode.name] = (c.mode, "-")
+        out["n_dof"] = (len(COORDINATES) - sum(c.mode for c in ctx.constraints), "-")
+        for i in WHEELS:
+            out[f"vs{i}"] = (Qs[f"vs{i}"], "m/s")
     return {k: v[0] for k, v in out.items()}, {k: v[1] for k, v in out.items()}
 
 
@@ -187,6 +203,7 @@ def validate(model: SymbolicModel) -> None:
     """
     sym = model.sym
     base = {sym.t, *sym.q, *sym.qd, *sym.u.values(), *sym.p.values(), *(s.symbol for s in model.states)}
+    base |= {c.multiplier for c in model.constraints}
     problems = []
     base_names = {s.name for s in base}
     for q in model.quantities:

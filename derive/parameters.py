@@ -205,6 +205,16 @@ PARAMETERS: tuple[Parameter, ...] = (
     _p("f_r", "-", "rolling-resistance coefficient (eq 6)", 0.012, "radial tyre on asphalt, Gillespie (2021)", 0, INF),
     _p("omega_eps", "rad/s", "smoothing of sign(dgamma/dt) in eq 6", 0.5, _NUM, 0, INF, True),
     _p("brake_front", "-", "front share of the brake torque", 0.65, "typical brake balance", 0, 1.0),
+    _p(
+        "tau_c",
+        "s",
+        "time constant of the drift stabilisation of the rolling constraints (variable-DOF variants)",
+        0.01,
+        "numerical: a fraction of the tyre relaxation time, Baumgarte (1972)",
+        0,
+        INF,
+        True,
+    ),
     # --- steering system (eq 11)
     _p(
         "I_theta",

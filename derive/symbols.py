@@ -39,6 +39,18 @@ INPUTS: tuple[tuple[str, str, str], ...] = (
     ("gear", "-", "selected gear, 1..5 (piecewise constant)"),
 )
 
+#: Extra inputs of the variable-DOF variants: the mode of each wheel's rolling
+#: constraint, set by the runtime's event handling (1 rolling, 0 slipping).
+MODE_INPUTS: tuple[tuple[str, str, str], ...] = tuple(
+    (f"mode{i}", "-", f"mode of wheel {i}: 1 rolling (constraint on), 0 slipping") for i in (1, 2, 3, 4)
+)
+
+#: Multipliers of the rolling constraints (algebraic variables of the variable-DOF
+#: variants): the longitudinal tyre force of a rolling wheel.
+MULTIPLIERS: tuple[tuple[str, str, str], ...] = tuple(
+    (f"lambda{i}", "N", f"multiplier of wheel {i}'s rolling constraint (its longitudinal force)") for i in (1, 2, 3, 4)
+)
+
 #: Coordinate units, for the manifest and CSV documentation.
 COORDINATE_UNITS = {
     "x_c": "m",
@@ -98,7 +110,8 @@ class SymbolTable:
         self.q = [sp.Symbol(n, real=True) for n in COORDINATES]
         self.qd = [sp.Symbol(speed_name(n), real=True) for n in COORDINATES]
         self.qdd = [sp.Symbol(accel_name(n), real=True) for n in COORDINATES]
-        self.u = {n: sp.Symbol(n, real=True) for n, _, _ in INPUTS}
+        self.u = {n: sp.Symbol(n, real=True) for n, _, _ in INPUTS + MODE_INPUTS}
+        self.lam = [sp.Symbol(n, real=True) for n, _, _ in MULTIPLIERS]
         self.p = {par.name: sp.Symbol(par.name, real=True) for par in PARAMETERS}
         # dynamicsymbols -> plain symbols (second derivatives first, then first, then q)
         self._plain = {}

@@ -28,12 +28,17 @@ class ModelSpec:
         Tyre law: Magic Formula or the smooth saturating tanh law.
     steering : {"parallel", "ackermann"}
     driven_axle : {"rear", "front"}
+    dof : {"smooth", "variable"}
+        ``smooth``: twelve DOF, every tyre force from the slip law. ``variable``: per
+        wheel a rolling constraint whose multiplier is the longitudinal tyre force, on
+        or off by the mode inputs mode1..mode4 (the runtime switches them).
     """
 
     approach: str = "1"
     tyre: str = "mf"
     steering: str = "parallel"
     driven_axle: str = "rear"
+    dof: str = "smooth"
 
     def __post_init__(self):
         if self.approach not in APPROACHES:
@@ -44,6 +49,8 @@ class ModelSpec:
             raise DerivationError(f"unknown steering {self.steering!r}; use 'parallel' or 'ackermann'")
         if self.driven_axle not in ("rear", "front"):
             raise DerivationError(f"unknown driven axle {self.driven_axle!r}; use 'rear' or 'front'")
+        if self.dof not in ("smooth", "variable"):
+            raise DerivationError(f"unknown dof {self.dof!r}; use 'smooth' or 'variable'")
 
     @property
     def name(self) -> str:
@@ -53,6 +60,8 @@ class ModelSpec:
             parts.append(self.steering)
         if self.driven_axle != "rear":
             parts.append(f"{self.driven_axle}wd")
+        if self.dof == "variable":
+            parts.append("vdof")
         return "-".join(parts)
 
     @classmethod
@@ -66,12 +75,15 @@ class ModelSpec:
                 kw["steering"] = b
             elif b == "frontwd":
                 kw["driven_axle"] = "front"
+            elif b == "vdof":
+                kw["dof"] = "variable"
             else:
                 raise DerivationError(f"unknown option {b!r} in variant name {name!r}")
         return cls(**kw)
 
 
-#: The variants exported to generated/: every engine approach with both tyre laws.
+#: The variants exported to generated/: every engine approach with both tyre laws, and
+#: the paper's two approaches with a variable number of DOF.
 VARIANTS: tuple[ModelSpec, ...] = tuple(
     ModelSpec(approach=a, tyre=t) for a, t in itertools.product(APPROACHES, TYRE_SHORT)
-)
+) + (ModelSpec(approach="1", dof="variable"), ModelSpec(approach="2", dof="variable"))

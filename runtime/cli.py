@@ -55,6 +55,13 @@ def _add_model_args(p, approach=True):
             default=None,
             help="tyre law: Magic Formula or the tanh law (default: the scenario's)",
         )
+        p.add_argument(
+            "--dof",
+            choices=["smooth", "variable"],
+            default=None,
+            help="smooth: 12 DOF, every tyre force from the slip law; variable: rolling constraints that "
+            "engage and release with wheel slip (the '-vdof' variants; default: the scenario's)",
+        )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -106,6 +113,12 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--scenario", default="paper")
     c.add_argument("--compiled", action="store_true")
     c.add_argument("--tyre", choices=["mf", "tanh"], default=None)
+    c.add_argument(
+        "--dof",
+        choices=["smooth", "variable"],
+        default="smooth",
+        help="variable: wheels switch between rolling (constraint) and slipping (default: smooth)",
+    )
     c.add_argument("--generated", type=Path, default=None, metavar="DIR")
 
     f = sub.add_parser("fit", help="fit named parameters to measured time series (IDAS sensitivities)")
@@ -262,6 +275,7 @@ def cmd_simulate(args) -> int:
         options=opts,
         throw=False,
         variant=args.variant,
+        dof=args.dof,
     )
     wall = time.perf_counter() - t0
     out = args.out
@@ -271,6 +285,8 @@ def cmd_simulate(args) -> int:
     sol.write_summary(out / "summary.json")
     if not args.no_plots and len(sol.t) > 1:
         plots.overview(sol, out / "overview.png", f"{sol.meta['scenario']} ({sol.meta['variant']})")
+        if "n_dof" in sol.columns:
+            plots.modes({sol.meta["variant"]: sol}, out / "modes.png")
     if sol.meta.get("compile_message"):
         print(sol.meta["compile_message"])
     s = sol.summary()
@@ -279,6 +295,8 @@ def cmd_simulate(args) -> int:
         f"v {s.get('v_initial', float('nan')):.3f} -> {s.get('v_final', float('nan')):.3f} m/s, "
         f"wrote {out}/timeseries.csv, summary.json ({wall:.2f} s)"
     )
+    for e in sol.meta.get("events", []):
+        print(f"  t = {e['t']:.6f} s: wheel {e['wheel']} {e['kind']}")
     if not sol.success:
         print(f"error: {sol.message}", file=sys.stderr)
         return 3
@@ -296,14 +314,17 @@ def cmd_compare(args) -> int:
         model_dir=args.generated,
         compiled=args.compiled,
         tyre=args.tyre,
+        dof=args.dof,
     )
     wall = time.perf_counter() - t0
-    print(f"The paper's experiment ({args.scenario}), both approaches under identical conditions:\n")
+    dof = ", variable DOF" if args.dof == "variable" else ""
+    print(f"The paper's experiment ({args.scenario}{dof}), both approaches under identical conditions:\n")
     print(format_table(summaries))
     print()
     for text, ok in checks:
         print(f"  [{'ok' if ok else 'FAIL'}] {text}")
-    print(f"\nwrote {args.out}/approach1.csv, approach2.csv, fig3.png, fig4.png, summary.json ({wall:.2f} s)")
+    extra = ", modes.png" if args.dof == "variable" else ""
+    print(f"\nwrote {args.out}/approach1.csv, approach2.csv, fig3.png, fig4.png{extra}, summary.json ({wall:.2f} s)")
     failed = [s for s in sols.values() if not s.success]
     for s in failed:
         print(f"error: {s.meta.get('variant')}: {s.message}", file=sys.stderr)

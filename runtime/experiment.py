@@ -23,18 +23,32 @@ ROWS = (
     ("peak |sideslip| [rad]", "peak_abs_sideslip"),
     ("peak |yaw rate| [rad/s]", "peak_abs_yaw_rate"),
     ("min N_i [N]", "min_normal_load"),
+    ("min number of DOF", "min_n_dof"),
+    ("mode switches", "n_switches"),
 )
 
 
-def run_comparison(out: Path, *, scenario="paper", param_files=(), model_dir=None, compiled=False, tyre=None):
-    """Run both approaches, write the files, and return (solutions, summaries, checks)."""
+def run_comparison(
+    out: Path, *, scenario="paper", param_files=(), model_dir=None, compiled=False, tyre=None, dof="smooth"
+):
+    """Run both approaches, write the files, and return (solutions, summaries, checks).
+
+    ``dof="variable"`` runs the variable-DOF variants and also writes modes.png.
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     opts = SolverOptions(compiled=compiled)
     sols, summaries = {}, {}
     for a in ("1", "2"):
         sol = simulate_scenario(
-            scenario, approach=a, tyre=tyre, param_files=param_files, model_dir=model_dir, options=opts, throw=False
+            scenario,
+            approach=a,
+            tyre=tyre,
+            param_files=param_files,
+            model_dir=model_dir,
+            options=opts,
+            throw=False,
+            dof=dof,
         )
         sol.to_csv(out / f"approach{a}.csv")
         sols[a] = sol
@@ -42,6 +56,8 @@ def run_comparison(out: Path, *, scenario="paper", param_files=(), model_dir=Non
     if sols["2"].success:
         plots.figure3(sols["2"], out / "fig3.png")
     plots.figure4({f"Approach {a}": s for a, s in sols.items()}, out / "fig4.png")
+    if dof == "variable":
+        plots.modes({f"Approach {a}": s for a, s in sols.items()}, out / "modes.png")
     checks = paper_checks(summaries)
     atomic_write_text(out / "summary.json", json.dumps({"approaches": summaries, "checks": checks}, indent=2) + "\n")
     return sols, summaries, checks
@@ -78,6 +94,8 @@ def format_table(summaries: dict) -> str:
     lines = [f"{'':28s}{'Approach 1':>14s}{'Approach 2':>14s}"]
     for label, key in ROWS:
         vals = [summaries[a].get(key) for a in ("1", "2")]
-        cells = "".join(f"{v:14.4g}" if isinstance(v, float) else f"{'-':>14s}" for v in vals)
+        if all(v is None for v in vals):
+            continue
+        cells = "".join(f"{v:14.4g}" if isinstance(v, (int, float)) else f"{'-':>14s}" for v in vals)
         lines.append(f"{label:28s}{cells}")
     return "\n".join(lines)

@@ -136,6 +136,28 @@ class Step(Maneuver):
 
 
 @dataclass(frozen=True)
+class Pulse(Maneuver):
+    """``base`` before t_on and from t_off on, ``value`` in between (two steps)."""
+
+    t_on: float
+    t_off: float
+    base: float
+    value: float
+    kind = "pulse"
+
+    def __post_init__(self):
+        if not self.t_off > self.t_on:
+            raise ScenarioError(f"pulse: t_off ({self.t_off}) must be after t_on ({self.t_on})")
+
+    def _pieces(self):
+        return [
+            Piece(min(self.t_on, 0.0) - 1.0, self.base),
+            Piece(self.t_on, self.value),
+            Piece(self.t_off, self.base),
+        ]
+
+
+@dataclass(frozen=True)
 class Staircase(Maneuver):
     """Approach 1's pedal: ``steps`` equal steps from ``start_value`` to ``end_value``.
 
@@ -263,7 +285,7 @@ class Table(Maneuver):
         return cls(tuple(t), tuple(v))
 
 
-KINDS = {c.kind: c for c in (Constant, Ramp, Step, Staircase, Sine, SineWithDwell, Table)}
+KINDS = {c.kind: c for c in (Constant, Ramp, Step, Pulse, Staircase, Sine, SineWithDwell, Table)}
 
 
 def maneuver_from_dict(d, where: str = "", base_dir: Path | None = None) -> Maneuver:

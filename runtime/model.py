@@ -70,6 +70,7 @@ class Model:
     energy: ca.Function
     _jac: ca.Function | None = field(default=None, repr=False)
     _mf: ca.Function | None = field(default=None, repr=False)
+    _contact: ca.Function | None = field(default=None, repr=False)
 
     @property
     def info(self) -> dict:
@@ -89,7 +90,27 @@ class Model:
 
     @property
     def input_names(self) -> list[str]:
+        """Inputs of the variant's functions: the driver's, plus mode1..mode4 for variable DOF."""
+        return [s["name"] for s in self.info.get("inputs", self.manifest["inputs"])]
+
+    @property
+    def driver_inputs(self) -> list[str]:
+        """The inputs a scenario sets (steering wheel, pedal, brake, gear)."""
         return [s["name"] for s in self.manifest["inputs"]]
+
+    @property
+    def variable_dof(self) -> bool:
+        """True for a variant with rolling constraints (modes and multipliers)."""
+        return self.spec.get("dof", "smooth") == "variable"
+
+    @property
+    def contact(self) -> ca.Function:
+        """(t, x, z, u, p) -> (vs, F, F_max, J) of a variable-DOF variant (loaded on first use)."""
+        if not self.variable_dof:
+            raise ModelFileError(f"variant {self.variant} has no rolling constraints; use a '-vdof' variant")
+        if self._contact is None:
+            self._contact = ca.Function.load(str(self.model_dir / self.variant / "contact.casadi"))
+        return self._contact
 
     @property
     def parameter_names(self) -> list[str]:
@@ -204,6 +225,8 @@ def load_model(variant: str = DEFAULT_VARIANT, model_dir: Path | None = None, ch
     return Model(variant, model_dir, manifest, fns["dae"], fns["outputs"], fns["energy"])
 
 
-def variant_name(approach: str = "1", tyre: str = "mf") -> str:
-    """Variant name from the command-line choices (``--approach``, ``--tyre``)."""
-    return f"a{approach}-{tyre}"
+def variant_name(approach: str = "1", tyre: str = "mf", dof: str = "smooth") -> str:
+    """Variant name from the command-line choices (``--approach``, ``--tyre``, ``--dof``)."""
+    if dof not in ("smooth", "variable"):
+        raise ParameterError(f"--dof must be 'smooth' or 'variable', got {dof!r}")
+    return f"a{approach}-{tyre}" + ("-vdof" if dof == "variable" else "")

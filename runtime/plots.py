@@ -86,3 +86,25 @@ def overview(sol, path: Path, title: str = "") -> Path:
         fig.suptitle(title)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def modes(sols: dict, path: Path) -> Path:
+    """Variable-DOF runs: number of DOF, wheel modes and sliding velocities over time."""
+    fig, ax = plt.subplots(1, 3, figsize=(14, 3.8))
+    for c, (label, sol) in enumerate(sols.items()):
+        ax[0].step(sol.t, sol["n_dof"], where="post", color=f"C{c}", label=label)
+        for i in (1, 2, 3, 4):
+            ax[1].step(sol.t, sol[f"mode{i}"] + 0.03 * (i - 2.5), where="post", color=f"C{c}", alpha=0.4 + 0.15 * i)
+            ax[2].plot(sol.t, sol[f"vs{i}"], color=f"C{c}", alpha=0.4 + 0.15 * i, label=f"{label}, wheel {i}")
+        for e in sol.meta.get("events", []):
+            if e["kind"] != "engage refused":
+                ax[0].axvline(e["t"], color=f"C{c}", lw=0.6, ls=":")
+    ax[0].set(xlabel="t [s]", ylabel="DOF", title="number of degrees of freedom")
+    ax[0].legend(fontsize=8)
+    ax[1].set(xlabel="t [s]", ylabel="mode", title="wheel modes (1 rolling, 0 slipping)", yticks=[0, 1])
+    ax[2].set(xlabel="t [s]", ylabel="vs [m/s]", title="sliding velocity of the contact points")
+    ax[2].legend(fontsize=7, ncol=2)
+    for a in ax:
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, path)

@@ -9,6 +9,7 @@ from .params import read_parameter_file, resolve_parameters, validate_overrides
 from .scenario import Scenario, load_scenario
 from .simulate import Simulator, SolverOptions
 from .solution import Solution
+from .vdof import VariableDofSimulator
 
 
 def prepare(
@@ -21,15 +22,16 @@ def prepare(
     model_dir: Path | None = None,
     variant: str | None = None,
     model: Model | None = None,
+    dof: str | None = None,
 ):
     """Return (scenario, model, packed parameters, parameter dict) for a run.
 
     ``variant`` (e.g. ``a1-mf-ackermann``, a model derived with ``derive --out``) wins over
-    the approach and tyre of the scenario and of the arguments; an already loaded
+    the approach, tyre and dof of the scenario and of the arguments; an already loaded
     ``model`` wins over both (repeated runs need not read generated/ again).
     """
     sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
-    model = model or load_model(variant or sc.variant(approach, tyre), model_dir)
+    model = model or load_model(variant or sc.variant(approach, tyre, dof), model_dir)
     # defaults, then the scenario's own overrides, then the user's files, then overrides
     values = resolve_parameters(model.manifest)
     values.update(validate_overrides(model.manifest, sc.parameters, f"scenario {sc.name!r} [parameters]"))
@@ -53,8 +55,14 @@ def simulate_scenario(
     throw: bool = True,
     variant: str | None = None,
     progress=None,
+    dof: str | None = None,
+    events=None,
 ) -> Solution:
-    """Run a scenario (built-in name, path, or Scenario) and return its Solution."""
+    """Run a scenario (built-in name, path, or Scenario) and return its Solution.
+
+    A variable-DOF variant (``dof="variable"``, or a ``-vdof`` variant) runs with
+    `VariableDofSimulator` (``events``: its `EventOptions`).
+    """
     sc, model, p, values = prepare(
         scenario,
         approach=approach,
@@ -63,8 +71,14 @@ def simulate_scenario(
         overrides=overrides,
         model_dir=model_dir,
         variant=variant,
+        dof=dof,
     )
-    sim = simulator if simulator is not None and simulator.model.variant == model.variant else Simulator(model, options)
+    if simulator is not None and simulator.model.variant == model.variant:
+        sim = simulator
+    elif model.variable_dof:
+        sim = VariableDofSimulator(model, options, events)
+    else:
+        sim = Simulator(model, options)
     sol = sim.run_scenario(sc, p, throw=throw, progress=progress)
     sol.meta.update(
         {

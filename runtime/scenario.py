@@ -9,10 +9,11 @@ A scenario is a TOML file::
     initial_speed = 5.0    # m/s
     approach = "1"         # engine approach (1, 1l, 2, 2s); --approach overrides
     tyre = "mf"            # tyre law (mf, tanh); --tyre overrides
+    dof = "smooth"         # smooth (12 DOF, slip law) or variable (rolling constraints)
 
     [inputs]
     gear = 2               # a number is a constant input
-    [inputs.delta_sw]      # or a maneuver table: constant, ramp, step, staircase,
+    [inputs.delta_sw]      # or a maneuver table: constant, ramp, step, pulse, staircase,
     kind = "ramp"          # sine, sine_with_dwell, table (file = "x.csv", column = "...")
     t_start = 0.0
     t_end = 1.0
@@ -38,7 +39,7 @@ from .maneuvers import Maneuver, maneuver_from_dict
 from .params import read_toml
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "scenarios"
-SCENARIO_KEYS = {"name", "description", "duration", "output_step", "initial_speed", "approach", "tyre"}
+SCENARIO_KEYS = {"name", "description", "duration", "output_step", "initial_speed", "approach", "tyre", "dof"}
 INPUT_NAMES = ("delta_sw", "phi_p", "M_b", "gear")
 
 
@@ -50,6 +51,7 @@ class Scenario:
     initial_speed: float = 5.0
     approach: str = "1"
     tyre: str = "mf"
+    dof: str = "smooth"
     inputs: dict[str, Maneuver] = field(default_factory=dict)
     parameters: dict[str, float] = field(default_factory=dict)
     description: str = ""
@@ -62,9 +64,12 @@ class Scenario:
                 raise ScenarioError(f"scenario {self.name!r}: {key} must be a positive number of seconds, got {v!r}")
         if not (math.isfinite(self.initial_speed) and self.initial_speed >= 0):
             raise ScenarioError(f"scenario {self.name!r}: initial_speed must be >= 0 m/s, got {self.initial_speed!r}")
+        if self.dof not in ("smooth", "variable"):
+            raise ScenarioError(f"scenario {self.name!r}: dof must be 'smooth' or 'variable', got {self.dof!r}")
 
-    def variant(self, approach: str | None = None, tyre: str | None = None) -> str:
-        return f"a{approach or self.approach}-{tyre or self.tyre}"
+    def variant(self, approach: str | None = None, tyre: str | None = None, dof: str | None = None) -> str:
+        name = f"a{approach or self.approach}-{tyre or self.tyre}"
+        return name + ("-vdof" if (dof or self.dof) == "variable" else "")
 
 
 def builtin_names() -> list[str]:
@@ -120,6 +125,7 @@ def scenario_from_dict(data: dict, where: str = "scenario", base_dir: Path | Non
         initial_speed=float(sc.get("initial_speed", 5.0)),
         approach=str(sc.get("approach", "1")),
         tyre=str(sc.get("tyre", "mf")),
+        dof=str(sc.get("dof", "smooth")),
         inputs=inputs,
         parameters=dict(params),
         source=where,

@@ -88,12 +88,16 @@ def output_grid(t0: float, t_end: float, dt: float) -> np.ndarray:
 class Simulator:
     """Run a loaded model; holds the integrator cache and the helper functions.
 
+    IDAS computes consistent algebraic variables at every (re)start (``calc_ic``).
+
     Parameters
     ----------
     model : Model
         A variant loaded with `load_model`.
     options : SolverOptions, optional
     """
+
+    calc_ic = True
 
     def __init__(self, model: Model, options: SolverOptions | None = None):
         self.model = model
@@ -145,7 +149,7 @@ class Simulator:
             "abstol": float(self.absolute_tolerances().min()),
             "reltol": self.options.rtol,
             "max_num_steps": self.options.max_num_steps,
-            "calc_ic": True,
+            "calc_ic": self.calc_ic,
             "suppress_algebraic": True,
             "step0": self.options.initial_step,
         }
@@ -202,7 +206,7 @@ class Simulator:
         ----------
         inputs : dict
             Maneuver per input name (delta_sw, phi_p, M_b, gear); missing ones are 0,
-            except gear (2).
+            except gear (2) and, in a variable-DOF variant, the modes (1, rolling).
         parameters : ndarray
             Packed parameter vector (`Model.pack_parameters`).
         duration, output_step, t0 : float
@@ -294,7 +298,7 @@ class Simulator:
         unknown = sorted(set(inputs) - set(names))
         if unknown:
             raise ParameterError(f"unknown input(s) {unknown}; inputs are {', '.join(names)}")
-        return [inputs.get(n, Constant(2.0 if n == "gear" else 0.0)) for n in names]
+        return [inputs.get(n, Constant(_default_input(n))) for n in names]
 
     def segment_bounds(self, t_out: np.ndarray, breaks: list[float]) -> list[float]:
         """Segment boundaries: the input breakpoints, and chunks of at most max_chunk."""
@@ -370,6 +374,13 @@ class Simulator:
         cols = {name: Y[k] for k, name in enumerate(names)}
         units = {o["name"]: o["unit"] for o in m.info["outputs"]}
         return Solution(t, cols, X, m.state_names, units)
+
+
+def _default_input(name: str) -> float:
+    """Value of an input no maneuver sets: gear 2, every wheel rolling, all else 0."""
+    if name == "gear":
+        return 2.0
+    return 1.0 if name.startswith("mode") else 0.0
 
 
 def _short(err: Exception) -> str:

@@ -117,6 +117,9 @@ class Solution:
                     "peak_M_e": float(np.max(c["M_e"])),
                 }
             )
+            if "n_dof" in c:
+                out["min_n_dof"] = int(np.min(c["n_dof"]))
+                out["n_switches"] = sum(1 for e in self.meta.get("events", []) if e["kind"] != "engage refused")
         out.update(self.meta)
         return out
 

@@ -11,7 +11,8 @@ quiet, with Newton's method on the generated DAE residual:
 - wheel speeds gamma_i' such that each wheel keeps rolling with the car,
   r_w gamma_i'' = x_c'': the wheels roll at the initial speed with the small steady slip
   that carries the drive and rolling-resistance torques (free rolling, r_w gamma_i' = v0,
-  when there is no torque), so no slip transient starts the run;
+  when there is no torque), so no slip transient starts the run; in a variable-DOF
+  variant a rolling wheel instead starts on its constraint (sliding velocity 0);
 
 with the engine at omega_d = i_g i_0 v0 / r_w and the algebraic accelerations
 consistent (M z = f).
@@ -64,7 +65,15 @@ def trim_solver(model: Model) -> ca.Function:
         z[zi["delta_ddot"]],
         z[zi["phi_d_ddot"]] / ratio - (z[zi[f"gamma{left}_ddot"]] + z[zi[f"gamma{right}_ddot"]]) / 2,
     ]
-    cond += [r_w * z[zi[f"gamma{i}_ddot"]] - z[zi["x_c_ddot"]] for i in (1, 2, 3, 4)]
+    wheel = [r_w * z[zi[f"gamma{i}_ddot"]] - z[zi["x_c_ddot"]] for i in (1, 2, 3, 4)]
+    if model.variable_dof:
+        # a rolling wheel (mode 1) starts on its constraint, sliding velocity vs_i = 0
+        vs = model.contact(t0, x, z, u0, p)[0]
+        ui = {n: k for k, n in enumerate(model.input_names)}
+        for k in range(4):
+            m_k = u0[ui[f"mode{k + 1}"]]
+            wheel[k] = m_k * vs[k] + (1 - m_k) * wheel[k]
+    cond += wheel
     res = ca.vertcat(alg, *cond, ode[24:])  # extra states at their steady value
     G = ca.Function("trim_residual", [w, prm], [res])
     return ca.rootfinder("trim", "newton", G, {"abstol": 1e-9, "max_iter": 50, "error_on_fail": True})

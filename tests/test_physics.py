@@ -55,11 +55,11 @@ def test_static_equilibrium_on_a_cross_slope(model, sim):
 def _energy_rate(model, t, x, u, p):
     """d(E_kin + V_grav + V_el)/dt and P_loads at one state, from the generated functions."""
     xs = ca.SX.sym("x", model.nx)
-    E = model.energy(t, xs, u, p)
-    total = E[0] + E[1] + E[2]
-    grad = ca.Function("g", [xs], [ca.gradient(total, xs), ca.gradient(E[0] + E[1], xs), E[3]])
     M, f = model.mass_forcing(t, x, u, p)
     z = np.linalg.solve(M, f)
+    E = model.energy(t, xs, z, u, p)
+    total = E[0] + E[1] + E[2]
+    grad = ca.Function("g", [xs], [ca.gradient(total, xs), ca.gradient(E[0] + E[1], xs), E[3]])
     xdot = np.array(model.dae(t, x, z, u, p)[0]).ravel()
     g_all, g_mech, P = (np.array(v).ravel() for v in grad(x))
     return float(g_all @ xdot), float(g_mech @ xdot), float(P[0])
@@ -67,10 +67,11 @@ def _energy_rate(model, t, x, u, p):
 
 def _kinetic_rate(model, t, x, u, p):
     xs = ca.SX.sym("x", model.nx)
-    grad = ca.Function("g", [xs], [ca.gradient(model.energy(t, xs, u, p)[0], xs)])
     M, f = model.mass_forcing(t, x, u, p)
-    xdot = np.array(model.dae(t, x, np.linalg.solve(M, f), u, p)[0]).ravel()
-    return float(np.array(grad(x)).ravel() @ xdot), float(model.energy(t, x, u, p)[3])
+    z = np.linalg.solve(M, f)
+    grad = ca.Function("g", [xs], [ca.gradient(model.energy(t, xs, z, u, p)[0], xs)])
+    xdot = np.array(model.dae(t, x, z, u, p)[0]).ravel()
+    return float(np.array(grad(x)).ravel() @ xdot), float(model.energy(t, x, z, u, p)[3])
 
 
 def test_energy_rate_equals_power_of_loads(model):
@@ -128,7 +129,7 @@ def test_energy_conserved_over_10s_through_idas(model):
     sol = sim.run(inputs={"delta_sw": Constant(0.1)}, parameters=p, duration=10.0, output_step=0.1, x0=x0)
     E = []
     for k in range(len(sol.t)):
-        e = np.array(model.energy(sol.t[k], sol.x[:, k], u, p)).ravel()
+        e = np.array(model.energy(sol.t[k], sol.x[:, k], np.zeros(model.nz), u, p)).ravel()
         E.append(e[0] + e[1] + e[2])
     E = np.array(E)
     assert np.ptp(sol["z_c"]) > 0.02 and np.ptp(sol["theta"]) > 0.005 and np.ptp(sol["phi"]) > 0.01

@@ -1,6 +1,6 @@
 """Force elements of the vehicle model; each returns loads for the equations of motion."""
 
-from .base import ExtraState, ForceElement, ModelContext
+from .base import ExtraState, ForceElement, ModelContext, RollingConstraint
 from .chassis import AeroDrag, Gravity
 from .driveline import Driveline
 from .engine import ENGINES, Engine
@@ -17,6 +17,7 @@ __all__ = [
     "ForceElement",
     "Gravity",
     "ModelContext",
+    "RollingConstraint",
     "SteeringSystem",
     "Suspension",
     "TYRE_LAWS",

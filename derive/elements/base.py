@@ -37,6 +37,21 @@ class ExtraState:
     description: str
 
 
+@dataclass(frozen=True)
+class RollingConstraint:
+    """A velocity constraint s(q, q') = 0 switched on by a mode input, with its multiplier.
+
+    ``speed`` is the constrained velocity (a named quantity), ``multiplier`` the
+    algebraic variable that carries the constraint force, ``mode`` the input symbol
+    (1: constraint on, 0: off, the multiplier is then set to zero).
+    """
+
+    name: str
+    speed: sp.Symbol
+    multiplier: sp.Symbol
+    mode: sp.Symbol
+
+
 @dataclass
 class ModelContext:
     """Shared state while the elements of one model are applied."""
@@ -45,6 +60,7 @@ class ModelContext:
     quantities: list[Quantity] = field(default_factory=list)
     states: list[ExtraState] = field(default_factory=list)
     potentials: dict[str, sp.Expr] = field(default_factory=dict)
+    constraints: list[RollingConstraint] = field(default_factory=list)
 
     @property
     def sym(self):

@@ -9,8 +9,10 @@ max(|v_x|, v_eps) of the paper replaced by the smooth sqrt(v_x^2 + v_eps^2):
 Combined slip is isotropic: s = (kappa, tan alpha), sigma = |s| (regularised by
 sigma_eps), and the resultant is F = mu * N * g(sigma) with a shape function
 0 <= g < 1, directed along (kappa, -tan alpha). Hence eq 10, Fx^2 + Fy^2 <= (mu N)^2,
-holds for every input, and the resultant is exactly opposite to the slip velocity of
-the contact point, (v_x - r_w dgamma/dt, v_y), so it opposes sliding. Shape functions:
+holds for every input, and the resultant is exactly opposite to the slip velocity
+(v_x - r_w dgamma/dt, v_y) of the wheel-centre velocity and the rolling radius, so it
+opposes sliding. The force acts on the car at the contact point and on the wheel's
+spin through the rolling radius r_w (torque -r_w Fx about the axle). Shape functions:
 
 - ``magic_formula``: g = sin(C atan(B sigma - E (B sigma - atan(B sigma)))), Pacejka's
   Magic Formula applied to the combined slip magnitude (similarity method);
@@ -18,6 +20,18 @@ the contact point, (v_x - r_w dgamma/dt, v_y), so it opposes sliding. Shape func
   at zero is K_s per unit load.
 
 To add a tyre law, add one function to ``TYRE_LAWS``.
+
+With rolling constraints (the variable-DOF variants), each wheel also has the sliding
+velocity of its contact point along its heading,
+
+    vs_i = r_w dgamma_i/dt - heading_i . v(P_i)   (= r_w dgamma_i/dt - v_x,i but for
+                                                  terms in the pitch and roll rates)
+
+and a mode input mode_i. Rolling (mode_i = 1): the constraint vs_i = 0 holds and the
+longitudinal force is its multiplier lambda_i, applied at the contact point like the tyre
+force, so the constraint force does no work (its power is -lambda_i vs_i = 0).
+Slipping (mode_i = 0): the slip law above gives Fx_i. The lateral force always comes
+from the slip law.
 
 The lateral force acts a pneumatic trail t_p behind the contact point, which gives the
 self-aligning moment -t_p * Fy about the road normal; at the front the caster trail t_c
@@ -30,6 +44,7 @@ import sympy as sp
 from sympy.physics.mechanics import Force, Torque
 
 from ..kinematics import FRONT, WHEELS
+from . import base as el_base
 from .base import ModelContext
 
 
@@ -52,10 +67,11 @@ TYRE_LAW_PARAMETERS = {"magic_formula": ("B_mf", "C_mf", "E_mf"), "tanh": ("K_s"
 class Tyres:
     name = "tyres"
 
-    def __init__(self, law: str = "magic_formula"):
+    def __init__(self, law: str = "magic_formula", rolling_constraints: bool = False):
         if law not in TYRE_LAWS:
             raise ValueError(f"unknown tyre law {law!r}; choose one of {sorted(TYRE_LAWS)}")
         self.law = law
+        self.rolling_constraints = rolling_constraints
 
     def to_loads(self, ctx: ModelContext) -> list:
         p, kin, s = ctx.p, ctx.kin, ctx.sym
@@ -88,9 +104,30 @@ class Tyres:
                 "N",
                 f"resultant tyre force of wheel {i} (eq 10: F <= mu N)",
             )
-            Fx = ctx.define(f"Fx{i}", F * kappa / sigma, "N", f"longitudinal tyre force of wheel {i}")
+            if self.rolling_constraints:
+                Fx_slip = ctx.define(f"Fx_slip{i}", F * kappa / sigma, "N", f"slip-law longitudinal force of wheel {i}")
+                vs = ctx.define(
+                    f"vs{i}",
+                    p["r_w"] * s.speed(f"gamma{i}") - w.contact_knuckle.vel(N).dot(w.heading),
+                    "m/s",
+                    f"longitudinal sliding velocity of wheel {i}'s contact point (0 while rolling)",
+                )
+                mode, lam = ctx.u[f"mode{i}"], s.lam[i - 1]
+                ctx.constraints.append(el_base.RollingConstraint(f"rolling{i}", vs, lam, mode))
+                Fx = ctx.define(
+                    f"Fx{i}",
+                    mode * lam + (1 - mode) * Fx_slip,
+                    "N",
+                    f"longitudinal tyre force of wheel {i}: the multiplier when rolling, the slip law when slipping",
+                )
+            else:
+                Fx = ctx.define(f"Fx{i}", F * kappa / sigma, "N", f"longitudinal tyre force of wheel {i}")
             Fy = ctx.define(f"Fy{i}", -F * tan_a / sigma, "N", f"lateral tyre force of wheel {i}")
-            loads.append(Force(w.contact_wheel, Fx * w.heading + Fy * w.lateral))
+            # the force acts on the car at the contact point and on the wheel's spin with
+            # the rolling radius: -r_w Fx about the axle, reacted by the knuckle
+            loads.append(Force(w.contact_knuckle, Fx * w.heading + Fy * w.lateral))
+            loads.append(Torque(w.frame, -p["r_w"] * Fx * w.knuckle.y))
+            loads.append(Torque(w.knuckle, p["r_w"] * Fx * w.knuckle.y))
             trail = p["t_p"] + (p["t_c"] if i in FRONT else 0)
             about = "the road normal and kingpin" if i in FRONT else "the road normal"
             Mz = ctx.define(f"Mz{i}", -trail * Fy, "N*m", f"aligning moment of wheel {i} about {about}")

@@ -1,0 +1,456 @@
+"""A variable number of degrees of freedom: rolling constraints that engage and release.
+
+A variable-DOF variant (``a1-mf-vdof``, ``a2-mf-vdof``; `derive.casadi_export`) has,
+per wheel, a mode input: rolling (1), where the constraint vs_i = 0 holds (vs_i is the
+sliding velocity of the contact point along the wheel's heading, r_w dgamma_i/dt minus
+the contact point's forward velocity) and the longitudinal tyre force is the
+constraint's multiplier lambda_i; or slipping (0), where the wheel spins freely and the
+slip law gives the force. The number of DOF is 12 minus the number of rolling wheels.
+
+`VariableDofSimulator` switches the modes itself; CasADi's IDAS interface in 3.8 does not
+report events, so they are found here:
+
+1. integrate with the modes held, on the output times plus a check grid of at most
+   ``event_step`` (default 5 ms);
+2. evaluate the guards at every point: a rolling wheel releases when the force it needs,
+   with its lateral force, leaves the friction circle of eq 10,
+   g_i = mu N_i - sqrt(lambda_i^2 + Fy_i^2) < 0; a slipping wheel engages when its sliding
+   velocity crosses zero, g_i = sigma_i vs_i <= 0 with sigma_i the sign of vs_i since the
+   release;
+3. locate the first crossing by the Illinois method on re-integrations from the last
+   check point before it, to ``time_tol`` (default 1e-6 s);
+4. switch the mode and restart IDAS there. Positions and free velocities are continuous:
+   a release needs no change; at an engagement vs_i is zero to the located tolerance,
+   and the velocities are projected onto the constraint with the plastic (mass-weighted)
+   impulse dq' = -M^-1 J^T (J M^-1 J^T)^-1 J q', which never adds kinetic energy.
+
+No chattering (hysteresis): a wheel engages only if the force it would need right after
+engaging is inside the friction circle with a margin, sqrt(lambda^2 + Fy^2) <=
+(1 - engage_margin) mu N (default margin 5 %); otherwise it stays slipping and its
+sliding velocity changes sign. A rolling wheel releases only at the circle itself, so
+after an engagement its force has to grow by the margin before it can release again.
+``max_events`` bounds the number of switches of one run.
+
+The run's switches are in ``Solution.meta["events"]`` (time, wheel, kind, guard value)
+and the outputs mode1..mode4 and n_dof hold the modes over time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .compiled import compile_function
+from .errors import ModelFileError, ParameterError, SimulationError
+from .maneuvers import Maneuver, Piece
+from .model import Model
+from .simulate import Simulator, SolverOptions, _short, output_grid
+from .solution import Solution
+
+WHEELS = (1, 2, 3, 4)
+
+
+@dataclass(frozen=True, kw_only=True)
+class EventOptions:
+    """Event detection and switching settings of a variable-DOF run.
+
+    Parameters
+    ----------
+    event_step : float
+        Longest interval between two guard checks (s); the output times are checked too.
+    time_tol : float
+        Width of the final bracket of a located switching time (s).
+    engage_margin : float
+        Hysteresis: a slipping wheel engages only if the force it would need is at most
+        (1 - engage_margin) mu N.
+    max_events : int
+        Most switches in one run; more is reported as an error (chattering).
+    """
+
+    event_step: float = 0.005
+    time_tol: float = 1e-6
+    engage_margin: float = 0.05
+    max_events: int = 500
+
+    def __post_init__(self):
+        for name in ("event_step", "time_tol"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ParameterError(f"event option {name} must be a positive number, got {v!r}")
+        if not 0 <= self.engage_margin < 1:
+            raise ParameterError(f"event option engage_margin must be in [0, 1), got {self.engage_margin!r}")
+        if self.max_events < 1:
+            raise ParameterError("event option max_events must be >= 1")
+
+
+@dataclass(frozen=True)
+class ModeHistory(Maneuver):
+    """Piecewise-constant mode of one wheel: ``changes`` is ((t, mode), ...), first at t0."""
+
+    changes: tuple
+    kind = "modes"
+
+    def _pieces(self):
+        return [Piece(t, float(m)) for t, m in self.changes]
+
+
+@dataclass
+class Event:
+    t: float
+    wheel: int
+    kind: str  # "release", "engage" or "engage refused"
+    guard: float  # the guard's value at the located time
+    bracket: float  # width of the final bracket (s)
+
+    def as_dict(self) -> dict:
+        return {"t": self.t, "wheel": self.wheel, "kind": self.kind, "guard": self.guard, "bracket": self.bracket}
+
+
+class VariableDofSimulator(Simulator):
+    """Run a variable-DOF variant, switching each wheel between rolling and slipping.
+
+    Parameters
+    ----------
+    model : Model
+        A ``-vdof`` variant.
+    options : SolverOptions, optional
+    events : EventOptions, optional
+    """
+
+    #: every (re)start is given consistent z (solved here), so IDAS's own initial-condition
+    #: search, which can fail its line search on an already consistent start, is skipped
+    calc_ic = False
+
+    def __init__(self, model: Model, options: SolverOptions | None = None, events: EventOptions | None = None):
+        if not model.variable_dof:
+            raise ModelFileError(
+                f"variant {model.variant} has a fixed number of DOF; use its '-vdof' variant "
+                f"(e.g. a1-mf-vdof) for --dof variable"
+            )
+        super().__init__(model, options)
+        self.events = events or EventOptions()
+        self._scaled = None
+        self._contact = None
+        self._contact_maps: OrderedDict = OrderedDict()
+        ui = {n: k for k, n in enumerate(model.input_names)}
+        self._mode_index = [ui[f"mode{i}"] for i in WHEELS]
+
+    # ------------------------------------------------------------------ building
+    def contact_function(self) -> ca.Function:
+        if self._contact is None:
+            fn = self.model.contact
+            if self.options.compiled:
+                fn, _ = compile_function(fn, "contact_" + self.model.variant.replace("-", "_"), derivatives=False)
+            self._contact = fn
+        return self._contact
+
+    def _contact_map(self, n: int) -> ca.Function:
+        if n not in self._contact_maps:
+            self._contact_maps[n] = self.contact_function().map("contact_map", "serial", n, [4], [])
+            if len(self._contact_maps) > self.options.cache_size:
+                self._contact_maps.popitem(last=False)
+        return self._contact_maps[n]
+
+    def _locator(self) -> ca.Function:
+        """IDAS over a variable length H: the segment DAE in tau = (t - t_a) / H, tau in [0, 1]."""
+        if self._scaled is None:
+            seg = self.segment_dae()
+            npe = seg.size1_in(3)
+            tau, x, z = ca.MX.sym("t"), ca.MX.sym("x", self.model.nx), ca.MX.sym("z", self.model.nz)
+            pe = ca.MX.sym("p", npe + 1)
+            H = pe[npe]
+            out = seg(H * tau, x, z, pe[:npe], ca.MX(0, 1))
+            fn = ca.Function(
+                "scaled_dae",
+                [tau, x, z, pe, ca.MX(0, 1)],
+                [H * out[0], out[1], ca.MX(0, 1), ca.MX(0, 1)],
+                ["t", "x", "z", "p", "u"],
+                ["ode", "alg", "quad", "zero"],
+            )
+            opts = {
+                "abstol": float(self.absolute_tolerances().min()),
+                "reltol": self.options.rtol,
+                "max_num_steps": self.options.max_num_steps,
+                "calc_ic": False,
+                "suppress_algebraic": True,
+                "step0": 1e-5,
+            }
+            self._scaled = ca.integrator("idas_locate", "idas", fn, 0.0, [1.0], opts)
+        return self._scaled
+
+    # ------------------------------------------------------------------ helpers
+    def _with_modes(self, man: list[Maneuver], modes) -> list[Maneuver]:
+        from .maneuvers import Constant
+
+        out = list(man)
+        for k, idx in enumerate(self._mode_index):
+            out[idx] = Constant(float(modes[k]))
+        return out
+
+    def _u(self, man, t):
+        return np.array([float(mv.piece_at(t).value(t)) for mv in man])
+
+    def consistent_z(self, t, x, u, p) -> np.ndarray:
+        """Accelerations and multipliers at one state: solve d(alg)/dz z = -alg(z = 0)."""
+        A, f = self.model.mass_forcing(t, x, u, p)
+        return np.linalg.solve(A, f)
+
+    def guards(self, t, x, z, u, p):
+        """(vs, margin) per wheel at one point: sliding velocity, mu N - |F|."""
+        vs, F, Fm, _ = self.contact_function()(t, x, z, u, p)
+        return np.array(vs).ravel(), (np.array(Fm) - np.array(F)).ravel()
+
+    def project(self, t, x, u, p, modes) -> np.ndarray:
+        """Velocities projected onto the rolling constraints of ``modes`` (plastic impulse)."""
+        rolling = [k for k in range(4) if modes[k] == 1]
+        if not rolling:
+            return x
+        nq = len(self.model.coordinates)
+        z0 = np.zeros(self.model.nz)
+        vs, _, _, J = self.contact_function()(t, x, z0, u, p)
+        J = np.array(J)[rolling]
+        vs = np.array(vs).ravel()[rolling]
+        M = self.model.mass_forcing(t, x, u, p)[0][:nq, :nq]
+        MiJt = np.linalg.solve(M, J.T)
+        nu = np.linalg.solve(J @ MiJt, -vs)
+        x = x.copy()
+        x[nq : 2 * nq] += MiJt @ nu
+        return x
+
+    # ------------------------------------------------------------------ running
+    def run(
+        self,
+        *,
+        inputs: dict[str, Maneuver],
+        parameters: np.ndarray,
+        duration: float,
+        output_step: float = 0.05,
+        initial_speed: float = 5.0,
+        t0: float = 0.0,
+        x0: np.ndarray | None = None,
+        modes0=(1, 1, 1, 1),
+        throw: bool = True,
+        progress=None,
+    ) -> Solution:
+        """Integrate with mode switching; arguments as `Simulator.run`, plus ``modes0``.
+
+        ``modes0`` is each wheel's mode at the start (default all rolling); the trimmed
+        start puts rolling wheels on their constraint.
+        """
+        m, ev = self.model, self.events
+        given = sorted(set(inputs) & {f"mode{i}" for i in WHEELS})
+        if given:
+            raise ParameterError(
+                f"input(s) {given} are switched by the event handling of a variable-DOF run; "
+                f"give only {', '.join(m.driver_inputs)}, or use Simulator for prescribed modes"
+            )
+        modes = np.array([int(round(v)) for v in modes0])
+        if modes.shape != (4,) or not set(modes) <= {0, 1}:
+            raise ParameterError(f"modes0 must be four values 0 or 1, got {modes0!r}")
+        p = np.asarray(parameters, dtype=float)
+        if p.shape != (len(m.parameter_names),):
+            raise ParameterError(f"parameter vector has shape {p.shape}, expected ({len(m.parameter_names)},)")
+        base = self.input_list(inputs)
+        t_out = output_grid(t0, t0 + duration, output_step)
+        t_end = float(t_out[-1])
+        breaks = sorted({b for mv in base for b in mv.breakpoints() if t0 < b < t_end})
+        n_chk = max(1, int(math.ceil((t_end - t0) / ev.event_step - 1e-9)))
+        t_chk = np.union1d(t_out, np.linspace(t0, t_end, n_chk + 1))
+        out_set = {round(float(t), 12) for t in t_out}
+        break_set = {round(bk, 12) for bk in breaks}
+        bounds = self.segment_bounds(t_out, breaks)
+
+        man = self._with_modes(base, modes)
+        if x0 is None:
+            u0 = self._u(man, t0)
+            gear0 = float(u0[m.input_names.index("gear")])
+            x0, _ = self.trim(p, u0, initial_speed, gear0, t0)
+        x_cur = np.asarray(x0, dtype=float).copy()
+        self.segment_dae()
+
+        ts, xs, zs = [t0], [x_cur.copy()], [np.full(m.nz, np.nan)]
+        history = [[(t0, int(modes[k]))] for k in range(4)]
+        events: list[Event] = []
+        sigma = np.zeros(4)  # sign of vs of a slipping wheel since its release (0: not yet known)
+        t_cur = t0
+        failure = None
+        while t_cur < t_end - 1e-12:
+            man = self._with_modes(base, modes)
+            u_cur = self._u(man, t_cur)
+            # a guard already violated at a (re)start switches at once (e.g. a start on ice)
+            z_cur = self.consistent_z(t_cur, x_cur, u_cur, p)
+            vs, margin = self.guards(t_cur, x_cur, z_cur, u_cur, p)
+            now = [k for k in range(4) if modes[k] == 1 and margin[k] < 0]
+            if now:
+                k = now[0]
+                modes[k], sigma[k] = 0, 0.0
+                events.append(Event(t_cur, k + 1, "release", float(margin[k]), 0.0))
+                history[k].append((t_cur, 0))
+                continue
+            for k in range(4):
+                if modes[k] == 0 and sigma[k] == 0 and abs(vs[k]) > 1e-9:
+                    sigma[k] = math.copysign(1.0, vs[k])
+            b = next(bb for bb in bounds if bb > t_cur + 1e-12)
+            grid = t_chk[(t_chk > t_cur + 1e-12) & (t_chk < b - 1e-12)].tolist() + [b]
+            on_grid = bool(np.any(np.abs(t_chk - t_cur) < 1e-12))
+            if not on_grid:  # after a switch: one step to the next check point, so that the
+                grid = grid[:1]  # cached integrators keep serving the regular grid
+            rel = [g - t_cur for g in grid]
+            pe = self._segment_parameters(p, man, t_cur)
+            try:
+                if on_grid:
+                    res = self._integrator(tuple(rel))(x0=x_cur, z0=z_cur, p=pe)
+                else:
+                    res = self._locator()(x0=x_cur, z0=z_cur, p=np.append(pe, rel[0]))
+                X, Z = np.array(res["xf"]), np.array(res["zf"])
+            except RuntimeError as err:
+                X, Z, failure = self._retry_stepwise(x_cur, z_cur, pe, rel, t_cur, err)
+            n = X.shape[1]
+            hit = None
+            if n:
+                tg = np.array(grid[:n])
+                U = np.vstack([mv(tg) for mv in man])
+                VS, F, FM, _ = self._contact_map(n)(tg[None, :], X, Z, U, p)
+                VS, MARG = np.array(VS), np.array(FM) - np.array(F)
+                hit = self._first_switch(VS, MARG, modes, sigma)
+            keep = n if hit is None else hit[0]
+            for j in range(keep):
+                if round(grid[j], 12) in out_set:
+                    ts.append(grid[j])
+                    xs.append(X[:, j])
+                    zs.append(np.full(m.nz, np.nan) if round(grid[j], 12) in break_set else Z[:, j])
+            if hit is None:
+                if failure is not None:
+                    break
+                t_cur, x_cur = float(grid[n - 1]), X[:, n - 1]
+                if progress is not None:
+                    progress(t_cur)
+                continue
+            j, k = hit
+            ta = t_cur if j == 0 else grid[j - 1]
+            xa = x_cur if j == 0 else X[:, j - 1]
+            za = z_cur if j == 0 else Z[:, j - 1]
+            t_star, x_star, g_star, width = self._locate(
+                ta, grid[j], xa, za, p, man, modes, sigma, k, MARG[k, j] if modes[k] == 1 else sigma[k] * VS[k, j]
+            )
+            failure = None  # whatever failed lies after the switch, which is integrated again
+            t_cur, x_cur = t_star, x_star
+            if modes[k] == 1:
+                modes[k], sigma[k] = 0, 0.0
+                events.append(Event(t_star, k + 1, "release", g_star, width))
+                history[k].append((t_star, 0))
+            else:
+                trial = modes.copy()
+                trial[k] = 1
+                man_t = self._with_modes(base, trial)
+                u_t = self._u(man_t, t_star)
+                x_t = self.project(t_star, x_star, u_t, p, trial)
+                z_t = self.consistent_z(t_star, x_t, u_t, p)
+                _, F, Fm, _ = self.contact_function()(t_star, x_t, z_t, u_t, p)
+                if float(F[k]) <= (1 - ev.engage_margin) * float(Fm[k]):
+                    modes, x_cur = trial, x_t
+                    events.append(Event(t_star, k + 1, "engage", g_star, width))
+                    history[k].append((t_star, 1))
+                else:
+                    sigma[k] = -sigma[k]
+                    events.append(Event(t_star, k + 1, "engage refused", g_star, width))
+            if len(events) > ev.max_events:
+                failure = (t_cur, RuntimeError(f"more than {ev.max_events} mode switches (chattering?)"))
+                break
+            if progress is not None:
+                progress(t_cur)
+
+        mode_man = [ModeHistory(tuple(history[k])) for k in range(4)]
+        final = list(base)
+        for k, idx in enumerate(self._mode_index):
+            final[idx] = mode_man[k]
+        sol = self._solution(np.array(ts), np.column_stack(xs), final, p, np.column_stack(zs))
+        sol.meta["segments"] = bounds
+        sol.meta["events"] = [e.as_dict() for e in events]
+        if failure is not None:
+            t_fail, err = failure
+            sol.status = -1
+            state = m.unpack_state(sol.x[:, -1])
+            sol.message = (
+                f"the variable-DOF run failed at t = {t_fail:.6g} s (modes {modes.tolist()}): {_short(err)}. "
+                f"The solution holds the run up to t = {sol.t[-1]:.6g} s. Try tighter tolerances, a larger "
+                f"engage_margin, or check the inputs and parameters"
+            )
+            if throw:
+                raise SimulationError(sol.message, solution=sol, t_fail=t_fail, state=state) from err
+        return sol
+
+    def _first_switch(self, VS, MARG, modes, sigma):
+        """(grid index, wheel) of the first guard crossing in a batch, or None.
+
+        ``sigma`` of a slipping wheel whose sign is not known yet is set in place from the
+        first point where its sliding velocity is not zero.
+        """
+        n = VS.shape[1]
+        best = None
+        for k in range(4):
+            if modes[k] == 1:
+                idx = np.flatnonzero(MARG[k] < 0)
+            else:
+                s = sigma[k]
+                if s == 0:
+                    nz = np.flatnonzero(np.abs(VS[k]) > 1e-9)
+                    if not len(nz):
+                        continue
+                    s = math.copysign(1.0, VS[k, nz[0]])
+                    idx = nz[0] + np.flatnonzero(s * VS[k, nz[0] :] <= 0)
+                    sigma[k] = s
+                else:
+                    idx = np.flatnonzero(s * VS[k] <= 0)
+            if len(idx) and (best is None or idx[0] < best[0]):
+                best = (int(idx[0]), k)
+        return best if best is not None and best[0] < n else None
+
+    def _guard_at(self, ta, H, xa, za, p, man, modes, sigma, k):
+        """Integrate from ta over H with the modes held; return (x, guard of wheel k)."""
+        pe = np.concatenate([self._segment_parameters(p, man, ta), [H]])
+        res = self._locator()(x0=xa, z0=za, p=pe)
+        x, z = np.array(res["xf"]).ravel(), np.array(res["zf"]).ravel()
+        vs, margin = self.guards(ta + H, x, z, self._u(man, ta + H), p)
+        g = margin[k] if modes[k] == 1 else sigma[k] * vs[k]
+        return x, float(g)
+
+    def _locate(self, ta, tb, xa, za, p, man, modes, sigma, k, gb):
+        """Illinois (modified regula falsi) on the guard of wheel k in (ta, tb]."""
+        tol = self.events.time_tol
+        u_a = self._u(man, ta)
+        vs, margin = self.guards(ta, xa, za, u_a, p)
+        ga = float(margin[k] if modes[k] == 1 else sigma[k] * vs[k])
+        lo, hi, g_lo, g_hi = 0.0, tb - ta, ga, float(gb)
+        x_hi = None
+        side = 0
+        if not g_lo > 0:  # the guard was zero at the bracket's start (just switched): bisect
+            g_lo = abs(g_hi) + 1e-30
+        for _ in range(200):
+            if hi - lo <= tol:
+                break
+            c = (lo * g_hi - hi * g_lo) / (g_hi - g_lo) if g_hi != g_lo else 0.5 * (lo + hi)
+            c = min(max(c, lo + 0.1 * tol), hi - 0.1 * tol)
+            x_c, g_c = self._guard_at(ta, c, xa, za, p, man, modes, sigma, k)
+            if g_c > 0:
+                lo, g_lo = c, g_c
+                if side == -1:
+                    g_hi *= 0.5
+                side = -1
+            else:
+                hi, g_hi, x_hi = c, g_c, x_c
+                if side == 1:
+                    g_lo *= 0.5
+                side = 1
+        if x_hi is None:
+            x_hi, g_hi = self._guard_at(ta, hi, xa, za, p, man, modes, sigma, k)
+        return ta + hi, x_hi, float(g_hi), hi - lo
+
+
+def run_variable_dof(model: Model, scenario, parameters, options=None, events=None, **kwargs) -> Solution:
+    """`VariableDofSimulator.run_scenario` in one call."""
+    return VariableDofSimulator(model, options, events).run_scenario(scenario, parameters, **kwargs)
