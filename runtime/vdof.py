@@ -330,13 +330,16 @@ class VariableDofSimulator(Simulator):
                 if progress is not None:
                     progress(t_cur)
                 continue
-            j, k = hit
+            j, wheels = hit
             ta = t_cur if j == 0 else grid[j - 1]
             xa = x_cur if j == 0 else X[:, j - 1]
             za = z_cur if j == 0 else Z[:, j - 1]
-            t_star, x_star, g_star, width = self._locate(
-                ta, grid[j], xa, za, p, man, modes, sigma, k, MARG[k, j] if modes[k] == 1 else sigma[k] * VS[k, j]
-            )
+            # every wheel whose guard crossed in this interval is located; the earliest switches
+            located = []
+            for k in wheels:
+                g_b = MARG[k, j] if modes[k] == 1 else sigma[k] * VS[k, j]
+                located.append((*self._locate(ta, grid[j], xa, za, p, man, modes, sigma, k, g_b), k))
+            t_star, x_star, g_star, width, k = min(located, key=lambda r: r[0])
             failure = None  # whatever failed lies after the switch, which is integrated again
             t_cur, x_cur = t_star, x_star
             if modes[k] == 1:
@@ -385,7 +388,7 @@ class VariableDofSimulator(Simulator):
         return sol
 
     def _first_switch(self, VS, MARG, modes, sigma):
-        """(grid index, wheel) of the first guard crossing in a batch, or None.
+        """(grid index, wheels) of the first guard crossing in a batch, or None.
 
         ``sigma`` of a slipping wheel whose sign is not known yet is set in place from the
         first point where its sliding velocity is not zero.
@@ -406,8 +409,11 @@ class VariableDofSimulator(Simulator):
                     sigma[k] = s
                 else:
                     idx = np.flatnonzero(s * VS[k] <= 0)
-            if len(idx) and (best is None or idx[0] < best[0]):
-                best = (int(idx[0]), k)
+            if len(idx):
+                if best is None or idx[0] < best[0]:
+                    best = (int(idx[0]), [k])
+                elif idx[0] == best[0]:
+                    best[1].append(k)
         return best if best is not None and best[0] < n else None
 
     def _guard_at(self, ta, H, xa, za, p, man, modes, sigma, k):
