@@ -4,7 +4,8 @@ Each prints a table of medians (and JSON with --json). ``simulate`` measures the
 scenario (10 s simulated, both approaches) interpreted and compiled, and a baseline in
 the same run: the same equations through sympy.lambdify and scipy's solve_ivp (BDF),
 integrated segment by segment between the same input breakpoints. The baseline is the
-one place the runtime reaches into derive/ (it measures the SymPy route).
+one place the runtime reaches into derive/ (it measures the SymPy route). The same
+runs with a variable number of DOF are timed against the smooth ones.
 """
 
 from __future__ import annotations
@@ -135,8 +136,10 @@ def _baseline(spec_approach, sc, p, model, x0, repeat=3, rtol=1e-6, atol=1e-6):
 
 
 def bench_simulate(repeat: int, baseline: bool = True) -> dict:
+    from .run import prepare
     from .simulate import Simulator, SolverOptions
     from .trim import trim_state
+    from .vdof import VariableDofSimulator
 
     sc, prepared = _paper_runs()
     rows, extra = {}, {}
@@ -155,6 +158,16 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
         rows[f"Approach {a}: compiled"] = statistics.median(ctimes)
         extra[f"approach{a}_compile_message"] = csim.compile_message
         extra[f"approach{a}_v_final"] = float(sol["v"][-1])
+        # the same run with a variable number of DOF (rolling constraints, event handling)
+        _, vmodel, vp, _ = prepare(sc, approach=a, dof="variable")
+        for label, opts in (("interpreted", SolverOptions()), ("compiled", SolverOptions(compiled=True))):
+            vsim = VariableDofSimulator(vmodel, opts)
+            _time_runs(vsim, sc, vp, 1)
+            vtimes, _ = _time_runs(vsim, sc, vp, repeat)
+            rows[f"Approach {a}: variable DOF, {label}"] = statistics.median(vtimes)
+        extra[f"approach{a}_ratio_variable_dof_over_smooth_compiled"] = (
+            rows[f"Approach {a}: variable DOF, compiled"] / rows[f"Approach {a}: compiled"]
+        )
         if baseline:
             man = dict(sc.inputs)
             u0 = np.array(
@@ -177,7 +190,11 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
         "repeat": repeat,
         "seconds": rows,
         "extra": extra,
-        "targets": {"compiled, per 10 s run [s]": ("<=", 0.020), "baseline / compiled": (">=", 50.0)},
+        "targets": {
+            "compiled, per 10 s run [s]": ("<=", 0.020),
+            "baseline / compiled": (">=", 50.0),
+            "variable DOF / smooth, compiled": ("<=", 3.0),
+        },
     }
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .params import format_toml
-from .plots import _save
+from .plots import _save, _subplots
 from .solution import atomic_write_text
 
 
@@ -22,7 +22,6 @@ def _table_md(names, est, se, ci, initial=None):
 
 
 def write_dynamic_report(out: Path, result, experiments, base_values: dict, manifest: dict, model_outputs) -> None:
-    import matplotlib.pyplot as plt
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -57,7 +56,7 @@ def write_dynamic_report(out: Path, result, experiments, base_values: dict, mani
         lines.append(f"| {k} | {n} | {result.sigma[f'{k}:{n}']:.4g} | {np.sqrt(np.mean(r**2)):.4g} |")
     for k, exp in enumerate(experiments):
         sigs = list(exp.measurement.signals)
-        fig, ax = plt.subplots(len(sigs), 1, figsize=(8, 2.8 * len(sigs)), squeeze=False)
+        fig, ax = _subplots(len(sigs), 1, figsize=(8, 2.8 * len(sigs)), squeeze=False)
         for a, n in zip(ax[:, 0], sigs):
             a.plot(exp.measurement.t, exp.measurement.signals[n], ".", ms=3, label="measured")
             a.plot(exp.measurement.t, result.fitted[(k, n)], "-", label="fitted")
@@ -73,7 +72,6 @@ def write_dynamic_report(out: Path, result, experiments, base_values: dict, mani
 
 def write_map_report(out: Path, fits: list, manifest: dict, base_values: dict, data: dict) -> None:
     """fitted.toml, report.md/json and the family plot (paper Fig. 2 style)."""
-    import matplotlib.pyplot as plt
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -91,7 +89,7 @@ def write_map_report(out: Path, fits: list, manifest: dict, base_values: dict, d
         lines += _table_md(list(f.estimate), f.estimate, f.std_error, f.interval95)
         lines.append("")
     P = dict(base_values) | est
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = _subplots(figsize=(7, 4.5))
     n = np.linspace(800, 4500, 200)
     w = n * np.pi / 30
     M_fl = P["a_fl1"] + P["a_fl2"] * n + P["a_fl3"] * n**2

@@ -4,26 +4,26 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from .solution import atomic_path
 
-from .solution import atomic_path  # noqa: E402
+
+def _subplots(*shape, figsize, **kw):
+    """A figure outside pyplot: no GUI backend needed, and a notebook's backend is left alone."""
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(*shape, **kw)
 
 
 def _save(fig, path: Path) -> Path:
-    try:
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=120, format=Path(path).suffix.lstrip(".") or "png")
-    finally:
-        plt.close(fig)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, format=Path(path).suffix.lstrip(".") or "png")
     return Path(path)
 
 
 def figure3(sol, path: Path) -> Path:
     """Paper Fig. 3: effective torque (a) and cyclic fuel delivery (b) against time, Approach 2."""
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
+    fig, ax = _subplots(1, 2, figsize=(10, 3.8))
     ax[0].plot(sol.t, sol["M_e"], color="C1")
     ax[0].set(xlabel="t [s]", ylabel="M_e [N·m]", title="(a) effective engine torque")
     ax[1].plot(sol.t, sol["q_c"] * 1e6, color="C1")
@@ -37,7 +37,7 @@ def figure3(sol, path: Path) -> Path:
 
 def figure4(sols: dict, path: Path) -> Path:
     """Paper Fig. 4: trajectory (a) and speed (b) of both approaches."""
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    fig, ax = _subplots(1, 2, figsize=(10, 4))
     for label, sol in sols.items():
         ax[0].plot(sol["x_c"], sol["y_c"], label=label)
         ax[1].plot(sol.t, sol["v"], label=label)
@@ -53,7 +53,7 @@ def figure4(sols: dict, path: Path) -> Path:
 
 def overview(sol, path: Path, title: str = "") -> Path:
     """Six panels: speed, trajectory, yaw rate and sideslip, normal loads, tyre forces, engine."""
-    fig, ax = plt.subplots(2, 3, figsize=(14, 7))
+    fig, ax = _subplots(2, 3, figsize=(14, 7))
     t = sol.t
     ax[0, 0].plot(t, sol["v"])
     ax[0, 0].set(xlabel="t [s]", ylabel="v [m/s]", title="speed")
@@ -90,7 +90,7 @@ def overview(sol, path: Path, title: str = "") -> Path:
 
 def modes(sols: dict, path: Path) -> Path:
     """Variable-DOF runs: number of DOF, wheel modes and sliding velocities over time."""
-    fig, ax = plt.subplots(1, 3, figsize=(14, 3.8))
+    fig, ax = _subplots(1, 3, figsize=(14, 3.8))
     for c, (label, sol) in enumerate(sols.items()):
         ax[0].step(sol.t, sol["n_dof"], where="post", color=f"C{c}", label=label)
         for i in (1, 2, 3, 4):

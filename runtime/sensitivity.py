@@ -65,9 +65,8 @@ def ranking(result: dict, output: str, times=None) -> list[tuple[str, float]]:
 
 
 def write_sensitivity_report(out: Path, result: dict, times=None, top: int = 12) -> None:
-    import matplotlib.pyplot as plt
 
-    from .plots import _save
+    from .plots import _save, _subplots
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -86,7 +85,7 @@ def write_sensitivity_report(out: Path, result: dict, times=None, top: int = 12)
         lines.append("")
         names = [n for n, _ in rank[:top]]
         cols = [result["names"].index(n) for n in names]
-        fig, ax = plt.subplots(1, 2, figsize=(13, 4.5))
+        fig, ax = _subplots(1, 2, figsize=(13, 4.5))
         im = ax[0].imshow(
             result["S"][o][:, cols].T,
             aspect="auto",

@@ -71,6 +71,46 @@ class SolverOptions:
             raise ParameterError("solver options max_num_steps and cache_size must be >= 1")
 
 
+class BufferedCall:
+    """Evaluate a Function into preallocated NumPy arrays (CasADi's FunctionBuffer).
+
+    Converting DM results to NumPy costs about 50 ns per element, a large share of a
+    10 s run; a buffer reads and writes NumPy memory directly. Only dense inputs and
+    outputs are supported (`ok` is False otherwise, and callers use a plain call).
+    Inputs not named stay zero.
+    """
+
+    def __init__(self, fn: ca.Function, inputs: list[str], outputs: list[str]):
+        self.fn = fn
+        self.ok = all(fn.sparsity_in(fn.index_in(n)).is_dense() for n in inputs) and all(
+            fn.sparsity_out(fn.index_out(n)).is_dense() for n in outputs
+        )
+        self._in, self._out = {}, {}
+        if not self.ok:
+            return
+        self.buf, self._trigger = fn.buffer()
+        for name in inputs:
+            i = fn.index_in(name)
+            a = np.zeros((fn.size2_in(i), fn.size1_in(i)))  # C order (c, r) = column-major (r, c)
+            self.buf.set_arg(i, memoryview(a))
+            self._in[name] = a
+        for name in outputs:
+            j = fn.index_out(name)
+            a = np.zeros((fn.size2_out(j), fn.size1_out(j)))
+            self.buf.set_res(j, memoryview(a))
+            self._out[name] = a
+
+    def __call__(self, **args) -> dict[str, np.ndarray]:
+        if not self.ok:
+            res = self.fn(**args)
+            return {k: np.array(v) for k, v in res.items()}
+        for name, value in args.items():
+            a = self._in[name]
+            a[...] = np.asarray(value, dtype=float).reshape(a.shape[::-1]).T
+        self._trigger()
+        return {k: a.T.copy() for k, a in self._out.items()}
+
+
 def output_grid(t0: float, t_end: float, dt: float) -> np.ndarray:
     """Output times t0, t0 + dt, ..., t_end (the last one exact)."""
     if not dt > 0:
@@ -107,6 +147,7 @@ class Simulator:
         self._helpers = None
         self._trim = None
         self._mapped: OrderedDict = OrderedDict()
+        self._buffers: dict = {}
         self.compile_message = ""
 
     # ------------------------------------------------------------------ building
@@ -158,6 +199,21 @@ class Simulator:
         if len(cache) > self.options.cache_size:
             cache.popitem(last=False)
         return F
+
+    def _integrate(self, grid: tuple[float, ...], x0, z0, pe) -> tuple[np.ndarray, np.ndarray]:
+        """Numeric IDAS call on a relative grid: (X, Z), one column per grid time."""
+        F = self._integrator(grid)
+        if not isinstance(F, ca.Function):  # a wrapped integrator (tests force failures this way)
+            res = F(x0=x0, z0=z0, p=pe)
+            return np.array(res["xf"]), np.array(res["zf"])
+        call = self._buffers.get(id(F))
+        if call is None or call.fn is not F:
+            call = BufferedCall(F, ["x0", "z0", "p"], ["xf", "zf"])
+            self._buffers[id(F)] = call
+            while len(self._buffers) > 2 * self.options.cache_size:
+                self._buffers.pop(next(iter(self._buffers)))
+        res = call(x0=x0, z0=z0, p=pe)
+        return res["xf"], res["zf"]
 
     def absolute_tolerances(self) -> np.ndarray:
         """atol per state and algebraic variable, scaled by the state's nominal magnitude.
@@ -236,12 +292,12 @@ class Simulator:
 
         bounds = self.segment_bounds(t_out, breaks)
         self.segment_dae()  # build (and compile) before the first IDAS call
-        xs = [x_cur.copy()]
-        ts = [t0]
+        xs = [x_cur[:, None].copy()]
+        ts = [np.array([t0])]
         # IDAS's z at an output time is consistent, except at input breakpoints (it is the
         # left limit there) and at t0: those are solved again with the new inputs (NaN)
-        zs = [np.full(m.nz, np.nan)]
-        break_set = {round(b, 12) for b in breaks}
+        zs = [np.full((m.nz, 1), np.nan)]
+        breaks_arr = np.array(breaks)
         failure = None
         for a, b in zip(bounds[:-1], bounds[1:]):
             inside = t_out[(t_out > a + 1e-12) & (t_out <= b + 1e-12)]
@@ -251,22 +307,23 @@ class Simulator:
                 grid.append(b - a)
             pe = self._segment_parameters(p, man, a)
             try:
-                res = self._integrator(tuple(grid))(x0=x_cur, z0=z_guess, p=pe)
-                X = np.array(res["xf"])
-                Z = np.array(res["zf"])
+                X, Z = self._integrate(tuple(round(g, 12) for g in grid), x_cur, z_guess, pe)
             except RuntimeError as err:
                 X, Z, failure = self._retry_stepwise(x_cur, z_guess, pe, grid, a, err)
-            for k in range(min(n_keep, X.shape[1])):
-                xs.append(X[:, k])
-                ts.append(float(inside[k]))
-                zs.append(np.full(m.nz, np.nan) if round(float(inside[k]), 12) in break_set else Z[:, k])
+            k = min(n_keep, X.shape[1])
+            xs.append(X[:, :k])
+            ts.append(inside[:k])
+            Zk = Z[:, :k].copy()
+            if len(breaks_arr):
+                Zk[:, np.isclose(inside[:k, None], breaks_arr[None, :], rtol=0, atol=1e-12).any(axis=1)] = np.nan
+            zs.append(Zk)
             if failure is not None:
                 break
             x_cur = X[:, -1]
             z_guess = Z[:, -1]
             if progress is not None:
                 progress(b)
-        sol = self._solution(np.array(ts), np.column_stack(xs), man, p, np.column_stack(zs))
+        sol = self._solution(np.concatenate(ts), np.hstack(xs), man, p, np.hstack(zs))
         sol.meta["segments"] = bounds
         if failure is not None:
             t_fail, err = failure
@@ -361,7 +418,8 @@ class Simulator:
         U = np.vstack([mv(t) for mv in man]) if len(t) else np.zeros((len(man), 0))
         n = len(t)
         if n not in self._mapped:
-            self._mapped[n] = outputs.map("outputs_map", "serial", n, [4], [])  # p shared, not repeated
+            fmap = outputs.map("outputs_map", "serial", n, [4], [])  # p shared, not repeated
+            self._mapped[n] = BufferedCall(fmap, [fmap.name_in(i) for i in range(5)], [fmap.name_out(0)])
             if len(self._mapped) > self.options.cache_size:
                 self._mapped.popitem(last=False)
         ymap = self._mapped[n]
@@ -369,7 +427,8 @@ class Simulator:
         for k in np.flatnonzero(np.isnan(Z).any(axis=0)):  # consistent accelerations: M z = f
             M, f = Mf(t[k], X[:, k], U[:, k], p)
             Z[:, k] = np.linalg.solve(np.array(M), np.array(f).ravel())
-        Y = np.array(ymap(t[None, :], X, Z, U, p))
+        names_in = [ymap.fn.name_in(i) for i in range(5)]
+        Y = next(iter(ymap(**dict(zip(names_in, (t[None, :], X, Z, U, p)))).values()))
         names = m.output_names
         cols = {name: Y[k] for k, name in enumerate(names)}
         units = {o["name"]: o["unit"] for o in m.info["outputs"]}

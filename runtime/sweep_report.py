@@ -7,13 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .plots import _save
+from .plots import _save, _subplots
 from .solution import atomic_write_text
 from .sweep import METRICS
 
 
 def write_sweep_report(out: Path, design, ds, metric: str, indices: dict | None) -> None:
-    import matplotlib.pyplot as plt
 
     out = Path(out)
     failed = ds["failed"].values
@@ -30,7 +29,7 @@ def write_sweep_report(out: Path, design, ds, metric: str, indices: dict | None)
     if failed.any():
         lines += ["", "## Failed runs", ""]
         lines += [f"- sample {int(k)}: {ds['error'].values[k]}" for k in np.flatnonzero(failed)[:20]]
-    fig, ax = plt.subplots(1, len(design.names), figsize=(4 * len(design.names), 3.5), squeeze=False)
+    fig, ax = _subplots(1, len(design.names), figsize=(4 * len(design.names), 3.5), squeeze=False)
     for a, (j, name) in zip(ax[0], enumerate(design.names)):
         a.plot(design.samples[~failed, j], ds[metric].values[~failed], ".", ms=3)
         a.set(xlabel=name, ylabel=metric)
@@ -43,7 +42,7 @@ def write_sweep_report(out: Path, design, ds, metric: str, indices: dict | None)
         atomic_write_text(
             out / "indices.json", json.dumps({"metric": metric, "names": list(design.names)} | data, indent=1) + "\n"
         )
-        fig, ax = plt.subplots(figsize=(max(5, 1.2 * len(design.names)), 3.8))
+        fig, ax = _subplots(figsize=(max(5, 1.2 * len(design.names)), 3.8))
         x = np.arange(len(design.names))
         if "S1" in indices:
             ax.bar(x - 0.2, indices["S1"], 0.4, yerr=indices["S1_conf"], label="first order S1", capsize=3)

@@ -11,7 +11,7 @@ slip law gives the force. The number of DOF is 12 minus the number of rolling wh
 report events, so they are found here:
 
 1. integrate with the modes held, on the output times plus a check grid of at most
-   ``event_step`` (default 5 ms);
+   ``event_step`` (default 10 ms, finer than the internal steps of IDAS here, about 30 ms);
 2. evaluate the guards at every point: a rolling wheel releases when the force it needs,
    with its lateral force, leaves the friction circle of eq 10,
    g_i = mu N_i - sqrt(lambda_i^2 + Fy_i^2) < 0; a slipping wheel engages when its sliding
@@ -71,7 +71,7 @@ class EventOptions:
         Most switches in one run; more is reported as an error (chattering).
     """
 
-    event_step: float = 0.005
+    event_step: float = 0.01
     time_tol: float = 1e-6
     engage_margin: float = 0.05
     max_events: int = 500
@@ -135,6 +135,7 @@ class VariableDofSimulator(Simulator):
         self.events = events or EventOptions()
         self._scaled = None
         self._contact = None
+        self._guard = None
         self._contact_maps: OrderedDict = OrderedDict()
         ui = {n: k for k, n in enumerate(model.input_names)}
         self._mode_index = [ui[f"mode{i}"] for i in WHEELS]
@@ -148,9 +149,22 @@ class VariableDofSimulator(Simulator):
             self._contact = fn
         return self._contact
 
+    def guard_function(self) -> ca.Function:
+        """(t, x, z, u, p) -> (vs, mu N - |F|): the guard ingredients, without J."""
+        if self._guard is None:
+            m = self.model
+            t, x, z = ca.SX.sym("t"), ca.SX.sym("x", m.nx), ca.SX.sym("z", m.nz)
+            u, p = ca.SX.sym("u", len(m.input_names)), ca.SX.sym("p", len(m.parameter_names))
+            vs, F, Fm, _ = m.contact(t, x, z, u, p)
+            fn = ca.Function("guards", [t, x, z, u, p], [vs, Fm - F])
+            if self.options.compiled:
+                fn, _ = compile_function(fn, "guards_" + m.variant.replace("-", "_"), derivatives=False)
+            self._guard = fn
+        return self._guard
+
     def _contact_map(self, n: int) -> ca.Function:
         if n not in self._contact_maps:
-            self._contact_maps[n] = self.contact_function().map("contact_map", "serial", n, [4], [])
+            self._contact_maps[n] = self.guard_function().map("guard_map", "serial", n, [4], [])
             if len(self._contact_maps) > self.options.cache_size:
                 self._contact_maps.popitem(last=False)
         return self._contact_maps[n]
@@ -201,8 +215,8 @@ class VariableDofSimulator(Simulator):
 
     def guards(self, t, x, z, u, p):
         """(vs, margin) per wheel at one point: sliding velocity, mu N - |F|."""
-        vs, F, Fm, _ = self.contact_function()(t, x, z, u, p)
-        return np.array(vs).ravel(), (np.array(Fm) - np.array(F)).ravel()
+        vs, margin = self.guard_function()(t, x, z, u, p)
+        return np.array(vs).ravel(), np.array(margin).ravel()
 
     def project(self, t, x, u, p, modes) -> np.ndarray:
         """Velocities projected onto the rolling constraints of ``modes`` (plastic impulse)."""
@@ -314,8 +328,7 @@ class VariableDofSimulator(Simulator):
             if n:
                 tg = np.array(grid[:n])
                 U = np.vstack([mv(tg) for mv in man])
-                VS, F, FM, _ = self._contact_map(n)(tg[None, :], X, Z, U, p)
-                VS, MARG = np.array(VS), np.array(FM) - np.array(F)
+                VS, MARG = (np.array(v) for v in self._contact_map(n)(tg[None, :], X, Z, U, p))
                 hit = self._first_switch(VS, MARG, modes, sigma)
             keep = n if hit is None else hit[0]
             for j in range(keep):
