@@ -68,4 +68,6 @@ def compile_function(fn: ca.Function, name: str, derivatives: bool = True) -> tu
         if proc.returncode != 0:
             return fn, f"compiling {src} with {cc} failed ({proc.stderr.strip()[:500]}): running interpreted"
         os.replace(tmp_lib, lib)
-    return ca.external(fn.name(), str(lib)), f"compiled model {lib}"
+    # jac_penalty 0: derivative requests use the compiled full Jacobian (one call) instead of
+    # one forward sweep per direction, which made the Jacobian IDAS needs 15 times slower
+    return ca.external(fn.name(), str(lib), {"jac_penalty": 0}), f"compiled model {lib}"

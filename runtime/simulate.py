@@ -298,6 +298,7 @@ class Simulator:
         # left limit there) and at t0: those are solved again with the new inputs (NaN)
         zs = [np.full((m.nz, 1), np.nan)]
         breaks_arr = np.array(breaks)
+        breaks_r = np.round(breaks_arr, 9)
         failure = None
         for a, b in zip(bounds[:-1], bounds[1:]):
             inside = t_out[(t_out > a + 1e-12) & (t_out <= b + 1e-12)]
@@ -307,7 +308,7 @@ class Simulator:
                 grid.append(b - a)
             pe = self._segment_parameters(p, man, a)
             try:
-                X, Z = self._integrate(tuple(round(g, 12) for g in grid), x_cur, z_guess, pe)
+                X, Z = self._integrate(tuple(grid), x_cur, z_guess, pe)
             except RuntimeError as err:
                 X, Z, failure = self._retry_stepwise(x_cur, z_guess, pe, grid, a, err)
             k = min(n_keep, X.shape[1])
@@ -315,7 +316,7 @@ class Simulator:
             ts.append(inside[:k])
             Zk = Z[:, :k].copy()
             if len(breaks_arr):
-                Zk[:, np.isclose(inside[:k, None], breaks_arr[None, :], rtol=0, atol=1e-12).any(axis=1)] = np.nan
+                Zk[:, np.isin(np.round(inside[:k], 9), breaks_r)] = np.nan
             zs.append(Zk)
             if failure is not None:
                 break

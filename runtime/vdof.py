@@ -48,7 +48,7 @@ from .compiled import compile_function
 from .errors import ModelFileError, ParameterError, SimulationError
 from .maneuvers import Maneuver, Piece
 from .model import Model
-from .simulate import Simulator, SolverOptions, _short, output_grid
+from .simulate import BufferedCall, Simulator, SolverOptions, _short, output_grid
 from .solution import Solution
 
 WHEELS = (1, 2, 3, 4)
@@ -162,9 +162,15 @@ class VariableDofSimulator(Simulator):
             self._guard = fn
         return self._guard
 
-    def _contact_map(self, n: int) -> ca.Function:
+    def _contact_map(self, n: int):
         if n not in self._contact_maps:
-            self._contact_maps[n] = self.guard_function().map("guard_map", "serial", n, [4], [])
+            fmap = self.guard_function().map("guard_map", "serial", n, [4], [])
+            call = BufferedCall(fmap, [fmap.name_in(i) for i in range(5)], [fmap.name_out(0), fmap.name_out(1)])
+            names = [fmap.name_in(i) for i in range(5)]
+            outs = [fmap.name_out(0), fmap.name_out(1)]
+            self._contact_maps[n] = lambda *a, call=call, names=names, outs=outs: [
+                call(**dict(zip(names, a)))[o] for o in outs
+            ]
             if len(self._contact_maps) > self.options.cache_size:
                 self._contact_maps.popitem(last=False)
         return self._contact_maps[n]
@@ -317,10 +323,10 @@ class VariableDofSimulator(Simulator):
             pe = self._segment_parameters(p, man, t_cur)
             try:
                 if on_grid:
-                    res = self._integrator(tuple(rel))(x0=x_cur, z0=z_cur, p=pe)
+                    X, Z = self._integrate(tuple(round(r, 12) for r in rel), x_cur, z_cur, pe)
                 else:
                     res = self._locator()(x0=x_cur, z0=z_cur, p=np.append(pe, rel[0]))
-                X, Z = np.array(res["xf"]), np.array(res["zf"])
+                    X, Z = np.array(res["xf"]), np.array(res["zf"])
             except RuntimeError as err:
                 X, Z, failure = self._retry_stepwise(x_cur, z_cur, pe, rel, t_cur, err)
             n = X.shape[1]
