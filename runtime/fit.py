@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -43,8 +43,24 @@ class Experiment:
     name: str = ""
 
 
+def _differentiable(sim: Simulator) -> Simulator:
+    """The simulator itself, or an interpreted twin when it runs compiled code.
+
+    IDAS forward sensitivities need second derivatives of the DAE (the augmented system's
+    Newton matrix), which the compiled functions do not carry.
+    """
+    if not sim.options.compiled:
+        return sim
+    twin = getattr(sim, "_interpreted_twin", None)
+    if twin is None:
+        twin = Simulator(sim.model, replace(sim.options, compiled=False))
+        sim._interpreted_twin = twin
+    return twin
+
+
 def trajectory_function(sim: Simulator, exp: Experiment, p_nominal: np.ndarray, free: list[str]) -> ca.Function:
     """Function(p_free) -> model signals at the measurement times, stacked by signal."""
+    sim = _differentiable(sim)
     m = sim.model
     names = m.parameter_names
     idx = [names.index(n) for n in free]
@@ -89,7 +105,8 @@ def trajectory_function(sim: Simulator, exp: Experiment, p_nominal: np.ndarray, 
         x = X[:, -1]
         z_guess = res["zf"][:, -1]  # a consistent start for the next segment's initialisation
     # outputs at the measurement times, with z = M^-1 f and the right-continuous inputs
-    Mf, outputs = sim.helpers()
+    # the model's own (SX) functions: differentiable also when the DAE runs compiled
+    Mf, outputs = m.mass_forcing_function, m.outputs
     sel = [m.output_names.index(n) for n in exp.measurement.signals]
     rows = {n: [] for n in exp.measurement.signals}
     for t in t_meas:

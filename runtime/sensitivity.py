@@ -19,6 +19,8 @@ from .fit import Experiment, trajectory_function
 from .simulate import Simulator
 from .solution import atomic_write_text
 
+CHUNK = 16  # forward directions per IDAS sensitivity run
+
 
 def local_sensitivities(
     sim: Simulator, scenario, p: np.ndarray, outputs: list[str], names: list[str], dt: float | None = None
@@ -32,13 +34,19 @@ def local_sensitivities(
     t = np.arange(1, int(np.floor(scenario.duration / dt + 1e-9)) + 1) * dt
     meas = Measurement(None, t, {o: np.zeros(len(t)) for o in outputs}, {o: 1.0 for o in outputs})
     traj = trajectory_function(sim, Experiment(meas, scenario.inputs, scenario.initial_speed), p, names)
-    import casadi as ca
-
-    th = ca.MX.sym("p", len(names))
-    fn = ca.Function("sens", [th], [traj(th), ca.jacobian(traj(th), th)])
     theta = np.array([p[model.parameter_names.index(n)] for n in names])
-    y, J = (np.array(v) for v in fn(theta))
-    y = y.ravel()
+    y_dm = traj(theta)
+    y = np.array(y_dm).ravel()
+    # forward sensitivities in chunks of directions: the cost per direction is about flat
+    # up to 16 directions and grows beyond (larger augmented systems in IDAS)
+    J = np.empty((len(y), len(names)))
+    eye = np.eye(len(names))
+    fwd = {}
+    for c0 in range(0, len(names), CHUNK):
+        cols = list(range(c0, min(c0 + CHUNK, len(names))))
+        if len(cols) not in fwd:
+            fwd[len(cols)] = traj.forward(len(cols))
+        J[:, cols] = np.array(fwd[len(cols)](theta, y_dm, eye[:, cols]))
     out = {"t": t, "names": list(names), "y": {}, "dy_dp": {}, "S": {}}
     scale_p = np.where(theta != 0, theta, 1.0)
     for k, o in enumerate(outputs):
