@@ -253,7 +253,8 @@ def bench_fit(repeat: int) -> dict:
 
 
 def bench_sweep(repeat: int) -> dict:
-    """Sweep throughput (paper scenario, compiled) serial and with 2 workers; local sensitivities."""
+    """Sweep throughput (paper scenario, compiled): pool start-up, then study-sized sweeps serial
+    and with 2 workers (start-up included); local sensitivities of all used parameters."""
     from .run import prepare
     from .sensitivity import local_sensitivities
     from .simulate import Simulator
@@ -261,7 +262,18 @@ def bench_sweep(repeat: int) -> dict:
 
     ranges = {"alpha": (0.5, 2.0), "mu": (0.7, 1.0), "m": (1300.0, 1500.0)}
     rows, extra = {}, {}
-    for workers, n in ((1, 32), (2, 64)):
+    # start-up of a 2-worker pool (spawn, import, load and warm the model), measured alone
+    startup = []
+    for _ in range(repeat):
+        task = Task("paper", "2", None, (), None, tuple(ranges), True, 0.02)
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            two = make_design("random", ranges, 2, seed=3)
+            run_sweep(two, task, Path(tmp), workers=2, batch_size=1, progress=False)
+            startup.append(time.perf_counter() - t0)
+    rows["2-worker pool start-up (a sweep of 2 runs)"] = statistics.median(startup)
+    # throughput of a study-sized sweep; the pool's start-up is included
+    for workers, n in ((1, 256), (2, 1024)):
         design = make_design("random", ranges, n, seed=1)
         task = Task("paper", "2", None, (), None, tuple(ranges), True, 0.02)
         run_sweep(
@@ -271,12 +283,13 @@ def bench_sweep(repeat: int) -> dict:
         for _ in range(repeat):
             with tempfile.TemporaryDirectory() as tmp:
                 t0 = time.perf_counter()
-                run_sweep(design, task, Path(tmp), workers=workers, batch_size=16, progress=False)
+                run_sweep(design, task, Path(tmp), workers=workers, batch_size=32, progress=False)
                 rates.append(n / (time.perf_counter() - t0))
         extra[f"sweep, {workers} worker(s): runs per second"] = statistics.median(rates)
         rows[f"sweep of {n} runs, {workers} worker(s)"] = n / statistics.median(rates)
     sc, model, p, _ = prepare("paper", approach="2")
-    sim = Simulator(model)
+    sim = Simulator(model)  # interpreted: IDAS sensitivities need the DAE's second derivatives
+    _time_runs(sim, sc, p, 1)
     plain, _ = _time_runs(sim, sc, p, 5)
     names = [n for n in model.parameter_names if n not in model.info["unused_parameters"]]
     t0 = time.perf_counter()
