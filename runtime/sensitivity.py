@@ -19,7 +19,7 @@ from .fit import Experiment, trajectory_function
 from .simulate import Simulator
 from .solution import atomic_write_text
 
-CHUNK = 16  # forward directions per IDAS sensitivity run
+CHUNK = 32  # most forward directions per IDAS sensitivity run (measured fastest for 62)
 
 
 def local_sensitivities(
@@ -37,18 +37,22 @@ def local_sensitivities(
     theta = np.array([p[model.parameter_names.index(n)] for n in names])
     y_dm = traj(theta)
     y = np.array(y_dm).ravel()
-    # forward sensitivities in chunks of directions: the cost per direction is about flat
-    # up to 16 directions and grows beyond (larger augmented systems in IDAS)
+    # forward sensitivities in relative directions (seed p_j, not 1): the sensitivity states
+    # are then of the order of the outputs, so IDAS's error test on them (the same atol)
+    # does not demand 1e-13 relative accuracy of dy/dq0 (q0 ~ 1e-5 kg); measured 2x faster.
+    # Directions go in chunks of at most CHUNK (one augmented IDAS system each)
+    scale_p = np.where(theta != 0, np.abs(theta), 1.0)
     J = np.empty((len(y), len(names)))
-    eye = np.eye(len(names))
+    n_chunks = -(-len(names) // CHUNK)
     fwd = {}
-    for c0 in range(0, len(names), CHUNK):
-        cols = list(range(c0, min(c0 + CHUNK, len(names))))
+    for cols in np.array_split(np.arange(len(names)), n_chunks):
         if len(cols) not in fwd:
             fwd[len(cols)] = traj.forward(len(cols))
-        J[:, cols] = np.array(fwd[len(cols)](theta, y_dm, eye[:, cols]))
+        seeds = np.zeros((len(names), len(cols)))
+        seeds[cols, np.arange(len(cols))] = scale_p[cols]
+        J[:, cols] = np.array(fwd[len(cols)](theta, y_dm, seeds)) / scale_p[cols]
     out = {"t": t, "names": list(names), "y": {}, "dy_dp": {}, "S": {}}
-    scale_p = np.where(theta != 0, theta, 1.0)
+    scale_p = np.where(theta != 0, theta, 1.0)  # signed: S = (p / y) dy/dp
     for k, o in enumerate(outputs):
         sl = slice(k * len(t), (k + 1) * len(t))
         yo, Jo = y[sl], J[sl]

@@ -118,7 +118,7 @@ def test_local_sensitivities_match_finite_differences():
 
     sc, model, p, _ = prepare("paper", approach="2")
     sim = Simulator(model, SolverOptions(rtol=1e-9, atol=1e-10))
-    names = ["alpha", "m", "mu"]
+    names = ["alpha", "m", "mu", "q1"]  # q1 ~ 6e-6 kg: relative seeds keep it accurate
     r = local_sensitivities(sim, sc, p, ["v", "y_c"], names, dt=0.5)
     for j, n in enumerate(names):
         k = model.parameter_names.index(n)
