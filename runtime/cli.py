@@ -23,7 +23,7 @@ import sys
 import time
 from pathlib import Path
 
-from .errors import SimulationError, VehicleEOMError
+from .errors import ParameterError, SimulationError, VehicleEOMError
 
 
 def _add_model_args(p, approach=True):
@@ -346,18 +346,29 @@ def _pairs(text, what):
     return out
 
 
-def _prepare(args):
-    """Scenario, model, packed and named parameters from the common command-line options."""
+def _prepare(args, differentiable: bool = False):
+    """Scenario, model, packed and named parameters from the common command-line options.
+
+    ``differentiable``: the command differentiates the run (fit, sensitivity), which the
+    mode switches of a variable-DOF variant do not allow.
+    """
     from .run import prepare
 
-    return prepare(
+    out = prepare(
         args.scenario,
         approach=args.approach,
         tyre=args.tyre,
         param_files=args.params,
         model_dir=args.generated,
         variant=args.variant,
+        dof=args.dof,
     )
+    if differentiable and out[1].variable_dof:
+        raise ParameterError(
+            f"`vehicle-eom {args.command}` differentiates the run, and the mode switches of the "
+            f"variable-DOF variant {out[1].variant} are not differentiable; use --dof smooth"
+        )
+    return out
 
 
 def cmd_fit(args) -> int:
@@ -366,7 +377,7 @@ def cmd_fit(args) -> int:
     from .fit_report import write_dynamic_report
     from .simulate import Simulator
 
-    sc, model, p, values = _prepare(args)
+    sc, model, p, values = _prepare(args, differentiable=True)
     free = [n.strip() for n in args.free.split(",") if n.strip()]
     sigma = _pairs(args.sigma, "sigma")
     signals = [s.strip() for s in args.signals.split(",")] if args.signals else None
@@ -424,7 +435,7 @@ def cmd_sensitivity(args) -> int:
     from .sensitivity import local_sensitivities, ranking, write_sensitivity_report
     from .simulate import Simulator
 
-    sc, model, p, _ = _prepare(args)
+    sc, model, p, _ = _prepare(args, differentiable=True)
     unused = set(model.info["unused_parameters"])
     names = (
         [n.strip() for n in args.free.split(",")]
@@ -451,7 +462,8 @@ def cmd_sweep(args) -> int:
     from .sweep_report import write_sweep_report
 
     sc = load_scenario(args.scenario)
-    model = load_model(args.variant or sc.variant(args.approach, args.tyre), args.generated)
+    variant = args.variant or sc.variant(args.approach, args.tyre, args.dof)
+    model = load_model(variant, args.generated)
     ranges = read_ranges(args.ranges, model.manifest)
     design = make_design(args.design, ranges, args.n, args.seed)
     task = Task(
@@ -463,7 +475,7 @@ def cmd_sweep(args) -> int:
         tuple(ranges),
         args.compiled,
         args.output_step,
-        args.variant,
+        variant,
     )
     print(f"{args.design} design: {len(design.samples)} runs of {sc.name} over {', '.join(ranges)}", flush=True)
     ds = run_sweep(design, task, args.out, workers=args.workers, scheduler=args.scheduler, batch_size=args.batch_size)

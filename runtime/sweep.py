@@ -168,8 +168,11 @@ def _simulator(task: Task):
             model_dir=Path(task.model_dir) if task.model_dir else None,
             variant=task.variant,
         )
+        from .vdof import VariableDofSimulator
+
         _WORKER_SIMS.clear()
-        _WORKER_SIMS[key] = (sc, model, p, Simulator(model, SolverOptions(compiled=task.compiled)))
+        cls = VariableDofSimulator if model.variable_dof else Simulator
+        _WORKER_SIMS[key] = (sc, model, p, cls(model, SolverOptions(compiled=task.compiled)))
     return _WORKER_SIMS[key]
 
 

@@ -279,7 +279,9 @@ class VariableDofSimulator(Simulator):
         t_end = float(t_out[-1])
         breaks = sorted({b for mv in base for b in mv.breakpoints() if t0 < b < t_end})
         n_chk = max(1, int(math.ceil((t_end - t0) / ev.event_step - 1e-9)))
-        t_chk = np.union1d(t_out, np.linspace(t0, t_end, n_chk + 1))
+        extra = np.linspace(t0, t_end, n_chk + 1)
+        near = np.abs(extra[:, None] - t_out[None, :]).min(axis=1) < 1e-9 * max(1.0, t_end)
+        t_chk = np.sort(np.concatenate([t_out, extra[~near]]))  # output times exactly, plus checks
         out_set = {round(float(t), 12) for t in t_out}
         break_set = {round(bk, 12) for bk in breaks}
         bounds = self.segment_bounds(t_out, breaks)

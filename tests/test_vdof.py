@@ -206,3 +206,38 @@ def test_cli_simulate_and_compare_variable_dof(tmp_path, capsys):
     assert main(["compare", "--dof", "variable", "--out", str(tmp_path / "c")]) == 0
     text = capsys.readouterr().out
     assert "variable DOF" in text and "FAIL" not in text and (tmp_path / "c" / "modes.png").exists()
+
+
+def test_sweep_with_variable_dof_and_differentiating_commands_refuse(tmp_path, capsys):
+    """A sweep runs the event handling in its workers; fit and sensitivity, which
+    differentiate the run, refuse a variable-DOF variant with a clear error."""
+    import xarray as xr
+
+    from vehicle_eom.runtime.cli import main
+
+    ranges = tmp_path / "ranges.toml"
+    ranges.write_text("[ranges]\nmu = [0.25, 0.35]\n")
+    args = ["sweep", "--design", "random", "--n", "3", "--ranges", str(ranges), "--scenario", "launch_low_mu"]
+    assert main([*args, "--dof", "variable", "--workers", "1", "--out", str(tmp_path / "sw")]) == 0
+    with xr.open_dataset(tmp_path / "sw" / "sweep.nc", engine="scipy") as ds:
+        assert not bool(ds["failed"].any())
+        v_final = ds["v_final"].values
+    smooth = tmp_path / "smooth"
+    assert main([*args, "--workers", "1", "--out", str(smooth)]) == 0
+    with xr.open_dataset(smooth / "sweep.nc", engine="scipy") as ds:
+        assert not np.allclose(ds["v_final"].values, v_final)  # another model: other results
+    capsys.readouterr()
+    rc = main(["sensitivity", "--scenario", "paper", "--dof", "variable", "--out", str(tmp_path / "s")])
+    assert rc == 2 and "not differentiable" in capsys.readouterr().err
+
+
+def test_output_times_are_the_requested_grid(vmodel):
+    """Check points between output times never leak into the solution (any output step)."""
+    from vehicle_eom.runtime.simulate import output_grid
+
+    sc, _, p, _ = prepare("launch_low_mu", model=vmodel)
+    for dt in (0.03, 0.1):
+        sol = VariableDofSimulator(vmodel).run(
+            inputs=sc.inputs, parameters=p, duration=1.0, output_step=dt, initial_speed=sc.initial_speed
+        )
+        assert np.array_equal(sol.t, output_grid(0.0, 1.0, dt))
