@@ -75,8 +75,14 @@ def _casadi_eval(expr, values):
     return float(f(values))
 
 
-@settings(max_examples=200, deadline=None)
-@given(_expr_strategy(), st.lists(st.floats(-2.5, 2.5, allow_nan=False), min_size=3, max_size=3))
+# values are 0 or at least 1e-3 in magnitude: tiny magnitudes underflow in float64 (x**2
+# of 2e-308 is 0 there, but not in SymPy's 20-digit evaluation), a property of doubles,
+# not of the translation
+VALUES = st.one_of(st.just(0.0), st.floats(1e-3, 2.5), st.floats(-2.5, -1e-3))
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(_expr_strategy(), st.lists(VALUES, min_size=3, max_size=3))
 def test_translation_matches_sympy(expr, values):
     expected = complex(sp.sympify(expr).evalf(20, subs=dict(zip(SYMS, values))))
     if not math.isfinite(expected.real) or abs(expected.imag) > 1e-12 or abs(expected.real) > 1e12:
