@@ -100,6 +100,15 @@ class BufferedCall:
             self.buf.set_res(j, memoryview(a))
             self._out[name] = a
 
+    @classmethod
+    def dense(cls, fn: ca.Function) -> BufferedCall:
+        """A buffered call of ``fn`` with every input and output made dense (MX wrapper)."""
+        ins = [ca.MX.sym(fn.name_in(i), fn.size_in(i)) for i in range(fn.n_in())]
+        outs = [ca.densify(o) for o in fn.call(ins)]
+        names_out = [fn.name_out(j) for j in range(fn.n_out())]
+        wrapped = ca.Function(fn.name() + "_dense", ins, outs, [fn.name_in(i) for i in range(fn.n_in())], names_out)
+        return cls(wrapped, wrapped.name_in(), names_out)
+
     def __call__(self, **args) -> dict[str, np.ndarray]:
         if not self.ok:
             res = self.fn(**args)

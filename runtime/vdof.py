@@ -136,6 +136,7 @@ class VariableDofSimulator(Simulator):
         self._scaled = None
         self._contact = None
         self._guard = None
+        self._mf_call = None
         self._contact_maps: OrderedDict = OrderedDict()
         ui = {n: k for k, n in enumerate(model.input_names)}
         self._mode_index = [ui[f"mode{i}"] for i in WHEELS]
@@ -216,8 +217,11 @@ class VariableDofSimulator(Simulator):
 
     def consistent_z(self, t, x, u, p) -> np.ndarray:
         """Accelerations and multipliers at one state: solve d(alg)/dz z = -alg(z = 0)."""
-        A, f = self.model.mass_forcing(t, x, u, p)
-        return np.linalg.solve(A, f)
+        if self._mf_call is None:
+            self._mf_call = BufferedCall.dense(self.helpers()[0])  # compiled in compiled mode
+        c = self._mf_call
+        A, f = c(**dict(zip(c.fn.name_in(), (t, x, u, p)))).values()
+        return np.linalg.solve(A, f.ravel())
 
     def guards(self, t, x, z, u, p):
         """(vs, margin) per wheel at one point: sliding velocity, mu N - |F|."""
@@ -279,12 +283,27 @@ class VariableDofSimulator(Simulator):
         t_end = float(t_out[-1])
         breaks = sorted({b for mv in base for b in mv.breakpoints() if t0 < b < t_end})
         n_chk = max(1, int(math.ceil((t_end - t0) / ev.event_step - 1e-9)))
-        extra = np.linspace(t0, t_end, n_chk + 1)
-        near = np.abs(extra[:, None] - t_out[None, :]).min(axis=1) < 1e-9 * max(1.0, t_end)
-        t_chk = np.sort(np.concatenate([t_out, extra[~near]]))  # output times exactly, plus checks
-        out_set = {round(float(t), 12) for t in t_out}
-        break_set = {round(bk, 12) for bk in breaks}
         bounds = self.segment_bounds(t_out, breaks)
+        tol = 1e-9 * max(1.0, abs(t_end))
+
+        def apart(a, b):  # points of a farther than tol from every point of b
+            if not len(b):
+                return a
+            b = np.sort(b)
+            i = np.clip(np.searchsorted(b, a), 1, len(b) - 1) if len(b) > 1 else np.zeros(len(a), int)
+            d = np.minimum(np.abs(a - b[i]), np.abs(a - b[np.maximum(i - 1, 0)]))
+            return a[d > tol]
+
+        bnd = np.array(bounds)
+        extra = np.concatenate([apart(np.linspace(t0, t_end, n_chk + 1), bnd), bnd])
+        extra = apart(extra, t_out)
+        # every output time exactly, every segment bound, and check points in between
+        t_chk = np.concatenate([t_out, extra])
+        order = np.argsort(t_chk, kind="stable")
+        t_chk = t_chk[order]
+        is_out = (order < len(t_out)).tolist()  # check point k is an output time
+        is_break = np.isin(np.round(t_chk, 9), np.round(np.array(breaks), 9)).tolist()
+        eps = 1e-12
 
         man = self._with_modes(base, modes)
         if x0 is None:
@@ -317,15 +336,18 @@ class VariableDofSimulator(Simulator):
                 if modes[k] == 0 and sigma[k] == 0 and abs(vs[k]) > 1e-9:
                     sigma[k] = math.copysign(1.0, vs[k])
             b = next(bb for bb in bounds if bb > t_cur + 1e-12)
-            grid = t_chk[(t_chk > t_cur + 1e-12) & (t_chk < b - 1e-12)].tolist() + [b]
-            on_grid = bool(np.any(np.abs(t_chk - t_cur) < 1e-12))
+            k0 = int(np.searchsorted(t_chk, t_cur + eps, side="right"))  # first check point after t_cur
+            k1 = int(np.searchsorted(t_chk, b - eps, side="left"))  # first at or after b (b itself)
+            on_grid = k0 > 0 and abs(t_chk[k0 - 1] - t_cur) < eps
             if not on_grid:  # after a switch: one step to the next check point, so that the
-                grid = grid[:1]  # cached integrators keep serving the regular grid
-            rel = [g - t_cur for g in grid]
+                k1 = k0  # cached integrators keep serving the regular grid
+            idx = list(range(k0, k1 + 1))
+            grid = t_chk[k0 : k1 + 1].tolist()
+            rel = (t_chk[k0 : k1 + 1] - t_cur).round(12).tolist()
             pe = self._segment_parameters(p, man, t_cur)
             try:
                 if on_grid:
-                    X, Z = self._integrate(tuple(round(r, 12) for r in rel), x_cur, z_cur, pe)
+                    X, Z = self._integrate(tuple(rel), x_cur, z_cur, pe)
                 else:
                     res = self._locator()(x0=x_cur, z0=z_cur, p=np.append(pe, rel[0]))
                     X, Z = np.array(res["xf"]), np.array(res["zf"])
@@ -340,10 +362,10 @@ class VariableDofSimulator(Simulator):
                 hit = self._first_switch(VS, MARG, modes, sigma)
             keep = n if hit is None else hit[0]
             for j in range(keep):
-                if round(grid[j], 12) in out_set:
+                if is_out[idx[j]]:
                     ts.append(grid[j])
                     xs.append(X[:, j])
-                    zs.append(np.full(m.nz, np.nan) if round(grid[j], 12) in break_set else Z[:, j])
+                    zs.append(np.full(m.nz, np.nan) if is_break[idx[j]] else Z[:, j])
             if hit is None:
                 if failure is not None:
                     break
