@@ -82,8 +82,7 @@ def test_compiled_equals_interpreted(model, tmp_path, monkeypatch):
     sc = load_scenario("paper")
     # the residual functions agree bit for bit; IDAS's Newton iterations use Jacobians
     # evaluated in a different order of operations, so trajectories agree to the Newton
-    # tolerance: compare at tight tolerances (states to 5e-9, every output to 5e-8 of its
-    # range; the lateral forces amplify state differences by the cornering stiffness)
+    # tolerance: compare at tight tolerances (states to 5e-9, every output to 2e-8)
     a = simulate_scenario(sc, options=SolverOptions(rtol=1e-10, atol=1e-10))
     b = simulate_scenario(sc, options=SolverOptions(rtol=1e-10, atol=1e-10, compiled=True))
     assert b.meta["compile_message"].startswith("compiled model")
@@ -91,7 +90,7 @@ def test_compiled_equals_interpreted(model, tmp_path, monkeypatch):
     assert np.max(np.abs(a.x - b.x) / state_scale) <= 5e-9
     for name in VOCABULARY:
         scale = max(1.0, np.abs(a[name]).max())
-        assert np.abs(a[name] - b[name]).max() <= 5e-8 * scale, name
+        assert np.abs(a[name] - b[name]).max() <= 2e-8 * scale, name
 
 
 def test_compiled_residual_is_bitwise_identical(model):
