@@ -335,17 +335,29 @@ class Simulator:
                 progress(b)
         sol = self._solution(np.concatenate(ts), np.hstack(xs), man, p, np.hstack(zs))
         sol.meta["segments"] = bounds
-        if failure is not None:
-            t_fail, err = failure
-            sol.status = -1
-            state = m.unpack_state(sol.x[:, -1])
-            sol.message = (
-                f"IDAS failed at t = {t_fail:.6g} s: {_short(err)}. The solution holds the run up to "
-                f"t = {sol.t[-1]:.6g} s. Try a smaller --output-step near the failure, tighter or "
-                f"looser tolerances, or check the inputs and parameters"
-            )
-            if throw:
-                raise SimulationError(sol.message, solution=sol, t_fail=t_fail, state=state) from err
+        return self._finish(sol, failure, throw)
+
+    def _finish(
+        self,
+        sol: Solution,
+        failure,
+        throw: bool,
+        what: str = "IDAS failed",
+        hint: str = "Try a smaller --output-step near the failure, tighter or looser tolerances, "
+        "or check the inputs and parameters",
+    ) -> Solution:
+        """Mark a partial solution (status -1, message with time and cause); raise if ``throw``."""
+        if failure is None:
+            return sol
+        t_fail, err = failure
+        sol.status = -1
+        state = self.model.unpack_state(sol.x[:, -1])
+        sol.message = (
+            f"{what} at t = {t_fail:.6g} s: {_short(err)}. The solution holds the run up to "
+            f"t = {sol.t[-1]:.6g} s. {hint}"
+        )
+        if throw:
+            raise SimulationError(sol.message, solution=sol, t_fail=t_fail, state=state) from err
         return sol
 
     def run_scenario(self, scenario, parameters: np.ndarray, **kwargs) -> Solution:

@@ -45,10 +45,10 @@ import casadi as ca
 import numpy as np
 
 from .compiled import compile_function
-from .errors import ModelFileError, ParameterError, SimulationError
+from .errors import ModelFileError, ParameterError
 from .maneuvers import Maneuver, Piece
 from .model import Model
-from .simulate import BufferedCall, Simulator, SolverOptions, _short, output_grid
+from .simulate import BufferedCall, Simulator, SolverOptions, output_grid
 from .solution import Solution
 
 WHEELS = (1, 2, 3, 4)
@@ -417,18 +417,13 @@ class VariableDofSimulator(Simulator):
         sol = self._solution(np.array(ts), np.column_stack(xs), final, p, np.column_stack(zs))
         sol.meta["segments"] = bounds
         sol.meta["events"] = [e.as_dict() for e in events]
-        if failure is not None:
-            t_fail, err = failure
-            sol.status = -1
-            state = m.unpack_state(sol.x[:, -1])
-            sol.message = (
-                f"the variable-DOF run failed at t = {t_fail:.6g} s (modes {modes.tolist()}): {_short(err)}. "
-                f"The solution holds the run up to t = {sol.t[-1]:.6g} s. Try tighter tolerances, a larger "
-                f"engage_margin, or check the inputs and parameters"
-            )
-            if throw:
-                raise SimulationError(sol.message, solution=sol, t_fail=t_fail, state=state) from err
-        return sol
+        return self._finish(
+            sol,
+            failure,
+            throw,
+            what=f"the variable-DOF run (modes {modes.tolist()}) failed",
+            hint="Try tighter tolerances, a larger engage_margin, or check the inputs and parameters",
+        )
 
     def _first_switch(self, VS, MARG, modes, sigma):
         """(grid index, wheels) of the first guard crossing in a batch, or None.
