@@ -156,7 +156,7 @@ class Simulator:
         self._helpers = None
         self._trim = None
         self._mapped: OrderedDict = OrderedDict()
-        self._buffers: dict = {}
+        self._buffers: OrderedDict = OrderedDict()
         self.compile_message = ""
 
     # ------------------------------------------------------------------ building
@@ -215,12 +215,11 @@ class Simulator:
         if not isinstance(F, ca.Function):  # a wrapped integrator (tests force failures this way)
             res = F(x0=x0, z0=z0, p=pe)
             return np.array(res["xf"]), np.array(res["zf"])
-        call = self._buffers.get(id(F))
-        if call is None or call.fn is not F:
-            call = BufferedCall(F, ["x0", "z0", "p"], ["xf", "zf"])
-            self._buffers[id(F)] = call
-            while len(self._buffers) > 2 * self.options.cache_size:
-                self._buffers.pop(next(iter(self._buffers)))
+        call = self._buffers.get(grid)
+        if call is None or call.fn is not F:  # one buffer per cached integrator
+            call = self._buffers[grid] = BufferedCall(F, ["x0", "z0", "p"], ["xf", "zf"])
+            if len(self._buffers) > self.options.cache_size:
+                self._buffers.popitem(last=False)
         res = call(x0=x0, z0=z0, p=pe)
         return res["xf"], res["zf"]
 
