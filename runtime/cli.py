@@ -448,6 +448,7 @@ def cmd_sensitivity(args) -> int:
     t0 = time.perf_counter()
     result = local_sensitivities(Simulator(model), sc, p, outputs, names, args.output_step)
     write_sensitivity_report(args.out, result, times)
+    print(f"IDAS forward sensitivities of {len(names)} parameters ({result['method']})")
     for o in outputs:
         top = ", ".join(f"{n} {v:.3g}" for n, v in ranking(result, o, times)[:5])
         print(f"  {o}: {top}")

@@ -58,9 +58,15 @@ def _differentiable(sim: Simulator) -> Simulator:
     return twin
 
 
-def trajectory_function(sim: Simulator, exp: Experiment, p_nominal: np.ndarray, free: list[str]) -> ca.Function:
-    """Function(p_free) -> model signals at the measurement times, stacked by signal."""
-    sim = _differentiable(sim)
+def trajectory_function(
+    sim: Simulator, exp: Experiment, p_nominal: np.ndarray, free: list[str], allow_compiled: bool = False
+) -> ca.Function:
+    """Function(p_free) -> model signals at the measurement times, stacked by signal.
+
+    A compiled simulator is replaced by its interpreted twin unless ``allow_compiled``
+    (its sensitivities then run without second-order terms, see `local_sensitivities`).
+    """
+    sim = sim if allow_compiled else _differentiable(sim)
     m = sim.model
     names = m.parameter_names
     idx = [names.index(n) for n in free]
@@ -104,21 +110,25 @@ def trajectory_function(sim: Simulator, exp: Experiment, p_nominal: np.ndarray, 
             columns[float(t)] = X[:, k]
         x = X[:, -1]
         z_guess = res["zf"][:, -1]  # a consistent start for the next segment's initialisation
-    # outputs at the measurement times, with z = M^-1 f and the right-continuous inputs
-    # the model's own (SX) functions: differentiable also when the DAE runs compiled
-    Mf, outputs = m.mass_forcing_function, m.outputs
+    # outputs at the measurement times, with z = M^-1 f and the right-continuous inputs, as
+    # one mapped call (one node in the graph, so its derivatives are built once)
     sel = [m.output_names.index(n) for n in exp.measurement.signals]
-    rows = {n: [] for n in exp.measurement.signals}
-    for t in t_meas:
-        xt = columns[float(t)]
-        ut = ca.DM([mv.piece_at(t).value(t) for mv in man])
-        M, f = Mf(t, xt, ut, p)
-        z = ca.solve(M, f)
-        y = outputs(t, xt, z, ut, p)
-        for n, j in zip(exp.measurement.signals, sel):
-            rows[n].append(y[j])
-    Y = ca.vertcat(*[ca.vertcat(*rows[n]) for n in exp.measurement.signals])
-    return ca.Function("trajectory", [pf], [Y], ["p_free"], ["y"])
+    X = ca.horzcat(*[columns[float(t)] for t in t_meas])
+    U = np.vstack([mv(t_meas) for mv in man])
+    Y = _signals_function(m, sel).map("signals_map", "serial", len(t_meas), [3], [])(t_meas[None, :], X, U, p)
+    return ca.Function("trajectory", [pf], [ca.vec(Y.T)], ["p_free"], ["y"])
+
+
+def _signals_function(m, sel: list[int]) -> ca.Function:
+    """(t, x, u, p) -> selected outputs, with the consistent z = M^-1 f solved inside.
+
+    The model's own (SX) functions: differentiable also when the DAE runs compiled.
+    """
+    t, x = ca.MX.sym("t"), ca.MX.sym("x", m.nx)
+    u, p = ca.MX.sym("u", len(m.input_names)), ca.MX.sym("p", len(m.parameter_names))
+    M, f = m.mass_forcing_function(t, x, u, p)
+    y = m.outputs(t, x, ca.solve(M, f), u, p)
+    return ca.Function("signals", [t, x, u, p], [y[sel]])
 
 
 @dataclass

@@ -10,6 +10,9 @@ signal's own scale there. Parameters whose nominal value is zero are normalised 
 from __future__ import annotations
 
 import json
+import os
+import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -23,9 +26,53 @@ CHUNK = 32  # most forward directions per IDAS sensitivity run (measured fastest
 
 
 def local_sensitivities(
-    sim: Simulator, scenario, p: np.ndarray, outputs: list[str], names: list[str], dt: float | None = None
+    sim: Simulator,
+    scenario,
+    p: np.ndarray,
+    outputs: list[str],
+    names: list[str],
+    dt: float | None = None,
+    compiled: bool = True,
 ) -> dict:
-    """Return {"t", "y": {out: (n_t,)}, "dy_dp": {out: (n_t, n_p)}, "S": {out: (n_t, n_p)}}."""
+    """Return {"t", "y": {out: (n_t,)}, "dy_dp": {out: (n_t, n_p)}, "S": {out: (n_t, n_p)}, "method"}.
+
+    ``compiled`` (default): IDAS forward sensitivities of the compiled DAE, whose Newton
+    matrix leaves out the second-order terms (about 5 times faster); if no compiler is
+    found or IDAS fails that way, the interpreted DAE with the full Newton matrix is used.
+    ``method`` says which ran.
+    """
+    from dataclasses import replace
+
+    from .compiled import find_compiler
+
+    if compiled and find_compiler() is not None:
+        fast = getattr(sim, "_compiled_twin", None)
+        if fast is None:
+            fast = sim if sim.options.compiled else Simulator(sim.model, replace(sim.options, compiled=True))
+            sim._compiled_twin = fast
+        try:
+            with _quiet_stderr():  # IDAS and CasADi print the failing inputs; the fallback follows
+                return _local_sensitivities(fast, scenario, p, outputs, names, dt, allow_compiled=True)
+        except RuntimeError:
+            pass  # e.g. the Newton iteration without second-order terms did not converge
+    return _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled=False)
+
+
+@contextmanager
+def _quiet_stderr():
+    """Silence file descriptor 2 (C libraries write there directly) for the block."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+def _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled) -> dict:
     model = sim.model
     unknown = [o for o in outputs if o not in model.output_names]
     if unknown:
@@ -33,7 +80,8 @@ def local_sensitivities(
     dt = dt or scenario.output_step
     t = np.arange(1, int(np.floor(scenario.duration / dt + 1e-9)) + 1) * dt
     meas = Measurement(None, t, {o: np.zeros(len(t)) for o in outputs}, {o: 1.0 for o in outputs})
-    traj = trajectory_function(sim, Experiment(meas, scenario.inputs, scenario.initial_speed), p, names)
+    exp = Experiment(meas, scenario.inputs, scenario.initial_speed)
+    traj = trajectory_function(sim, exp, p, names, allow_compiled=allow_compiled)
     theta = np.array([p[model.parameter_names.index(n)] for n in names])
     y_dm = traj(theta)
     y = np.array(y_dm).ravel()
@@ -51,7 +99,8 @@ def local_sensitivities(
         seeds = np.zeros((len(names), len(cols)))
         seeds[cols, np.arange(len(cols))] = scale_p[cols]
         J[:, cols] = np.array(fwd[len(cols)](theta, y_dm, seeds)) / scale_p[cols]
-    out = {"t": t, "names": list(names), "y": {}, "dy_dp": {}, "S": {}}
+    method = "compiled, no second-order terms" if allow_compiled and sim.options.compiled else "interpreted"
+    out = {"t": t, "names": list(names), "y": {}, "dy_dp": {}, "S": {}, "method": method}
     scale_p = np.where(theta != 0, theta, 1.0)  # signed: S = (p / y) dy/dp
     for k, o in enumerate(outputs):
         sl = slice(k * len(t), (k + 1) * len(t))
@@ -86,6 +135,7 @@ def write_sensitivity_report(out: Path, result: dict, times=None, top: int = 12)
         "# Local sensitivities",
         "",
         "S = (p / y) dy/dp; ranking by " + (f"max |S| at t = {times} s" if times else "time-averaged |S|"),
+        f"IDAS forward sensitivities, {result.get('method', 'interpreted')} DAE.",
         "",
     ]
     summary = {}

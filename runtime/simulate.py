@@ -52,6 +52,10 @@ class SolverOptions:
         small after a breakpoint.
     cache_size : int
         Number of integrators kept.
+    second_order_correction : bool, optional
+        Forward sensitivities: put the second-derivative terms into the Newton matrix of
+        the augmented system (IDAS option). Default: on when interpreted; off when
+        compiled (the compiled functions carry first derivatives only).
     """
 
     rtol: float = 1e-6
@@ -61,6 +65,7 @@ class SolverOptions:
     max_num_steps: int = 20000
     initial_step: float = 1e-4
     cache_size: int = 32
+    second_order_correction: bool | None = None
 
     def __post_init__(self):
         for name in ("rtol", "atol", "max_chunk", "initial_step"):
@@ -202,6 +207,11 @@ class Simulator:
             "calc_ic": self.calc_ic,
             "suppress_algebraic": True,
             "step0": self.options.initial_step,
+            "second_order_correction": (
+                not self.options.compiled
+                if self.options.second_order_correction is None
+                else self.options.second_order_correction
+            ),
         }
         F = ca.integrator("idas_segment", "idas", self.segment_dae(), 0.0, list(key), opts)
         cache[key] = F

@@ -138,6 +138,33 @@ def test_local_sensitivities_match_finite_differences():
     assert ranking(r, "v")[0][0] in ("alpha", "m")
 
 
+def test_compiled_sensitivities_match_finite_differences():
+    """The default (fast) path: compiled DAE, Newton matrix without second-order terms, at
+    the default tolerances; against central differences of tight-tolerance runs."""
+    from vehicle_eom.runtime.run import prepare
+    from vehicle_eom.runtime.sensitivity import local_sensitivities
+    from vehicle_eom.runtime.simulate import Simulator, SolverOptions
+
+    sc, model, p, _ = prepare("paper", approach="2")
+    names = ["alpha", "m", "mu", "q1"]
+    r = local_sensitivities(Simulator(model), sc, p, ["v"], names, dt=0.5)
+    assert r["method"] == "compiled, no second-order terms"
+    ref = Simulator(model, SolverOptions(rtol=1e-10, atol=1e-11))
+    for j, n in enumerate(names):
+        k = model.parameter_names.index(n)
+        h = 1e-4 * abs(p[k])
+        ys = []
+        for sign in (1, -1):
+            q = p.copy()
+            q[k] += sign * h
+            sol = ref.run(
+                inputs=sc.inputs, parameters=q, duration=sc.duration, output_step=0.5, initial_speed=sc.initial_speed
+            )
+            ys.append(sol["v"][1:])
+        fd = (ys[0] - ys[1]) / (2 * h)
+        assert np.abs(r["dy_dp"]["v"][:, j] - fd).max() <= 1e-4 * np.abs(fd).max(), n  # measured <= 2.6e-5
+
+
 def test_cli_sweep_and_sensitivity(tmp_path):
     from vehicle_eom.runtime.cli import main
 
