@@ -257,7 +257,7 @@ def bench_sweep(repeat: int) -> dict:
     and with 2 workers (start-up included); local sensitivities of all used parameters."""
     from .run import prepare
     from .sensitivity import local_sensitivities
-    from .simulate import Simulator
+    from .simulate import Simulator, SolverOptions
     from .sweep import Task, make_design, run_sweep
 
     ranges = {"alpha": (0.5, 2.0), "mu": (0.7, 1.0), "m": (1300.0, 1500.0)}
@@ -288,15 +288,20 @@ def bench_sweep(repeat: int) -> dict:
         extra[f"sweep, {workers} worker(s): runs per second"] = statistics.median(rates)
         rows[f"sweep of {n} runs, {workers} worker(s)"] = n / statistics.median(rates)
     sc, model, p, _ = prepare("paper", approach="2")
-    sim = Simulator(model)  # interpreted: IDAS sensitivities need the DAE's second derivatives
-    _time_runs(sim, sc, p, 1)
-    plain, _ = _time_runs(sim, sc, p, 5)
+    sim = Simulator(model)
     names = [n for n in model.parameter_names if n not in model.info["unused_parameters"]]
     t0 = time.perf_counter()
-    local_sensitivities(sim, sc, p, ["v", "y_c", "yaw_rate"], names, dt=sc.output_step)
+    res = local_sensitivities(sim, sc, p, ["v", "y_c", "yaw_rate"], names, dt=sc.output_step)
     sens = time.perf_counter() - t0
-    rows["one plain run (interpreted)"] = statistics.median(plain)
+    # the plain run in the same mode as the sensitivities (compiled unless they fell back)
+    compiled = res["method"].startswith("compiled")
+    psim = Simulator(model, SolverOptions(compiled=compiled))
+    _time_runs(psim, sc, p, 1)
+    plain, _ = _time_runs(psim, sc, p, 5)
+    label = "compiled" if compiled else "interpreted"
+    rows[f"one plain run ({label})"] = statistics.median(plain)
     rows[f"local sensitivities of v, y_c, yaw_rate to all {len(names)} parameters"] = sens
+    extra["sensitivities: DAE"] = res["method"]
     extra["ratio_sensitivities_over_plain_run"] = sens / statistics.median(plain)
     return {
         "machine": _machine(),
