@@ -303,6 +303,7 @@ class VariableDofSimulator(Simulator):
         t_chk = t_chk[order]
         is_out = (order < len(t_out)).tolist()  # check point k is an output time
         is_break = np.isin(np.round(t_chk, 9), np.round(np.array(breaks), 9)).tolist()
+        U_chk = np.vstack([mv(t_chk) for mv in base])  # mode rows are set per batch
         eps = 1e-12
 
         man = self._with_modes(base, modes)
@@ -357,7 +358,11 @@ class VariableDofSimulator(Simulator):
             hit = None
             if n:
                 tg = np.array(grid[:n])
-                U = np.vstack([mv(tg) for mv in man])
+                if on_grid:  # the driver's inputs at the check points, evaluated once per run
+                    U = U_chk[:, k0 : k0 + n].copy()
+                    U[self._mode_index] = modes[:, None]
+                else:
+                    U = np.vstack([mv(tg) for mv in man])
                 VS, MARG = (np.array(v) for v in self._contact_map(n)(tg[None, :], X, Z, U, p))
                 hit = self._first_switch(VS, MARG, modes, sigma)
             keep = n if hit is None else hit[0]
