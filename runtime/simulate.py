@@ -162,6 +162,7 @@ class Simulator:
         self._trim = None
         self._mapped: OrderedDict = OrderedDict()
         self._buffers: OrderedDict = OrderedDict()
+        self._mf_call = None
         self.compile_message = ""
 
     # ------------------------------------------------------------------ building
@@ -195,7 +196,7 @@ class Simulator:
         return self._seg_dae
 
     def _integrator(self, grid: tuple[float, ...]) -> ca.Function:
-        key = tuple(round(g, 12) for g in grid)
+        key = tuple(np.round(np.asarray(grid, dtype=float), 12).tolist())
         cache = self._integrators
         if key in cache:
             cache.move_to_end(key)
@@ -443,9 +444,17 @@ class Simulator:
             prev = g
         return np.column_stack(cols_x), np.column_stack(cols_z), None
 
+    def consistent_z(self, t, x, u, p) -> np.ndarray:
+        """Algebraic variables consistent with a state: solve d(alg)/dz z = -alg(z = 0)."""
+        if self._mf_call is None:
+            self._mf_call = BufferedCall.dense(self.helpers()[0])  # compiled in compiled mode
+        c = self._mf_call
+        A, f = c(**dict(zip(c.fn.name_in(), (t, x, u, p)))).values()
+        return np.linalg.solve(A, f.ravel())
+
     def _solution(self, t, X, man, p, Z=None) -> Solution:
         m = self.model
-        Mf, outputs = self.helpers()
+        outputs = self.helpers()[1]
         U = np.vstack([mv(t) for mv in man]) if len(t) else np.zeros((len(man), 0))
         n = len(t)
         if n not in self._mapped:
@@ -456,8 +465,7 @@ class Simulator:
         ymap = self._mapped[n]
         Z = np.full((m.nz, n), np.nan) if Z is None else np.array(Z, dtype=float)
         for k in np.flatnonzero(np.isnan(Z).any(axis=0)):  # consistent accelerations: M z = f
-            M, f = Mf(t[k], X[:, k], U[:, k], p)
-            Z[:, k] = np.linalg.solve(np.array(M), np.array(f).ravel())
+            Z[:, k] = self.consistent_z(t[k], X[:, k], U[:, k], p)
         names_in = [ymap.fn.name_in(i) for i in range(5)]
         Y = next(iter(ymap(**dict(zip(names_in, (t[None, :], X, Z, U, p)))).values()))
         names = m.output_names

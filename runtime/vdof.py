@@ -136,7 +136,6 @@ class VariableDofSimulator(Simulator):
         self._scaled = None
         self._contact = None
         self._guard = None
-        self._mf_call = None
         self._contact_maps: OrderedDict = OrderedDict()
         ui = {n: k for k, n in enumerate(model.input_names)}
         self._mode_index = [ui[f"mode{i}"] for i in WHEELS]
@@ -214,14 +213,6 @@ class VariableDofSimulator(Simulator):
 
     def _u(self, man, t):
         return np.array([float(mv.piece_at(t).value(t)) for mv in man])
-
-    def consistent_z(self, t, x, u, p) -> np.ndarray:
-        """Accelerations and multipliers at one state: solve d(alg)/dz z = -alg(z = 0)."""
-        if self._mf_call is None:
-            self._mf_call = BufferedCall.dense(self.helpers()[0])  # compiled in compiled mode
-        c = self._mf_call
-        A, f = c(**dict(zip(c.fn.name_in(), (t, x, u, p)))).values()
-        return np.linalg.solve(A, f.ravel())
 
     def guards(self, t, x, z, u, p):
         """(vs, margin) per wheel at one point: sliding velocity, mu N - |F|."""
