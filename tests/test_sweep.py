@@ -111,6 +111,21 @@ def test_ranges_and_design_errors(tmp_path, model):
         make_design("sobol", RANGES, 100)
 
 
+def _central_differences(sim, sc, p, name, h_rel=1e-4):
+    """d v / d p_name at the 0.5 s outputs of the paper scenario, by central differences."""
+    k = sim.model.parameter_names.index(name)
+    h = h_rel * abs(p[k])
+    ys = []
+    for sign in (1, -1):
+        q = p.copy()
+        q[k] += sign * h
+        sol = sim.run(
+            inputs=sc.inputs, parameters=q, duration=sc.duration, output_step=0.5, initial_speed=sc.initial_speed
+        )
+        ys.append(sol["v"][1:])
+    return (ys[0] - ys[1]) / (2 * h)
+
+
 def test_local_sensitivities_match_finite_differences():
     from vehicle_eom.runtime.run import prepare
     from vehicle_eom.runtime.sensitivity import local_sensitivities, ranking
@@ -121,17 +136,7 @@ def test_local_sensitivities_match_finite_differences():
     names = ["alpha", "m", "mu", "q1"]  # q1 ~ 6e-6 kg: relative seeds keep it accurate
     r = local_sensitivities(sim, sc, p, ["v", "y_c"], names, dt=0.5)
     for j, n in enumerate(names):
-        k = model.parameter_names.index(n)
-        h = 1e-4 * abs(p[k])
-        ys = []
-        for sign in (1, -1):
-            q = p.copy()
-            q[k] += sign * h
-            sol = sim.run(
-                inputs=sc.inputs, parameters=q, duration=sc.duration, output_step=0.5, initial_speed=sc.initial_speed
-            )
-            ys.append(sol["v"][1:])
-        fd = (ys[0] - ys[1]) / (2 * h)
+        fd = _central_differences(sim, sc, p, n)
         assert np.abs(r["dy_dp"]["v"][:, j] - fd).max() <= 1e-5 * np.abs(fd).max(), n
     # heavier cars accelerate less; the fuel transient matters most for the final speed
     assert r["S"]["v"][-1, names.index("m")] < 0
@@ -151,17 +156,7 @@ def test_compiled_sensitivities_match_finite_differences():
     assert r["method"] == "compiled, no second-order terms"
     ref = Simulator(model, SolverOptions(rtol=1e-10, atol=1e-11))
     for j, n in enumerate(names):
-        k = model.parameter_names.index(n)
-        h = 1e-4 * abs(p[k])
-        ys = []
-        for sign in (1, -1):
-            q = p.copy()
-            q[k] += sign * h
-            sol = ref.run(
-                inputs=sc.inputs, parameters=q, duration=sc.duration, output_step=0.5, initial_speed=sc.initial_speed
-            )
-            ys.append(sol["v"][1:])
-        fd = (ys[0] - ys[1]) / (2 * h)
+        fd = _central_differences(ref, sc, p, n)
         assert np.abs(r["dy_dp"]["v"][:, j] - fd).max() <= 1e-4 * np.abs(fd).max(), n  # measured <= 2.6e-5
 
 
