@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -49,13 +49,7 @@ def _differentiable(sim: Simulator) -> Simulator:
     IDAS forward sensitivities need second derivatives of the DAE (the augmented system's
     Newton matrix), which the compiled functions do not carry.
     """
-    if not sim.options.compiled:
-        return sim
-    twin = getattr(sim, "_interpreted_twin", None)
-    if twin is None:
-        twin = Simulator(sim.model, replace(sim.options, compiled=False))
-        sim._interpreted_twin = twin
-    return twin
+    return sim.twin(compiled=False)
 
 
 def trajectory_function(

@@ -9,7 +9,7 @@ from .params import read_parameter_file, resolve_parameters, validate_overrides
 from .scenario import Scenario, load_scenario
 from .simulate import Simulator, SolverOptions
 from .solution import Solution
-from .vdof import VariableDofSimulator
+from .vdof import make_simulator
 
 
 def prepare(
@@ -75,10 +75,8 @@ def simulate_scenario(
     )
     if simulator is not None and simulator.model.variant == model.variant:
         sim = simulator
-    elif model.variable_dof:
-        sim = VariableDofSimulator(model, options, events)
     else:
-        sim = Simulator(model, options)
+        sim = make_simulator(model, options, events)
     sol = sim.run_scenario(sc, p, throw=throw, progress=progress)
     sol.meta.update(
         {

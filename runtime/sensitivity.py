@@ -41,15 +41,10 @@ def local_sensitivities(
     found or IDAS fails that way, the interpreted DAE with the full Newton matrix is used.
     ``method`` says which ran.
     """
-    from dataclasses import replace
-
     from .compiled import find_compiler
 
     if compiled and find_compiler() is not None:
-        fast = getattr(sim, "_compiled_twin", None)
-        if fast is None:
-            fast = sim if sim.options.compiled else Simulator(sim.model, replace(sim.options, compiled=True))
-            sim._compiled_twin = fast
+        fast = sim.twin(compiled=True)
         try:
             with _quiet_stderr():  # IDAS and CasADi print the failing inputs; the fallback follows
                 return _local_sensitivities(fast, scenario, p, outputs, names, dt, allow_compiled=True)

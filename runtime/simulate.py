@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
@@ -163,6 +163,7 @@ class Simulator:
         self._mapped: OrderedDict = OrderedDict()
         self._buffers: OrderedDict = OrderedDict()
         self._mf_call = None
+        self._twins: dict = {}
         self.compile_message = ""
 
     # ------------------------------------------------------------------ building
@@ -443,6 +444,14 @@ class Simulator:
             cols_z.append(z)
             prev = g
         return np.column_stack(cols_x), np.column_stack(cols_z), None
+
+    def twin(self, compiled: bool) -> Simulator:
+        """This simulator if it runs in the requested mode, else its (cached) twin that does."""
+        if self.options.compiled == compiled:
+            return self
+        if compiled not in self._twins:
+            self._twins[compiled] = type(self)(self.model, replace(self.options, compiled=compiled))
+        return self._twins[compiled]
 
     def consistent_z(self, t, x, u, p) -> np.ndarray:
         """Algebraic variables consistent with a state: solve d(alg)/dz z = -alg(z = 0)."""

@@ -158,7 +158,7 @@ def _simulator(task: Task):
     key = task
     if key not in _WORKER_SIMS:
         from .run import prepare
-        from .simulate import Simulator, SolverOptions
+        from .simulate import SolverOptions
 
         sc, model, p, _ = prepare(
             task.scenario,
@@ -168,11 +168,10 @@ def _simulator(task: Task):
             model_dir=Path(task.model_dir) if task.model_dir else None,
             variant=task.variant,
         )
-        from .vdof import VariableDofSimulator
+        from .vdof import make_simulator
 
         _WORKER_SIMS.clear()
-        cls = VariableDofSimulator if model.variable_dof else Simulator
-        _WORKER_SIMS[key] = (sc, model, p, cls(model, SolverOptions(compiled=task.compiled)))
+        _WORKER_SIMS[key] = (sc, model, p, make_simulator(model, SolverOptions(compiled=task.compiled)))
     return _WORKER_SIMS[key]
 
 

@@ -46,7 +46,7 @@ import numpy as np
 
 from .compiled import compile_function
 from .errors import ModelFileError, ParameterError
-from .maneuvers import Maneuver, Piece
+from .maneuvers import Constant, Maneuver, Piece
 from .model import Model
 from .simulate import BufferedCall, Simulator, SolverOptions, output_grid
 from .solution import Solution
@@ -204,8 +204,6 @@ class VariableDofSimulator(Simulator):
 
     # ------------------------------------------------------------------ helpers
     def _with_modes(self, man: list[Maneuver], modes) -> list[Maneuver]:
-        from .maneuvers import Constant
-
         out = list(man)
         for k, idx in enumerate(self._mode_index):
             out[idx] = Constant(float(modes[k]))
@@ -491,6 +489,8 @@ class VariableDofSimulator(Simulator):
         return ta + hi, x_hi, float(g_hi), hi - lo
 
 
-def run_variable_dof(model: Model, scenario, parameters, options=None, events=None, **kwargs) -> Solution:
-    """`VariableDofSimulator.run_scenario` in one call."""
-    return VariableDofSimulator(model, options, events).run_scenario(scenario, parameters, **kwargs)
+def make_simulator(model: Model, options: SolverOptions | None = None, events: EventOptions | None = None):
+    """The simulator a variant needs: `VariableDofSimulator` for a ``-vdof`` variant, else `Simulator`."""
+    if model.variable_dof:
+        return VariableDofSimulator(model, options, events)
+    return Simulator(model, options)
