@@ -15,14 +15,15 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 
 from .data import Measurement
-from .fit import Experiment, trajectory_function
+from .fit import Experiment, _signals_function, state_sensitivities
 from .simulate import Simulator
 from .solution import atomic_write_text
 
-CHUNK = 32  # most forward directions per IDAS sensitivity run (measured fastest for 62)
+CHUNK = 64  # most forward directions per IDAS sensitivity run (62 in one run measured fastest)
 
 
 def local_sensitivities(
@@ -76,35 +77,54 @@ def _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled) -
     t = np.arange(1, int(np.floor(scenario.duration / dt + 1e-9)) + 1) * dt
     meas = Measurement(None, t, {o: np.zeros(len(t)) for o in outputs}, {o: 1.0 for o in outputs})
     exp = Experiment(meas, scenario.inputs, scenario.initial_speed)
-    traj = trajectory_function(sim, exp, p, names, allow_compiled=allow_compiled)
-    theta = np.array([p[model.parameter_names.index(n)] for n in names])
-    y_dm = traj(theta)
-    y = np.array(y_dm).ravel()
-    # forward sensitivities in relative directions (seed p_j, not 1): the sensitivity states
-    # are then of the order of the outputs, so IDAS's error test on them (the same atol)
-    # does not demand 1e-13 relative accuracy of dy/dq0 (q0 ~ 1e-5 kg); measured 2x faster.
-    # Directions go in chunks of at most CHUNK (one augmented IDAS system each)
+    idx = [model.parameter_names.index(n) for n in names]
+    theta = p[idx]
+    # forward sensitivities of the states in relative directions (seed p_j, not 1): the
+    # sensitivity states are then of the order of the states, so IDAS's error test on them
+    # (the same atol) does not demand 1e-13 relative accuracy of dx/dq0 (q0 ~ 1e-5 kg).
+    # All directions go in one augmented IDAS system where they fit (CHUNK): the error test
+    # is an RMS norm over every component, and one chunk was measured fastest.
+    run = sim if allow_compiled else sim.twin(compiled=False)
     scale_p = np.where(theta != 0, np.abs(theta), 1.0)
-    J = np.empty((len(y), len(names)))
-    n_chunks = -(-len(names) // CHUNK)
-    fwd = {}
-    for cols in np.array_split(np.arange(len(names)), n_chunks):
-        if len(cols) not in fwd:
-            fwd[len(cols)] = traj.forward(len(cols))
+    dX = None
+    for cols in np.array_split(np.arange(len(names)), -(-len(names) // CHUNK)):
         seeds = np.zeros((len(names), len(cols)))
         seeds[cols, np.arange(len(cols))] = scale_p[cols]
-        J[:, cols] = np.array(fwd[len(cols)](theta, y_dm, seeds)) / scale_p[cols]
+        X, block, U = state_sensitivities(run, exp, p, names, seeds)
+        if dX is None:
+            dX = np.empty((X.shape[0], len(names), X.shape[1]))
+        dX[:, cols, :] = block / scale_p[cols][None, :, None]
+    # outputs y(t, x, u, p) and their Jacobians at every output time, numerically:
+    # dy/dp_j = dy/dx dx/dp_j + dy/dp_j (explicit)
+    y, Jx, Jp = _output_jacobians(model, outputs, t, X, U, p)
+    dY = np.einsum("ksx,xjk->ksj", Jx, dX) + Jp[:, :, idx]
     method = "compiled, no second-order terms" if allow_compiled and sim.options.compiled else "interpreted"
     out = {"t": t, "names": list(names), "y": {}, "dy_dp": {}, "S": {}, "method": method}
     scale_p = np.where(theta != 0, theta, 1.0)  # signed: S = (p / y) dy/dp
     for k, o in enumerate(outputs):
-        sl = slice(k * len(t), (k + 1) * len(t))
-        yo, Jo = y[sl], J[sl]
+        yo, Jo = y[:, k], dY[:, k, :]
         ref = np.maximum(np.abs(yo), 0.01 * max(np.abs(yo).max(), 1e-300))
         out["y"][o] = yo
         out["dy_dp"][o] = Jo
         out["S"][o] = Jo * scale_p[None, :] / ref[:, None]
     return out
+
+
+def _output_jacobians(model, outputs, t, X, U, p):
+    """(y (n_t, n_y), dy/dx (n_t, n_y, nx), dy/dp (n_t, n_y, n_par)) at the output times."""
+    sel = [model.output_names.index(o) for o in outputs]
+    sig = _signals_function(model, sel)
+    tt, x, u, pp = sig.sx_in()
+    y = sig(tt, x, u, pp)
+    fn = ca.Function("output_jacobians", [tt, x, u, pp], [y, ca.jacobian(y, x), ca.jacobian(y, pp)])
+    n_t = len(t)
+    Y, Jx, Jp = fn.map(n_t)(t[None, :], X, U, p)
+    ny, nx, npar = len(sel), X.shape[0], len(p)
+    Y = np.array(Y).T
+    # the map puts time point k's (ny x n) block in columns k*n ... (k+1)*n - 1
+    Jx = np.array(Jx).reshape(ny, nx, n_t, order="F").transpose(2, 0, 1)
+    Jp = np.array(Jp).reshape(ny, npar, n_t, order="F").transpose(2, 0, 1)
+    return Y, Jx, Jp
 
 
 def ranking(result: dict, output: str, times=None) -> list[tuple[str, float]]:

@@ -26,10 +26,13 @@ from .errors import ParameterError, SimulationError
 from .maneuvers import Constant, Maneuver
 from .model import Model
 from .solution import Solution
-from .trim import trim_solver, trim_state
+from .trim import POSITIONS, trim_solver, trim_state
 
 N_COEF = 5  # c0, c1, A, w, phase of a maneuver piece
 NOMINAL_SCALE = {"kg": 1e-5}  # nominal magnitude of states by unit (cyclic fuel delivery)
+
+
+LINEAR_SOLVERS = ("csparse", "qr", "lapacklu")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -56,6 +59,10 @@ class SolverOptions:
         Forward sensitivities: put the second-derivative terms into the Newton matrix of
         the augmented system (IDAS option). Default: on when interpreted; off when
         compiled (the compiled functions carry first derivatives only).
+    linear_solver : str
+        CasADi linear solver plugin of IDAS's Newton iteration: "csparse" (sparse LU,
+        default), "qr" (sparse QR) or "lapacklu" (dense LU). Forward sensitivities solve
+        with it once per direction and Newton iteration; sparse LU was measured fastest.
     """
 
     rtol: float = 1e-6
@@ -66,6 +73,7 @@ class SolverOptions:
     initial_step: float = 1e-4
     cache_size: int = 32
     second_order_correction: bool | None = None
+    linear_solver: str = "csparse"
 
     def __post_init__(self):
         for name in ("rtol", "atol", "max_chunk", "initial_step"):
@@ -74,6 +82,10 @@ class SolverOptions:
                 raise ParameterError(f"solver option {name} must be a positive number, got {v!r}")
         if self.max_num_steps < 1 or self.cache_size < 1:
             raise ParameterError("solver options max_num_steps and cache_size must be >= 1")
+        if self.linear_solver not in LINEAR_SOLVERS:
+            raise ParameterError(
+                f"solver option linear_solver must be one of {', '.join(LINEAR_SOLVERS)}, got {self.linear_solver!r}"
+            )
 
 
 class BufferedCall:
@@ -87,6 +99,7 @@ class BufferedCall:
 
     def __init__(self, fn: ca.Function, inputs: list[str], outputs: list[str]):
         self.fn = fn
+        self.inputs = list(inputs)
         self.ok = all(fn.sparsity_in(fn.index_in(n)).is_dense() for n in inputs) and all(
             fn.sparsity_out(fn.index_out(n)).is_dense() for n in outputs
         )
@@ -162,6 +175,7 @@ class Simulator:
         self._trim = None
         self._mapped: OrderedDict = OrderedDict()
         self._buffers: OrderedDict = OrderedDict()
+        self._sensitivity: OrderedDict = OrderedDict()
         self._mf_call = None
         self._twins: dict = {}
         self.compile_message = ""
@@ -209,6 +223,7 @@ class Simulator:
             "calc_ic": self.calc_ic,
             "suppress_algebraic": True,
             "step0": self.options.initial_step,
+            "linear_solver": self.options.linear_solver,
             "second_order_correction": (
                 not self.options.compiled
                 if self.options.second_order_correction is None
@@ -220,6 +235,25 @@ class Simulator:
         if len(cache) > self.options.cache_size:
             cache.popitem(last=False)
         return F
+
+    def sensitivity_integrator(self, grid: tuple[float, ...], n_dir: int) -> BufferedCall:
+        """IDAS forward sensitivities of a segment integrator in ``n_dir`` directions, buffered.
+
+        Kept here because CasADi holds derivative functions only weakly: built anew for
+        every call, the augmented integrator cost more than integrating it.
+        """
+        key = (tuple(np.round(np.asarray(grid, dtype=float), 12).tolist()), n_dir)
+        cache = self._sensitivity
+        if key in cache:
+            cache.move_to_end(key)
+            return cache[key]
+        F = self._integrator(grid).forward(n_dir)
+        # the nominal outputs are inputs of the forward function only where it uses them
+        names = [n for n in ("x0", "z0", "p", "out_xf", "out_zf", "fwd_x0", "fwd_p") if F.sparsity_in(n).nnz() > 0]
+        cache[key] = BufferedCall(F, names, ["fwd_xf"])
+        if len(cache) > self.options.cache_size:
+            cache.popitem(last=False)
+        return cache[key]
 
     def _integrate(self, grid: tuple[float, ...], x0, z0, pe) -> tuple[np.ndarray, np.ndarray]:
         """Numeric IDAS call on a relative grid: (X, Z), one column per grid time."""
@@ -412,6 +446,40 @@ class Simulator:
         if self._trim is None:
             self._trim = trim_solver(self.model)
         return trim_state(self.model, p, u0, speed, gear, t0, solver=self._trim)
+
+    def initial_state_function(self, gear: int, n_dir: int = 0) -> ca.Function:
+        """(p, w0, u0, speed) -> the trimmed x(0), differentiable in p (implicit function).
+
+        w0 is the Newton start (positions, z, extra states of a numeric trim). With
+        ``n_dir`` > 0 its forward derivative in that many directions. Both are kept, so
+        sensitivity runs do not rebuild them.
+        """
+        key = ("initial_state", int(gear), n_dir)
+        if key in self._sensitivity:
+            return self._sensitivity[key]
+        if n_dir:
+            fn = self.initial_state_function(gear).forward(n_dir)
+        else:
+            if self._trim is None:
+                self._trim = trim_solver(self.model)
+            m = self.model
+            names = m.parameter_names
+            p = ca.MX.sym("p", len(names))
+            w0 = ca.MX.sym("w0", self._trim.size1_in(0))
+            u0 = ca.MX.sym("u0", len(m.input_names))
+            speed = ca.MX.sym("speed")
+            ratio = p[names.index(f"i_g{int(gear)}")] * p[names.index("i_0")]
+            w = self._trim(w0, ca.vertcat(p, u0, speed, ratio, 0.0))
+            x = ca.MX.zeros(m.nx)
+            x[m.state_names.index("x_c_dot")] = speed
+            x[m.state_names.index("phi_d_dot")] = ratio * speed / p[names.index("r_w")]
+            for k, n in enumerate(POSITIONS):
+                x[m.state_names.index(n)] = w[k]
+            for k in range(m.nx - 24):
+                x[24 + k] = w[len(POSITIONS) + m.nz + k]
+            fn = ca.Function("initial_state", [p, w0, u0, speed], [x], ["p", "w0", "u0", "speed"], ["x"])
+        self._sensitivity[key] = fn
+        return fn
 
     def _segment_parameters(self, p, man, a):
         coefs = []

@@ -198,6 +198,7 @@ class VariableDofSimulator(Simulator):
                 "calc_ic": False,
                 "suppress_algebraic": True,
                 "step0": 1e-5,
+                "linear_solver": self.options.linear_solver,
             }
             self._scaled = ca.integrator("idas_locate", "idas", fn, 0.0, [1.0], opts)
         return self._scaled
