@@ -277,6 +277,19 @@ def test_table_from_csv_and_maneuver_values(tmp_path):
 def test_solver_options_validated():
     with pytest.raises(ParameterError, match="rtol"):
         SolverOptions(rtol=-1)
+    with pytest.raises(ParameterError, match="linear_solver must be one of csparse, qr, lapacklu"):
+        SolverOptions(linear_solver="umfpack")
+
+
+def test_linear_solvers_agree():
+    """IDAS's Newton iteration with sparse LU, sparse QR and dense LU: the same run."""
+    sc = load_scenario("paper")
+    solvers = ("csparse", "qr", "lapacklu")
+    runs = [simulate_scenario(sc, options=SolverOptions(rtol=1e-9, atol=1e-9, linear_solver=ls)) for ls in solvers]
+    for other in runs[1:]:
+        for col in ("v", "y_c", "omega_w3", "N1"):
+            scale = np.abs(runs[0][col]).max()
+            assert np.abs(other[col] - runs[0][col]).max() <= 1e-10 * scale, col  # measured <= 5e-13
 
 
 def test_bench_prints_a_table(monkeypatch, capsys):

@@ -111,8 +111,8 @@ def test_ranges_and_design_errors(tmp_path, model):
         make_design("sobol", RANGES, 100)
 
 
-def _central_differences(sim, sc, p, name, h_rel=1e-4):
-    """d v / d p_name at the 0.5 s outputs of the paper scenario, by central differences."""
+def _central_differences(sim, sc, p, name, h_rel=1e-4, output="v"):
+    """d output / d p_name at the 0.5 s outputs of the paper scenario, by central differences."""
     k = sim.model.parameter_names.index(name)
     h = h_rel * abs(p[k])
     ys = []
@@ -122,7 +122,7 @@ def _central_differences(sim, sc, p, name, h_rel=1e-4):
         sol = sim.run(
             inputs=sc.inputs, parameters=q, duration=sc.duration, output_step=0.5, initial_speed=sc.initial_speed
         )
-        ys.append(sol["v"][1:])
+        ys.append(sol[output][1:])
     return (ys[0] - ys[1]) / (2 * h)
 
 
@@ -134,10 +134,16 @@ def test_local_sensitivities_match_finite_differences():
     sc, model, p, _ = prepare("paper", approach="2")
     sim = Simulator(model, SolverOptions(rtol=1e-9, atol=1e-10))
     names = ["alpha", "m", "mu", "q1"]  # q1 ~ 6e-6 kg: relative seeds keep it accurate
-    r = local_sensitivities(sim, sc, p, ["v", "y_c"], names, dt=0.5)
+    # v depends on the states only; ax_b also on z = M^-1 f, N1 explicitly on parameters
+    r = local_sensitivities(sim, sc, p, ["v", "y_c", "ax_b", "N1"], names, dt=0.5)
+    ref = Simulator(model, SolverOptions(rtol=1e-10, atol=1e-11))
     for j, n in enumerate(names):
         fd = _central_differences(sim, sc, p, n)
         assert np.abs(r["dy_dp"]["v"][:, j] - fd).max() <= 1e-5 * np.abs(fd).max(), n
+        for o in ("ax_b", "N1"):  # steps of 1e-3 p: ax_b amplifies the runs' tolerance noise
+            fd = _central_differences(ref, sc, p, n, h_rel=1e-3, output=o)
+            err = np.abs(r["dy_dp"][o][:, j] - fd).max() / np.abs(fd).max()
+            assert err <= 1e-4, (o, n, err)  # measured <= 3.7e-5
     # heavier cars accelerate less; the fuel transient matters most for the final speed
     assert r["S"]["v"][-1, names.index("m")] < 0
     assert ranking(r, "v")[0][0] in ("alpha", "m")
@@ -157,7 +163,7 @@ def test_compiled_sensitivities_match_finite_differences():
     ref = Simulator(model, SolverOptions(rtol=1e-10, atol=1e-11))
     for j, n in enumerate(names):
         fd = _central_differences(ref, sc, p, n)
-        assert np.abs(r["dy_dp"]["v"][:, j] - fd).max() <= 1e-4 * np.abs(fd).max(), n  # measured <= 2.6e-5
+        assert np.abs(r["dy_dp"]["v"][:, j] - fd).max() <= 1e-4 * np.abs(fd).max(), n  # measured <= 5.1e-5
 
 
 def test_cli_sweep_and_sensitivity(tmp_path):
