@@ -160,6 +160,14 @@ def build_parser() -> argparse.ArgumentParser:
     se.add_argument("--free", default=None, help="parameters (default: every parameter the variant uses)")
     se.add_argument("--times", default=None, help="rank at these times (s), e.g. 2,5,10 (default: time average)")
     se.add_argument("--output-step", type=float, default=0.1)
+    se.add_argument(
+        "--rtol",
+        type=float,
+        default=1e-6,
+        help="IDAS relative tolerance (default 1e-6; accelerations such as ax_b amplify the "
+        "sensitivities' error, use 1e-8 or tighter for them)",
+    )
+    se.add_argument("--atol", type=float, default=1e-6, help="IDAS absolute tolerance (default 1e-6)")
     se.add_argument("--out", type=Path, required=True, metavar="DIR")
     _add_model_args(se)
 
@@ -433,7 +441,7 @@ def cmd_fit_map(args) -> int:
 
 def cmd_sensitivity(args) -> int:
     from .sensitivity import local_sensitivities, ranking, write_sensitivity_report
-    from .simulate import Simulator
+    from .simulate import Simulator, SolverOptions
 
     sc, model, p, _ = _prepare(args, differentiable=True)
     unused = set(model.info["unused_parameters"])
@@ -446,7 +454,8 @@ def cmd_sensitivity(args) -> int:
     times = [float(t) for t in args.times.split(",")] if args.times else None
     print(f"forward sensitivities of {', '.join(outputs)} to {len(names)} parameters ...", flush=True)
     t0 = time.perf_counter()
-    result = local_sensitivities(Simulator(model), sc, p, outputs, names, args.output_step)
+    sim = Simulator(model, SolverOptions(rtol=args.rtol, atol=args.atol))
+    result = local_sensitivities(sim, sc, p, outputs, names, args.output_step)
     write_sensitivity_report(args.out, result, times)
     print(f"IDAS forward sensitivities of {len(names)} parameters ({result['method']})")
     for o in outputs:

@@ -214,6 +214,8 @@ def test_cli_sweep_and_sensitivity(tmp_path):
                 "v",
                 "--output-step",
                 "1.0",
+                "--rtol",
+                "1e-7",
                 "--out",
                 str(tmp_path / "sens"),
             ]
