@@ -154,17 +154,24 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
         csim.segment_dae()
         rows[f"Approach {a}: compile (cached after the first time)"] = time.perf_counter() - t0
         _time_runs(csim, sc, p, 1)
-        ctimes, csol = _time_runs(csim, sc, p, repeat)
-        rows[f"Approach {a}: compiled"] = statistics.median(ctimes)
         extra[f"approach{a}_compile_message"] = csim.compile_message
         extra[f"approach{a}_v_final"] = float(sol["v"][-1])
-        # the same run with a variable number of DOF (rolling constraints, event handling)
+        # the same run with a variable number of DOF (rolling constraints, event handling);
+        # compiled smooth and variable-DOF runs alternate, so the VM's drift between
+        # minutes does not enter their ratio
         _, vmodel, vp, _ = prepare(sc, approach=a, dof="variable")
-        for label, opts in (("interpreted", SolverOptions()), ("compiled", SolverOptions(compiled=True))):
-            vsim = VariableDofSimulator(vmodel, opts)
-            _time_runs(vsim, sc, vp, 1)
-            vtimes, _ = _time_runs(vsim, sc, vp, repeat)
-            rows[f"Approach {a}: variable DOF, {label}"] = statistics.median(vtimes)
+        vsim = VariableDofSimulator(vmodel)
+        _time_runs(vsim, sc, vp, 1)
+        vtimes, _ = _time_runs(vsim, sc, vp, repeat)
+        rows[f"Approach {a}: variable DOF, interpreted"] = statistics.median(vtimes)
+        vcsim = VariableDofSimulator(vmodel, SolverOptions(compiled=True))
+        _time_runs(vcsim, sc, vp, 1)
+        ctimes, vctimes = [], []
+        for _ in range(repeat):
+            ctimes += _time_runs(csim, sc, p, 1)[0]
+            vctimes += _time_runs(vcsim, sc, vp, 1)[0]
+        rows[f"Approach {a}: compiled"] = statistics.median(ctimes)
+        rows[f"Approach {a}: variable DOF, compiled"] = statistics.median(vctimes)
         extra[f"approach{a}_ratio_variable_dof_over_smooth_compiled"] = (
             rows[f"Approach {a}: variable DOF, compiled"] / rows[f"Approach {a}: compiled"]
         )
@@ -178,6 +185,8 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
             )
             x0, _ = trim_state(model, p, u0, sc.initial_speed, u0[model.input_names.index("gear")])
             bt, build, xb, nfev = _baseline(a, sc, p, model, x0)
+            # compiled runs right after the baseline's, for a ratio of the same minute
+            rows[f"Approach {a}: compiled"] = statistics.median(ctimes + _time_runs(csim, sc, p, repeat)[0])
             rows[f"Approach {a}: baseline lambdify + solve_ivp BDF"] = bt
             rows[f"Approach {a}: baseline, lambdify build"] = build
             vx = xb[model.state_names.index("x_c_dot")]
