@@ -19,7 +19,9 @@ from pathlib import Path
 
 import casadi as ca
 
-CFLAGS = ("-O2", "-fPIC", "-shared")
+# no contraction into fused multiply-adds: each operation rounds as in CasADi's own
+# evaluation, so compiled and interpreted runs agree to round-off on every platform
+CFLAGS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
 
 
 def cache_dir() -> Path:

@@ -126,7 +126,7 @@ def _state_graph(sim, exp, p_nominal, free, allow_compiled):
     x = sim.initial_state_function(gear0)(p, args0["w0"], args0["u0"], args0["speed"])
     blocks = [x]  # the states at t_out, one block per segment (few graph nodes to differentiate)
     for a, grid, n_inside, coefs in segments:
-        res = sim._integrator(grid)(x0=x, z0=z_guess, p=ca.vertcat(p, a, ca.DM(coefs)))
+        res = sim._integrator(grid, differentiable=True)(x0=x, z0=z_guess, p=ca.vertcat(p, a, ca.DM(coefs)))
         X = res["xf"]
         blocks.append(X if n_inside == len(grid) else X[:, :n_inside])
         x = X[:, -1]
@@ -165,7 +165,7 @@ def state_sensitivities(
         pe = np.concatenate([p, [a], coefs])
         S_pe = np.zeros((len(pe), nd))
         S_pe[: len(p)] = S_p
-        X, Z = sim._integrate(grid, x, z_guess, pe)
+        X, Z = sim._integrate(grid, x, z_guess, pe, differentiable=True)
         call = sim.sensitivity_integrator(grid, nd)
         args = {"x0": x, "z0": z_guess, "p": pe, "out_xf": X, "out_zf": Z, "fwd_x0": S, "fwd_p": S_pe}
         dX = call(**{k: args[k] for k in call.inputs})["fwd_xf"]

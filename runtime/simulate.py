@@ -170,7 +170,7 @@ class Simulator:
         self.model = model
         self.options = options or SolverOptions()
         self._integrators: OrderedDict = OrderedDict()
-        self._seg_dae = None
+        self._seg_dae: dict | None = None
         self._helpers = None
         self._trim = None
         self._mapped: OrderedDict = OrderedDict()
@@ -181,8 +181,15 @@ class Simulator:
         self.compile_message = ""
 
     # ------------------------------------------------------------------ building
-    def segment_dae(self) -> ca.Function:
-        """DAE of one segment: (t=tau, x, z, p=[p; t_seg; piece coefficients]) -> (ode, alg)."""
+    def segment_dae(self, differentiable: bool = False) -> ca.Function:
+        """DAE of one segment: (t=tau, x, z, p=[p; t_seg; piece coefficients]) -> (ode, alg).
+
+        Compiled: the compiled function. Interpreted: the SX function behind an MX wrapper
+        that gives IDAS the same Jacobian as the compiled mode (so both modes run
+        identically); with ``differentiable`` the SX function itself, whose SX forward
+        derivatives (IDAS sensitivities with second-order terms) are several times cheaper
+        than going through the full Jacobian.
+        """
         if self._seg_dae is None:
             m = self.model
             nu, npar = len(m.input_names), len(m.parameter_names)
@@ -207,11 +214,15 @@ class Simulator:
             )
             if self.options.compiled:
                 fn, self.compile_message = compile_function(fn, "seg_dae_" + m.variant.replace("-", "_"))
-            self._seg_dae = fn
-        return self._seg_dae
+                self._seg_dae = {False: fn, True: fn}
+            else:
+                self._seg_dae = {False: _jacobian_by_full_jacobian(fn), True: fn}
+        return self._seg_dae[differentiable]
 
-    def _integrator(self, grid: tuple[float, ...]) -> ca.Function:
-        key = tuple(np.round(np.asarray(grid, dtype=float), 12).tolist())
+    def _integrator(self, grid: tuple[float, ...], differentiable: bool = False) -> ca.Function:
+        """IDAS on a relative output grid (cached); ``differentiable``: see `segment_dae`."""
+        rounded = tuple(np.round(np.asarray(grid, dtype=float), 12).tolist())
+        key = ("differentiable", *rounded) if differentiable and not self.options.compiled else rounded
         cache = self._integrators
         if key in cache:
             cache.move_to_end(key)
@@ -230,7 +241,7 @@ class Simulator:
                 else self.options.second_order_correction
             ),
         }
-        F = ca.integrator("idas_segment", "idas", self.segment_dae(), 0.0, list(key), opts)
+        F = ca.integrator("idas_segment", "idas", self.segment_dae(differentiable), 0.0, list(rounded), opts)
         cache[key] = F
         if len(cache) > self.options.cache_size:
             cache.popitem(last=False)
@@ -247,7 +258,7 @@ class Simulator:
         if key in cache:
             cache.move_to_end(key)
             return cache[key]
-        F = self._integrator(grid).forward(n_dir)
+        F = self._integrator(grid, differentiable=True).forward(n_dir)
         # the nominal outputs are inputs of the forward function only where it uses them
         names = [n for n in ("x0", "z0", "p", "out_xf", "out_zf", "fwd_x0", "fwd_p") if F.sparsity_in(n).nnz() > 0]
         cache[key] = BufferedCall(F, names, ["fwd_xf"])
@@ -255,15 +266,16 @@ class Simulator:
             cache.popitem(last=False)
         return cache[key]
 
-    def _integrate(self, grid: tuple[float, ...], x0, z0, pe) -> tuple[np.ndarray, np.ndarray]:
+    def _integrate(self, grid: tuple[float, ...], x0, z0, pe, differentiable=False) -> tuple[np.ndarray, np.ndarray]:
         """Numeric IDAS call on a relative grid: (X, Z), one column per grid time."""
-        F = self._integrator(grid)
+        F = self._integrator(grid, differentiable=True) if differentiable else self._integrator(grid)
         if not isinstance(F, ca.Function):  # a wrapped integrator (tests force failures this way)
             res = F(x0=x0, z0=z0, p=pe)
             return np.array(res["xf"]), np.array(res["zf"])
-        call = self._buffers.get(grid)
+        key = (grid, differentiable)
+        call = self._buffers.get(key)
         if call is None or call.fn is not F:  # one buffer per cached integrator
-            call = self._buffers[grid] = BufferedCall(F, ["x0", "z0", "p"], ["xf", "zf"])
+            call = self._buffers[key] = BufferedCall(F, ["x0", "z0", "p"], ["xf", "zf"])
             if len(self._buffers) > self.options.cache_size:
                 self._buffers.popitem(last=False)
         res = call(x0=x0, z0=z0, p=pe)
@@ -549,6 +561,18 @@ class Simulator:
         cols = {name: Y[k] for k, name in enumerate(names)}
         units = {o["name"]: o["unit"] for o in m.info["outputs"]}
         return Solution(t, cols, X, m.state_names, units)
+
+
+def _jacobian_by_full_jacobian(fn: ca.Function) -> ca.Function:
+    """``fn`` called from an MX wrapper whose derivatives use fn's full Jacobian.
+
+    The compiled mode's Jacobian is the compiled ``fn.jacobian()`` (see compiled.py); the
+    interpreted mode then evaluates the same SX Jacobian, so both give IDAS the same
+    Newton matrix and their runs agree to round-off instead of to the Newton tolerance.
+    """
+    inner = ca.Function(fn.name(), fn.sx_in(), fn.call(fn.sx_in()), fn.name_in(), fn.name_out(), {"jac_penalty": 0})
+    ins = [ca.MX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+    return ca.Function(fn.name(), ins, inner.call(ins), fn.name_in(), fn.name_out())
 
 
 def _default_input(name: str) -> float:

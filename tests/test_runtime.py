@@ -80,17 +80,18 @@ def test_trimmed_start_has_no_bounce(model, sim):
 def test_compiled_equals_interpreted(model, tmp_path, monkeypatch):
     monkeypatch.setenv("VEHICLE_EOM_CACHE", str(tmp_path))
     sc = load_scenario("paper")
-    # the residual functions agree bit for bit; IDAS's Newton iterations use Jacobians
-    # evaluated in a different order of operations, so trajectories agree to the Newton
-    # tolerance: compare at tight tolerances (states to 5e-9, every output to 2e-8)
-    a = simulate_scenario(sc, options=SolverOptions(rtol=1e-10, atol=1e-10))
-    b = simulate_scenario(sc, options=SolverOptions(rtol=1e-10, atol=1e-10, compiled=True))
-    assert b.meta["compile_message"].startswith("compiled model")
-    state_scale = np.maximum(1.0, np.abs(a.x).max(axis=1))[:, None]
-    assert np.max(np.abs(a.x - b.x) / state_scale) <= 5e-9
-    for name in VOCABULARY:
-        scale = max(1.0, np.abs(a[name]).max())
-        assert np.abs(a[name] - b[name]).max() <= 2e-8 * scale, name
+    # the residual functions and the Jacobians IDAS gets are the same SX expressions,
+    # compiled or interpreted, so the runs agree to round-off (measured: bit for bit); at
+    # the default and at tight tolerances, states and every output to 1e-9
+    for tol in (1e-6, 1e-10):
+        a = simulate_scenario(sc, options=SolverOptions(rtol=tol, atol=tol))
+        b = simulate_scenario(sc, options=SolverOptions(rtol=tol, atol=tol, compiled=True))
+        assert b.meta["compile_message"].startswith("compiled model")
+        state_scale = np.maximum(1.0, np.abs(a.x).max(axis=1))[:, None]
+        assert np.max(np.abs(a.x - b.x) / state_scale) <= 1e-9
+        for name in VOCABULARY:
+            scale = max(1.0, np.abs(a[name]).max())
+            assert np.abs(a[name] - b[name]).max() <= 1e-9 * scale, (tol, name)
 
 
 def test_compiled_residual_is_bitwise_identical(model):
