@@ -1,11 +1,13 @@
 """Compiled mode: C code generated from a CasADi Function, built with the system compiler.
 
-The C source (the function with its Jacobian and first-order forward and reverse
-derivatives, which IDAS and the sensitivity code call) is hashed with the compiler
-flags; the shared library is cached under that sha256, outside the repository
-(``$VEHICLE_EOM_CACHE`` or ``~/.cache/vehicle-eom``), and loaded with casadi.external.
-The hash is also written into the first line of the C file. Without a C compiler the
-interpreted Function is returned with a message saying so.
+The shared library (the function with its Jacobian and first-order forward and reverse
+derivatives, which IDAS and the sensitivity code call) is cached outside the repository
+(``$VEHICLE_EOM_CACHE`` or ``~/.cache/vehicle-eom``) under a sha256 of the function's
+serialised expression graph, the CasADi version, the compiler and its flags, and loaded
+with casadi.external. A cached library is loaded without generating C code again (that
+took 80 ms of every compiled simulator's start); the key is written into the first line
+of the C file. Without a C compiler the interpreted Function is returned with a message
+saying so.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import casadi as ca
 # no contraction into fused multiply-adds: each operation rounds as in CasADi's own
 # evaluation, so compiled and interpreted runs agree to round-off on every platform
 CFLAGS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
+SOURCE_LAYOUT = "fn, jacobian, forward(1), reverse(1)"  # part of the cache key: change with _source
 
 
 def cache_dir() -> Path:
@@ -48,6 +51,34 @@ def compile_function(fn: ca.Function, name: str, derivatives: bool = True) -> tu
             "no C compiler found (tried $CC, gcc, cc, clang): running the interpreted model. "
             "Install gcc for the compiled mode"
         )
+    try:
+        graph = fn.serialize()
+    except RuntimeError:  # not serialisable: key on the generated source instead
+        graph = None
+    source = None if graph is not None else _source(fn, name, derivatives)
+    key = "|".join([graph or source, name, str(derivatives), SOURCE_LAYOUT, ca.__version__, cc, " ".join(CFLAGS)])
+    digest = hashlib.sha256(key.encode()).hexdigest()
+    folder = cache_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    lib = folder / f"{name}-{digest[:16]}.so"
+    if not lib.exists():
+        src = folder / f"{name}-{digest[:16]}.c"
+        source = source or _source(fn, name, derivatives)
+        tmp_src = folder / f".{src.name}.{os.getpid()}.tmp"
+        tmp_src.write_text(f"/* sha256 {digest} */\n" + source)
+        os.replace(tmp_src, src)
+        tmp_lib = folder / f".{lib.name}.{os.getpid()}.tmp"
+        proc = subprocess.run([cc, *CFLAGS, str(src), "-o", str(tmp_lib), "-lm"], capture_output=True, text=True)
+        if proc.returncode != 0:
+            return fn, f"compiling {src} with {cc} failed ({proc.stderr.strip()[:500]}): running interpreted"
+        os.replace(tmp_lib, lib)
+    # jac_penalty 0: derivative requests use the compiled full Jacobian (one call) instead of
+    # one forward sweep per direction, which made the Jacobian IDAS needs 15 times slower
+    return ca.external(fn.name(), str(lib), {"jac_penalty": 0}), f"compiled model {lib}"
+
+
+def _source(fn: ca.Function, name: str, derivatives: bool) -> str:
+    """C source of ``fn`` (and its Jacobian, forward and reverse derivatives)."""
     with tempfile.TemporaryDirectory() as tmp:
         cname = f"{name}.c"
         cg = ca.CodeGenerator(cname, {"with_header": False})
@@ -57,19 +88,4 @@ def compile_function(fn: ca.Function, name: str, derivatives: bool = True) -> tu
             cg.add(fn.forward(1))
             cg.add(fn.reverse(1))
         cg.generate(tmp + os.sep)
-        source = (Path(tmp) / cname).read_text()
-    digest = hashlib.sha256((source + "|" + cc + "|" + " ".join(CFLAGS)).encode()).hexdigest()
-    folder = cache_dir()
-    folder.mkdir(parents=True, exist_ok=True)
-    lib = folder / f"{name}-{digest[:16]}.so"
-    if not lib.exists():
-        src = folder / f"{name}-{digest[:16]}.c"
-        src.write_text(f"/* sha256 {digest} */\n" + source)
-        tmp_lib = folder / f".{lib.name}.{os.getpid()}.tmp"
-        proc = subprocess.run([cc, *CFLAGS, str(src), "-o", str(tmp_lib), "-lm"], capture_output=True, text=True)
-        if proc.returncode != 0:
-            return fn, f"compiling {src} with {cc} failed ({proc.stderr.strip()[:500]}): running interpreted"
-        os.replace(tmp_lib, lib)
-    # jac_penalty 0: derivative requests use the compiled full Jacobian (one call) instead of
-    # one forward sweep per direction, which made the Jacobian IDAS needs 15 times slower
-    return ca.external(fn.name(), str(lib), {"jac_penalty": 0}), f"compiled model {lib}"
+        return (Path(tmp) / cname).read_text()
