@@ -41,6 +41,23 @@ def test_sensitivities_match_finite_differences(paper2):
         assert np.abs(J[:, k] - fd[:, k]).max() <= 1e-5 * col, free[k]
 
 
+def test_trajectory_at_irregular_times_equals_a_plain_run(paper2):
+    """The differentiable graph (trim, IDAS segments, outputs) against Simulator.run."""
+    from vehicle_eom.runtime.data import Measurement
+    from vehicle_eom.runtime.fit import Experiment, _measured_columns
+
+    sc, model, p, _ = paper2
+    t = np.array([0.3, 0.8, 1.7, 2.0, 5.55, 10.0])  # 0.8: an input breakpoint
+    exp = Experiment(Measurement(None, t, {"v": 0 * t, "N1": 0 * t}, {"v": 1.0, "N1": 1.0}), sc.inputs, 5.0)
+    y = np.array(trajectory_function(Simulator(model), exp, p, ["m"])(p[model.parameter_names.index("m")]))
+    sim = Simulator(model)
+    for k, name in enumerate(["v", "N1"]):
+        ref = [sim.run(inputs=sc.inputs, parameters=p, duration=tk, output_step=tk)[name][-1] for tk in t]
+        np.testing.assert_allclose(y.ravel()[k * len(t) : (k + 1) * len(t)], ref, rtol=1e-5, err_msg=name)
+    assert _measured_columns(np.array([0.0, 0.1, 0.2]), np.array([0.1, 0.2])) == slice(1, 3)
+    assert _measured_columns(np.array([0.0, 0.1, 0.2]), np.array([0.2, 0.2])) == [2, 2]
+
+
 def test_fit_recovers_parameters_with_honest_intervals(paper2):
     """Synthetic runs with known parameters and seeded noise: coverage over 8 seeds."""
     sc, model, p_true, _ = paper2
