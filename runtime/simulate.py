@@ -26,7 +26,7 @@ from .errors import ParameterError, SimulationError
 from .maneuvers import Constant, Maneuver
 from .model import Model
 from .solution import Solution
-from .trim import POSITIONS, trim_solver, trim_state
+from .trim import state_from_unknowns, trim_solver, trim_state
 
 N_COEF = 5  # c0, c1, A, w, phase of a maneuver piece
 NOMINAL_SCALE = {"kg": 1e-5}  # nominal magnitude of states by unit (cyclic fuel delivery)
@@ -482,13 +482,7 @@ class Simulator:
             speed = ca.MX.sym("speed")
             ratio = p[names.index(f"i_g{int(gear)}")] * p[names.index("i_0")]
             w = self._trim(w0, ca.vertcat(p, u0, speed, ratio, 0.0))
-            x = ca.MX.zeros(m.nx)
-            x[m.state_names.index("x_c_dot")] = speed
-            x[m.state_names.index("phi_d_dot")] = ratio * speed / p[names.index("r_w")]
-            for k, n in enumerate(POSITIONS):
-                x[m.state_names.index(n)] = w[k]
-            for k in range(m.nx - 24):
-                x[24 + k] = w[len(POSITIONS) + m.nz + k]
+            x = state_from_unknowns(m, w, speed, ratio, p[names.index("r_w")], ca.MX.zeros(m.nx))
             fn = ca.Function("initial_state", [p, w0, u0, speed], [x], ["p", "w0", "u0", "speed"], ["x"])
         self._sensitivity[key] = fn
         return fn

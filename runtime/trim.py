@@ -30,6 +30,22 @@ from .model import Model
 POSITIONS = ("z_c", "theta", "phi", "delta", "phi_d", "gamma1_dot", "gamma2_dot", "gamma3_dot", "gamma4_dot")
 
 
+def state_from_unknowns(model: Model, w, speed, ratio, r_w, x):
+    """Fill ``x`` (zeros, NumPy or CasADi) with the trimmed state from the trim unknowns ``w``.
+
+    The speed and the engine speed i_g i_0 v0 / r_w are set; the positions come from w,
+    then the algebraic variables (not part of x), then any extra engine state.
+    """
+    names = model.state_names
+    x[names.index("x_c_dot")] = speed
+    x[names.index("phi_d_dot")] = ratio * speed / r_w
+    for k, n in enumerate(POSITIONS):
+        x[names.index(n)] = w[k]
+    for k, n in enumerate(names[24:]):
+        x[names.index(n)] = w[len(POSITIONS) + model.nz + k]
+    return x
+
+
 def driven_wheels(model: Model) -> tuple[int, int]:
     return (1, 2) if model.spec.get("driven_axle") == "front" else (3, 4)
 
@@ -47,14 +63,8 @@ def trim_solver(model: Model) -> ca.Function:
     prm = ca.SX.sym("prm", npar + nu + 3)
     p, u0, speed, ratio, t0 = prm[:npar], prm[npar : npar + nu], prm[npar + nu], prm[npar + nu + 1], prm[npar + nu + 2]
     r_w = p[model.parameter_names.index("r_w")]
-    x = ca.SX.zeros(model.nx)
-    x[names.index("x_c_dot")] = speed
-    x[names.index("phi_d_dot")] = ratio * speed / r_w
-    for k, n in enumerate(POSITIONS):
-        x[names.index(n)] = w[k]
+    x = state_from_unknowns(model, w, speed, ratio, r_w, ca.SX.zeros(model.nx))
     z = w[len(POSITIONS) : len(POSITIONS) + model.nz]
-    for k, n in enumerate(extra):
-        x[names.index(n)] = w[len(POSITIONS) + model.nz + k]
     ode, alg = model.dae(t0, x, z, u0, p)
     zi = {n: k for k, n in enumerate(model.algebraic_names)}
     left, right = driven_wheels(model)
@@ -113,14 +123,8 @@ def trim_state(
             f"speeds and driveline pre-wind did not converge at v0 = {speed} m/s, gear {gear}); check the "
             f"parameters (e.g. stiffnesses, mass, geometry) and the initial inputs"
         ) from err
-    x0 = np.zeros(model.nx)
-    x0[names.index("x_c_dot")] = speed
-    x0[names.index("phi_d_dot")] = ratio * speed / P["r_w"]
-    for k, n in enumerate(POSITIONS):
-        x0[names.index(n)] = sol[k]
+    x0 = state_from_unknowns(model, sol, speed, ratio, P["r_w"], np.zeros(model.nx))
     z0 = sol[len(POSITIONS) : len(POSITIONS) + model.nz]
-    for k, n in enumerate(extra):
-        x0[names.index(n)] = sol[len(POSITIONS) + model.nz + k]
     if not np.all(np.isfinite(x0)):
         raise SimulationError("the trimmed initial state is not finite; check the parameters")
     return x0, z0
