@@ -23,6 +23,11 @@ from .fit import Experiment, _signals_function, state_sensitivities
 from .simulate import Simulator
 from .solution import atomic_write_text
 
+# IDAS steps per output interval on the fast path. Plain runs need < 30; the full sets of
+# both approaches up to about 1 000 (passed at 2 000, not at 1 000); the 16-parameter set
+# that took 85 000 steps in one segment trips it (measured: 1.6 s with the fallback, 8.4 s
+# without)
+FAST_STEP_BUDGET = 2000
 CHUNK = 64  # most forward directions per IDAS sensitivity run (62 in one run measured fastest)
 
 
@@ -45,7 +50,10 @@ def local_sensitivities(
     from .compiled import find_compiler
 
     if compiled and find_compiler() is not None:
-        fast = sim.twin(compiled=True)
+        # a step budget: where the Newton iteration without second-order terms converges
+        # badly, IDAS shrinks its steps instead of failing (measured: 85 000 steps, 8 s, for
+        # one segment a plain run crosses in 22); the budget turns that into a fallback
+        fast = sim.twin(compiled=True, max_num_steps=min(sim.options.max_num_steps, FAST_STEP_BUDGET))
         try:
             with _quiet_stderr():  # IDAS and CasADi print the failing inputs; the fallback follows
                 return _local_sensitivities(fast, scenario, p, outputs, names, dt, allow_compiled=True)
@@ -85,7 +93,7 @@ def _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled) -
     # All directions go in one augmented IDAS system where they fit (CHUNK): the error test
     # is an RMS norm over every component, and one chunk was measured fastest.
     run = sim if allow_compiled else sim.twin(compiled=False)
-    scale_p = np.where(theta != 0, np.abs(theta), 1.0)
+    scale_p = _seed_scales(run, exp, p, idx)
     dX = None
     for cols in np.array_split(np.arange(len(names)), -(-len(names) // CHUNK)):
         seeds = np.zeros((len(names), len(cols)))
@@ -108,6 +116,38 @@ def _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled) -
         out["dy_dp"][o] = Jo
         out["S"][o] = Jo * scale_p[None, :] / ref[:, None]
     return out
+
+
+def _seed_scales(sim, exp, p, idx) -> np.ndarray:
+    """The size of each direction's seed: |p_j|, or a natural scale for a parameter at zero.
+
+    A parameter at zero gets the change that moves no row of the DAE residual at the trimmed
+    start more than the largest change of that row under any other parameter's relative
+    seed (all of the model's parameters, so the scale does not depend on the subset). A
+    unit seed instead can be absurd (1 kg s^2/rad^2 of the omega^2 term of the fuel map is
+    9e4 kg per stroke): the sensitivity states then reach 1e8 and IDAS's initialisation fails.
+    Sensitivities are linear in the seed, so its size only matters to IDAS's numerics.
+    """
+    theta = p[idx]
+    scale = np.abs(theta)
+    zero = theta == 0
+    if not zero.any():
+        return scale
+    m = sim.model
+    man = sim.input_list(exp.inputs)
+    u0 = np.array([mv.piece_at(0.0).value(0.0) for mv in man])
+    gear0 = int(round(u0[m.input_names.index("gear")]))
+    x0, z0 = sim.trim(p, u0, exp.initial_speed, gear0)
+    x, z = ca.SX.sym("x", m.nx), ca.SX.sym("z", m.nz)
+    u, pp = ca.SX.sym("u", len(m.input_names)), ca.SX.sym("p", len(p))
+    res = ca.vertcat(*m.dae(0.0, x, z, u, pp))
+    J = np.abs(np.array(ca.Function("dres_dp", [x, z, u, pp], [ca.jacobian(res, pp)])(x0, z0, u0, p)))
+    typical = (J * np.abs(p)).max(axis=1)  # over every parameter, not only the chosen ones
+    for k in np.flatnonzero(zero):
+        j = idx[k]
+        rows = (J[:, j] > 0) & (typical > 0)
+        scale[k] = np.min(typical[rows] / J[rows, j]) if rows.any() else 1.0
+    return scale
 
 
 def _output_jacobians(model, outputs, t, X, U, p):

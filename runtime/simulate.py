@@ -519,13 +519,18 @@ class Simulator:
             prev = g
         return np.column_stack(cols_x), np.column_stack(cols_z), None
 
-    def twin(self, compiled: bool) -> Simulator:
-        """This simulator if it runs in the requested mode, else its (cached) twin that does."""
-        if self.options.compiled == compiled:
+    def twin(self, compiled: bool, **changes) -> Simulator:
+        """This simulator if it runs with the requested options, else its (cached) twin that does.
+
+        ``changes``: other SolverOptions fields the twin has instead of this simulator's.
+        """
+        options = replace(self.options, compiled=compiled, **changes)
+        if options == self.options:
             return self
-        if compiled not in self._twins:
-            self._twins[compiled] = type(self)(self.model, replace(self.options, compiled=compiled))
-        return self._twins[compiled]
+        key = tuple(sorted(vars(options).items()))
+        if key not in self._twins:
+            self._twins[key] = type(self)(self.model, options)
+        return self._twins[key]
 
     def consistent_z(self, t, x, u, p) -> np.ndarray:
         """Algebraic variables consistent with a state: solve d(alg)/dz z = -alg(z = 0)."""

@@ -111,10 +111,10 @@ def test_ranges_and_design_errors(tmp_path, model):
         make_design("sobol", RANGES, 100)
 
 
-def _central_differences(sim, sc, p, name, h_rel=1e-4, output="v"):
+def _central_differences(sim, sc, p, name, h_rel=1e-4, output="v", h=None):
     """d output / d p_name at the 0.5 s outputs of the paper scenario, by central differences."""
     k = sim.model.parameter_names.index(name)
-    h = h_rel * abs(p[k])
+    h = h_rel * abs(p[k]) if h is None else h
     ys = []
     for sign in (1, -1):
         q = p.copy()
@@ -164,6 +164,23 @@ def test_compiled_sensitivities_match_finite_differences():
     for j, n in enumerate(names):
         fd = _central_differences(ref, sc, p, n)
         assert np.abs(r["dy_dp"]["v"][:, j] - fd).max() <= 1e-4 * np.abs(fd).max(), n  # measured <= 5.1e-5
+
+
+def test_sensitivity_to_a_parameter_at_zero():
+    """b4 = 0 (the omega^2 term of Approach 1's fuel map): a unit seed would put 1e8 into
+    the sensitivity states and IDAS's initialisation failed; the seed now has the
+    parameter's natural scale."""
+    from vehicle_eom.runtime.run import prepare
+    from vehicle_eom.runtime.sensitivity import local_sensitivities
+    from vehicle_eom.runtime.simulate import Simulator, SolverOptions
+
+    sc, model, p, _ = prepare("paper", approach="1")
+    assert p[model.parameter_names.index("b4")] == 0
+    r = local_sensitivities(Simulator(model), sc, p, ["v"], ["b4", "m"], dt=0.5)
+    ref = Simulator(model, SolverOptions(rtol=1e-10, atol=1e-11))
+    fd = _central_differences(ref, sc, p, "b4", h=1e-12)  # natural scale about 2e-8
+    assert np.abs(fd).max() > 0
+    assert np.abs(r["dy_dp"]["v"][:, 0] - fd).max() <= 1e-4 * np.abs(fd).max()
 
 
 def test_cli_sweep_and_sensitivity(tmp_path):
