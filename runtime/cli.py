@@ -458,9 +458,13 @@ def cmd_sensitivity(args) -> int:
     result = local_sensitivities(sim, sc, p, outputs, names, args.output_step)
     write_sensitivity_report(args.out, result, times)
     print(f"IDAS forward sensitivities of {len(names)} parameters ({result['method']})")
+    ref = result.get("reference", {})
     for o in outputs:
-        top = ", ".join(f"{n} {v:.3g}" for n, v in ranking(result, o, times)[:5])
+        top = ", ".join(f"{n}{'*' if n in ref else ''} {v:.3g}" for n, v in ranking(result, o, times)[:5])
         print(f"  {o}: {top}")
+    if ref:
+        refs = ", ".join(f"{n} {v:.3g} ({h})" for n, (v, h) in ref.items())
+        print(f"  * at zero, normalised by a reference value: {refs}")
     print(f"wrote {args.out}/report.md, ranking.json, sensitivities.npz and plots ({time.perf_counter() - t0:.1f} s)")
     return 0
 

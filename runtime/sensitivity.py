@@ -4,7 +4,10 @@ S_ij(t) = (p_j / y_i(t)) * dy_i/dp_j (t), the relative change of output i per re
 change of parameter j. Where an output passes through zero (y_c at the start, yaw rate
 before the steering input) the instantaneous normalisation is undefined, so y_i(t) is
 replaced by max(|y_i(t)|, 0.01 * max_t |y_i|): the sensitivity is then relative to the
-signal's own scale there. Parameters whose nominal value is zero are normalised by 1.
+signal's own scale there. A parameter whose nominal value is zero has no relative change;
+it is normalised by a reference value instead (`reference_scales`: half its allowed range
+where that is finite, e.g. 0.5 rad for a road slope, else the natural scale of its effect
+on the equations), and the result names it.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import numpy as np
 
 from .data import Measurement
 from .fit import Experiment, _signals_function, state_sensitivities
+from .params import bound_value
 from .simulate import Simulator
 from .solution import atomic_write_text
 
@@ -93,7 +97,7 @@ def _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled) -
     # All directions go in one augmented IDAS system where they fit (CHUNK): the error test
     # is an RMS norm over every component, and one chunk was measured fastest.
     run = sim if allow_compiled else sim.twin(compiled=False)
-    scale_p = _seed_scales(run, exp, p, idx)
+    scale_p, how = reference_scales(run, exp, p, idx)
     dX = None
     for cols in np.array_split(np.arange(len(names)), -(-len(names) // CHUNK)):
         seeds = np.zeros((len(names), len(cols)))
@@ -108,7 +112,8 @@ def _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled) -
     dY = np.einsum("ksx,xjk->ksj", Jx, dX) + Jp[:, :, idx]
     method = "compiled, no second-order terms" if allow_compiled and sim.options.compiled else "interpreted"
     out = {"t": t, "names": list(names), "y": {}, "dy_dp": {}, "S": {}, "method": method}
-    scale_p = np.where(theta != 0, theta, 1.0)  # signed: S = (p / y) dy/dp
+    out["reference"] = {n: (float(scale_p[k]), how[k]) for k, n in enumerate(names) if how[k] != "nominal"}
+    scale_p = np.where(theta != 0, theta, scale_p)  # signed: S = (p / y) dy/dp
     for k, o in enumerate(outputs):
         yo, Jo = y[:, k], dY[:, k, :]
         ref = np.maximum(np.abs(yo), 0.01 * max(np.abs(yo).max(), 1e-300))
@@ -118,21 +123,30 @@ def _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled) -
     return out
 
 
-def _seed_scales(sim, exp, p, idx) -> np.ndarray:
-    """The size of each direction's seed: |p_j|, or a natural scale for a parameter at zero.
+def reference_scales(sim, exp, p, idx) -> tuple[np.ndarray, list[str]]:
+    """Each parameter's reference value (seed size and normaliser) and how it was chosen.
 
-    A parameter at zero gets the change that moves no row of the DAE residual at the trimmed
+    |p_j| ("nominal"); for a parameter at zero, half its allowed range where that is finite
+    ("half range"), else the change that moves no row of the DAE residual at the trimmed
     start more than the largest change of that row under any other parameter's relative
-    seed (all of the model's parameters, so the scale does not depend on the subset). A
-    unit seed instead can be absurd (1 kg s^2/rad^2 of the omega^2 term of the fuel map is
-    9e4 kg per stroke): the sensitivity states then reach 1e8 and IDAS's initialisation fails.
-    Sensitivities are linear in the seed, so its size only matters to IDAS's numerics.
+    change ("natural scale"; all of the model's parameters, so it does not depend on the
+    subset). A unit instead can be absurd: 1 kg s^2/rad^2 of the omega^2 term of the fuel
+    map is 9e4 kg per stroke; the sensitivity states then reach 1e8 and IDAS's
+    initialisation fails, and the normalised sensitivity is meaningless.
     """
     theta = p[idx]
     scale = np.abs(theta)
+    how = ["nominal"] * len(idx)
+    entries = {e["name"]: e for e in sim.model.manifest["parameters"]}
     zero = theta == 0
+    for k in np.flatnonzero(zero):
+        e = entries[sim.model.parameter_names[idx[k]]]
+        low, high = bound_value(e["low"]), bound_value(e["high"])
+        if np.isfinite(low) and np.isfinite(high) and high > low:
+            scale[k], how[k] = (high - low) / 2, "half range"
+            zero[k] = False
     if not zero.any():
-        return scale
+        return scale, how
     m = sim.model
     man = sim.input_list(exp.inputs)
     u0 = np.array([mv.piece_at(0.0).value(0.0) for mv in man])
@@ -146,8 +160,8 @@ def _seed_scales(sim, exp, p, idx) -> np.ndarray:
     for k in np.flatnonzero(zero):
         j = idx[k]
         rows = (J[:, j] > 0) & (typical > 0)
-        scale[k] = np.min(typical[rows] / J[rows, j]) if rows.any() else 1.0
-    return scale
+        scale[k], how[k] = (np.min(typical[rows] / J[rows, j]), "natural scale") if rows.any() else (1.0, "unit")
+    return scale, how
 
 
 def _output_jacobians(model, outputs, t, X, U, p):
@@ -193,12 +207,22 @@ def write_sensitivity_report(out: Path, result: dict, times=None, top: int = 12)
         f"IDAS forward sensitivities, {result.get('method', 'interpreted')} DAE.",
         "",
     ]
+    if result.get("reference"):
+        lines += [
+            "Parameters at zero are normalised by a reference value instead of p:",
+            "",
+            *[f"- {n}: {v:.4g} ({how})" for n, (v, how) in result["reference"].items()],
+            "",
+        ]
     summary = {}
     for o in result["S"]:
         rank = ranking(result, o, times)
         summary[o] = rank
+        ref = result.get("reference", {})
         lines += [f"## {o}", "", "| rank | parameter | score |", "|---|---|---|"]
-        lines += [f"| {k + 1} | {n} | {s:.4g} |" for k, (n, s) in enumerate(rank[:top])]
+        lines += [
+            f"| {k + 1} | {n}{' (reference)' if n in ref else ''} | {s:.4g} |" for k, (n, s) in enumerate(rank[:top])
+        ]
         lines.append("")
         names = [n for n, _ in rank[:top]]
         cols = [result["names"].index(n) for n in names]

@@ -176,7 +176,10 @@ def test_sensitivity_to_a_parameter_at_zero():
 
     sc, model, p, _ = prepare("paper", approach="1")
     assert p[model.parameter_names.index("b4")] == 0
-    r = local_sensitivities(Simulator(model), sc, p, ["v"], ["b4", "m"], dt=0.5)
+    r = local_sensitivities(Simulator(model), sc, p, ["v"], ["b4", "m", "alpha_x"], dt=0.5)
+    assert set(r["reference"]) == {"b4", "alpha_x"}  # m is normalised by itself
+    assert r["reference"]["alpha_x"] == (0.5, "half range")  # the slope's range is +-0.5 rad
+    assert r["reference"]["b4"][1] == "natural scale" and 1e-10 < r["reference"]["b4"][0] < 1e-6
     ref = Simulator(model, SolverOptions(rtol=1e-10, atol=1e-11))
     fd = _central_differences(ref, sc, p, "b4", h=1e-12)  # natural scale about 2e-8
     assert np.abs(fd).max() > 0
