@@ -16,6 +16,7 @@ import hashlib
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -39,11 +40,15 @@ def find_compiler() -> str | None:
     return None
 
 
-def compile_function(fn: ca.Function, name: str, derivatives: bool = True) -> tuple[ca.Function, str]:
+def compile_function(
+    fn: ca.Function, name: str, derivatives: bool = True, second_order: bool = False
+) -> tuple[ca.Function, str]:
     """Return (compiled Function, message); falls back to ``fn`` without a compiler.
 
     With ``derivatives`` the Jacobian and first-order forward and reverse derivatives
-    are compiled too (IDAS and the sensitivities need them).
+    are compiled too (IDAS and the sensitivities need them); with ``second_order`` also
+    the forward derivative of the Jacobian, which IDAS's forward sensitivities need for
+    the second-order terms of their Newton matrix (a larger library, about 20 s to build).
     """
     cc = find_compiler()
     if cc is None:
@@ -55,15 +60,17 @@ def compile_function(fn: ca.Function, name: str, derivatives: bool = True) -> tu
         graph = fn.serialize()
     except RuntimeError:  # not serialisable: key on the generated source instead
         graph = None
-    source = None if graph is not None else _source(fn, name, derivatives)
-    key = "|".join([graph or source, name, str(derivatives), SOURCE_LAYOUT, ca.__version__, cc, " ".join(CFLAGS)])
+    source = None if graph is not None else _source(fn, name, derivatives, second_order)
+    layout = SOURCE_LAYOUT + (", forward(1) of the jacobian" if second_order else "")
+    key = "|".join([graph or source, name, str(derivatives), layout, ca.__version__, cc, " ".join(CFLAGS)])
     digest = hashlib.sha256(key.encode()).hexdigest()
     folder = cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
     lib = folder / f"{name}-{digest[:16]}.so"
     if not lib.exists():
+        print(f"compiling {name} with {cc} (once; cached in {folder})", file=sys.stderr, flush=True)
         src = folder / f"{name}-{digest[:16]}.c"
-        source = source or _source(fn, name, derivatives)
+        source = source or _source(fn, name, derivatives, second_order)
         tmp_src = folder / f".{src.name}.{os.getpid()}.tmp"
         tmp_src.write_text(f"/* sha256 {digest} */\n" + source)
         os.replace(tmp_src, src)
@@ -77,7 +84,7 @@ def compile_function(fn: ca.Function, name: str, derivatives: bool = True) -> tu
     return ca.external(fn.name(), str(lib), {"jac_penalty": 0}), f"compiled model {lib}"
 
 
-def _source(fn: ca.Function, name: str, derivatives: bool) -> str:
+def _source(fn: ca.Function, name: str, derivatives: bool, second_order: bool = False) -> str:
     """C source of ``fn`` (and its Jacobian, forward and reverse derivatives)."""
     with tempfile.TemporaryDirectory() as tmp:
         cname = f"{name}.c"
@@ -87,5 +94,7 @@ def _source(fn: ca.Function, name: str, derivatives: bool) -> str:
             cg.add(fn.jacobian())
             cg.add(fn.forward(1))
             cg.add(fn.reverse(1))
+            if second_order:
+                cg.add(fn.jacobian().forward(1))  # "fwd1_jac_<name>", found by casadi.external
         cg.generate(tmp + os.sep)
         return (Path(tmp) / cname).read_text()

@@ -47,9 +47,10 @@ def local_sensitivities(
     """Return {"t", "y": {out: (n_t,)}, "dy_dp": {out: (n_t, n_p)}, "S": {out: (n_t, n_p)}, "method"}.
 
     ``compiled`` (default): IDAS forward sensitivities of the compiled DAE, whose Newton
-    matrix leaves out the second-order terms (about 5 times faster); if no compiler is
-    found or IDAS fails that way, the interpreted DAE with the full Newton matrix is used.
-    ``method`` says which ran.
+    matrix leaves out the second-order terms (fastest); where IDAS fails that way (tight
+    tolerances, or a step budget exhausted), the compiled DAE with the full Newton matrix
+    (its library carries the second derivatives), then the interpreted DAE with the full
+    matrix, which is also used without a compiler. ``method`` says which ran.
     """
     from .compiled import find_compiler
 
@@ -63,6 +64,14 @@ def local_sensitivities(
                 return _local_sensitivities(fast, scenario, p, outputs, names, dt, allow_compiled=True)
         except RuntimeError:
             pass  # e.g. the Newton iteration without second-order terms did not converge
+        # the full Newton matrix, compiled (its library carries the second derivatives)
+        full = sim.twin(compiled=True, second_order_correction=True)
+        full.segment_dae()  # compiled outside the quiet block, so its message is seen
+        try:
+            with _quiet_stderr():
+                return _local_sensitivities(full, scenario, p, outputs, names, dt, allow_compiled=True)
+        except RuntimeError:
+            pass
     return _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled=False)
 
 
@@ -110,7 +119,10 @@ def _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled) -
     # dy/dp_j = dy/dx dx/dp_j + dy/dp_j (explicit)
     y, Jx, Jp = _output_jacobians(model, outputs, t, X, U, p)
     dY = np.einsum("ksx,xjk->ksj", Jx, dX) + Jp[:, :, idx]
-    method = "compiled, no second-order terms" if allow_compiled and sim.options.compiled else "interpreted"
+    method = "interpreted"
+    if allow_compiled and sim.options.compiled:
+        terms = "second-order terms" if sim.options.second_order_correction else "no second-order terms"
+        method = f"compiled, {terms}"
     out = {"t": t, "names": list(names), "y": {}, "dy_dp": {}, "S": {}, "method": method}
     out["reference"] = {n: (float(scale_p[k]), how[k]) for k, n in enumerate(names) if how[k] != "nominal"}
     scale_p = np.where(theta != 0, theta, scale_p)  # signed: S = (p / y) dy/dp

@@ -58,7 +58,7 @@ class SolverOptions:
     second_order_correction : bool, optional
         Forward sensitivities: put the second-derivative terms into the Newton matrix of
         the augmented system (IDAS option). Default: on when interpreted; off when
-        compiled (the compiled functions carry first derivatives only).
+        compiled. On when compiled builds a larger library that carries them.
     linear_solver : str
         CasADi linear solver plugin of IDAS's Newton iteration: "csparse" (sparse LU,
         default), "qr" (sparse QR) or "lapacklu" (dense LU). Forward sensitivities solve
@@ -213,7 +213,10 @@ class Simulator:
                 ["ode", "alg", "quad", "zero"],
             )
             if self.options.compiled:
-                fn, self.compile_message = compile_function(fn, "seg_dae_" + m.variant.replace("-", "_"))
+                # with second-order terms requested, the library also carries them
+                soc = bool(self.options.second_order_correction)
+                tag = "seg_dae_" + m.variant.replace("-", "_") + ("_soc" if soc else "")
+                fn, self.compile_message = compile_function(fn, tag, second_order=soc)
                 self._seg_dae = {False: fn, True: fn}
             else:
                 self._seg_dae = {False: _jacobian_by_full_jacobian(fn), True: fn}

@@ -134,16 +134,24 @@ def test_local_sensitivities_match_finite_differences():
     sc, model, p, _ = prepare("paper", approach="2")
     sim = Simulator(model, SolverOptions(rtol=1e-9, atol=1e-10))
     names = ["alpha", "m", "mu", "q1"]  # q1 ~ 6e-6 kg: relative seeds keep it accurate
-    # v depends on the states only; ax_b also on z = M^-1 f, N1 explicitly on parameters
-    r = local_sensitivities(sim, sc, p, ["v", "y_c", "ax_b", "N1"], names, dt=0.5)
+    # v depends on the states only; ax_b also on z = M^-1 f, N1 explicitly on parameters.
+    # At this tolerance the Newton iteration without second-order terms fails, so the
+    # compiled DAE with the full Newton matrix runs; the interpreted DAE is checked too
+    outs = ["v", "y_c", "ax_b", "N1"]
+    r = local_sensitivities(sim, sc, p, outs, names, dt=0.5)
+    assert r["method"].startswith("compiled")
+    r_int = local_sensitivities(sim, sc, p, outs, names, dt=0.5, compiled=False)
+    assert r_int["method"] == "interpreted"
     ref = Simulator(model, SolverOptions(rtol=1e-10, atol=1e-11))
     for j, n in enumerate(names):
         fd = _central_differences(sim, sc, p, n)
-        assert np.abs(r["dy_dp"]["v"][:, j] - fd).max() <= 1e-5 * np.abs(fd).max(), n
+        for res in (r, r_int):
+            assert np.abs(res["dy_dp"]["v"][:, j] - fd).max() <= 1e-5 * np.abs(fd).max(), (n, res["method"])
         for o in ("ax_b", "N1"):  # steps of 1e-3 p: ax_b amplifies the runs' tolerance noise
             fd = _central_differences(ref, sc, p, n, h_rel=1e-3, output=o)
-            err = np.abs(r["dy_dp"][o][:, j] - fd).max() / np.abs(fd).max()
-            assert err <= 1e-4, (o, n, err)  # measured <= 3.7e-5
+            for res in (r, r_int):
+                err = np.abs(res["dy_dp"][o][:, j] - fd).max() / np.abs(fd).max()
+                assert err <= 1e-4, (o, n, err, res["method"])  # measured <= 3.7e-5
     # heavier cars accelerate less; the fuel transient matters most for the final speed
     assert r["S"]["v"][-1, names.index("m")] < 0
     assert ranking(r, "v")[0][0] in ("alpha", "m")
