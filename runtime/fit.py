@@ -44,11 +44,16 @@ class Experiment:
 
 
 def _differentiable(sim: Simulator) -> Simulator:
-    """The simulator itself, or an interpreted twin when it runs compiled code.
+    """The twin whose IDAS sensitivities use the full Newton matrix: compiled with second
+    derivatives where a C compiler is found (3-4 times faster), else interpreted.
 
-    IDAS forward sensitivities need second derivatives of the DAE (the augmented system's
-    Newton matrix), which the compiled functions do not carry.
+    With unit seeds and tight tolerances the Newton matrix without the second-order terms
+    does not converge, so fits always use the full one.
     """
+    from .compiled import find_compiler
+
+    if find_compiler() is not None:
+        return sim.twin(compiled=True, second_order_correction=True)
     return sim.twin(compiled=False)
 
 
@@ -57,8 +62,8 @@ def trajectory_function(
 ) -> ca.Function:
     """Function(p_free) -> model signals at the measurement times, stacked by signal.
 
-    A compiled simulator is replaced by its interpreted twin unless ``allow_compiled``
-    (its sensitivities then run without second-order terms, see `local_sensitivities`).
+    The simulator is replaced by its full-Newton-matrix twin (`_differentiable`) unless
+    ``allow_compiled`` (its sensitivities then run as configured, see `local_sensitivities`).
     """
     pf, p, X, U = _state_graph(sim, exp, p_nominal, free, allow_compiled)
     m = sim.model
