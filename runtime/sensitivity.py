@@ -164,10 +164,8 @@ def reference_scales(sim, exp, p, idx) -> tuple[np.ndarray, list[str]]:
     u0 = np.array([mv.piece_at(0.0).value(0.0) for mv in man])
     gear0 = int(round(u0[m.input_names.index("gear")]))
     x0, z0 = sim.trim(p, u0, exp.initial_speed, gear0)
-    x, z = ca.SX.sym("x", m.nx), ca.SX.sym("z", m.nz)
-    u, pp = ca.SX.sym("u", len(m.input_names)), ca.SX.sym("p", len(p))
-    res = ca.vertcat(*m.dae(0.0, x, z, u, pp))
-    J = np.abs(np.array(ca.Function("dres_dp", [x, z, u, pp], [ca.jacobian(res, pp)])(x0, z0, u0, p)))
+    jac = m.jac_dae(t=0.0, x=x0, z=z0, u=u0, p=p)  # the generated Jacobians
+    J = np.abs(np.vstack([np.array(jac["dode_dp"]), np.array(jac["dalg_dp"])]))
     typical = (J * np.abs(p)).max(axis=1)  # over every parameter, not only the chosen ones
     for k in np.flatnonzero(zero):
         j = idx[k]

@@ -224,7 +224,7 @@ class Simulator:
 
     def _integrator(self, grid: tuple[float, ...], differentiable: bool = False) -> ca.Function:
         """IDAS on a relative output grid (cached); ``differentiable``: see `segment_dae`."""
-        rounded = tuple(np.round(np.asarray(grid, dtype=float), 12).tolist())
+        rounded = _grid_key(grid)
         key = ("differentiable", *rounded) if differentiable and not self.options.compiled else rounded
         cache = self._integrators
         if key in cache:
@@ -256,7 +256,7 @@ class Simulator:
         Kept here because CasADi holds derivative functions only weakly: built anew for
         every call, the augmented integrator cost more than integrating it.
         """
-        key = (tuple(np.round(np.asarray(grid, dtype=float), 12).tolist()), n_dir)
+        key = (_grid_key(grid), n_dir)
         cache = self._sensitivity
         if key in cache:
             cache.move_to_end(key)
@@ -563,6 +563,11 @@ class Simulator:
         cols = {name: Y[k] for k, name in enumerate(names)}
         units = {o["name"]: o["unit"] for o in m.info["outputs"]}
         return Solution(t, cols, X, m.state_names, units)
+
+
+def _grid_key(grid) -> tuple[float, ...]:
+    """A relative output grid rounded to 1e-12 s, the key of the integrator caches."""
+    return tuple(np.round(np.asarray(grid, dtype=float), 12).tolist())
 
 
 def _jacobian_by_full_jacobian(fn: ca.Function) -> ca.Function:
