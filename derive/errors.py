@@ -1,6 +1,11 @@
-"""Errors raised while deriving or exporting the model."""
+"""The package's base exception and the errors raised while deriving or exporting the model.
 
-from ..runtime.errors import VehicleEOMError
+SymPy-free, so the runtime's exceptions derive from the same base without importing SymPy.
+"""
+
+
+class VehicleEOMError(Exception):
+    """Base class of every error raised by vehicle-eom."""
 
 
 class DerivationError(VehicleEOMError):

@@ -30,6 +30,7 @@ from .hashing import FORMAT, file_hash, source_hash
 from .model import VARIANTS, build_model
 from .parameters import PARAMETERS
 from .symbols import COORDINATE_UNITS, COORDINATES, INPUTS, MODE_INPUTS, speed_name
+from .vocabulary import describe
 
 INIT_TEXT = '''"""Generated model set: CasADi Functions of the vehicle model.
 
@@ -78,7 +79,7 @@ def _variant_manifest(model, files: dict[str, str]) -> dict:
         "states": states,
         "algebraic": [{"name": n, "unit": COORDINATE_UNITS[c] + "/s^2"} for n, c in zip(accels, COORDINATES)]
         + [{"name": c.multiplier.name, "unit": "N"} for c in model.constraints],
-        "outputs": [{"name": k, "unit": model.output_units[k]} for k in model.outputs],
+        "outputs": [{"name": k, "unit": model.output_units[k], "description": describe(k)} for k in model.outputs],
         "unused_parameters": [p.name for p in PARAMETERS if p.name not in used],
         "quantities": [{"name": q.name, "unit": q.unit, "description": q.description} for q in model.quantities],
         "files": files,

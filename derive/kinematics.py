@@ -63,9 +63,6 @@ class Kinematics:
     wheels: dict[int, Wheel]
     bodies: list[RigidBody] = field(default_factory=list)
 
-    def p(self, name: str) -> sp.Symbol:
-        return self.sym.p[name]
-
 
 def corner_offset(p, i: int):
     """Body-axis position (x_i, y_i) of corner i relative to the centre of mass."""

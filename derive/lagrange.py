@@ -90,11 +90,3 @@ def generalized_forces(kin: Kinematics, loads) -> sp.Matrix:
             if term != 0:
                 Q[j] += term
     return sym.to_plain(Q)
-
-
-def lagrange_equations(kin: Kinematics, loads):
-    """Return (M, f) with M(q) q'' = f(q, q', quantities) in plain symbols."""
-    M = mass_matrix(kin)
-    c = velocity_terms(M, kin.sym.q, kin.sym.qd)
-    Q = generalized_forces(kin, loads)
-    return M, Q - c

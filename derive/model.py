@@ -17,9 +17,9 @@ from .kinematics import WHEELS, build_kinematics
 from .lagrange import generalized_forces, mass_matrix, velocity_terms
 from .parameters import PARAMETERS
 from .symbols import COORDINATES, INPUTS, Quantity, SymbolTable, accel_name, speed_name
-from .variants import APPROACHES, TYRE_SHORT, VARIANTS, ModelSpec
+from .variants import APPROACHES, VARIANTS, ModelSpec
 
-__all__ = ["APPROACHES", "TYRE_SHORT", "VARIANTS", "ModelSpec", "SymbolicModel", "build_model", "elements"]
+__all__ = ["APPROACHES", "VARIANTS", "ModelSpec", "SymbolicModel", "build_model", "elements"]
 
 
 def elements(spec: ModelSpec) -> list:
@@ -28,7 +28,7 @@ def elements(spec: ModelSpec) -> list:
         el.Gravity(),
         el.AeroDrag(),
         el.Suspension(),
-        el.Tyres(TYRE_SHORT[spec.tyre], rolling_constraints=spec.dof == "variable"),
+        el.Tyres(spec.tyre, rolling_constraints=spec.dof == "variable"),
         el.WheelTorques(),
         el.SteeringSystem(),
         el.Driveline(spec.driven_axle),

@@ -54,18 +54,6 @@ class Parameter:
     high: float = math.inf
     strict_low: bool = False
 
-    def check(self, value: float) -> str | None:
-        """Return a message if ``value`` is not allowed, else None."""
-        if not math.isfinite(value):
-            return f"parameter {self.name!r} must be a finite number, got {value!r}"
-        if (self.strict_low and value <= self.low) or value < self.low or value > self.high:
-            lo = "(" if self.strict_low else "["
-            return (
-                f"parameter {self.name!r} = {value!r} is outside its allowed range "
-                f"{lo}{self.low}, {self.high}] ({self.unit}; {self.description})"
-            )
-        return None
-
 
 INF = math.inf
 _CAR = "assumed: typical 1.4 t C-segment diesel car"
@@ -318,5 +306,3 @@ PARAMETERS: tuple[Parameter, ...] = (
     _p("q1", "kg", "eq 18 rise of the cyclic fuel delivery", 1.0e-5, _CALIB, -INF, INF),
     _p("alpha", "1/s", "eq 18 rate of the fuel-delivery transient", 1.0, _CALIB, 0, INF, True),
 )
-
-BY_NAME: dict[str, Parameter] = {p.name: p for p in PARAMETERS}

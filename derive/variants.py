@@ -12,7 +12,30 @@ from .errors import DerivationError
 
 #: Short names of the engine approaches, as used on the command line and in variants.
 APPROACHES = {"1": "quasi_steady", "1l": "quasi_steady_linear", "2": "transient_fuel", "2s": "fuel_state"}
-TYRE_SHORT = {"mf": "magic_formula", "tanh": "tanh"}
+#: Tyre laws of the variants shipped in generated/ (the laws themselves are registered in
+#: derive.elements.tyre.TYRE_LAWS; a model set's manifest lists those it holds).
+SHIPPED_TYRES = ("mf", "tanh")
+
+
+def variant_name(
+    approach: str = "1",
+    tyre: str = "mf",
+    steering: str = "parallel",
+    driven_axle: str = "rear",
+    dof: str = "smooth",
+) -> str:
+    """The variant name of these options, e.g. ``a1-mf`` or ``a2-tanh-ackermann-vdof``.
+
+    The one place variant names are built (ModelSpec.name, scenarios, the command line).
+    """
+    parts = [f"a{approach}", tyre]
+    if steering != "parallel":
+        parts.append(steering)
+    if driven_axle != "rear":
+        parts.append(f"{driven_axle}wd")
+    if dof == "variable":
+        parts.append("vdof")
+    return "-".join(parts)
 
 
 @dataclass(frozen=True)
@@ -43,8 +66,9 @@ class ModelSpec:
     def __post_init__(self):
         if self.approach not in APPROACHES:
             raise DerivationError(f"unknown approach {self.approach!r}; choose one of {sorted(APPROACHES)}")
-        if self.tyre not in TYRE_SHORT:
-            raise DerivationError(f"unknown tyre law {self.tyre!r}; choose one of {sorted(TYRE_SHORT)}")
+        if not (isinstance(self.tyre, str) and self.tyre.isidentifier()):
+            # which laws exist is checked when the model is built (TYRE_LAWS needs SymPy)
+            raise DerivationError(f"tyre law name {self.tyre!r} must be a plain name such as 'mf' or 'tanh'")
         if self.steering not in ("parallel", "ackermann"):
             raise DerivationError(f"unknown steering {self.steering!r}; use 'parallel' or 'ackermann'")
         if self.driven_axle not in ("rear", "front"):
@@ -55,14 +79,7 @@ class ModelSpec:
     @property
     def name(self) -> str:
         """Variant name, e.g. ``a1-mf`` (options other than the defaults are appended)."""
-        parts = [f"a{self.approach}", self.tyre]
-        if self.steering != "parallel":
-            parts.append(self.steering)
-        if self.driven_axle != "rear":
-            parts.append(f"{self.driven_axle}wd")
-        if self.dof == "variable":
-            parts.append("vdof")
-        return "-".join(parts)
+        return variant_name(self.approach, self.tyre, self.steering, self.driven_axle, self.dof)
 
     @classmethod
     def from_name(cls, name: str) -> ModelSpec:
@@ -85,5 +102,5 @@ class ModelSpec:
 #: The variants exported to generated/: every engine approach with both tyre laws, and
 #: the paper's two approaches with a variable number of DOF.
 VARIANTS: tuple[ModelSpec, ...] = tuple(
-    ModelSpec(approach=a, tyre=t) for a, t in itertools.product(APPROACHES, TYRE_SHORT)
+    ModelSpec(approach=a, tyre=t) for a, t in itertools.product(APPROACHES, SHIPPED_TYRES)
 ) + (ModelSpec(approach="1", dof="variable"), ModelSpec(approach="2", dof="variable"))

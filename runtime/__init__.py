@@ -3,7 +3,7 @@
 Never imports SymPy: everything symbolic was done by vehicle_eom.derive.
 """
 
-from .errors import (
+from vehicle_eom.runtime.errors import (
     DataError,
     FitError,
     ModelFileError,
@@ -12,7 +12,7 @@ from .errors import (
     SimulationError,
     VehicleEOMError,
 )
-from .model import Model, load_model
+from vehicle_eom.runtime.model import Model, load_model
 
 __all__ = [
     "DataError",

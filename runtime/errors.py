@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+from vehicle_eom.derive.errors import VehicleEOMError  # the one base class, SymPy-free
 
-class VehicleEOMError(Exception):
-    """Base class of every error raised by vehicle-eom."""
+__all__ = ["VehicleEOMError"]
 
 
 class ModelFileError(VehicleEOMError):

@@ -14,7 +14,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .errors import ModelFileError, ParameterError
+from vehicle_eom.runtime.errors import ModelFileError, ParameterError
 
 DEFAULT_VARIANT = "a1-mf"
 
@@ -43,7 +43,7 @@ def read_manifest(model_dir: Path | None = None) -> dict:
 
 def staleness(model_dir: Path, manifest: dict, variant: str | None = None) -> list[str]:
     """Reasons a model set cannot be trusted (empty list when it is current)."""
-    from ..derive.hashing import changed_files, source_hash  # no SymPy import
+    from vehicle_eom.derive.hashing import changed_files, source_hash  # no SymPy import
 
     problems = []
     if manifest.get("casadi") != ca.__version__:

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .model import Model, load_model
-from .params import read_parameter_file, resolve_parameters, validate_overrides
-from .scenario import Scenario, load_scenario
-from .simulate import Simulator, SolverOptions
-from .solution import Solution
-from .vdof import make_simulator
+from vehicle_eom.runtime.inputs.params import read_parameter_file, resolve_parameters, validate_overrides
+from vehicle_eom.runtime.inputs.scenario import Scenario, load_scenario
+from vehicle_eom.runtime.integrate import make_simulator
+from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
+from vehicle_eom.runtime.model import Model, load_model
+from vehicle_eom.runtime.solution import Solution
 
 
 def prepare(

@@ -3,40 +3,17 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from vehicle_eom.runtime.files import atomic_path, atomic_write_text
 
-@contextmanager
-def atomic_path(path: Path):
-    """Yield a temporary path beside ``path``; rename it onto ``path`` if the block succeeds.
-
-    A file already at ``path`` is never half-written: it is replaced whole or left alone.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+__all__ = ["Solution", "atomic_path", "atomic_write_text"]
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
-    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8", newline="") as fh:
-        fh.write(text)
-
-
-@dataclass
+@dataclass(repr=False)
 class Solution:
     """Time series of one run.
 
@@ -45,12 +22,16 @@ class Solution:
     t : ndarray
         Output times (s).
     columns : dict[str, ndarray]
-        Every output column by name (MODEL.md's vocabulary; units in ``units``).
+        Every output column by name (the README's output vocabulary; units in ``units``).
     x : ndarray
         Raw states, shape (n_states, n_times), in ``state_names`` order.
+    units, descriptions : dict[str, str]
+        Unit and description of every column.
     status : int
         0 success, -1 integrator failure (the solution ends at the failure).
     message : str
+    meta : dict
+        Variant, scenario, breakpoints, events and other facts of the run.
     """
 
     t: np.ndarray
@@ -61,16 +42,38 @@ class Solution:
     status: int = 0
     message: str = "completed"
     meta: dict = field(default_factory=dict)
+    descriptions: dict[str, str] = field(default_factory=dict)
 
     @property
     def success(self) -> bool:
         return self.status == 0
 
+    def __repr__(self) -> str:
+        span = f"t = {self.t[0]:g} .. {self.t[-1]:g} s, {len(self.t)} times" if len(self.t) else "no output times"
+        status = "completed" if self.success else f"failed: {self.message[:120]}"
+        names = list(self.columns)
+        shown = ", ".join(names[:12]) + (f", ... ({len(names)} columns)" if len(names) > 12 else "")
+        lines = [
+            f"Solution of {self.meta.get('variant', '?')}"
+            + (f", scenario {self.meta['scenario']!r}" if "scenario" in self.meta else ""),
+            f"  {span}; {status}",
+            f"  columns: {shown}",
+        ]
+        if len(self.t) and "v" in self.columns:
+            lines.append(f"  speed {self.columns['v'][0]:.4g} -> {self.columns['v'][-1]:.4g} m/s")
+        return "\n".join(lines)
+
     def __getitem__(self, name: str) -> np.ndarray:
+        if name == "t":
+            return self.t
         try:
             return self.columns[name]
         except KeyError:
-            raise KeyError(f"no column {name!r}; columns are {', '.join(self.columns)}") from None
+            import difflib
+
+            close = difflib.get_close_matches(name, list(self.columns), n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise KeyError(f"no column {name!r}{hint} (columns: {', '.join(self.columns)})") from None
 
     def state(self, name: str) -> np.ndarray:
         return self.x[self.state_names.index(name)]
@@ -78,8 +81,12 @@ class Solution:
     def final(self) -> dict[str, float]:
         return {k: float(v[-1]) for k, v in self.columns.items()}
 
+    def column_info(self) -> dict[str, dict[str, str]]:
+        """Unit and description of every column (what ``columns.json`` holds)."""
+        return {n: {"unit": self.units.get(n, ""), "description": self.descriptions.get(n, n)} for n in self.columns}
+
     def to_csv(self, path: Path) -> Path:
-        """Write every column to CSV (header row of names), atomically."""
+        """Write every column to CSV (one header row of names), atomically."""
         names = list(self.columns)
         data = np.column_stack([self.columns[n] for n in names]) if len(self.t) else np.zeros((0, len(names)))
         lines = [",".join(names)]
@@ -88,12 +95,54 @@ class Solution:
         return Path(path)
 
     def to_dataframe(self):
-        """A pandas DataFrame of the columns (requires pandas)."""
+        """A pandas DataFrame of the columns, with ``df.attrs["units"]`` and ``["descriptions"]``."""
         try:
             import pandas as pd
         except ImportError as err:
             raise ImportError("to_dataframe needs pandas: pip install pandas") from err
-        return pd.DataFrame({k: np.asarray(v) for k, v in self.columns.items()})
+        df = pd.DataFrame({k: np.asarray(v) for k, v in self.columns.items()})
+        df.attrs["units"] = {n: self.units.get(n, "") for n in self.columns}
+        df.attrs["descriptions"] = {n: self.descriptions.get(n, n) for n in self.columns}
+        return df
+
+    def to_xarray(self):
+        """An xarray Dataset over time, with CF ``units`` and ``long_name`` on every variable."""
+        import xarray as xr
+
+        info = self.column_info()
+        data = {
+            n: ("time", np.asarray(v), {"units": info[n]["unit"], "long_name": info[n]["description"]})
+            for n, v in self.columns.items()
+            if n != "t"
+        }
+        t_unit = self.units.get("t", "s")
+        ds = xr.Dataset(data, coords={"time": ("time", self.t, {"units": t_unit, "long_name": "time"})})
+        ds.attrs.update({"status": self.status, "message": self.message, "variant": str(self.meta.get("variant", ""))})
+        return ds
+
+    def plot(self, names=None, title: str = ""):
+        """A matplotlib Figure: the overview panels, or one panel per named column against time."""
+        from vehicle_eom.runtime.reports.plots import columns_figure, overview_figure
+
+        if names is None:
+            return overview_figure(self, title)
+        return columns_figure(self, [names] if isinstance(names, str) else list(names), title)
+
+    def save(self, folder: Path, plots: bool = True) -> Path:
+        """Write what ``vehicle-eom simulate`` writes: timeseries.csv, columns.json, summary.json, overview.png."""
+        from vehicle_eom.runtime.reports import plots as figures
+
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        self.to_csv(folder / "timeseries.csv")
+        atomic_write_text(folder / "columns.json", json.dumps(self.column_info(), indent=1) + "\n")
+        self.write_summary(folder / "summary.json")
+        if plots and len(self.t) > 1:
+            title = " ".join(str(self.meta[k]) for k in ("scenario", "variant") if k in self.meta)
+            figures.overview(self, folder / "overview.png", title)
+            if "n_dof" in self.columns:
+                figures.modes({self.meta.get("variant", "run"): self}, folder / "modes.png")
+        return folder
 
     def summary(self) -> dict:
         """Headline numbers of the run."""

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from vehicle_eom.runtime.integrate.simulator import Simulator
 from vehicle_eom.runtime.model import load_model
-from vehicle_eom.runtime.simulate import Simulator
 
 
 @pytest.fixture(scope="session")

@@ -5,10 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vehicle_eom.runtime.cli import main
-from vehicle_eom.runtime.data import read_measurement
+from vehicle_eom.runtime.app.cli import main
 from vehicle_eom.runtime.errors import DataError, ParameterError
-from vehicle_eom.runtime.fit import (
+from vehicle_eom.runtime.inputs.data import read_measurement
+from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
+from vehicle_eom.runtime.run import prepare
+from vehicle_eom.runtime.studies.fit import (
     finite_difference_check,
     fit,
     parse_bounds,
@@ -16,9 +18,7 @@ from vehicle_eom.runtime.fit import (
     trajectory_function,
     write_measurement_csv,
 )
-from vehicle_eom.runtime.mapfit import fit_map, synthetic_table
-from vehicle_eom.runtime.run import prepare
-from vehicle_eom.runtime.simulate import Simulator, SolverOptions
+from vehicle_eom.runtime.studies.mapfit import fit_map, synthetic_table
 
 
 @pytest.fixture(scope="module")
@@ -43,8 +43,8 @@ def test_sensitivities_match_finite_differences(paper2):
 
 def test_trajectory_at_irregular_times_equals_a_plain_run(paper2):
     """The differentiable graph (trim, IDAS segments, outputs) against Simulator.run."""
-    from vehicle_eom.runtime.data import Measurement
-    from vehicle_eom.runtime.fit import Experiment, _measured_columns
+    from vehicle_eom.runtime.inputs.data import Measurement
+    from vehicle_eom.runtime.studies.fit import Experiment, _measured_columns
 
     sc, model, p, _ = paper2
     t = np.array([0.3, 0.8, 1.7, 2.0, 5.55, 10.0])  # 0.8: an input breakpoint

@@ -35,7 +35,7 @@ def _derive(out, seed):
     cmd = [
         sys.executable,
         "-m",
-        "vehicle_eom.runtime.cli",
+        "vehicle_eom.runtime.app.cli",
         "derive",
         "--out",
         str(out),
@@ -94,7 +94,7 @@ def test_check_names_stale_sources_and_missing_variant(small_set, tmp_path):
 
 
 def test_cli_check_exit_codes(small_set, tmp_path):
-    from vehicle_eom.runtime.cli import main
+    from vehicle_eom.runtime.app.cli import main
 
     assert main(["derive", "--check", "--out", str(small_set), "--variant", "a1-tanh"]) == 0
     assert main(["derive", "--check", "--out", str(tmp_path / "nothing")]) == 1
@@ -108,7 +108,7 @@ def test_missing_set_and_variant_errors(tmp_path, small_set):
 
 
 def test_commands_run_a_variant_from_another_model_set(small_set, tmp_path):
-    from vehicle_eom.runtime.cli import main
+    from vehicle_eom.runtime.app.cli import main
 
     out = tmp_path / "run"
     args = ["simulate", "--scenario", "paper", "--generated", str(small_set), "--out", str(out), "--no-plots"]

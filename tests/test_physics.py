@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from conftest import conservative
 
-from vehicle_eom.runtime.maneuvers import Constant, Ramp
-from vehicle_eom.runtime.simulate import Simulator, SolverOptions
-from vehicle_eom.runtime.trim import trim_state
+from vehicle_eom.runtime.inputs.maneuvers import Constant, Ramp
+from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
+from vehicle_eom.runtime.integrate.trim import trim_state
 
 U_REST = np.array([0.0, 0.0, 0.0, 2.0])
 

@@ -8,14 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from vehicle_eom.runtime.cli import main
+from vehicle_eom.runtime.app.cli import main
 from vehicle_eom.runtime.errors import ParameterError, ScenarioError, SimulationError
-from vehicle_eom.runtime.experiment import paper_checks, run_comparison
-from vehicle_eom.runtime.maneuvers import Constant, SineWithDwell, Staircase, Step, Table
-from vehicle_eom.runtime.params import read_parameter_file, resolve_parameters
+from vehicle_eom.runtime.inputs.maneuvers import Constant, SineWithDwell, Staircase, Step, Table
+from vehicle_eom.runtime.inputs.params import read_parameter_file, resolve_parameters
+from vehicle_eom.runtime.inputs.scenario import load_scenario
+from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
 from vehicle_eom.runtime.run import simulate_scenario
-from vehicle_eom.runtime.scenario import load_scenario
-from vehicle_eom.runtime.simulate import Simulator, SolverOptions
+from vehicle_eom.runtime.studies.experiment import paper_checks, run_comparison
 
 VOCABULARY = (
     "t x_c y_c z_c psi theta phi v vx_b vy_b ax_b ay_b yaw_rate beta delta omega_w1 omega_w2 omega_w3 omega_w4 "
@@ -96,23 +96,23 @@ def test_compiled_equals_interpreted(model, tmp_path, monkeypatch):
 
 def test_compiled_residual_is_bitwise_identical(model):
     a, b = Simulator(model), Simulator(model, SolverOptions(compiled=True))
-    fa, fb = a.segment_dae(), b.segment_dae()
+    fa, fb = a.functions.dae(), b.functions.dae()
     rng = np.random.default_rng(0)
     p = model.pack_parameters({})
     for _ in range(50):
         x = rng.uniform(-1, 1, model.nx)
         x[2], x[12] = 0.5, rng.uniform(3, 20)
-        args = (0.1, x, rng.uniform(-1, 1, 12), np.concatenate([p, [0.3], rng.uniform(0, 1, 20)]), [])
+        args = (0.1, x, rng.uniform(-1, 1, 12), p, np.concatenate([[0.3], rng.uniform(0, 1, 20)]))
         for ra, rb in zip(fa(*args)[:2], fb(*args)[:2]):
             assert np.array_equal(np.array(ra), np.array(rb))
 
 
 def test_compiled_falls_back_without_compiler(model, monkeypatch):
-    import vehicle_eom.runtime.compiled as compiled
+    import vehicle_eom.runtime.integrate.compiled as compiled
 
     monkeypatch.setattr(compiled, "find_compiler", lambda: None)
     sim = Simulator(model, SolverOptions(compiled=True))
-    sim.segment_dae()
+    sim.functions.dae()
     assert "no C compiler found" in sim.compile_message
 
 
@@ -124,7 +124,7 @@ def test_breakpoints_land_exactly(model):
     full = sim.run(
         inputs={"phi_p": Step(t_step, 0.05, 0.09)}, parameters=p, duration=2.0, output_step=0.1, initial_speed=8.0
     )
-    assert t_step in full.meta["segments"]
+    assert t_step in full.meta["breakpoints"]
     first = sim.run(
         inputs={"phi_p": Constant(0.05)}, parameters=p, duration=t_step, output_step=t_step, initial_speed=8.0
     )
@@ -146,25 +146,20 @@ def test_breakpoints_land_exactly(model):
         initial_speed=8.0,
     )
     np.testing.assert_allclose(stair["phi_p"][stair.t.searchsorted(0.5 - 1e-9)], 0.05 + 3 * 0.01)
-    assert set(np.round([0.25, 0.5, 0.75], 9)) <= set(np.round(stair.meta["segments"], 9))
+    assert set(np.round([0.25, 0.5, 0.75], 9)) <= set(np.round(stair.meta["breakpoints"], 9))
 
 
 def test_forced_failure_returns_partial_solution(model):
     sim = Simulator(model)
     p = model.pack_parameters({})
-    real = sim._integrator
+    real = sim.integrate
 
-    def failing(grid):
-        F = real(grid)
+    def failing(grid, x0, z0, p, U, differentiable=False):
+        if np.asarray(U)[0, 0] + grid[-1] > 1.45:  # any call reaching past t = 1.45 s (u[0]: its time offset)
+            raise RuntimeError("IDAS_CONV_FAIL (forced by the test)")
+        return real(grid, x0, z0, p, U, differentiable)
 
-        def call(**kw):
-            if kw["p"][len(p)] + grid[-1] > 1.45:  # any segment reaching past t = 1.45 s
-                raise RuntimeError("IDAS_CONV_FAIL (forced by the test)")
-            return F(**kw)
-
-        return call
-
-    sim._integrator = failing
+    sim.integrate = failing
     with pytest.raises(SimulationError) as info:
         sim.run(inputs={"phi_p": Constant(0.05)}, parameters=p, duration=3.0, output_step=0.1, initial_speed=8.0)
     err = info.value
@@ -294,7 +289,7 @@ def test_linear_solvers_agree():
 
 
 def test_bench_prints_a_table(monkeypatch, capsys):
-    import vehicle_eom.runtime.bench as bench
+    import vehicle_eom.runtime.app.bench as bench
 
     fake = {
         "machine": "m",

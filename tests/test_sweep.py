@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from vehicle_eom.runtime.errors import ParameterError, ScenarioError
-from vehicle_eom.runtime.sweep import Task, analyze, make_design, read_ranges, run_sweep
+from vehicle_eom.runtime.studies.sweep import Task, analyze, make_design, read_ranges, run_sweep
 
 RANGES = {"alpha": (0.5, 2.0), "mu": (0.6, 1.0)}
 
@@ -127,9 +127,9 @@ def _central_differences(sim, sc, p, name, h_rel=1e-4, output="v", h=None):
 
 
 def test_local_sensitivities_match_finite_differences():
+    from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
     from vehicle_eom.runtime.run import prepare
-    from vehicle_eom.runtime.sensitivity import local_sensitivities, ranking
-    from vehicle_eom.runtime.simulate import Simulator, SolverOptions
+    from vehicle_eom.runtime.studies.sensitivity import local_sensitivities, ranking
 
     sc, model, p, _ = prepare("paper", approach="2")
     sim = Simulator(model, SolverOptions(rtol=1e-9, atol=1e-10))
@@ -160,9 +160,9 @@ def test_local_sensitivities_match_finite_differences():
 def test_compiled_sensitivities_match_finite_differences():
     """The default (fast) path: compiled DAE, Newton matrix without second-order terms, at
     the default tolerances; against central differences of tight-tolerance runs."""
+    from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
     from vehicle_eom.runtime.run import prepare
-    from vehicle_eom.runtime.sensitivity import local_sensitivities
-    from vehicle_eom.runtime.simulate import Simulator, SolverOptions
+    from vehicle_eom.runtime.studies.sensitivity import local_sensitivities
 
     sc, model, p, _ = prepare("paper", approach="2")
     names = ["alpha", "m", "mu", "q1"]
@@ -178,9 +178,9 @@ def test_sensitivity_to_a_parameter_at_zero():
     """b4 = 0 (the omega^2 term of Approach 1's fuel map): a unit seed would put 1e8 into
     the sensitivity states and IDAS's initialisation failed; the seed now has the
     parameter's natural scale."""
+    from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
     from vehicle_eom.runtime.run import prepare
-    from vehicle_eom.runtime.sensitivity import local_sensitivities
-    from vehicle_eom.runtime.simulate import Simulator, SolverOptions
+    from vehicle_eom.runtime.studies.sensitivity import local_sensitivities
 
     sc, model, p, _ = prepare("paper", approach="1")
     assert p[model.parameter_names.index("b4")] == 0
@@ -195,7 +195,7 @@ def test_sensitivity_to_a_parameter_at_zero():
 
 
 def test_cli_sweep_and_sensitivity(tmp_path):
-    from vehicle_eom.runtime.cli import main
+    from vehicle_eom.runtime.app.cli import main
 
     ranges = tmp_path / "ranges.toml"
     ranges.write_text("[ranges]\nalpha = [0.5, 2.0]\nm = [1300.0, 1500.0]\n")

@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 
 from vehicle_eom.runtime.errors import ParameterError, SimulationError
-from vehicle_eom.runtime.maneuvers import Constant, Step
+from vehicle_eom.runtime.inputs.maneuvers import Constant, Step
+from vehicle_eom.runtime.inputs.scenario import load_scenario
+from vehicle_eom.runtime.integrate.events import EventOptions, VariableDofSimulator
+from vehicle_eom.runtime.integrate.simulator import Simulator
 from vehicle_eom.runtime.model import load_model
 from vehicle_eom.runtime.run import prepare
-from vehicle_eom.runtime.scenario import load_scenario
-from vehicle_eom.runtime.simulate import Simulator
-from vehicle_eom.runtime.vdof import EventOptions, VariableDofSimulator
 
 WHEELS = (1, 2, 3, 4)
 
@@ -195,7 +195,7 @@ def test_bad_event_options_and_inputs(vmodel):
 
 
 def test_cli_simulate_and_compare_variable_dof(tmp_path, capsys):
-    from vehicle_eom.runtime.cli import main
+    from vehicle_eom.runtime.app.cli import main
 
     assert main(["simulate", "--scenario", "launch_low_mu", "--dof", "variable", "--out", str(tmp_path / "s")]) == 0
     text = capsys.readouterr().out
@@ -213,7 +213,7 @@ def test_sweep_with_variable_dof_and_differentiating_commands_refuse(tmp_path, c
     differentiate the run, refuse a variable-DOF variant with a clear error."""
     import xarray as xr
 
-    from vehicle_eom.runtime.cli import main
+    from vehicle_eom.runtime.app.cli import main
 
     ranges = tmp_path / "ranges.toml"
     ranges.write_text("[ranges]\nmu = [0.25, 0.35]\n")
@@ -233,7 +233,7 @@ def test_sweep_with_variable_dof_and_differentiating_commands_refuse(tmp_path, c
 
 def test_output_times_are_the_requested_grid(vmodel):
     """Check points between output times never leak into the solution (any output step)."""
-    from vehicle_eom.runtime.simulate import output_grid
+    from vehicle_eom.runtime.integrate.plan import output_grid
 
     sc, _, p, _ = prepare("launch_low_mu", model=vmodel)
     for dt in (0.03, 0.1):

@@ -117,8 +117,3 @@ def smooth_max0(x, eps):
 def smooth_min(x, y, eps):
     """Smooth min(x, y) with width eps."""
     return (x + y - sp.sqrt((x - y) ** 2 + eps**2)) / 2
-
-
-def smooth_sign(x, eps):
-    """Smooth sign(x) = tanh(x / eps)."""
-    return sp.tanh(x / eps)

@@ -14,12 +14,14 @@ holds for every input, and the resultant is exactly opposite to the slip velocit
 opposes sliding. The force acts on the car at the contact point and on the wheel's
 spin through the rolling radius r_w (torque -r_w Fx about the axle). Shape functions:
 
-- ``magic_formula``: g = sin(C atan(B sigma - E (B sigma - atan(B sigma)))), Pacejka's
+- ``mf``: g = sin(C atan(B sigma - E (B sigma - atan(B sigma)))), Pacejka's
   Magic Formula applied to the combined slip magnitude (similarity method);
 - ``tanh``: g = tanh(K_s sigma / mu), a smooth saturating brush-type law whose slope
   at zero is K_s per unit load.
 
-To add a tyre law, add one function to ``TYRE_LAWS``.
+To add a tyre law, register one function g(sigma, p) in ``TYRE_LAWS`` under the short name
+that variant names use (``a1-NAME``); ``vehicle-eom derive --variant a1-NAME --out DIR``
+then exports it, and ``--tyre NAME --generated DIR`` runs it.
 
 With rolling constraints (the variable-DOF variants), each wheel also has the sliding
 velocity of its contact point along its heading,
@@ -43,6 +45,7 @@ from __future__ import annotations
 import sympy as sp
 from sympy.physics.mechanics import Force, Torque
 
+from ..errors import DerivationError
 from ..kinematics import FRONT, WHEELS
 from . import base as el_base
 from .base import ModelContext
@@ -57,19 +60,20 @@ def tanh_law(sigma, p):
     return sp.tanh(p["K_s"] * sigma / p["mu"])
 
 
-#: Shape functions g(sigma, parameters) of the combined slip magnitude.
-TYRE_LAWS = {"magic_formula": magic_formula, "tanh": tanh_law}
-
-#: Parameters each law uses (besides mu, v_eps, sigma_eps).
-TYRE_LAW_PARAMETERS = {"magic_formula": ("B_mf", "C_mf", "E_mf"), "tanh": ("K_s",)}
+#: Shape functions g(sigma, parameters) of the combined slip magnitude, by the short name
+#: of the variant names (``a1-mf``, ``a2-tanh``).
+TYRE_LAWS = {"mf": magic_formula, "tanh": tanh_law}
 
 
 class Tyres:
     name = "tyres"
 
-    def __init__(self, law: str = "magic_formula", rolling_constraints: bool = False):
+    def __init__(self, law: str = "mf", rolling_constraints: bool = False):
         if law not in TYRE_LAWS:
-            raise ValueError(f"unknown tyre law {law!r}; choose one of {sorted(TYRE_LAWS)}")
+            raise DerivationError(
+                f"unknown tyre law {law!r}; registered laws: {', '.join(sorted(TYRE_LAWS))} "
+                "(register a function g(sigma, p) in derive.elements.tyre.TYRE_LAWS)"
+            )
         self.law = law
         self.rolling_constraints = rolling_constraints
 

@@ -6,16 +6,16 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from .solution import atomic_path
+from vehicle_eom.runtime.files import atomic_path
 
 
-def _subplots(*shape, figsize, **kw):
+def subplots(*shape, figsize, **kw):
     """A figure outside pyplot: no GUI backend needed, and a notebook's backend is left alone."""
     fig = Figure(figsize=figsize)
     return fig, fig.subplots(*shape, **kw)
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path) -> Path:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=120, format=Path(path).suffix.lstrip(".") or "png")
     return Path(path)
@@ -23,7 +23,7 @@ def _save(fig, path: Path) -> Path:
 
 def figure3(sol, path: Path) -> Path:
     """Paper Fig. 3: effective torque (a) and cyclic fuel delivery (b) against time, Approach 2."""
-    fig, ax = _subplots(1, 2, figsize=(10, 3.8))
+    fig, ax = subplots(1, 2, figsize=(10, 3.8))
     ax[0].plot(sol.t, sol["M_e"], color="C1")
     ax[0].set(xlabel="t [s]", ylabel="M_e [N·m]", title="(a) effective engine torque")
     ax[1].plot(sol.t, sol["q_c"] * 1e6, color="C1")
@@ -32,12 +32,12 @@ def figure3(sol, path: Path) -> Path:
         a.grid(alpha=0.3)
     fig.suptitle("Transient engine response, Approach 2")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def figure4(sols: dict, path: Path) -> Path:
     """Paper Fig. 4: trajectory (a) and speed (b) of both approaches."""
-    fig, ax = _subplots(1, 2, figsize=(10, 4))
+    fig, ax = subplots(1, 2, figsize=(10, 4))
     for label, sol in sols.items():
         ax[0].plot(sol["x_c"], sol["y_c"], label=label)
         ax[1].plot(sol.t, sol["v"], label=label)
@@ -48,12 +48,35 @@ def figure4(sols: dict, path: Path) -> Path:
         a.grid(alpha=0.3)
         a.legend()
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def overview(sol, path: Path, title: str = "") -> Path:
+    """Write `overview_figure` of a run to ``path``."""
+    return save_figure(overview_figure(sol, title), path)
+
+
+def columns_figure(sol, names: list[str], title: str = "") -> Figure:
+    """One panel per named column of a run against time, with its unit and description."""
+    n = len(names)
+    cols = min(n, 3)
+    rows = -(-n // cols)
+    fig, ax = subplots(rows, cols, figsize=(4.6 * cols, 3.3 * rows), squeeze=False)
+    for a, name in zip(ax.ravel(), names):
+        a.plot(sol.t, sol[name])
+        a.set(xlabel="t [s]", ylabel=f"{name} [{sol.units.get(name, '')}]", title=sol.descriptions.get(name, name))
+        a.grid(alpha=0.3)
+    for a in ax.ravel()[n:]:
+        a.set_visible(False)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def overview_figure(sol, title: str = "") -> Figure:
     """Six panels: speed, trajectory, yaw rate and sideslip, normal loads, tyre forces, engine."""
-    fig, ax = _subplots(2, 3, figsize=(14, 7))
+    fig, ax = subplots(2, 3, figsize=(14, 7))
     t = sol.t
     ax[0, 0].plot(t, sol["v"])
     ax[0, 0].set(xlabel="t [s]", ylabel="v [m/s]", title="speed")
@@ -85,12 +108,12 @@ def overview(sol, path: Path, title: str = "") -> Path:
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
 
 
 def modes(sols: dict, path: Path) -> Path:
     """Variable-DOF runs: number of DOF, wheel modes and sliding velocities over time."""
-    fig, ax = _subplots(1, 3, figsize=(14, 3.8))
+    fig, ax = subplots(1, 3, figsize=(14, 3.8))
     for c, (label, sol) in enumerate(sols.items()):
         ax[0].step(sol.t, sol["n_dof"], where="post", color=f"C{c}", label=label)
         for i in (1, 2, 3, 4):
@@ -107,4 +130,4 @@ def modes(sols: dict, path: Path) -> Path:
     for a in ax:
         a.grid(alpha=0.3)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -34,9 +34,9 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import ScenarioError
-from .maneuvers import Maneuver, maneuver_from_dict
-from .params import read_toml
+from vehicle_eom.runtime.errors import ScenarioError
+from vehicle_eom.runtime.inputs.maneuvers import Maneuver, maneuver_from_dict
+from vehicle_eom.runtime.inputs.params import read_toml
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "scenarios"
 SCENARIO_KEYS = {"name", "description", "duration", "output_step", "initial_speed", "approach", "tyre", "dof"}

@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .data import read_table
-from .errors import DataError, FitError
+from vehicle_eom.runtime.errors import DataError, FitError
+from vehicle_eom.runtime.inputs.data import read_table
 
 MAPS = {
     "eq15": {

@@ -38,18 +38,20 @@ and the outputs mode1..mode4 and n_dof hold the modes over time.
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
-from .compiled import compile_function
-from .errors import ModelFileError, ParameterError
-from .maneuvers import Constant, Maneuver, Piece
-from .model import Model
-from .simulate import BufferedCall, Simulator, SolverOptions, output_grid
-from .solution import Solution
+from vehicle_eom.runtime.errors import ModelFileError, ParameterError
+from vehicle_eom.runtime.inputs.maneuvers import Constant, Maneuver, Piece
+from vehicle_eom.runtime.integrate.functions import BoundedCache, BufferedCall
+from vehicle_eom.runtime.integrate.idas import SolverOptions, idas_options, tiled
+from vehicle_eom.runtime.integrate.interrupts import interruptible, reraise_interrupt
+from vehicle_eom.runtime.integrate.plan import pieces_u
+from vehicle_eom.runtime.integrate.simulator import Simulator
+from vehicle_eom.runtime.model import Model
+from vehicle_eom.runtime.solution import Solution
 
 WHEELS = (1, 2, 3, 4)
 
@@ -133,75 +135,65 @@ class VariableDofSimulator(Simulator):
             )
         super().__init__(model, options)
         self.events = events or EventOptions()
-        self._scaled = None
-        self._contact = None
-        self._guard = None
-        self._contact_maps: OrderedDict = OrderedDict()
         ui = {n: k for k, n in enumerate(model.input_names)}
         self._mode_index = [ui[f"mode{i}"] for i in WHEELS]
 
-    # ------------------------------------------------------------------ building
-    def contact_function(self) -> ca.Function:
-        if self._contact is None:
-            fn = self.model.contact
-            if self.options.compiled:
-                fn, _ = compile_function(fn, "contact_" + self.model.variant.replace("-", "_"), derivatives=False)
-            self._contact = fn
-        return self._contact
-
-    def guard_function(self) -> ca.Function:
-        """(t, x, z, u, p) -> (vs, mu N - |F|): the guard ingredients, without J."""
-        if self._guard is None:
-            m = self.model
-            t, x, z = ca.SX.sym("t"), ca.SX.sym("x", m.nx), ca.SX.sym("z", m.nz)
-            u, p = ca.SX.sym("u", len(m.input_names)), ca.SX.sym("p", len(m.parameter_names))
-            vs, F, Fm, _ = m.contact(t, x, z, u, p)
-            fn = ca.Function("guards", [t, x, z, u, p], [vs, Fm - F])
-            if self.options.compiled:
-                fn, _ = compile_function(fn, "guards_" + m.variant.replace("-", "_"), derivatives=False)
-            self._guard = fn
-        return self._guard
+    # ------------------------------------------------------------------ building (per thread)
+    def _event_cache(self):
+        st = self._state
+        if not hasattr(st, "guard_maps"):
+            st.guard_maps = BoundedCache(self.options.cache_size)
+            st.locator = None
+        return st
 
     def _contact_map(self, n: int):
-        if n not in self._contact_maps:
-            fmap = self.guard_function().map("guard_map", "serial", n, [4], [])
-            call = BufferedCall(fmap, [fmap.name_in(i) for i in range(5)], [fmap.name_out(0), fmap.name_out(1)])
+        """The guards at n time points in one buffered call: (t, X, Z, U, p) -> [VS, MARGIN]."""
+
+        def build():
+            fmap = self.functions.guards().map("guard_map", "serial", n, [4], [])
             names = [fmap.name_in(i) for i in range(5)]
             outs = [fmap.name_out(0), fmap.name_out(1)]
-            self._contact_maps[n] = lambda *a, call=call, names=names, outs=outs: [
-                call(**dict(zip(names, a)))[o] for o in outs
-            ]
-            if len(self._contact_maps) > self.options.cache_size:
-                self._contact_maps.popitem(last=False)
-        return self._contact_maps[n]
+            call = BufferedCall(fmap, names, outs)
+            return lambda *a: [call(**dict(zip(names, a)))[o] for o in outs]
+
+        return self._event_cache().guard_maps.get(n, build)
 
     def _locator(self) -> ca.Function:
-        """IDAS over a variable length H: the segment DAE in tau = (t - t_a) / H, tau in [0, 1]."""
-        if self._scaled is None:
-            seg = self.segment_dae()
-            npe = seg.size1_in(3)
+        """IDAS over a variable length H: the run DAE in tau = (t - t_a) / H, tau in [0, 1], u = [u; H]."""
+        st = self._event_cache()
+        if st.locator is None:
+            dae = self.functions.dae()
+            nu = dae.size1_in(4)
             tau, x, z = ca.MX.sym("t"), ca.MX.sym("x", self.model.nx), ca.MX.sym("z", self.model.nz)
-            pe = ca.MX.sym("p", npe + 1)
-            H = pe[npe]
-            out = seg(H * tau, x, z, pe[:npe], ca.MX(0, 1))
+            p, uh = ca.MX.sym("p", dae.size1_in(3)), ca.MX.sym("u", nu + 1)
+            H = uh[nu]
+            out = dae(H * tau, x, z, p, uh[:nu])
             fn = ca.Function(
-                "scaled_dae",
-                [tau, x, z, pe, ca.MX(0, 1)],
-                [H * out[0], out[1], ca.MX(0, 1), ca.MX(0, 1)],
-                ["t", "x", "z", "p", "u"],
-                ["ode", "alg", "quad", "zero"],
-            )
-            opts = {
-                "abstol": float(self.absolute_tolerances().min()),
-                "reltol": self.options.rtol,
-                "max_num_steps": self.options.max_num_steps,
-                "calc_ic": False,
-                "suppress_algebraic": True,
-                "step0": 1e-5,
-                "linear_solver": self.options.linear_solver,
-            }
-            self._scaled = ca.integrator("idas_locate", "idas", fn, 0.0, [1.0], opts)
-        return self._scaled
+                "scaled_dae", [tau, x, z, p, uh], [H * out[0], out[1], ca.MX(0, 1), ca.MX(0, 1)],
+                ["t", "x", "z", "p", "u"], ["ode", "alg", "quad", "zero"],
+            )  # fmt: skip
+            opts = idas_options(self.model, self.options, calc_ic=False, step0=1e-5)
+            st.locator = ca.integrator("idas_locate", "idas", fn, 0.0, [1.0], opts)
+        return st.locator
+
+    def _stepwise(self, x, z, p, man, rel, t_a, err):
+        """Integrate from t_a one relative grid interval at a time, up to the first failure."""
+        cols_x, cols_z = [], []
+        prev = 0.0
+        for g in rel:
+            u = pieces_u(man, t_a, t_a + prev)
+            try:
+                X, Z = self.integrate((0.0, g - prev), x, z, p, u[:, None])
+            except RuntimeError as err2:
+                reraise_interrupt(err2)
+                X = np.column_stack(cols_x) if cols_x else np.zeros((len(x), 0))
+                Z = np.column_stack(cols_z) if cols_z else np.zeros((len(z), 0))
+                return X, Z, (t_a + prev, err2)
+            x, z = X[:, -1], Z[:, -1]
+            cols_x.append(x)
+            cols_z.append(z)
+            prev = g
+        return np.column_stack(cols_x), np.column_stack(cols_z), None
 
     # ------------------------------------------------------------------ helpers
     def _with_modes(self, man: list[Maneuver], modes) -> list[Maneuver]:
@@ -215,7 +207,7 @@ class VariableDofSimulator(Simulator):
 
     def guards(self, t, x, z, u, p):
         """(vs, margin) per wheel at one point: sliding velocity, mu N - |F|."""
-        vs, margin = self.guard_function()(t, x, z, u, p)
+        vs, margin = self.functions.guards()(t, x, z, u, p)
         return np.array(vs).ravel(), np.array(margin).ravel()
 
     def project(self, t, x, u, p, modes) -> np.ndarray:
@@ -225,7 +217,7 @@ class VariableDofSimulator(Simulator):
             return x
         nq = len(self.model.coordinates)
         z0 = np.zeros(self.model.nz)
-        vs, _, _, J = self.contact_function()(t, x, z0, u, p)
+        vs, _, _, J = self.functions.contact()(t, x, z0, u, p)
         J = np.array(J)[rolling]
         vs = np.array(vs).ravel()[rolling]
         M = self.model.mass_forcing(t, x, u, p)[0][:nq, :nq]
@@ -265,15 +257,12 @@ class VariableDofSimulator(Simulator):
         modes = np.array([int(round(v)) for v in modes0])
         if modes.shape != (4,) or not set(modes) <= {0, 1}:
             raise ParameterError(f"modes0 must be four values 0 or 1, got {modes0!r}")
-        p = np.asarray(parameters, dtype=float)
-        if p.shape != (len(m.parameter_names),):
-            raise ParameterError(f"parameter vector has shape {p.shape}, expected ({len(m.parameter_names)},)")
-        base = self.input_list(inputs)
-        t_out = output_grid(t0, t0 + duration, output_step)
-        t_end = float(t_out[-1])
-        breaks = sorted({b for mv in base for b in mv.breakpoints() if t0 < b < t_end})
+        p = self.check_parameters(parameters)
+        plan = self.plan(inputs, duration, output_step, t0)
+        base = list(plan.maneuvers)
+        t_out, t_end, breaks = plan.t_out, plan.t_end, plan.breaks.tolist()
         n_chk = max(1, int(math.ceil((t_end - t0) / ev.event_step - 1e-9)))
-        bounds = self.segment_bounds(t_out, breaks)
+        bounds = [seg.start for seg in plan.segments(self.options.max_chunk)] + [t_end]
         tol = 1e-9 * max(1.0, abs(t_end))
 
         def apart(a, b):  # points of a farther than tol from every point of b
@@ -294,7 +283,6 @@ class VariableDofSimulator(Simulator):
         is_out = (order < len(t_out)).tolist()  # check point k is an output time
         is_break = np.isin(np.round(t_chk, 9), np.round(np.array(breaks), 9)).tolist()
         U_chk = np.vstack([mv(t_chk) for mv in base])  # mode rows are set per batch
-        eps = 1e-12
 
         man = self._with_modes(base, modes)
         if x0 is None:
@@ -302,7 +290,16 @@ class VariableDofSimulator(Simulator):
             gear0 = float(u0[m.input_names.index("gear")])
             x0, _ = self.trim(p, u0, initial_speed, gear0, t0)
         x_cur = np.asarray(x0, dtype=float).copy()
-        self.segment_dae()
+        with interruptible():
+            return self._run_events(
+                plan, base, p, x_cur, modes, bounds, t_chk, is_out, is_break, U_chk, throw, progress
+            )
+
+    def _run_events(self, plan, base, p, x_cur, modes, bounds, t_chk, is_out, is_break, U_chk, throw, progress):
+        """The event loop of `run` (integrate with the modes held, locate, switch, restart)."""
+        m, ev = self.model, self.events
+        t0, t_end = plan.t0, plan.t_end
+        eps = 1e-12
 
         ts, xs, zs = [t0], [x_cur.copy()], [np.full(m.nz, np.nan)]
         history = [[(t0, int(modes[k]))] for k in range(4)]
@@ -335,15 +332,16 @@ class VariableDofSimulator(Simulator):
             idx = list(range(k0, k1 + 1))
             grid = t_chk[k0 : k1 + 1].tolist()
             rel = (t_chk[k0 : k1 + 1] - t_cur).round(12).tolist()
-            pe = self._segment_parameters(p, man, t_cur)
+            u = pieces_u(man, t_cur, t_cur)
             try:
                 if on_grid:
-                    X, Z = self._integrate(tuple(rel), x_cur, z_cur, pe)
+                    X, Z = self.integrate((0.0, *rel), x_cur, z_cur, p, tiled(u, len(rel)))
                 else:
-                    res = self._locator()(x0=x_cur, z0=z_cur, p=np.append(pe, rel[0]))
+                    res = self._locator()(x0=x_cur, z0=z_cur, p=p, u=np.append(u, rel[0]))
                     X, Z = np.array(res["xf"]), np.array(res["zf"])
             except RuntimeError as err:
-                X, Z, failure = self._retry_stepwise(x_cur, z_cur, pe, rel, t_cur, err)
+                reraise_interrupt(err)
+                X, Z, failure = self._stepwise(x_cur, z_cur, p, man, rel, t_cur, err)
             n = X.shape[1]
             hit = None
             if n:
@@ -391,7 +389,7 @@ class VariableDofSimulator(Simulator):
                 u_t = self._u(man_t, t_star)
                 x_t = self.project(t_star, x_star, u_t, p, trial)
                 z_t = self.consistent_z(t_star, x_t, u_t, p)
-                _, F, Fm, _ = self.contact_function()(t_star, x_t, z_t, u_t, p)
+                _, F, Fm, _ = self.functions.contact()(t_star, x_t, z_t, u_t, p)
                 if float(F[k]) <= (1 - ev.engage_margin) * float(Fm[k]):
                     modes, x_cur = trial, x_t
                     events.append(Event(t_star, k + 1, "engage", g_star, width))
@@ -409,10 +407,10 @@ class VariableDofSimulator(Simulator):
         final = list(base)
         for k, idx in enumerate(self._mode_index):
             final[idx] = mode_man[k]
-        sol = self._solution(np.array(ts), np.column_stack(xs), final, p, np.column_stack(zs))
-        sol.meta["segments"] = bounds
+        sol = self.solution(np.array(ts), np.column_stack(xs), final, p, np.column_stack(zs))
+        sol.meta["breakpoints"] = plan.breaks.tolist()
         sol.meta["events"] = [e.as_dict() for e in events]
-        return self._finish(
+        return self.finish(
             sol,
             failure,
             throw,
@@ -451,8 +449,7 @@ class VariableDofSimulator(Simulator):
 
     def _guard_at(self, ta, H, xa, za, p, man, modes, sigma, k):
         """Integrate from ta over H with the modes held; return (x, guard of wheel k)."""
-        pe = np.concatenate([self._segment_parameters(p, man, ta), [H]])
-        res = self._locator()(x0=xa, z0=za, p=pe)
+        res = self._locator()(x0=xa, z0=za, p=p, u=np.append(pieces_u(man, ta, ta), H))
         x, z = np.array(res["xf"]).ravel(), np.array(res["zf"]).ravel()
         vs, margin = self.guards(ta + H, x, z, self._u(man, ta + H), p)
         g = margin[k] if modes[k] == 1 else sigma[k] * vs[k]
@@ -488,10 +485,3 @@ class VariableDofSimulator(Simulator):
         if x_hi is None:
             x_hi, g_hi = self._guard_at(ta, hi, xa, za, p, man, modes, sigma, k)
         return ta + hi, x_hi, float(g_hi), hi - lo
-
-
-def make_simulator(model: Model, options: SolverOptions | None = None, events: EventOptions | None = None):
-    """The simulator a variant needs: `VariableDofSimulator` for a ``-vdof`` variant, else `Simulator`."""
-    if model.variable_dof:
-        return VariableDofSimulator(model, options, events)
-    return Simulator(model, options)

@@ -23,7 +23,7 @@ import sys
 import time
 from pathlib import Path
 
-from .errors import ParameterError, SimulationError, VehicleEOMError
+from vehicle_eom.runtime.errors import ParameterError, SimulationError, VehicleEOMError
 
 
 def _add_model_args(p, approach=True):
@@ -215,9 +215,9 @@ def main(argv=None) -> int:
 
 
 def cmd_derive(args) -> int:
-    from ..derive.check import check_model_set
-    from ..derive.variants import VARIANTS, ModelSpec
-    from .model import default_model_dir
+    from vehicle_eom.derive.check import check_model_set
+    from vehicle_eom.derive.variants import VARIANTS, ModelSpec
+    from vehicle_eom.runtime.model import default_model_dir
 
     out = args.out or default_model_dir()
     variants = [ModelSpec.from_name(v) for v in args.variant] if args.variant else list(VARIANTS)
@@ -236,7 +236,7 @@ def cmd_derive(args) -> int:
             return 1
         print(f"{out} matches derive/ ({len(variants)} variants, checked in {dt:.2f} s)")
         return 0
-    from ..derive.export import write_model_set
+    from vehicle_eom.derive.export import write_model_set
 
     t0 = time.perf_counter()
     times = write_model_set(out, variants, show_progress=not args.no_progress)
@@ -249,8 +249,8 @@ def cmd_derive(args) -> int:
 
 
 def cmd_params(args) -> int:
-    from .model import read_manifest
-    from .params import format_toml, resolve_parameters
+    from vehicle_eom.runtime.inputs.params import format_toml, resolve_parameters
+    from vehicle_eom.runtime.model import read_manifest
 
     manifest = read_manifest(args.generated)
     values = resolve_parameters(manifest, args.params)
@@ -268,9 +268,9 @@ def cmd_params(args) -> int:
 
 
 def cmd_simulate(args) -> int:
-    from . import plots
-    from .run import simulate_scenario
-    from .simulate import SolverOptions
+    from vehicle_eom.runtime.integrate.simulator import SolverOptions
+    from vehicle_eom.runtime.reports import plots
+    from vehicle_eom.runtime.run import simulate_scenario
 
     opts = SolverOptions(rtol=args.rtol, atol=args.atol, compiled=args.compiled, max_num_steps=args.max_steps)
     t0 = time.perf_counter()
@@ -312,7 +312,7 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from .experiment import format_table, run_comparison
+    from vehicle_eom.runtime.studies.experiment import format_table, run_comparison
 
     t0 = time.perf_counter()
     sols, summaries, checks = run_comparison(
@@ -360,7 +360,7 @@ def _prepare(args, differentiable: bool = False):
     ``differentiable``: the command differentiates the run (fit, sensitivity), which the
     mode switches of a variable-DOF variant do not allow.
     """
-    from .run import prepare
+    from vehicle_eom.runtime.run import prepare
 
     out = prepare(
         args.scenario,
@@ -380,10 +380,10 @@ def _prepare(args, differentiable: bool = False):
 
 
 def cmd_fit(args) -> int:
-    from .data import read_measurement
-    from .fit import Experiment, fit, parse_bounds
-    from .fit_report import write_dynamic_report
-    from .simulate import Simulator
+    from vehicle_eom.runtime.inputs.data import read_measurement
+    from vehicle_eom.runtime.integrate.simulator import Simulator
+    from vehicle_eom.runtime.reports.fit_report import write_dynamic_report
+    from vehicle_eom.runtime.studies.fit import Experiment, fit, parse_bounds
 
     sc, model, p, values = _prepare(args, differentiable=True)
     free = [n.strip() for n in args.free.split(",") if n.strip()]
@@ -416,11 +416,11 @@ def cmd_fit(args) -> int:
 
 
 def cmd_fit_map(args) -> int:
-    from .data import read_table
-    from .fit_report import write_map_report
-    from .mapfit import fit_map_file
-    from .model import read_manifest
-    from .params import resolve_parameters
+    from vehicle_eom.runtime.inputs.data import read_table
+    from vehicle_eom.runtime.inputs.params import resolve_parameters
+    from vehicle_eom.runtime.model import read_manifest
+    from vehicle_eom.runtime.reports.fit_report import write_map_report
+    from vehicle_eom.runtime.studies.mapfit import fit_map_file
 
     manifest = read_manifest(args.generated)
     values = resolve_parameters(manifest, args.params)
@@ -440,8 +440,9 @@ def cmd_fit_map(args) -> int:
 
 
 def cmd_sensitivity(args) -> int:
-    from .sensitivity import local_sensitivities, ranking, write_sensitivity_report
-    from .simulate import Simulator, SolverOptions
+    from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
+    from vehicle_eom.runtime.reports.sensitivity_report import write_sensitivity_report
+    from vehicle_eom.runtime.studies.sensitivity import local_sensitivities, ranking
 
     sc, model, p, _ = _prepare(args, differentiable=True)
     unused = set(model.info["unused_parameters"])
@@ -470,10 +471,10 @@ def cmd_sensitivity(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from .model import load_model
-    from .scenario import load_scenario
-    from .sweep import Task, analyze, make_design, read_ranges, run_sweep
-    from .sweep_report import write_sweep_report
+    from vehicle_eom.runtime.inputs.scenario import load_scenario
+    from vehicle_eom.runtime.model import load_model
+    from vehicle_eom.runtime.reports.sweep_report import write_sweep_report
+    from vehicle_eom.runtime.studies.sweep import Task, analyze, make_design, read_ranges, run_sweep
 
     sc = load_scenario(args.scenario)
     variant = args.variant or sc.variant(args.approach, args.tyre, args.dof)
@@ -503,7 +504,7 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_calibrate(args) -> int:
-    from .calibration import calibrate, write_paper_scenario
+    from vehicle_eom.runtime.studies.calibration import calibrate, write_paper_scenario
 
     print("calibrating the paper scenario's transient parameters (least squares):")
     values = calibrate(verbose=True)
@@ -514,7 +515,7 @@ def cmd_calibrate(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .bench import run_bench
+    from vehicle_eom.runtime.app.bench import run_bench
 
     return run_bench(args.what, repeat=args.repeat, as_json=args.json)
 

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .plots import _save, _subplots
-from .solution import atomic_write_text
-from .sweep import METRICS
+from vehicle_eom.runtime.files import atomic_write_text
+from vehicle_eom.runtime.reports.plots import save_figure, subplots
+from vehicle_eom.runtime.studies.sweep import METRICS
 
 
 def write_sweep_report(out: Path, design, ds, metric: str, indices: dict | None) -> None:
@@ -29,20 +29,20 @@ def write_sweep_report(out: Path, design, ds, metric: str, indices: dict | None)
     if failed.any():
         lines += ["", "## Failed runs", ""]
         lines += [f"- sample {int(k)}: {ds['error'].values[k]}" for k in np.flatnonzero(failed)[:20]]
-    fig, ax = _subplots(1, len(design.names), figsize=(4 * len(design.names), 3.5), squeeze=False)
+    fig, ax = subplots(1, len(design.names), figsize=(4 * len(design.names), 3.5), squeeze=False)
     for a, (j, name) in zip(ax[0], enumerate(design.names)):
         a.plot(design.samples[~failed, j], ds[metric].values[~failed], ".", ms=3)
         a.set(xlabel=name, ylabel=metric)
         a.grid(alpha=0.3)
     fig.tight_layout()
-    _save(fig, out / "scatter.png")
+    save_figure(fig, out / "scatter.png")
     lines += ["", "![scatter](scatter.png)"]
     if indices is not None:
         data = {k: np.asarray(v).tolist() for k, v in indices.items()}
         atomic_write_text(
             out / "indices.json", json.dumps({"metric": metric, "names": list(design.names)} | data, indent=1) + "\n"
         )
-        fig, ax = _subplots(figsize=(max(5, 1.2 * len(design.names)), 3.8))
+        fig, ax = subplots(figsize=(max(5, 1.2 * len(design.names)), 3.8))
         x = np.arange(len(design.names))
         if "S1" in indices:
             ax.bar(x - 0.2, indices["S1"], 0.4, yerr=indices["S1_conf"], label="first order S1", capsize=3)
@@ -66,6 +66,6 @@ def write_sweep_report(out: Path, design, ds, metric: str, indices: dict | None)
         ax.grid(alpha=0.3, axis="y")
         ax.legend()
         fig.tight_layout()
-        _save(fig, out / "indices.png")
+        save_figure(fig, out / "indices.png")
         lines += ["", "![indices](indices.png)"]
     atomic_write_text(out / "report.md", "\n".join(lines) + "\n")

@@ -12,20 +12,17 @@ on the equations), and the result names it.
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 from contextlib import contextmanager
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from .data import Measurement
-from .fit import Experiment, _signals_function, state_sensitivities
-from .params import bound_value
-from .simulate import Simulator
-from .solution import atomic_write_text
+from vehicle_eom.runtime.inputs.params import bound_value
+from vehicle_eom.runtime.integrate.functions import signals_function
+from vehicle_eom.runtime.integrate.interrupts import reraise_interrupt
+from vehicle_eom.runtime.integrate.simulator import Simulator
 
 # IDAS steps per output interval on the fast path. Plain runs need < 30; the full sets of
 # both approaches up to about 1 000 (passed at 2 000, not at 1 000); the 16-parameter set
@@ -52,7 +49,7 @@ def local_sensitivities(
     (its library carries the second derivatives), then the interpreted DAE with the full
     matrix, which is also used without a compiler. ``method`` says which ran.
     """
-    from .compiled import find_compiler
+    from vehicle_eom.runtime.integrate.compiled import find_compiler
 
     if compiled and find_compiler() is not None:
         # a step budget: where the Newton iteration without second-order terms converges
@@ -62,16 +59,16 @@ def local_sensitivities(
         try:
             with _quiet_stderr():  # IDAS and CasADi print the failing inputs; the fallback follows
                 return _local_sensitivities(fast, scenario, p, outputs, names, dt, allow_compiled=True)
-        except RuntimeError:
-            pass  # e.g. the Newton iteration without second-order terms did not converge
+        except RuntimeError as err:
+            reraise_interrupt(err)  # e.g. the Newton iteration without second-order terms did not converge
         # the full Newton matrix, compiled (its library carries the second derivatives)
         full = sim.twin(compiled=True, second_order_correction=True)
-        full.segment_dae()  # compiled outside the quiet block, so its message is seen
+        full.functions.dae()  # compiled outside the quiet block, so its message is seen
         try:
             with _quiet_stderr():
                 return _local_sensitivities(full, scenario, p, outputs, names, dt, allow_compiled=True)
-        except RuntimeError:
-            pass
+        except RuntimeError as err:
+            reraise_interrupt(err)
     return _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled=False)
 
 
@@ -96,8 +93,7 @@ def _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled) -
         raise ValueError(f"unknown output(s) {unknown}; outputs are {', '.join(model.output_names)}")
     dt = dt or scenario.output_step
     t = np.arange(1, int(np.floor(scenario.duration / dt + 1e-9)) + 1) * dt
-    meas = Measurement(None, t, {o: np.zeros(len(t)) for o in outputs}, {o: 1.0 for o in outputs})
-    exp = Experiment(meas, scenario.inputs, scenario.initial_speed)
+    speed = scenario.initial_speed
     idx = [model.parameter_names.index(n) for n in names]
     theta = p[idx]
     # forward sensitivities of the states in relative directions (seed p_j, not 1): the
@@ -106,18 +102,20 @@ def _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled) -
     # All directions go in one augmented IDAS system where they fit (CHUNK): the error test
     # is an RMS norm over every component, and one chunk was measured fastest.
     run = sim if allow_compiled else sim.twin(compiled=False)
-    scale_p, how = reference_scales(run, exp, p, idx)
+    plan = run.plan(scenario.inputs, 0.0, 0.0, times=t)
+    scale_p, how = reference_scales(run, plan, speed, p, idx)
     dX = None
     for cols in np.array_split(np.arange(len(names)), -(-len(names) // CHUNK)):
         seeds = np.zeros((len(names), len(cols)))
         seeds[cols, np.arange(len(cols))] = scale_p[cols]
-        X, block, U = state_sensitivities(run, exp, p, names, seeds)
+        X, block = run.state_sensitivities(plan, p, speed, names, seeds)
+        X, block = X[:, 1:], block[:, :, 1:]  # t0 is not an output here
         if dX is None:
             dX = np.empty((X.shape[0], len(names), X.shape[1]))
         dX[:, cols, :] = block / scale_p[cols][None, :, None]
     # outputs y(t, x, u, p) and their Jacobians at every output time, numerically:
     # dy/dp_j = dy/dx dx/dp_j + dy/dp_j (explicit)
-    y, Jx, Jp = _output_jacobians(model, outputs, t, X, U, p)
+    y, Jx, Jp = _output_jacobians(model, outputs, t, X, plan.inputs_at(t), p)
     dY = np.einsum("ksx,xjk->ksj", Jx, dX) + Jp[:, :, idx]
     method = "interpreted"
     if allow_compiled and sim.options.compiled:
@@ -135,7 +133,7 @@ def _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled) -
     return out
 
 
-def reference_scales(sim, exp, p, idx) -> tuple[np.ndarray, list[str]]:
+def reference_scales(sim, plan, speed, p, idx) -> tuple[np.ndarray, list[str]]:
     """Each parameter's reference value (seed size and normaliser) and how it was chosen.
 
     |p_j| ("nominal"); for a parameter at zero, half its allowed range where that is finite
@@ -160,10 +158,8 @@ def reference_scales(sim, exp, p, idx) -> tuple[np.ndarray, list[str]]:
     if not zero.any():
         return scale, how
     m = sim.model
-    man = sim.input_list(exp.inputs)
-    u0 = np.array([mv.piece_at(0.0).value(0.0) for mv in man])
-    gear0 = int(round(u0[m.input_names.index("gear")]))
-    x0, z0 = sim.trim(p, u0, exp.initial_speed, gear0)
+    u0 = plan.inputs_at(plan.t0)[:, 0]
+    x0, z0 = sim.trim(p, u0, speed, plan.gear0())
     jac = m.jac_dae(t=0.0, x=x0, z=z0, u=u0, p=p)  # the generated Jacobians
     J = np.abs(np.vstack([np.array(jac["dode_dp"]), np.array(jac["dalg_dp"])]))
     typical = (J * np.abs(p)).max(axis=1)  # over every parameter, not only the chosen ones
@@ -177,7 +173,7 @@ def reference_scales(sim, exp, p, idx) -> tuple[np.ndarray, list[str]]:
 def _output_jacobians(model, outputs, t, X, U, p):
     """(y (n_t, n_y), dy/dx (n_t, n_y, nx), dy/dp (n_t, n_y, n_par)) at the output times."""
     sel = [model.output_names.index(o) for o in outputs]
-    sig = _signals_function(model, sel)
+    sig = signals_function(model, sel)
     tt, x, u, pp = sig.sx_in()
     y = sig(tt, x, u, pp)
     fn = ca.Function("output_jacobians", [tt, x, u, pp], [y, ca.jacobian(y, x), ca.jacobian(y, pp)])
@@ -202,66 +198,3 @@ def ranking(result: dict, output: str, times=None) -> list[tuple[str, float]]:
         score = np.trapezoid(S, t, axis=0) / (t[-1] - t[0] if len(t) > 1 else 1.0)
     order = np.argsort(score)[::-1]
     return [(result["names"][j], float(score[j])) for j in order]
-
-
-def write_sensitivity_report(out: Path, result: dict, times=None, top: int = 12) -> None:
-
-    from .plots import _save, _subplots
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    lines = [
-        "# Local sensitivities",
-        "",
-        "S = (p / y) dy/dp; ranking by " + (f"max |S| at t = {times} s" if times else "time-averaged |S|"),
-        f"IDAS forward sensitivities, {result.get('method', 'interpreted')} DAE.",
-        "",
-    ]
-    if result.get("reference"):
-        lines += [
-            "Parameters at zero are normalised by a reference value instead of p:",
-            "",
-            *[f"- {n}: {v:.4g} ({how})" for n, (v, how) in result["reference"].items()],
-            "",
-        ]
-    summary = {}
-    for o in result["S"]:
-        rank = ranking(result, o, times)
-        summary[o] = rank
-        ref = result.get("reference", {})
-        lines += [f"## {o}", "", "| rank | parameter | score |", "|---|---|---|"]
-        lines += [
-            f"| {k + 1} | {n}{' (reference)' if n in ref else ''} | {s:.4g} |" for k, (n, s) in enumerate(rank[:top])
-        ]
-        lines.append("")
-        names = [n for n, _ in rank[:top]]
-        cols = [result["names"].index(n) for n in names]
-        fig, ax = _subplots(1, 2, figsize=(13, 4.5))
-        im = ax[0].imshow(
-            result["S"][o][:, cols].T,
-            aspect="auto",
-            cmap="RdBu_r",
-            extent=[result["t"][0], result["t"][-1], len(cols) - 0.5, -0.5],
-            vmin=-np.abs(result["S"][o][:, cols]).max(),
-            vmax=np.abs(result["S"][o][:, cols]).max(),
-        )
-        ax[0].set_yticks(range(len(cols)), names)
-        ax[0].set(xlabel="t [s]", title=f"normalised sensitivity of {o}")
-        fig.colorbar(im, ax=ax[0])
-        for j, n in zip(cols, names):
-            ax[1].plot(result["t"], result["S"][o][:, j], label=n)
-        ax[1].set(xlabel="t [s]", ylabel="(p/y) dy/dp", title="time histories")
-        ax[1].grid(alpha=0.3)
-        ax[1].legend(fontsize=7, ncol=2)
-        fig.tight_layout()
-        _save(fig, out / f"sensitivity_{o}.png")
-        lines.append(f"![{o}](sensitivity_{o}.png)")
-    atomic_write_text(out / "report.md", "\n".join(lines) + "\n")
-    atomic_write_text(out / "ranking.json", json.dumps(summary, indent=1) + "\n")
-    np.savez(
-        out / "sensitivities.npz",
-        t=result["t"],
-        names=np.array(result["names"]),
-        **{f"S_{o}": v for o, v in result["S"].items()},
-        **{f"y_{o}": v for o, v in result["y"].items()},
-    )

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .params import format_toml
-from .plots import _save, _subplots
-from .solution import atomic_write_text
+from vehicle_eom.runtime.files import atomic_write_text
+from vehicle_eom.runtime.inputs.params import format_toml
+from vehicle_eom.runtime.reports.plots import save_figure, subplots
 
 
 def _table_md(names, est, se, ci, initial=None):
@@ -56,7 +56,7 @@ def write_dynamic_report(out: Path, result, experiments, base_values: dict, mani
         lines.append(f"| {k} | {n} | {result.sigma[f'{k}:{n}']:.4g} | {np.sqrt(np.mean(r**2)):.4g} |")
     for k, exp in enumerate(experiments):
         sigs = list(exp.measurement.signals)
-        fig, ax = _subplots(len(sigs), 1, figsize=(8, 2.8 * len(sigs)), squeeze=False)
+        fig, ax = subplots(len(sigs), 1, figsize=(8, 2.8 * len(sigs)), squeeze=False)
         for a, n in zip(ax[:, 0], sigs):
             a.plot(exp.measurement.t, exp.measurement.signals[n], ".", ms=3, label="measured")
             a.plot(exp.measurement.t, result.fitted[(k, n)], "-", label="fitted")
@@ -65,7 +65,7 @@ def write_dynamic_report(out: Path, result, experiments, base_values: dict, mani
             a.legend()
         fig.suptitle(f"experiment {k}: {exp.name}")
         fig.tight_layout()
-        _save(fig, out / f"fit_experiment{k}.png")
+        save_figure(fig, out / f"fit_experiment{k}.png")
         lines += ["", f"![experiment {k}](fit_experiment{k}.png)"]
     atomic_write_text(out / "report.md", "\n".join(lines) + "\n")
 
@@ -89,7 +89,7 @@ def write_map_report(out: Path, fits: list, manifest: dict, base_values: dict, d
         lines += _table_md(list(f.estimate), f.estimate, f.std_error, f.interval95)
         lines.append("")
     P = dict(base_values) | est
-    fig, ax = _subplots(figsize=(7, 4.5))
+    fig, ax = subplots(figsize=(7, 4.5))
     n = np.linspace(800, 4500, 200)
     w = n * np.pi / 30
     M_fl = P["a_fl1"] + P["a_fl2"] * n + P["a_fl3"] * n**2
@@ -109,6 +109,6 @@ def write_map_report(out: Path, fits: list, manifest: dict, base_values: dict, d
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    _save(fig, out / "map_family.png")
+    save_figure(fig, out / "map_family.png")
     lines.append("![partial characteristics](map_family.png)")
     atomic_write_text(out / "report.md", "\n".join(lines) + "\n")

@@ -11,10 +11,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from . import plots
-from .run import simulate_scenario
-from .simulate import SolverOptions
-from .solution import atomic_write_text
+from vehicle_eom.runtime.files import atomic_write_text
+from vehicle_eom.runtime.integrate.simulator import SolverOptions
+from vehicle_eom.runtime.reports import plots
+from vehicle_eom.runtime.run import simulate_scenario
 
 PAPER = {"v_initial": 5.0, "v_final": {"1": 13.0, "2": 15.0}, "tolerance": 0.5}
 ROWS = (

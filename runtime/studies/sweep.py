@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ParameterError, ScenarioError
-from .solution import atomic_path
+from vehicle_eom.runtime.errors import ParameterError, ScenarioError
+from vehicle_eom.runtime.files import atomic_path
 
 DESIGNS = ("grid", "random", "lhs", "sobol", "morris")
 SIGNALS = ("v", "y_c", "yaw_rate")
@@ -45,7 +45,7 @@ class Design:
 
 def read_ranges(path: Path, manifest: dict | None = None) -> dict[str, tuple[float, float]]:
     """Read ``[ranges]`` from TOML; names are checked against the manifest."""
-    from .params import read_toml
+    from vehicle_eom.runtime.inputs.params import read_toml
 
     path = Path(path)
     table = read_toml(path, "ranges file", ScenarioError).get("ranges")
@@ -157,8 +157,8 @@ _WORKER_SIMS: dict = {}  # per worker process: one loaded model and simulator pe
 def _simulator(task: Task):
     key = task
     if key not in _WORKER_SIMS:
-        from .run import prepare
-        from .simulate import SolverOptions
+        from vehicle_eom.runtime.integrate.simulator import SolverOptions
+        from vehicle_eom.runtime.run import prepare
 
         sc, model, p, _ = prepare(
             task.scenario,
@@ -168,7 +168,7 @@ def _simulator(task: Task):
             model_dir=Path(task.model_dir) if task.model_dir else None,
             variant=task.variant,
         )
-        from .vdof import make_simulator
+        from vehicle_eom.runtime.integrate import make_simulator
 
         _WORKER_SIMS.clear()
         _WORKER_SIMS[key] = (sc, model, p, make_simulator(model, SolverOptions(compiled=task.compiled)))
@@ -177,7 +177,7 @@ def _simulator(task: Task):
 
 def run_batch(task: Task, batch: int, samples: np.ndarray) -> dict:
     """Run a batch of samples; a failing sample is recorded, not raised."""
-    from .params import validate_overrides
+    from vehicle_eom.runtime.inputs.params import validate_overrides
 
     sc, model, p0, sim = _simulator(task)
     idx = [model.parameter_names.index(n) for n in task.names]

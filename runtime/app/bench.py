@@ -36,7 +36,7 @@ def bench_derive(repeat: int) -> dict:
             out = Path(tmp) / f"set{k}"
             t0 = time.perf_counter()
             proc = subprocess.run(
-                [sys.executable, "-m", "vehicle_eom.runtime.cli", "derive", "--out", str(out), "--no-progress"],
+                [sys.executable, "-m", "vehicle_eom.runtime.app.cli", "derive", "--out", str(out), "--no-progress"],
                 capture_output=True,
                 text=True,
                 check=True,
@@ -56,7 +56,7 @@ def bench_derive(repeat: int) -> dict:
                 [
                     sys.executable,
                     "-m",
-                    "vehicle_eom.runtime.cli",
+                    "vehicle_eom.runtime.app.cli",
                     "derive",
                     "--check",
                     "--out",
@@ -82,8 +82,8 @@ def bench_derive(repeat: int) -> dict:
 
 
 def _paper_runs():
-    from .run import prepare
-    from .scenario import load_scenario
+    from vehicle_eom.runtime.inputs.scenario import load_scenario
+    from vehicle_eom.runtime.run import prepare
 
     sc = load_scenario("paper")
     return sc, {a: prepare(sc, approach=a) for a in ("1", "2")}
@@ -105,9 +105,9 @@ def _baseline(spec_approach, sc, p, model, x0, repeat=3, rtol=1e-6, atol=1e-6):
     """
     from scipy.integrate import solve_ivp
 
-    from ..derive.baseline import lambdified_rhs
-    from ..derive.variants import ModelSpec
-    from .maneuvers import Constant
+    from vehicle_eom.derive.baseline import lambdified_rhs
+    from vehicle_eom.derive.variants import ModelSpec
+    from vehicle_eom.runtime.inputs.maneuvers import Constant
 
     t_build = time.perf_counter()
     rhs, _ = lambdified_rhs(ModelSpec(approach=spec_approach, tyre=sc.tyre))
@@ -136,10 +136,10 @@ def _baseline(spec_approach, sc, p, model, x0, repeat=3, rtol=1e-6, atol=1e-6):
 
 
 def bench_simulate(repeat: int, baseline: bool = True) -> dict:
-    from .run import prepare
-    from .simulate import Simulator, SolverOptions
-    from .trim import trim_state
-    from .vdof import VariableDofSimulator
+    from vehicle_eom.runtime.integrate.events import VariableDofSimulator
+    from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
+    from vehicle_eom.runtime.integrate.trim import trim_state
+    from vehicle_eom.runtime.run import prepare
 
     sc, prepared = _paper_runs()
     rows, extra = {}, {}
@@ -151,7 +151,7 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
         rows[f"Approach {a}: interpreted"] = statistics.median(warm)
         csim = Simulator(model, SolverOptions(compiled=True))
         t0 = time.perf_counter()
-        csim.segment_dae()
+        csim.functions.dae()
         rows[f"Approach {a}: compile (cached after the first time)"] = time.perf_counter() - t0
         _time_runs(csim, sc, p, 1)
         extra[f"approach{a}_compile_message"] = csim.compile_message
@@ -209,10 +209,10 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
 
 def bench_fit(repeat: int) -> dict:
     """Fits to a synthetic 10 s trace of v and n_d (Approach 2, paper scenario, seeded noise)."""
-    from .fit import fit, synthetic_experiment
-    from .maneuvers import Constant
-    from .run import prepare
-    from .simulate import Simulator
+    from vehicle_eom.runtime.inputs.maneuvers import Constant
+    from vehicle_eom.runtime.integrate.simulator import Simulator
+    from vehicle_eom.runtime.run import prepare
+    from vehicle_eom.runtime.studies.fit import fit, synthetic_experiment
 
     sc, model, p_true, _ = prepare("paper", approach="2")
     sim = Simulator(model)
@@ -264,10 +264,10 @@ def bench_fit(repeat: int) -> dict:
 def bench_sweep(repeat: int) -> dict:
     """Sweep throughput (paper scenario, compiled): pool start-up, then study-sized sweeps serial
     and with 2 workers (start-up included); local sensitivities of all used parameters."""
-    from .run import prepare
-    from .sensitivity import local_sensitivities
-    from .simulate import Simulator, SolverOptions
-    from .sweep import Task, make_design, run_sweep
+    from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
+    from vehicle_eom.runtime.run import prepare
+    from vehicle_eom.runtime.studies.sensitivity import local_sensitivities
+    from vehicle_eom.runtime.studies.sweep import Task, make_design, run_sweep
 
     ranges = {"alpha": (0.5, 2.0), "mu": (0.7, 1.0), "m": (1300.0, 1500.0)}
     rows, extra = {}, {}

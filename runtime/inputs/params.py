@@ -18,7 +18,7 @@ import math
 import tomllib
 from pathlib import Path
 
-from .errors import ParameterError
+from vehicle_eom.runtime.errors import ParameterError
 
 
 def bound_value(x) -> float:

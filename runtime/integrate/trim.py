@@ -24,8 +24,14 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from .errors import SimulationError
-from .model import Model
+from vehicle_eom.runtime.errors import SimulationError
+from vehicle_eom.runtime.model import Model
+
+
+def n_mechanical(model: Model) -> int:
+    """Length of [q, dq/dt] at the head of the state vector; any engine state follows."""
+    return 2 * len(model.coordinates)
+
 
 POSITIONS = ("z_c", "theta", "phi", "delta", "phi_d", "gamma1_dot", "gamma2_dot", "gamma3_dot", "gamma4_dot")
 
@@ -41,7 +47,7 @@ def state_from_unknowns(model: Model, w, speed, ratio, r_w, x):
     x[names.index("phi_d_dot")] = ratio * speed / r_w
     for k, n in enumerate(POSITIONS):
         x[names.index(n)] = w[k]
-    for k, n in enumerate(names[24:]):
+    for k, n in enumerate(names[n_mechanical(model) :]):
         x[names.index(n)] = w[len(POSITIONS) + model.nz + k]
     return x
 
@@ -58,7 +64,7 @@ def trim_solver(model: Model) -> ca.Function:
     """
     names = model.state_names
     npar, nu = len(model.parameter_names), len(model.input_names)
-    extra = names[24:]
+    extra = names[n_mechanical(model) :]
     w = ca.SX.sym("w", len(POSITIONS) + model.nz + len(extra))
     prm = ca.SX.sym("prm", npar + nu + 3)
     p, u0, speed, ratio, t0 = prm[:npar], prm[npar : npar + nu], prm[npar + nu], prm[npar + nu + 1], prm[npar + nu + 2]
@@ -84,7 +90,7 @@ def trim_solver(model: Model) -> ca.Function:
             m_k = u0[ui[f"mode{k + 1}"]]
             wheel[k] = m_k * vs[k] + (1 - m_k) * wheel[k]
     cond += wheel
-    res = ca.vertcat(alg, *cond, ode[24:])  # extra states at their steady value
+    res = ca.vertcat(alg, *cond, ode[n_mechanical(model) :])  # extra states at their steady value
     G = ca.Function("trim_residual", [w, prm], [res])
     return ca.rootfinder("trim", "newton", G, {"abstol": 1e-9, "max_iter": 50, "error_on_fail": True})
 
@@ -105,15 +111,16 @@ def trim_state(
     """
     P = dict(zip(model.parameter_names, p))
     names = model.state_names
-    extra = names[24:]
+    extra = names[n_mechanical(model) :]
     ratio = P[f"i_g{int(round(gear))}"] * P["i_0"]
     solver = solver if solver is not None else trim_solver(model)
     w0 = np.zeros(len(POSITIONS) + model.nz + len(extra))
-    w0[0] = P["h"]
-    w0[4] = ratio * 50.0 * ratio / P["k_dl"]  # pre-wind guess for a moderate torque
-    w0[5:9] = speed / P["r_w"]
+    guess = {"z_c": P["h"], "phi_d": ratio * 50.0 * ratio / P["k_dl"]}  # pre-wind for a moderate torque
+    guess.update({f"gamma{i}_dot": speed / P["r_w"] for i in (1, 2, 3, 4)})
+    for k, n in enumerate(POSITIONS):
+        w0[k] = guess.get(n, 0.0)
     if extra:
-        w0[-len(extra) :] = P.get("q0", 0.0) or 1e-5
+        w0[len(POSITIONS) + model.nz :] = P.get("q0", 0.0) or 1e-5
     prm = np.concatenate([p, u0, [speed, ratio, t0]])
     try:
         sol = np.array(solver(w0, prm)).ravel()
@@ -128,3 +135,26 @@ def trim_state(
     if not np.all(np.isfinite(x0)):
         raise SimulationError("the trimmed initial state is not finite; check the parameters")
     return x0, z0
+
+
+def trim_unknowns(model: Model, x0: np.ndarray, z0: np.ndarray) -> np.ndarray:
+    """The trim unknowns (`POSITIONS`, z, extra states) of a trimmed state: a Newton start."""
+    names = model.state_names
+    return np.concatenate([[x0[names.index(n)] for n in POSITIONS], z0, x0[n_mechanical(model) :]])
+
+
+def initial_state_function(model: Model, solver: ca.Function, gear: int) -> ca.Function:
+    """(p, w0, u0, speed) -> the trimmed x(0) in ``gear``, differentiable in p.
+
+    w0 is the Newton start (`trim_unknowns` of a numeric trim); the derivatives come from
+    the rootfinder's implicit-function Jacobian.
+    """
+    names = model.parameter_names
+    p = ca.MX.sym("p", len(names))
+    w0 = ca.MX.sym("w0", solver.size1_in(0))
+    u0 = ca.MX.sym("u0", len(model.input_names))
+    speed = ca.MX.sym("speed")
+    ratio = p[names.index(f"i_g{int(gear)}")] * p[names.index("i_0")]
+    w = solver(w0, ca.vertcat(p, u0, speed, ratio, 0.0))
+    x = state_from_unknowns(model, w, speed, ratio, p[names.index("r_w")], ca.MX.zeros(model.nx))
+    return ca.Function("initial_state", [p, w0, u0, speed], [x], ["p", "w0", "u0", "speed"], ["x"])

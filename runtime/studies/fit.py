@@ -24,11 +24,14 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .data import Measurement
-from .errors import FitError, ParameterError
-from .params import bound_value
-from .simulate import Simulator
-from .trim import POSITIONS
+from vehicle_eom.runtime.errors import FitError, ParameterError
+from vehicle_eom.runtime.inputs.data import Measurement
+from vehicle_eom.runtime.inputs.params import bound_value
+from vehicle_eom.runtime.integrate.functions import signals_function
+from vehicle_eom.runtime.integrate.idas import state_graph
+from vehicle_eom.runtime.integrate.interrupts import reraise_interrupt
+from vehicle_eom.runtime.integrate.plan import Plan
+from vehicle_eom.runtime.integrate.simulator import Simulator
 
 CORRELATION_LIMIT = 0.95
 
@@ -50,7 +53,7 @@ def _differentiable(sim: Simulator) -> Simulator:
     With unit seeds and tight tolerances the Newton matrix without the second-order terms
     does not converge, so fits always use the full one.
     """
-    from .compiled import find_compiler
+    from vehicle_eom.runtime.integrate.compiled import find_compiler
 
     if find_compiler() is not None:
         return sim.twin(compiled=True, second_order_correction=True)
@@ -71,38 +74,13 @@ def trajectory_function(
     # outputs at the measurement times, with z = M^-1 f and the right-continuous inputs, as
     # one mapped call (one node in the graph, so its derivatives are built once)
     sel = [m.output_names.index(n) for n in exp.measurement.signals]
-    Y = _signals_function(m, sel).map("signals_map", "serial", len(t_meas), [3], [])(t_meas[None, :], X, U, p)
+    Y = signals_function(m, sel).map("signals_map", "serial", len(t_meas), [3], [])(t_meas[None, :], X, U, p)
     return ca.Function("trajectory", [pf], [ca.vec(Y.T)], ["p_free"], ["y"])
 
 
-def _segment_plan(sim: Simulator, exp: Experiment):
-    """(maneuvers, t_out, segments): each segment (start a, relative grid, outputs inside, piece coefficients)."""
-    man = sim.input_list(exp.inputs)
-    t_out = np.unique(np.concatenate([[0.0], exp.measurement.t]))
-    breaks = sorted({b for mv in man for b in mv.breakpoints() if 0 < b < t_out[-1]})
-    bounds = sim.segment_bounds(t_out, breaks)
-    segments = []
-    for a, b in zip(bounds[:-1], bounds[1:]):
-        inside = t_out[(t_out > a + 1e-12) & (t_out <= b + 1e-12)]
-        grid = [float(t - a) for t in inside]
-        if not grid or abs(grid[-1] - (b - a)) > 1e-12:
-            grid.append(b - a)
-        coefs = np.concatenate([np.asarray(mv.piece_at(a).rebased(a), dtype=float) for mv in man])
-        segments.append((a, tuple(grid), len(inside), coefs))
-    return man, t_out, segments
-
-
-def _initial_state(sim: Simulator, exp: Experiment, man, p_nominal: np.ndarray):
-    """(initial-state Function of (p, w0, u0, speed), its numeric arguments but p, nominal z(0)).
-
-    The trim, differentiable in p; its Newton iteration starts from the nominal trim.
-    """
-    m = sim.model
-    u0 = np.array([mv.piece_at(0.0).value(0.0) for mv in man])
-    gear0 = int(round(u0[m.input_names.index("gear")]))
-    x0_num, z0_num = sim.trim(p_nominal, u0, exp.initial_speed, gear0)
-    w0 = np.concatenate([[x0_num[m.state_names.index(n)] for n in POSITIONS], z0_num, x0_num[24:]])
-    return gear0, {"w0": w0, "u0": u0, "speed": exp.initial_speed}, z0_num
+def experiment_plan(sim: Simulator, exp: Experiment) -> Plan:
+    """The plan of an experiment: its inputs, outputs at t = 0 and at the measurement times."""
+    return sim.plan(exp.inputs, 0.0, 0.0, times=exp.measurement.t)
 
 
 def _free_parameters(m, p_nominal: np.ndarray, free: list[str]):
@@ -126,78 +104,27 @@ def _state_graph(sim, exp, p_nominal, free, allow_compiled):
     """(p_free symbol, full parameter vector, states at the measurement times, inputs there)."""
     sim = sim if allow_compiled else _differentiable(sim)
     pf, p = _free_parameters(sim.model, p_nominal, free)
-    man, t_out, segments = _segment_plan(sim, exp)
-    gear0, args0, z_guess = _initial_state(sim, exp, man, p_nominal)
-    x = sim.initial_state_function(gear0)(p, args0["w0"], args0["u0"], args0["speed"])
-    blocks = [x]  # the states at t_out, one block per segment (few graph nodes to differentiate)
-    for a, grid, n_inside, coefs in segments:
-        res = sim._integrator(grid, differentiable=True)(x0=x, z0=z_guess, p=ca.vertcat(p, a, ca.DM(coefs)))
-        X = res["xf"]
-        blocks.append(X if n_inside == len(grid) else X[:, :n_inside])
-        x = X[:, -1]
-        z_guess = res["zf"][:, -1]  # a consistent start for the next segment's initialisation
-    X = ca.horzcat(*blocks)[:, _measured_columns(t_out, exp.measurement.t)]
-    U = np.vstack([mv(exp.measurement.t) for mv in man])
-    return pf, p, X, U
+    plan = experiment_plan(sim, exp)
+    gear0, args0, _ = sim.initial_state_inputs(plan, p_nominal, exp.initial_speed)
+    x0 = sim.initial_state_function(gear0)(p, args0["w0"], args0["u0"], args0["speed"])
+    X = state_graph(sim, plan, p, x0)[:, _measured_columns(plan.t_out, exp.measurement.t)]
+    return pf, p, X, plan.inputs_at(exp.measurement.t)
 
 
 def state_sensitivities(
     sim: Simulator, exp: Experiment, p: np.ndarray, free: list[str], seeds: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """States at the measurement times and their directional derivatives, segment by segment.
+    """States at the measurement times and their directional derivatives.
 
     Returns (X (nx, n_t), dX (nx, n_dir, n_t), inputs U (nu, n_t)) with
-    dX[:, d] = sum_j dX/dp_j seeds[j, d] over the ``free`` parameters. The trim's
-    derivatives come from its implicit-function Jacobian; each segment then runs one IDAS
-    forward-sensitivity integration, seeded with the sensitivities at the end of the
-    previous one. Evaluated numerically, so no derivative graph of the whole chain is built
-    (that took 0.6 s for 62 directions), and each integrator keeps its sensitivity
-    integrator for the next call.
+    dX[:, d] = sum_j dX/dp_j seeds[j, d] over the ``free`` parameters: the trim's
+    derivatives from its implicit-function Jacobian, then IDAS forward sensitivities
+    (`Simulator.state_sensitivities`).
     """
-    m = sim.model
-    idx = [m.parameter_names.index(n) for n in free]
-    nd = seeds.shape[1]
-    man, t_out, segments = _segment_plan(sim, exp)
-    gear0, args0, z_guess = _initial_state(sim, exp, man, p)
-    S_p = np.zeros((len(p), nd))
-    S_p[idx, :] = seeds
-    x_dm = sim.initial_state_function(gear0)(p=p, **args0)["x"]
-    S = sim.initial_state_function(gear0, nd)(p=p, **args0, out_x=x_dm, fwd_p=S_p)["fwd_x"]
-    S = np.array(S).reshape(m.nx, nd)
-    x = np.array(x_dm).ravel()
-    blocks, dblocks = [x[:, None]], [S[:, :, None]]
-    for a, grid, n_inside, coefs in segments:
-        pe = np.concatenate([p, [a], coefs])
-        S_pe = np.zeros((len(pe), nd))
-        S_pe[: len(p)] = S_p
-        X, Z = sim._integrate(grid, x, z_guess, pe, differentiable=True)
-        call = sim.sensitivity_integrator(grid, nd)
-        args = {"x0": x, "z0": z_guess, "p": pe, "out_xf": X, "out_zf": Z, "fwd_x0": S, "fwd_p": S_pe}
-        dX = call(**{k: args[k] for k in call.inputs})["fwd_xf"]
-        dX = dX.reshape(m.nx, nd, len(grid))
-        blocks.append(X[:, :n_inside])
-        dblocks.append(dX[:, :, :n_inside])
-        x, S = X[:, -1], dX[:, :, -1]
-        z_guess = Z[:, -1]
-    cols = _measured_columns(t_out, exp.measurement.t)
-    X = np.concatenate(blocks, axis=1)[:, cols]
-    dX = np.concatenate(dblocks, axis=2)[:, :, cols]
-    return X, dX, np.vstack([mv(exp.measurement.t) for mv in man])
-
-
-def _signals_function(m, sel: list[int]) -> ca.Function:
-    """(t, x, u, p) -> selected outputs, with the consistent z = M^-1 f solved inside.
-
-    One SX function of the model's own expressions: differentiable also when the DAE runs
-    compiled, and only the selected outputs' operations are kept (v, y_c, yaw_rate need 23,
-    the accelerations the symbolic solve). An MX graph would evaluate every output and the
-    solve, with their derivatives in every direction, at every measurement time.
-    """
-    t, x = ca.SX.sym("t"), ca.SX.sym("x", m.nx)
-    u, p = ca.SX.sym("u", len(m.input_names)), ca.SX.sym("p", len(m.parameter_names))
-    M, f = m.mass_forcing_function(t, x, u, p)
-    y = m.outputs(t, x, ca.solve(M, f), u, p)
-    return ca.Function("signals", [t, x, u, p], [y[sel]])
+    plan = experiment_plan(sim, exp)
+    X, dX = sim.state_sensitivities(plan, p, exp.initial_speed, free, seeds)
+    cols = _measured_columns(plan.t_out, exp.measurement.t)
+    return X[:, cols], dX[:, :, cols], plan.inputs_at(exp.measurement.t)
 
 
 @dataclass
@@ -323,6 +250,7 @@ def fit(
         try:
             return np.array(fn(theta))
         except RuntimeError as err:
+            reraise_interrupt(err)
             raise FitError(
                 f"a simulation failed during the fit ({what}) at {dict(zip(free, theta * scale))}: "
                 f"{str(err).strip().splitlines()[-1]}"
@@ -480,7 +408,7 @@ def synthetic_experiment(
 
 def write_measurement_csv(path, exp: Experiment) -> None:
     """Write an experiment's measurement as a CSV file `fit --data` reads."""
-    from .solution import atomic_write_text
+    from vehicle_eom.runtime.files import atomic_write_text
 
     names = list(exp.measurement.signals)
     rows = [",".join(["t", *names])]

@@ -22,11 +22,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from .maneuvers import Staircase
-from .run import prepare
-from .scenario import BUILTIN_DIR, load_scenario
-from .simulate import Simulator
-from .solution import atomic_write_text
+from vehicle_eom.runtime.files import atomic_write_text
+from vehicle_eom.runtime.inputs.maneuvers import Staircase
+from vehicle_eom.runtime.inputs.scenario import BUILTIN_DIR, load_scenario
+from vehicle_eom.runtime.integrate.simulator import Simulator
+from vehicle_eom.runtime.run import prepare
 
 TARGETS = {"1": 13.0, "2": 15.0}
 PEDAL_START = 0.05  # rad, part load

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ScenarioError
+from vehicle_eom.runtime.errors import ScenarioError
 
 #: (c0, c1, A, w, phase) of a constant zero piece.
 ZERO = (0.0, 0.0, 0.0, 0.0, 0.0)

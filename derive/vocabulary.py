@@ -1,0 +1,54 @@
+"""Descriptions of the output vocabulary (the columns of every CSV), written into the manifest.
+
+SymPy-free: the runtime reads them from the manifest as CF ``long_name`` attributes.
+"""
+
+from __future__ import annotations
+
+_WHEEL = {1: "front left", 2: "front right", 3: "rear left", 4: "rear right"}
+
+DESCRIPTIONS = {
+    "t": "time",
+    "x_c": "centre of mass, x in the road frame",
+    "y_c": "centre of mass, y in the road frame",
+    "z_c": "centre of mass, z in the road frame",
+    "psi": "yaw angle",
+    "theta": "pitch angle",
+    "phi": "roll angle",
+    "v": "horizontal speed of the centre of mass",
+    "vx_b": "velocity of the centre of mass along the body x axis",
+    "vy_b": "velocity of the centre of mass along the body y axis",
+    "ax_b": "acceleration of the centre of mass along the body x axis",
+    "ay_b": "acceleration of the centre of mass along the body y axis",
+    "yaw_rate": "yaw rate about the body z axis",
+    "beta": "sideslip angle at the centre of mass",
+    "delta": "steer angle of the front wheels",
+    "omega_d": "crankshaft speed",
+    "n_d": "crankshaft speed in rpm",
+    "M_e": "effective engine torque",
+    "M_c": "torque of the driveline at the crank",
+    "q_c": "cyclic fuel delivery",
+    "h": "fuel-pump rack position",
+    "phi_p": "fuel-control pedal angle",
+    "delta_sw": "steering-wheel angle",
+    "gear": "selected gear",
+    "n_dof": "number of degrees of freedom",
+}
+for _i, _w in _WHEEL.items():
+    DESCRIPTIONS.update(
+        {
+            f"omega_w{_i}": f"spin rate of wheel {_i} ({_w})",
+            f"N{_i}": f"normal load of wheel {_i} ({_w})",
+            f"Fx{_i}": f"longitudinal tyre force of wheel {_i} ({_w}), in its heading",
+            f"Fy{_i}": f"lateral tyre force of wheel {_i} ({_w}), in its heading",
+            f"kappa{_i}": f"slip ratio of wheel {_i} ({_w})",
+            f"alpha{_i}": f"slip angle of wheel {_i} ({_w})",
+            f"mode{_i}": f"mode of wheel {_i} ({_w}): 1 rolling, 0 slipping",
+            f"vs{_i}": f"sliding velocity of wheel {_i} ({_w})",
+        }
+    )
+
+
+def describe(name: str) -> str:
+    """The description of an output column (its name where none is written)."""
+    return DESCRIPTIONS.get(name, name)

@@ -1,0 +1,1 @@
+"""What a run is given: maneuvers, scenarios, parameter sets and measured data."""

@@ -1,0 +1,35 @@
+"""The integration core: a plan of a run, the functions IDAS calls, IDAS itself, events, the simulator.
+
+- plan.py: output times, breakpoints and the inputs' piece coefficients of a run;
+- functions.py: the DAE, outputs and guards, compiled or interpreted, and how they are called;
+- compiled.py: C code generation and the compiled-library cache;
+- idas.py: solver options, one-call runs, the stepwise retry, forward sensitivities;
+- trim.py: the trimmed initial state;
+- events.py: a variable number of DOF (guards, location, projection);
+- simulator.py: the Simulator that composes them, with per-thread caches.
+"""
+
+from __future__ import annotations
+
+from vehicle_eom.runtime.integrate.events import EventOptions, VariableDofSimulator
+from vehicle_eom.runtime.integrate.idas import SolverOptions
+from vehicle_eom.runtime.integrate.plan import Plan, make_plan, output_grid
+from vehicle_eom.runtime.integrate.simulator import Simulator
+
+__all__ = [
+    "EventOptions",
+    "Plan",
+    "Simulator",
+    "SolverOptions",
+    "VariableDofSimulator",
+    "make_plan",
+    "make_simulator",
+    "output_grid",
+]
+
+
+def make_simulator(model, options: SolverOptions | None = None, events: EventOptions | None = None) -> Simulator:
+    """The simulator a variant needs: `VariableDofSimulator` for a ``-vdof`` variant, else `Simulator`."""
+    if model.variable_dof:
+        return VariableDofSimulator(model, options, events)
+    return Simulator(model, options)

@@ -1,0 +1,225 @@
+"""The functions IDAS and the output stage call, compiled or interpreted, and how they are called.
+
+- `run_dae`: the DAE of a run, (t, x, z, p, u) -> (ode, alg), with the inputs evaluated
+  from their piece coefficients in ``u`` (runtime/integrate/plan.py).
+- `ModelFunctions`: the DAE, the outputs, the mass-forcing split and the variable-DOF
+  guards of one model, built on first use, compiled in compiled mode.
+- `BufferedCall`: a Function evaluated into preallocated NumPy arrays.
+- `BoundedCache`: the small LRU cache every cache of the core uses.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import casadi as ca
+import numpy as np
+
+from vehicle_eom.runtime.integrate.compiled import compile_function
+from vehicle_eom.runtime.integrate.plan import COEFFICIENTS, u_names
+from vehicle_eom.runtime.model import Model
+
+
+class BoundedCache:
+    """A least-recently-used cache of at most ``size`` entries."""
+
+    def __init__(self, size: int):
+        self.size = int(size)
+        self._d: OrderedDict = OrderedDict()
+
+    def get(self, key, build):
+        """The entry of ``key``, built by ``build()`` if missing."""
+        d = self._d
+        if key in d:
+            d.move_to_end(key)
+            return d[key]
+        value = d[key] = build()
+        if len(d) > self.size:
+            d.popitem(last=False)
+        return value
+
+    def __len__(self) -> int:
+        return len(self._d)
+
+
+class BufferedCall:
+    """Evaluate a Function into preallocated NumPy arrays (CasADi's FunctionBuffer).
+
+    Converting DM results to NumPy costs about 50 ns per element, a large share of a
+    10 s run; a buffer reads and writes NumPy memory directly. Only dense inputs and
+    outputs are supported (`ok` is False otherwise, and calls go through DM). Inputs not
+    named stay zero. One buffer serves one thread.
+    """
+
+    def __init__(self, fn: ca.Function, inputs: list[str], outputs: list[str]):
+        self.fn = fn
+        self.inputs = list(inputs)
+        self.ok = all(fn.sparsity_in(fn.index_in(n)).is_dense() for n in inputs) and all(
+            fn.sparsity_out(fn.index_out(n)).is_dense() for n in outputs
+        )
+        self._in, self._out = {}, {}
+        if not self.ok:
+            return
+        self.buf, self._trigger = fn.buffer()
+        for name in inputs:
+            i = fn.index_in(name)
+            a = np.zeros((fn.size2_in(i), fn.size1_in(i)))  # C order (c, r) = column-major (r, c)
+            self.buf.set_arg(i, memoryview(a))
+            self._in[name] = a
+        for name in outputs:
+            j = fn.index_out(name)
+            a = np.zeros((fn.size2_out(j), fn.size1_out(j)))
+            self.buf.set_res(j, memoryview(a))
+            self._out[name] = a
+
+    @classmethod
+    def dense(cls, fn: ca.Function) -> BufferedCall:
+        """A buffered call of ``fn`` with every input and output made dense (MX wrapper)."""
+        ins = [ca.MX.sym(fn.name_in(i), fn.size_in(i)) for i in range(fn.n_in())]
+        outs = [ca.densify(o) for o in fn.call(ins)]
+        names_out = [fn.name_out(j) for j in range(fn.n_out())]
+        wrapped = ca.Function(fn.name() + "_dense", ins, outs, [fn.name_in(i) for i in range(fn.n_in())], names_out)
+        return cls(wrapped, wrapped.name_in(), names_out)
+
+    def __call__(self, **args) -> dict[str, np.ndarray]:
+        if not self.ok:
+            res = self.fn(**args)
+            return {k: np.array(v) for k, v in res.items()}
+        for name, value in args.items():
+            a = self._in[name]
+            a[...] = np.asarray(value, dtype=float).reshape(a.shape[::-1]).T
+        self._trigger()
+        return {k: a.T.copy() for k, a in self._out.items()}
+
+
+def run_dae(model: Model) -> ca.Function:
+    """SX Function (t, x, z, p, u) -> (ode, alg, quad, zero) of a run; ``u`` as `plan.u_names`.
+
+    Input k is c0 + c1 s + A sin(w s + phase) at s = u[t_offset] + t.
+    """
+    nu = len(model.input_names)
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", model.nx)
+    z = ca.SX.sym("z", model.nz)
+    p = ca.SX.sym("p", len(model.parameter_names))
+    u = ca.SX.sym("u", len(u_names(model.input_names)))
+    s = u[0] + t
+    n = len(COEFFICIENTS)
+    values = [
+        u[1 + n * k] + u[2 + n * k] * s + u[3 + n * k] * ca.sin(u[4 + n * k] * s + u[5 + n * k]) for k in range(nu)
+    ]
+    ode, alg = model.dae(s, x, z, ca.vertcat(*values), p)
+    return ca.Function(
+        "run_dae", [t, x, z, p, u], [ode, alg, ca.SX(0, 1), ca.SX(0, 1)], ["t", "x", "z", "p", "u"],
+        ["ode", "alg", "quad", "zero"],
+    )  # fmt: skip
+
+
+def full_jacobian_wrapper(fn: ca.Function) -> ca.Function:
+    """``fn`` called from an MX wrapper whose derivatives use fn's full Jacobian.
+
+    The compiled mode's Jacobian is the compiled ``fn.jacobian()`` (runtime/integrate/compiled.py);
+    the interpreted mode then evaluates the same SX Jacobian, so both give IDAS the same
+    Newton matrix and their runs agree to round-off instead of to the Newton tolerance.
+    """
+    inner = ca.Function(fn.name(), fn.sx_in(), fn.call(fn.sx_in()), fn.name_in(), fn.name_out(), {"jac_penalty": 0})
+    ins = [ca.MX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+    return ca.Function(fn.name(), ins, inner.call(ins), fn.name_in(), fn.name_out())
+
+
+class ModelFunctions:
+    """The Functions of one model in one mode (compiled or interpreted), built on first use.
+
+    Parameters
+    ----------
+    model : Model
+    compiled : bool
+        Generate C code, compile it and load it with casadi.external (cached on disk).
+    second_order : bool
+        Compiled: the DAE's library also carries the forward derivative of its Jacobian
+        (IDAS forward sensitivities with second-order terms).
+    """
+
+    def __init__(self, model: Model, compiled: bool = False, second_order: bool = False):
+        self.model = model
+        self.compiled = compiled
+        self.second_order = second_order
+        self.compile_message = ""
+        self._built: dict = {}
+
+    def _tag(self, what: str) -> str:
+        return f"{what}_{self.model.variant.replace('-', '_')}"
+
+    def _get(self, key, build):
+        if key not in self._built:
+            self._built[key] = build()
+        return self._built[key]
+
+    def dae(self, differentiable: bool = False) -> ca.Function:
+        """The run DAE IDAS integrates.
+
+        Compiled: the compiled function. Interpreted: the SX function behind an MX wrapper
+        that gives IDAS the same Jacobian as the compiled mode (so both modes run
+        identically); with ``differentiable`` the SX function itself, whose SX forward
+        derivatives (IDAS sensitivities with second-order terms) are several times cheaper
+        than going through the full Jacobian.
+        """
+        if self.compiled:
+            return self._get("dae", self._compiled_dae)
+        key = "dae_sx" if differentiable else "dae"
+        return self._get(
+            key, lambda: run_dae(self.model) if differentiable else full_jacobian_wrapper(run_dae(self.model))
+        )
+
+    def _compiled_dae(self) -> ca.Function:
+        tag = self._tag("run_dae") + ("_soc" if self.second_order else "")
+        fn, self.compile_message = compile_function(run_dae(self.model), tag, second_order=self.second_order)
+        return fn
+
+    def _helper(self, key: str, fn_of_model) -> ca.Function:
+        def build():
+            fn = fn_of_model()
+            if self.compiled:
+                fn, _ = compile_function(fn, self._tag(key), derivatives=False)
+            return fn
+
+        return self._get(key, build)
+
+    def mass_forcing(self) -> ca.Function:
+        """(t, x, u, p) -> (M, f) at one time point, recovered from the residual alg = M z - f."""
+        return self._helper("mass_forcing", lambda: self.model.mass_forcing_function)
+
+    def outputs(self) -> ca.Function:
+        """(t, x, z, u, p) -> every output of the vocabulary at one time point."""
+        return self._helper("outputs", lambda: self.model.outputs)
+
+    def contact(self) -> ca.Function:
+        """(t, x, z, u, p) -> (vs, F, F_max, J) of a variable-DOF variant."""
+        return self._helper("contact", lambda: self.model.contact)
+
+    def guards(self) -> ca.Function:
+        """(t, x, z, u, p) -> (vs, mu N - |F|): the variable-DOF guard ingredients, without J."""
+
+        def build():
+            m = self.model
+            t, x, z = ca.SX.sym("t"), ca.SX.sym("x", m.nx), ca.SX.sym("z", m.nz)
+            u, p = ca.SX.sym("u", len(m.input_names)), ca.SX.sym("p", len(m.parameter_names))
+            vs, F, Fm, _ = m.contact(t, x, z, u, p)
+            return ca.Function("guards", [t, x, z, u, p], [vs, Fm - F])
+
+        return self._helper("guards", build)
+
+
+def signals_function(model: Model, sel: list[int]) -> ca.Function:
+    """(t, x, u, p) -> the outputs of indices ``sel``, with the consistent z = M^-1 f solved inside.
+
+    One SX function of the model's own expressions: differentiable also when the DAE runs
+    compiled, and only the selected outputs' operations are kept (v, y_c, yaw_rate need few,
+    the accelerations the symbolic solve). An MX graph would evaluate every output and the
+    solve, with their derivatives in every direction, at every time point.
+    """
+    t, x = ca.SX.sym("t"), ca.SX.sym("x", model.nx)
+    u, p = ca.SX.sym("u", len(model.input_names)), ca.SX.sym("p", len(model.parameter_names))
+    M, f = model.mass_forcing_function(t, x, u, p)
+    y = model.outputs(t, x, ca.solve(M, f), u, p)
+    return ca.Function("signals", [t, x, u, p], [y[sel]])

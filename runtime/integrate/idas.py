@@ -1,0 +1,216 @@
+"""SUNDIALS IDAS through CasADi: integrate a plan, retry a failure stepwise, forward sensitivities.
+
+A plain run is one IDAS call on the plan's grid (every output time and breakpoint) with
+the piece coefficients as the piecewise-constant input ``u``: IDAS restarts only where
+``u`` changes, so the breakpoints cost a restart each and no Python runs between them.
+IDAS raises on failure and returns nothing of that call, so a failing run is integrated
+again one grid interval at a time (`integrate_stepwise`): everything up to the last grid
+time reached is returned with the time and cause of the failure.
+
+Forward sensitivities (`forward_sensitivities`) and the differentiable graph of a run
+(`state_graph`, for fits) integrate the plan segment by segment between breakpoints, each
+segment seeded with the state (and its sensitivities) at the end of the previous one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from vehicle_eom.runtime.errors import ParameterError
+from vehicle_eom.runtime.integrate.interrupts import reraise_interrupt
+from vehicle_eom.runtime.integrate.plan import Plan
+
+#: Nominal magnitude of states by unit (the cyclic fuel delivery, kg per stroke).
+NOMINAL_SCALE = {"kg": 1e-5}
+LINEAR_SOLVERS = ("csparse", "qr", "lapacklu")
+
+
+@dataclass(frozen=True, kw_only=True)
+class SolverOptions:
+    """Settings of the IDAS integration (immutable, validated).
+
+    Parameters
+    ----------
+    rtol, atol : float
+        IDAS relative and absolute tolerances.
+    max_chunk : float
+        Longest segment (s) of a segment-wise integration (sensitivities, fits).
+    compiled : bool
+        Use C code generated from the DAE, compiled and loaded with casadi.external.
+    max_num_steps : int
+        IDAS step limit per call.
+    initial_step : float
+        First step after each (re)start (s); IDAS's own estimate is often far too
+        small after a breakpoint.
+    cache_size : int
+        Number of integrators kept per thread.
+    second_order_correction : bool, optional
+        Forward sensitivities: put the second-derivative terms into the Newton matrix of
+        the augmented system (IDAS option). Default: on when interpreted; off when
+        compiled. On when compiled builds a larger library that carries them.
+    linear_solver : str
+        CasADi linear solver plugin of IDAS's Newton iteration: "csparse" (sparse LU,
+        default), "qr" (sparse QR) or "lapacklu" (dense LU). Forward sensitivities solve
+        with it once per direction and Newton iteration; sparse LU is the fastest here.
+    nonlin_conv_coeff : float
+        IDAS's safety factor of the Newton convergence test (its default is 0.33).
+    """
+
+    rtol: float = 1e-6
+    atol: float = 1e-6
+    max_chunk: float = 10.0
+    compiled: bool = False
+    max_num_steps: int = 20000
+    initial_step: float = 1e-4
+    cache_size: int = 32
+    second_order_correction: bool | None = None
+    linear_solver: str = "csparse"
+    nonlin_conv_coeff: float = 0.33
+
+    def __post_init__(self):
+        for name in ("rtol", "atol", "max_chunk", "initial_step", "nonlin_conv_coeff"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ParameterError(f"solver option {name} must be a positive number, got {v!r}")
+        for name in ("max_num_steps", "cache_size"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ParameterError(f"solver option {name} must be a whole number >= 1, got {v!r}")
+        if self.linear_solver not in LINEAR_SOLVERS:
+            raise ParameterError(
+                f"solver option linear_solver must be one of {', '.join(LINEAR_SOLVERS)}, got {self.linear_solver!r}"
+            )
+
+    @property
+    def uses_second_order(self) -> bool:
+        """Whether forward sensitivities put the second-order terms into the Newton matrix."""
+        if self.second_order_correction is None:
+            return not self.compiled
+        return bool(self.second_order_correction)
+
+
+def absolute_tolerances(model, options: SolverOptions) -> np.ndarray:
+    """atol per state and algebraic variable, scaled by the state's nominal magnitude.
+
+    Every state is of order one in its SI unit except the fuel-delivery state (kg per
+    stroke, about 1e-5). IDAS gets the smallest of these as its scalar tolerance (a
+    per-component vector does not carry over to the forward-sensitivity system).
+    """
+    units = [s["unit"] for s in model.info["states"]] + [a["unit"] for a in model.info["algebraic"]]
+    return np.array([options.atol * NOMINAL_SCALE.get(u, 1.0) for u in units])
+
+
+def idas_options(model, options: SolverOptions, calc_ic: bool = True, step0: float | None = None) -> dict:
+    """The CasADi options of an IDAS integrator."""
+    return {
+        "abstol": float(absolute_tolerances(model, options).min()),
+        "reltol": options.rtol,
+        "max_num_steps": options.max_num_steps,
+        "calc_ic": calc_ic,
+        "suppress_algebraic": True,
+        "step0": options.initial_step if step0 is None else step0,
+        "linear_solver": options.linear_solver,
+        "second_order_correction": options.uses_second_order,
+        "nonlin_conv_coeff": options.nonlin_conv_coeff,
+    }
+
+
+def grid_key(grid) -> tuple[float, ...]:
+    """A grid rounded to 1e-12 s, the key of the integrator caches."""
+    return tuple(np.round(np.asarray(grid, dtype=float), 12).tolist())
+
+
+def short_message(err: BaseException) -> str:
+    """The line of a CasADi/IDAS error message that names the failure."""
+    text = str(err).strip().splitlines()
+    for line in reversed(text):
+        if "IDA" in line or "failed" in line.lower():
+            return line.strip()
+    return text[-1].strip() if text else repr(err)
+
+
+def tiled(u: np.ndarray, n: int) -> np.ndarray:
+    """A constant DAE input as the (n_u, n) matrix of an integrator on n grid times."""
+    return np.repeat(np.asarray(u, dtype=float).reshape(-1, 1), n, axis=1)
+
+
+def integrate_plan(sim, plan: Plan, x0: np.ndarray, p: np.ndarray):
+    """Integrate a plan in one IDAS call: (X, Z, failure) at grid[1:].
+
+    ``failure`` is None, or (t, error) of a failed run, whose X and Z then end at the last
+    grid time reached (`integrate_stepwise`).
+    """
+    z0 = np.zeros(sim.model.nz)
+    try:
+        return (*sim.integrate(tuple(plan.grid), x0, z0, p, plan.U), None)
+    except RuntimeError as err:
+        reraise_interrupt(err)
+        return integrate_stepwise(sim, plan, x0, z0, p)
+
+
+def integrate_stepwise(sim, plan: Plan, x, z, p):
+    """Integrate a plan one grid interval at a time, up to the first failure: (X, Z, failure)."""
+    cols_x, cols_z = [], []
+    g = plan.grid
+    for k in range(len(g) - 1):
+        a = float(g[k])
+        u = plan.U[:, k : k + 1].copy()
+        u[0] = a  # the interval on a relative grid, its inputs at a + t
+        try:
+            X, Z = sim.integrate((0.0, float(g[k + 1] - a)), x, z, p, u)
+        except RuntimeError as err:
+            reraise_interrupt(err)
+            X = np.column_stack(cols_x) if cols_x else np.zeros((len(x), 0))
+            Z = np.column_stack(cols_z) if cols_z else np.zeros((len(z), 0))
+            return X, Z, (a, err)
+        x, z = X[:, -1], Z[:, -1]
+        cols_x.append(x)
+        cols_z.append(z)
+    return np.column_stack(cols_x), np.column_stack(cols_z), None
+
+
+def forward_sensitivities(sim, plan: Plan, p: np.ndarray, x0, S0, S_p: np.ndarray):
+    """States at the plan's output times and their directional derivatives, segment by segment.
+
+    ``x0`` and ``S0`` (nx, n_dir) are the initial state and its derivatives, ``S_p``
+    (n_p, n_dir) the parameter directions. Returns (X (nx, n_t), dX (nx, n_dir, n_t)) at
+    every output time of the plan, t0 included. Each segment runs one IDAS forward-sensitivity
+    integration, seeded with the sensitivities at the end of the previous one.
+    """
+    nx, nd = sim.model.nx, S_p.shape[1]
+    x, S = np.asarray(x0, dtype=float), np.asarray(S0, dtype=float)
+    z_guess = np.zeros(sim.model.nz)
+    blocks, dblocks = [x[:, None]], [S[:, :, None]]
+    for seg in plan.segments(sim.options.max_chunk):
+        n = len(seg.grid)
+        U = tiled(seg.u, n)
+        X, Z = sim.integrate((0.0, *seg.grid), x, z_guess, p, U, differentiable=True)
+        call = sim.sensitivity_integrator((0.0, *seg.grid), nd)
+        args = {"x0": x, "z0": z_guess, "p": p, "u": U, "out_xf": X, "out_zf": Z, "fwd_x0": S, "fwd_p": S_p}
+        dX = call(**{k: args[k] for k in call.inputs})["fwd_xf"].reshape(nx, nd, n)
+        blocks.append(X[:, : seg.n_out])
+        dblocks.append(dX[:, :, : seg.n_out])
+        x, S, z_guess = X[:, -1], dX[:, :, -1], Z[:, -1]
+    return np.concatenate(blocks, axis=1), np.concatenate(dblocks, axis=2)
+
+
+def state_graph(sim, plan: Plan, p, x0) -> ca.MX:
+    """The states at the plan's output times as a CasADi MX graph of ``p`` (and ``x0``).
+
+    One IDAS call per segment; its derivatives are IDAS forward sensitivities.
+    """
+    x = x0
+    z_guess = ca.DM.zeros(sim.model.nz)
+    blocks = [x]
+    for seg in plan.segments(sim.options.max_chunk):
+        F = sim.integrator((0.0, *seg.grid), differentiable=True)
+        res = F(x0=x, z0=z_guess, p=p, u=ca.DM(tiled(seg.u, len(seg.grid))))
+        X = res["xf"]
+        blocks.append(X if seg.n_out == len(seg.grid) else X[:, : seg.n_out])
+        x = X[:, -1]
+        z_guess = res["zf"][:, -1]  # a consistent start for the next segment's initialisation
+    return ca.horzcat(*blocks)

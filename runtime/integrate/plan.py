@@ -1,0 +1,233 @@
+"""The plan of a run: output times, input breakpoints and the inputs' piece coefficients.
+
+Every maneuver is piecewise smooth (runtime/inputs/maneuvers.py): on each piece its value
+is c0 + c1 t + A sin(w t + phase), written here in absolute time t. The DAE handed to
+IDAS takes these coefficients as its piecewise-constant input ``u`` (see `u_names`):
+
+    u = [t_offset, <input>.c0, <input>.c1, <input>.A, <input>.w, <input>.phase, ...]
+
+and evaluates each input at t_offset + t. A whole run is then one IDAS call on the grid
+of every output time and every breakpoint, with ``u`` constant on each grid interval:
+IDAS restarts exactly where ``u`` changes (a piece boundary), so steps are exact in time,
+and nowhere else. A segment integration (a failing run retried interval by interval,
+forward sensitivities, the variable-DOF events) integrates on a grid relative to its
+start a, with t_offset = a and ``u`` constant.
+
+A `Plan` is data, built once per run and shared by runs, fits, sensitivities and events.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from vehicle_eom.runtime.errors import ParameterError
+from vehicle_eom.runtime.inputs.maneuvers import Constant, Maneuver
+
+#: Coefficients of a maneuver piece, in the order of `Piece.rebased`.
+COEFFICIENTS = ("c0", "c1", "A", "w", "phase")
+#: Most output times of one run (each costs a column of every output).
+MAX_OUTPUTS = 2_000_000
+#: Most input pieces of one run (each is an IDAS restart).
+MAX_PIECES = 100_000
+_EPS = 1e-12
+
+
+def u_names(input_names) -> list[str]:
+    """Names of the entries of the DAE's ``u``: t_offset, then five coefficients per input."""
+    return ["t_offset"] + [f"{n}.{c}" for n in input_names for c in COEFFICIENTS]
+
+
+def default_input(name: str) -> float:
+    """Value of an input no maneuver sets: gear 2, every wheel rolling, all else 0."""
+    if name == "gear":
+        return 2.0
+    return 1.0 if name.startswith("mode") else 0.0
+
+
+def output_grid(t0: float, t_end: float, dt: float) -> np.ndarray:
+    """Output times t0, t0 + dt, ..., t_end (the last one exact)."""
+    if not (isinstance(dt, (int, float)) and dt > 0 and math.isfinite(dt)):
+        raise ParameterError(f"output step must be a positive number of seconds, got {dt!r}")
+    if not t_end > t0:
+        raise ParameterError(f"duration must be > 0 s (t_end {t_end} <= t0 {t0})")
+    n = int(math.floor((t_end - t0) / dt + 1e-9))
+    if n + 1 > MAX_OUTPUTS:
+        raise ParameterError(
+            f"output step {dt:g} s over {t_end - t0:g} s gives {n + 1} output times (at most {MAX_OUTPUTS}); "
+            f"use an output step of at least {(t_end - t0) / (MAX_OUTPUTS - 1):.3g} s"
+        )
+    t = t0 + dt * np.arange(n + 1)
+    if t_end - t[-1] > 1e-9 * max(1.0, dt):
+        t = np.append(t, t_end)
+    t[-1] = t_end
+    return t
+
+
+def input_list(input_names, inputs: dict[str, Maneuver]) -> list[Maneuver]:
+    """Maneuvers in the model's input order; an input no maneuver sets is constant (`default_input`)."""
+    unknown = sorted(set(inputs) - set(input_names))
+    if unknown:
+        raise ParameterError(f"unknown input(s) {unknown}; inputs are {', '.join(input_names)}")
+    return [inputs.get(n, Constant(default_input(n))) for n in input_names]
+
+
+def pieces_u(maneuvers, t: float, offset: float = 0.0) -> np.ndarray:
+    """The DAE input of the maneuvers' pieces in force at ``t`` (right-continuous), with ``offset``."""
+    return np.concatenate([[offset], *(mv.piece_at(t).rebased(0.0) for mv in maneuvers)])
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A stretch of a plan between two breakpoints, integrated on a relative grid.
+
+    ``grid`` is relative to ``start``, its last entry the segment's length; the first
+    ``n_out`` entries are output times. ``u`` is the DAE's input on the whole segment.
+    """
+
+    start: float
+    grid: tuple[float, ...]
+    n_out: int
+    u: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """Output times, breakpoints and DAE inputs of one run (build with `make_plan`).
+
+    Attributes
+    ----------
+    input_names : tuple of str
+        The model's inputs, in its order.
+    maneuvers : tuple of Maneuver
+        One per input.
+    t_out : ndarray
+        Output times (s), t_out[0] = t0.
+    breaks : ndarray
+        Input breakpoints strictly inside (t0, t_end) (s).
+    grid : ndarray
+        Integration grid: t0, then every output time and breakpoint, sorted, unique.
+    U : ndarray
+        DAE input on each grid interval, shape (len(u_names), len(grid) - 1).
+    """
+
+    input_names: tuple[str, ...]
+    maneuvers: tuple[Maneuver, ...]
+    t_out: np.ndarray
+    breaks: np.ndarray
+    grid: np.ndarray
+    U: np.ndarray
+
+    @property
+    def t0(self) -> float:
+        return float(self.t_out[0])
+
+    @property
+    def t_end(self) -> float:
+        return float(self.t_out[-1])
+
+    @cached_property
+    def output_columns(self) -> np.ndarray:
+        """Indices into grid[1:] of the output times after t0."""
+        return np.searchsorted(self.grid[1:], self.t_out[1:] - _EPS)
+
+    @cached_property
+    def output_at_break(self) -> np.ndarray:
+        """Per output time after t0: True where it is also an input breakpoint."""
+        if not len(self.breaks):
+            return np.zeros(len(self.t_out) - 1, bool)
+        k = np.clip(np.searchsorted(self.breaks, self.t_out[1:] - _EPS), 0, len(self.breaks) - 1)
+        return np.abs(self.breaks[k] - self.t_out[1:]) < 1e-9
+
+    def inputs_at(self, t) -> np.ndarray:
+        """Input values (right-continuous) at times ``t``, shape (n_inputs, len(t))."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        return np.vstack([mv(t) for mv in self.maneuvers]) if len(t) else np.zeros((len(self.maneuvers), 0))
+
+    def u_at(self, t: float, offset: float = 0.0) -> np.ndarray:
+        """The DAE input of the pieces in force at ``t`` (right-continuous), with ``offset``."""
+        return pieces_u(self.maneuvers, t, offset)
+
+    def gear0(self) -> int:
+        """The gear at t0."""
+        return int(round(float(self.inputs_at(self.t0)[self.input_names.index("gear"), 0])))
+
+    def with_inputs(self, changes: dict[str, Maneuver]) -> Plan:
+        """The same plan with some maneuvers replaced (breakpoints of the new ones are not added)."""
+        man = [changes.get(n, mv) for n, mv in zip(self.input_names, self.maneuvers)]
+        return Plan(self.input_names, tuple(man), self.t_out, self.breaks, self.grid, _u_matrix(man, self.grid))
+
+    def segments(self, max_chunk: float = math.inf) -> list[Segment]:
+        """The plan cut at every breakpoint and into chunks of at most ``max_chunk`` seconds.
+
+        Chunks are cut at output times, so segments of equal grids share integrators.
+        """
+        bounds = [self.t0]
+        for b in [*self.breaks.tolist(), self.t_end]:
+            a = bounds[-1]
+            n = max(1, int(math.ceil((b - a) / max_chunk - 1e-9))) if math.isfinite(max_chunk) else 1
+            for k in range(1, n):
+                cut = a + k * (b - a) / n
+                j = int(np.argmin(np.abs(self.t_out - cut)))
+                if a < self.t_out[j] < b:
+                    cut = float(self.t_out[j])
+                if cut > bounds[-1]:
+                    bounds.append(float(cut))
+            bounds.append(float(b))
+        out = []
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            inside = self.t_out[(self.t_out > a + _EPS) & (self.t_out <= b + _EPS)]
+            grid = [float(t - a) for t in inside]
+            if not grid or abs(grid[-1] - (b - a)) > _EPS:
+                grid.append(b - a)
+            out.append(Segment(a, tuple(grid), len(inside), self.u_at(a, a)))
+        return out
+
+
+def _u_matrix(maneuvers, grid: np.ndarray) -> np.ndarray:
+    """DAE inputs on each grid interval: the absolute coefficients of the pieces in force."""
+    starts = grid[:-1]
+    U = np.zeros((1 + len(COEFFICIENTS) * len(maneuvers), len(starts)))
+    for k, mv in enumerate(maneuvers):
+        pieces = mv.pieces()
+        coefs = np.array([p.rebased(0.0) for p in pieces])  # (n_pieces, 5)
+        idx = np.searchsorted(np.array([p.start for p in pieces]), starts + _EPS, side="right") - 1
+        U[1 + 5 * k : 6 + 5 * k] = coefs[np.maximum(idx, 0)].T
+    return U
+
+
+def make_plan(
+    input_names, inputs: dict[str, Maneuver], t0: float, duration: float, output_step: float, times=None
+) -> Plan:
+    """The plan of a run over ``duration`` seconds from ``t0`` with outputs every ``output_step``.
+
+    ``times``: output times instead of the regular grid (t0 is added; measurement times of
+    a fit), then ``duration`` and ``output_step`` are not used. Raises ParameterError for an
+    unknown input, a non-positive step or duration, or a run with more output times or
+    input pieces than it can hold (`MAX_OUTPUTS`, `MAX_PIECES`).
+    """
+    man = input_list(input_names, inputs)
+    if times is None:
+        t_out = output_grid(t0, t0 + duration, output_step)
+    else:
+        t_out = np.unique(np.concatenate([[t0], np.asarray(times, dtype=float)]))
+        if t_out[0] < t0 or len(t_out) < 2:
+            raise ParameterError(f"output times must lie after t0 = {t0} s and be at least one")
+    t_end = float(t_out[-1])
+    n_pieces = sum(len(mv.pieces()) for mv in man)
+    if n_pieces > MAX_PIECES:
+        raise ParameterError(
+            f"the inputs have {n_pieces} pieces (at most {MAX_PIECES}); each is an integrator restart. "
+            "Use fewer steps or a smoother maneuver"
+        )
+    breaks = np.array(sorted({b for mv in man for b in mv.breakpoints() if t0 < b < t_end}), dtype=float)
+    grid = np.concatenate([t_out, breaks])
+    grid = np.unique(np.round(grid, 12))
+    # a breakpoint within rounding of an output time is that output time
+    keep = np.concatenate([[True], np.diff(grid) > 1e-9])
+    grid = grid[keep]
+    grid[0], grid[-1] = t_out[0], t_end
+    return Plan(tuple(input_names), tuple(man), t_out, breaks, grid, _u_matrix(man, grid))

@@ -1,0 +1,340 @@
+"""The simulator: a model, solver options and the per-thread caches of the integration core.
+
+`Simulator.run` builds the plan of a run (runtime/integrate/plan.py), trims the start
+(runtime/integrate/trim.py), integrates the plan with IDAS (runtime/integrate/idas.py)
+and evaluates the outputs. Integrators, buffers and compiled functions are kept per
+thread: a Simulator used from several threads (a Dask worker with several threads)
+gives every thread its own, so results do not depend on how many threads share it.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import replace
+from types import SimpleNamespace
+
+import casadi as ca
+import numpy as np
+
+from vehicle_eom.runtime.errors import ParameterError, SimulationError
+from vehicle_eom.runtime.inputs.maneuvers import Maneuver
+from vehicle_eom.runtime.integrate.functions import BoundedCache, BufferedCall, ModelFunctions
+from vehicle_eom.runtime.integrate.idas import (
+    SolverOptions,
+    absolute_tolerances,
+    forward_sensitivities,
+    grid_key,
+    idas_options,
+    integrate_plan,
+    short_message,
+)
+from vehicle_eom.runtime.integrate.interrupts import interruptible
+from vehicle_eom.runtime.integrate.plan import Plan, input_list, make_plan
+from vehicle_eom.runtime.integrate.trim import initial_state_function, trim_solver, trim_state, trim_unknowns
+from vehicle_eom.runtime.model import Model
+from vehicle_eom.runtime.solution import Solution
+
+__all__ = ["Simulator", "SolverOptions"]
+
+
+class Simulator:
+    """Run a loaded model; holds the caches of the integration core, one set per thread.
+
+    IDAS computes consistent algebraic variables at every (re)start (``calc_ic``).
+
+    Parameters
+    ----------
+    model : Model
+        A variant loaded with `load_model`.
+    options : SolverOptions, optional
+    """
+
+    calc_ic = True
+
+    def __init__(self, model: Model, options: SolverOptions | None = None):
+        self.model = model
+        self.options = options or SolverOptions()
+        self._local = threading.local()
+        self._twins: dict = {}
+        self._lock = threading.Lock()
+
+    # ------------------------------------------------------------------ per-thread state
+    @property
+    def _state(self) -> SimpleNamespace:
+        st = getattr(self._local, "state", None)
+        if st is None:
+            size = self.options.cache_size
+            st = self._local.state = SimpleNamespace(
+                functions=ModelFunctions(
+                    self.model, self.options.compiled, self.options.compiled and self.options.uses_second_order
+                ),
+                integrators=BoundedCache(size),
+                sensitivity=BoundedCache(size),
+                outputs=BoundedCache(size),
+                initial_state={},
+                trim=None,
+                mass_forcing=None,
+            )
+        return st
+
+    @property
+    def functions(self) -> ModelFunctions:
+        """The model's Functions in this simulator's mode (this thread's copy)."""
+        return self._state.functions
+
+    @property
+    def compile_message(self) -> str:
+        return self._state.functions.compile_message
+
+    def absolute_tolerances(self) -> np.ndarray:
+        """atol per state and algebraic variable (`idas.absolute_tolerances`)."""
+        return absolute_tolerances(self.model, self.options)
+
+    # ------------------------------------------------------------------ integrators
+    def integrator(self, grid: tuple[float, ...], differentiable: bool = False) -> ca.Function:
+        """IDAS from grid[0] with outputs at grid[1:] (cached per thread).
+
+        ``differentiable``: the interpreted DAE without the full-Jacobian wrapper, whose
+        forward derivatives are cheaper (`ModelFunctions.dae`); the same as the plain one
+        when compiled.
+        """
+        return self._integrator_entry(grid, differentiable).F
+
+    def _integrator_entry(self, grid, differentiable: bool) -> SimpleNamespace:
+        """The cached integrator of a grid and its numeric buffer (made on first numeric call)."""
+        key = grid_key(grid)
+        interp_diff = differentiable and not self.options.compiled
+
+        def build():
+            dae = self.functions.dae(interp_diff)
+            opts = idas_options(self.model, self.options, calc_ic=self.calc_ic)
+            return SimpleNamespace(F=ca.integrator("idas", "idas", dae, key[0], list(key[1:]), opts), call=None)
+
+        return self._state.integrators.get((interp_diff, key), build)
+
+    def integrate(self, grid, x0, z0, p, U, differentiable: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Numeric IDAS call from grid[0]: (X, Z) at grid[1:]; ``U`` the DAE input per interval."""
+        entry = self._integrator_entry(grid, differentiable)
+        if entry.call is None:
+            entry.call = BufferedCall(entry.F, ["x0", "z0", "p", "u"], ["xf", "zf"])
+        res = entry.call(x0=x0, z0=z0, p=p, u=U)
+        return res["xf"], res["zf"]
+
+    def sensitivity_integrator(self, grid: tuple[float, ...], n_dir: int) -> BufferedCall:
+        """IDAS forward sensitivities of an integrator in ``n_dir`` directions, buffered.
+
+        Kept here because CasADi holds derivative functions only weakly: built anew for
+        every call, the augmented integrator cost more than integrating it.
+        """
+
+        def build():
+            F = self.integrator(grid, differentiable=True).forward(n_dir)
+            # the nominal outputs are inputs of the forward function only where it uses them
+            names = ("x0", "z0", "p", "u", "out_xf", "out_zf", "fwd_x0", "fwd_p")
+            return BufferedCall(F, [n for n in names if F.sparsity_in(n).nnz() > 0], ["fwd_xf"])
+
+        return self._state.sensitivity.get((grid_key(grid), n_dir), build)
+
+    # ------------------------------------------------------------------ initial state
+    def trim_solver(self) -> ca.Function:
+        st = self._state
+        if st.trim is None:
+            st.trim = trim_solver(self.model)
+        return st.trim
+
+    def trim(self, p, u0, speed, gear, t0=0.0):
+        """Trimmed (x0, z0) at ``speed`` (m/s) in ``gear`` (runtime/integrate/trim.py)."""
+        return trim_state(self.model, p, u0, speed, gear, t0, solver=self.trim_solver())
+
+    def initial_state_function(self, gear: int, n_dir: int = 0) -> ca.Function:
+        """(p, w0, u0, speed) -> the trimmed x(0), differentiable in p (implicit function).
+
+        With ``n_dir`` > 0 its forward derivative in that many directions (kept).
+        """
+        cache = self._state.initial_state
+        key = (int(gear), n_dir)
+        if key not in cache:
+            base = initial_state_function(self.model, self.trim_solver(), int(gear)) if n_dir == 0 else None
+            cache[key] = base if n_dir == 0 else self.initial_state_function(gear).forward(n_dir)
+        return cache[key]
+
+    def initial_state_inputs(self, plan: Plan, p: np.ndarray, speed: float) -> tuple[int, dict, np.ndarray]:
+        """(gear, numeric inputs but p of `initial_state_function`, z(0)) of a plan's trimmed start.
+
+        The Newton iteration of the differentiable trim starts from the numeric trim at ``p``.
+        """
+        u0 = plan.inputs_at(plan.t0)[:, 0]
+        gear = plan.gear0()
+        x0, z0 = self.trim(p, u0, speed, gear, plan.t0)
+        return gear, {"w0": trim_unknowns(self.model, x0, z0), "u0": u0, "speed": speed}, z0
+
+    def state_sensitivities(self, plan: Plan, p: np.ndarray, speed: float, free: list[str], seeds: np.ndarray):
+        """States at the plan's output times and their directional derivatives in ``seeds``.
+
+        Returns (X (nx, n_t), dX (nx, n_dir, n_t)) with dX[:, d] = sum_j dX/dp_j seeds[j, d]
+        over the ``free`` parameters: the trimmed start's derivatives from its
+        implicit-function Jacobian, then IDAS forward sensitivities through every segment.
+        """
+        m = self.model
+        idx = [m.parameter_names.index(n) for n in free]
+        nd = seeds.shape[1]
+        gear0, args0, _ = self.initial_state_inputs(plan, p, speed)
+        S_p = np.zeros((len(p), nd))
+        S_p[idx, :] = seeds
+        x_dm = self.initial_state_function(gear0)(p=p, **args0)["x"]
+        S0 = np.array(self.initial_state_function(gear0, nd)(p=p, **args0, out_x=x_dm, fwd_p=S_p)["fwd_x"])
+        return forward_sensitivities(self, plan, p, np.array(x_dm).ravel(), S0.reshape(m.nx, nd), S_p)
+
+    def consistent_z(self, t, x, u, p) -> np.ndarray:
+        """Algebraic variables consistent with a state: M(q) z = f."""
+        st = self._state
+        if st.mass_forcing is None:
+            st.mass_forcing = BufferedCall.dense(self.functions.mass_forcing())
+        c = st.mass_forcing
+        A, f = c(**dict(zip(c.fn.name_in(), (t, x, u, p)))).values()
+        return np.linalg.solve(A, f.ravel())
+
+    # ------------------------------------------------------------------ running
+    def plan(
+        self, inputs: dict[str, Maneuver], duration: float, output_step: float = 0.05, t0: float = 0.0, times=None
+    ) -> Plan:
+        """The plan of a run of this model (`plan.make_plan`; ``times`` instead of a regular grid)."""
+        return make_plan(self.model.input_names, inputs, t0, duration, output_step, times=times)
+
+    def input_list(self, inputs: dict[str, Maneuver]) -> list[Maneuver]:
+        """Maneuvers in the model's input order (`plan.input_list`)."""
+        return input_list(self.model.input_names, inputs)
+
+    def check_parameters(self, parameters) -> np.ndarray:
+        p = np.asarray(parameters, dtype=float)
+        n = len(self.model.parameter_names)
+        if p.shape != (n,):
+            raise ParameterError(
+                f"parameter vector has shape {p.shape}, expected ({n},); build it with Model.pack_parameters"
+            )
+        return p
+
+    def run(
+        self,
+        *,
+        inputs: dict[str, Maneuver],
+        parameters: np.ndarray,
+        duration: float,
+        output_step: float = 0.05,
+        initial_speed: float = 5.0,
+        t0: float = 0.0,
+        x0: np.ndarray | None = None,
+        throw: bool = True,
+        progress=None,
+    ) -> Solution:
+        """Integrate from a trimmed start (or ``x0``) over ``duration`` seconds.
+
+        Parameters
+        ----------
+        inputs : dict
+            Maneuver per input name (delta_sw, phi_p, M_b, gear); missing ones are 0,
+            except gear (2) and, in a variable-DOF variant, the modes (1, rolling).
+        parameters : ndarray
+            Packed parameter vector (`Model.pack_parameters`).
+        duration, output_step, t0 : float
+            Time span and output step (s).
+        initial_speed : float
+            Speed of the trimmed start (m/s); ignored when ``x0`` is given.
+        throw : bool
+            Raise SimulationError on failure (default); else return the partial
+            Solution with status -1.
+        progress : callable, optional
+            Called with the time reached at the end.
+        """
+        p = self.check_parameters(parameters)
+        plan = self.plan(inputs, duration, output_step, t0)
+        if x0 is None:
+            x0, _ = self.trim(p, plan.inputs_at(t0)[:, 0], initial_speed, plan.gear0(), t0)
+        x0 = np.asarray(x0, dtype=float)
+        with interruptible():
+            X, Z, failure = integrate_plan(self, plan, x0, p)
+        cols = plan.output_columns
+        cols = cols[cols < X.shape[1]]
+        m = self.model
+        t = plan.t_out[: len(cols) + 1]
+        Zo = Z[:, cols].copy()
+        # IDAS's z at an output time is consistent, except at input breakpoints (the left
+        # limit) and at t0: those are solved again with the new inputs (NaN)
+        Zo[:, plan.output_at_break[: len(cols)]] = np.nan
+        sol = self.solution(
+            t, np.hstack([x0[:, None], X[:, cols]]), plan.maneuvers, p, np.hstack([np.full((m.nz, 1), np.nan), Zo])
+        )
+        sol.meta["breakpoints"] = plan.breaks.tolist()
+        if progress is not None:
+            progress(float(t[-1]))
+        return self.finish(sol, failure, throw)
+
+    def run_scenario(self, scenario, parameters: np.ndarray, **kwargs) -> Solution:
+        """`run` with the inputs, duration, output step and initial speed of a Scenario."""
+        return self.run(
+            inputs=scenario.inputs,
+            parameters=parameters,
+            duration=scenario.duration,
+            output_step=scenario.output_step,
+            initial_speed=scenario.initial_speed,
+            **kwargs,
+        )
+
+    def finish(
+        self,
+        sol: Solution,
+        failure,
+        throw: bool,
+        what: str = "IDAS failed",
+        hint: str = "Try a smaller --output-step near the failure, tighter or looser tolerances, "
+        "or check the inputs and parameters",
+    ) -> Solution:
+        """Mark a partial solution (status -1, message with time and cause); raise if ``throw``."""
+        if failure is None:
+            return sol
+        t_fail, err = failure
+        sol.status = -1
+        state = self.model.unpack_state(sol.x[:, -1])
+        sol.message = (
+            f"{what} at t = {t_fail:.6g} s: {short_message(err)}. The solution holds the run up to "
+            f"t = {sol.t[-1]:.6g} s. {hint}"
+        )
+        if throw:
+            raise SimulationError(sol.message, solution=sol, t_fail=t_fail, state=state) from err
+        return sol
+
+    def solution(self, t, X, maneuvers, p, Z=None) -> Solution:
+        """A Solution of states X (and z, NaN where unknown) at times t, with every output."""
+        m = self.model
+        U = np.vstack([mv(t) for mv in maneuvers]) if len(t) else np.zeros((len(maneuvers), 0))
+        n = len(t)
+
+        def build():
+            fmap = self.functions.outputs().map("outputs_map", "serial", n, [4], [])  # p shared
+            return BufferedCall(fmap, [fmap.name_in(i) for i in range(5)], [fmap.name_out(0)])
+
+        ymap = self._state.outputs.get(n, build)
+        Z = np.full((m.nz, n), np.nan) if Z is None else np.array(Z, dtype=float)
+        for k in np.flatnonzero(np.isnan(Z).any(axis=0)):  # consistent accelerations: M z = f
+            Z[:, k] = self.consistent_z(t[k], X[:, k], U[:, k], p)
+        names_in = [ymap.fn.name_in(i) for i in range(5)]
+        Y = next(iter(ymap(**dict(zip(names_in, (np.asarray(t)[None, :], X, Z, U, p)))).values()))
+        cols = {name: Y[k] for k, name in enumerate(m.output_names)}
+        units = {o["name"]: o["unit"] for o in m.info["outputs"]}
+        descriptions = {o["name"]: o.get("description", "") for o in m.info["outputs"]}
+        meta = {"variant": m.variant}
+        return Solution(np.asarray(t, dtype=float), cols, X, m.state_names, units, meta=meta, descriptions=descriptions)
+
+    def twin(self, compiled: bool, **changes) -> Simulator:
+        """This simulator if it runs with the requested options, else its (cached) twin that does.
+
+        ``changes``: other SolverOptions fields the twin has instead of this simulator's.
+        """
+        options = replace(self.options, compiled=compiled, **changes)
+        if options == self.options:
+            return self
+        key = tuple(sorted(vars(options).items()))
+        with self._lock:
+            if key not in self._twins:
+                self._twins[key] = type(self)(self.model, options)
+            return self._twins[key]

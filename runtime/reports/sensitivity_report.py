@@ -1,0 +1,73 @@
+"""Report of local sensitivities: ranking tables, heat maps and time histories."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from vehicle_eom.runtime.files import atomic_write_text
+from vehicle_eom.runtime.reports.plots import save_figure, subplots
+from vehicle_eom.runtime.studies.sensitivity import ranking
+
+
+def write_sensitivity_report(out: Path, result: dict, times=None, top: int = 12) -> None:
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    lines = [
+        "# Local sensitivities",
+        "",
+        "S = (p / y) dy/dp; ranking by " + (f"max |S| at t = {times} s" if times else "time-averaged |S|"),
+        f"IDAS forward sensitivities, {result.get('method', 'interpreted')} DAE.",
+        "",
+    ]
+    if result.get("reference"):
+        lines += [
+            "Parameters at zero are normalised by a reference value instead of p:",
+            "",
+            *[f"- {n}: {v:.4g} ({how})" for n, (v, how) in result["reference"].items()],
+            "",
+        ]
+    summary = {}
+    for o in result["S"]:
+        rank = ranking(result, o, times)
+        summary[o] = rank
+        ref = result.get("reference", {})
+        lines += [f"## {o}", "", "| rank | parameter | score |", "|---|---|---|"]
+        lines += [
+            f"| {k + 1} | {n}{' (reference)' if n in ref else ''} | {s:.4g} |" for k, (n, s) in enumerate(rank[:top])
+        ]
+        lines.append("")
+        names = [n for n, _ in rank[:top]]
+        cols = [result["names"].index(n) for n in names]
+        fig, ax = subplots(1, 2, figsize=(13, 4.5))
+        im = ax[0].imshow(
+            result["S"][o][:, cols].T,
+            aspect="auto",
+            cmap="RdBu_r",
+            extent=[result["t"][0], result["t"][-1], len(cols) - 0.5, -0.5],
+            vmin=-np.abs(result["S"][o][:, cols]).max(),
+            vmax=np.abs(result["S"][o][:, cols]).max(),
+        )
+        ax[0].set_yticks(range(len(cols)), names)
+        ax[0].set(xlabel="t [s]", title=f"normalised sensitivity of {o}")
+        fig.colorbar(im, ax=ax[0])
+        for j, n in zip(cols, names):
+            ax[1].plot(result["t"], result["S"][o][:, j], label=n)
+        ax[1].set(xlabel="t [s]", ylabel="(p/y) dy/dp", title="time histories")
+        ax[1].grid(alpha=0.3)
+        ax[1].legend(fontsize=7, ncol=2)
+        fig.tight_layout()
+        save_figure(fig, out / f"sensitivity_{o}.png")
+        lines.append(f"![{o}](sensitivity_{o}.png)")
+    atomic_write_text(out / "report.md", "\n".join(lines) + "\n")
+    atomic_write_text(out / "ranking.json", json.dumps(summary, indent=1) + "\n")
+    np.savez(
+        out / "sensitivities.npz",
+        t=result["t"],
+        names=np.array(result["names"]),
+        **{f"S_{o}": v for o, v in result["S"].items()},
+        **{f"y_{o}": v for o, v in result["y"].items()},
+    )

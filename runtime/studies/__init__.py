@@ -1,0 +1,1 @@
+"""Studies built on the integration core: fits, map fits, sensitivities, sweeps, the paper's experiment."""
