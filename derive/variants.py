@@ -66,9 +66,14 @@ class ModelSpec:
     def __post_init__(self):
         if self.approach not in APPROACHES:
             raise DerivationError(f"unknown approach {self.approach!r}; choose one of {sorted(APPROACHES)}")
-        if not (isinstance(self.tyre, str) and self.tyre.isidentifier()):
-            # which laws exist is checked when the model is built (TYRE_LAWS needs SymPy)
-            raise DerivationError(f"tyre law name {self.tyre!r} must be a plain name such as 'mf' or 'tanh'")
+        if self.tyre not in SHIPPED_TYRES:
+            from .elements.tyre import TYRE_LAWS  # SymPy: only for a law not shipped
+
+            if self.tyre not in TYRE_LAWS:
+                raise DerivationError(
+                    f"unknown tyre law {self.tyre!r}; registered laws: {', '.join(sorted(TYRE_LAWS))} "
+                    "(register a function g(sigma, p) in vehicle_eom.derive.elements.tyre.TYRE_LAWS)"
+                )
         if self.steering not in ("parallel", "ackermann"):
             raise DerivationError(f"unknown steering {self.steering!r}; use 'parallel' or 'ackermann'")
         if self.driven_axle not in ("rear", "front"):

@@ -167,9 +167,6 @@ class Model:
         x = np.asarray(x, dtype=float).ravel()
         return dict(zip(self.state_names, x))
 
-    def pack_inputs(self, values: dict) -> np.ndarray:
-        return self._pack(self.input_names, values, "input")
-
     @property
     def mass_forcing_function(self) -> ca.Function:
         """(t, x, u, p) -> (M, f), recovered from the DAE residual alg = M z - f (built once)."""
@@ -225,8 +222,21 @@ def load_model(variant: str = DEFAULT_VARIANT, model_dir: Path | None = None, ch
     return Model(variant, model_dir, manifest, fns["dae"], fns["outputs"], fns["energy"])
 
 
-def variant_name(approach: str = "1", tyre: str = "mf", dof: str = "smooth") -> str:
-    """Variant name from the command-line choices (``--approach``, ``--tyre``, ``--dof``)."""
-    if dof not in ("smooth", "variable"):
-        raise ParameterError(f"--dof must be 'smooth' or 'variable', got {dof!r}")
-    return f"a{approach}-{tyre}" + ("-vdof" if dof == "variable" else "")
+def model_choices(manifest: dict) -> dict[str, list[str]]:
+    """The engine approaches and tyre laws a model set holds (the command line's choices)."""
+    specs = [v.get("spec", {}) for v in manifest.get("variants", {}).values()]
+    return {
+        "approach": sorted({str(s.get("approach")) for s in specs if "approach" in s}),
+        "tyre": sorted({str(s.get("tyre")) for s in specs if "tyre" in s}),
+    }
+
+
+def check_choices(manifest: dict, **chosen) -> None:
+    """Raise ParameterError naming the option when a chosen approach or tyre law is not in the set."""
+    have = model_choices(manifest)
+    for key, value in chosen.items():
+        if value is not None and have.get(key) and str(value) not in have[key]:
+            raise ParameterError(
+                f"--{key} {value!r}: the model set has {', '.join(have[key])}; "
+                f"derive a variant with it (`vehicle-eom derive --variant ... --out DIR`) and pass --generated DIR"
+            )

@@ -8,7 +8,7 @@ from vehicle_eom.runtime.inputs.params import read_parameter_file, resolve_param
 from vehicle_eom.runtime.inputs.scenario import Scenario, load_scenario
 from vehicle_eom.runtime.integrate import make_simulator
 from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
-from vehicle_eom.runtime.model import Model, load_model
+from vehicle_eom.runtime.model import Model, check_choices, load_model, read_manifest
 from vehicle_eom.runtime.solution import Solution
 
 
@@ -31,7 +31,10 @@ def prepare(
     ``model`` wins over both (repeated runs need not read generated/ again).
     """
     sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
-    model = model or load_model(variant or sc.variant(approach, tyre, dof), model_dir)
+    if model is None:
+        if variant is None:
+            check_choices(read_manifest(model_dir), approach=approach or sc.approach, tyre=tyre or sc.tyre)
+        model = load_model(variant or sc.variant(approach, tyre, dof), model_dir)
     # defaults, then the scenario's own overrides, then the user's files, then overrides
     values = resolve_parameters(model.manifest)
     values.update(validate_overrides(model.manifest, sc.parameters, f"scenario {sc.name!r} [parameters]"))

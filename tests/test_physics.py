@@ -19,7 +19,7 @@ U_REST = np.array([0.0, 0.0, 0.0, 2.0])
 
 
 def _outputs(model, sim, t, x, u, p):
-    Mf, out = sim.helpers()
+    Mf, out = sim.functions.mass_forcing(), sim.functions.outputs()
     M, f = Mf(t, x, u, p)
     z = np.linalg.solve(np.array(M), np.array(f).ravel())
     y = np.array(out(t, x, z, u, p)).ravel()

@@ -1,1 +1,64 @@
-"""vehicle-eom: a 12-DOF spatial vehicle model as fast, differentiable simulation code."""
+"""vehicle-eom: a 12-DOF spatial vehicle model as fast, differentiable simulation code.
+
+The public Python API::
+
+    import vehicle_eom as ve
+
+    sol = ve.simulate("paper", approach="2")      # a Solution
+    sol["v"][-1], sol.to_dataframe(), sol.plot()
+
+- `simulate`, `fit`, `sensitivity`, `sweep`: one function per workflow, taking a scenario
+  (built-in name, TOML path or `Scenario`) and parameters (dict, TOML path or `Parameters`);
+- `load_model`, `Simulator` and `SolverOptions` for repeated runs of one model;
+- `Scenario`, `Parameters`, `Solution`, and the exceptions (all derive from `VehicleEOMError`).
+
+This package is the folder runtime/api of the source tree; the implementation lives in
+vehicle_eom.runtime (see the README's "Python API" section).
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+from vehicle_eom.runtime.errors import (
+    DataError,
+    FitError,
+    ModelFileError,
+    ParameterError,
+    ScenarioError,
+    SimulationError,
+    VehicleEOMError,
+)
+from vehicle_eom.runtime.inputs.scenario import Scenario, load_scenario
+from vehicle_eom.runtime.integrate import EventOptions, Simulator, SolverOptions, make_simulator
+from vehicle_eom.runtime.model import Model, load_model
+from vehicle_eom.runtime.public import Parameters, fit, sensitivity, simulate, sweep
+from vehicle_eom.runtime.solution import Solution
+
+try:
+    __version__ = version("vehicle-eom")
+except PackageNotFoundError:  # running from a source tree that is not installed
+    __version__ = "0+unknown"
+
+__all__ = [
+    "DataError",
+    "EventOptions",
+    "FitError",
+    "Model",
+    "ModelFileError",
+    "Parameters",
+    "ParameterError",
+    "Scenario",
+    "ScenarioError",
+    "SimulationError",
+    "Simulator",
+    "Solution",
+    "SolverOptions",
+    "VehicleEOMError",
+    "__version__",
+    "fit",
+    "load_model",
+    "load_scenario",
+    "make_simulator",
+    "sensitivity",
+    "simulate",
+    "sweep",
+]

@@ -44,14 +44,13 @@ def _add_model_args(p, approach=True):
         )
         p.add_argument(
             "--approach",
-            choices=["1", "1l", "2", "2s"],
             default=None,
             help="engine approach: 1 quasi-steady (eq 15-16), 1l quasi-steady on eq 13, "
             "2 transient fuel delivery (eq 18), 2s its state form (default: the scenario's)",
         )
         p.add_argument(
             "--tyre",
-            choices=["mf", "tanh"],
+            metavar="LAW",
             default=None,
             help="tyre law: Magic Formula or the tanh law (default: the scenario's)",
         )
@@ -112,7 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
     c.add_argument("--scenario", default="paper")
     c.add_argument("--compiled", action="store_true")
-    c.add_argument("--tyre", choices=["mf", "tanh"], default=None)
+    c.add_argument("--tyre", default=None, metavar="LAW", help="tyre law of the model set (mf, tanh, ...)")
     c.add_argument(
         "--dof",
         choices=["smooth", "variable"],
@@ -201,8 +200,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    from vehicle_eom.runtime.integrate.interrupts import interruptible
+
     try:
-        return COMMANDS[args.command](args)
+        with interruptible():  # Ctrl-C and SIGTERM stop IDAS at once: exit 130, finished files kept
+            return COMMANDS[args.command](args)
     except SimulationError as err:
         print(f"error: {err}", file=sys.stderr)
         return 3
@@ -269,7 +271,6 @@ def cmd_params(args) -> int:
 
 def cmd_simulate(args) -> int:
     from vehicle_eom.runtime.integrate.simulator import SolverOptions
-    from vehicle_eom.runtime.reports import plots
     from vehicle_eom.runtime.run import simulate_scenario
 
     opts = SolverOptions(rtol=args.rtol, atol=args.atol, compiled=args.compiled, max_num_steps=args.max_steps)
@@ -287,21 +288,15 @@ def cmd_simulate(args) -> int:
     )
     wall = time.perf_counter() - t0
     out = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    sol.to_csv(out / "timeseries.csv")
     sol.meta["wall_time_s"] = wall
-    sol.write_summary(out / "summary.json")
-    if not args.no_plots and len(sol.t) > 1:
-        plots.overview(sol, out / "overview.png", f"{sol.meta['scenario']} ({sol.meta['variant']})")
-        if "n_dof" in sol.columns:
-            plots.modes({sol.meta["variant"]: sol}, out / "modes.png")
+    sol.save(out, plots=not args.no_plots)
     if sol.meta.get("compile_message"):
         print(sol.meta["compile_message"])
     s = sol.summary()
     print(
         f"{sol.meta['scenario']} [{sol.meta['variant']}]: t = {s['t_end']:.3f} s, "
         f"v {s.get('v_initial', float('nan')):.3f} -> {s.get('v_final', float('nan')):.3f} m/s, "
-        f"wrote {out}/timeseries.csv, summary.json ({wall:.2f} s)"
+        f"wrote {out}/timeseries.csv, columns.json, summary.json ({wall:.2f} s)"
     )
     for e in sol.meta.get("events", []):
         print(f"  t = {e['t']:.6f} s: wheel {e['wheel']} {e['kind']}")

@@ -34,6 +34,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from vehicle_eom.derive.variants import variant_name  # SymPy-free
 from vehicle_eom.runtime.errors import ScenarioError
 from vehicle_eom.runtime.inputs.maneuvers import Maneuver, maneuver_from_dict
 from vehicle_eom.runtime.inputs.params import read_toml
@@ -68,8 +69,8 @@ class Scenario:
             raise ScenarioError(f"scenario {self.name!r}: dof must be 'smooth' or 'variable', got {self.dof!r}")
 
     def variant(self, approach: str | None = None, tyre: str | None = None, dof: str | None = None) -> str:
-        name = f"a{approach or self.approach}-{tyre or self.tyre}"
-        return name + ("-vdof" if (dof or self.dof) == "variable" else "")
+        """The variant name of this scenario's choices, each overridden where given."""
+        return variant_name(approach or self.approach, tyre or self.tyre, dof=dof or self.dof)
 
 
 def builtin_names() -> list[str]:

@@ -58,6 +58,12 @@ class SolverOptions:
         with it once per direction and Newton iteration; sparse LU is the fastest here.
     nonlin_conv_coeff : float
         IDAS's safety factor of the Newton convergence test (its default is 0.33).
+    single_call : bool
+        A plain run is one IDAS call that restarts inside itself where the inputs change
+        (default, fastest); False: one call per segment between breakpoints, each a fresh
+        start with consistent algebraic variables. Both agree to the integration
+        tolerance; only the segment-wise runs of different linear solvers agree to
+        round-off (IDAS's restarts inside one call follow round-off in their step choice).
     """
 
     rtol: float = 1e-6
@@ -70,6 +76,7 @@ class SolverOptions:
     second_order_correction: bool | None = None
     linear_solver: str = "csparse"
     nonlin_conv_coeff: float = 0.33
+    single_call: bool = True
 
     def __post_init__(self):
         for name in ("rtol", "atol", "max_chunk", "initial_step", "nonlin_conv_coeff"):
@@ -146,10 +153,26 @@ def integrate_plan(sim, plan: Plan, x0: np.ndarray, p: np.ndarray):
     """
     z0 = np.zeros(sim.model.nz)
     try:
-        return (*sim.integrate(tuple(plan.grid), x0, z0, p, plan.U), None)
+        if sim.options.single_call:
+            return (*sim.integrate(tuple(plan.grid), x0, z0, p, plan.U), None)
+        return (*_integrate_segments(sim, plan, x0, z0, p), None)
     except RuntimeError as err:
         reraise_interrupt(err)
         return integrate_stepwise(sim, plan, x0, z0, p)
+
+
+def _integrate_segments(sim, plan: Plan, x, z, p):
+    """One IDAS call per segment between breakpoints, on the plan's grid: (X, Z) at grid[1:]."""
+    xs, zs = [], []
+    for seg in plan.segments(sim.options.max_chunk):
+        a = seg.start
+        inside = plan.grid[(plan.grid > a + 1e-12) & (plan.grid <= a + seg.grid[-1] + 1e-12)]
+        rel = (0.0, *(inside - a).tolist())
+        X, Z = sim.integrate(rel, x, z, p, tiled(seg.u, len(rel) - 1))
+        xs.append(X)
+        zs.append(Z)
+        x, z = X[:, -1], Z[:, -1]
+    return np.hstack(xs), np.hstack(zs)
 
 
 def integrate_stepwise(sim, plan: Plan, x, z, p):

@@ -1,0 +1,282 @@
+"""The public Python API (``import vehicle_eom as ve``): one function per workflow.
+
+Every function takes the same objects: a scenario (a built-in name, a TOML path or a
+`Scenario`), parameters (a dict of name -> value, a TOML path or a `Parameters`), and the
+model choices approach, tyre, dof and generated (a model set folder). The command line
+(`vehicle-eom`) is a thin layer over these functions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from vehicle_eom.runtime.errors import ParameterError
+from vehicle_eom.runtime.files import atomic_write_text
+from vehicle_eom.runtime.inputs.params import (
+    format_toml,
+    parameter_table,
+    read_parameter_file,
+    resolve_parameters,
+    validate_overrides,
+)
+from vehicle_eom.runtime.inputs.scenario import Scenario, load_scenario
+from vehicle_eom.runtime.integrate import SolverOptions, make_simulator
+from vehicle_eom.runtime.model import Model, load_model, read_manifest
+from vehicle_eom.runtime.solution import Solution
+
+
+@dataclass(frozen=True, eq=False)
+class Parameters(Mapping):
+    """A complete, validated parameter set: name -> value in SI units, with units and sources.
+
+    Build with `Parameters.defaults()` or `Parameters.from_toml(path)`; change with
+    `updated({...})`, which validates names and values and returns a new set.
+    """
+
+    mapping: Mapping[str, float]
+    manifest: dict
+
+    @classmethod
+    def defaults(cls, generated: Path | None = None) -> Parameters:
+        """The defaults of a model set (the package's generated/ unless ``generated``)."""
+        manifest = read_manifest(generated)
+        return cls(resolve_parameters(manifest), manifest)
+
+    @classmethod
+    def from_toml(cls, path: Path, generated: Path | None = None) -> Parameters:
+        """The defaults overridden by a parameter file (top level or a [parameters] table)."""
+        base = cls.defaults(generated)
+        return base.updated(read_parameter_file(path, base.manifest))
+
+    def updated(self, changes: Mapping[str, float]) -> Parameters:
+        """A new set with ``changes`` applied (unknown names and bad values are errors)."""
+        values = dict(self.mapping)
+        values.update(validate_overrides(self.manifest, dict(changes), "Parameters.updated"))
+        return Parameters(values, self.manifest)
+
+    def to_toml(self, path: Path) -> Path:
+        """Write the set as a parameter file every command accepts (atomically)."""
+        atomic_write_text(Path(path), format_toml(dict(self.mapping), self.manifest, "vehicle-eom parameters"))
+        return Path(path)
+
+    def info(self, name: str) -> dict:
+        """Unit, description, source, default and allowed range of a parameter."""
+        return dict(parameter_table(self.manifest)[name])
+
+    def unit(self, name: str) -> str:
+        return self.info(name)["unit"]
+
+    def __getitem__(self, name: str) -> float:
+        try:
+            return self.mapping[name]
+        except KeyError:
+            import difflib
+
+            close = difflib.get_close_matches(name, list(self.mapping), n=1)
+            raise KeyError(f"no parameter {name!r}" + (f"; did you mean {close[0]!r}?" if close else "")) from None
+
+    def __iter__(self):
+        return iter(self.mapping)
+
+    def __len__(self) -> int:
+        return len(self.mapping)
+
+    def __repr__(self) -> str:
+        shown = ", ".join(f"{n}={v:.4g}" for n, v in list(self.mapping.items())[:6])
+        return f"Parameters({len(self)} values: {shown}, ...)"
+
+
+def _scenario(scenario) -> Scenario:
+    if isinstance(scenario, Scenario):
+        return scenario
+    if isinstance(scenario, (str, Path)):
+        return load_scenario(scenario)
+    raise ParameterError(f"scenario must be a built-in name, a TOML path or a Scenario, got {type(scenario).__name__}")
+
+
+def resolve(scenario, *, approach=None, tyre=None, dof=None, params=None, generated=None, variant=None):
+    """(Scenario, Model, packed parameters, parameter dict) of a run.
+
+    Parameters are the defaults, then the scenario's own [parameters], then ``params``.
+    """
+    from vehicle_eom.runtime.run import prepare
+
+    files, overrides = (), None
+    if isinstance(params, Parameters):
+        overrides = dict(params.mapping)
+    elif isinstance(params, Mapping):
+        overrides = dict(params)
+    elif isinstance(params, (str, Path)):
+        files = (Path(params),)
+    elif params is not None:
+        raise ParameterError(f"params must be a dict, a TOML path or a Parameters, got {type(params).__name__}")
+    return prepare(
+        _scenario(scenario),
+        approach=approach,
+        tyre=tyre,
+        dof=dof,
+        param_files=files,
+        overrides=overrides,
+        model_dir=Path(generated) if generated is not None else None,
+        variant=variant,
+    )
+
+
+def simulate(
+    scenario,
+    *,
+    approach: str | None = None,
+    tyre: str | None = None,
+    dof: str | None = None,
+    params=None,
+    compiled: bool = False,
+    generated: Path | None = None,
+    options: SolverOptions | None = None,
+    throw: bool = True,
+) -> Solution:
+    """Run a scenario and return its Solution.
+
+    Parameters
+    ----------
+    scenario : str, Path or Scenario
+        A built-in scenario (``"paper"``, ``"launch_low_mu"``), a scenario TOML file, or a Scenario.
+    approach, tyre, dof : str, optional
+        Engine approach (1, 1l, 2, 2s), tyre law (mf, tanh, or one of the model set's) and
+        ``smooth`` or ``variable`` DOF; the scenario's own choices by default.
+    params : dict, Path or Parameters, optional
+        Parameter values on top of the defaults and the scenario's [parameters].
+    compiled : bool
+        Run the compiled C code of the model (built once with the system C compiler).
+    generated : Path, optional
+        A model set written by ``vehicle-eom derive --out DIR``.
+    throw : bool
+        Raise SimulationError on failure (default), else return the partial Solution.
+    """
+    sc, model, p, _ = resolve(scenario, approach=approach, tyre=tyre, dof=dof, params=params, generated=generated)
+    options = options or SolverOptions(compiled=compiled)
+    sim = make_simulator(model, options)
+    sol = sim.run_scenario(sc, p, throw=throw)
+    sol.meta.update({"scenario": sc.name, "compiled": bool(options.compiled), "compile_message": sim.compile_message})
+    return sol
+
+
+def sensitivity(
+    scenario,
+    *,
+    free: list[str] | None = None,
+    outputs=("v", "y_c", "yaw_rate"),
+    output_step: float | None = None,
+    approach: str | None = None,
+    tyre: str | None = None,
+    params=None,
+    generated: Path | None = None,
+    rtol: float = 1e-6,
+    atol: float = 1e-6,
+) -> dict:
+    """Local normalised sensitivities (p/y) dy/dp of ``outputs`` over time (IDAS forward sensitivities).
+
+    ``free``: parameter names (default every parameter the variant uses). Returns a dict
+    with "t", "names", and per output "y", "dy_dp" and "S" (see studies/sensitivity.py).
+    """
+    from vehicle_eom.runtime.studies.sensitivity import local_sensitivities
+
+    sc, model, p, _ = resolve(scenario, approach=approach, tyre=tyre, params=params, generated=generated)
+    _refuse_variable_dof(model, "sensitivity")
+    names = list(free) if free else used_parameters(model)
+    sim = make_simulator(model, SolverOptions(rtol=rtol, atol=atol))
+    return local_sensitivities(sim, sc, p, list(outputs), names, output_step)
+
+
+def fit(
+    data,
+    scenario,
+    free: list[str],
+    *,
+    bounds: dict | None = None,
+    sigma: dict | None = None,
+    signals: list[str] | None = None,
+    approach: str | None = None,
+    tyre: str | None = None,
+    params=None,
+    generated: Path | None = None,
+    max_iterations: int = 50,
+    progress=print,
+):
+    """Fit ``free`` parameters to measured runs (CSV files with a ``t`` column); returns a FitResult.
+
+    ``bounds``: name -> (low, high); ``sigma``: noise level per signal (estimated from the
+    residuals where not given); ``signals``: which measured columns to fit (default all).
+    """
+    from vehicle_eom.runtime.inputs.data import read_measurement
+    from vehicle_eom.runtime.studies.fit import Experiment
+    from vehicle_eom.runtime.studies.fit import fit as run_fit
+
+    sc, model, p, _ = resolve(scenario, approach=approach, tyre=tyre, params=params, generated=generated)
+    _refuse_variable_dof(model, "fit")
+    files = [data] if isinstance(data, (str, Path)) else list(data)
+    exps = [
+        Experiment(read_measurement(f, model.output_names, sc.duration, sigma or {}, signals), sc.inputs,
+                   sc.initial_speed, str(f))
+        for f in files
+    ]  # fmt: skip
+    sims = [make_simulator(model) for _ in exps]
+    return run_fit(sims, exps, p, list(free), bounds or {}, max_iterations, progress=progress)
+
+
+def sweep(
+    scenario,
+    ranges,
+    *,
+    design: str = "lhs",
+    n: int = 64,
+    out: Path,
+    seed: int = 0,
+    workers: int = 1,
+    scheduler=None,
+    batch_size: int = 16,
+    output_step: float = 0.1,
+    compiled: bool = False,
+    approach: str | None = None,
+    tyre: str | None = None,
+    dof: str | None = None,
+    params: Path | None = None,
+    generated: Path | None = None,
+    progress: bool = True,
+):
+    """A global sweep over parameter ranges; returns the xarray Dataset also written to ``out/sweep.nc``.
+
+    ``ranges``: a ranges TOML file or a dict name -> (low, high). ``design``: grid, random,
+    lhs, sobol or morris. Runs on ``workers`` local processes or a Dask ``scheduler``.
+    """
+    from vehicle_eom.runtime.studies.sweep import Task, make_design, read_ranges, run_sweep
+
+    if not isinstance(scenario, (str, Path)):
+        raise ParameterError("sweep: scenario must be a built-in name or a TOML path (workers load it themselves)")
+    sc = _scenario(scenario)
+    variant = sc.variant(approach, tyre, dof)
+    model = load_model(variant, generated)
+    rng = read_ranges(ranges, model.manifest) if isinstance(ranges, (str, Path)) else dict(ranges)
+    validate_overrides(model.manifest, {k: v[0] for k, v in rng.items()}, "ranges")
+    dsg = make_design(design, rng, n, seed)
+    task = Task(
+        str(scenario), approach, tyre, (str(params),) if params else (), str(generated) if generated else None,
+        tuple(rng), compiled, output_step, variant,
+    )  # fmt: skip
+    return run_sweep(dsg, task, Path(out), workers=workers, scheduler=scheduler, batch_size=batch_size,
+                     progress=progress)  # fmt: skip
+
+
+def used_parameters(model: Model) -> list[str]:
+    """The parameters a variant's equations use."""
+    unused = set(model.info.get("unused_parameters", ()))
+    return [n for n in model.parameter_names if n not in unused]
+
+
+def _refuse_variable_dof(model: Model, what: str) -> None:
+    if model.variable_dof:
+        raise ParameterError(
+            f"{what} differentiates the run, and the mode switches of the variable-DOF variant "
+            f"{model.variant} are not differentiable; use dof='smooth'"
+        )

@@ -1,0 +1,114 @@
+"""The integration core: one-call runs against segment-wise runs, threads, interrupts, the public API."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+import vehicle_eom as ve
+from vehicle_eom.runtime.integrate.idas import integrate_stepwise
+from vehicle_eom.runtime.public import resolve
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_one_call_run_equals_interval_by_interval_run():
+    """The whole run in one IDAS call (restarts where u changes) equals a run restarted at every grid time."""
+    sc, model, p, _ = resolve("paper", approach="1")
+    sim = ve.Simulator(model, ve.SolverOptions(rtol=1e-10, atol=1e-10))
+    plan = sim.plan(sc.inputs, 3.0, 0.1)
+    x0, _ = sim.trim(p, plan.inputs_at(0.0)[:, 0], sc.initial_speed, plan.gear0())
+    X, _ = sim.integrate(tuple(plan.grid), x0, np.zeros(model.nz), p, plan.U)
+    Xs, _, failure = integrate_stepwise(sim, plan, x0, np.zeros(model.nz), p)
+    assert failure is None and len(plan.breaks) >= 1
+    scale = np.maximum(1.0, np.abs(X).max(axis=1))[:, None]
+    assert np.max(np.abs(X - Xs) / scale) < 1e-7
+
+
+def test_simulator_shared_by_threads_gives_the_serial_results():
+    sc, model, p, _ = resolve("paper", approach="2")
+    sim = ve.Simulator(model, ve.SolverOptions(compiled=True))
+    mus = np.linspace(0.6, 1.0, 8)
+
+    def run(mu):
+        q = p.copy()
+        q[model.parameter_names.index("mu")] = mu
+        return sim.run_scenario(sc, q).x[:, -1]
+
+    serial = [run(mu) for mu in mus]
+    results = [None] * len(mus)
+
+    def worker(k0):
+        for k in range(k0, len(mus), 2):
+            for _ in range(3):  # interleave the two threads' IDAS calls
+                results[k] = run(mus[k])
+
+    threads = [threading.Thread(target=worker, args=(k,)) for k in (0, 1)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for a, b in zip(serial, results):
+        assert np.array_equal(a, b)
+
+
+def test_ctrl_c_stops_a_long_simulate_at_once(tmp_path):
+    scenario = tmp_path / "long.toml"
+    scenario.write_text('[scenario]\nname = "long"\nduration = 4000.0\noutput_step = 1.0\n[inputs]\nphi_p = 0.05\n')
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "vehicle_eom.runtime.app.cli",
+            "simulate",
+            "--scenario",
+            str(scenario),
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(6.0)  # loaded and integrating
+    assert proc.poll() is None, proc.communicate()
+    t0 = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, err
+    assert time.perf_counter() - t0 < 1.5
+    assert "interrupted" in err and "failed" not in err
+    assert not out.exists() or not list(out.glob("timeseries.csv"))  # nothing half-written
+
+
+def test_readme_python_api_examples_run(tmp_path):
+    """Every ```python block of the README's "Python API" section runs."""
+    text = (ROOT / "README.md").read_text()
+    section = text.split("## Python API", 1)[1].split("\n## ", 1)[0]
+    blocks = re.findall(r"```python\n(.*?)```", section, flags=re.S)
+    assert blocks
+    code = "\n".join(textwrap.dedent(b) for b in blocks)
+    env = dict(os.environ, MPLBACKEND="Agg")
+    res = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-2000:]
+
+
+def test_solution_summary_repr_and_units():
+    sol = ve.simulate("paper", approach="2")
+    text = repr(sol)
+    assert len(text.splitlines()) <= 6 and "a2-mf" in text and "15" in text
+    df = sol.to_dataframe()
+    assert df.attrs["units"]["v"] == "m/s" and df.attrs["units"]["N1"] == "N"
+    ds = sol.to_xarray()
+    assert all("units" in ds[n].attrs and "long_name" in ds[n].attrs for n in ds.data_vars)
+    assert ds["n_d"].attrs["units"] == "rpm"
