@@ -63,7 +63,10 @@ def test_simulator_shared_by_threads_gives_the_serial_results():
 
 def test_ctrl_c_stops_a_long_simulate_at_once(tmp_path):
     scenario = tmp_path / "long.toml"
-    scenario.write_text('[scenario]\nname = "long"\nduration = 4000.0\noutput_step = 1.0\n[inputs]\nphi_p = 0.05\n')
+    scenario.write_text(
+        '[scenario]\nname = "long"\nduration = 50000.0\noutput_step = 10.0\n[inputs]\nphi_p = 0.05\n'
+        '[inputs.delta_sw]\nkind = "sine"\namplitude = 0.3\nfrequency = 1.0\n'
+    )
     out = tmp_path / "out"
     proc = subprocess.Popen(
         [
@@ -80,14 +83,14 @@ def test_ctrl_c_stops_a_long_simulate_at_once(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(6.0)  # loaded and integrating
+    time.sleep(5.0)  # loaded and integrating
     assert proc.poll() is None, proc.communicate()
     t0 = time.perf_counter()
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
     assert time.perf_counter() - t0 < 1.5
-    assert "interrupted" in err and "failed" not in err
+    assert "interrupted" in err and "error:" not in err  # not reported as a solver failure
     assert not out.exists() or not list(out.glob("timeseries.csv"))  # nothing half-written
 
 
@@ -112,3 +115,27 @@ def test_solution_summary_repr_and_units():
     ds = sol.to_xarray()
     assert all("units" in ds[n].attrs and "long_name" in ds[n].attrs for n in ds.data_vars)
     assert ds["n_d"].attrs["units"] == "rpm"
+
+
+def test_a_new_tyre_law_is_one_registered_function(tmp_path):
+    """Register a law, derive it into a scratch folder, run it with --tyre NAME --generated DIR."""
+    out = tmp_path / "models"
+    code = f"""
+import sympy as sp
+from vehicle_eom.derive.elements.tyre import TYRE_LAWS
+from vehicle_eom.runtime.app.cli import main
+TYRE_LAWS["atan"] = lambda sigma, p: 2 / sp.pi * sp.atan(p["K_s"] * sigma / p["mu"])
+raise SystemExit(main(["derive", "--variant", "a1-atan", "--out", {str(out)!r}, "--no-progress"]))
+"""
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-2000:]
+    from vehicle_eom.runtime.app.cli import main
+
+    run = tmp_path / "run"
+    args = ["simulate", "--scenario", "paper", "--tyre", "atan", "--generated", str(out), "--out", str(run)]
+    assert main([*args, "--no-plots"]) == 0
+    atan = (run / "timeseries.csv").read_text().splitlines()
+    assert len(atan) == 502
+    assert (
+        main(["simulate", "--scenario", "paper", "--tyre", "nosuch", "--generated", str(out), "--out", str(run)]) == 2
+    )
