@@ -1,4 +1,4 @@
-"""The integration core: one-call runs against segment-wise runs, threads, interrupts, the public API."""
+"""The integration core: segment-wise runs against interval-wise runs, threads, interrupts, the public API."""
 
 from __future__ import annotations
 
@@ -15,19 +15,19 @@ from pathlib import Path
 import numpy as np
 
 import vehicle_eom as ve
-from vehicle_eom.runtime.integrate.idas import integrate_stepwise
+from vehicle_eom.runtime.integrate.idas import integrate_segments, integrate_stepwise
 from vehicle_eom.runtime.public import resolve
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_one_call_run_equals_interval_by_interval_run():
-    """The whole run in one IDAS call (restarts where u changes) equals a run restarted at every grid time."""
+def test_segment_run_equals_interval_by_interval_run():
+    """A run restarted at every breakpoint equals the same run restarted at every grid time (the retry's path)."""
     sc, model, p, _ = resolve("paper", approach="1")
     sim = ve.Simulator(model, ve.SolverOptions(rtol=1e-10, atol=1e-10))
     plan = sim.plan(sc.inputs, 3.0, 0.1)
     x0, _ = sim.trim(p, plan.inputs_at(0.0)[:, 0], sc.initial_speed, plan.gear0())
-    X, _ = sim.integrate(tuple(plan.grid), x0, np.zeros(model.nz), p, plan.U)
+    X, _ = integrate_segments(sim, plan, x0, np.zeros(model.nz), p)
     Xs, _, failure = integrate_stepwise(sim, plan, x0, np.zeros(model.nz), p)
     assert failure is None and len(plan.breaks) >= 1
     scale = np.maximum(1.0, np.abs(X).max(axis=1))[:, None]

@@ -155,7 +155,7 @@ def test_forced_failure_returns_partial_solution(model):
     real = sim.integrate
 
     def failing(grid, x0, z0, p, U, differentiable=False):
-        if np.asarray(U)[0, 0] + grid[-1] > 1.45:  # any call reaching past t = 1.45 s (u[0]: its time offset)
+        if np.asarray(U)[0, 0] + grid[-1] > 1.45:  # any segment reaching past t = 1.45 s (u[0]: its start)
             raise RuntimeError("IDAS_CONV_FAIL (forced by the test)")
         return real(grid, x0, z0, p, U, differentiable)
 
@@ -278,17 +278,10 @@ def test_solver_options_validated():
 
 
 def test_linear_solvers_agree():
-    """IDAS's Newton iteration with sparse LU, sparse QR and dense LU: the same run.
-
-    Segment-wise runs (a fresh IDAS start at every breakpoint); a single-call run's
-    restarts inside IDAS follow round-off in their step choice (see SolverOptions).
-    """
+    """IDAS's Newton iteration with sparse LU, sparse QR and dense LU: the same run."""
     sc = load_scenario("paper")
     solvers = ("csparse", "qr", "lapacklu")
-    runs = [
-        simulate_scenario(sc, options=SolverOptions(rtol=1e-9, atol=1e-9, linear_solver=ls, single_call=False))
-        for ls in solvers
-    ]
+    runs = [simulate_scenario(sc, options=SolverOptions(rtol=1e-9, atol=1e-9, linear_solver=ls)) for ls in solvers]
     for other in runs[1:]:
         for col in ("v", "y_c", "omega_w3", "N1"):
             scale = np.abs(runs[0][col]).max()

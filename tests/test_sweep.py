@@ -112,12 +112,7 @@ def test_ranges_and_design_errors(tmp_path, model):
 
 
 def _central_differences(sim, sc, p, name, h_rel=1e-4, output="v", h=None):
-    """d output / d p_name at the 0.5 s outputs of the paper scenario, by central differences.
-
-    Segment-wise runs (`SolverOptions.single_call` False): their step choices, unlike the
-    restarts inside one IDAS call, do not follow round-off, so the differences are not noise.
-    """
-    sim = sim.twin(compiled=sim.options.compiled, single_call=False)
+    """d output / d p_name at the 0.5 s outputs of the paper scenario, by central differences."""
     k = sim.model.parameter_names.index(name)
     h = h_rel * abs(p[k]) if h is None else h
     ys = []

@@ -82,14 +82,17 @@ class Maneuver:
     def breakpoints(self) -> list[float]:
         return [p.start for p in self._normalised[1:]]
 
+    @cached_property
+    def _coefficients(self) -> np.ndarray:
+        """(c0, c1, A, w, phase) of every piece, shape (5, n_pieces)."""
+        return np.array([(p.c0, p.c1, p.A, p.w, p.phase) for p in self._normalised]).T
+
     def __call__(self, t):
         t = np.atleast_1d(np.asarray(t, dtype=float))
         idx = np.maximum(np.searchsorted(self._starts, t + 1e-12, side="right") - 1, 0)
-        out = np.empty_like(t)
-        for k in np.unique(idx):
-            sel = idx == k
-            out[sel] = self._normalised[k].value(t[sel])
-        return out
+        c0, c1, A, w, ph = self._coefficients[:, idx]
+        d = t - self._starts[idx]
+        return c0 + c1 * d + A * np.sin(w * d + ph)
 
 
 @dataclass(frozen=True)

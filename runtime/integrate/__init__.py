@@ -3,7 +3,7 @@
 - plan.py: output times, breakpoints and the inputs' piece coefficients of a run;
 - functions.py: the DAE, outputs and guards, compiled or interpreted, and how they are called;
 - compiled.py: C code generation and the compiled-library cache;
-- idas.py: solver options, one-call runs, the stepwise retry, forward sensitivities;
+- idas.py: solver options, segment-wise runs, the stepwise retry, forward sensitivities;
 - trim.py: the trimmed initial state;
 - events.py: a variable number of DOF (guards, location, projection);
 - simulator.py: the Simulator that composes them, with per-thread caches.

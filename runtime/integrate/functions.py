@@ -185,6 +185,12 @@ class ModelFunctions:
 
         return self._get(key, build)
 
+    def trim_newton(self) -> ca.Function:
+        """(w, prm) -> (res, jac) of the trim conditions (runtime/integrate/trim.py)."""
+        from vehicle_eom.runtime.integrate.trim import trim_newton_function
+
+        return self._helper("trim_newton", lambda: trim_newton_function(self.model))
+
     def mass_forcing(self) -> ca.Function:
         """(t, x, u, p) -> (M, f) at one time point, recovered from the residual alg = M z - f."""
         return self._helper("mass_forcing", lambda: self.model.mass_forcing_function)

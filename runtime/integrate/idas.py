@@ -1,15 +1,14 @@
 """SUNDIALS IDAS through CasADi: integrate a plan, retry a failure stepwise, forward sensitivities.
 
-A plain run is one IDAS call on the plan's grid (every output time and breakpoint) with
-the piece coefficients as the piecewise-constant input ``u``: IDAS restarts only where
-``u`` changes, so the breakpoints cost a restart each and no Python runs between them.
-IDAS raises on failure and returns nothing of that call, so a failing run is integrated
-again one grid interval at a time (`integrate_stepwise`): everything up to the last grid
-time reached is returned with the time and cause of the failure.
+A run is integrated segment by segment between the plan's breakpoints, each segment one
+IDAS call from a fresh start (`integrate_segments`), with the pieces' coefficients as the
+DAE's input ``u``. IDAS raises on failure and returns nothing of that call, so a failing
+run is integrated again one grid interval at a time (`integrate_stepwise`): everything up
+to the last grid time reached is returned with the time and cause of the failure.
 
 Forward sensitivities (`forward_sensitivities`) and the differentiable graph of a run
-(`state_graph`, for fits) integrate the plan segment by segment between breakpoints, each
-segment seeded with the state (and its sensitivities) at the end of the previous one.
+(`state_graph`, for fits) run the same segments, each seeded with the state (and its
+sensitivities) at the end of the previous one.
 """
 
 from __future__ import annotations
@@ -58,12 +57,6 @@ class SolverOptions:
         with it once per direction and Newton iteration; sparse LU is the fastest here.
     nonlin_conv_coeff : float
         IDAS's safety factor of the Newton convergence test (its default is 0.33).
-    single_call : bool
-        A plain run is one IDAS call that restarts inside itself where the inputs change
-        (default, fastest); False: one call per segment between breakpoints, each a fresh
-        start with consistent algebraic variables. Both agree to the integration
-        tolerance; only the segment-wise runs of different linear solvers agree to
-        round-off (IDAS's restarts inside one call follow round-off in their step choice).
     """
 
     rtol: float = 1e-6
@@ -76,7 +69,6 @@ class SolverOptions:
     second_order_correction: bool | None = None
     linear_solver: str = "csparse"
     nonlin_conv_coeff: float = 0.33
-    single_call: bool = True
 
     def __post_init__(self):
         for name in ("rtol", "atol", "max_chunk", "initial_step", "nonlin_conv_coeff"):
@@ -146,23 +138,29 @@ def tiled(u: np.ndarray, n: int) -> np.ndarray:
 
 
 def integrate_plan(sim, plan: Plan, x0: np.ndarray, p: np.ndarray):
-    """Integrate a plan in one IDAS call: (X, Z, failure) at grid[1:].
+    """Integrate a plan: (X, Z, failure) at grid[1:].
 
     ``failure`` is None, or (t, error) of a failed run, whose X and Z then end at the last
     grid time reached (`integrate_stepwise`).
     """
     z0 = np.zeros(sim.model.nz)
     try:
-        if sim.options.single_call:
-            return (*sim.integrate(tuple(plan.grid), x0, z0, p, plan.U), None)
-        return (*_integrate_segments(sim, plan, x0, z0, p), None)
+        return (*integrate_segments(sim, plan, x0, z0, p), None)
     except RuntimeError as err:
         reraise_interrupt(err)
         return integrate_stepwise(sim, plan, x0, z0, p)
 
 
-def _integrate_segments(sim, plan: Plan, x, z, p):
-    """One IDAS call per segment between breakpoints, on the plan's grid: (X, Z) at grid[1:]."""
+def integrate_segments(sim, plan: Plan, x, z, p):
+    """One IDAS call per segment between breakpoints, on the plan's grid: (X, Z) at grid[1:].
+
+    Every segment is a fresh IDAS start (order 1, consistent algebraic variables) with the
+    inputs' new pieces. One call over the whole grid with the coefficients as ``u`` would
+    not be: CasADi's IDAS interface re-initialises IDAS only at the first call, and at a
+    change of ``u`` merely stops there and steps on with the multistep history of the old
+    inputs (casadi/interfaces/sundials/idas_interface.cpp, ``reset``), so a step of the
+    inputs would not be a restart.
+    """
     xs, zs = [], []
     for seg in plan.segments(sim.options.max_chunk):
         a = seg.start

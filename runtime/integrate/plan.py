@@ -6,12 +6,12 @@ IDAS takes these coefficients as its piecewise-constant input ``u`` (see `u_name
 
     u = [t_offset, <input>.c0, <input>.c1, <input>.A, <input>.w, <input>.phase, ...]
 
-and evaluates each input at t_offset + t. A whole run is then one IDAS call on the grid
-of every output time and every breakpoint, with ``u`` constant on each grid interval:
-IDAS restarts exactly where ``u`` changes (a piece boundary), so steps are exact in time,
-and nowhere else. A segment integration (a failing run retried interval by interval,
-forward sensitivities, the variable-DOF events) integrates on a grid relative to its
-start a, with t_offset = a and ``u`` constant.
+and evaluates each input at t_offset + t. A run is integrated in segments between the
+breakpoints (piece boundaries), each one IDAS call from a fresh start on a grid relative
+to its start a, with t_offset = a and ``u`` constant: steps are exact in time and IDAS
+never steps across a discontinuity. ``Plan.U`` holds ``u`` on every interval of the grid
+of output times and breakpoints (t_offset 0), the form a failing run's interval-by-interval
+retry uses.
 
 A `Plan` is data, built once per run and shared by runs, fits, sensitivities and events.
 """

@@ -73,6 +73,7 @@ class Simulator:
                 outputs=BoundedCache(size),
                 initial_state={},
                 trim=None,
+                trim_newton=None,
                 mass_forcing=None,
             )
         return st
@@ -144,7 +145,10 @@ class Simulator:
 
     def trim(self, p, u0, speed, gear, t0=0.0):
         """Trimmed (x0, z0) at ``speed`` (m/s) in ``gear`` (runtime/integrate/trim.py)."""
-        return trim_state(self.model, p, u0, speed, gear, t0, solver=self.trim_solver())
+        st = self._state
+        if st.trim_newton is None:
+            st.trim_newton = BufferedCall(self.functions.trim_newton(), ["w", "prm"], ["res", "jac"])
+        return trim_state(self.model, p, u0, speed, gear, t0, newton=st.trim_newton)
 
     def initial_state_function(self, gear: int, n_dir: int = 0) -> ca.Function:
         """(p, w0, u0, speed) -> the trimmed x(0), differentiable in p (implicit function).

@@ -56,11 +56,10 @@ def driven_wheels(model: Model) -> tuple[int, int]:
     return (1, 2) if model.spec.get("driven_axle") == "front" else (3, 4)
 
 
-def trim_solver(model: Model) -> ca.Function:
-    """Newton solver of the trim conditions; parameters [p; u0; speed; ratio; t0].
+def trim_residual(model: Model) -> ca.Function:
+    """SX Function (w, prm) -> residual of the trim conditions; prm = [p; u0; speed; ratio; t0].
 
-    Built once per model (`Simulator` keeps it); its unknowns are `POSITIONS`, the
-    algebraic accelerations and any extra engine state.
+    The unknowns w are `POSITIONS`, the algebraic accelerations and any extra engine state.
     """
     names = model.state_names
     npar, nu = len(model.parameter_names), len(model.input_names)
@@ -91,8 +90,48 @@ def trim_solver(model: Model) -> ca.Function:
             wheel[k] = m_k * vs[k] + (1 - m_k) * wheel[k]
     cond += wheel
     res = ca.vertcat(alg, *cond, ode[n_mechanical(model) :])  # extra states at their steady value
-    G = ca.Function("trim_residual", [w, prm], [res])
-    return ca.rootfinder("trim", "newton", G, {"abstol": 1e-9, "max_iter": 50, "error_on_fail": True})
+    return ca.Function("trim_residual", [w, prm], [res], ["w", "prm"], ["res"])
+
+
+#: Newton's method on the trim conditions: residual tolerance (inf-norm), step tolerance, iterations.
+NEWTON_ABSTOL, NEWTON_STEPTOL, NEWTON_MAX_ITER = 1e-9, 1e-12, 50
+
+
+def trim_solver(model: Model) -> ca.Function:
+    """CasADi Newton rootfinder of the trim conditions (w0, prm) -> w, differentiable in prm.
+
+    Used for the differentiable initial state (`initial_state_function`); the numeric trim
+    runs the same iteration on `trim_newton_function`.
+    """
+    opts = {"abstol": NEWTON_ABSTOL, "abstolStep": NEWTON_STEPTOL, "max_iter": NEWTON_MAX_ITER, "error_on_fail": True}
+    return ca.rootfinder("trim", "newton", trim_residual(model), opts)
+
+
+def trim_newton_function(model: Model) -> ca.Function:
+    """SX Function (w, prm) -> (res, d res / d w, dense): one Newton step's ingredients."""
+    G = trim_residual(model)
+    w, prm = G.sx_in()
+    res = G(w, prm)
+    return ca.Function("trim_newton", [w, prm], [res, ca.densify(ca.jacobian(res, w))], ["w", "prm"], ["res", "jac"])
+
+
+def _newton(call, w, prm) -> np.ndarray | None:
+    """Newton's method on a buffered (w, prm) -> (res, jac); None if it does not converge."""
+    for _ in range(NEWTON_MAX_ITER):
+        out = call(w=w, prm=prm)
+        r = out["res"].ravel()
+        if not np.all(np.isfinite(r)):
+            return None
+        if np.max(np.abs(r)) <= NEWTON_ABSTOL:
+            return w
+        try:
+            dw = np.linalg.solve(out["jac"], r)
+        except np.linalg.LinAlgError:
+            return None
+        w = w - dw
+        if np.max(np.abs(dw)) <= NEWTON_STEPTOL:
+            return w
+    return None
 
 
 def trim_state(
@@ -102,18 +141,23 @@ def trim_state(
     speed: float,
     gear: float,
     t0: float = 0.0,
-    solver: ca.Function | None = None,
+    newton=None,
 ):
     """Return (x0, z0) of a trimmed start at ``speed`` (m/s) in ``gear``.
 
-    Raises SimulationError if Newton's method does not converge (e.g. a parameter set
-    for which the car has no static equilibrium).
+    ``newton``: a buffered call of `trim_newton_function` (compiled in compiled mode; the
+    Simulator keeps one); built here if not given. Raises SimulationError if Newton's
+    method does not converge (e.g. a parameter set for which the car has no static
+    equilibrium).
     """
     P = dict(zip(model.parameter_names, p))
     names = model.state_names
     extra = names[n_mechanical(model) :]
     ratio = P[f"i_g{int(round(gear))}"] * P["i_0"]
-    solver = solver if solver is not None else trim_solver(model)
+    if newton is None:
+        from vehicle_eom.runtime.integrate.functions import BufferedCall
+
+        newton = BufferedCall(trim_newton_function(model), ["w", "prm"], ["res", "jac"])
     w0 = np.zeros(len(POSITIONS) + model.nz + len(extra))
     guess = {"z_c": P["h"], "phi_d": ratio * 50.0 * ratio / P["k_dl"]}  # pre-wind for a moderate torque
     guess.update({f"gamma{i}_dot": speed / P["r_w"] for i in (1, 2, 3, 4)})
@@ -122,14 +166,13 @@ def trim_state(
     if extra:
         w0[len(POSITIONS) + model.nz :] = P.get("q0", 0.0) or 1e-5
     prm = np.concatenate([p, u0, [speed, ratio, t0]])
-    try:
-        sol = np.array(solver(w0, prm)).ravel()
-    except RuntimeError as err:
+    sol = _newton(newton, w0, prm)
+    if sol is None:
         raise SimulationError(
             f"the trimmed initial state could not be found (Newton on ride height, pitch, roll, steer, wheel "
             f"speeds and driveline pre-wind did not converge at v0 = {speed} m/s, gear {gear}); check the "
             f"parameters (e.g. stiffnesses, mass, geometry) and the initial inputs"
-        ) from err
+        )
     x0 = state_from_unknowns(model, sol, speed, ratio, P["r_w"], np.zeros(model.nx))
     z0 = sol[len(POSITIONS) : len(POSITIONS) + model.nz]
     if not np.all(np.isfinite(x0)):
