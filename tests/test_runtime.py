@@ -154,10 +154,10 @@ def test_forced_failure_returns_partial_solution(model):
     p = model.pack_parameters({})
     real = sim.integrate
 
-    def failing(grid, x0, z0, p, U, differentiable=False):
+    def failing(grid, x0, z0, p, U, **kw):
         if np.asarray(U)[0, 0] + grid[-1] > 1.45:  # any segment reaching past t = 1.45 s (u[0]: its start)
             raise RuntimeError("IDAS_CONV_FAIL (forced by the test)")
-        return real(grid, x0, z0, p, U, differentiable)
+        return real(grid, x0, z0, p, U, **kw)
 
     sim.integrate = failing
     with pytest.raises(SimulationError) as info:

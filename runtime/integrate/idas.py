@@ -163,10 +163,7 @@ def integrate_segments(sim, plan: Plan, x, z, p):
     """
     xs, zs = [], []
     for seg in plan.segments(sim.options.max_chunk):
-        a = seg.start
-        inside = plan.grid[(plan.grid > a + 1e-12) & (plan.grid <= a + seg.grid[-1] + 1e-12)]
-        rel = (0.0, *(inside - a).tolist())
-        X, Z = sim.integrate(rel, x, z, p, tiled(seg.u, len(rel) - 1))
+        X, Z = sim.integrate(seg.key, x, z, p, seg.U, rounded=True)
         xs.append(X)
         zs.append(Z)
         x, z = X[:, -1], Z[:, -1]
@@ -208,10 +205,9 @@ def forward_sensitivities(sim, plan: Plan, p: np.ndarray, x0, S0, S_p: np.ndarra
     blocks, dblocks = [x[:, None]], [S[:, :, None]]
     for seg in plan.segments(sim.options.max_chunk):
         n = len(seg.grid)
-        U = tiled(seg.u, n)
-        X, Z = sim.integrate((0.0, *seg.grid), x, z_guess, p, U, differentiable=True)
-        call = sim.sensitivity_integrator((0.0, *seg.grid), nd)
-        args = {"x0": x, "z0": z_guess, "p": p, "u": U, "out_xf": X, "out_zf": Z, "fwd_x0": S, "fwd_p": S_p}
+        X, Z = sim.integrate(seg.key, x, z_guess, p, seg.U, differentiable=True, rounded=True)
+        call = sim.sensitivity_integrator(seg.key, nd, rounded=True)
+        args = {"x0": x, "z0": z_guess, "p": p, "u": seg.U, "out_xf": X, "out_zf": Z, "fwd_x0": S, "fwd_p": S_p}
         dX = call(**{k: args[k] for k in call.inputs})["fwd_xf"].reshape(nx, nd, n)
         blocks.append(X[:, : seg.n_out])
         dblocks.append(dX[:, :, : seg.n_out])
@@ -228,8 +224,8 @@ def state_graph(sim, plan: Plan, p, x0) -> ca.MX:
     z_guess = ca.DM.zeros(sim.model.nz)
     blocks = [x]
     for seg in plan.segments(sim.options.max_chunk):
-        F = sim.integrator((0.0, *seg.grid), differentiable=True)
-        res = F(x0=x, z0=z_guess, p=p, u=ca.DM(tiled(seg.u, len(seg.grid))))
+        F = sim.integrator(seg.key, differentiable=True, rounded=True)
+        res = F(x0=x, z0=z_guess, p=p, u=ca.DM(seg.U))
         X = res["xf"]
         blocks.append(X if seg.n_out == len(seg.grid) else X[:, : seg.n_out])
         x = X[:, -1]

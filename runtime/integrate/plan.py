@@ -19,7 +19,7 @@ A `Plan` is data, built once per run and shared by runs, fits, sensitivities and
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -93,6 +93,16 @@ class Segment:
     n_out: int
     u: np.ndarray
 
+    @cached_property
+    def key(self) -> tuple[float, ...]:
+        """The integrator grid (0, *grid), rounded: the key of the integrator caches."""
+        return tuple(np.round(np.array((0.0, *self.grid)), 12).tolist())
+
+    @cached_property
+    def U(self) -> np.ndarray:
+        """``u`` as the (n_u, len(grid)) input matrix of an integrator on the segment's grid."""
+        return np.repeat(self.u.reshape(-1, 1), len(self.grid), axis=1)
+
 
 @dataclass(frozen=True, eq=False)
 class Plan:
@@ -120,6 +130,7 @@ class Plan:
     breaks: np.ndarray
     grid: np.ndarray
     U: np.ndarray
+    _segments: dict = field(default_factory=dict, repr=False)
 
     @property
     def t0(self) -> float:
@@ -142,6 +153,11 @@ class Plan:
         k = np.clip(np.searchsorted(self.breaks, self.t_out[1:] - _EPS), 0, len(self.breaks) - 1)
         return np.abs(self.breaks[k] - self.t_out[1:]) < 1e-9
 
+    @cached_property
+    def inputs_out(self) -> np.ndarray:
+        """Input values at the output times, shape (n_inputs, len(t_out))."""
+        return self.inputs_at(self.t_out)
+
     def inputs_at(self, t) -> np.ndarray:
         """Input values (right-continuous) at times ``t``, shape (n_inputs, len(t))."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -153,7 +169,7 @@ class Plan:
 
     def gear0(self) -> int:
         """The gear at t0."""
-        return int(round(float(self.inputs_at(self.t0)[self.input_names.index("gear"), 0])))
+        return int(round(float(self.inputs_out[self.input_names.index("gear"), 0])))
 
     def with_inputs(self, changes: dict[str, Maneuver]) -> Plan:
         """The same plan with some maneuvers replaced (breakpoints of the new ones are not added)."""
@@ -164,7 +180,13 @@ class Plan:
         """The plan cut at every breakpoint and into chunks of at most ``max_chunk`` seconds.
 
         Chunks are cut at output times, so segments of equal grids share integrators.
+        Built once per ``max_chunk``.
         """
+        if max_chunk not in self._segments:
+            self._segments[max_chunk] = self._cut(max_chunk)
+        return self._segments[max_chunk]
+
+    def _cut(self, max_chunk: float) -> list[Segment]:
         bounds = [self.t0]
         for b in [*self.breaks.tolist(), self.t_end]:
             a = bounds[-1]
@@ -226,8 +248,8 @@ def make_plan(
     breaks = np.array(sorted({b for mv in man for b in mv.breakpoints() if t0 < b < t_end}), dtype=float)
     grid = np.concatenate([t_out, breaks])
     grid = np.unique(np.round(grid, 12))
-    # a breakpoint within rounding of an output time is that output time
-    keep = np.concatenate([[True], np.diff(grid) > 1e-9])
+    # a breakpoint within rounding of an output time is that output time (as in `segments`)
+    keep = np.concatenate([[True], np.diff(grid) > _EPS])
     grid = grid[keep]
     grid[0], grid[-1] = t_out[0], t_end
     return Plan(tuple(input_names), tuple(man), t_out, breaks, grid, _u_matrix(man, grid))

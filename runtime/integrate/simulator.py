@@ -71,6 +71,7 @@ class Simulator:
                 integrators=BoundedCache(size),
                 sensitivity=BoundedCache(size),
                 outputs=BoundedCache(size),
+                plans=BoundedCache(size),
                 initial_state={},
                 trim=None,
                 trim_newton=None,
@@ -92,18 +93,21 @@ class Simulator:
         return absolute_tolerances(self.model, self.options)
 
     # ------------------------------------------------------------------ integrators
-    def integrator(self, grid: tuple[float, ...], differentiable: bool = False) -> ca.Function:
+    def integrator(self, grid: tuple[float, ...], differentiable: bool = False, rounded: bool = False) -> ca.Function:
         """IDAS from grid[0] with outputs at grid[1:] (cached per thread).
 
         ``differentiable``: the interpreted DAE without the full-Jacobian wrapper, whose
         forward derivatives are cheaper (`ModelFunctions.dae`); the same as the plain one
         when compiled.
         """
-        return self._integrator_entry(grid, differentiable).F
+        return self._integrator_entry(grid, differentiable, rounded).F
 
-    def _integrator_entry(self, grid, differentiable: bool) -> SimpleNamespace:
-        """The cached integrator of a grid and its numeric buffer (made on first numeric call)."""
-        key = grid_key(grid)
+    def _integrator_entry(self, grid, differentiable: bool, rounded: bool) -> SimpleNamespace:
+        """The cached integrator of a grid and its numeric buffer (made on first numeric call).
+
+        ``rounded``: ``grid`` is a key already (`grid_key`, e.g. `plan.Segment.key`).
+        """
+        key = tuple(grid) if rounded else grid_key(grid)
         interp_diff = differentiable and not self.options.compiled
 
         def build():
@@ -113,15 +117,17 @@ class Simulator:
 
         return self._state.integrators.get((interp_diff, key), build)
 
-    def integrate(self, grid, x0, z0, p, U, differentiable: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    def integrate(
+        self, grid, x0, z0, p, U, differentiable: bool = False, rounded: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Numeric IDAS call from grid[0]: (X, Z) at grid[1:]; ``U`` the DAE input per interval."""
-        entry = self._integrator_entry(grid, differentiable)
+        entry = self._integrator_entry(grid, differentiable, rounded)
         if entry.call is None:
             entry.call = BufferedCall(entry.F, ["x0", "z0", "p", "u"], ["xf", "zf"])
         res = entry.call(x0=x0, z0=z0, p=p, u=U)
         return res["xf"], res["zf"]
 
-    def sensitivity_integrator(self, grid: tuple[float, ...], n_dir: int) -> BufferedCall:
+    def sensitivity_integrator(self, grid: tuple[float, ...], n_dir: int, rounded: bool = False) -> BufferedCall:
         """IDAS forward sensitivities of an integrator in ``n_dir`` directions, buffered.
 
         Kept here because CasADi holds derivative functions only weakly: built anew for
@@ -129,12 +135,13 @@ class Simulator:
         """
 
         def build():
-            F = self.integrator(grid, differentiable=True).forward(n_dir)
+            F = self.integrator(key, differentiable=True, rounded=True).forward(n_dir)
             # the nominal outputs are inputs of the forward function only where it uses them
             names = ("x0", "z0", "p", "u", "out_xf", "out_zf", "fwd_x0", "fwd_p")
             return BufferedCall(F, [n for n in names if F.sparsity_in(n).nnz() > 0], ["fwd_xf"])
 
-        return self._state.sensitivity.get((grid_key(grid), n_dir), build)
+        key = tuple(grid) if rounded else grid_key(grid)
+        return self._state.sensitivity.get((key, n_dir), build)
 
     # ------------------------------------------------------------------ initial state
     def trim_solver(self) -> ca.Function:
@@ -202,8 +209,18 @@ class Simulator:
     def plan(
         self, inputs: dict[str, Maneuver], duration: float, output_step: float = 0.05, t0: float = 0.0, times=None
     ) -> Plan:
-        """The plan of a run of this model (`plan.make_plan`; ``times`` instead of a regular grid)."""
-        return make_plan(self.model.input_names, inputs, t0, duration, output_step, times=times)
+        """The plan of a run of this model (`plan.make_plan`; ``times`` instead of a regular grid).
+
+        Plans are kept (per thread): repeated runs of one scenario share theirs.
+        """
+        try:
+            key = (tuple(sorted(inputs.items())), duration, output_step, t0, None if times is None else tuple(times))
+            hash(key)
+        except TypeError:  # a maneuver that cannot be hashed: no caching
+            return make_plan(self.model.input_names, inputs, t0, duration, output_step, times=times)
+        return self._state.plans.get(
+            key, lambda: make_plan(self.model.input_names, inputs, t0, duration, output_step, times=times)
+        )
 
     def input_list(self, inputs: dict[str, Maneuver]) -> list[Maneuver]:
         """Maneuvers in the model's input order (`plan.input_list`)."""
@@ -253,7 +270,7 @@ class Simulator:
         p = self.check_parameters(parameters)
         plan = self.plan(inputs, duration, output_step, t0)
         if x0 is None:
-            x0, _ = self.trim(p, plan.inputs_at(t0)[:, 0], initial_speed, plan.gear0(), t0)
+            x0, _ = self.trim(p, plan.inputs_out[:, 0], initial_speed, plan.gear0(), t0)
         x0 = np.asarray(x0, dtype=float)
         with interruptible():
             X, Z, failure = integrate_plan(self, plan, x0, p)
@@ -266,7 +283,12 @@ class Simulator:
         # limit) and at t0: those are solved again with the new inputs (NaN)
         Zo[:, plan.output_at_break[: len(cols)]] = np.nan
         sol = self.solution(
-            t, np.hstack([x0[:, None], X[:, cols]]), plan.maneuvers, p, np.hstack([np.full((m.nz, 1), np.nan), Zo])
+            t,
+            np.hstack([x0[:, None], X[:, cols]]),
+            plan.maneuvers,
+            p,
+            np.hstack([np.full((m.nz, 1), np.nan), Zo]),
+            U=plan.inputs_out[:, : len(t)],
         )
         sol.meta["breakpoints"] = plan.breaks.tolist()
         if progress is not None:
@@ -307,10 +329,14 @@ class Simulator:
             raise SimulationError(sol.message, solution=sol, t_fail=t_fail, state=state) from err
         return sol
 
-    def solution(self, t, X, maneuvers, p, Z=None) -> Solution:
-        """A Solution of states X (and z, NaN where unknown) at times t, with every output."""
+    def solution(self, t, X, maneuvers, p, Z=None, U=None) -> Solution:
+        """A Solution of states X (and z, NaN where unknown) at times t, with every output.
+
+        ``U``: the inputs at t, if known (else evaluated from the maneuvers).
+        """
         m = self.model
-        U = np.vstack([mv(t) for mv in maneuvers]) if len(t) else np.zeros((len(maneuvers), 0))
+        if U is None:
+            U = np.vstack([mv(t) for mv in maneuvers]) if len(t) else np.zeros((len(maneuvers), 0))
         n = len(t)
 
         def build():
