@@ -13,6 +13,28 @@ from vehicle_eom.runtime.files import atomic_path, atomic_write_text
 __all__ = ["Solution", "atomic_path", "atomic_write_text"]
 
 
+_N = ("N1", "N2", "N3", "N4")
+
+#: (key, columns it needs, value) of `Solution.summary`.
+SUMMARY = (
+    ("v_initial", ("v",), lambda c: float(c["v"][0])),
+    ("v_final", ("v",), lambda c: float(c["v"][-1])),
+    ("x_final", ("x_c",), lambda c: float(c["x_c"][-1])),
+    ("y_final", ("y_c",), lambda c: float(c["y_c"][-1])),
+    ("lateral_displacement", ("y_c",), lambda c: float(np.max(np.abs(c["y_c"] - c["y_c"][0])))),
+    ("peak_abs_sideslip", ("beta",), lambda c: float(np.max(np.abs(c["beta"])))),
+    ("peak_abs_yaw_rate", ("yaw_rate",), lambda c: float(np.max(np.abs(c["yaw_rate"])))),
+    ("min_normal_load", _N, lambda c: float(min(np.min(c[n]) for n in _N))),
+    ("peak_M_e", ("M_e",), lambda c: float(np.max(c["M_e"]))),
+    ("min_n_dof", ("n_dof",), lambda c: int(np.min(c["n_dof"]))),
+)
+
+
+def summary_columns(keys) -> list[str]:
+    """The columns `Solution.summary` needs for ``keys``."""
+    return sorted({n for key, needs, _ in SUMMARY if key in keys for n in needs})
+
+
 @dataclass(repr=False)
 class Solution:
     """Time series of one run.
@@ -145,7 +167,7 @@ class Solution:
         return folder
 
     def summary(self) -> dict:
-        """Headline numbers of the run."""
+        """Headline numbers of the run (those whose columns it has; see `SUMMARY`)."""
         c = self.columns
         out = {
             "status": self.status,
@@ -153,21 +175,10 @@ class Solution:
             "t_end": float(self.t[-1]) if len(self.t) else None,
         }
         if len(self.t):
-            out.update(
-                {
-                    "v_initial": float(c["v"][0]),
-                    "v_final": float(c["v"][-1]),
-                    "x_final": float(c["x_c"][-1]),
-                    "y_final": float(c["y_c"][-1]),
-                    "lateral_displacement": float(np.max(np.abs(c["y_c"] - c["y_c"][0]))),
-                    "peak_abs_sideslip": float(np.max(np.abs(c["beta"]))),
-                    "peak_abs_yaw_rate": float(np.max(np.abs(c["yaw_rate"]))),
-                    "min_normal_load": float(min(np.min(c[f"N{i}"]) for i in (1, 2, 3, 4))),
-                    "peak_M_e": float(np.max(c["M_e"])),
-                }
-            )
+            for key, needs, value in SUMMARY:
+                if all(n in c for n in needs):
+                    out[key] = value(c)
             if "n_dof" in c:
-                out["min_n_dof"] = int(np.min(c["n_dof"]))
                 out["n_switches"] = sum(1 for e in self.meta.get("events", []) if e["kind"] != "engage refused")
         out.update(self.meta)
         return out

@@ -241,6 +241,7 @@ class VariableDofSimulator(Simulator):
         modes0=(1, 1, 1, 1),
         throw: bool = True,
         progress=None,
+        outputs=None,
     ) -> Solution:
         """Integrate with mode switching; arguments as `Simulator.run`, plus ``modes0``.
 
@@ -292,10 +293,12 @@ class VariableDofSimulator(Simulator):
         x_cur = np.asarray(x0, dtype=float).copy()
         with interruptible():
             return self._run_events(
-                plan, base, p, x_cur, modes, bounds, t_chk, is_out, is_break, U_chk, throw, progress
+                plan, base, p, x_cur, modes, bounds, t_chk, is_out, is_break, U_chk, throw, progress, outputs
             )
 
-    def _run_events(self, plan, base, p, x_cur, modes, bounds, t_chk, is_out, is_break, U_chk, throw, progress):
+    def _run_events(
+        self, plan, base, p, x_cur, modes, bounds, t_chk, is_out, is_break, U_chk, throw, progress, outputs
+    ):
         """The event loop of `run` (integrate with the modes held, locate, switch, restart)."""
         m, ev = self.model, self.events
         t0, t_end = plan.t0, plan.t_end
@@ -407,7 +410,7 @@ class VariableDofSimulator(Simulator):
         final = list(base)
         for k, idx in enumerate(self._mode_index):
             final[idx] = mode_man[k]
-        sol = self.solution(np.array(ts), np.column_stack(xs), final, p, np.column_stack(zs))
+        sol = self.solution(np.array(ts), np.column_stack(xs), final, p, np.column_stack(zs), names=outputs)
         sol.meta["breakpoints"] = plan.breaks.tolist()
         sol.meta["events"] = [e.as_dict() for e in events]
         return self.finish(

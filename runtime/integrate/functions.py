@@ -195,9 +195,11 @@ class ModelFunctions:
         """(t, x, u, p) -> (M, f) at one time point, recovered from the residual alg = M z - f."""
         return self._helper("mass_forcing", lambda: self.model.mass_forcing_function)
 
-    def outputs(self) -> ca.Function:
-        """(t, x, z, u, p) -> every output of the vocabulary at one time point."""
-        return self._helper("outputs", lambda: self.model.outputs)
+    def outputs(self, names: tuple[str, ...] | None = None) -> ca.Function:
+        """(t, x, z, u, p) -> the outputs ``names`` (default every one of the vocabulary) at one time point."""
+        if names is None:
+            return self._helper("outputs", lambda: self.model.outputs)
+        return self._helper(f"outputs_{_digest(names)}", lambda: selected_outputs(self.model, names))
 
     def contact(self) -> ca.Function:
         """(t, x, z, u, p) -> (vs, F, F_max, J) of a variable-DOF variant."""
@@ -214,6 +216,25 @@ class ModelFunctions:
             return ca.Function("guards", [t, x, z, u, p], [vs, Fm - F])
 
         return self._helper("guards", build)
+
+
+def selected_outputs(model: Model, names) -> ca.Function:
+    """SX Function (t, x, z, u, p) -> the named outputs: only their operations are kept."""
+    sel = [model.output_names.index(n) for n in names]
+    ins = model.outputs.sx_in()
+    y = model.outputs(*ins)
+    return ca.Function("outputs_" + _digest(names), ins, [y[sel]], model.outputs.name_in(), ["y"])
+
+
+def depends_on_z(fn: ca.Function) -> bool:
+    """Whether output 0 of an (t, x, z, u, p) Function depends on z."""
+    return fn.sparsity_jac(2, 0).nnz() > 0
+
+
+def _digest(names) -> str:
+    import hashlib
+
+    return hashlib.sha256(",".join(names).encode()).hexdigest()[:10]
 
 
 def signals_function(model: Model, sel: list[int]) -> ca.Function:

@@ -18,7 +18,7 @@ import numpy as np
 
 from vehicle_eom.runtime.errors import ParameterError, SimulationError
 from vehicle_eom.runtime.inputs.maneuvers import Maneuver
-from vehicle_eom.runtime.integrate.functions import BoundedCache, BufferedCall, ModelFunctions
+from vehicle_eom.runtime.integrate.functions import BoundedCache, BufferedCall, ModelFunctions, depends_on_z
 from vehicle_eom.runtime.integrate.idas import (
     SolverOptions,
     absolute_tolerances,
@@ -247,6 +247,7 @@ class Simulator:
         x0: np.ndarray | None = None,
         throw: bool = True,
         progress=None,
+        outputs=None,
     ) -> Solution:
         """Integrate from a trimmed start (or ``x0``) over ``duration`` seconds.
 
@@ -266,6 +267,8 @@ class Simulator:
             Solution with status -1.
         progress : callable, optional
             Called with the time reached at the end.
+        outputs : list of str, optional
+            Only these columns (default every one of the vocabulary): a sweep needs few.
         """
         p = self.check_parameters(parameters)
         plan = self.plan(inputs, duration, output_step, t0)
@@ -289,6 +292,7 @@ class Simulator:
             p,
             np.hstack([np.full((m.nz, 1), np.nan), Zo]),
             U=plan.inputs_out[:, : len(t)],
+            names=outputs,
         )
         sol.meta["breakpoints"] = plan.breaks.tolist()
         if progress is not None:
@@ -329,29 +333,42 @@ class Simulator:
             raise SimulationError(sol.message, solution=sol, t_fail=t_fail, state=state) from err
         return sol
 
-    def solution(self, t, X, maneuvers, p, Z=None, U=None) -> Solution:
-        """A Solution of states X (and z, NaN where unknown) at times t, with every output.
+    def solution(self, t, X, maneuvers, p, Z=None, U=None, names=None) -> Solution:
+        """A Solution of states X (and z, NaN where unknown) at times t, with its outputs.
 
-        ``U``: the inputs at t, if known (else evaluated from the maneuvers).
+        ``U``: the inputs at t, if known (else evaluated from the maneuvers); ``names``: the
+        output columns (default all; t is always one).
         """
         m = self.model
         if U is None:
             U = np.vstack([mv(t) for mv in maneuvers]) if len(t) else np.zeros((len(maneuvers), 0))
         n = len(t)
+        if names is not None:
+            unknown = sorted(set(names) - set(m.output_names))
+            if unknown:
+                raise ParameterError(f"unknown output(s) {unknown}; outputs are {', '.join(m.output_names)}")
+            names = tuple(dict.fromkeys(["t", *names]))
+        key = (names, n)
 
         def build():
-            fmap = self.functions.outputs().map("outputs_map", "serial", n, [4], [])  # p shared
-            return BufferedCall(fmap, [fmap.name_in(i) for i in range(5)], [fmap.name_out(0)])
+            fn = self.functions.outputs(names)
+            fmap = fn.map("outputs_map", "serial", n, [4], [])  # p shared
+            call = BufferedCall(fmap, [fmap.name_in(i) for i in range(5)], [fmap.name_out(0)])
+            return SimpleNamespace(call=call, needs_z=depends_on_z(fn))
 
-        ymap = self._state.outputs.get(n, build)
+        ymap = self._state.outputs.get(key, build)
         Z = np.full((m.nz, n), np.nan) if Z is None else np.array(Z, dtype=float)
-        for k in np.flatnonzero(np.isnan(Z).any(axis=0)):  # consistent accelerations: M z = f
-            Z[:, k] = self.consistent_z(t[k], X[:, k], U[:, k], p)
-        names_in = [ymap.fn.name_in(i) for i in range(5)]
-        Y = next(iter(ymap(**dict(zip(names_in, (np.asarray(t)[None, :], X, Z, U, p)))).values()))
-        cols = {name: Y[k] for k, name in enumerate(m.output_names)}
-        units = {o["name"]: o["unit"] for o in m.info["outputs"]}
-        descriptions = {o["name"]: o.get("description", "") for o in m.info["outputs"]}
+        if ymap.needs_z:
+            for k in np.flatnonzero(np.isnan(Z).any(axis=0)):  # consistent accelerations: M z = f
+                Z[:, k] = self.consistent_z(t[k], X[:, k], U[:, k], p)
+        else:
+            Z = np.nan_to_num(Z)
+        call = ymap.call
+        names_in = [call.fn.name_in(i) for i in range(5)]
+        Y = next(iter(call(**dict(zip(names_in, (np.asarray(t)[None, :], X, Z, U, p)))).values()))
+        cols = {name: Y[k] for k, name in enumerate(names or m.output_names)}
+        units = {o["name"]: o["unit"] for o in m.info["outputs"] if o["name"] in cols}
+        descriptions = {o["name"]: o.get("description", "") for o in m.info["outputs"] if o["name"] in cols}
         meta = {"variant": m.variant}
         return Solution(np.asarray(t, dtype=float), cols, X, m.state_names, units, meta=meta, descriptions=descriptions)
 

@@ -17,6 +17,10 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
+import sys
+import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,10 +28,13 @@ import numpy as np
 
 from vehicle_eom.runtime.errors import ParameterError, ScenarioError
 from vehicle_eom.runtime.files import atomic_path
+from vehicle_eom.runtime.solution import summary_columns
 
 DESIGNS = ("grid", "random", "lhs", "sobol", "morris")
 SIGNALS = ("v", "y_c", "yaw_rate")
 METRICS = ("v_final", "lateral_displacement", "peak_abs_sideslip", "min_normal_load")
+#: The output columns a sample needs: its signals and the columns of its metrics.
+OUTPUTS = tuple(dict.fromkeys([*SIGNALS, *summary_columns(METRICS)]))
 
 
 @dataclass(frozen=True)
@@ -152,9 +159,15 @@ class Task:
 
 
 _WORKER_SIMS: dict = {}  # per worker process: one loaded model and simulator per task
+_WORKER_LOCK = threading.Lock()  # a Dask worker runs batches in several threads
 
 
 def _simulator(task: Task):
+    with _WORKER_LOCK:
+        return _load_simulator(task)
+
+
+def _load_simulator(task: Task):
     key = task
     if key not in _WORKER_SIMS:
         from vehicle_eom.runtime.integrate.simulator import SolverOptions
@@ -197,6 +210,7 @@ def run_batch(task: Task, batch: int, samples: np.ndarray) -> dict:
                 duration=(n_t - 1) * task.output_step,
                 output_step=task.output_step,
                 initial_speed=sc.initial_speed,
+                outputs=OUTPUTS,
             )
             s = sol.summary()
             metrics[k] = [s[m] for m in METRICS]
@@ -276,25 +290,66 @@ def _run_parallel(task, todo, finished, workers, scheduler, stop_after):
 
         client = Client(scheduler) if isinstance(scheduler, str) else scheduler
         futures = [client.submit(run_batch, task, b, s, pure=False) for b, s in todo]
-        for count, fut in enumerate(as_completed(futures)):
-            finished(fut.result())
-            if stop_after is not None and count + 1 >= stop_after:
-                client.cancel(futures)
-                break
-        if isinstance(scheduler, str):
-            client.close()
+        try:
+            for count, fut in enumerate(as_completed(futures)):
+                finished(fut.result())
+                if stop_after is not None and count + 1 >= stop_after:
+                    break
+        finally:  # done, stopped or interrupted: nothing is left running on the cluster
+            client.cancel(futures)
+            if isinstance(scheduler, str):
+                client.close()
         return
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as ex:
-        futures = [ex.submit(run_batch, task, b, s) for b, s in todo]
-        for count, fut in enumerate(as_completed(futures)):
-            finished(fut.result())
+    # one BLAS thread per worker process: the workers already use every core
+    saved = os.environ.get("OPENBLAS_NUM_THREADS")
+    os.environ["OPENBLAS_NUM_THREADS"] = "1"
+    try:
+        pool = multiprocessing.get_context("spawn").Pool(workers, initializer=_worker_init, initargs=(os.getpid(),))
+    finally:
+        if saved is None:
+            os.environ.pop("OPENBLAS_NUM_THREADS")
+        else:
+            os.environ["OPENBLAS_NUM_THREADS"] = saved
+    try:
+        for count, result in enumerate(pool.imap_unordered(_run_batch_args, [(task, b, s) for b, s in todo])):
+            finished(result)
             if stop_after is not None and count + 1 >= stop_after:
-                for f in futures:
-                    f.cancel()
                 break
+    finally:  # done, stopped or interrupted (Ctrl-C, SIGTERM): the workers end with the sweep
+        pool.terminate()
+        pool.join()
+
+
+def _run_batch_args(args) -> dict:
+    return run_batch(*args)
+
+
+def _worker_init(parent: int) -> None:
+    """A pool worker: Ctrl-C is the parent's to handle, and the worker ends when the parent does.
+
+    Linux ends it with the parent (PR_SET_PDEATHSIG); elsewhere, and as a fallback, a
+    daemon thread checks every half second that the parent is still there.
+    """
+    import signal
+    import threading
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="vehicle-eom parent watch", daemon=True).start()
 
 
 def assemble(design: Design, task: Task, out: Path, n_batches: int):
