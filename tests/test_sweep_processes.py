@@ -114,8 +114,12 @@ def _start_pool_sweep(tmp_path: Path) -> tuple[subprocess.Popen, Path, list[int]
            "--ranges", str(ranges), "--scenario", "paper", "--approach", "2", "--out", str(out), "--workers", "2",
            "--batch-size", "8", "--output-step", "0.5"]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    workers = _wait_for(lambda: [c for c in _children(proc.pid) if _alive(c)] if len(_children(proc.pid)) >= 2 else None,
-                        60, "two pool workers")  # fmt: skip
+
+    def two_workers():
+        alive = [c for c in _children(proc.pid) if _alive(c)]
+        return alive if len(alive) >= 2 else None
+
+    workers = _wait_for(two_workers, 60, "two pool workers")
     _wait_for(lambda: list((out / "runs").glob("batch_*.npz")), 120, "a finished batch")
     return proc, out, workers
 
