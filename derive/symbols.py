@@ -14,6 +14,7 @@ import sympy as sp
 from sympy.physics.mechanics import dynamicsymbols
 
 from .parameters import PARAMETERS
+from .vocabulary import INPUTS  # SymPy-free, shared with the runtime's scenarios
 
 #: The twelve generalised coordinates in their fixed order (MODEL.md table).
 COORDINATES: tuple[str, ...] = (
@@ -29,14 +30,6 @@ COORDINATES: tuple[str, ...] = (
     "gamma4",  # wheel spin angles, 1 FL, 2 FR, 3 RL, 4 RR
     "delta",  # steer angle about the kingpins (eq 11)
     "phi_d",  # crank angle (eq 12)
-)
-
-#: Inputs u(t) given by the driver or the test programme.
-INPUTS: tuple[tuple[str, str, str], ...] = (
-    ("delta_sw", "rad", "steering-wheel angle"),
-    ("phi_p", "rad", "fuel-control pedal angle"),
-    ("M_b", "N*m", "total brake torque, split by brake_front"),
-    ("gear", "-", "selected gear, 1..5 (piecewise constant)"),
 )
 
 #: Extra inputs of the variable-DOF variants: the mode of each wheel's rolling

@@ -1,9 +1,18 @@
-"""Descriptions of the output vocabulary (the columns of every CSV), written into the manifest.
+"""The model's inputs and the descriptions of its output vocabulary (the columns of every CSV).
 
-SymPy-free: the runtime reads them from the manifest as CF ``long_name`` attributes.
+SymPy-free: the runtime's scenarios check input names against `INPUTS`, and it reads the
+descriptions from the manifest (CF ``long_name`` attributes).
 """
 
 from __future__ import annotations
+
+#: Inputs u(t) given by the driver or the test programme: (name, unit, description).
+INPUTS: tuple[tuple[str, str, str], ...] = (
+    ("delta_sw", "rad", "steering-wheel angle"),
+    ("phi_p", "rad", "fuel-control pedal angle"),
+    ("M_b", "N*m", "total brake torque, split by brake_front"),
+    ("gear", "-", "selected gear, 1..5 (piecewise constant)"),
+)
 
 _WHEEL = {1: "front left", 2: "front right", 3: "rear left", 4: "rear right"}
 

@@ -96,6 +96,23 @@ def _scenario(scenario) -> Scenario:
     raise ParameterError(f"scenario must be a built-in name, a TOML path or a Scenario, got {type(scenario).__name__}")
 
 
+def _parameter_sources(params) -> tuple[tuple[Path, ...], dict | None]:
+    """(parameter files, overrides) of the ``params`` argument of the API functions."""
+    if params is None:
+        return (), None
+    if isinstance(params, Parameters):
+        return (), dict(params.mapping)
+    if isinstance(params, Mapping):
+        return (), dict(params)
+    if isinstance(params, (str, Path)):
+        return (Path(params),), None
+    if isinstance(params, (list, tuple)) and all(isinstance(f, (str, Path)) for f in params):
+        return tuple(Path(f) for f in params), None  # several files, later ones win
+    raise ParameterError(
+        f"params must be a dict, a TOML path (or a list of them) or a Parameters, got {type(params).__name__}"
+    )
+
+
 def resolve(scenario, *, approach=None, tyre=None, dof=None, params=None, generated=None, variant=None):
     """(Scenario, Model, packed parameters, parameter dict) of a run.
 
@@ -103,15 +120,7 @@ def resolve(scenario, *, approach=None, tyre=None, dof=None, params=None, genera
     """
     from vehicle_eom.runtime.run import prepare
 
-    files, overrides = (), None
-    if isinstance(params, Parameters):
-        overrides = dict(params.mapping)
-    elif isinstance(params, Mapping):
-        overrides = dict(params)
-    elif isinstance(params, (str, Path)):
-        files = (Path(params),)
-    elif params is not None:
-        raise ParameterError(f"params must be a dict, a TOML path or a Parameters, got {type(params).__name__}")
+    files, overrides = _parameter_sources(params)
     return prepare(
         _scenario(scenario),
         approach=approach,
@@ -154,12 +163,20 @@ def simulate(
     throw : bool
         Raise SimulationError on failure (default), else return the partial Solution.
     """
-    sc, model, p, _ = resolve(scenario, approach=approach, tyre=tyre, dof=dof, params=params, generated=generated)
-    options = options or SolverOptions(compiled=compiled)
-    sim = make_simulator(model, options)
-    sol = sim.run_scenario(sc, p, throw=throw)
-    sol.meta.update({"scenario": sc.name, "compiled": bool(options.compiled), "compile_message": sim.compile_message})
-    return sol
+    from vehicle_eom.runtime.run import simulate_scenario
+
+    files, overrides = _parameter_sources(params)
+    return simulate_scenario(
+        _scenario(scenario),
+        approach=approach,
+        tyre=tyre,
+        dof=dof,
+        param_files=files,
+        overrides=overrides,
+        model_dir=Path(generated) if generated is not None else None,
+        options=options or SolverOptions(compiled=compiled),
+        throw=throw,
+    )
 
 
 def sensitivity(
@@ -170,6 +187,8 @@ def sensitivity(
     output_step: float | None = None,
     approach: str | None = None,
     tyre: str | None = None,
+    dof: str | None = None,
+    variant: str | None = None,
     params=None,
     generated: Path | None = None,
     rtol: float = 1e-6,
@@ -182,8 +201,10 @@ def sensitivity(
     """
     from vehicle_eom.runtime.studies.sensitivity import local_sensitivities
 
-    sc, model, p, _ = resolve(scenario, approach=approach, tyre=tyre, params=params, generated=generated)
-    _refuse_variable_dof(model, "sensitivity")
+    sc, model, p, _ = resolve(
+        scenario, approach=approach, tyre=tyre, dof=dof, params=params, generated=generated, variant=variant
+    )
+    refuse_variable_dof(model, "sensitivity")
     names = list(free) if free else used_parameters(model)
     sim = make_simulator(model, SolverOptions(rtol=rtol, atol=atol))
     return local_sensitivities(sim, sc, p, list(outputs), names, output_step)
@@ -199,6 +220,8 @@ def fit(
     signals: list[str] | None = None,
     approach: str | None = None,
     tyre: str | None = None,
+    dof: str | None = None,
+    variant: str | None = None,
     params=None,
     generated: Path | None = None,
     max_iterations: int = 50,
@@ -209,20 +232,28 @@ def fit(
     ``bounds``: name -> (low, high); ``sigma``: noise level per signal (estimated from the
     residuals where not given); ``signals``: which measured columns to fit (default all).
     """
-    from vehicle_eom.runtime.inputs.data import read_measurement
-    from vehicle_eom.runtime.studies.fit import Experiment
     from vehicle_eom.runtime.studies.fit import fit as run_fit
 
-    sc, model, p, _ = resolve(scenario, approach=approach, tyre=tyre, params=params, generated=generated)
-    _refuse_variable_dof(model, "fit")
-    files = [data] if isinstance(data, (str, Path)) else list(data)
-    exps = [
-        Experiment(read_measurement(f, model.output_names, sc.duration, sigma or {}, signals), sc.inputs,
-                   sc.initial_speed, str(f))
-        for f in files
-    ]  # fmt: skip
+    sc, model, p, _ = resolve(
+        scenario, approach=approach, tyre=tyre, dof=dof, params=params, generated=generated, variant=variant
+    )
+    refuse_variable_dof(model, "fit")
+    exps = experiments(data, sc, model, sigma, signals)
     sims = [make_simulator(model) for _ in exps]
     return run_fit(sims, exps, p, list(free), bounds or {}, max_iterations, progress=progress)
+
+
+def experiments(data, scenario: Scenario, model: Model, sigma: dict | None = None, signals=None) -> list:
+    """One `Experiment` per measured CSV file (``data``: a path or a list of paths) of a scenario."""
+    from vehicle_eom.runtime.inputs.data import read_measurement
+    from vehicle_eom.runtime.studies.fit import Experiment
+
+    files = [data] if isinstance(data, (str, Path)) else list(data)
+    return [
+        Experiment(read_measurement(f, model.output_names, scenario.duration, sigma or {}, signals),
+                   scenario.inputs, scenario.initial_speed, str(f))
+        for f in files
+    ]  # fmt: skip
 
 
 def sweep(
@@ -274,9 +305,10 @@ def used_parameters(model: Model) -> list[str]:
     return [n for n in model.parameter_names if n not in unused]
 
 
-def _refuse_variable_dof(model: Model, what: str) -> None:
+def refuse_variable_dof(model: Model, what: str) -> None:
+    """ParameterError for a study that differentiates the run (fit, sensitivity) on a variable-DOF variant."""
     if model.variable_dof:
         raise ParameterError(
             f"{what} differentiates the run, and the mode switches of the variable-DOF variant "
-            f"{model.variant} are not differentiable; use dof='smooth'"
+            f"{model.variant} are not differentiable; use --dof smooth (dof='smooth')"
         )

@@ -23,7 +23,7 @@ import sys
 import time
 from pathlib import Path
 
-from vehicle_eom.runtime.errors import ParameterError, SimulationError, VehicleEOMError
+from vehicle_eom.runtime.errors import SimulationError, VehicleEOMError
 
 
 def _add_model_args(p, approach=True):
@@ -355,6 +355,7 @@ def _prepare(args, differentiable: bool = False):
     ``differentiable``: the command differentiates the run (fit, sensitivity), which the
     mode switches of a variable-DOF variant do not allow.
     """
+    from vehicle_eom.runtime.public import refuse_variable_dof
     from vehicle_eom.runtime.run import prepare
 
     out = prepare(
@@ -366,30 +367,21 @@ def _prepare(args, differentiable: bool = False):
         variant=args.variant,
         dof=args.dof,
     )
-    if differentiable and out[1].variable_dof:
-        raise ParameterError(
-            f"`vehicle-eom {args.command}` differentiates the run, and the mode switches of the "
-            f"variable-DOF variant {out[1].variant} are not differentiable; use --dof smooth"
-        )
+    if differentiable:
+        refuse_variable_dof(out[1], f"`vehicle-eom {args.command}`")
     return out
 
 
 def cmd_fit(args) -> int:
-    from vehicle_eom.runtime.inputs.data import read_measurement
     from vehicle_eom.runtime.integrate.simulator import Simulator
+    from vehicle_eom.runtime.public import experiments as read_experiments
     from vehicle_eom.runtime.reports.fit_report import write_dynamic_report
-    from vehicle_eom.runtime.studies.fit import Experiment, fit, parse_bounds
+    from vehicle_eom.runtime.studies.fit import fit, parse_bounds
 
     sc, model, p, values = _prepare(args, differentiable=True)
     free = [n.strip() for n in args.free.split(",") if n.strip()]
-    sigma = _pairs(args.sigma, "sigma")
     signals = [s.strip() for s in args.signals.split(",")] if args.signals else None
-    experiments = [
-        Experiment(
-            read_measurement(d, model.output_names, sc.duration, sigma, signals), sc.inputs, sc.initial_speed, str(d)
-        )
-        for d in args.data
-    ]
+    experiments = read_experiments(args.data, sc, model, _pairs(args.sigma, "sigma"), signals)
     sims = [Simulator(model) for _ in experiments]
     result = fit(sims, experiments, p, free, parse_bounds(args.bounds, free), args.max_iterations)
     write_dynamic_report(args.out, result, experiments, values, model.manifest, model.output_names)
@@ -435,25 +427,23 @@ def cmd_fit_map(args) -> int:
 
 
 def cmd_sensitivity(args) -> int:
-    from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
+    from vehicle_eom.runtime.public import sensitivity
     from vehicle_eom.runtime.reports.sensitivity_report import write_sensitivity_report
-    from vehicle_eom.runtime.studies.sensitivity import local_sensitivities, ranking
+    from vehicle_eom.runtime.studies.sensitivity import ranking
 
-    sc, model, p, _ = _prepare(args, differentiable=True)
-    unused = set(model.info["unused_parameters"])
-    names = (
-        [n.strip() for n in args.free.split(",")]
-        if args.free
-        else [n for n in model.parameter_names if n not in unused]
-    )
+    free = [n.strip() for n in args.free.split(",") if n.strip()] if args.free else None
     outputs = [o.strip() for o in args.outputs.split(",")]
     times = [float(t) for t in args.times.split(",")] if args.times else None
-    print(f"forward sensitivities of {', '.join(outputs)} to {len(names)} parameters ...", flush=True)
+    print(f"forward sensitivities of {', '.join(outputs)} to {len(free) if free else 'every used'} parameter(s) ...",
+          flush=True)  # fmt: skip
     t0 = time.perf_counter()
-    sim = Simulator(model, SolverOptions(rtol=args.rtol, atol=args.atol))
-    result = local_sensitivities(sim, sc, p, outputs, names, args.output_step)
+    result = sensitivity(
+        args.scenario, free=free, outputs=outputs, output_step=args.output_step, approach=args.approach,
+        tyre=args.tyre, dof=args.dof, variant=args.variant, params=list(args.params), generated=args.generated,
+        rtol=args.rtol, atol=args.atol,
+    )  # fmt: skip
     write_sensitivity_report(args.out, result, times)
-    print(f"IDAS forward sensitivities of {len(names)} parameters ({result['method']})")
+    print(f"IDAS forward sensitivities of {len(result['names'])} parameters ({result['method']})")
     ref = result.get("reference", {})
     for o in outputs:
         top = ", ".join(f"{n}{'*' if n in ref else ''} {v:.3g}" for n, v in ranking(result, o, times)[:5])

@@ -35,13 +35,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from vehicle_eom.derive.variants import variant_name  # SymPy-free
+from vehicle_eom.derive.vocabulary import INPUTS
 from vehicle_eom.runtime.errors import ScenarioError
 from vehicle_eom.runtime.inputs.maneuvers import Maneuver, maneuver_from_dict
 from vehicle_eom.runtime.inputs.params import read_toml
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "scenarios"
 SCENARIO_KEYS = {"name", "description", "duration", "output_step", "initial_speed", "approach", "tyre", "dof"}
-INPUT_NAMES = ("delta_sw", "phi_p", "M_b", "gear")
+INPUT_NAMES = tuple(name for name, _, _ in INPUTS)
 
 
 @dataclass(frozen=True, kw_only=True)
