@@ -7,7 +7,7 @@ are in the manifest:
   ode = [q', z, d(extra states)/dt], alg = M(q) z - f(t, q, q', u, p); z = q''.
   (M and f are recovered from alg as d(alg)/dz and -alg at z = 0.)
 - ``jac_dae``: the Jacobians of ode and alg with respect to x, z and p.
-- ``outputs``: (t, x, z, u, p) -> y, every column of MODEL.md's output vocabulary.
+- ``outputs``: (t, x, z, u, p) -> y, every column of the output vocabulary (README).
 - ``energy``: (t, x, z, u, p) -> (E_kin, V_grav, V_el, P_loads), for energy checks:
   d(E_kin)/dt = P_loads, the power of every load (gravity included), and
   d(E_kin + V_grav + V_el)/dt = 0 when every element is conservative.

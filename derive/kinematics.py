@@ -1,4 +1,4 @@
-"""Frames, points and bodies of the 12-DOF vehicle (MODEL.md, paper section 2).
+"""Frames, points and bodies of the 12-DOF vehicle (the README's model section, paper section 2).
 
 Conventions (ISO 8855): N is fixed to the road plane, N.x forward, N.y left, N.z along
 the road normal, so the road is z = 0 in N and gravity is tilted by the slopes (eq 1-3).

@@ -139,7 +139,7 @@ def build_model(spec: ModelSpec, progress=None, cache: dict | None = None) -> Sy
 
 
 def _outputs(kin, ctx) -> tuple[dict[str, sp.Expr], dict[str, str]]:
-    """Expressions of MODEL.md's output vocabulary (columns of every CSV)."""
+    """Expressions of the output vocabulary (the README's model section) (columns of every CSV)."""
     sym = kin.sym
     N, B = kin.N, kin.B
     P = sym.to_plain

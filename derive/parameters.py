@@ -5,7 +5,7 @@ parameter values. The defaults below describe a plausible light diesel passenger
 (about 1.4 t, 1.9 l direct-injection diesel, five-speed manual gearbox, rear-wheel drive
 by default). Each value carries the reason it was chosen. Names follow the paper's
 symbols where it has one (m, w_x, w_y, c_ok, beta_ok, I_theta, I_d, i_p, a1..a6,
-b1..b6, k, a_i, q0, q1, alpha, f_r, mu) and MODEL.md's geometry names otherwise.
+b1..b6, k, a_i, q0, q1, alpha, f_r, mu) and the README's geometry names otherwise.
 
 Everything is in SI units. The only exception is inherited from the paper: the
 full-load curve (eq 14) and the straight partial characteristics (eq 13) take the
@@ -65,7 +65,7 @@ _MAPS = (
 )
 _CALIB = (
     "nominal; the paper scenario overrides it with the value `vehicle-eom calibrate-paper` "
-    "fits to the paper's reported speeds (runtime/scenarios/paper.toml)"
+    "fits to the paper's reported speeds (runtime/inputs/scenarios/paper.toml)"
 )
 _NUM = "numerical regularisation, small against the physical scale"
 

@@ -16,7 +16,7 @@ from sympy.physics.mechanics import dynamicsymbols
 from .parameters import PARAMETERS
 from .vocabulary import INPUTS  # SymPy-free, shared with the runtime's scenarios
 
-#: The twelve generalised coordinates in their fixed order (MODEL.md table).
+#: The twelve generalised coordinates in their fixed order (the README's model section).
 COORDINATES: tuple[str, ...] = (
     "x_c",
     "y_c",

@@ -1,27 +1,6 @@
-"""Numerical runtime of vehicle-eom: load generated/, simulate with IDAS, fit, sweep.
+"""Numerical runtime of vehicle-eom: load a model set, integrate it with IDAS, run studies.
 
-Never imports SymPy: everything symbolic was done by vehicle_eom.derive.
+Never imports SymPy: everything symbolic is done by vehicle_eom.derive. The public API is
+the top-level package (``import vehicle_eom as ve``, runtime/api/); the rooms here are
+integrate/ (the core), inputs/, studies/, reports/ and app/ (see the README's Layout).
 """
-
-from vehicle_eom.runtime.errors import (
-    DataError,
-    FitError,
-    ModelFileError,
-    ParameterError,
-    ScenarioError,
-    SimulationError,
-    VehicleEOMError,
-)
-from vehicle_eom.runtime.model import Model, load_model
-
-__all__ = [
-    "DataError",
-    "FitError",
-    "Model",
-    "ModelFileError",
-    "ParameterError",
-    "ScenarioError",
-    "SimulationError",
-    "VehicleEOMError",
-    "load_model",
-]

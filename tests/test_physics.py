@@ -1,4 +1,4 @@
-"""Physics checks of MODEL.md, on the generated functions and through IDAS.
+"""Physics checks of the model (the README's model section and Tests), on the generated functions and through IDAS.
 
 Each check compares with an independent answer: statics, energy conservation, an
 analytic coast-down, the linear single-track model, mirror symmetry, gear kinematics.

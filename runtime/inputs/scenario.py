@@ -23,7 +23,7 @@ A scenario is a TOML file::
     [parameters]           # optional parameter overrides of this scenario
     mu = 0.9
 
-Built-in scenarios live in runtime/scenarios/ and are named without the extension
+Built-in scenarios live in runtime/inputs/scenarios/ and are named without the extension
 (``paper`` is the paper's experiment).
 """
 

@@ -4,10 +4,9 @@ The shared library (the function with its Jacobian and first-order forward and r
 derivatives, which IDAS and the sensitivity code call) is cached outside the repository
 (``$VEHICLE_EOM_CACHE`` or ``~/.cache/vehicle-eom``) under a sha256 of the function's
 serialised expression graph, the CasADi version, the compiler and its flags, and loaded
-with casadi.external. A cached library is loaded without generating C code again (that
-took 80 ms of every compiled simulator's start); the key is written into the first line
-of the C file. Without a C compiler the interpreted Function is returned with a message
-saying so.
+with casadi.external. A cached library is found from the graph alone, without generating
+its C code (about 80 ms); the key is written into the first line of the C file. Without a
+C compiler the interpreted Function is returned with a message saying so.
 """
 
 from __future__ import annotations

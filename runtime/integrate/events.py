@@ -47,11 +47,10 @@ from vehicle_eom.runtime.errors import ModelFileError, ParameterError
 from vehicle_eom.runtime.inputs.maneuvers import Constant, Maneuver, Piece
 from vehicle_eom.runtime.integrate.functions import BoundedCache, BufferedCall
 from vehicle_eom.runtime.integrate.idas import SolverOptions, idas_options, tiled
-from vehicle_eom.runtime.integrate.interrupts import interruptible, reraise_interrupt
+from vehicle_eom.runtime.integrate.interrupts import reraise_interrupt
 from vehicle_eom.runtime.integrate.plan import pieces_u
 from vehicle_eom.runtime.integrate.simulator import Simulator
 from vehicle_eom.runtime.model import Model
-from vehicle_eom.runtime.solution import Solution
 
 WHEELS = (1, 2, 3, 4)
 
@@ -71,12 +70,16 @@ class EventOptions:
         (1 - engage_margin) mu N.
     max_events : int
         Most switches in one run; more is reported as an error (chattering).
+    modes0 : tuple of int
+        Each wheel's mode at the start (1 rolling, 0 slipping); the trimmed start puts
+        rolling wheels on their constraint.
     """
 
     event_step: float = 0.01
     time_tol: float = 1e-6
     engage_margin: float = 0.05
     max_events: int = 500
+    modes0: tuple = (1, 1, 1, 1)
 
     def __post_init__(self):
         for name in ("event_step", "time_tol"):
@@ -87,6 +90,9 @@ class EventOptions:
             raise ParameterError(f"event option engage_margin must be in [0, 1), got {self.engage_margin!r}")
         if self.max_events < 1:
             raise ParameterError("event option max_events must be >= 1")
+        modes = tuple(self.modes0)
+        if len(modes) != 4 or any(m not in (0, 1) for m in modes):
+            raise ParameterError(f"event option modes0 must be four values 0 or 1, got {self.modes0!r}")
 
 
 @dataclass(frozen=True)
@@ -228,40 +234,22 @@ class VariableDofSimulator(Simulator):
         return x
 
     # ------------------------------------------------------------------ running
-    def run(
-        self,
-        *,
-        inputs: dict[str, Maneuver],
-        parameters: np.ndarray,
-        duration: float,
-        output_step: float = 0.05,
-        initial_speed: float = 5.0,
-        t0: float = 0.0,
-        x0: np.ndarray | None = None,
-        modes0=(1, 1, 1, 1),
-        throw: bool = True,
-        progress=None,
-        outputs=None,
-    ) -> Solution:
-        """Integrate with mode switching; arguments as `Simulator.run`, plus ``modes0``.
-
-        ``modes0`` is each wheel's mode at the start (default all rolling); the trimmed
-        start puts rolling wheels on their constraint.
-        """
-        m, ev = self.model, self.events
+    def check_plan(self, plan, inputs: dict) -> None:
         given = sorted(set(inputs) & {f"mode{i}" for i in WHEELS})
         if given:
             raise ParameterError(
                 f"input(s) {given} are switched by the event handling of a variable-DOF run; "
-                f"give only {', '.join(m.driver_inputs)}, or use Simulator for prescribed modes"
+                f"give only {', '.join(self.model.driver_inputs)}, or use Simulator for prescribed modes"
             )
-        modes = np.array([int(round(v)) for v in modes0])
-        if modes.shape != (4,) or not set(modes) <= {0, 1}:
-            raise ParameterError(f"modes0 must be four values 0 or 1, got {modes0!r}")
-        p = self.check_parameters(parameters)
-        plan = self.plan(inputs, duration, output_step, t0)
-        base = list(plan.maneuvers)
-        t_out, t_end, breaks = plan.t_out, plan.t_end, plan.breaks.tolist()
+
+    def start_inputs(self, plan) -> np.ndarray:
+        """The inputs at t0 with each wheel in its starting mode (`EventOptions.modes0`)."""
+        return self._u(self._with_modes(list(plan.maneuvers), self.events.modes0), plan.t0)
+
+    def _check_grid(self, plan):
+        """(segment bounds, check times, which are output times, which are breakpoints, driver inputs there)."""
+        ev = self.events
+        t0, t_end, t_out, breaks = plan.t0, plan.t_end, plan.t_out, plan.breaks.tolist()
         n_chk = max(1, int(math.ceil((t_end - t0) / ev.event_step - 1e-9)))
         bounds = [seg.start for seg in plan.segments(self.options.max_chunk)] + [t_end]
         tol = 1e-9 * max(1.0, abs(t_end))
@@ -283,25 +271,17 @@ class VariableDofSimulator(Simulator):
         t_chk = t_chk[order]
         is_out = (order < len(t_out)).tolist()  # check point k is an output time
         is_break = np.isin(np.round(t_chk, 9), np.round(np.array(breaks), 9)).tolist()
-        U_chk = np.vstack([mv(t_chk) for mv in base])  # mode rows are set per batch
+        U_chk = np.vstack([mv(t_chk) for mv in plan.maneuvers])  # mode rows are set per batch
+        return bounds, t_chk, is_out, is_break, U_chk
 
-        man = self._with_modes(base, modes)
-        if x0 is None:
-            u0 = self._u(man, t0)
-            gear0 = float(u0[m.input_names.index("gear")])
-            x0, _ = self.trim(p, u0, initial_speed, gear0, t0)
-        x_cur = np.asarray(x0, dtype=float).copy()
-        with interruptible():
-            return self._run_events(
-                plan, base, p, x_cur, modes, bounds, t_chk, is_out, is_break, U_chk, throw, progress, outputs
-            )
-
-    def _run_events(
-        self, plan, base, p, x_cur, modes, bounds, t_chk, is_out, is_break, U_chk, throw, progress, outputs
-    ):
-        """The event loop of `run` (integrate with the modes held, locate, switch, restart)."""
+    def integrate_run(self, plan, p, x0, outputs=None, progress=None):
+        """Integrate with mode switching: hold the modes, check the guards, locate, switch, restart."""
         m, ev = self.model, self.events
         t0, t_end = plan.t0, plan.t_end
+        bounds, t_chk, is_out, is_break, U_chk = self._check_grid(plan)
+        base = list(plan.maneuvers)
+        modes = np.array(ev.modes0, dtype=int)
+        x_cur = x0.copy()
         eps = 1e-12
 
         ts, xs, zs = [t0], [x_cur.copy()], [np.full(m.nz, np.nan)]
@@ -413,13 +393,11 @@ class VariableDofSimulator(Simulator):
         sol = self.solution(np.array(ts), np.column_stack(xs), final, p, np.column_stack(zs), names=outputs)
         sol.meta["breakpoints"] = plan.breaks.tolist()
         sol.meta["events"] = [e.as_dict() for e in events]
-        return self.finish(
-            sol,
-            failure,
-            throw,
-            what=f"the variable-DOF run (modes {modes.tolist()}) failed",
-            hint="Try tighter tolerances, a larger engage_margin, or check the inputs and parameters",
-        )
+        notes = {
+            "what": f"the variable-DOF run (modes {modes.tolist()}) failed",
+            "hint": "Try tighter tolerances, a larger engage_margin, or check the inputs and parameters",
+        }
+        return sol, failure, notes
 
     def _first_switch(self, VS, MARG, modes, sigma):
         """(grid index, wheels) of the first guard crossing in a batch, or None.

@@ -272,14 +272,29 @@ class Simulator:
         """
         p = self.check_parameters(parameters)
         plan = self.plan(inputs, duration, output_step, t0)
+        self.check_plan(plan, inputs)
         if x0 is None:
-            x0, _ = self.trim(p, plan.inputs_out[:, 0], initial_speed, plan.gear0(), t0)
-        x0 = np.asarray(x0, dtype=float)
+            x0, _ = self.trim(p, self.start_inputs(plan), initial_speed, plan.gear0(), t0)
         with interruptible():
-            X, Z, failure = integrate_plan(self, plan, x0, p)
+            sol, failure, notes = self.integrate_run(plan, p, np.asarray(x0, dtype=float), outputs, progress)
+        if progress is not None:
+            progress(float(sol.t[-1]))
+        return self.finish(sol, failure, throw, **notes)
+
+    # the steps of `run` a simulator of another kind (events.VariableDofSimulator) replaces
+    def check_plan(self, plan: Plan, inputs: dict) -> None:
+        """Refuse inputs this simulator cannot run (none here)."""
+
+    def start_inputs(self, plan: Plan) -> np.ndarray:
+        """The inputs at t0 the start is trimmed with."""
+        return plan.inputs_out[:, 0]
+
+    def integrate_run(self, plan: Plan, p, x0, outputs=None, progress=None) -> tuple[Solution, object, dict]:
+        """Integrate a plan from x0: (Solution, failure or None, texts for `finish`)."""
+        X, Z, failure = integrate_plan(self, plan, x0, p)
         cols = plan.output_columns
         cols = cols[cols < X.shape[1]]
-        m = self.model
+        nz = self.model.nz
         t = plan.t_out[: len(cols) + 1]
         Zo = Z[:, cols].copy()
         # IDAS's z at an output time is consistent, except at input breakpoints (the left
@@ -290,14 +305,12 @@ class Simulator:
             np.hstack([x0[:, None], X[:, cols]]),
             plan.maneuvers,
             p,
-            np.hstack([np.full((m.nz, 1), np.nan), Zo]),
+            np.hstack([np.full((nz, 1), np.nan), Zo]),
             U=plan.inputs_out[:, : len(t)],
             names=outputs,
         )
         sol.meta["breakpoints"] = plan.breaks.tolist()
-        if progress is not None:
-            progress(float(t[-1]))
-        return self.finish(sol, failure, throw)
+        return sol, failure, {}
 
     def run_scenario(self, scenario, parameters: np.ndarray, **kwargs) -> Solution:
         """`run` with the inputs, duration, output step and initial speed of a Scenario."""

@@ -1,4 +1,4 @@
-"""The trimmed initial state of a run (MODEL.md, "Initial state").
+"""The trimmed initial state of a run (the README's model section, "Initial state").
 
 Given the initial speed, gear and inputs, solve for the positions that make the start
 quiet, with Newton's method on the generated DAE residual:

@@ -13,7 +13,7 @@ Residuals, solved by least squares (scipy.optimize.least_squares):
 - weak priors that keep the problem square: transition time 4 s (scale 2 s) and
   alpha 1 1/s (scale 0.5 1/s).
 
-``vehicle-eom calibrate-paper`` runs it and rewrites runtime/scenarios/paper.toml.
+``vehicle-eom calibrate-paper`` runs it and rewrites runtime/inputs/scenarios/paper.toml.
 """
 
 from __future__ import annotations
@@ -95,7 +95,7 @@ def calibrate(verbose: bool = True) -> dict:
 
 
 def write_paper_scenario(values: dict) -> str:
-    """Rewrite runtime/scenarios/paper.toml with calibrated values; returns the path."""
+    """Rewrite runtime/inputs/scenarios/paper.toml with calibrated values; returns the path."""
     path = BUILTIN_DIR / "paper.toml"
     text = f"""# The paper's experiment (section 4): identical conditions for both approaches.
 # Initial speed 5 m/s in second gear, a steering input that gives stable curvilinear

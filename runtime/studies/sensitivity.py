@@ -24,12 +24,12 @@ from vehicle_eom.runtime.integrate.functions import signals_function
 from vehicle_eom.runtime.integrate.interrupts import reraise_interrupt
 from vehicle_eom.runtime.integrate.simulator import Simulator
 
-# IDAS steps per output interval on the fast path. Plain runs need < 30; the full sets of
-# both approaches up to about 1 000 (passed at 2 000, not at 1 000); the 16-parameter set
-# that took 85 000 steps in one segment trips it (measured: 1.6 s with the fallback, 8.4 s
-# without)
+# IDAS steps per output interval on the fast path. Plain runs need < 30 and the full sets of
+# both approaches up to about 1 000; a Newton iteration without second-order terms that
+# converges badly can make IDAS shrink its steps to tens of thousands per segment instead of
+# failing, and the budget turns that into a fallback
 FAST_STEP_BUDGET = 2000
-CHUNK = 64  # most forward directions per IDAS sensitivity run (62 in one run measured fastest)
+CHUNK = 64  # most forward directions per IDAS sensitivity run (all 62 in one run is the fastest)
 
 
 def local_sensitivities(
@@ -52,9 +52,7 @@ def local_sensitivities(
     from vehicle_eom.runtime.integrate.compiled import find_compiler
 
     if compiled and find_compiler() is not None:
-        # a step budget: where the Newton iteration without second-order terms converges
-        # badly, IDAS shrinks its steps instead of failing (measured: 85 000 steps, 8 s, for
-        # one segment a plain run crosses in 22); the budget turns that into a fallback
+        # a step budget (FAST_STEP_BUDGET) turns a badly converging fast path into a fallback
         fast = sim.twin(compiled=True, max_num_steps=min(sim.options.max_num_steps, FAST_STEP_BUDGET))
         try:
             with _quiet_stderr():  # IDAS and CasADi print the failing inputs; the fallback follows
@@ -100,7 +98,7 @@ def _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled) -
     # sensitivity states are then of the order of the states, so IDAS's error test on them
     # (the same atol) does not demand 1e-13 relative accuracy of dx/dq0 (q0 ~ 1e-5 kg).
     # All directions go in one augmented IDAS system where they fit (CHUNK): the error test
-    # is an RMS norm over every component, and one chunk was measured fastest.
+    # is an RMS norm over every component, and one chunk is the fastest.
     run = sim if allow_compiled else sim.twin(compiled=False)
     plan = run.plan(scenario.inputs, 0.0, 0.0, times=t)
     scale_p, how = reference_scales(run, plan, speed, p, idx)
