@@ -26,7 +26,7 @@ import sympy as sp
 from .casadi_export import casadi_functions, render_markdown
 from .check import check_model_set  # noqa: F401  (re-exported)
 from .errors import DerivationError
-from .hashing import FORMAT, file_hash, source_hash
+from .hashing import FORMAT, file_hash, manifest_hash, source_hash
 from .model import VARIANTS, build_model
 from .parameters import PARAMETERS
 from .symbols import COORDINATE_UNITS, COORDINATES, INPUTS, MODE_INPUTS, speed_name
@@ -97,6 +97,7 @@ def write_model_set(out: Path, variants=VARIANTS, show_progress: bool = True, _f
     many variants, to show that the previous set survives a failure.
     """
     out = Path(out).resolve()
+    check_target(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
     if tmp.exists():
@@ -160,12 +161,49 @@ def write_model_set(out: Path, variants=VARIANTS, show_progress: bool = True, _f
                 f"{sorted(unused_everywhere)}; use them or remove them"
             )
         (tmp / "__init__.py").write_text(INIT_TEXT, encoding="utf-8")
+        manifest["manifest_hash"] = manifest_hash(manifest)
         (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1, sort_keys=False) + "\n", encoding="utf-8")
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     _swap(tmp, out)
     return timer.times
+
+
+#: What a model set folder holds besides its variant folders.
+MODEL_SET_FILES = {"manifest.json", "__init__.py", "__pycache__"}
+
+
+def check_target(out: Path) -> None:
+    """Refuse to write a model set over anything but a model set (or a new or empty folder).
+
+    A model set is replaced whole, so a folder with files of its own (``derive --out .``
+    in a project) would lose them: that is an error naming them, and the fix.
+    """
+    out = Path(out)
+    if not out.exists():
+        return
+    if not out.is_dir():
+        raise DerivationError(f"--out {out} is a file, not a folder; name a new folder for the model set")
+    entries = sorted(p.name for p in out.iterdir())
+    if not entries:
+        return
+    if "manifest.json" not in entries:
+        shown = ", ".join(entries[:5]) + (", ..." if len(entries) > 5 else "")
+        raise DerivationError(
+            f"--out {out} is not a model set (no manifest.json) and holds {shown}; it would be replaced whole. "
+            f"Name a new or empty folder, e.g. --out {out / 'models'}"
+        )
+    try:
+        variants = set(json.loads((out / "manifest.json").read_text(encoding="utf-8")).get("variants", {}))
+    except (OSError, ValueError, AttributeError):
+        variants = {p.name for p in out.iterdir() if p.is_dir()}
+    foreign = [e for e in entries if e not in MODEL_SET_FILES and e not in variants]
+    if foreign:
+        raise DerivationError(
+            f"--out {out} is a model set but also holds {', '.join(foreign[:5])}, which rewriting it would delete; "
+            "move them out of the folder first"
+        )
 
 
 def _num(x: float):

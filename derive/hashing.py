@@ -30,9 +30,19 @@ def file_hash(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
+def manifest_hash(manifest: dict) -> str:
+    """sha256 of a manifest's content, its own ``manifest_hash`` entry left out."""
+    import json
+
+    body = {k: v for k, v in manifest.items() if k != "manifest_hash"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+
 def changed_files(model_dir: Path, manifest: dict, variants) -> list[str]:
-    """Files of ``variants`` that are missing or differ from the manifest's sha256."""
+    """The manifest itself if edited by hand, and files of ``variants`` that are missing or differ from its sha256."""
     problems = []
+    if manifest.get("manifest_hash") != manifest_hash(manifest):
+        problems.append(f"{Path(model_dir) / 'manifest.json'} was changed after it was generated")
     for v in variants:
         for fname, digest in manifest["variants"][v].get("files", {}).items():
             path = Path(model_dir) / v / fname

@@ -200,7 +200,7 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
         "seconds": rows,
         "extra": extra,
         "targets": {
-            "compiled, per 10 s run [s]": ("<=", 0.020),
+            "compiled, per 10 s run [s]": ("<=", 0.005),
             "baseline / compiled": (">=", 50.0),
             "variable DOF / smooth, compiled": ("<=", 3.0),
         },
@@ -328,7 +328,7 @@ def bench_sweep(repeat: int) -> dict:
         "seconds": rows,
         "extra": extra,
         "targets": {
-            "sweep, 2 workers: runs per second": (">=", 100.0),
+            "sweep, 2 workers: runs per second": (">=", 400.0),
             "sensitivities (again) / plain run": ("<=", 10.0),
         },
     }

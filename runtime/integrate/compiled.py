@@ -11,6 +11,7 @@ C compiler the interpreted Function is returned with a message saying so.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import shutil
@@ -66,6 +67,10 @@ def compile_function(
     folder = cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
     lib = folder / f"{name}-{digest[:16]}.so"
+    if lib.exists() and not verified(lib):
+        print(f"the cached library {lib} cannot be verified (no build record, or its size or sha256 differ "
+              "from the record); rebuilding it", file=sys.stderr, flush=True)  # fmt: skip
+        lib.unlink()
     if not lib.exists():
         print(f"compiling {name} with {cc} (once; cached in {folder})", file=sys.stderr, flush=True)
         src = folder / f"{name}-{digest[:16]}.c"
@@ -76,11 +81,48 @@ def compile_function(
         tmp_lib = folder / f".{lib.name}.{os.getpid()}.tmp"
         proc = subprocess.run([cc, *CFLAGS, str(src), "-o", str(tmp_lib), "-lm"], capture_output=True, text=True)
         if proc.returncode != 0:
+            tmp_lib.unlink(missing_ok=True)
             return fn, f"compiling {src} with {cc} failed ({proc.stderr.strip()[:500]}): running interpreted"
+        # the record first: a library without a matching record is rebuilt, never loaded
+        _write_record(lib, tmp_lib)
         os.replace(tmp_lib, lib)
     # jac_penalty 0: derivative requests use the compiled full Jacobian (one call) instead of
     # one forward sweep per direction, which made the Jacobian IDAS needs 15 times slower
     return ca.external(fn.name(), str(lib), {"jac_penalty": 0}), f"compiled model {lib}"
+
+
+def _record_path(lib: Path) -> Path:
+    return lib.with_name(lib.name + ".sha256")
+
+
+def _write_record(lib: Path, built: Path) -> None:
+    """Write ``<lib>.sha256`` ("sha256 size") of the freshly built file ``built``, atomically."""
+    data = built.read_bytes()
+    tmp = lib.with_name(f".{lib.name}.sha256.{os.getpid()}.tmp")
+    tmp.write_text(f"{hashlib.sha256(data).hexdigest()} {len(data)}\n")
+    os.replace(tmp, _record_path(lib))
+
+
+def verified(lib: Path) -> bool:
+    """Whether a cached library has the size and sha256 recorded when it was built.
+
+    A truncated or overwritten library would crash the process when loaded (bus error),
+    so nothing is loaded unverified. Checked once per process and file version.
+    """
+    try:
+        st = lib.stat()
+    except OSError:
+        return False
+    return _verified(str(lib), st.st_size, st.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=256)
+def _verified(path: str, size: int, mtime_ns: int) -> bool:
+    try:
+        digest, recorded = _record_path(Path(path)).read_text().split()
+        return int(recorded) == size and hashlib.sha256(Path(path).read_bytes()).hexdigest() == digest
+    except (OSError, ValueError):
+        return False
 
 
 def _source(fn: ca.Function, name: str, derivatives: bool, second_order: bool = False) -> str:

@@ -235,6 +235,7 @@ class VariableDofSimulator(Simulator):
 
     # ------------------------------------------------------------------ running
     def check_plan(self, plan, inputs: dict) -> None:
+        super().check_plan(plan, inputs)
         given = sorted(set(inputs) & {f"mode{i}" for i in WHEELS})
         if given:
             raise ParameterError(

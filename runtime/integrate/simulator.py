@@ -37,6 +37,12 @@ from vehicle_eom.runtime.solution import Solution
 __all__ = ["Simulator", "SolverOptions"]
 
 
+def _describe(piece) -> str:
+    if piece.c1 or piece.A:
+        return "not constant (it ramps or oscillates)"
+    return f"{piece.c0:g}"
+
+
 class Simulator:
     """Run a loaded model; holds the caches of the integration core, one set per thread.
 
@@ -283,7 +289,20 @@ class Simulator:
 
     # the steps of `run` a simulator of another kind (events.VariableDofSimulator) replaces
     def check_plan(self, plan: Plan, inputs: dict) -> None:
-        """Refuse inputs this simulator cannot run (none here)."""
+        """Refuse inputs this simulator cannot run: a gear must be a whole number of the gearbox."""
+        gears = sorted(int(n[3:]) for n in self.model.parameter_names if n.startswith("i_g") and n[3:].isdigit())
+        k = plan.input_names.index("gear")
+        for piece in plan.maneuvers[k].pieces():
+            if piece.start > plan.t_end:
+                break
+            value = piece.c0
+            if piece.c1 or piece.A or value != int(value) or int(value) not in gears:
+                where = f" from t = {piece.start:g} s" if piece.start > plan.t0 else ""
+                raise ParameterError(
+                    f"input gear{where} is {_describe(piece)}; a gear is a whole number of the gearbox "
+                    f"({gears[0]}..{gears[-1]}), held constant between steps (use a step, staircase or table "
+                    "of whole numbers)"
+                )
 
     def start_inputs(self, plan: Plan) -> np.ndarray:
         """The inputs at t0 the start is trimmed with."""
