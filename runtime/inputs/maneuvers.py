@@ -62,6 +62,10 @@ class Maneuver:
     def pieces(self) -> list[Piece]:
         return list(self._normalised)
 
+    def n_pieces(self) -> int:
+        """How many pieces the maneuver has (without building them)."""
+        return len(self._normalised)
+
     @cached_property
     def _normalised(self) -> tuple[Piece, ...]:
         raw = sorted(self._pieces(), key=lambda p: p.start)
@@ -182,6 +186,9 @@ class Staircase(Maneuver):
             raise ScenarioError(f"staircase: steps must be a whole number >= 1, got {self.steps!r}")
         if not self.duration > 0:
             raise ScenarioError(f"staircase: duration must be > 0 s, got {self.duration!r}")
+
+    def n_pieces(self) -> int:
+        return int(self.steps) + 1
 
     def _pieces(self):
         n = int(self.steps)

@@ -239,7 +239,7 @@ def make_plan(
         if t_out[0] < t0 or len(t_out) < 2:
             raise ParameterError(f"output times must lie after t0 = {t0} s and be at least one")
     t_end = float(t_out[-1])
-    n_pieces = sum(len(mv.pieces()) for mv in man)
+    n_pieces = sum(mv.n_pieces() for mv in man)
     if n_pieces > MAX_PIECES:
         raise ParameterError(
             f"the inputs have {n_pieces} pieces (at most {MAX_PIECES}); each is an integrator restart. "

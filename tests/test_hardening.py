@@ -1,0 +1,112 @@
+"""Bad input and faults: clear errors, nothing on disk lost or half-written (issue classes of the README)."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import stat
+import subprocess
+import sys
+
+import pytest
+
+from vehicle_eom.derive.errors import DerivationError
+from vehicle_eom.derive.export import check_target
+from vehicle_eom.runtime.app.cli import main
+from vehicle_eom.runtime.errors import ModelFileError, ParameterError
+from vehicle_eom.runtime.inputs.maneuvers import Constant, Ramp, Step
+from vehicle_eom.runtime.model import default_model_dir, load_model
+
+
+@pytest.mark.parametrize("content", ["notes.md", "sub/data.csv"])
+def test_derive_refuses_a_folder_that_is_not_a_model_set(tmp_path, content, capsys):
+    target = tmp_path / "project"
+    (target / content).parent.mkdir(parents=True, exist_ok=True)
+    (target / content).write_text("mine")
+    assert main(["derive", "--out", str(target), "--variant", "a1-mf", "--no-progress"]) == 2
+    assert "not a model set" in capsys.readouterr().err
+    assert (target / content).read_text() == "mine"
+
+
+def test_derive_refuses_a_model_set_holding_other_files(tmp_path):
+    target = tmp_path / "set"
+    shutil.copytree(default_model_dir(), target, ignore=shutil.ignore_patterns("a2*", "a1l*", "a1-tanh", "a1-mf-*"))
+    (target / "notes.md").write_text("mine")
+    with pytest.raises(DerivationError, match="notes.md"):
+        check_target(target)
+    (target / "notes.md").unlink()
+    check_target(target)  # a model set alone may be replaced
+    file = tmp_path / "file"
+    file.write_text("x")
+    with pytest.raises(DerivationError, match="is a file"):
+        check_target(file)
+
+
+def test_a_hand_edited_manifest_is_stale(tmp_path):
+    target = tmp_path / "set"
+    shutil.copytree(default_model_dir(), target)
+    manifest = json.loads((target / "manifest.json").read_text())
+    manifest["parameters"][3]["default"] *= 1.1  # e.g. a mass edited by hand
+    (target / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    with pytest.raises(ModelFileError, match="manifest.json was changed"):
+        load_model("a1-mf", target)
+    assert main(["derive", "--check", "--out", str(target)]) == 1
+
+
+def test_a_damaged_compiled_library_is_rebuilt(tmp_path, monkeypatch):
+    """A truncated library in the cache is never loaded (it would crash the process): it is rebuilt."""
+    monkeypatch.setenv("VEHICLE_EOM_CACHE", str(tmp_path))
+    code = """
+import casadi as ca, sys
+from vehicle_eom.runtime.integrate.compiled import compile_function
+x = ca.SX.sym("x", 2)
+f, msg = compile_function(ca.Function("f", [x], [ca.sin(x) * x[0]]), "hardening_f", derivatives=False)
+print(float(f([0.5, 1.0])[1]))
+"""
+    env = dict(os.environ, VEHICLE_EOM_CACHE=str(tmp_path))
+    first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert first.returncode == 0, first.stderr
+    (lib,) = tmp_path.glob("hardening_f-*.so")
+    data = lib.read_bytes()
+    lib.write_bytes(data[: len(data) // 3])  # truncated, as by a full disk or a killed copy
+    again = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr
+    assert "cannot be verified" in again.stderr and again.stdout == first.stdout
+    assert lib.stat().st_size == len(data)
+
+
+@pytest.mark.parametrize(
+    "gear, match",
+    [(Constant(0.0), "is 0"), (Constant(2.5), "is 2.5"), (Step(1.0, 3.0, 9.0), "from t = 1 s is 9"),
+     (Ramp(0.0, 1.0, 1.0, 3.0), "not constant")],
+)  # fmt: skip
+def test_gears_are_whole_numbers_of_the_gearbox(model, gear, match):
+    from vehicle_eom.runtime.integrate.simulator import Simulator
+
+    sim = Simulator(model)
+    with pytest.raises(ParameterError, match=match):
+        sim.run(inputs={"gear": gear}, parameters=model.pack_parameters({}), duration=2.0, output_step=0.1)
+
+
+def test_written_files_get_the_usual_mode(tmp_path):
+    from vehicle_eom.runtime.files import atomic_write_text
+
+    old = os.umask(0o022)
+    try:
+        atomic_write_text(tmp_path / "a.txt", "x")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "a.txt").stat().st_mode) == 0o644
+
+
+def test_output_count_and_pieces_are_bounded(model):
+    from vehicle_eom.runtime.inputs.maneuvers import Staircase
+    from vehicle_eom.runtime.integrate.simulator import Simulator
+
+    sim = Simulator(model)
+    p = model.pack_parameters({})
+    with pytest.raises(ParameterError, match="output times"):
+        sim.run(inputs={}, parameters=p, duration=10.0, output_step=1e-9)
+    with pytest.raises(ParameterError, match="pieces"):
+        sim.run(inputs={"phi_p": Staircase(0.0, 5.0, 0.0, 0.1, 10**8)}, parameters=p, duration=1.0, output_step=0.1)
