@@ -272,31 +272,41 @@ def sweep(
     approach: str | None = None,
     tyre: str | None = None,
     dof: str | None = None,
-    params: Path | None = None,
+    variant: str | None = None,
+    params=None,
     generated: Path | None = None,
     progress: bool = True,
 ):
-    """A global sweep over parameter ranges; returns the xarray Dataset also written to ``out/sweep.nc``.
+    """A global sweep over parameter ranges; returns (Design, xarray Dataset), the Dataset also in ``out/sweep.nc``.
 
     ``ranges``: a ranges TOML file or a dict name -> (low, high). ``design``: grid, random,
-    lhs, sobol or morris. Runs on ``workers`` local processes or a Dask ``scheduler``.
+    lhs, sobol or morris. Runs on ``workers`` local processes or a Dask ``scheduler``
+    (address or Client). Every finished batch is on disk at once; calling again with the
+    same settings resumes, other settings on the same ``out`` are refused. Returns a None
+    Dataset if the sweep stopped before every batch was done.
     """
     from vehicle_eom.runtime.studies.sweep import Task, make_design, read_ranges, run_sweep
 
     if not isinstance(scenario, (str, Path)):
         raise ParameterError("sweep: scenario must be a built-in name or a TOML path (workers load it themselves)")
+    if not (isinstance(output_step, (int, float)) and output_step > 0):
+        raise ParameterError(f"--output-step must be a positive number of seconds, got {output_step!r}")
     sc = _scenario(scenario)
-    variant = sc.variant(approach, tyre, dof)
+    files, overrides = _parameter_sources(params)
+    if overrides:
+        raise ParameterError("sweep: params must be parameter files (the workers read them); got values")
+    variant = variant or sc.variant(approach, tyre, dof)
     model = load_model(variant, generated)
     rng = read_ranges(ranges, model.manifest) if isinstance(ranges, (str, Path)) else dict(ranges)
     validate_overrides(model.manifest, {k: v[0] for k, v in rng.items()}, "ranges")
     dsg = make_design(design, rng, n, seed)
     task = Task(
-        str(scenario), approach, tyre, (str(params),) if params else (), str(generated) if generated else None,
+        str(scenario), approach, tyre, tuple(map(str, files)), str(generated) if generated else None,
         tuple(rng), compiled, output_step, variant,
     )  # fmt: skip
-    return run_sweep(dsg, task, Path(out), workers=workers, scheduler=scheduler, batch_size=batch_size,
-                     progress=progress)  # fmt: skip
+    ds = run_sweep(dsg, task, Path(out), workers=workers, scheduler=scheduler, batch_size=batch_size,
+                   progress=progress)  # fmt: skip
+    return dsg, ds
 
 
 def used_parameters(model: Model) -> list[str]:

@@ -110,3 +110,59 @@ def test_output_count_and_pieces_are_bounded(model):
         sim.run(inputs={}, parameters=p, duration=10.0, output_step=1e-9)
     with pytest.raises(ParameterError, match="pieces"):
         sim.run(inputs={"phi_p": Staircase(0.0, 5.0, 0.0, 0.1, 10**8)}, parameters=p, duration=1.0, output_step=0.1)
+
+
+def _ranges(tmp_path, text="alpha = [0.5, 2.0]\nmu = [0.6, 1.0]\n", name="ranges.toml"):
+    path = tmp_path / name
+    path.write_text("[ranges]\n" + text)
+    return path
+
+
+def _sweep(tmp_path, out, ranges, *extra):
+    return main(["sweep", "--design", "lhs", "--n", "4", "--ranges", str(ranges), "--scenario", "paper",
+                 "--approach", "2", "--out", str(out), "--workers", "1", "--output-step", "1.0", *extra])  # fmt: skip
+
+
+def test_a_sweep_folder_is_keyed_by_its_definition(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    assert _sweep(tmp_path, out, _ranges(tmp_path)) == 0
+    before = {p.name: p.read_bytes() for p in (out / "runs").iterdir()}
+    other = _ranges(tmp_path, "alpha = [0.5, 3.0]\nmu = [0.6, 1.0]\n", "other.toml")
+    capsys.readouterr()
+    assert _sweep(tmp_path, out, other) == 2
+    assert "differs in bounds" in capsys.readouterr().err
+    assert _sweep(tmp_path, out, _ranges(tmp_path), "--seed", "7") == 2
+    assert {p.name: p.read_bytes() for p in (out / "runs").iterdir()} == before  # nothing relabelled
+
+
+def test_a_damaged_batch_is_run_again(tmp_path):
+    out = tmp_path / "sweep"
+    ranges = _ranges(tmp_path)
+    assert _sweep(tmp_path, out, ranges, "--batch-size", "2") == 0
+    first = (out / "sweep.nc").read_bytes()
+    batch = out / "runs" / "batch_00001.npz"
+    batch.write_bytes(batch.read_bytes()[:100])  # truncated
+    assert _sweep(tmp_path, out, ranges, "--batch-size", "2") == 0
+    import xarray as xr
+
+    with xr.open_dataset(out / "sweep.nc", engine="scipy") as ds:
+        assert not bool(ds["failed"].any()) and ds.sizes["sample"] == 4
+    assert len(first) == len((out / "sweep.nc").read_bytes())
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [(["--metric", "v_fianl"], "not a sweep metric"), (["--batch-size", "0"], "--batch-size"),
+     (["--workers", "0"], "--workers"), (["--output-step", "0"], "--output-step")],
+)  # fmt: skip
+def test_sweep_options_are_checked_before_any_run(tmp_path, capsys, extra, message):
+    out = tmp_path / "sweep"
+    assert _sweep(tmp_path, out, _ranges(tmp_path), *extra) == 2
+    assert message in capsys.readouterr().err
+    assert not (out / "runs").exists()
+
+
+def test_sweep_of_no_samples_is_refused(tmp_path, capsys):
+    code = main(["sweep", "--design", "random", "--n", "0", "--ranges", str(_ranges(tmp_path)), "--scenario", "paper",
+                 "--out", str(tmp_path / "s")])  # fmt: skip
+    assert code == 2 and "--n must be" in capsys.readouterr().err

@@ -23,7 +23,7 @@ import sys
 import time
 from pathlib import Path
 
-from vehicle_eom.runtime.errors import SimulationError, VehicleEOMError
+from vehicle_eom.runtime.errors import ParameterError, SimulationError, VehicleEOMError
 
 
 def _add_model_args(p, approach=True):
@@ -456,35 +456,26 @@ def cmd_sensitivity(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from vehicle_eom.runtime.inputs.scenario import load_scenario
-    from vehicle_eom.runtime.model import load_model
+    from vehicle_eom.runtime.public import sweep
     from vehicle_eom.runtime.reports.sweep_report import write_sweep_report
-    from vehicle_eom.runtime.studies.sweep import Task, analyze, make_design, read_ranges, run_sweep
+    from vehicle_eom.runtime.studies.sweep import METRICS, analyze
 
-    sc = load_scenario(args.scenario)
-    variant = args.variant or sc.variant(args.approach, args.tyre, args.dof)
-    model = load_model(variant, args.generated)
-    ranges = read_ranges(args.ranges, model.manifest)
-    design = make_design(args.design, ranges, args.n, args.seed)
-    task = Task(
-        str(args.scenario),
-        args.approach,
-        args.tyre,
-        tuple(map(str, args.params)),
-        str(args.generated) if args.generated else None,
-        tuple(ranges),
-        args.compiled,
-        args.output_step,
-        variant,
-    )
-    print(f"{args.design} design: {len(design.samples)} runs of {sc.name} over {', '.join(ranges)}", flush=True)
-    ds = run_sweep(design, task, args.out, workers=args.workers, scheduler=args.scheduler, batch_size=args.batch_size)
+    if args.metric not in METRICS:  # before any run, not after the whole sweep
+        raise ParameterError(f"--metric {args.metric!r} is not a sweep metric; choose one of {', '.join(METRICS)}")
+    print(f"{args.design} design over {args.ranges}: {args.scenario}", flush=True)
+    design, ds = sweep(
+        args.scenario, args.ranges, design=args.design, n=args.n, out=args.out, seed=args.seed, workers=args.workers,
+        scheduler=args.scheduler, batch_size=args.batch_size, output_step=args.output_step, compiled=args.compiled,
+        approach=args.approach, tyre=args.tyre, dof=args.dof, variant=args.variant, params=list(args.params),
+        generated=args.generated,
+    )  # fmt: skip
     indices = None
     if args.design in ("sobol", "morris"):
         indices = analyze(design, ds[args.metric].values, args.seed)
     write_sweep_report(args.out, design, ds, args.metric, indices)
     n_failed = int(ds["failed"].sum())
-    print(f"{len(design.samples)} runs, {n_failed} failed; wrote {args.out}/sweep.nc, report.md")
+    print(f"{len(design.samples)} runs of {', '.join(design.names)}, {n_failed} failed; "
+          f"wrote {args.out}/sweep.nc, sweep.json, report.md")  # fmt: skip
     return 0
 
 

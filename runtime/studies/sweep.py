@@ -15,7 +15,9 @@ indices and Morris mu*/sigma, with confidence intervals, by SALib.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
+import json
 import math
 import os
 import sys
@@ -84,6 +86,8 @@ def make_design(kind: str, ranges: dict[str, tuple[float, float]], n: int, seed:
     """Samples of a design; ``n`` is the sample count (grid: total points; sobol/morris: base N)."""
     if kind not in DESIGNS:
         raise ScenarioError(f"unknown design {kind!r}; choose one of {', '.join(DESIGNS)}")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ScenarioError(f"--n must be a whole number >= 1 (samples of the {kind} design), got {n!r}")
     names = tuple(ranges)
     bounds = np.array([ranges[k] for k in names], dtype=float)
     k = len(names)
@@ -222,6 +226,77 @@ def run_batch(task: Task, batch: int, samples: np.ndarray) -> dict:
     return {"batch": batch, "t": t, "signals": signals, "metrics": metrics, "errors": np.array(errors)}
 
 
+def definition(design: Design, task: Task, batch_size: int) -> dict:
+    """Everything that defines a sweep's results: the design, the task and the batching.
+
+    Scenario, parameter files and the model set are included by content (sha256), so an
+    edited file is a different sweep even under the same name.
+    """
+    from vehicle_eom.runtime.model import read_manifest
+
+    def content(path):
+        p = Path(path)
+        return hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else str(path)
+
+    return {
+        "design": design.kind,
+        "names": list(design.names),
+        "bounds": design.bounds.tolist(),
+        "seed": design.seed,
+        "samples": hashlib.sha256(np.ascontiguousarray(design.samples).tobytes()).hexdigest(),
+        "scenario": content(task.scenario),
+        "approach": task.approach,
+        "tyre": task.tyre,
+        "variant": task.variant,
+        "params": [content(f) for f in task.param_files],
+        "model_set": read_manifest(Path(task.model_dir) if task.model_dir else None).get("manifest_hash"),
+        "compiled": task.compiled,
+        "output_step": task.output_step,
+        "batch_size": batch_size,
+    }
+
+
+def claim_folder(out: Path, wanted: dict) -> None:
+    """Record the sweep's definition in ``out/sweep.json``, or check it against the one there.
+
+    A folder holding another sweep (other ranges, design, n, seed, scenario, parameters,
+    variant or model set) is refused, naming what differs: resuming would label its
+    results with the new parameters.
+    """
+    record = out / "sweep.json"
+    if record.exists():
+        try:
+            have = json.loads(record.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as err:
+            raise ScenarioError(f"{record} cannot be read ({err}); remove {out} or choose another --out") from err
+        differ = [k for k in wanted if have.get(k) != wanted[k]]
+        if differ:
+            raise ScenarioError(
+                f"{out} holds another sweep (it differs in {', '.join(differ)}); its finished batches cannot be "
+                f"resumed with these settings. Choose another --out, or remove {out} to start over"
+            )
+        return
+    if (out / "runs").exists() and any((out / "runs").glob("batch_*.npz")):
+        raise ScenarioError(
+            f"{out}/runs holds batches of a sweep with no record of its settings; choose another --out, or remove "
+            f"{out / 'runs'} to start over"
+        )
+    from vehicle_eom.runtime.files import atomic_write_text
+
+    atomic_write_text(record, json.dumps(wanted, indent=1) + "\n")
+
+
+def _batch_done(path: Path, n: int) -> bool:
+    """Whether a batch file is complete and whole (a damaged one is run again)."""
+    if not path.exists():
+        return False
+    try:
+        with np.load(path) as f:
+            return f["signals"].shape[0] == n and f["metrics"].shape[0] == n and len(f["errors"]) == n
+    except Exception:  # noqa: BLE001 - any unreadable file is run again
+        return False
+
+
 def _save_batch(folder: Path, result: dict) -> None:
     with atomic_path(folder / f"batch_{result['batch']:05d}.npz") as tmp, open(tmp, "wb") as fh:
         np.savez(fh, **{k: v for k, v in result.items() if k != "batch"})
@@ -242,10 +317,15 @@ def run_sweep(
 
     ``stop_after`` (tests) stops after that many new batches, as an interruption would.
     """
+    if isinstance(batch_size, bool) or not isinstance(batch_size, (int, np.integer)) or batch_size < 1:
+        raise ScenarioError(f"--batch-size must be a whole number >= 1, got {batch_size!r}")
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise ScenarioError(f"--workers must be a whole number >= 1, got {workers!r}")
     out = Path(out)
     runs = out / "runs"
+    claim_folder(out, definition(design, task, batch_size))
     batches = [(b, design.samples[i : i + batch_size]) for b, i in enumerate(range(0, len(design.samples), batch_size))]
-    todo = [(b, s) for b, s in batches if not (runs / f"batch_{b:05d}.npz").exists()]
+    todo = [(b, s) for b, s in batches if not _batch_done(runs / f"batch_{b:05d}.npz", len(s))]
     bar = None
     if progress:
         from tqdm import tqdm
@@ -279,8 +359,8 @@ def run_sweep(
     finally:
         if bar is not None:
             bar.close()
-    if len(list(runs.glob("batch_*.npz"))) < len(batches):
-        return None  # interrupted: the finished batches are on disk
+    if not all(_batch_done(runs / f"batch_{b:05d}.npz", len(s)) for b, s in batches):
+        return None  # stopped: the finished batches are on disk
     return assemble(design, task, out, len(batches))
 
 
