@@ -8,6 +8,7 @@ import shutil
 import stat
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -166,3 +167,34 @@ def test_sweep_of_no_samples_is_refused(tmp_path, capsys):
     code = main(["sweep", "--design", "random", "--n", "0", "--ranges", str(_ranges(tmp_path)), "--scenario", "paper",
                  "--out", str(tmp_path / "s")])  # fmt: skip
     assert code == 2 and "--n must be" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "entry, message",
+    [({"kind": "sine", "amplitude": 1.0, "freq": 2.0}, "did you mean 'frequency'"),
+     ({"kind": "table", "file": "x.csv"}, "no 'column'"),
+     ({"kind": "sine_with_dwell", "amplitude": 1.0, "frequency": 0.0}, "frequency must be > 0"),
+     ({"kind": "sine_with_dwell", "amplitude": 1.0, "dwell": -0.5}, "dwell must be >= 0"),
+     ({"kind": "step", "t_step": 1.0}, "missing before, after"),
+     ({"kind": "table", "times": [0.0, 1.0], "values": [0.0, "a"]}, "list of numbers")],
+)  # fmt: skip
+def test_maneuver_errors_name_the_field_and_list_the_valid_ones(entry, message):
+    from vehicle_eom.runtime.errors import ScenarioError
+    from vehicle_eom.runtime.inputs.maneuvers import maneuver_from_dict
+
+    with pytest.raises(ScenarioError, match=message) as info:
+        maneuver_from_dict(entry, "inputs.delta_sw")
+    assert "inputs.delta_sw" in str(info.value)
+
+
+def test_readme_lists_every_maneuver_and_its_fields():
+    import dataclasses
+
+    from vehicle_eom.runtime.inputs.maneuvers import KINDS
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    rows = {line.split("|")[1].strip(" `"): line.split("|")[2] for line in text.splitlines() if line.startswith("| `")}
+    for kind, cls in KINDS.items():
+        assert kind in rows, kind
+        for f in dataclasses.fields(cls):
+            assert f.name in rows[kind], (kind, f.name)

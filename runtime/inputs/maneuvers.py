@@ -12,6 +12,8 @@ and IDAS never steps across a discontinuity (Approach 1's pedal staircase).
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -213,6 +215,8 @@ class Sine(Maneuver):
     def __post_init__(self):
         if not self.frequency > 0:
             raise ScenarioError(f"sine: frequency must be > 0 Hz, got {self.frequency!r}")
+        if not self.cycles > 0:
+            raise ScenarioError(f"sine: cycles must be > 0, got {self.cycles!r}")
 
     def _pieces(self):
         w = 2 * math.pi * self.frequency
@@ -238,6 +242,12 @@ class SineWithDwell(Maneuver):
     t_start: float = 0.0
     dwell: float = 0.5
     kind = "sine_with_dwell"
+
+    def __post_init__(self):
+        if not self.frequency > 0:
+            raise ScenarioError(f"sine_with_dwell: frequency must be > 0 Hz, got {self.frequency!r}")
+        if not self.dwell >= 0:
+            raise ScenarioError(f"sine_with_dwell: dwell must be >= 0 s, got {self.dwell!r}")
 
     def _pieces(self):
         w = 2 * math.pi * self.frequency
@@ -313,16 +323,57 @@ def maneuver_from_dict(d, where: str = "", base_dir: Path | None = None) -> Mane
     if kind not in KINDS:
         raise ScenarioError(f"{where}: unknown maneuver kind {kind!r}; choose one of {', '.join(KINDS)}")
     if kind == "table" and "file" in d:
+        fields = {"file", "column", "time_column"}
+        unknown = sorted(set(d) - fields)
+        if unknown or "column" not in d:
+            problem = f"unknown field(s) {unknown}" if unknown else "no 'column'"
+            raise ScenarioError(
+                f"{where}: a table from a file has {problem}; its fields are file (a CSV path), column (the input's "
+                "column) and time_column (default 't')"
+            )
         path = Path(d.pop("file"))
         if base_dir is not None and not path.is_absolute():
             path = base_dir / path
-        return Table.from_csv(path, d.pop("column"), d.pop("time_column", "t"))
+        return Table.from_csv(path, str(d.pop("column")), str(d.pop("time_column", "t")))
+    cls = KINDS[kind]
+    fields = [f.name for f in dataclasses.fields(cls)]
+    required = [f.name for f in dataclasses.fields(cls) if f.default is dataclasses.MISSING]
+    unknown = sorted(set(d) - set(fields))
+    missing = [f for f in required if f not in d]
+    if unknown or missing:
+        hints = []
+        for key in unknown:
+            close = difflib.get_close_matches(key, fields, n=1)
+            hints.append(f"{key!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+        problem = (f"unknown field(s) {', '.join(hints)}" if unknown else "") + (
+            ("; " if unknown else "") + f"missing {', '.join(missing)}" if missing else ""
+        )
+        raise ScenarioError(f"{where}: bad fields for a {kind} maneuver: {problem}. Its fields are {_field_list(cls)}")
+    if kind == "table":
+        for key in ("times", "values"):
+            v = d[key]
+            if not (isinstance(v, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+                raise ScenarioError(f"{where}: field {key!r} of a table must be a list of numbers, got {v!r}")
+            if not all(math.isfinite(x) for x in v):
+                raise ScenarioError(f"{where}: field {key!r} of a table must hold finite numbers")
+        try:
+            return Table(tuple(float(x) for x in d["times"]), tuple(float(x) for x in d["values"]))
+        except ScenarioError as err:
+            raise ScenarioError(f"{where}: {err}") from None
     for key, value in d.items():
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ScenarioError(f"{where}: field {key!r} must be a number, got {value!r}")
         if not math.isfinite(value) and not (key == "cycles" and value == math.inf):
             raise ScenarioError(f"{where}: field {key!r} must be finite, got {value!r}")
     try:
-        return KINDS[kind](**d)
-    except TypeError as err:
-        raise ScenarioError(f"{where}: bad fields for a {kind} maneuver: {err}") from err
+        return cls(**d)
+    except ScenarioError as err:
+        raise ScenarioError(f"{where}: {err}") from None
+
+
+def _field_list(cls) -> str:
+    """'a, b (default 0), ...' of a maneuver class's fields."""
+    parts = []
+    for f in dataclasses.fields(cls):
+        parts.append(f.name if f.default is dataclasses.MISSING else f"{f.name} (default {f.default})")
+    return ", ".join(parts)
