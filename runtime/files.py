@@ -38,3 +38,23 @@ def atomic_write_text(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file and a rename."""
     with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8", newline="") as fh:
         fh.write(text)
+
+
+def read_text(path: Path, what: str, error: type[Exception]) -> str:
+    """The UTF-8 text of ``path``; any reason it cannot be read raises ``error`` naming the file and the fix."""
+    path = Path(path)
+    try:
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError as err:
+        raise error(f"{what} {path} does not exist") from err
+    except IsADirectoryError as err:
+        raise error(f"{what} {path} is a folder, not a file; give the path of the file") from err
+    except PermissionError as err:
+        raise error(f"{what} {path} cannot be read (permission denied)") from err
+    except UnicodeDecodeError as err:
+        raise error(
+            f"{what} {path} is not UTF-8 text (byte {err.object[err.start]:#04x} at position {err.start}); "
+            "save it as UTF-8, e.g. `iconv -f latin1 -t utf-8 FILE > NEW`"
+        ) from err
+    except OSError as err:
+        raise error(f"{what} {path} cannot be read: {err.strerror or err}") from err

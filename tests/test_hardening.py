@@ -198,3 +198,51 @@ def test_readme_lists_every_maneuver_and_its_fields():
         assert kind in rows, kind
         for f in dataclasses.fields(cls):
             assert f.name in rows[kind], (kind, f.name)
+
+
+def _bad_inputs(tmp_path):
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(bytes(range(256)))
+    latin = tmp_path / "latin.csv"
+    latin.write_bytes("t,v\n0.5,5.1\n1.0,5.2 \xb5\n".encode("latin-1"))
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    return binary, latin, folder
+
+
+def test_unreadable_input_files_are_one_line_errors(tmp_path, capsys):
+    binary, latin, folder = _bad_inputs(tmp_path)
+    out = str(tmp_path / "out")
+    cases = [
+        (["simulate", "--scenario", "paper", "--params", str(binary), "--out", out], "not UTF-8"),
+        (["simulate", "--scenario", "paper", "--params", str(folder), "--out", out], "is a folder"),
+        (["simulate", "--scenario", str(binary), "--out", out], "not UTF-8"),
+        (["fit", "--data", str(latin), "--scenario", "paper", "--free", "alpha", "--out", out], "not UTF-8"),
+        (["fit", "--data", str(folder), "--scenario", "paper", "--free", "alpha", "--out", out], "is a folder"),
+    ]
+    for argv, message in cases:
+        capsys.readouterr()
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_output_that_cannot_be_written_exits_1_and_keeps_what_is_there(tmp_path, capsys, monkeypatch):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("keep")
+    assert main(["simulate", "--scenario", "paper", "--out", str(blocker), "--no-plots"]) == 1
+    assert main(["simulate", "--scenario", "paper", "--out", str(blocker / "sub"), "--no-plots"]) == 1
+    assert "cannot write" in capsys.readouterr().err and blocker.read_text() == "keep"
+    out = tmp_path / "out"
+    assert main(["simulate", "--scenario", "paper", "--out", str(out), "--no-plots"]) == 0
+    before = (out / "timeseries.csv").read_bytes()
+    import errno
+
+    def full(*args):
+        raise OSError(errno.ENOSPC, "No space left on device", str(args[1]))
+
+    monkeypatch.setattr(os, "replace", full)  # the disk fills up while the new files are written
+    assert main(["simulate", "--scenario", "paper", "--approach", "2", "--out", str(out), "--no-plots"]) == 1
+    assert "No space left" in capsys.readouterr().err
+    assert (out / "timeseries.csv").read_bytes() == before
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporary files left

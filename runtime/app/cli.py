@@ -211,6 +211,14 @@ def main(argv=None) -> int:
     except VehicleEOMError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    except OSError as err:  # the environment: a folder that cannot be written, a full disk
+        where = f" {err.filename}" if err.filename else ""
+        print(
+            f"error: cannot write or read{where}: {err.strerror or err}; files already on disk are unchanged or "
+            "complete. Check the path (--out must be a writable folder) and the free disk space",
+            file=sys.stderr,
+        )
+        return 1
     except KeyboardInterrupt:
         print("interrupted; files on disk are unchanged or complete", file=sys.stderr)
         return 130

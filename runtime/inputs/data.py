@@ -10,6 +10,7 @@ being row 1).
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from vehicle_eom.runtime.errors import DataError
+from vehicle_eom.runtime.files import read_text
 
 
 @dataclass(frozen=True)
@@ -36,10 +38,7 @@ class Table:
 def read_table(path: Path, required=(), allowed=None) -> Table:
     """Read a numeric CSV; check required columns, allowed names and every value."""
     path = Path(path)
-    if not path.exists():
-        raise DataError(f"data file {path} does not exist")
-    with path.open(newline="", encoding="utf-8") as fh:
-        rows = list(csv.reader(fh))
+    rows = list(csv.reader(io.StringIO(read_text(path, "data file", DataError), newline="")))
     if not rows:
         raise DataError(f"data file {path} is empty; it needs a header row with column names")
     header = [h.strip() for h in rows[0]]

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import io
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -22,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from vehicle_eom.runtime.errors import ScenarioError
+from vehicle_eom.runtime.files import read_text
 
 #: (c0, c1, A, w, phase) of a constant zero piece.
 ZERO = (0.0, 0.0, 0.0, 0.0, 0.0)
@@ -291,7 +293,8 @@ class Table(Maneuver):
     def from_csv(cls, path: Path, column: str, time_column: str = "t") -> Table:
         path = Path(path)
         try:
-            data = np.genfromtxt(path, delimiter=",", names=True, dtype=float, encoding="utf-8")
+            text = read_text(path, "table file", ScenarioError)
+            data = np.genfromtxt(io.StringIO(text), delimiter=",", names=True, dtype=float)
         except (OSError, ValueError) as err:
             raise ScenarioError(f"table file {path} cannot be read as CSV with a header row: {err}") from err
         names = data.dtype.names or ()

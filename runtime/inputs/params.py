@@ -19,6 +19,7 @@ import tomllib
 from pathlib import Path
 
 from vehicle_eom.runtime.errors import ParameterError
+from vehicle_eom.runtime.files import read_text
 
 
 def bound_value(x) -> float:
@@ -70,10 +71,9 @@ def validate_overrides(manifest: dict, overrides: dict, where: str = "") -> dict
 def read_toml(path: Path, what: str, error: type[Exception]) -> dict:
     """Parse a TOML file; a missing file or bad syntax raises ``error`` naming the file."""
     path = Path(path)
+    text = read_text(path, what, error)
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError as err:
-        raise error(f"{what} {path} does not exist") from err
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise error(f"{what} {path} is not valid TOML: {err}") from err
 
