@@ -139,6 +139,29 @@ class Model:
             self._jac = ca.Function.load(str(self.model_dir / self.variant / "jac_dae.casadi"))
         return self._jac
 
+    def check_outputs(self, names, option: str = "--outputs") -> list[str]:
+        """``names`` if every one is an output column, else a ParameterError with suggestions."""
+        return _check_names(list(names), self.output_names, f"{option}: output", "the output vocabulary")
+
+    def check_free(self, names, option: str = "--free", used: bool = True) -> list[str]:
+        """``names`` if each is a parameter (with ``used``: one this variant's equations use), else a ParameterError.
+
+        A parameter the variant does not use has no effect on it: fitting it would report a
+        meaningless estimate, so the error names the variants that use it.
+        """
+        names = _check_names(list(names), self.parameter_names, f"{option}: parameter", "`vehicle-eom params`")
+        unused = set(self.info.get("unused_parameters", ())) if used else set()
+        for n in names:
+            if n in unused:
+                users = [
+                    v for v, info in self.manifest["variants"].items() if n not in info.get("unused_parameters", ())
+                ]
+                raise ParameterError(
+                    f"{option}: parameter {n!r} is not used by the variant {self.variant}, so it has no effect on it"
+                    + (f"; variants that use it: {', '.join(users)}" if users else "")
+                )
+        return names
+
     def defaults(self) -> dict[str, float]:
         return {p["name"]: float(p["default"]) for p in self.manifest["parameters"]}
 
@@ -157,8 +180,11 @@ class Model:
         return out
 
     def pack_parameters(self, values: dict) -> np.ndarray:
-        """Parameter vector from a dict; missing names take the manifest's defaults."""
-        return self._pack(self.parameter_names, values, "parameter", self.defaults())
+        """Parameter vector from a dict (names and values checked); missing names take the defaults."""
+        from vehicle_eom.runtime.inputs.params import validate_overrides
+
+        return self._pack(self.parameter_names, validate_overrides(self.manifest, dict(values)), "parameter",
+                          self.defaults())  # fmt: skip
 
     def pack_state(self, values: dict) -> np.ndarray:
         return self._pack(self.state_names, values, "state", {n: 0.0 for n in self.state_names})
@@ -220,6 +246,18 @@ def load_model(variant: str = DEFAULT_VARIANT, model_dir: Path | None = None, ch
     except RuntimeError as err:
         raise ModelFileError(f"cannot read the CasADi functions in {vdir} ({err}); run `vehicle-eom derive`") from err
     return Model(variant, model_dir, manifest, fns["dae"], fns["outputs"], fns["energy"])
+
+
+def _check_names(names: list[str], known: list[str], what: str, listing: str) -> list[str]:
+    import difflib
+
+    for n in names:
+        if n not in known:
+            close = difflib.get_close_matches(n, known, n=1)
+            raise ParameterError(
+                f"{what} {n!r} does not exist" + (f"; did you mean {close[0]!r}?" if close else f"; see {listing}")
+            )
+    return names
 
 
 def model_choices(manifest: dict) -> dict[str, list[str]]:

@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from vehicle_eom.derive.errors import DerivationError
@@ -246,3 +247,52 @@ def test_output_that_cannot_be_written_exits_1_and_keeps_what_is_there(tmp_path,
     assert "No space left" in capsys.readouterr().err
     assert (out / "timeseries.csv").read_bytes() == before
     assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporary files left
+
+
+def test_cli_name_errors_come_before_any_work(tmp_path, capsys):
+    out = str(tmp_path / "out")
+    cases = [
+        (["sensitivity", "--scenario", "paper", "--free", "mu,foo", "--out", out], "'foo' does not exist"),
+        (["sensitivity", "--scenario", "paper", "--outputs", "speed", "--out", out], "output 'speed' does not exist"),
+        (["fit", "--data", "DATA", "--scenario", "paper", "--free", "alpha", "--approach", "1", "--out", out],
+         "not used by the variant a1-mf, so it has no effect on it; variants that use it: a2-mf"),
+    ]  # fmt: skip
+    data = tmp_path / "d.csv"
+    data.write_text("t,v\n0.5,5.1\n1.0,5.3\n")
+    for argv, message in cases:
+        capsys.readouterr()
+        assert main([str(data) if a == "DATA" else a for a in argv]) == 2, argv
+        err = capsys.readouterr().err
+        assert message in err and "Traceback" not in err, err
+    assert (
+        main(["fit", "--data", str(data), "--scenario", "paper", "--free", "alpha", "--sigma", "v=0", "--out", out])
+        == 2
+    )
+    assert "noise level must be a positive number" in capsys.readouterr().err
+
+
+def test_a_failed_run_names_the_cause_the_fix_and_the_state(tmp_path, capsys):
+    assert main(["simulate", "--scenario", "paper", "--out", str(tmp_path), "--max-steps", "20", "--no-plots"]) == 3
+    err = capsys.readouterr().err
+    assert "--max-steps" in err and "--output-step" not in err and "x_c_dot = 5" in err
+    assert err.count("mxstep steps taken") <= 1  # IDAS's own warning once, not again from the retry
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == -1 and "x_c_dot" in summary["failure_state"]
+
+
+def test_python_api_errors_say_what_to_pass(model):
+    import math
+
+    import vehicle_eom as ve
+
+    with pytest.raises(ParameterError, match=r"Simulator\(load_model\('a1-mf'\)\)"):
+        ve.Simulator("a1-mf")
+    with pytest.raises(ParameterError, match="'mu' must be finite"):
+        model.pack_parameters({"mu": math.nan})
+    sim = ve.Simulator(model)
+    with pytest.raises(ParameterError, match="must be a number or a maneuver"):
+        sim.run(inputs={"delta_sw": "0.5"}, parameters=model.pack_parameters({}), duration=1.0)
+    numbers = sim.run(inputs={"phi_p": 0.05}, parameters=model.pack_parameters({}), duration=1.0)
+    maneuvers = sim.run(inputs={"phi_p": Constant(0.05)}, parameters=model.pack_parameters({}), duration=1.0)
+    assert np.array_equal(numbers.x, maneuvers.x)  # a number is a constant input
+    assert sim.run_scenario("paper").success

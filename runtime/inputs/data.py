@@ -112,6 +112,9 @@ def read_measurement(
     if not names:
         raise DataError(f"data file {path}: no signal columns besides 't'")
     sig = {}
+    for n, s in (sigma or {}).items():
+        if not (isinstance(s, (int, float)) and np.isfinite(s) and s > 0):
+            raise DataError(f"--sigma {n}={s!r}: a noise level must be a positive number (in {n}'s unit)")
     for n in names:
         s = (sigma or {}).get(n)
         sig[n] = float(s) if s is not None else float("nan")  # nan: estimate from the residuals

@@ -14,6 +14,9 @@ sensitivities) at the end of the previous one.
 from __future__ import annotations
 
 import math
+import os
+import sys
+from contextlib import contextmanager, redirect_stderr
 from dataclasses import dataclass
 
 import casadi as ca
@@ -123,13 +126,50 @@ def grid_key(grid) -> tuple[float, ...]:
     return tuple(np.round(np.asarray(grid, dtype=float), 12).tolist())
 
 
+#: IDAS return codes in words, with what to try.
+IDAS_FAILURES = {
+    "IDA_TOO_MUCH_WORK": "IDAS took its step limit without reaching the next output time; raise the limit "
+    "(--max-steps, SolverOptions.max_num_steps) or check for a stiff or chattering input",
+    "IDA_CONV_FAIL": "IDAS's Newton iteration did not converge even with tiny steps; check the inputs and "
+    "parameters, or tighten --rtol/--atol",
+    "IDA_ERR_FAIL": "IDAS's error test failed repeatedly down to the smallest step; check the inputs and "
+    "parameters near that time, or loosen --rtol/--atol",
+    "IDA_RES_FAIL": "the model could not be evaluated (not finite: a state far out of range); check the "
+    "parameters and inputs",
+    "IDA_LSETUP_FAIL": "the Newton matrix could not be factorised (singular); check the parameters (masses, "
+    "inertias, stiffnesses)",
+    "IDA_LSOLVE_FAIL": "the Newton system could not be solved; check the parameters",
+}
+#: States named in a failure message (the rest are in the error's ``state``).
+KEY_STATES = ("x_c", "y_c", "z_c", "x_c_dot", "y_c_dot", "psi_dot", "delta", "phi_d_dot")
+
+
 def short_message(err: BaseException) -> str:
-    """The line of a CasADi/IDAS error message that names the failure."""
-    text = str(err).strip().splitlines()
-    for line in reversed(text):
+    """The failure of a CasADi/IDAS error in words (the IDAS code and what to try)."""
+    text = str(err)
+    for code, words in IDAS_FAILURES.items():
+        if code in text:
+            return f"{code}: {words}"
+    lines = text.strip().splitlines()
+    for line in reversed(lines):
         if "IDA" in line or "failed" in line.lower():
             return line.strip()
-    return text[-1].strip() if text else repr(err)
+    return lines[-1].strip() if lines else repr(err)
+
+
+@contextmanager
+def quiet_stderr():
+    """Silence standard error for the block: file descriptor 2 (IDAS prints there) and sys.stderr
+    (CasADi's messages go through Python's)."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null, redirect_stderr(null):
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
 
 
 def tiled(u: np.ndarray, n: int) -> np.ndarray:
@@ -148,7 +188,8 @@ def integrate_plan(sim, plan: Plan, x0: np.ndarray, p: np.ndarray):
         return (*integrate_segments(sim, plan, x0, z0, p), None)
     except RuntimeError as err:
         reraise_interrupt(err)
-        return integrate_stepwise(sim, plan, x0, z0, p)
+        with quiet_stderr():  # IDAS said why already; the retry fails the same way
+            return integrate_stepwise(sim, plan, x0, z0, p)
 
 
 def integrate_segments(sim, plan: Plan, x, z, p):

@@ -69,10 +69,25 @@ def output_grid(t0: float, t_end: float, dt: float) -> np.ndarray:
 
 def input_list(input_names, inputs: dict[str, Maneuver]) -> list[Maneuver]:
     """Maneuvers in the model's input order; an input no maneuver sets is constant (`default_input`)."""
+    if not isinstance(inputs, dict):
+        raise ParameterError(f"inputs must be a dict of input name -> maneuver or number, got {type(inputs).__name__}")
     unknown = sorted(set(inputs) - set(input_names))
     if unknown:
         raise ParameterError(f"unknown input(s) {unknown}; inputs are {', '.join(input_names)}")
-    return [inputs.get(n, Constant(default_input(n))) for n in input_names]
+    out = []
+    for n in input_names:
+        mv = inputs.get(n, default_input(n))
+        if isinstance(mv, (int, float, np.integer, np.floating)) and not isinstance(mv, bool):
+            if not math.isfinite(mv):
+                raise ParameterError(f"input {n} must be finite, got {mv!r}")
+            mv = Constant(float(mv))  # a number is a constant input
+        elif not isinstance(mv, Maneuver):
+            raise ParameterError(
+                f"input {n} must be a number or a maneuver (e.g. ve.runtime.inputs.maneuvers.Step(1.0, 0.0, 0.1)), "
+                f"got {type(mv).__name__}"
+            )
+        out.append(mv)
+    return out
 
 
 def pieces_u(maneuvers, t: float, offset: float = 0.0) -> np.ndarray:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import threading
 from dataclasses import replace
+from pathlib import Path
 from types import SimpleNamespace
 
 import casadi as ca
@@ -20,6 +21,7 @@ from vehicle_eom.runtime.errors import ParameterError, SimulationError
 from vehicle_eom.runtime.inputs.maneuvers import Maneuver
 from vehicle_eom.runtime.integrate.functions import BoundedCache, BufferedCall, ModelFunctions, depends_on_z
 from vehicle_eom.runtime.integrate.idas import (
+    KEY_STATES,
     SolverOptions,
     absolute_tolerances,
     forward_sensitivities,
@@ -58,6 +60,14 @@ class Simulator:
     calc_ic = True
 
     def __init__(self, model: Model, options: SolverOptions | None = None):
+        if not isinstance(model, Model):
+            raise ParameterError(
+                f"Simulator takes a loaded model, got {model!r}: write Simulator(load_model({model!r}))"
+                if isinstance(model, str)
+                else f"Simulator takes a loaded model (load_model(...)), got {type(model).__name__}"
+            )
+        if options is not None and not isinstance(options, SolverOptions):
+            raise ParameterError(f"options must be a SolverOptions, got {type(options).__name__}")
         self.model = model
         self.options = options or SolverOptions()
         self._local = threading.local()
@@ -331,8 +341,19 @@ class Simulator:
         sol.meta["breakpoints"] = plan.breaks.tolist()
         return sol, failure, {}
 
-    def run_scenario(self, scenario, parameters: np.ndarray, **kwargs) -> Solution:
-        """`run` with the inputs, duration, output step and initial speed of a Scenario."""
+    def run_scenario(self, scenario, parameters: np.ndarray | None = None, **kwargs) -> Solution:
+        """`run` with the inputs, duration, output step and initial speed of a Scenario.
+
+        ``scenario``: a Scenario, a built-in name or a TOML path; ``parameters``: a packed
+        vector (default: the model's defaults; the scenario's own [parameters] are not applied
+        here, use ve.simulate for that).
+        """
+        if isinstance(scenario, (str, Path)):
+            from vehicle_eom.runtime.inputs.scenario import load_scenario
+
+            scenario = load_scenario(scenario)
+        if parameters is None:
+            parameters = self.model.pack_parameters({})
         return self.run(
             inputs=scenario.inputs,
             parameters=parameters,
@@ -348,19 +369,21 @@ class Simulator:
         failure,
         throw: bool,
         what: str = "IDAS failed",
-        hint: str = "Try a smaller --output-step near the failure, tighter or looser tolerances, "
-        "or check the inputs and parameters",
+        hint: str = "",
     ) -> Solution:
-        """Mark a partial solution (status -1, message with time and cause); raise if ``throw``."""
+        """Mark a partial solution (status -1, message with time, cause and state); raise if ``throw``."""
         if failure is None:
             return sol
         t_fail, err = failure
         sol.status = -1
         state = self.model.unpack_state(sol.x[:, -1])
+        shown = ", ".join(f"{n} = {state[n]:.6g}" for n in KEY_STATES if n in state)
         sol.message = (
             f"{what} at t = {t_fail:.6g} s: {short_message(err)}. The solution holds the run up to "
-            f"t = {sol.t[-1]:.6g} s. {hint}"
+            f"t = {sol.t[-1]:.6g} s, last state {shown} (all states in the summary's failure_state)."
+            + (f" {hint}" if hint else "")
         )
+        sol.meta["failure_state"] = state
         if throw:
             raise SimulationError(sol.message, solution=sol, t_fail=t_fail, state=state) from err
         return sol

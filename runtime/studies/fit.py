@@ -202,9 +202,7 @@ def fit(
 
     model = sims[0].model
     names = model.parameter_names
-    unknown = [n for n in free if n not in names]
-    if unknown:
-        raise ParameterError(f"unknown free parameter(s) {unknown}; `vehicle-eom params` lists them")
+    model.check_free(free)
     if not free:
         raise FitError("no free parameters: name them with --free, e.g. --free alpha,q1")
     idx = [names.index(n) for n in free]

@@ -12,15 +12,12 @@ on the equations), and the result names it.
 
 from __future__ import annotations
 
-import os
-import sys
-from contextlib import contextmanager
-
 import casadi as ca
 import numpy as np
 
 from vehicle_eom.runtime.inputs.params import bound_value
 from vehicle_eom.runtime.integrate.functions import signals_function
+from vehicle_eom.runtime.integrate.idas import quiet_stderr
 from vehicle_eom.runtime.integrate.interrupts import reraise_interrupt
 from vehicle_eom.runtime.integrate.simulator import Simulator
 
@@ -51,11 +48,13 @@ def local_sensitivities(
     """
     from vehicle_eom.runtime.integrate.compiled import find_compiler
 
+    sim.model.check_outputs(outputs)
+    sim.model.check_free(names, used=False)  # an unused parameter's sensitivity is zero
     if compiled and find_compiler() is not None:
         # a step budget (FAST_STEP_BUDGET) turns a badly converging fast path into a fallback
         fast = sim.twin(compiled=True, max_num_steps=min(sim.options.max_num_steps, FAST_STEP_BUDGET))
         try:
-            with _quiet_stderr():  # IDAS and CasADi print the failing inputs; the fallback follows
+            with quiet_stderr():  # IDAS and CasADi print the failing inputs; the fallback follows
                 return _local_sensitivities(fast, scenario, p, outputs, names, dt, allow_compiled=True)
         except RuntimeError as err:
             reraise_interrupt(err)  # e.g. the Newton iteration without second-order terms did not converge
@@ -63,32 +62,15 @@ def local_sensitivities(
         full = sim.twin(compiled=True, second_order_correction=True)
         full.functions.dae()  # compiled outside the quiet block, so its message is seen
         try:
-            with _quiet_stderr():
+            with quiet_stderr():
                 return _local_sensitivities(full, scenario, p, outputs, names, dt, allow_compiled=True)
         except RuntimeError as err:
             reraise_interrupt(err)
     return _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled=False)
 
 
-@contextmanager
-def _quiet_stderr():
-    """Silence file descriptor 2 (C libraries write there directly) for the block."""
-    sys.stderr.flush()
-    saved = os.dup(2)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 2)
-            yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-
-
 def _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled) -> dict:
     model = sim.model
-    unknown = [o for o in outputs if o not in model.output_names]
-    if unknown:
-        raise ValueError(f"unknown output(s) {unknown}; outputs are {', '.join(model.output_names)}")
     dt = dt or scenario.output_step
     t = np.arange(1, int(np.floor(scenario.duration / dt + 1e-9)) + 1) * dt
     speed = scenario.initial_speed
