@@ -11,6 +11,11 @@ Everything is in SI units. The only exception is inherited from the paper: the
 full-load curve (eq 14) and the straight partial characteristics (eq 13) take the
 crank speed in rpm, so their coefficients are per rpm; see ``a_fl1..a_fl3`` and ``k``.
 
+Every physical parameter has a finite allowed range, wide enough for any road vehicle and
+narrow enough to catch a slip of units (mu = 1e6, a mass in grams); the coefficients of the
+engine maps (a1..a6, b1..b6, a_fl1..a_fl3, k, a_i, q1) are regression coefficients of
+either sign and have none.
+
 The numbers here are plain data; `derive.symbols` turns them into SymPy symbols and
 the exporter copies them into generated/manifest.json.
 """
@@ -77,7 +82,7 @@ def _p(name, unit, description, default, source, low=-INF, high=INF, strict_low=
 #: Every parameter of the model, in a fixed order (the order of the packed vector p).
 PARAMETERS: tuple[Parameter, ...] = (
     # --- environment and road (eq 1-3)
-    _p("g", "m/s^2", "gravitational acceleration", 9.81, "standard gravity, rounded", 0, INF, True),
+    _p("g", "m/s^2", "gravitational acceleration", 9.81, "standard gravity, rounded", 0, 30.0, True),
     _p(
         "alpha_x",
         "rad",
@@ -97,16 +102,16 @@ PARAMETERS: tuple[Parameter, ...] = (
         0.5,
     ),
     # --- chassis
-    _p("m", "kg", "total vehicle mass, sprung and unsprung", 1400.0, _CAR, 0, INF, True),
-    _p("I_xx", "kg*m^2", "roll moment of inertia about the centre of mass", 500.0, _INERTIA, 0, INF, True),
-    _p("I_yy", "kg*m^2", "pitch moment of inertia about the centre of mass", 2200.0, _INERTIA, 0, INF, True),
-    _p("I_zz", "kg*m^2", "yaw moment of inertia about the centre of mass", 2400.0, _INERTIA, 0, INF, True),
-    _p("I_xz", "kg*m^2", "product of inertia in body axes", 60.0, _INERTIA, -INF, INF),
-    _p("a", "m", "centre of mass to front axle", 1.15, _CAR, 0, INF, True),
-    _p("b", "m", "centre of mass to rear axle", 1.45, _CAR, 0, INF, True),
-    _p("t_f", "m", "front track width", 1.50, _CAR, 0, INF, True),
-    _p("t_r", "m", "rear track width", 1.48, _CAR, 0, INF, True),
-    _p("h", "m", "centre-of-mass height above the road at static equilibrium", 0.55, _CAR, 0, INF, True),
+    _p("m", "kg", "total vehicle mass, sprung and unsprung", 1400.0, _CAR, 0, 100000.0, True),
+    _p("I_xx", "kg*m^2", "roll moment of inertia about the centre of mass", 500.0, _INERTIA, 0, 1000000.0, True),
+    _p("I_yy", "kg*m^2", "pitch moment of inertia about the centre of mass", 2200.0, _INERTIA, 0, 1000000.0, True),
+    _p("I_zz", "kg*m^2", "yaw moment of inertia about the centre of mass", 2400.0, _INERTIA, 0, 1000000.0, True),
+    _p("I_xz", "kg*m^2", "product of inertia in body axes", 60.0, _INERTIA, -100000.0, 100000.0),
+    _p("a", "m", "centre of mass to front axle", 1.15, _CAR, 0, 10.0, True),
+    _p("b", "m", "centre of mass to rear axle", 1.45, _CAR, 0, 10.0, True),
+    _p("t_f", "m", "front track width", 1.50, _CAR, 0, 5.0, True),
+    _p("t_r", "m", "rear track width", 1.48, _CAR, 0, 5.0, True),
+    _p("h", "m", "centre-of-mass height above the road at static equilibrium", 0.55, _CAR, 0, 5.0, True),
     # --- aerodynamics (eq 1-2): F = -w * |v_h| * v_h
     _p(
         "w_x",
@@ -115,13 +120,13 @@ PARAMETERS: tuple[Parameter, ...] = (
         0.42,
         "0.5 * 1.2 kg/m^3 * c_d 0.32 * A 2.2 m^2, cf. Gillespie (2021) ch. 4",
         0,
-        INF,
+        10.0,
     ),
-    _p("w_y", "kg/m", "drag coefficient along N.y (eq 2)", 0.42, "taken equal to w_x", 0, INF),
+    _p("w_y", "kg/m", "drag coefficient along N.y (eq 2)", 0.42, "taken equal to w_x", 0, 10.0),
     # --- wheels
-    _p("r_w", "m", "wheel (dynamic rolling) radius", 0.31, "205/55 R16 tyre", 0, INF, True),
-    _p("I_w", "kg*m^2", "wheel spin inertia, with brake disc and half shaft", 1.2, _INERTIA, 0, INF, True),
-    _p("I_wt", "kg*m^2", "wheel transverse inertia (about a diameter)", 0.6, _INERTIA, 0, INF),
+    _p("r_w", "m", "wheel (dynamic rolling) radius", 0.31, "205/55 R16 tyre", 0, 2.0, True),
+    _p("I_w", "kg*m^2", "wheel spin inertia, with brake disc and half shaft", 1.2, _INERTIA, 0, 100.0, True),
+    _p("I_wt", "kg*m^2", "wheel transverse inertia (about a diameter)", 0.6, _INERTIA, 0, 100.0),
     # --- vertical suspension-plus-tyre elements (eq 7)
     _p(
         "c_ok_f",
@@ -130,7 +135,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         26000.0,
         "ride frequency about 1.3 Hz at the front corner load",
         0,
-        INF,
+        10000000.0,
         True,
     ),
     _p(
@@ -140,7 +145,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         28000.0,
         "ride frequency about 1.5 Hz at the rear corner load",
         0,
-        INF,
+        10000000.0,
         True,
     ),
     _p(
@@ -150,7 +155,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         2200.0,
         "damping ratio about 0.35",
         0,
-        INF,
+        1000000.0,
     ),
     _p(
         "beta_ok_r",
@@ -159,11 +164,11 @@ PARAMETERS: tuple[Parameter, ...] = (
         2200.0,
         "damping ratio about 0.35",
         0,
-        INF,
+        1000000.0,
     ),
-    _p("N_eps", "N", "width of the smooth lift-off clamp of N_i", 5.0, _NUM, 0, INF, True),
+    _p("N_eps", "N", "width of the smooth lift-off clamp of N_i", 5.0, _NUM, 0, 1000.0, True),
     # --- tyres (eq 8-10)
-    _p("mu", "-", "tyre-road friction coefficient (eq 10)", 0.9, "dry asphalt", 0, INF, True),
+    _p("mu", "-", "tyre-road friction coefficient (eq 10)", 0.9, "dry asphalt", 0, 3.0, True),
     _p(
         "B_mf",
         "-",
@@ -171,11 +176,11 @@ PARAMETERS: tuple[Parameter, ...] = (
         12.0,
         "gives about 15 N/N/rad cornering stiffness with C_mf and mu, cf. Pacejka (2012) ch. 4",
         0,
-        INF,
+        1000.0,
         True,
     ),
     _p("C_mf", "-", "Magic Formula shape factor C", 1.4, "Pacejka (2012), passenger-car lateral", 0, 2.0, True),
-    _p("E_mf", "-", "Magic Formula curvature factor E", 0.2, "Pacejka (2012), passenger-car range", -INF, 1.0),
+    _p("E_mf", "-", "Magic Formula curvature factor E", 0.2, "Pacejka (2012), passenger-car range", -10.0, 1.0),
     _p(
         "K_s",
         "1/rad",
@@ -183,15 +188,15 @@ PARAMETERS: tuple[Parameter, ...] = (
         15.0,
         "typical cornering stiffness of a passenger-car tyre, cf. Rajamani (2012) ch. 2",
         0,
-        INF,
+        1000.0,
         True,
     ),
-    _p("v_eps", "m/s", "regularising speed of eq 8-9, max(|v_x|, v_eps) smoothed", 0.2, _NUM, 0, INF, True),
-    _p("sigma_eps", "-", "regularisation of the combined slip magnitude", 1e-4, _NUM, 0, INF, True),
-    _p("t_p", "m", "pneumatic trail (self-aligning moment)", 0.03, "typical, Pacejka (2012) ch. 1", 0, INF),
-    _p("t_c", "m", "caster trail of the front wheels", 0.02, "typical passenger car", 0, INF),
-    _p("f_r", "-", "rolling-resistance coefficient (eq 6)", 0.012, "radial tyre on asphalt, Gillespie (2021)", 0, INF),
-    _p("omega_eps", "rad/s", "smoothing of sign(dgamma/dt) in eq 6", 0.5, _NUM, 0, INF, True),
+    _p("v_eps", "m/s", "regularising speed of eq 8-9, max(|v_x|, v_eps) smoothed", 0.2, _NUM, 0, 10.0, True),
+    _p("sigma_eps", "-", "regularisation of the combined slip magnitude", 1e-4, _NUM, 0, 0.1, True),
+    _p("t_p", "m", "pneumatic trail (self-aligning moment)", 0.03, "typical, Pacejka (2012) ch. 1", 0, 0.5),
+    _p("t_c", "m", "caster trail of the front wheels", 0.02, "typical passenger car", 0, 0.5),
+    _p("f_r", "-", "rolling-resistance coefficient (eq 6)", 0.012, "radial tyre on asphalt, Gillespie (2021)", 0, 0.1),
+    _p("omega_eps", "rad/s", "smoothing of sign(dgamma/dt) in eq 6", 0.5, _NUM, 0, 100.0, True),
     _p("brake_front", "-", "front share of the brake torque", 0.65, "typical brake balance", 0, 1.0),
     _p(
         "tau_c",
@@ -200,7 +205,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         0.01,
         "numerical: a fraction of the tyre relaxation time, Baumgarte (1972)",
         0,
-        INF,
+        10.0,
         True,
     ),
     # --- steering system (eq 11)
@@ -211,7 +216,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         1.0,
         "assumed: two knuckles with wheels about their kingpins",
         0,
-        INF,
+        100.0,
         True,
     ),
     _p(
@@ -221,7 +226,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         16.0,
         "typical passenger car",
         0,
-        INF,
+        100.0,
         True,
     ),
     _p(
@@ -231,10 +236,12 @@ PARAMETERS: tuple[Parameter, ...] = (
         20000.0,
         "typical steering compliance",
         0,
-        INF,
+        10000000.0,
         True,
     ),
-    _p("c_s", "N*m*s/rad", "steering-system damping at the road wheels", 200.0, "damping ratio about 0.7", 0, INF),
+    _p(
+        "c_s", "N*m*s/rad", "steering-system damping at the road wheels", 200.0, "damping ratio about 0.7", 0, 1000000.0
+    ),
     # --- driveline (M_c of eq 12)
     _p(
         "I_d",
@@ -243,15 +250,15 @@ PARAMETERS: tuple[Parameter, ...] = (
         0.25,
         "typical 1.9 l diesel with dual-mass flywheel",
         0,
-        INF,
+        100.0,
         True,
     ),
-    _p("i_0", "-", "final-drive ratio", 3.94, _GEAR, 0, INF, True),
-    _p("i_g1", "-", "first gear ratio", 3.78, _GEAR, 0, INF, True),
-    _p("i_g2", "-", "second gear ratio", 2.12, _GEAR, 0, INF, True),
-    _p("i_g3", "-", "third gear ratio", 1.36, _GEAR, 0, INF, True),
-    _p("i_g4", "-", "fourth gear ratio", 0.97, _GEAR, 0, INF, True),
-    _p("i_g5", "-", "fifth gear ratio", 0.76, _GEAR, 0, INF, True),
+    _p("i_0", "-", "final-drive ratio", 3.94, _GEAR, 0, 20.0, True),
+    _p("i_g1", "-", "first gear ratio", 3.78, _GEAR, 0, 20.0, True),
+    _p("i_g2", "-", "second gear ratio", 2.12, _GEAR, 0, 20.0, True),
+    _p("i_g3", "-", "third gear ratio", 1.36, _GEAR, 0, 20.0, True),
+    _p("i_g4", "-", "fourth gear ratio", 0.97, _GEAR, 0, 20.0, True),
+    _p("i_g5", "-", "fifth gear ratio", 0.76, _GEAR, 0, 20.0, True),
     _p(
         "k_dl",
         "N*m/rad",
@@ -259,7 +266,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         8000.0,
         "gives a 3 to 4 Hz shuffle mode in second gear",
         0,
-        INF,
+        10000000.0,
         True,
     ),
     _p(
@@ -269,10 +276,10 @@ PARAMETERS: tuple[Parameter, ...] = (
         200.0,
         "damping ratio about 0.3 of the shuffle mode",
         0,
-        INF,
+        1000000.0,
     ),
     # --- engine maps (eq 13-17)
-    _p("i_p", "-", "crank to injection-pump shaft ratio (eq 17)", 0.5, "four-stroke in-line pump", 0, INF, True),
+    _p("i_p", "-", "crank to injection-pump shaft ratio (eq 17)", 0.5, "four-stroke in-line pump", 0, 10.0, True),
     _p(
         "i_r",
         "m/rad",
@@ -280,7 +287,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         0.035,
         "12 mm rack travel over about 20 degrees of pedal",
         0,
-        INF,
+        1.0,
         True,
     ),
     _p("a1", "N*m", "eq 15 constant term", -15.0, _MAPS),
@@ -298,11 +305,11 @@ PARAMETERS: tuple[Parameter, ...] = (
     _p("a_fl1", "N*m", "eq 14 full-load curve, constant (n_d in rpm)", 170.0, _MAPS),
     _p("a_fl2", "N*m*min", "eq 14 full-load curve, coefficient of n_d (rpm)", 0.08, _MAPS),
     _p("a_fl3", "N*m*min^2", "eq 14 full-load curve, coefficient of n_d^2 (rpm)", -2.0e-5, _MAPS),
-    _p("M_eps", "N*m", "smoothing width of the full-load cap min(M, M_fl)", 2.0, _NUM, 0, INF, True),
+    _p("M_eps", "N*m", "smoothing width of the full-load cap min(M, M_fl)", 2.0, _NUM, 0, 100.0, True),
     _p("k", "N*m*min", "eq 13 slope of the straight partial characteristics (n_d in rpm)", -0.01, _MAPS),
     _p("a_i", "N*m/m", "eq 13 intercept per metre of rack travel, a_i(h) = a_i * h", 2.5e4, _MAPS),
     # --- Approach 2: transient cyclic fuel delivery (eq 18)
-    _p("q0", "kg", "eq 18 cyclic fuel delivery at the start of the transient", 1.0e-5, _CALIB, 0, INF),
+    _p("q0", "kg", "eq 18 cyclic fuel delivery at the start of the transient", 1.0e-5, _CALIB, 0, 0.001),
     _p("q1", "kg", "eq 18 rise of the cyclic fuel delivery", 1.0e-5, _CALIB, -INF, INF),
-    _p("alpha", "1/s", "eq 18 rate of the fuel-delivery transient", 1.0, _CALIB, 0, INF, True),
+    _p("alpha", "1/s", "eq 18 rate of the fuel-delivery transient", 1.0, _CALIB, 0, 1000.0, True),
 )

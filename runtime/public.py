@@ -298,7 +298,8 @@ def sweep(
     variant = variant or sc.variant(approach, tyre, dof)
     model = load_model(variant, generated)
     rng = read_ranges(ranges, model.manifest) if isinstance(ranges, (str, Path)) else dict(ranges)
-    validate_overrides(model.manifest, {k: v[0] for k, v in rng.items()}, "ranges")
+    for end in (0, 1):  # both ends of every range inside the parameter's allowed range
+        validate_overrides(model.manifest, {k: v[end] for k, v in rng.items()}, "ranges")
     dsg = make_design(design, rng, n, seed)
     task = Task(
         str(scenario), approach, tyre, tuple(map(str, files)), str(generated) if generated else None,

@@ -211,6 +211,9 @@ def main(argv=None) -> int:
     except VehicleEOMError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the output was piped into a command that stopped reading (e.g. head)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as err:  # the environment: a folder that cannot be written, a full disk
         where = f" {err.filename}" if err.filename else ""
         print(
@@ -259,7 +262,7 @@ def cmd_derive(args) -> int:
 
 
 def cmd_params(args) -> int:
-    from vehicle_eom.runtime.inputs.params import format_toml, resolve_parameters
+    from vehicle_eom.runtime.inputs.params import bound_value, format_toml, resolve_parameters
     from vehicle_eom.runtime.model import read_manifest
 
     manifest = read_manifest(args.generated)
@@ -270,10 +273,12 @@ def cmd_params(args) -> int:
     elif args.format == "toml":
         print(format_toml(values, manifest, "vehicle-eom parameters"), end="")
     else:
-        print(f"{'name':12s} {'value':>12s} {'unit':14s} description [source]")
+        print(f"{'name':12s} {'value':>12s} {'unit':14s} {'allowed range':>22s}  description [source]")
         for n, v in values.items():
             e = table[n]
-            print(f"{n:12s} {v:12.6g} {e['unit']:14s} {e['description']} [{e['source']}]")
+            lo, hi = (bound_value(e["low"]), bound_value(e["high"]))
+            rng = f"{'(' if e.get('strict_low') else '['}{lo:g}, {hi:g}]"
+            print(f"{n:12s} {v:12.6g} {e['unit']:14s} {rng:>22s}  {e['description']} [{e['source']}]")
     return 0
 
 
