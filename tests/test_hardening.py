@@ -272,7 +272,7 @@ def test_cli_name_errors_come_before_any_work(tmp_path, capsys):
 
 
 def test_a_failed_run_names_the_cause_the_fix_and_the_state(tmp_path, capsys):
-    assert main(["simulate", "--scenario", "paper", "--out", str(tmp_path), "--max-steps", "20", "--no-plots"]) == 3
+    assert main(["simulate", "--scenario", "paper", "--out", str(tmp_path), "--max-steps", "3", "--no-plots"]) == 3
     err = capsys.readouterr().err
     assert "--max-steps" in err and "--output-step" not in err and "x_c_dot = 5" in err
     assert err.count("mxstep steps taken") <= 1  # IDAS's own warning once, not again from the retry
