@@ -150,21 +150,25 @@ class Solution:
             return overview_figure(self, title)
         return columns_figure(self, [names] if isinstance(names, str) else list(names), title)
 
-    def save(self, folder: Path, plots: bool = True) -> Path:
-        """Write what ``vehicle-eom simulate`` writes: timeseries.csv, columns.json, summary.json, overview.png."""
+    def save(self, folder: Path, plots: bool = True) -> list[Path]:
+        """Write what ``vehicle-eom simulate`` writes; return the files written.
+
+        timeseries.csv, columns.json, summary.json, and with ``plots`` overview.png (and
+        modes.png with a variable number of DOF).
+        """
         from vehicle_eom.runtime.reports import plots as figures
 
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
-        self.to_csv(folder / "timeseries.csv")
-        atomic_write_text(folder / "columns.json", json.dumps(self.column_info(), indent=1) + "\n")
-        self.write_summary(folder / "summary.json")
+        written = [self.to_csv(folder / "timeseries.csv"), folder / "columns.json", folder / "summary.json"]
+        atomic_write_text(written[1], json.dumps(self.column_info(), indent=1) + "\n")
+        self.write_summary(written[2])
         if plots and len(self.t) > 1:
             title = " ".join(str(self.meta[k]) for k in ("scenario", "variant") if k in self.meta)
-            figures.overview(self, folder / "overview.png", title)
+            written.append(figures.overview(self, folder / "overview.png", title))
             if "n_dof" in self.columns:
-                figures.modes({self.meta.get("variant", "run"): self}, folder / "modes.png")
-        return folder
+                written.append(figures.modes({self.meta.get("variant", "run"): self}, folder / "modes.png"))
+        return written
 
     def summary(self) -> dict:
         """Headline numbers of the run (those whose columns it has; see `SUMMARY`)."""

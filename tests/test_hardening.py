@@ -296,3 +296,20 @@ def test_python_api_errors_say_what_to_pass(model):
     maneuvers = sim.run(inputs={"phi_p": Constant(0.05)}, parameters=model.pack_parameters({}), duration=1.0)
     assert np.array_equal(numbers.x, maneuvers.x)  # a number is a constant input
     assert sim.run_scenario("paper").success
+
+
+def test_every_option_has_help_without_markup(capsys):
+    import argparse
+
+    from vehicle_eom.runtime.app.cli import build_parser
+
+    ap = build_parser()
+    (sub,) = [a for a in ap._actions if isinstance(a, argparse._SubParsersAction)]
+    for name, parser in sub.choices.items():
+        for action in parser._actions:
+            assert action.help, (name, action.option_strings or action.dest)
+        text = parser.format_help()
+        assert "``" not in text and ":func:" not in text and ":class:" not in text, name
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0 and capsys.readouterr().out.startswith("vehicle-eom ")

@@ -1,4 +1,4 @@
-"""The ``vehicle-eom`` command and its subcommands.
+"""The vehicle-eom command and its subcommands.
 
 derive           regenerate generated/ (or --out DIR) from derive/; --check for staleness
 params           list every parameter with value, unit, description and source
@@ -9,9 +9,9 @@ fit-map          fit the static engine maps (eq 14-16) to steady-state tables
 sensitivity      local normalised sensitivities over time (IDAS forward sensitivities)
 sweep            global sweeps (grid, random, LHS, Sobol, Morris) on a pool or a Dask cluster
 calibrate-paper  recalibrate the paper scenario's transient parameters
-bench            benchmarks (derive, simulate)
+bench            benchmarks (derive, simulate, fit, sweep), a table of medians
 
-Only ``derive`` imports SymPy (lazily), so the other commands start fast.
+Only derive imports SymPy (lazily), so the other commands start fast.
 """
 
 from __future__ import annotations
@@ -24,6 +24,15 @@ import time
 from pathlib import Path
 
 from vehicle_eom.runtime.errors import ParameterError, SimulationError, VehicleEOMError
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("vehicle-eom")
+    except PackageNotFoundError:
+        return "0+unknown"
 
 
 def _add_model_args(p, approach=True):
@@ -67,6 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="vehicle-eom", description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
     )
+    ap.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = ap.add_subparsers(dest="command", required=True)
 
     d = sub.add_parser("derive", help="derive the equations and write the model set")
@@ -195,7 +205,40 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("what", choices=["derive", "simulate", "fit", "sweep"], help="which benchmark")
     b.add_argument("--repeat", type=int, default=None, help="repetitions (default per benchmark)")
     b.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    _document(ap)
     return ap
+
+
+#: Help of the options that mean the same in every command that has them.
+COMMON_HELP = {
+    "--out": "output folder (created; files in it are replaced whole, never half-written)",
+    "--rtol": "IDAS relative tolerance (default 1e-6)",
+    "--atol": "IDAS absolute tolerance (default 1e-6)",
+    "--no-plots": "write no figures",
+    "--params": "parameter file (TOML) on top of the defaults; may be given several times, later ones win",
+    "--scenario": "built-in scenario name (paper, launch_low_mu) or a scenario TOML file",
+    "--compiled": "run the model's compiled C code (built once with the system C compiler, then cached)",
+    "--generated": "model set to load (default: the package's generated/)",
+    "--format": "output format (default table)",
+    "--max-iterations": "most iterations of the least-squares fit (default 50)",
+    "--data": "data file (CSV with a header row); may be given several times",
+    "--output-step": "output step of the runs (s, default 0.1)",
+    "--design": "sampling design: grid, random, lhs (Latin hypercube), sobol (Saltelli), morris",
+    "--batch-size": "samples per batch; each finished batch is written at once (default 16)",
+    "--seed": "seed of the design's random numbers (default 0)",
+}
+
+
+def _document(parser: argparse.ArgumentParser) -> None:
+    """Give every option without a help text the common one (COMMON_HELP)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                _document(sub)
+        elif action.help is None:
+            for opt in action.option_strings:
+                if opt in COMMON_HELP:
+                    action.help = COMMON_HELP[opt]
 
 
 def main(argv=None) -> int:
@@ -302,14 +345,14 @@ def cmd_simulate(args) -> int:
     wall = time.perf_counter() - t0
     out = args.out
     sol.meta["wall_time_s"] = wall
-    sol.save(out, plots=not args.no_plots)
+    written = sol.save(out, plots=not args.no_plots)
     if sol.meta.get("compile_message"):
         print(sol.meta["compile_message"])
     s = sol.summary()
     print(
         f"{sol.meta['scenario']} [{sol.meta['variant']}]: t = {s['t_end']:.3f} s, "
         f"v {s.get('v_initial', float('nan')):.3f} -> {s.get('v_final', float('nan')):.3f} m/s, "
-        f"wrote {out}/timeseries.csv, columns.json, summary.json ({wall:.2f} s)"
+        f"wrote {', '.join(str(w) for w in written)} ({wall:.2f} s)"
     )
     for e in sol.meta.get("events", []):
         print(f"  t = {e['t']:.6f} s: wheel {e['wheel']} {e['kind']}")

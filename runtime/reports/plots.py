@@ -74,40 +74,78 @@ def columns_figure(sol, names: list[str], title: str = "") -> Figure:
     return fig
 
 
-def overview_figure(sol, title: str = "") -> Figure:
-    """Six panels: speed, trajectory, yaw rate and sideslip, normal loads, tyre forces, engine."""
-    fig, ax = subplots(2, 3, figsize=(14, 7))
-    t = sol.t
-    ax[0, 0].plot(t, sol["v"])
-    ax[0, 0].set(xlabel="t [s]", ylabel="v [m/s]", title="speed")
-    ax[0, 1].plot(sol["x_c"], sol["y_c"])
-    ax[0, 1].set(xlabel="x_c [m]", ylabel="y_c [m]", title="trajectory")
-    ax[0, 1].set_aspect("equal", adjustable="datalim")
-    ax[0, 2].plot(t, sol["yaw_rate"], label="yaw rate [rad/s]")
-    ax[0, 2].plot(t, sol["beta"], label="sideslip [rad]")
-    ax[0, 2].plot(t, sol["delta"], label="steer δ [rad]")
-    ax[0, 2].set(xlabel="t [s]", title="lateral response")
-    ax[0, 2].legend(fontsize=8)
+#: One colour and label per wheel in every figure.
+WHEEL_COLOURS = {1: "C0", 2: "C1", 3: "C2", 4: "C3"}
+WHEEL_LABELS = {1: "FL", 2: "FR", 3: "RL", 4: "RR"}
+
+
+def _legend_below(ax, ncol: int = 4, handles=None) -> None:
+    """A legend under the axes, off the data."""
+    kw = {"handles": handles} if handles is not None else {}
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=ncol, fontsize=8, frameon=False, **kw)
+
+
+def _wheels(ax, sol, name: str, style: str = "-", label_suffix: str = "") -> None:
     for i in (1, 2, 3, 4):
-        ax[1, 0].plot(t, sol[f"N{i}"], label=f"N{i}")
-        ax[1, 1].plot(t, sol[f"Fx{i}"], label=f"Fx{i}")
-        ax[1, 1].plot(t, sol[f"Fy{i}"], "--", label=f"Fy{i}")
+        ax.plot(sol.t, sol[f"{name}{i}"], style, color=WHEEL_COLOURS[i], label=f"{WHEEL_LABELS[i]}{label_suffix}")
+
+
+def overview_figure(sol, title: str = "") -> Figure:
+    """Nine panels: speed, path, lateral response, normal loads, tyre forces, slips, engine, driver inputs.
+
+    Wheels have the same colours in every panel (`WHEEL_COLOURS`); legends sit under the axes.
+    """
+    fig, ax = subplots(3, 3, figsize=(15, 11.5))
+    t = sol.t
+    ax[0, 0].plot(t, sol["v"], color="C0")
+    ax[0, 0].set(xlabel="t [s]", ylabel="v [m/s]", title="speed of the centre of mass")
+    ax[0, 1].plot(sol["x_c"], sol["y_c"], color="C0")
+    ax[0, 1].set(xlabel="x_c [m]", ylabel="y_c [m]", title="path of the centre of mass")
+    ax[0, 1].set_aspect("equal", adjustable="datalim")
+    a = ax[0, 2]
+    a.plot(t, sol["yaw_rate"], color="C4", label="yaw rate [rad/s]")
+    a.plot(t, sol["beta"], color="C5", label="sideslip β [rad]")
+    a.plot(t, sol["delta"], color="C6", label="front steer δ [rad]")
+    a.set(xlabel="t [s]", ylabel="angle [rad], yaw rate [rad/s]", title="lateral response")
+    _legend_below(a, 3)
+    _wheels(ax[1, 0], sol, "N")
     ax[1, 0].set(xlabel="t [s]", ylabel="N [N]", title="normal loads")
-    ax[1, 0].legend(fontsize=8)
-    ax[1, 1].set(xlabel="t [s]", ylabel="[N]", title="tyre forces (wheel axes)")
-    ax[1, 1].legend(fontsize=7, ncol=2)
-    ax[1, 2].plot(t, sol["M_e"], label="M_e [N·m]")
-    ax[1, 2].plot(t, sol["M_c"], label="M_c [N·m]")
-    ax2 = ax[1, 2].twinx()
-    ax2.plot(t, sol["n_d"], color="C3", alpha=0.6, label="n_d [rpm]")
-    ax2.set_ylabel("n_d [rpm]")
-    ax[1, 2].set(xlabel="t [s]", title="engine")
-    ax[1, 2].legend(fontsize=8, loc="upper left")
+    _legend_below(ax[1, 0])
+    _wheels(ax[1, 1], sol, "Fx")
+    ax[1, 1].set(xlabel="t [s]", ylabel="Fx [N]", title="longitudinal tyre forces (wheel heading)")
+    _legend_below(ax[1, 1])
+    _wheels(ax[1, 2], sol, "Fy")
+    ax[1, 2].set(xlabel="t [s]", ylabel="Fy [N]", title="lateral tyre forces (wheel heading)")
+    _legend_below(ax[1, 2])
+    a = ax[2, 0]
+    _wheels(a, sol, "kappa", "-", " κ")
+    _wheels(a, sol, "alpha", "--", " α [rad]")
+    a.set(xlabel="t [s]", ylabel="slip ratio κ [-], slip angle α [rad]", title="tyre slips")
+    _legend_below(a, 4)
+    a = ax[2, 1]
+    lines = a.plot(t, sol["M_e"], color="C0", label="M_e [N·m]")
+    lines += a.plot(t, sol["M_c"], color="C1", label="M_c [N·m]")
+    a.set(xlabel="t [s]", ylabel="torque [N·m]", title="engine")
+    a2 = a.twinx()
+    lines += a2.plot(t, sol["n_d"], color="C2", label="n_d [rpm] (right)")
+    a2.set_ylabel("n_d [rpm]")
+    _legend_below(a, 3, handles=lines)
+    a = ax[2, 2]
+    lines = a.plot(t, sol["delta_sw"], color="C4", label="steering wheel δ_sw [rad]")
+    lines += a.plot(t, sol["phi_p"], color="C5", label="pedal φ_p [rad]")
+    a.set(xlabel="t [s]", ylabel="angle [rad]", title="driver inputs")
+    a2 = a.twinx()
+    lines += a2.step(t, sol["gear"], where="post", color="C3", label="gear [-] (right)")
+    a2.set_ylabel("gear [-]")
+    top = int(max(float(max(sol["gear"])), 1.0))
+    a2.set_ylim(0.5, top + 0.5)
+    a2.set_yticks(range(1, top + 1))
+    _legend_below(a, 2, handles=lines)
     for a in ax.ravel():
         a.grid(alpha=0.3)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(h_pad=2.5, rect=(0, 0, 1, 0.97))
     return fig
 
 
