@@ -14,6 +14,23 @@ __all__ = ["Solution", "atomic_path", "atomic_write_text"]
 
 
 _N = ("N1", "N2", "N3", "N4")
+#: Below this horizontal speed (m/s) the sideslip angle is not meaningful (atan2 of two small
+#: velocities); metrics of it leave that part of a run out.
+V_MIN = 1.0
+#: Thresholds of `plausibility_warnings`.
+IDLE_RPM = 500.0  # a crank slower than this would stall a real engine
+SLIP_LIMIT = 0.5  # |kappa| beyond this: a locked or spinning wheel
+LIFT_OFF_N = 10.0  # a normal load below this (N): the wheel has left the road
+
+
+def _moving(c) -> np.ndarray:
+    return np.abs(c["v"]) >= V_MIN
+
+
+def _peak_sideslip(c) -> float:
+    moving = _moving(c)
+    return float(np.max(np.abs(c["beta"][moving]))) if moving.any() else 0.0
+
 
 #: (key, columns it needs, value) of `Solution.summary`.
 SUMMARY = (
@@ -22,12 +39,45 @@ SUMMARY = (
     ("x_final", ("x_c",), lambda c: float(c["x_c"][-1])),
     ("y_final", ("y_c",), lambda c: float(c["y_c"][-1])),
     ("lateral_displacement", ("y_c",), lambda c: float(np.max(np.abs(c["y_c"] - c["y_c"][0])))),
-    ("peak_abs_sideslip", ("beta",), lambda c: float(np.max(np.abs(c["beta"])))),
+    ("peak_abs_sideslip", ("beta", "v"), _peak_sideslip),
     ("peak_abs_yaw_rate", ("yaw_rate",), lambda c: float(np.max(np.abs(c["yaw_rate"])))),
     ("min_normal_load", _N, lambda c: float(min(np.min(c[n]) for n in _N))),
     ("peak_M_e", ("M_e",), lambda c: float(np.max(c["M_e"]))),
     ("min_n_dof", ("n_dof",), lambda c: int(np.min(c["n_dof"]))),
 )
+
+
+def plausibility_warnings(t: np.ndarray, c: dict) -> list[dict]:
+    """Where a run is valid numerically but physically questionable, each with the time it starts.
+
+    A crank slower than idle or turning backwards (a locked clutch at standstill), a vehicle
+    that reverses, wheels locked or spinning, a wheel lifting off, and sideslip taken below
+    `V_MIN` (left out of the metrics).
+    """
+    out = []
+
+    def first(mask, kind, text):
+        k = np.flatnonzero(mask)
+        if len(k):
+            out.append({"kind": kind, "t": float(t[k[0]]), "message": f"{text} from t = {t[k[0]]:.3f} s"})
+
+    if "n_d" in c:
+        first(c["n_d"] < 0, "crank reversing", "the crank turns backwards (n_d < 0)")
+        first((c["n_d"] >= 0) & (c["n_d"] < IDLE_RPM), "crank below idle",
+              f"the crank is below {IDLE_RPM:g} rpm, where a real engine would stall")  # fmt: skip
+    if "vx_b" in c:
+        first((np.maximum.accumulate(c["vx_b"]) > V_MIN) & (c["vx_b"] < -0.01), "vehicle reversing",
+              "the vehicle rolls backwards (vx_b < 0) after moving forwards")  # fmt: skip
+    for i in (1, 2, 3, 4):
+        if f"kappa{i}" in c:
+            first(c[f"kappa{i}"] < -SLIP_LIMIT, f"wheel {i} locked", f"wheel {i} locks (kappa < -{SLIP_LIMIT:g})")
+            first(c[f"kappa{i}"] > SLIP_LIMIT, f"wheel {i} spinning", f"wheel {i} spins (kappa > {SLIP_LIMIT:g})")
+        if f"N{i}" in c:
+            first(c[f"N{i}"] < LIFT_OFF_N, f"wheel {i} lifted", f"wheel {i} leaves the road (N{i} < {LIFT_OFF_N:g} N)")
+    if "v" in c and "beta" in c:
+        text = f"the speed is below {V_MIN:g} m/s, where the sideslip angle is not meaningful (not in the metrics)"
+        first(~_moving(c), "sideslip at low speed", text)
+    return sorted(out, key=lambda w: w["t"])
 
 
 def summary_columns(keys) -> list[str]:
@@ -184,6 +234,7 @@ class Solution:
                     out[key] = value(c)
             if "n_dof" in c:
                 out["n_switches"] = sum(1 for e in self.meta.get("events", []) if e["kind"] != "engage refused")
+            out["warnings"] = plausibility_warnings(self.t, c)
         out.update(self.meta)
         return out
 

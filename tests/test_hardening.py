@@ -313,3 +313,23 @@ def test_every_option_has_help_without_markup(capsys):
     with pytest.raises(SystemExit) as info:
         main(["--version"])
     assert info.value.code == 0 and capsys.readouterr().out.startswith("vehicle-eom ")
+
+
+def test_physically_questionable_results_are_flagged(tmp_path):
+    import vehicle_eom as ve
+
+    scenario = tmp_path / "brake.toml"
+    scenario.write_text(
+        '[scenario]\nname = "brake"\nduration = 8.0\ninitial_speed = 25.0\n[inputs]\ngear = 4\nphi_p = 0.0\n'
+        '[inputs.M_b]\nkind = "step"\nt_step = 0.5\nbefore = 0.0\nafter = 2500.0\n'
+    )
+    sol = ve.simulate(scenario)
+    s = sol.summary()
+    kinds = {w["kind"]: w["t"] for w in s["warnings"]}
+    assert {"crank below idle", "crank reversing", "vehicle reversing", "sideslip at low speed"} <= set(kinds)
+    assert kinds["crank below idle"] < kinds["crank reversing"]
+    reversing = np.flatnonzero(sol["n_d"] < 0)[0]
+    assert kinds["crank reversing"] == pytest.approx(sol.t[reversing])
+    moving = np.abs(sol["v"]) >= 1.0
+    assert s["peak_abs_sideslip"] == pytest.approx(np.max(np.abs(sol["beta"][moving])))  # standstill left out
+    assert ve.simulate("paper").summary()["warnings"] == []

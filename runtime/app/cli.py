@@ -356,6 +356,8 @@ def cmd_simulate(args) -> int:
     )
     for e in sol.meta.get("events", []):
         print(f"  t = {e['t']:.6f} s: wheel {e['wheel']} {e['kind']}")
+    for w in s.get("warnings", []):
+        print(f"warning: {w['message']}")
     if not sol.success:
         print(f"error: {sol.message}", file=sys.stderr)
         return 3
