@@ -19,7 +19,8 @@ from vehicle_eom.runtime.studies.sweep import read_ranges
 
 SETTINGS = settings(max_examples=150, derandomize=True, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 MANIFEST = read_manifest()
-NAMES = ["mu", "m", "alpha", "duration", "kind", "t", "v", "n_d", "scenario", "inputs", "ranges", "parameters"]
+NAMES = ["mu", "m", "alpha", "duration", "output_step", "initial_speed", "approach", "tyre", "dof", "name", "kind",
+         "t", "v", "n_d", "scenario", "inputs", "ranges", "parameters", "phi_p", "gear"]  # fmt: skip
 
 # TOML-like text: tables, keys, numbers, strings, arrays, and plain noise
 toml_value = st.one_of(

@@ -90,6 +90,8 @@ def read_parameter_file(path: Path, manifest: dict) -> dict[str, float]:
                 "put every parameter inside the [parameters] table"
             )
         data = data["parameters"]
+        if not isinstance(data, dict):
+            raise ParameterError(f"parameter file {path}: 'parameters' must be a table ([parameters]), got {data!r}")
     return validate_overrides(manifest, data, str(path))
 
 

@@ -95,10 +95,20 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return scenario_from_dict(data, str(path), path.parent)
 
 
+def _number(table: dict, key: str, default: float, where: str) -> float:
+    value = table.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"{where}: [scenario] {key} must be a number, got {value!r}")
+    return float(value)
+
+
 def scenario_from_dict(data: dict, where: str = "scenario", base_dir: Path | None = None) -> Scenario:
     extra = sorted(set(data) - {"scenario", "inputs", "parameters"})
     if extra:
         raise ScenarioError(f"{where}: unknown top-level table(s) {extra}; expected [scenario], [inputs], [parameters]")
+    for table in ("scenario", "inputs", "parameters"):
+        if not isinstance(data.get(table, {}), dict):
+            raise ScenarioError(f"{where}: '{table}' must be a table ([{table}]), got {data[table]!r}")
     sc = dict(data.get("scenario", {}))
     unknown = sorted(set(sc) - SCENARIO_KEYS)
     if unknown:
@@ -124,7 +134,7 @@ def scenario_from_dict(data: dict, where: str = "scenario", base_dir: Path | Non
         description=str(sc.get("description", "")),
         duration=sc["duration"],
         output_step=sc.get("output_step", 0.02),
-        initial_speed=float(sc.get("initial_speed", 5.0)),
+        initial_speed=_number(sc, "initial_speed", 5.0, where),
         approach=str(sc.get("approach", "1")),
         tyre=str(sc.get("tyre", "mf")),
         dof=str(sc.get("dof", "smooth")),
