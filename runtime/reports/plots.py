@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from vehicle_eom.runtime.files import atomic_path
 
@@ -150,21 +151,31 @@ def overview_figure(sol, title: str = "") -> Figure:
 
 
 def modes(sols: dict, path: Path) -> Path:
-    """Variable-DOF runs: number of DOF, wheel modes and sliding velocities over time."""
-    fig, ax = subplots(1, 3, figsize=(14, 3.8))
+    """Variable-DOF runs: number of DOF, each wheel's mode and sliding velocity over time.
+
+    Wheels have their colours of every figure (`WHEEL_COLOURS`); runs differ by line style.
+    """
+    fig, ax = subplots(1, 3, figsize=(15, 4.6))
+    styles = ["-", "--", ":", "-."]
     for c, (label, sol) in enumerate(sols.items()):
-        ax[0].step(sol.t, sol["n_dof"], where="post", color=f"C{c}", label=label)
+        ls = styles[c % len(styles)]
+        ax[0].step(sol.t, sol["n_dof"], where="post", color="k", ls=ls, label=label)
         for i in (1, 2, 3, 4):
-            ax[1].step(sol.t, sol[f"mode{i}"] + 0.03 * (i - 2.5), where="post", color=f"C{c}", alpha=0.4 + 0.15 * i)
-            ax[2].plot(sol.t, sol[f"vs{i}"], color=f"C{c}", alpha=0.4 + 0.15 * i, label=f"{label}, wheel {i}")
+            # wheel i's mode drawn in its own band: i - 1 (slipping) .. i - 0.2 (rolling)
+            ax[1].step(sol.t, (i - 1) + 0.8 * sol[f"mode{i}"], where="post", color=WHEEL_COLOURS[i], ls=ls)
+            name = WHEEL_LABELS[i] + (f", {label}" if len(sols) > 1 else "")
+            ax[2].plot(sol.t, sol[f"vs{i}"], color=WHEEL_COLOURS[i], ls=ls, label=name)
         for e in sol.meta.get("events", []):
             if e["kind"] != "engage refused":
-                ax[0].axvline(e["t"], color=f"C{c}", lw=0.6, ls=":")
-    ax[0].set(xlabel="t [s]", ylabel="DOF", title="number of degrees of freedom")
-    ax[0].legend(fontsize=8)
-    ax[1].set(xlabel="t [s]", ylabel="mode", title="wheel modes (1 rolling, 0 slipping)", yticks=[0, 1])
+                ax[0].axvline(e["t"], color="0.5", lw=0.6, ls=":")
+    ax[0].set(xlabel="t [s]", ylabel="DOF [-]", title="number of degrees of freedom")
+    ax[0].yaxis.set_major_locator(MaxNLocator(integer=True))
+    _legend_below(ax[0], 2)
+    ax[1].set(xlabel="t [s]", ylabel="wheel", title="wheel modes (upper level rolling, lower slipping)")
+    ax[1].set_yticks([i - 0.6 for i in (1, 2, 3, 4)], [WHEEL_LABELS[i] for i in (1, 2, 3, 4)])
+    ax[1].set_ylim(-0.2, 4.0)
     ax[2].set(xlabel="t [s]", ylabel="vs [m/s]", title="sliding velocity of the contact points")
-    ax[2].legend(fontsize=7, ncol=2)
+    _legend_below(ax[2], 4)
     for a in ax:
         a.grid(alpha=0.3)
     fig.tight_layout()
