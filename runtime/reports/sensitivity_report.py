@@ -40,26 +40,29 @@ def write_sensitivity_report(out: Path, result: dict, times=None, top: int = 12)
             f"| {k + 1} | {n}{' (reference)' if n in ref else ''} | {s:.4g} |" for k, (n, s) in enumerate(rank[:top])
         ]
         lines.append("")
-        names = [n for n, _ in rank[:top]]
+        # parameters at zero, normalised by a reference value, below the others and marked
+        names = [n for n, _ in rank[:top] if n not in ref] + [n for n, _ in rank[:top] if n in ref]
         cols = [result["names"].index(n) for n in names]
-        fig, ax = subplots(1, 2, figsize=(13, 4.5))
+        labels = [f"{n} (by reference {ref[n][0]:.2g})" if n in ref else n for n in names]
+        fig, ax = subplots(1, 2, figsize=(14, 4.8))
+        S = result["S"][o][:, cols]
+        lim = max(np.abs(S).max(), 1e-300)
         im = ax[0].imshow(
-            result["S"][o][:, cols].T,
-            aspect="auto",
-            cmap="RdBu_r",
+            S.T, aspect="auto", cmap="RdBu_r", vmin=-lim, vmax=lim,
             extent=[result["t"][0], result["t"][-1], len(cols) - 0.5, -0.5],
-            vmin=-np.abs(result["S"][o][:, cols]).max(),
-            vmax=np.abs(result["S"][o][:, cols]).max(),
-        )
-        ax[0].set_yticks(range(len(cols)), names)
+        )  # fmt: skip
+        ax[0].set_yticks(range(len(cols)), labels)
+        n_plain = sum(1 for n in names if n not in ref)
+        if 0 < n_plain < len(names):
+            ax[0].axhline(n_plain - 0.5, color="k", lw=1.2)
         ax[0].set(xlabel="t [s]", title=f"normalised sensitivity of {o}")
-        fig.colorbar(im, ax=ax[0])
-        for j, n in zip(cols, names):
-            ax[1].plot(result["t"], result["S"][o][:, j], label=n)
-        ax[1].set(xlabel="t [s]", ylabel="(p/y) dy/dp", title="time histories")
+        fig.colorbar(im, ax=ax[0], label=f"(p/{o}) ∂{o}/∂p [-]")
+        for k, (j, n) in enumerate(zip(cols, labels)):
+            ax[1].plot(result["t"], result["S"][o][:, j], color=f"C{k % 10}", ls="-" if k < 10 else "--", label=n)
+        ax[1].set(xlabel="t [s]", ylabel=f"(p/{o}) ∂{o}/∂p [-]", title="time histories")
         ax[1].grid(alpha=0.3)
-        ax[1].legend(fontsize=7, ncol=2)
-        fig.tight_layout()
+        ax[1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
+        fig.tight_layout(w_pad=4.0)
         save_figure(fig, out / f"sensitivity_{o}.png")
         lines.append(f"![{o}](sensitivity_{o}.png)")
     atomic_write_text(out / "report.md", "\n".join(lines) + "\n")
