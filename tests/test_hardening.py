@@ -333,3 +333,37 @@ def test_physically_questionable_results_are_flagged(tmp_path):
     moving = np.abs(sol["v"]) >= 1.0
     assert s["peak_abs_sideslip"] == pytest.approx(np.max(np.abs(sol["beta"][moving])))  # standstill left out
     assert ve.simulate("paper").summary()["warnings"] == []
+
+
+def _bad_cli_calls(tmp_path):
+    out = str(tmp_path / "out")
+    bad_toml = tmp_path / "bad.toml"
+    bad_toml.write_text("[scenario\nduration = ")
+    data = tmp_path / "map.csv"
+    data.write_text("q,omega_d,M\n1e-5,100,x\n")
+    ranges = tmp_path / "ranges.toml"
+    ranges.write_text("[ranges]\nmu = [0.9, 0.5]\n")
+    return [
+        ["derive", "--variant", "a9-mf", "--out", out],
+        ["derive", "--variant", "a1-nosuch", "--out", out],
+        ["params", "--params", str(bad_toml)],
+        ["simulate", "--scenario", "nosuch", "--out", out],
+        ["simulate", "--scenario", str(bad_toml), "--out", out],
+        ["simulate", "--scenario", "paper", "--approach", "7", "--out", out],
+        ["compare", "--scenario", "nosuch", "--out", out],
+        ["fit", "--data", str(tmp_path / "missing.csv"), "--scenario", "paper", "--free", "alpha", "--out", out],
+        ["fit", "--data", str(data), "--scenario", "paper", "--free", "", "--out", out],
+        ["fit-map", "--data", str(data), "--out", out],
+        ["sensitivity", "--scenario", "paper", "--dof", "variable", "--out", out],
+        ["sweep", "--design", "lhs", "--n", "4", "--ranges", str(ranges), "--scenario", "paper", "--out", out],
+        ["sweep", "--design", "sobol", "--n", "3", "--ranges", str(ranges), "--scenario", "paper", "--out", out],
+    ]
+
+
+def test_every_input_error_exits_2_without_a_traceback(tmp_path, capsys):
+    for argv in _bad_cli_calls(tmp_path):
+        capsys.readouterr()
+        code = main(argv)
+        err = capsys.readouterr().err
+        assert code == 2, (argv, code, err[-500:])
+        assert err.startswith("error: ") and "Traceback" not in err, (argv, err[-500:])
