@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 
 from vehicle_eom.runtime.files import atomic_write_text
@@ -89,25 +90,33 @@ def write_map_report(out: Path, fits: list, manifest: dict, base_values: dict, d
         lines += _table_md(list(f.estimate), f.estimate, f.std_error, f.interval95)
         lines.append("")
     P = dict(base_values) | est
-    fig, ax = subplots(figsize=(7, 4.5))
+    fig, ax = subplots(figsize=(9, 4.8))
     n = np.linspace(800, 4500, 200)
     w = n * np.pi / 30
     M_fl = P["a_fl1"] + P["a_fl2"] * n + P["a_fl3"] * n**2
-    for h in np.linspace(0.1, 1.0, 6) * 0.012:
+    levels = np.linspace(0.1, 1.0, 6) * 0.012  # rack positions h (m)
+    cmap = matplotlib.colormaps["viridis"]
+    for k, h in enumerate(levels):
         wp = P["i_p"] * w
         q = P["b1"] + P["b2"] * wp + P["b3"] * h + P["b4"] * wp**2 + P["b5"] * h**2 + P["b6"] * wp * h
         M = P["a1"] + P["a2"] * q + P["a3"] * w + P["a4"] * q**2 + P["a5"] * w**2 + P["a6"] * q * w
-        ax.plot(n, np.minimum(M, M_fl), color="C0", lw=1)
-        ax.annotate(f"h={h * 1e3:.1f} mm", (n[-1], min(M[-1], M_fl[-1])), fontsize=7)
+        ax.plot(n, np.minimum(M, M_fl), color=cmap(k / (len(levels) - 1)), lw=1.2, label=f"h = {h * 1e3:.1f} mm")
     ax.plot(n, M_fl, color="k", lw=2, label="full load (eq 14)")
+    measured = []
     for name, cols in data.items():
         if "omega_d" in cols and "M" in cols:
-            ax.plot(cols["omega_d"] * 30 / np.pi, cols["M"], ".", ms=3, color="C1", label=f"data ({name})")
+            ax.plot(cols["omega_d"] * 30 / np.pi, cols["M"], ".", ms=3, color="C1", label=f"data ({Path(name).name})")
+            measured.append(cols["M"])
         elif "n_d" in cols and "M" in cols:
-            ax.plot(cols["n_d"], cols["M"], "x", ms=4, color="C3", label=f"data ({name})")
-    ax.set(xlabel="n_d [rpm]", ylabel="M [N·m]", title="fitted partial characteristics (eq 15-16) and full load")
+            ax.plot(cols["n_d"], cols["M"], "x", ms=4, color="C3", label=f"data ({Path(name).name})")
+            measured.append(cols["M"])
+    # the torque range of the engine, not of a characteristic extrapolated far below zero
+    top = 1.1 * max(float(np.max(M_fl)), *(float(np.max(m)) for m in measured))
+    bottom = min(-0.1 * top, *(float(np.min(m)) for m in measured)) if measured else -0.1 * top
+    ax.set_ylim(bottom, top)
+    ax.set(xlabel="n_d [rpm]", ylabel="M_e [N·m]", title="fitted partial characteristics (eq 15-16) and full load")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
     fig.tight_layout()
     save_figure(fig, out / "map_family.png")
     lines.append("![partial characteristics](map_family.png)")
