@@ -25,9 +25,6 @@ import numpy as np
 from vehicle_eom.runtime.errors import ScenarioError
 from vehicle_eom.runtime.files import read_text
 
-#: (c0, c1, A, w, phase) of a constant zero piece.
-ZERO = (0.0, 0.0, 0.0, 0.0, 0.0)
-
 
 @dataclass(frozen=True)
 class Piece:

@@ -186,11 +186,6 @@ class Plan:
         """The gear at t0."""
         return int(round(float(self.inputs_out[self.input_names.index("gear"), 0])))
 
-    def with_inputs(self, changes: dict[str, Maneuver]) -> Plan:
-        """The same plan with some maneuvers replaced (breakpoints of the new ones are not added)."""
-        man = [changes.get(n, mv) for n, mv in zip(self.input_names, self.maneuvers)]
-        return Plan(self.input_names, tuple(man), self.t_out, self.breaks, self.grid, _u_matrix(man, self.grid))
-
     def segments(self, max_chunk: float = math.inf) -> list[Segment]:
         """The plan cut at every breakpoint and into chunks of at most ``max_chunk`` seconds.
 
