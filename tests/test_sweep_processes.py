@@ -60,6 +60,8 @@ def test_dask_cluster_with_two_threads_per_worker_equals_serial(tmp_path):
     procs = [
         subprocess.Popen(
             [
+                sys.executable,
+                "-m",
                 "dask",
                 "scheduler",
                 "--host",
@@ -82,6 +84,8 @@ def test_dask_cluster_with_two_threads_per_worker_equals_serial(tmp_path):
         procs.append(
             subprocess.Popen(
                 [
+                    sys.executable,
+                    "-m",
                     "dask",
                     "worker",
                     address,
