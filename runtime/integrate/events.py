@@ -146,7 +146,7 @@ class VariableDofSimulator(Simulator):
 
     # ------------------------------------------------------------------ building (per thread)
     def _event_cache(self):
-        st = self._state
+        st = self.thread_state
         if not hasattr(st, "guard_maps"):
             st.guard_maps = BoundedCache(self.options.cache_size)
             st.locator = None

@@ -76,7 +76,8 @@ class Simulator:
 
     # ------------------------------------------------------------------ per-thread state
     @property
-    def _state(self) -> SimpleNamespace:
+    def thread_state(self) -> SimpleNamespace:
+        """This thread's caches (functions, integrators, buffers, plans); a subclass adds its own."""
         st = getattr(self._local, "state", None)
         if st is None:
             size = self.options.cache_size
@@ -98,11 +99,11 @@ class Simulator:
     @property
     def functions(self) -> ModelFunctions:
         """The model's Functions in this simulator's mode (this thread's copy)."""
-        return self._state.functions
+        return self.thread_state.functions
 
     @property
     def compile_message(self) -> str:
-        return self._state.functions.compile_message
+        return self.thread_state.functions.compile_message
 
     def absolute_tolerances(self) -> np.ndarray:
         """atol per state and algebraic variable (`idas.absolute_tolerances`)."""
@@ -131,7 +132,7 @@ class Simulator:
             opts = idas_options(self.model, self.options, calc_ic=self.calc_ic)
             return SimpleNamespace(F=ca.integrator("idas", "idas", dae, key[0], list(key[1:]), opts), call=None)
 
-        return self._state.integrators.get((interp_diff, key), build)
+        return self.thread_state.integrators.get((interp_diff, key), build)
 
     def integrate(
         self, grid, x0, z0, p, U, differentiable: bool = False, rounded: bool = False
@@ -157,18 +158,18 @@ class Simulator:
             return BufferedCall(F, [n for n in names if F.sparsity_in(n).nnz() > 0], ["fwd_xf"])
 
         key = tuple(grid) if rounded else grid_key(grid)
-        return self._state.sensitivity.get((key, n_dir), build)
+        return self.thread_state.sensitivity.get((key, n_dir), build)
 
     # ------------------------------------------------------------------ initial state
     def trim_solver(self) -> ca.Function:
-        st = self._state
+        st = self.thread_state
         if st.trim is None:
             st.trim = trim_solver(self.model)
         return st.trim
 
     def trim(self, p, u0, speed, gear, t0=0.0):
         """Trimmed (x0, z0) at ``speed`` (m/s) in ``gear`` (runtime/integrate/trim.py)."""
-        st = self._state
+        st = self.thread_state
         if st.trim_newton is None:
             st.trim_newton = BufferedCall(self.functions.trim_newton(), ["w", "prm"], ["res", "jac"])
         return trim_state(self.model, p, u0, speed, gear, t0, newton=st.trim_newton)
@@ -178,7 +179,7 @@ class Simulator:
 
         With ``n_dir`` > 0 its forward derivative in that many directions (kept).
         """
-        cache = self._state.initial_state
+        cache = self.thread_state.initial_state
         key = (int(gear), n_dir)
         if key not in cache:
             base = initial_state_function(self.model, self.trim_solver(), int(gear)) if n_dir == 0 else None
@@ -214,7 +215,7 @@ class Simulator:
 
     def consistent_z(self, t, x, u, p) -> np.ndarray:
         """Algebraic variables consistent with a state: M(q) z = f."""
-        st = self._state
+        st = self.thread_state
         if st.mass_forcing is None:
             st.mass_forcing = BufferedCall.dense(self.functions.mass_forcing())
         c = st.mass_forcing
@@ -234,7 +235,7 @@ class Simulator:
             hash(key)
         except TypeError:  # a maneuver that cannot be hashed: no caching
             return make_plan(self.model.input_names, inputs, t0, duration, output_step, times=times)
-        return self._state.plans.get(
+        return self.thread_state.plans.get(
             key, lambda: make_plan(self.model.input_names, inputs, t0, duration, output_step, times=times)
         )
 
@@ -411,7 +412,7 @@ class Simulator:
             call = BufferedCall(fmap, [fmap.name_in(i) for i in range(5)], [fmap.name_out(0)])
             return SimpleNamespace(call=call, needs_z=depends_on_z(fn))
 
-        ymap = self._state.outputs.get(key, build)
+        ymap = self.thread_state.outputs.get(key, build)
         Z = np.full((m.nz, n), np.nan) if Z is None else np.array(Z, dtype=float)
         if ymap.needs_z:
             for k in np.flatnonzero(np.isnan(Z).any(axis=0)):  # consistent accelerations: M z = f
