@@ -33,12 +33,13 @@ def test_sensitivities_match_finite_differences(paper2):
     exp = synthetic_experiment(sim, sc.inputs, p, 10.0, 0.5, {"v": 0.0, "n_d": 0.0}, np.random.default_rng(0))
     free = ["alpha", "q1", "m"]
     traj = trajectory_function(sim, exp, p, free)
+    tight = trajectory_function(Simulator(model, SolverOptions(rtol=1e-12, atol=1e-13)), exp, p, free)
     theta = np.array([p[model.parameter_names.index(n)] for n in free])
-    J, fd = finite_difference_check(traj, theta, step=1e-4)
+    J, fd = finite_difference_check(traj, theta, step=1e-4, reference=tight)
     assert np.abs(J).max() > 0
     for k in range(len(free)):
         col = np.abs(J[:, k]).max()
-        assert np.abs(J[:, k] - fd[:, k]).max() <= 1e-5 * col, free[k]
+        assert np.abs(J[:, k] - fd[:, k]).max() <= 1e-6 * col, free[k]
 
 
 def test_trajectory_at_irregular_times_equals_a_plain_run(paper2):

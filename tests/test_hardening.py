@@ -367,3 +367,28 @@ def test_every_input_error_exits_2_without_a_traceback(tmp_path, capsys):
         err = capsys.readouterr().err
         assert code == 2, (argv, code, err[-500:])
         assert err.startswith("error: ") and "Traceback" not in err, (argv, err[-500:])
+
+
+@pytest.mark.parametrize("approach", ["1", "2s"])
+@pytest.mark.parametrize(("speed", "gear"), [(10.0, 2), (3.0, 1)])
+def test_a_trimmed_start_has_no_driveline_jolt(approach, speed, gear):
+    """Constant pedal from a trimmed start: the crank turns with the driven wheels (their slip
+    included), so the acceleration at 0.05 s is within 1 % of the one at 0 (it was -10 % with
+    the crank set from the vehicle speed alone)."""
+    import vehicle_eom as ve
+
+    sc = ve.Scenario(
+        name="steady",
+        duration=0.1,
+        output_step=0.05,
+        initial_speed=speed,
+        approach=approach,
+        inputs={"phi_p": 0.6, "gear": gear},
+    )
+    sol = ve.simulate(sc)
+    ax = sol["ax_b"]
+    assert abs(ax[0]) > 1.0
+    assert abs(ax[1] / ax[0] - 1) < 0.01, (ax[0], ax[1])
+    i_ratio = sol.state("phi_d_dot")[0] / (0.5 * (sol.state("gamma3_dot")[0] + sol.state("gamma4_dot")[0]))
+    p = ve.Parameters.defaults()
+    assert i_ratio == pytest.approx(p[f"i_g{gear}"] * p["i_0"], rel=1e-12)

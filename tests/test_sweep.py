@@ -142,16 +142,18 @@ def test_local_sensitivities_match_finite_differences():
     assert r["method"].startswith("compiled")
     r_int = local_sensitivities(sim, sc, p, outs, names, dt=0.5, compiled=False)
     assert r_int["method"] == "interpreted"
-    ref = Simulator(model, SolverOptions(rtol=1e-10, atol=1e-11))
+    # the differences are taken of tight-tolerance runs: a quotient of step h amplifies
+    # the runs' integration error by 1/h
+    ref = Simulator(model, SolverOptions(rtol=1e-12, atol=1e-13))
     for j, n in enumerate(names):
-        fd = _central_differences(sim, sc, p, n)
+        fd = _central_differences(ref, sc, p, n)
         for res in (r, r_int):
             assert np.abs(res["dy_dp"]["v"][:, j] - fd).max() <= 1e-5 * np.abs(fd).max(), (n, res["method"])
         for o in ("ax_b", "N1"):  # steps of 1e-3 p: ax_b amplifies the runs' tolerance noise
             fd = _central_differences(ref, sc, p, n, h_rel=1e-3, output=o)
             for res in (r, r_int):
                 err = np.abs(res["dy_dp"][o][:, j] - fd).max() / np.abs(fd).max()
-                assert err <= 1e-4, (o, n, err, res["method"])  # measured <= 3.7e-5
+                assert err <= 1e-4, (o, n, err, res["method"])  # measured <= 1e-5
     # heavier cars accelerate less; the fuel transient matters most for the final speed
     assert r["S"]["v"][-1, names.index("m")] < 0
     assert ranking(r, "v")[0][0] in ("alpha", "m")

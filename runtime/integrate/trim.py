@@ -14,8 +14,9 @@ quiet, with Newton's method on the generated DAE residual:
   when there is no torque), so no slip transient starts the run; in a variable-DOF
   variant a rolling wheel instead starts on its constraint (sliding velocity 0);
 
-with the engine at omega_d = i_g i_0 v0 / r_w and the algebraic accelerations
-consistent (M z = f).
+with the engine turning with the driven wheels, omega_d = i_g i_0 (gamma_l' + gamma_r') / 2
+(their steady slip included, so the driveline is not jolted at the start), and the algebraic
+accelerations consistent (M z = f).
 An extra engine state (Approach 2 in state form) starts at its steady value.
 """
 
@@ -36,17 +37,20 @@ def n_mechanical(model: Model) -> int:
 POSITIONS = ("z_c", "theta", "phi", "delta", "phi_d", "gamma1_dot", "gamma2_dot", "gamma3_dot", "gamma4_dot")
 
 
-def state_from_unknowns(model: Model, w, speed, ratio, r_w, x):
+def state_from_unknowns(model: Model, w, speed, ratio, x):
     """Fill ``x`` (zeros, NumPy or CasADi) with the trimmed state from the trim unknowns ``w``.
 
-    The speed and the engine speed i_g i_0 v0 / r_w are set; the positions come from w,
-    then the algebraic variables (not part of x), then any extra engine state.
+    The speed is set; the positions and wheel speeds come from w, the engine speed is
+    i_g i_0 times the mean driven-wheel speed, then come the algebraic variables (not part
+    of x) and any extra engine state.
     """
     names = model.state_names
     x[names.index("x_c_dot")] = speed
-    x[names.index("phi_d_dot")] = ratio * speed / r_w
     for k, n in enumerate(POSITIONS):
         x[names.index(n)] = w[k]
+    left, right = driven_wheels(model)
+    wl, wr = POSITIONS.index(f"gamma{left}_dot"), POSITIONS.index(f"gamma{right}_dot")
+    x[names.index("phi_d_dot")] = ratio * (w[wl] + w[wr]) / 2
     for k, n in enumerate(names[n_mechanical(model) :]):
         x[names.index(n)] = w[len(POSITIONS) + model.nz + k]
     return x
@@ -68,7 +72,7 @@ def trim_residual(model: Model) -> ca.Function:
     prm = ca.SX.sym("prm", npar + nu + 3)
     p, u0, speed, ratio, t0 = prm[:npar], prm[npar : npar + nu], prm[npar + nu], prm[npar + nu + 1], prm[npar + nu + 2]
     r_w = p[model.parameter_names.index("r_w")]
-    x = state_from_unknowns(model, w, speed, ratio, r_w, ca.SX.zeros(model.nx))
+    x = state_from_unknowns(model, w, speed, ratio, ca.SX.zeros(model.nx))
     z = w[len(POSITIONS) : len(POSITIONS) + model.nz]
     ode, alg = model.dae(t0, x, z, u0, p)
     zi = {n: k for k, n in enumerate(model.algebraic_names)}
@@ -173,7 +177,7 @@ def trim_state(
             f"speeds and driveline pre-wind did not converge at v0 = {speed} m/s, gear {gear}); check the "
             f"parameters (e.g. stiffnesses, mass, geometry) and the initial inputs"
         )
-    x0 = state_from_unknowns(model, sol, speed, ratio, P["r_w"], np.zeros(model.nx))
+    x0 = state_from_unknowns(model, sol, speed, ratio, np.zeros(model.nx))
     z0 = sol[len(POSITIONS) : len(POSITIONS) + model.nz]
     if not np.all(np.isfinite(x0)):
         raise SimulationError("the trimmed initial state is not finite; check the parameters")
@@ -199,5 +203,5 @@ def initial_state_function(model: Model, solver: ca.Function, gear: int) -> ca.F
     speed = ca.MX.sym("speed")
     ratio = p[names.index(f"i_g{int(gear)}")] * p[names.index("i_0")]
     w = solver(w0, ca.vertcat(p, u0, speed, ratio, 0.0))
-    x = state_from_unknowns(model, w, speed, ratio, p[names.index("r_w")], ca.MX.zeros(model.nx))
+    x = state_from_unknowns(model, w, speed, ratio, ca.MX.zeros(model.nx))
     return ca.Function("initial_state", [p, w0, u0, speed], [x], ["p", "w0", "u0", "speed"], ["x"])

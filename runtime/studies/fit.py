@@ -374,10 +374,18 @@ def fit(
     )
 
 
-def finite_difference_check(traj: ca.Function, theta: np.ndarray, step: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
-    """(IDAS sensitivities, central finite differences) of a trajectory Function."""
+def finite_difference_check(
+    traj: ca.Function, theta: np.ndarray, step: float = 1e-6, reference: ca.Function | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """(IDAS sensitivities, central finite differences) of a trajectory Function.
+
+    ``reference``: the same trajectory integrated at tighter tolerances, whose differences
+    are taken instead of ``traj``'s (a difference quotient amplifies the integration error
+    by 1/step, so its runs need a tolerance well below the one the sensitivities are checked at).
+    """
     J = np.array(ca.Function("j", [traj.mx_in(0)], [ca.jacobian(traj(traj.mx_in(0)), traj.mx_in(0))])(theta))
     fd = np.empty_like(J)
+    traj = reference if reference is not None else traj
     for k in range(len(theta)):
         h = step * (abs(theta[k]) if theta[k] != 0 else 1.0)
         e = np.zeros(len(theta))
