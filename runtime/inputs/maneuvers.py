@@ -79,9 +79,10 @@ class Maneuver:
     def _starts(self) -> np.ndarray:
         return np.array([p.start for p in self._normalised])
 
-    def piece_at(self, t: float) -> Piece:
-        """The piece in force at t (right-continuous: at a step, the new value)."""
-        k = int(np.searchsorted(self._starts, t + 1e-12, side="right")) - 1
+    def piece_at(self, t: float, tol: float = 1e-12) -> Piece:
+        """The piece in force at t (right-continuous: at a step, the new value; a piece
+        starting within ``tol`` after t counts as started)."""
+        k = int(np.searchsorted(self._starts, t + tol, side="right")) - 1
         return self._normalised[max(k, 0)]
 
     def breakpoints(self) -> list[float]:

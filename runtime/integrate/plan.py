@@ -34,6 +34,9 @@ MAX_OUTPUTS = 2_000_000
 #: Most input pieces of one run (each is an IDAS restart).
 MAX_PIECES = 100_000
 _EPS = 1e-12
+#: Input breakpoints closer than this (s) to each other or to an output time are one: the
+#: pieces starting within it are in force from the first (no restart for a sliver of time).
+MERGE = 1e-9
 
 
 def u_names(input_names) -> list[str]:
@@ -92,7 +95,7 @@ def input_list(input_names, inputs: dict[str, Maneuver]) -> list[Maneuver]:
 
 def pieces_u(maneuvers, t: float, offset: float = 0.0) -> np.ndarray:
     """The DAE input of the maneuvers' pieces in force at ``t`` (right-continuous), with ``offset``."""
-    return np.concatenate([[offset], *(mv.piece_at(t).rebased(0.0) for mv in maneuvers)])
+    return np.concatenate([[offset], *(mv.piece_at(t, MERGE).rebased(0.0) for mv in maneuvers)])
 
 
 @dataclass(frozen=True)
@@ -219,6 +222,20 @@ class Plan:
         return out
 
 
+def _merged_breaks(maneuvers, t_out: np.ndarray, t0: float, t_end: float) -> np.ndarray:
+    """The maneuvers' breakpoints inside (t0, t_end), each within `MERGE` of an output time
+    moved onto it, and clusters closer than `MERGE` kept as their first."""
+    b = np.array(sorted({x for mv in maneuvers for x in mv.breakpoints() if t0 < x < t_end}), dtype=float)
+    if not len(b):
+        return b
+    j = np.clip(np.searchsorted(t_out, b), 1, len(t_out) - 1)
+    near = np.where(np.abs(t_out[j - 1] - b) < np.abs(t_out[j] - b), t_out[j - 1], t_out[j])
+    b = np.where(np.abs(near - b) < MERGE, near, b)
+    b = np.unique(b)
+    b = b[np.concatenate([[True], np.diff(b) >= MERGE])]
+    return b[(b > t0) & (b < t_end)]
+
+
 def _u_matrix(maneuvers, grid: np.ndarray) -> np.ndarray:
     """DAE inputs on each grid interval: the absolute coefficients of the pieces in force."""
     starts = grid[:-1]
@@ -226,7 +243,7 @@ def _u_matrix(maneuvers, grid: np.ndarray) -> np.ndarray:
     for k, mv in enumerate(maneuvers):
         pieces = mv.pieces()
         coefs = np.array([p.rebased(0.0) for p in pieces])  # (n_pieces, 5)
-        idx = np.searchsorted(np.array([p.start for p in pieces]), starts + _EPS, side="right") - 1
+        idx = np.searchsorted(np.array([p.start for p in pieces]), starts + MERGE, side="right") - 1
         U[1 + 5 * k : 6 + 5 * k] = coefs[np.maximum(idx, 0)].T
     return U
 
@@ -255,7 +272,7 @@ def make_plan(
             f"the inputs have {n_pieces} pieces (at most {MAX_PIECES}); each is an integrator restart. "
             "Use fewer steps or a smoother maneuver"
         )
-    breaks = np.array(sorted({b for mv in man for b in mv.breakpoints() if t0 < b < t_end}), dtype=float)
+    breaks = _merged_breaks(man, t_out, t0, t_end)
     grid = np.concatenate([t_out, breaks])
     grid = np.unique(np.round(grid, 12))
     # a breakpoint within rounding of an output time is that output time (as in `segments`)

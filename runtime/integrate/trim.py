@@ -162,13 +162,7 @@ def trim_state(
         from vehicle_eom.runtime.integrate.functions import BufferedCall
 
         newton = BufferedCall(trim_newton_function(model), ["w", "prm"], ["res", "jac"])
-    w0 = np.zeros(len(POSITIONS) + model.nz + len(extra))
-    guess = {"z_c": P["h"], "phi_d": ratio * 50.0 * ratio / P["k_dl"]}  # pre-wind for a moderate torque
-    guess.update({f"gamma{i}_dot": speed / P["r_w"] for i in (1, 2, 3, 4)})
-    for k, n in enumerate(POSITIONS):
-        w0[k] = guess.get(n, 0.0)
-    if extra:
-        w0[len(POSITIONS) + model.nz :] = P.get("q0", 0.0) or 1e-5
+    w0 = trim_guess(model, p, speed, ratio, np.zeros(len(POSITIONS) + model.nz + len(extra)))
     prm = np.concatenate([p, u0, [speed, ratio, t0]])
     sol = _newton(newton, w0, prm)
     if sol is None:
@@ -182,6 +176,26 @@ def trim_state(
     if not np.all(np.isfinite(x0)):
         raise SimulationError("the trimmed initial state is not finite; check the parameters")
     return x0, z0
+
+
+def trim_guess(model: Model, p, speed, ratio, w):
+    """Fill ``w`` (zeros, NumPy or CasADi) with Newton's start for the trim unknowns.
+
+    Ride height h, the driveline pre-wind of a moderate torque (50 N m at the wheels),
+    free rolling, and an extra engine state at q0 (1e-5 kg if q0 is 0).
+    """
+    P = dict(zip(model.parameter_names, [p[k] for k in range(len(model.parameter_names))]))
+    w[POSITIONS.index("z_c")] = P["h"]
+    w[POSITIONS.index("phi_d")] = ratio * 50.0 * ratio / P["k_dl"]
+    for i in (1, 2, 3, 4):
+        w[POSITIONS.index(f"gamma{i}_dot")] = speed / P["r_w"]
+    n_extra = model.nx - n_mechanical(model)
+    if n_extra:
+        q0 = P["q0"]
+        start = ca.if_else(q0 != 0, q0, 1e-5) if isinstance(q0, (ca.SX, ca.MX)) else (float(q0) or 1e-5)
+        for k in range(n_extra):
+            w[len(POSITIONS) + model.nz + k] = start
+    return w
 
 
 def trim_unknowns(model: Model, x0: np.ndarray, z0: np.ndarray) -> np.ndarray:

@@ -1,0 +1,346 @@
+"""Export a variant as an FMI 2.0 Model Exchange FMU (the README's section on FMUs).
+
+The FMU holds:
+
+- ``modelDescription.xml`` (`description.model_description`);
+- ``sources/``: the C code CasADi generates from the variant's functions
+  (`functions.fmu_functions`), the FMI wrapper ``fmi2_model.c`` and ``model_data.h``
+  with the sizes, names, defaults and start values, enough to build the FMU anywhere:
+  ``gcc -shared -fPIC -O2 -ffp-contract=off sources/*.c -lm -o IDENTIFIER.so``;
+- ``binaries/<platform>/IDENTIFIER.so``, built here with the system C compiler.
+
+Start values are those of a scenario (default: the paper's experiment): its parameters,
+its inputs at t = 0, its initial speed and the trimmed state there.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import uuid
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from vehicle_eom.runtime.errors import ModelFileError, ParameterError
+from vehicle_eom.runtime.files import atomic_path
+from vehicle_eom.runtime.fmu import description as md
+from vehicle_eom.runtime.fmu.functions import dependencies, fmu_functions
+from vehicle_eom.runtime.integrate import trim
+from vehicle_eom.runtime.integrate.compiled import find_compiler
+from vehicle_eom.runtime.model import Model
+
+WRAPPER = Path(__file__).with_name("fmi2_model.c")
+CFLAGS = ("-shared", "-fPIC", "-O2", "-ffp-contract=off", "-fvisibility=hidden")
+SOURCES = ("fmi2_model.c", "functions.c")
+#: outputs whose column name is also a parameter's take the name they have in the equations
+OUTPUT_NAMES = {"h": "h_rack"}
+#: the trim's Newton tolerances are vehicle-eom's own (integrate.trim)
+TOLERANCE = 1e-6
+
+
+class FMUError(ModelFileError):
+    """An FMU cannot be written for this variant or on this machine."""
+
+
+@dataclass(frozen=True)
+class FMUInfo:
+    """What `export_fmu` wrote: the file, its identifier, GUID and variable counts."""
+
+    path: Path
+    identifier: str
+    guid: str
+    n_states: int
+    n_outputs: int
+    n_parameters: int
+    platform: str
+
+    def __str__(self) -> str:
+        return (
+            f"{self.path}: FMI 2.0 Model Exchange, {self.n_states} states, {self.n_outputs} outputs, "
+            f"{self.n_parameters} parameters, binary for {self.platform}"
+        )
+
+
+def platform_folder() -> str:
+    """The FMI 2.0 platform name of this machine (binaries/<name>/)."""
+    bits = "64" if sys.maxsize > 2**32 else "32"
+    system = platform.system()
+    if system == "Linux":
+        return "linux" + bits
+    if system == "Darwin":
+        return "darwin" + bits
+    if system == "Windows":
+        return "win" + bits
+    raise FMUError(f"no FMI 2.0 platform name for {system}; FMUs can be built on Linux, macOS and Windows")
+
+
+def identifier_of(variant: str) -> str:
+    return "vehicle_" + "".join(c if c.isalnum() else "_" for c in variant)
+
+
+def _c_array(ctype: str, name: str, values) -> str:
+    values = list(values)
+    if ctype == "double":
+        items = [_c_double(v) for v in values]
+    elif ctype == "const char *":
+        items = ['"' + str(v).replace("\\", "\\\\").replace('"', '\\"') + '"' for v in values]
+    else:
+        items = [str(int(v)) for v in values]
+    body = ", ".join(items) if items else "0"
+    n = max(len(values), 1)
+    return f"static const {ctype} {name}[{n}] = {{{body}}};\n"
+
+
+def _c_double(v: float) -> str:
+    v = float(v)
+    if np.isposinf(v):
+        return "HUGE_VAL"
+    if np.isneginf(v):
+        return "-HUGE_VAL"
+    return repr(v)
+
+
+def _shared_names(model: Model, ode: ca.Function, x0, u0, p) -> list[str]:
+    """Outputs that equal a state of the same name (they are the state, with causality output)."""
+    t = 0.37
+    rng = np.random.default_rng(1)
+    x = np.asarray(x0) + 1e-3 * rng.standard_normal(model.nx)
+    y = np.array(ode(t, x, u0, p)[1]).ravel()
+    shared = []
+    for k, n in enumerate(model.output_names):
+        if n in model.state_names:
+            if y[k] != x[model.state_names.index(n)]:
+                raise FMUError(f"output {n!r} differs from the state of the same name; it needs another FMU name")
+            shared.append(n)
+    return shared
+
+
+def export_fmu(
+    model: Model,
+    out: Path,
+    *,
+    parameters: np.ndarray,
+    inputs0: dict[str, float],
+    initial_speed: float,
+    stop_time: float = 10.0,
+    version: str = "",
+    fmi: str = "2",
+    kind: str = "me",
+) -> FMUInfo:
+    """Write ``out`` (.fmu) for ``model`` with the given start values; see the module docstring.
+
+    ``parameters``: packed parameter vector (the tunable parameters' start values);
+    ``inputs0``: each driver input's value at t = 0 (gear a whole number of the gearbox).
+    """
+    if fmi != "2" or kind != "me":
+        raise ParameterError(
+            f"--fmi {fmi} --kind {kind}: vehicle-eom writes FMI 2.0 Model Exchange FMUs (--fmi 2 --kind me); "
+            "an importer's own solver integrates them"
+        )
+    if model.variable_dof:
+        raise ParameterError(
+            f"variant {model.variant} has rolling constraints and mode switches, which an ODE FMU cannot carry; "
+            f"export its smooth counterpart {model.variant.removesuffix('-vdof')}"
+        )
+    out = Path(out)
+    if out.suffix != ".fmu":
+        raise ParameterError(f"--out {out}: an FMU file name ends in .fmu (e.g. {out.with_suffix('.fmu').name})")
+    if out.is_dir():
+        raise ParameterError(f"--out {out} is a folder; give a file name such as {out / (model.variant + '.fmu')}")
+    cc = find_compiler()
+    if cc is None:
+        raise FMUError("no C compiler found (tried $CC, gcc, cc, clang): an FMU needs one to build its binary")
+    folder = platform_folder()
+    ident = identifier_of(model.variant)
+    names_u = model.input_names
+    if "gear" not in names_u:
+        raise FMUError(f"variant {model.variant} has no gear input")
+    gear_u = names_u.index("gear")
+    real_u = [k for k, n in enumerate(names_u) if n != "gear"]
+    unknown = sorted(set(inputs0) - set(names_u))
+    if unknown:
+        raise ParameterError(f"initial inputs {unknown} are not inputs of {model.variant}: {', '.join(names_u)}")
+    u0 = np.array([float(inputs0.get(n, 0.0)) for n in names_u])
+    pn = model.parameter_names
+    P = dict(zip(pn, parameters))
+    n_gears = sum(1 for n in pn if n.startswith("i_g") and n[3:].isdigit())
+    gear0 = u0[gear_u]
+    if gear0 != int(gear0) or not 1 <= gear0 <= n_gears:
+        raise ParameterError(f"gear at t = 0 is {gear0}; use a whole number from 1 to {n_gears}")
+
+    functions = fmu_functions(model, ident)
+    ode = functions[0]
+    x0, _ = trim.trim_state(model, np.asarray(parameters, float), u0, float(initial_speed), int(gear0))
+    shared = _shared_names(model, ode, x0, u0, parameters)
+    out_y = [k for k, n in enumerate(model.output_names) if n not in shared and n not in names_u and n != "t"]
+    jx, jy = dependencies(model, ode)
+    n_w = functions[2].size1_out(0)
+
+    # the variables, in value-reference order (see fmi2_model.c)
+    man = model.manifest
+    pinfo = {p["name"]: p for p in man["parameters"]}
+    sinfo = {s["name"]: s for s in model.info["states"]}
+    uinfo = {s["name"]: s for s in man["inputs"]}
+    oinfo = {o["name"]: o for o in model.info["outputs"]}
+    nx = model.nx
+
+    def unit(u):
+        return None if u in (None, "", "-") else u
+
+    V: list[md.Variable] = []
+    for i, n in enumerate(model.state_names):
+        V.append(md.Variable(n, i, "Real", "output" if n in shared else "local", "continuous", "approx",
+                             float(x0[i]), unit(sinfo[n]["unit"]), sinfo[n]["description"]))  # fmt: skip
+    for i, n in enumerate(model.state_names):
+        V.append(md.Variable(f"der({n})", nx + i, "Real", "local", "continuous", None, None,
+                             md.derivative_unit(unit(sinfo[n]["unit"])), f"time derivative of {n}", derivative=i + 1))  # fmt: skip
+    vr_u = 2 * nx
+    for j, k in enumerate(real_u):
+        n = names_u[k]
+        V.append(md.Variable(n, vr_u + j, "Real", "input", "continuous", None, float(u0[k]), unit(uinfo[n]["unit"]),
+                             uinfo[n]["description"]))  # fmt: skip
+    vr_y = vr_u + len(real_u)
+    for j, k in enumerate(out_y):
+        n = model.output_names[k]
+        V.append(md.Variable(OUTPUT_NAMES.get(n, n), vr_y + j, "Real", "output", "continuous", None, None, unit(oinfo[n]["unit"]),
+                             oinfo[n]["description"]))  # fmt: skip
+    vr_p = vr_y + len(out_y)
+    for j, n in enumerate(pn):
+        info = pinfo[n]
+        V.append(md.Variable(n, vr_p + j, "Real", "parameter", "tunable", "exact", float(P[n]), unit(info["unit"]),
+                             info["description"], minimum=float(info["low"]), maximum=float(info["high"])))  # fmt: skip
+    vr_v0 = vr_p + len(pn)
+    V.append(md.Variable("initial_speed", vr_v0, "Real", "parameter", "fixed", "exact", float(initial_speed), "m/s",
+                         "speed of the trimmed start (used with trim = true)", minimum=0.0))  # fmt: skip
+    V.append(md.Variable("gear", vr_v0 + 1, "Integer", "input", "discrete", None, int(gear0), None,
+                         uinfo["gear"]["description"], minimum=1, maximum=n_gears))  # fmt: skip
+    V.append(md.Variable("trim", vr_v0 + 2, "Boolean", "parameter", "fixed", "exact", True, None,
+                         "start from the trimmed state at initial_speed, the inputs and the parameters when "
+                         "initialisation ends (false: from the states' values)"))  # fmt: skip
+
+    # dependencies: 1-based indices of the knowns (states, then the inputs: real ones, gear)
+    known_index = list(range(1, nx + 1))
+    u_index = {k: 2 * nx + 1 + j for j, k in enumerate(real_u)}
+    u_index[gear_u] = len(V) - 1  # gear, 1-based
+    known_index += [u_index[k] for k in range(len(names_u))]
+    for i in range(nx):
+        V[nx + i].dependencies = [known_index[c] for c in np.flatnonzero(jx[i])]
+        if V[i].causality == "output":
+            V[i].dependencies = [i + 1]
+    first_y = 2 * nx + len(real_u)
+    for j, k in enumerate(out_y):
+        V[first_y + j].dependencies = [known_index[c] for c in np.flatnonzero(jy[k])]
+    seen: dict[str, int] = {}
+    for v in V:
+        if v.name in seen:
+            raise FMUError(f"two FMU variables would be named {v.name!r}; add the output to export.OUTPUT_NAMES")
+        seen[v.name] = v.vr
+    outputs = [i + 1 for i, v in enumerate(V) if v.causality == "output"]
+    derivs = list(range(nx + 1, 2 * nx + 1))
+    initial = sorted(set(range(1, 2 * nx + 1)) | set(outputs))
+
+    # model_data.h
+    ratio_p = [pn.index(f"i_g{g}") for g in range(1, n_gears + 1)]
+    header = [
+        f"/* {model.variant}: sizes, names, defaults and start values of the FMU (written by vehicle-eom) */\n",
+        "#include <math.h>\n",
+        f"#define MODEL_IDENTIFIER \"{ident}\"\n",
+        "#define MODEL_GUID \"@GUID@\"\n",
+        f"#define PREFIX {ident}\n#define CAT_(a, b) a##b\n#define CAT(a, b) CAT_(a, b)\n",
+        f"#define NX {nx}\n#define NU {len(names_u)}\n#define NUR {len(real_u)}\n#define GEAR_U {gear_u}\n",
+        f"#define NP {len(pn)}\n#define NY {len(model.output_names)}\n#define NOUT {len(out_y)}\n#define NW {n_w}\n",
+        f"#define N_GEARS {n_gears}\n#define I0_P {pn.index('i_0')}\n",
+        f"#define VR_X 0\n#define VR_DX {nx}\n#define VR_U {vr_u}\n#define VR_Y {vr_y}\n#define VR_P {vr_p}\n",
+        f"#define VR_V0 {vr_v0}\n#define VR_GEAR {vr_v0 + 1}\n#define VR_TRIM {vr_v0 + 2}\n",
+        f"#define TRIM_ABSTOL {trim.NEWTON_ABSTOL!r}\n#define TRIM_STEPTOL {trim.NEWTON_STEPTOL!r}\n",
+        f"#define TRIM_MAX_ITER {trim.NEWTON_MAX_ITER}\n#define V0_START {float(initial_speed)!r}\n",
+        _c_array("int", "U_REAL", real_u),
+        _c_array("int", "OUT_Y", out_y),
+        _c_array("int", "GEAR_RATIO_P", ratio_p),
+        _c_array("double", "P_DEFAULT", parameters),
+        _c_array("double", "P_LOW", [float(pinfo[n]["low"]) for n in pn]),
+        _c_array("double", "P_HIGH", [float(pinfo[n]["high"]) for n in pn]),
+        _c_array("int", "P_STRICT_LOW", [bool(pinfo[n].get("strict_low")) for n in pn]),
+        _c_array("const char *", "P_NAME", pn),
+        _c_array("const char *", "P_UNIT", [pinfo[n]["unit"] for n in pn]),
+        _c_array("const char *", "X_NAME", model.state_names),
+        _c_array("double", "X_START", x0),
+        _c_array("double", "U_START", u0),
+    ]
+    data_h = "".join(header)
+
+    with tempfile.TemporaryDirectory(prefix="vehicle-eom-fmu-") as tmp:
+        tmp = Path(tmp)
+        src = tmp / "sources"
+        src.mkdir()
+        cwd = os.getcwd()
+        try:
+            os.chdir(src)
+            cg = ca.CodeGenerator("functions.c", {"with_header": True})
+            for f in functions:
+                cg.add(f)
+            cg.generate()
+        finally:
+            os.chdir(cwd)
+        shutil.copyfile(WRAPPER, src / "fmi2_model.c")
+        # the GUID: a digest of the C code and the variables, so each different FMU has its own
+        text = data_h + (src / "functions.c").read_text() + WRAPPER.read_text()
+        probe = md.model_description(model_name=model.variant, identifier=ident, guid="", description="",
+                                     tool="", variables=V, outputs=outputs, derivatives=derivs,
+                                     initial_unknowns=initial, sources=list(SOURCES), stop_time=stop_time,
+                                     tolerance=TOLERANCE)  # fmt: skip
+        digest = hashlib.sha256(text.encode() + probe).digest()
+        guid = "{" + str(uuid.UUID(bytes=digest[:16])) + "}"
+        (src / "model_data.h").write_text(data_h.replace("@GUID@", guid))
+        xml = md.model_description(
+            model_name=model.variant,
+            identifier=ident,
+            guid=guid,
+            description=f"vehicle-eom {model.variant}: 12-DOF vehicle model with transient engine torque "
+            f"(approach {model.spec.get('approach')}, tyre {model.spec.get('tyre')})",
+            tool=f"vehicle-eom {version}".strip(),
+            variables=V,
+            outputs=outputs,
+            derivatives=derivs,
+            initial_unknowns=initial,
+            sources=list(SOURCES),
+            stop_time=stop_time,
+            tolerance=TOLERANCE,
+        )
+        (tmp / "modelDescription.xml").write_bytes(xml)
+        binary = tmp / "binaries" / folder / (ident + (".dll" if folder.startswith("win") else
+                                                        ".dylib" if folder.startswith("darwin") else ".so"))  # fmt: skip
+        binary.parent.mkdir(parents=True)
+        build_binary(src, binary, cc)
+        with atomic_path(out) as part:
+            _zip(tmp, part)
+    return FMUInfo(out, ident, guid, nx, len(outputs), len(pn), folder)
+
+
+def build_binary(sources: Path, binary: Path, cc: str | None = None) -> None:
+    """Compile an FMU's sources/ into ``binary`` (the command the README shows)."""
+    cc = cc or find_compiler()
+    cmd = [cc, *CFLAGS, *[str(sources / s) for s in SOURCES], "-o", str(binary), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise FMUError(f"building the FMU's binary failed ({' '.join(cmd)}):\n{proc.stderr[-2000:]}")
+
+
+def _zip(folder: Path, target: Path) -> None:
+    """A zip of ``folder`` with fixed timestamps and order (the same FMU gives the same bytes)."""
+    with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as zf:
+        for path in sorted(folder.rglob("*")):
+            if path.is_file():
+                info = zipfile.ZipInfo(path.relative_to(folder).as_posix(), date_time=(2020, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.external_attr = 0o644 << 16
+                zf.writestr(info, path.read_bytes())
