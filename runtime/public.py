@@ -323,3 +323,48 @@ def refuse_variable_dof(model: Model, what: str) -> None:
             f"{what} differentiates the run, and the mode switches of the variable-DOF variant "
             f"{model.variant} are not differentiable; use --dof smooth (dof='smooth')"
         )
+
+
+def export_fmu(
+    out: Path,
+    *,
+    scenario="paper",
+    approach: str | None = None,
+    tyre: str | None = None,
+    variant: str | None = None,
+    params=None,
+    generated: Path | None = None,
+    initial_speed: float | None = None,
+    fmi: str = "2",
+    kind: str = "me",
+):
+    """Write the model as an FMI 2.0 Model Exchange FMU and return its `FMUInfo`.
+
+    The variant is the scenario's (or ``approach``/``tyre``, or ``variant`` by name). Start
+    values come from the scenario: its parameters (with ``params`` on top) as the tunable
+    parameters' defaults, its inputs at t = 0, its initial speed (or ``initial_speed``, m/s)
+    and the trimmed state there. The FMU trims itself again when its initialisation ends
+    (FMU parameter ``trim``), so parameters changed through FMI start trimmed too.
+    See the README's section "Using the model in Simulink, Modelica or FMPy".
+    """
+    import math
+
+    from vehicle_eom.runtime.fmu.export import export_fmu as write_fmu
+
+    sc, model, p, _ = resolve(scenario, approach=approach, tyre=tyre, params=params, generated=generated,
+                              variant=variant)  # fmt: skip
+    speed = sc.initial_speed if initial_speed is None else initial_speed
+    if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed >= 0):
+        raise ParameterError(f"--initial-speed must be a speed >= 0 m/s, got {speed!r}")
+    from vehicle_eom.runtime.integrate.plan import input_list
+
+    names = [n for n in model.input_names if n in model.driver_inputs]
+    inputs0 = {n: float(m(0.0)[0]) for n, m in zip(names, input_list(names, sc.inputs))}
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        ver = version("vehicle-eom")
+    except PackageNotFoundError:
+        ver = ""
+    return write_fmu(model, Path(out), parameters=p, inputs0=inputs0, initial_speed=float(speed),
+                     stop_time=sc.duration, version=ver, fmi=str(fmi), kind=kind)  # fmt: skip

@@ -9,6 +9,7 @@ The public Python API::
 
 - `simulate`, `fit`, `sensitivity`, `sweep`: one function per workflow, taking a scenario
   (built-in name, TOML path or `Scenario`) and parameters (dict, TOML path or `Parameters`);
+- `export_fmu`: the model as an FMI 2.0 Model Exchange FMU;
 - `load_model`, `Simulator` and `SolverOptions` for repeated runs of one model;
 - `Scenario`, `Parameters`, `Solution`, and the exceptions (all derive from `VehicleEOMError`).
 
@@ -30,7 +31,7 @@ from vehicle_eom.runtime.errors import (
 from vehicle_eom.runtime.inputs.scenario import Scenario, load_scenario
 from vehicle_eom.runtime.integrate import EventOptions, Simulator, SolverOptions, make_simulator
 from vehicle_eom.runtime.model import Model, load_model
-from vehicle_eom.runtime.public import Parameters, fit, sensitivity, simulate, sweep
+from vehicle_eom.runtime.public import Parameters, export_fmu, fit, sensitivity, simulate, sweep
 from vehicle_eom.runtime.solution import Solution
 
 try:
@@ -54,6 +55,7 @@ __all__ = [
     "SolverOptions",
     "VehicleEOMError",
     "__version__",
+    "export_fmu",
     "fit",
     "load_model",
     "load_scenario",

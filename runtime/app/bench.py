@@ -334,11 +334,86 @@ def bench_sweep(repeat: int) -> dict:
     }
 
 
+def bench_fmu(repeat: int) -> dict:
+    """The exported FMU (paper experiment, Approaches 1 and 2): export, one derivative call
+    through FMPy's FMI 2.0 interface, FMPy's CVODE run against vehicle-eom's compiled IDAS run
+    of the same (held) inputs at the same tolerances."""
+    import ctypes
+    import tempfile
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model
+
+    from vehicle_eom.runtime.fmu.export import export_fmu
+    from vehicle_eom.runtime.fmu.simulate import held_inputs, simulate_fmu
+    from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
+    from vehicle_eom.runtime.integrate.plan import input_list
+
+    sc, prepared = _paper_runs()
+    rows, extra = {}, {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for a, (_, model, p, _) in prepared.items():
+            names = model.driver_inputs
+            inputs0 = {n: float(m(0.0)[0]) for n, m in zip(names, input_list(names, sc.inputs))}
+            path = Path(tmp) / f"a{a}.fmu"
+            t0 = time.perf_counter()
+            export_fmu(model, path, parameters=p, inputs0=inputs0, initial_speed=sc.initial_speed)
+            rows[f"Approach {a}: export-fmu (C code, gcc)"] = time.perf_counter() - t0
+            md = read_model_description(str(path))
+            fmu = FMU2Model(guid=md.guid, unzipDirectory=extract(str(path), unzipdir=Path(tmp) / f"u{a}"),
+                            modelIdentifier=md.modelExchange.modelIdentifier, instanceName="bench")  # fmt: skip
+            fmu.instantiate()
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+            fmu.exitInitializationMode()
+            fmu.enterContinuousTimeMode()
+            nx = md.numberOfContinuousStates
+            x, dx = (ctypes.c_double * nx)(), (ctypes.c_double * nx)()
+            fmu.getContinuousStates(x, nx)
+            per_call = []
+            for _ in range(max(repeat, 5)):
+                n = 2000
+                t0 = time.perf_counter()
+                for _ in range(n):
+                    fmu.setContinuousStates(x, nx)  # a new point each call (no cached derivatives)
+                    fmu.getDerivatives(dx, nx)
+                per_call.append((time.perf_counter() - t0) / n)
+            fmu.terminate()
+            fmu.freeInstance()
+            rows[f"Approach {a}: FMU derivative call (fmi2GetDerivatives via FMPy)"] = statistics.median(per_call)
+            runs = []
+            for _ in range(repeat):
+                t0 = time.perf_counter()
+                simulate_fmu(path, sc.inputs, sc.duration, interval=0.02, rtol=1e-6, outputs=["v"])
+                runs.append(time.perf_counter() - t0)
+            rows[f"Approach {a}: FMPy (CVODE) run of the FMU, 10 s"] = statistics.median(runs)
+            held = held_inputs(sc.inputs, sc.duration, 0.02)
+            sim = Simulator(model, SolverOptions(rtol=1e-6, atol=1e-6, compiled=True))
+            sim.run(inputs=held, parameters=p, duration=sc.duration, output_step=0.02, initial_speed=sc.initial_speed)
+            ours = []
+            for _ in range(repeat):
+                t0 = time.perf_counter()
+                sim.run(inputs=held, parameters=p, duration=sc.duration, output_step=0.02,
+                        initial_speed=sc.initial_speed)  # fmt: skip
+                ours.append(time.perf_counter() - t0)
+            rows[f"Approach {a}: vehicle-eom compiled run, same held inputs"] = statistics.median(ours)
+            own = _time_runs(sim, sc, p, repeat)[0]
+            rows[f"Approach {a}: vehicle-eom compiled run, the scenario's own inputs"] = statistics.median(own)
+            extra[f"approach{a}_ratio_fmpy_over_compiled"] = (
+                rows[f"Approach {a}: FMPy (CVODE) run of the FMU, 10 s"]
+                / rows[f"Approach {a}: vehicle-eom compiled run, same held inputs"]
+            )
+    return {"machine": _machine(), "repeat": repeat, "seconds": rows, "extra": extra, "targets": {}}
+
+
 def _print(result: dict) -> None:
     print(f"machine: {result['machine']}; medians of {result['repeat']} runs")
     print(f"{'benchmark':62s} {'median':>12s}")
     for name, sec in result["seconds"].items():
-        print(f"{name:62s} {sec * 1e3:10.2f} ms" if sec < 1 else f"{name:62s} {sec:10.3f} s ")
+        if sec < 1e-3:
+            print(f"{name:62s} {sec * 1e6:10.2f} us")
+        else:
+            print(f"{name:62s} {sec * 1e3:10.2f} ms" if sec < 1 else f"{name:62s} {sec:10.3f} s ")
     for name, value in result.get("extra", {}).items():
         if "ratio" in name and not name.endswith("iterations"):
             print(f"{name:62s} {value:10.1f} x")
@@ -355,6 +430,8 @@ def run_bench(what: str, repeat: int | None = None, as_json: bool = False) -> in
         result = bench_fit(repeat or 1)
     elif what == "sweep":
         result = bench_sweep(repeat or 3)
+    elif what == "fmu":
+        result = bench_fmu(repeat or 7)
     else:
         result = bench_simulate(repeat or 7)
     if as_json:

@@ -8,8 +8,9 @@ fit              fit named parameters to measured time series (IDAS sensitivitie
 fit-map          fit the static engine maps (eq 14-16) to steady-state tables
 sensitivity      local normalised sensitivities over time (IDAS forward sensitivities)
 sweep            global sweeps (grid, random, LHS, Sobol, Morris) on a pool or a Dask cluster
+export-fmu       the model as an FMI 2.0 Model Exchange FMU (checked with FMPy)
 calibrate-paper  recalibrate the paper scenario's transient parameters
-bench            benchmarks (derive, simulate, fit, sweep), a table of medians
+bench            benchmarks (derive, simulate, fit, sweep, fmu), a table of medians
 
 Only derive imports SymPy (lazily), so the other commands start fast.
 """
@@ -198,11 +199,24 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--compiled", action="store_true")
     _add_model_args(sw)
 
+    fx = sub.add_parser("export-fmu", help="write the model as an FMI 2.0 Model Exchange FMU")
+    fx.add_argument("--out", type=Path, required=True, metavar="FILE.fmu", help="the FMU file to write")
+    fx.add_argument("--scenario", default="paper", help="scenario whose parameters, inputs at t = 0 and initial "
+                    "speed give the start values (default: paper)")  # fmt: skip
+    fx.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
+    fx.add_argument("--initial-speed", type=float, default=None, metavar="V",
+                    help="speed of the trimmed start in m/s (default: the scenario's)")  # fmt: skip
+    fx.add_argument("--fmi", choices=["2", "3"], default="2", help="FMI version (2: FMI 2.0, the one written)")
+    fx.add_argument("--kind", choices=["me", "cs"], default="me",
+                    help="me: Model Exchange, the importer integrates (the one written); cs: Co-Simulation")  # fmt: skip
+    _add_model_args(fx)
+    fx.set_defaults(dof=None)
+
     cp = sub.add_parser("calibrate-paper", help="calibrate the paper scenario's transient parameters")
     cp.add_argument("--dry-run", action="store_true", help="print the result, do not rewrite paper.toml")
 
     b = sub.add_parser("bench", help="benchmarks; prints a table of medians")
-    b.add_argument("what", choices=["derive", "simulate", "fit", "sweep"], help="which benchmark")
+    b.add_argument("what", choices=["derive", "simulate", "fit", "sweep", "fmu"], help="which benchmark")
     b.add_argument("--repeat", type=int, default=None, help="repetitions (default per benchmark)")
     b.add_argument("--json", action="store_true", help="print JSON instead of a table")
     _document(ap)
@@ -537,6 +551,20 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_export_fmu(args) -> int:
+    import vehicle_eom as ve
+
+    if args.dof == "variable":
+        raise ParameterError("--dof variable: an FMU carries the smooth model only (rolling constraints and "
+                             "mode switches are not an ODE); leave --dof out")  # fmt: skip
+    t0 = time.perf_counter()
+    info = ve.export_fmu(args.out, scenario=args.scenario, approach=args.approach, tyre=args.tyre,
+                         variant=args.variant, params=args.params or None, generated=args.generated,
+                         initial_speed=args.initial_speed, fmi=args.fmi, kind=args.kind)  # fmt: skip
+    print(f"wrote {info} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
 def cmd_calibrate(args) -> int:
     from vehicle_eom.runtime.studies.calibration import calibrate, write_paper_scenario
 
@@ -563,6 +591,7 @@ COMMANDS = {
     "sensitivity": cmd_sensitivity,
     "sweep": cmd_sweep,
     "fit-map": cmd_fit_map,
+    "export-fmu": cmd_export_fmu,
     "calibrate-paper": cmd_calibrate,
     "bench": cmd_bench,
 }

@@ -137,7 +137,9 @@ def model_description(
     for c in ("logStatusError", "logStatusFatal"):
         ET.SubElement(cats, "Category", {"name": c})
     ET.SubElement(
-        root, "DefaultExperiment", {"startTime": "0.0", "stopTime": repr(float(stop_time)), "tolerance": repr(tolerance)}
+        root,
+        "DefaultExperiment",
+        {"startTime": "0.0", "stopTime": repr(float(stop_time)), "tolerance": repr(tolerance)},
     )
     mv = ET.SubElement(root, "ModelVariables")
     for v in variables:

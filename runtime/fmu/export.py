@@ -253,8 +253,8 @@ def export_fmu(
     header = [
         f"/* {model.variant}: sizes, names, defaults and start values of the FMU (written by vehicle-eom) */\n",
         "#include <math.h>\n",
-        f"#define MODEL_IDENTIFIER \"{ident}\"\n",
-        "#define MODEL_GUID \"@GUID@\"\n",
+        f'#define MODEL_IDENTIFIER "{ident}"\n',
+        '#define MODEL_GUID "@GUID@"\n',
         f"#define PREFIX {ident}\n#define CAT_(a, b) a##b\n#define CAT(a, b) CAT_(a, b)\n",
         f"#define NX {nx}\n#define NU {len(names_u)}\n#define NUR {len(real_u)}\n#define GEAR_U {gear_u}\n",
         f"#define NP {len(pn)}\n#define NY {len(model.output_names)}\n#define NOUT {len(out_y)}\n#define NW {n_w}\n",
