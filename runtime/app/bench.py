@@ -346,8 +346,8 @@ def bench_fmu(repeat: int) -> dict:
 
     from vehicle_eom.runtime.fmu.export import export_fmu
     from vehicle_eom.runtime.fmu.simulate import held_inputs, simulate_fmu
-    from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
     from vehicle_eom.runtime.integrate.plan import input_list
+    from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
 
     sc, prepared = _paper_runs()
     rows, extra = {}, {}

@@ -207,8 +207,12 @@ def build_parser() -> argparse.ArgumentParser:
     fx.add_argument("--initial-speed", type=float, default=None, metavar="V",
                     help="speed of the trimmed start in m/s (default: the scenario's)")  # fmt: skip
     fx.add_argument("--fmi", choices=["2", "3"], default="2", help="FMI version (2: FMI 2.0, the one written)")
-    fx.add_argument("--kind", choices=["me", "cs"], default="me",
-                    help="me: Model Exchange, the importer integrates (the one written); cs: Co-Simulation")  # fmt: skip
+    fx.add_argument(
+        "--kind",
+        choices=["me", "cs"],
+        default="me",
+        help="me: Model Exchange, the importer integrates (the one written); cs: Co-Simulation",
+    )
     _add_model_args(fx)
     fx.set_defaults(dof=None)
 

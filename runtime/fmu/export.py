@@ -201,8 +201,9 @@ def export_fmu(
         V.append(md.Variable(n, i, "Real", "output" if n in shared else "local", "continuous", "approx",
                              float(x0[i]), unit(sinfo[n]["unit"]), sinfo[n]["description"]))  # fmt: skip
     for i, n in enumerate(model.state_names):
-        V.append(md.Variable(f"der({n})", nx + i, "Real", "local", "continuous", None, None,
-                             md.derivative_unit(unit(sinfo[n]["unit"])), f"time derivative of {n}", derivative=i + 1))  # fmt: skip
+        d_unit = md.derivative_unit(unit(sinfo[n]["unit"]))
+        V.append(md.Variable(f"der({n})", nx + i, "Real", "local", "continuous", None, None, d_unit,
+                             f"time derivative of {n}", derivative=i + 1))  # fmt: skip
     vr_u = 2 * nx
     for j, k in enumerate(real_u):
         n = names_u[k]
@@ -211,8 +212,8 @@ def export_fmu(
     vr_y = vr_u + len(real_u)
     for j, k in enumerate(out_y):
         n = model.output_names[k]
-        V.append(md.Variable(OUTPUT_NAMES.get(n, n), vr_y + j, "Real", "output", "continuous", None, None, unit(oinfo[n]["unit"]),
-                             oinfo[n]["description"]))  # fmt: skip
+        V.append(md.Variable(OUTPUT_NAMES.get(n, n), vr_y + j, "Real", "output", "continuous", None, None,
+                             unit(oinfo[n]["unit"]), oinfo[n]["description"]))  # fmt: skip
     vr_p = vr_y + len(out_y)
     for j, n in enumerate(pn):
         info = pinfo[n]
@@ -317,8 +318,8 @@ def export_fmu(
             tolerance=TOLERANCE,
         )
         (tmp / "modelDescription.xml").write_bytes(xml)
-        binary = tmp / "binaries" / folder / (ident + (".dll" if folder.startswith("win") else
-                                                        ".dylib" if folder.startswith("darwin") else ".so"))  # fmt: skip
+        suffix = ".dll" if folder.startswith("win") else ".dylib" if folder.startswith("darwin") else ".so"
+        binary = tmp / "binaries" / folder / (ident + suffix)
         binary.parent.mkdir(parents=True)
         build_binary(src, binary, cc)
         with atomic_path(out) as part:
