@@ -71,6 +71,10 @@ class Model:
     _jac: ca.Function | None = field(default=None, repr=False)
     _mf: ca.Function | None = field(default=None, repr=False)
     _contact: ca.Function | None = field(default=None, repr=False)
+    #: (t, x, z, u, p) -> the trim's rows for the states after [q, dq/dt] (default: their ode = 0)
+    steady: ca.Function | None = field(default=None, repr=False)
+    #: the vehicle variant a composed model (e.g. with a closed-loop driver) is built on
+    vehicle: Model | None = field(default=None, repr=False)
 
     @property
     def info(self) -> dict:

@@ -148,7 +148,8 @@ class ModelFunctions:
         self._built: dict = {}
 
     def _tag(self, what: str) -> str:
-        return f"{what}_{self.model.variant.replace('-', '_')}"
+        name = "".join(c if c.isalnum() else "_" for c in self.model.variant)
+        return f"{what}_{name}"
 
     def _get(self, key, build):
         if key not in self._built:

@@ -93,7 +93,9 @@ def trim_residual(model: Model) -> ca.Function:
             m_k = u0[ui[f"mode{k + 1}"]]
             wheel[k] = m_k * vs[k] + (1 - m_k) * wheel[k]
     cond += wheel
-    res = ca.vertcat(alg, *cond, ode[n_mechanical(model) :])  # extra states at their steady value
+    # extra states at their steady value (a model may say what steady means for its own states)
+    steady = model.steady(t0, x, z, u0, p) if model.steady is not None else ode[n_mechanical(model) :]
+    res = ca.vertcat(alg, *cond, steady)
     return ca.Function("trim_residual", [w, prm], [res], ["w", "prm"], ["res"])
 
 
@@ -182,18 +184,18 @@ def trim_guess(model: Model, p, speed, ratio, w):
     """Fill ``w`` (zeros, NumPy or CasADi) with Newton's start for the trim unknowns.
 
     Ride height h, the driveline pre-wind of a moderate torque (50 N m at the wheels),
-    free rolling, and an extra engine state at q0 (1e-5 kg if q0 is 0).
+    free rolling, the fuel state of Approach 2s at q0 (1e-5 kg if q0 is 0), any other
+    extra state (a driver's) at 0.
     """
     P = dict(zip(model.parameter_names, [p[k] for k in range(len(model.parameter_names))]))
     w[POSITIONS.index("z_c")] = P["h"]
     w[POSITIONS.index("phi_d")] = ratio * 50.0 * ratio / P["k_dl"]
     for i in (1, 2, 3, 4):
         w[POSITIONS.index(f"gamma{i}_dot")] = speed / P["r_w"]
-    n_extra = model.nx - n_mechanical(model)
-    if n_extra:
-        q0 = P["q0"]
-        start = ca.if_else(q0 != 0, q0, 1e-5) if isinstance(q0, (ca.SX, ca.MX)) else (float(q0) or 1e-5)
-        for k in range(n_extra):
+    for k, name in enumerate(model.state_names[n_mechanical(model) :]):
+        if name == "q_fuel":
+            q0 = P["q0"]
+            start = ca.if_else(q0 != 0, q0, 1e-5) if isinstance(q0, (ca.SX, ca.MX)) else (float(q0) or 1e-5)
             w[len(POSITIONS) + model.nz + k] = start
     return w
 

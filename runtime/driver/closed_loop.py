@@ -1,0 +1,240 @@
+"""A closed-loop driver composed with a vehicle variant in CasADi at load time.
+
+`closed_loop_model` returns a `Model` whose DAE is the vehicle's with the driver's inputs
+computed from the state, so every part of vehicle-eom (Simulator, compiled mode,
+sensitivities, fits) runs it unchanged. The driver (the README's "Driver and test
+procedures"):
+
+- lateral, when a path is given: a preview point at distance L_p = sqrt((v T_p)^2 + L_min^2)
+  ahead on the body's heading; road-wheel command delta = ff kappa L - k e_p with e_p the
+  point's lateral offset from the path, kappa the path curvature there, L the wheelbase
+  and k = 4 zeta^2 L / L_p^2 (the damping zeta of the kinematic single-track model's
+  offset dynamics under this law); the steering wheel follows i_s delta through a
+  neuromuscular lag tau_n (state ``drv_delta_sw``);
+- longitudinal, with speed control: u = K_p (v_ref - v) + I, saturated smoothly to
+  s = tanh(u) in [-1, 1]; s > 0 is pedal phi_max s, s < 0 brake M_b,max (-s) (a smooth
+  split); dI/dt = K_i (v_ref - v) + (s - u) / T_aw (back-calculation anti-windup; state
+  ``drv_speed_int``). The target speed ``v_ref`` is an input (a maneuver of time).
+
+The driver's gains are parameters (``drv_*``, with defaults from the vehicle's own
+parameters), so they can be changed, swept and differentiated like any other. The
+trimmed start holds the lag at its command and the integrator at the value for which
+the speed does not change (dv/dt = 0).
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from vehicle_eom.runtime.driver.paths import Path
+from vehicle_eom.runtime.errors import ParameterError
+from vehicle_eom.runtime.model import Model
+
+SMOOTH = 1e-3  # width of the smooth split between pedal and brake (of the command in [-1, 1])
+
+
+@dataclass(frozen=True)
+class DriverParameter:
+    name: str
+    unit: str
+    description: str
+    low: float
+    high: float
+
+
+DRIVER_PARAMETERS = (
+    DriverParameter("drv_T_p", "s", "driver: preview time", 0.05, 5.0),
+    DriverParameter("drv_L_min", "m", "driver: least preview distance", 0.5, 50.0),
+    DriverParameter("drv_zeta", "-", "driver: damping of the path-offset dynamics the gain is set for", 0.1, 3.0),
+    DriverParameter("drv_tau_n", "s", "driver: neuromuscular lag of the steering wheel", 0.01, 1.0),
+    DriverParameter("drv_ff", "-", "driver: weight of the path-curvature feedforward (1: kinematic)", 0.0, 2.0),
+    DriverParameter("drv_K_p", "s/m", "driver: proportional gain of the speed control", 0.0, 20.0),
+    DriverParameter("drv_K_i", "1/m", "driver: integral gain of the speed control", 0.0, 20.0),
+    DriverParameter("drv_T_aw", "s", "driver: anti-windup time constant of the speed control", 0.01, 100.0),
+    DriverParameter("drv_phi_max", "rad", "driver: full pedal", 0.01, 1.0),
+    DriverParameter("drv_M_b_max", "N*m", "driver: full brake torque (total)", 10.0, 1e5),
+)
+
+
+def default_driver_parameters(vehicle: dict[str, float]) -> dict[str, float]:
+    """Driver gains from the vehicle's parameters.
+
+    Preview 1 s (at least 5 m), damping 0.7, lag 0.1 s; the speed loop has a crossover of
+    about 1 rad/s: K_p = m / F_ref with F_ref the drive force of 200 N m in 3rd gear, K_i =
+    K_p / 2 s; full brake is the torque that locks all four wheels at mu g.
+    """
+    P = vehicle
+    gear = 3 if "i_g3" in P else 1
+    f_ref = 200.0 * P[f"i_g{gear}"] * P["i_0"] / P["r_w"]
+    kp = P["m"] / f_ref
+    return {
+        "drv_T_p": 1.0,
+        "drv_L_min": 5.0,
+        "drv_zeta": 0.7,
+        "drv_tau_n": 0.1,
+        "drv_ff": 1.0,
+        "drv_K_p": kp,
+        "drv_K_i": kp / 2.0,
+        "drv_T_aw": 1.0,
+        "drv_phi_max": 0.35,
+        "drv_M_b_max": P["mu"] * P["g"] * P["m"] * P["r_w"],
+    }
+
+
+EXTRA_OUTPUTS = {
+    "e_path": ("m", "lateral offset of the centre of mass from the path (left positive)"),
+    "e_preview": ("m", "lateral offset of the driver's preview point from the path"),
+    "v_ref": ("m/s", "target speed of the speed control"),
+    "M_b": ("N*m", "total brake torque"),
+    "drive_command": ("-", "speed-control command in [-1, 1]: pedal > 0, brake < 0"),
+}
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """What the driver does: follow ``path`` (None: the steering wheel stays an input) and hold
+    the target speed ``v_ref`` (``speed_control``; otherwise pedal and brake stay inputs)."""
+
+    path: Path | None = None
+    speed_control: bool = True
+    extra: dict = field(default_factory=dict)
+
+    def tag(self) -> str:
+        parts = []
+        if self.path is not None:
+            parts.append(f"path-{self.path.kind}")
+        if self.speed_control:
+            parts.append("speed")
+        return "+driver(" + ",".join(parts) + ")"
+
+
+def _pos(a):
+    return 0.5 * (a + ca.sqrt(a * a + SMOOTH * SMOOTH))
+
+
+def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
+    """``model`` with the driver of ``loop`` inside its DAE (a new Model; see the module docstring)."""
+    if model.variable_dof:
+        raise ParameterError(f"the closed-loop driver runs on smooth variants; {model.variant} has variable DOF")
+    if loop.path is None and not loop.speed_control:
+        return model
+    names_u = model.input_names
+    sn = model.state_names
+    pn = model.parameter_names
+    drv_p = [d.name for d in DRIVER_PARAMETERS]
+    drv_x = (["drv_delta_sw"] if loop.path is not None else []) + (["drv_speed_int"] if loop.speed_control else [])
+    computed = (["delta_sw"] if loop.path is not None else []) + (["phi_p", "M_b"] if loop.speed_control else [])
+    new_u = [n for n in names_u if n not in computed] + (["v_ref"] if loop.speed_control else [])
+
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", model.nx + len(drv_x))
+    z = ca.SX.sym("z", model.nz)
+    u = ca.SX.sym("u", len(new_u))
+    p = ca.SX.sym("p", len(pn) + len(drv_p))
+    xv, xd = x[: model.nx], x[model.nx :]
+    pv = p[: len(pn)]
+    P = {n: pv[k] for k, n in enumerate(pn)}
+    D = {n: p[len(pn) + k] for k, n in enumerate(drv_p)}
+    U = {n: u[k] for k, n in enumerate(new_u)}
+    X = {n: xv[k] for k, n in enumerate(sn)}
+    XD = {n: xd[k] for k, n in enumerate(drv_x)}
+    v = ca.sqrt(X["x_c_dot"] ** 2 + X["y_c_dot"] ** 2 + 1e-6)
+    ode_drv, values, extra_y = [], {}, {}
+    e_path = e_prev = 0 * t
+    if loop.path is not None:
+        L = P["a"] + P["b"]
+        Lp = ca.sqrt((v * D["drv_T_p"]) ** 2 + D["drv_L_min"] ** 2)
+        px, py = X["x_c"] + Lp * ca.cos(X["psi"]), X["y_c"] + Lp * ca.sin(X["psi"])
+        e_prev, kappa = loop.path.offset_curvature(px, py)
+        e_path, _ = loop.path.offset_curvature(X["x_c"], X["y_c"])
+        k_lat = 4 * D["drv_zeta"] ** 2 * L / Lp**2
+        cmd = P["i_s"] * (D["drv_ff"] * kappa * L - k_lat * e_prev)
+        ode_drv.append((cmd - XD["drv_delta_sw"]) / D["drv_tau_n"])
+        values["delta_sw"] = XD["drv_delta_sw"]
+    s = 0 * t
+    if loop.speed_control:
+        err = U["v_ref"] - v
+        cmd_u = D["drv_K_p"] * err + XD["drv_speed_int"]
+        s = ca.tanh(cmd_u)
+        ode_drv.append(D["drv_K_i"] * err + (s - cmd_u) / D["drv_T_aw"])
+        values["phi_p"] = D["drv_phi_max"] * _pos(s)
+        values["M_b"] = D["drv_M_b_max"] * _pos(-s)
+    uv = ca.vertcat(*[values[n] if n in values else U[n] for n in names_u])
+    ode, alg = model.dae(t, xv, z, uv, pv)
+    y = model.outputs(t, xv, z, uv, pv)
+    brake = values.get("M_b", U.get("M_b", 0 * t))
+    extra_y = [e_path, e_prev, U.get("v_ref", 0 * t), brake, s]
+    E = model.energy(t, xv, z, uv, pv)
+    # the steady rows of the driver's states for the trim: lag at its command, dv/dt = 0
+    zi = {n: k for k, n in enumerate(model.algebraic_names)}
+    steady = [ode[2 * len(model.coordinates) :]]
+    k = 0
+    if loop.path is not None:
+        steady.append(ode_drv[k])
+        k += 1
+    if loop.speed_control:
+        steady.append((X["x_c_dot"] * z[zi["x_c_ddot"]] + X["y_c_dot"] * z[zi["y_c_ddot"]]) / v)
+
+    args = [t, x, z, u, p]
+    names = ["t", "x", "z", "u", "p"]
+    dae = ca.Function("dae", args, [ca.vertcat(ode, *ode_drv), alg], names, ["ode", "alg"])
+    outputs = ca.Function("outputs", args, [ca.vertcat(y, *extra_y)], names, ["y"])
+    energy = ca.Function("energy", args, list(E), names, list(model.energy.name_out()))
+    steady_fn = ca.Function("steady", args, [ca.vertcat(*steady)], names, ["res"])
+    ode_all, alg_all = dae(*args)
+    jac = ca.Function(
+        "jac_dae",
+        args,
+        [ca.jacobian(ode_all, x), ca.jacobian(ode_all, z), ca.jacobian(ode_all, p),
+         ca.jacobian(alg_all, x), ca.jacobian(alg_all, z), ca.jacobian(alg_all, p)],  # fmt: skip
+        names,
+        list(model.jac_dae.name_out()),
+    )
+
+    manifest = copy.deepcopy(model.manifest)
+    variant = model.variant + loop.tag()
+    info = copy.deepcopy(model.info)
+    units = {"drv_delta_sw": ("rad", "driver: steering-wheel angle (lagged command)"),
+             "drv_speed_int": ("-", "driver: integral state of the speed control")}  # fmt: skip
+    info["states"] = info["states"] + [{"name": n, "unit": units[n][0], "description": units[n][1]} for n in drv_x]
+    in_info = {d["name"]: d for d in manifest["inputs"]}
+    in_info["v_ref"] = {"name": "v_ref", "unit": "m/s", "description": "target speed of the driver's speed control"}
+    info["inputs"] = [in_info[n] for n in new_u]
+    info["outputs"] = info["outputs"] + [
+        {"name": n, "unit": unit, "description": d} for n, (unit, d) in EXTRA_OUTPUTS.items()
+    ]
+    info["spec"] = dict(info["spec"], driver=loop.tag())
+    defaults = default_driver_parameters({n: float(p_["default"]) for n, p_ in zip(pn, manifest["parameters"])})
+    defaults.update(loop.extra)
+    unknown = sorted(set(loop.extra) - set(drv_p))
+    if unknown:
+        raise ParameterError(f"unknown driver parameter(s) {unknown}; known: {', '.join(drv_p)}")
+    for d in DRIVER_PARAMETERS:
+        manifest["parameters"].append(
+            {"name": d.name, "unit": d.unit, "description": d.description, "default": float(defaults[d.name]),
+             "source": "driver model default (runtime/driver/closed_loop.py)", "low": d.low, "high": d.high,
+             "strict_low": False}  # fmt: skip
+        )
+    manifest["inputs"] = info["inputs"]
+    manifest["variants"] = {variant: info}
+    out = Model(variant, model.model_dir, manifest, dae, outputs, energy)
+    out._jac = jac
+    out.steady = steady_fn
+    out.vehicle = model
+    return out
+
+
+def driver_defaults(model: Model) -> dict[str, float]:
+    """The drv_* parameters of a closed-loop model at their defaults."""
+    return {p["name"]: float(p["default"]) for p in model.manifest["parameters"] if p["name"].startswith("drv_")}
+
+
+def gear_for_speed(params: dict[str, float], speed: float, target_rpm: float = 2500.0) -> int:
+    """The gear whose engine speed at ``speed`` (m/s, rolling) is nearest ``target_rpm``."""
+    gears = sorted(int(n[3:]) for n in params if n.startswith("i_g") and n[3:].isdigit())
+    rpm = {g: speed / params["r_w"] * params[f"i_g{g}"] * params["i_0"] * 60 / (2 * np.pi) for g in gears}
+    return min(gears, key=lambda g: abs(rpm[g] - target_rpm))
