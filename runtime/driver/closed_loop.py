@@ -7,10 +7,11 @@ procedures"):
 
 - lateral, when a path is given: a preview point at distance L_p = sqrt((v T_p)^2 + L_min^2)
   ahead on the body's heading; road-wheel command delta = ff kappa L - k e_p with e_p the
-  point's lateral offset from the path, kappa the path curvature there, L the wheelbase
-  and k = 4 zeta^2 L / L_p^2 (the damping zeta of the kinematic single-track model's
-  offset dynamics under this law); the steering wheel follows i_s delta through a
-  neuromuscular lag tau_n (state ``drv_delta_sw``);
+  point's lateral offset from the path less kappa L_p^2 / 2 (the offset a car on the path
+  sees where the path curves), kappa the path curvature there, L the wheelbase and
+  k = 4 zeta^2 L / L_p^2 (the damping zeta of the kinematic single-track model's offset
+  dynamics under this law); the steering wheel follows i_s delta through a neuromuscular
+  lag tau_n (state ``drv_delta_sw``);
 - longitudinal, with speed control: u = K_p (v_ref - v) + I, saturated smoothly to
   s = tanh(u) in [-1, 1]; s > 0 is pedal phi_max s, s < 0 brake M_b,max (-s) (a smooth
   split); dI/dt = K_i (v_ref - v) + (s - u) / T_aw (back-calculation anti-windup; state
@@ -152,6 +153,9 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
         e_prev, kappa = loop.path.offset_curvature(px, py)
         e_path, _ = loop.path.offset_curvature(X["x_c"], X["y_c"])
         k_lat = 4 * D["drv_zeta"] ** 2 * L / Lp**2
+        # a car on a curved path, heading along it, sees the path curve away by kappa Lp^2 / 2
+        # at its preview point: that part of the offset is not an error
+        e_prev = e_prev + 0.5 * kappa * Lp**2
         cmd = P["i_s"] * (D["drv_ff"] * kappa * L - k_lat * e_prev)
         ode_drv.append((cmd - XD["drv_delta_sw"]) / D["drv_tau_n"])
         values["delta_sw"] = XD["drv_delta_sw"]
@@ -189,8 +193,14 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
     jac = ca.Function(
         "jac_dae",
         args,
-        [ca.jacobian(ode_all, x), ca.jacobian(ode_all, z), ca.jacobian(ode_all, p),
-         ca.jacobian(alg_all, x), ca.jacobian(alg_all, z), ca.jacobian(alg_all, p)],  # fmt: skip
+        [
+            ca.jacobian(ode_all, x),
+            ca.jacobian(ode_all, z),
+            ca.jacobian(ode_all, p),
+            ca.jacobian(alg_all, x),
+            ca.jacobian(alg_all, z),
+            ca.jacobian(alg_all, p),
+        ],  # fmt: skip
         names,
         list(model.jac_dae.name_out()),
     )
@@ -215,9 +225,16 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
         raise ParameterError(f"unknown driver parameter(s) {unknown}; known: {', '.join(drv_p)}")
     for d in DRIVER_PARAMETERS:
         manifest["parameters"].append(
-            {"name": d.name, "unit": d.unit, "description": d.description, "default": float(defaults[d.name]),
-             "source": "driver model default (runtime/driver/closed_loop.py)", "low": d.low, "high": d.high,
-             "strict_low": False}  # fmt: skip
+            {
+                "name": d.name,
+                "unit": d.unit,
+                "description": d.description,
+                "default": float(defaults[d.name]),
+                "source": "driver model default (runtime/driver/closed_loop.py)",
+                "low": d.low,
+                "high": d.high,
+                "strict_low": False,
+            }  # fmt: skip
         )
     manifest["inputs"] = info["inputs"]
     manifest["variants"] = {variant: info}

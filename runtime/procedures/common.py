@@ -1,0 +1,250 @@
+"""What every test procedure shares: the closed-loop model, the result and its files, and
+the linear single-track model built from a run's own cornering stiffnesses.
+
+The single-track reference (the README's "Driver and test procedures"): at a steady
+state of the run, the axle lateral forces follow from the moment balance about each
+axle, F_yf = m a_y b / L and F_yr = m a_y a / L, and the axle slip angles from the run's
+kinematics with the steering-wheel angle over the overall ratio as the steer,
+alpha_f = delta_sw / i_s - (v_y + a r) / v, alpha_r = -(v_y - b r) / v; C = F_y / alpha.
+These effective stiffnesses hold the steering compliance, the load transfer and the
+tyre's own characteristic at that point, and nothing of the code's tyre formulas.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from vehicle_eom.runtime.driver import ClosedLoop, closed_loop_model
+from vehicle_eom.runtime.errors import ParameterError
+from vehicle_eom.runtime.files import atomic_path, atomic_write_text
+from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
+from vehicle_eom.runtime.integrate.interrupts import interruptible
+from vehicle_eom.runtime.model import Model
+
+G = 9.81  # m/s^2 per g in the KPIs' "per g" (the standards' conversion)
+
+_MODELS: dict = {}
+
+
+@dataclass
+class Vehicle:
+    """The variant, its parameter values and the closed-loop simulators of a procedure."""
+
+    model: Model
+    values: dict[str, float]
+    compiled: bool = True
+    options: SolverOptions | None = None
+    _sims: dict = field(default_factory=dict)
+
+    @property
+    def wheelbase(self) -> float:
+        return self.values["a"] + self.values["b"]
+
+    def simulator(self, loop: ClosedLoop) -> tuple[Simulator, np.ndarray]:
+        """(Simulator of the closed-loop model, its packed parameters)."""
+        key = (self.model.variant, id(self.model), repr(loop))
+        if key not in _MODELS:
+            _MODELS[key] = closed_loop_model(self.model, loop)
+        cm = _MODELS[key]
+        if key not in self._sims:
+            opts = self.options or SolverOptions(compiled=self.compiled)
+            self._sims[key] = Simulator(cm, opts)
+        given = {n: v for n, v in self.values.items() if n in cm.parameter_names}
+        return self._sims[key], cm.pack_parameters(given)
+
+
+def vehicle(approach=None, tyre=None, params=None, generated=None, variant=None, compiled=True) -> Vehicle:
+    """The procedure's car: the model's defaults with ``params`` on top (no scenario's overrides)."""
+    from vehicle_eom.runtime.inputs.scenario import Scenario
+    from vehicle_eom.runtime.public import resolve
+
+    sc = Scenario(name="procedure", duration=1.0, approach=approach or "1", tyre=tyre or "mf")
+    _, model, _, values = resolve(sc, params=params, generated=generated, variant=variant)
+    if model.variable_dof:
+        raise ParameterError("the test procedures run the smooth model; leave --dof out (dof='smooth')")
+    return Vehicle(model, values, compiled)
+
+
+@dataclass
+class ProcedureResult:
+    """A procedure's KPIs (SI units unless the key says otherwise), settings, runs and charts."""
+
+    name: str
+    standard: str
+    settings: dict
+    kpis: dict
+    runs: dict = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    charts: dict = field(default_factory=dict)  # file name -> function(path) writing it
+    data: dict = field(default_factory=dict)  # what the KPIs came from (e.g. the single-track reference)
+
+    def __repr__(self) -> str:
+        shown = ", ".join(f"{k}={_fmt(v)}" for k, v in self.kpis.items())
+        return f"ProcedureResult({self.name}: {shown})"
+
+    def save(self, folder: Path) -> list[Path]:
+        """Write kpis.json, report.md and the charts into ``folder``; return the files written."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        written = []
+        path = folder / "kpis.json"
+        atomic_write_text(path, json.dumps(_jsonable(self.kpis), indent=2) + "\n")
+        written.append(path)
+        for name, draw in self.charts.items():
+            target = folder / name
+            with atomic_path(target) as tmp:
+                draw(tmp)
+            written.append(target)
+        path = folder / "report.md"
+        atomic_write_text(path, self.report([p.name for p in written if p.suffix == ".png"]))
+        written.append(path)
+        return written
+
+    def report(self, charts: list[str]) -> str:
+        lines = [f"# {self.name}", "", f"Standard: {self.standard}.", "", "## Settings", ""]
+        lines += [f"- {k}: {_fmt(v)}" for k, v in self.settings.items()]
+        lines += ["", "## Results", "", "| key | value |", "|---|---|"]
+        lines += [f"| {k} | {_fmt(v)} |" for k, v in self.kpis.items()]
+        if self.notes:
+            lines += ["", "## Notes", ""] + [f"- {n}" for n in self.notes]
+        if charts:
+            lines += ["", "## Charts", ""] + [f"![{c}]({c})" for c in charts]
+        return "\n".join(lines) + "\n"
+
+
+def _fmt(v) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def _jsonable(d):
+    if isinstance(d, dict):
+        return {k: _jsonable(v) for k, v in d.items()}
+    if isinstance(d, (list, tuple)):
+        return [_jsonable(v) for v in d]
+    if isinstance(d, (np.floating, np.integer)):
+        return d.item()
+    if isinstance(d, float) and not math.isfinite(d):
+        return None
+    return d
+
+
+def run(car: Vehicle, loop: ClosedLoop, inputs: dict, duration: float, speed: float, dt: float = 0.01,
+        throw: bool = True):  # fmt: skip
+    """One closed-loop run from a trimmed start at ``speed`` (m/s); raises on an IDAS failure
+    unless ``throw`` is False (then the partial run is returned)."""
+    sim, p = car.simulator(loop)
+    with interruptible():
+        return sim.run(inputs=inputs, parameters=p, duration=duration, output_step=dt, initial_speed=speed,
+                       throw=throw)  # fmt: skip
+
+
+def steady_state_values(sol, t_from: float) -> dict[str, float]:
+    """Means from ``t_from`` to the end of: speed, yaw rate, lateral velocity, a_y, delta_sw."""
+    k = sol.t >= t_from
+    vx, vy = sol["vx_b"][k], sol["vy_b"][k]
+    return {
+        "v": float(np.mean(sol["v"][k])),
+        "vx": float(np.mean(vx)),
+        "vy": float(np.mean(vy)),
+        "r": float(np.mean(sol["yaw_rate"][k])),
+        "ay": float(np.mean(sol["ay_b"][k])),
+        "delta_sw": float(np.mean(sol["delta_sw"][k])),
+    }
+
+
+@dataclass(frozen=True)
+class SingleTrack:
+    """The linear single-track model: mass, yaw inertia, axle distances, effective stiffnesses."""
+
+    m: float
+    I_z: float
+    a: float
+    b: float
+    C_f: float
+    C_r: float
+    i_s: float
+
+    @property
+    def L(self) -> float:
+        return self.a + self.b
+
+    @property
+    def understeer(self) -> float:
+        """K in rad per m/s^2: delta = L / R + K a_y."""
+        return self.m / self.L * (self.b / self.C_f - self.a / self.C_r)
+
+    def yaw_gain(self, v: float) -> float:
+        """Steady yaw rate over steering-wheel angle (1/s)."""
+        return v / self.L / (1 + self.understeer * v**2 / self.L) / self.i_s
+
+    def matrices(self, v: float):
+        m, Iz, a, b, Cf, Cr = self.m, self.I_z, self.a, self.b, self.C_f, self.C_r
+        A = np.array(
+            [
+                [-(Cf + Cr) / (m * v), -v - (a * Cf - b * Cr) / (m * v)],
+                [-(a * Cf - b * Cr) / (Iz * v), -(a * a * Cf + b * b * Cr) / (Iz * v)],
+            ]
+        )
+        B = np.array([Cf / m, a * Cf / Iz]) / self.i_s  # per steering-wheel angle
+        return A, B
+
+    def response(self, v: float, f: np.ndarray):
+        """Complex yaw-rate and lateral-acceleration responses per steering-wheel angle at ``f`` Hz."""
+        A, B = self.matrices(v)
+        r, ay = [], []
+        for fk in np.atleast_1d(f):
+            s = 2j * np.pi * fk
+            x = np.linalg.solve(s * np.eye(2) - A, B)
+            r.append(x[1])
+            ay.append(s * x[0] + v * x[1])  # a_y = dv_y/dt + v r
+        return np.array(r), np.array(ay)
+
+    def step(self, v: float, t: np.ndarray, delta_sw: np.ndarray):
+        """Yaw rate and a_y of the single-track model to a steering-wheel history (scipy's lsim)."""
+        from scipy.signal import lsim
+
+        A, B = self.matrices(v)
+        C = np.array([[0.0, 1.0], A[0] + np.array([0.0, v])])
+        D = np.array([[0.0], [B[0]]])
+        _, y, _ = lsim((A, B.reshape(2, 1), C, D), delta_sw, t)
+        return y[:, 0], y[:, 1]
+
+
+def single_track(car: Vehicle, steady: dict[str, float]) -> SingleTrack:
+    """The single-track model with the effective axle stiffnesses of a steady state (module docstring)."""
+    P = car.values
+    a, b, m = P["a"], P["b"], P["m"]
+    L = a + b
+    v, vy, r, ay = steady["vx"], steady["vy"], steady["r"], steady["v"] * steady["r"]
+    alpha_f = steady["delta_sw"] / P["i_s"] - (vy + a * r) / v
+    alpha_r = -(vy - b * r) / v
+    if abs(alpha_f) < 1e-6 or abs(alpha_r) < 1e-6:
+        raise ParameterError("the steady state has no lateral acceleration to read cornering stiffnesses from")
+    C_f = m * ay * b / L / alpha_f
+    C_r = m * ay * a / L / alpha_r
+    return SingleTrack(m=m, I_z=P["I_zz"], a=a, b=b, C_f=C_f, C_r=C_r, i_s=P["i_s"])
+
+
+def response_times(t, u, y, t_input):
+    """(time from 50 % input to 90 % steady response, to the peak, overshoot) of a step response.
+
+    ``u`` the input, ``y`` the response, both steady at the end; ``t_input`` a time before the step.
+    """
+    u_ss, y_ss = np.mean(u[-20:]), np.mean(y[-20:])
+    k50 = int(np.argmax(np.abs(u - u[0]) >= 0.5 * abs(u_ss - u[0])))
+    t50 = float(np.interp(0.5 * (u_ss - u[0]) + u[0], u[k50 - 1 : k50 + 1], t[k50 - 1 : k50 + 1]))
+    rel = (y - y[0]) / (y_ss - y[0])
+    k90 = int(np.argmax(rel >= 0.9))
+    t90 = float(np.interp(0.9, rel[k90 - 1 : k90 + 1], t[k90 - 1 : k90 + 1]))
+    after = t >= t_input
+    kp = int(np.argmax(np.where(after, rel, -np.inf)))
+    return t90 - t50, float(t[kp]) - t50, float(rel[kp] - 1.0)

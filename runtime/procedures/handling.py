@@ -1,0 +1,432 @@
+"""Handling test procedures on the closed-loop model (the README's "Driver and test procedures").
+
+- `steady_state_circular`: ISO 4138, constant radius, speed raised slowly;
+- `step_steer`: ISO 7401 step steer at a speed, to a steady lateral acceleration;
+- `frequency_response`: ISO 7401 frequency response, by stepped sines.
+
+Each returns a `ProcedureResult` (KPIs, settings, runs, charts); ``out`` writes kpis.json,
+report.md and the charts. Speeds are held by the driver's speed control; the gear is the
+one nearest 2500 rpm at the test speed (`gear_for_speed`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from vehicle_eom.runtime.driver import Circle, ClosedLoop, gear_for_speed
+from vehicle_eom.runtime.errors import ParameterError, SimulationError
+from vehicle_eom.runtime.inputs.maneuvers import Constant, Maneuver, Piece, Ramp
+from vehicle_eom.runtime.procedures.common import (
+    G,
+    ProcedureResult,
+    response_times,
+    run,
+    single_track,
+    steady_state_values,
+    vehicle,
+)
+
+DEG = 180.0 / math.pi
+LINEAR_RANGE = (0.5, 4.0)  # m/s^2: the linear range of the steady-state circular test
+
+
+def _check(name: str, value: float, low: float, high: float, unit: str) -> float:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and low <= value <= high):
+        raise ParameterError(f"{name} must be between {low} and {high} {unit}, got {value!r}")
+    return float(value)
+
+
+def _slope(x, y) -> float:
+    A = np.vstack([x, np.ones_like(x)]).T
+    return float(np.linalg.lstsq(A, y, rcond=None)[0][0])
+
+
+def _max_steady(t, y, mask, window: float = 1.0) -> float:
+    """The largest 1 s moving mean of ``y`` where ``mask`` holds."""
+    dt = float(np.median(np.diff(t)))
+    n = max(int(round(window / dt)), 1)
+    ym = np.convolve(np.where(mask, y, np.nan), np.ones(n) / n, mode="valid")
+    return float(np.nanmax(ym)) if np.isfinite(ym).any() else float("nan")
+
+
+def steady_state_circular(
+    *,
+    radius: float = 100.0,
+    accel: float = 0.1,
+    gear: int | None = None,
+    approach=None,
+    tyre=None,
+    params=None,
+    generated=None,
+    variant=None,
+    compiled: bool = True,
+    out: Path | None = None,
+) -> ProcedureResult:
+    """ISO 4138 constant radius: the driver follows a circle of ``radius`` m while the target
+    speed rises by ``accel`` m/s^2 from a_y = 0.3 m/s^2 until the car leaves the circle.
+
+    KPIs: understeer_gradient_deg_per_g (d(delta_sw / i_s - L r / v) / d a_y over the linear
+    range 0.5..4 m/s^2, L r / v being the Ackermann angle of the path actually driven),
+    sideslip_gradient_deg_per_g, roll_gradient_deg_per_g (outward roll positive),
+    max_lateral_acceleration (m/s^2, the largest 1 s mean of v r: where the tyres saturate the
+    car drifts off the circle and v r stops rising). The linear range is read while the car
+    is within 2 m of the circle.
+    """
+    radius = _check("radius", radius, 20.0, 1000.0, "m")
+    accel = _check("accel", accel, 0.01, 1.0, "m/s^2")
+    car = vehicle(approach, tyre, params, generated, variant, compiled)
+    P = car.values
+    v0 = max(math.sqrt(0.3 * radius), 5.0)
+    v_end = math.sqrt(1.1 * P["mu"] * P["g"] * radius)
+    settle = 10.0
+    duration = settle + (v_end - v0) / accel
+    # the gear for the upper part of the range, where the engine has to carry the cornering drag
+    gear = gear_for_speed(P, math.sqrt(0.6 * P["mu"] * P["g"] * radius), 3000.0) if gear is None else int(gear)
+    loop = ClosedLoop(path=Circle(radius), speed_control=True)
+    inputs = {"gear": Constant(gear), "v_ref": Ramp(settle, duration, v0, v_end)}
+    sol = run(car, loop, inputs, duration, v0, dt=0.05, throw=False)
+    t, v, r = sol.t, sol["v"], sol["yaw_rate"]
+    ay = v * r
+    on = (t >= settle) & (np.abs(sol["e_path"]) < 2.0)
+    # the part of the run before the car first leaves the circle
+    first_off = np.flatnonzero((t >= settle) & ~on)
+    if len(first_off):
+        on &= t < t[first_off[0]]
+    lin = on & (ay >= LINEAR_RANGE[0]) & (ay <= LINEAR_RANGE[1])
+    if lin.sum() < 10:
+        raise SimulationError(
+            f"steady-state circular: too few points in the linear range {LINEAR_RANGE} m/s^2 "
+            f"({lin.sum()}); the run ended at t = {t[-1]:.1f} s: {sol.message or 'completed'}"
+        )
+    L = car.wheelbase
+    steer = sol["delta_sw"] / P["i_s"] - L * r / v
+    K = _slope(ay[lin], steer[lin])
+    beta_grad = _slope(ay[lin], sol["beta"][lin])
+    roll = sol.state("phi")
+    roll_grad = _slope(ay[lin], roll[lin])
+    kpis = {
+        "understeer_gradient_deg_per_g": K * DEG * G,
+        "sideslip_gradient_deg_per_g": beta_grad * DEG * G,
+        "roll_gradient_deg_per_g": roll_grad * DEG * G,  # phi > 0 rolls right: outward in this left turn
+        "max_lateral_acceleration": _max_steady(t, ay, t >= settle),
+    }
+    res = ProcedureResult(
+        "steady-state-circular",
+        "ISO 4138 (steady-state circular driving, constant radius, continuous speed increase)",
+        {
+            "radius_m": radius,
+            "speed_rise_m_per_s2": accel,
+            "gear": gear,
+            "variant": car.model.variant,
+            "start_speed_m_per_s": v0,
+            "linear_range_m_per_s2": list(LINEAR_RANGE),
+        },  # fmt: skip
+        kpis,
+        runs={"circle": sol},
+    )
+    res.notes.append(
+        "lateral acceleration is v r (steady); the understeer gradient subtracts the Ackermann angle L r / v of "
+        "the path driven, so the driver's small path offset does not enter it"
+    )
+    res.data.update(car=car, on=on, linear=lin, a_y=ay)
+    res.charts["steady_state_circular.png"] = lambda path: _ssc_chart(path, ay, sol, on, lin, P, L, K, beta_grad)
+    if out is not None:
+        res.save(out)
+    return res
+
+
+def _ssc_chart(path, ay, sol, on, lin, P, L, K, beta_grad):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2))
+    sw = sol["delta_sw"] * DEG
+    after = sol.t >= sol.t[on][0] if on.any() else sol.t >= 0
+    off = after & ~on
+    for ax, y in zip(axes, (sw, sol["beta"] * DEG, sol.state("phi") * DEG)):
+        ax.plot(ay[off], y[off], ".", ms=2, color="tab:gray", label="run, more than 2 m off the circle")
+    axes[0].plot(ay[on], sw[on], color="tab:blue", label="run")
+    x = np.linspace(0, LINEAR_RANGE[1], 20)
+    r_over_v = np.interp(x, ay[on], (sol["yaw_rate"] / sol["v"])[on])
+    axes[0].plot(x, (L * r_over_v + K * x) * P["i_s"] * DEG, "--", color="tab:orange", label="linear fit")
+    axes[0].set_ylabel("steering-wheel angle δ_sw [deg]")
+    axes[1].plot(ay[on], sol["beta"][on] * DEG, color="tab:blue", label="run")
+    axes[1].plot(x, beta_grad * x * DEG + np.mean((sol["beta"] - beta_grad * ay)[lin]) * DEG, "--",
+                 color="tab:orange", label="linear fit")  # fmt: skip
+    axes[1].set_ylabel("sideslip angle β [deg]")
+    axes[2].plot(ay[on], sol.state("phi")[on] * DEG, color="tab:blue", label="run")
+    roll_fit = np.polyfit(ay[lin], sol.state("phi")[lin], 1)
+    axes[2].plot(x, np.polyval(roll_fit, x) * DEG, "--", color="tab:orange", label="linear fit")
+    axes[2].set_ylabel("roll angle φ [deg]")
+    for ax in axes:
+        ax.set_xlabel("lateral acceleration a_y = v r [m/s²]")
+        ax.axvspan(*LINEAR_RANGE, color="0.92", zorder=0)
+        ax.grid(alpha=0.3)
+    handles, labels = axes[0].get_legend_handles_labels()
+    from matplotlib.patches import Patch
+
+    handles.append(Patch(color="0.92", label="linear range"))
+    fig.legend(handles=handles, loc="lower center", ncol=4, frameon=False)
+    fig.suptitle("ISO 4138 steady-state circular, constant radius")
+    fig.tight_layout(rect=(0, 0.08, 1, 0.95))
+    fig.savefig(path, dpi=110, format="png")
+    plt.close(fig)
+
+
+def _steer_step(amplitude: float, t_step: float, rate: float = 400.0 / DEG) -> Ramp:
+    return Ramp(t_step, t_step + max(abs(amplitude) / rate, 0.02), 0.0, amplitude)
+
+
+def _step_run(car, v, gear, amplitude, t_step=1.0, hold=4.0, dt=0.005):
+    loop = ClosedLoop(path=None, speed_control=True)
+    inputs = {"gear": Constant(gear), "v_ref": Constant(v), "delta_sw": _steer_step(amplitude, t_step)}
+    return run(car, loop, inputs, t_step + hold, v, dt=dt)
+
+
+def _amplitude_for(car, v, gear, a_y: float, t_step=1.0, hold=4.0):
+    """The steering-wheel step that gives a steady v r = ``a_y``, and its run (secant on the gain)."""
+    P = car.values
+    amp = P["i_s"] * car.wheelbase * a_y / v**2
+    for _ in range(4):
+        sol = _step_run(car, v, gear, amp, t_step, hold)
+        st = steady_state_values(sol, t_step + hold - 1.0)
+        got = st["v"] * st["r"]
+        if abs(got / a_y - 1) < 0.01:
+            break
+        amp *= a_y / got
+    return amp, sol, st
+
+
+def step_steer(
+    *,
+    speed_kmh: float = 80.0,
+    lateral_acceleration: float = 4.0,
+    approach=None,
+    tyre=None,
+    params=None,
+    generated=None,
+    variant=None,
+    compiled: bool = True,
+    out: Path | None = None,
+) -> ProcedureResult:
+    """ISO 7401 step steer at ``speed_kmh`` to a steady ``lateral_acceleration`` (m/s^2).
+
+    The steering wheel turns at 400 deg/s to the amplitude that gives the steady lateral
+    acceleration (found by a secant on the run's own gain); the driver holds the speed.
+    KPIs: yaw_rate_response_time_s and lateral_acceleration_response_time_s (50 % of the
+    steering input to 90 % of the steady response), yaw_rate_peak_time_s, yaw_rate_overshoot
+    (peak over steady minus 1), yaw_rate_gain (steady yaw rate over steering-wheel angle, 1/s).
+    """
+    speed_kmh = _check("speed", speed_kmh, 20.0, 200.0, "km/h")
+    lateral_acceleration = _check("lateral_acceleration", lateral_acceleration, 0.5, 8.0, "m/s^2")
+    car = vehicle(approach, tyre, params, generated, variant, compiled)
+    v = speed_kmh / 3.6
+    gear = gear_for_speed(car.values, v)
+    t_step = 1.0
+    amp, sol, st = _amplitude_for(car, v, gear, lateral_acceleration, t_step)
+    k = sol.t >= t_step - 0.5
+    t, sw = sol.t[k], sol["delta_sw"][k]
+    tr, tp, over = response_times(t, sw, sol["yaw_rate"][k], t_step)
+    ta, _, _ = response_times(t, sw, sol["ay_b"][k], t_step)
+    kpis = {
+        "yaw_rate_response_time_s": tr,
+        "yaw_rate_peak_time_s": tp,
+        "yaw_rate_overshoot": over,
+        "lateral_acceleration_response_time_s": ta,
+        "yaw_rate_gain": st["r"] / amp,
+        "steering_wheel_angle_deg": amp * DEG,
+    }
+    res = ProcedureResult(
+        "step-steer",
+        "ISO 7401 (lateral transient response, step steer input)",
+        {
+            "speed_kmh": speed_kmh,
+            "steady_lateral_acceleration_m_per_s2": lateral_acceleration,
+            "gear": gear,
+            "steering_rate_deg_per_s": 400.0,
+            "variant": car.model.variant,
+        },  # fmt: skip
+        kpis,
+        runs={"step": sol},
+    )
+    res.notes.append("the driver's speed control holds the speed through the step (the standard holds the throttle)")
+    track = single_track(car, st)
+    res.data.update(single_track=track, speed=v, amplitude=amp, t_step=t_step)
+    res.charts["step_steer.png"] = lambda path: _step_chart(path, sol, t_step, v, track)
+    if out is not None:
+        res.save(out)
+    return res
+
+
+def _step_chart(path, sol, t_step, v, track):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = sol.t - t_step
+    r_lin, ay_lin = track.step(v, sol.t, sol["delta_sw"])
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    axes[0].plot(t, sol["delta_sw"] * DEG, color="tab:blue")
+    axes[0].set_ylabel("steering-wheel angle [deg]")
+    axes[1].plot(t, sol["yaw_rate"] * DEG, color="tab:blue", label="vehicle-eom")
+    axes[1].plot(t, r_lin * DEG, "--", color="tab:orange", label="linear single-track (run's own stiffnesses)")
+    axes[1].set_ylabel("yaw rate [deg/s]")
+    axes[2].plot(t, sol["ay_b"], color="tab:blue")
+    axes[2].plot(t, ay_lin, "--", color="tab:orange")
+    axes[2].set_ylabel("lateral acceleration [m/s²]")
+    axes[2].set_xlabel("time after the step [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.legend(*axes[1].get_legend_handles_labels(), loc="lower center", ncol=2, frameon=False)
+    fig.suptitle("ISO 7401 step steer")
+    fig.tight_layout(rect=(0, 0.05, 1, 0.96))
+    fig.savefig(path, dpi=110, format="png")
+    plt.close(fig)
+
+
+@dataclass(frozen=True)
+class SteppedSine(Maneuver):
+    """Sines of the given frequencies one after the other, each a whole number of cycles from 0."""
+
+    starts: tuple
+    amplitude: float
+    freqs: tuple
+    end: float
+    kind = "stepped_sine"
+
+    def _pieces(self):
+        ps = [Piece(0.0, 0.0)]
+        for t0, f in zip(self.starts, self.freqs):
+            ps.append(Piece(float(t0), 0.0, 0.0, float(self.amplitude), 2 * math.pi * float(f), 0.0))
+        ps.append(Piece(float(self.end), 0.0))
+        return ps
+
+
+FREQUENCIES = (0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5, 2.0, 3.0)
+
+
+def frequency_response(
+    *,
+    speed_kmh: float = 80.0,
+    lateral_acceleration: float = 2.0,
+    frequencies=FREQUENCIES,
+    approach=None,
+    tyre=None,
+    params=None,
+    generated=None,
+    variant=None,
+    compiled: bool = True,
+    out: Path | None = None,
+) -> ProcedureResult:
+    """ISO 7401 frequency response by stepped sines of the steering wheel (0.1 to 3 Hz).
+
+    The amplitude gives a steady ``lateral_acceleration``; each frequency runs for at least
+    1 s and one cycle to settle, then two cycles whose yaw rate and lateral acceleration are
+    fitted by a sine of that frequency (least squares). KPIs: yaw_rate_gain_1hz_ratio (gain at
+    1 Hz over the steady gain) and yaw_rate_phase_1hz_deg (negative: the yaw rate lags).
+    The chart shows the linear single-track model built from the run's own stiffnesses.
+    """
+    speed_kmh = _check("speed", speed_kmh, 20.0, 200.0, "km/h")
+    freqs = tuple(float(f) for f in frequencies)
+    if not freqs or any(not (0.01 <= f <= 10.0) for f in freqs):
+        raise ParameterError(f"frequencies must lie between 0.01 and 10 Hz, got {frequencies!r}")
+    if 1.0 not in freqs:
+        freqs = tuple(sorted(set(freqs) | {1.0}))
+    car = vehicle(approach, tyre, params, generated, variant, compiled)
+    v = speed_kmh / 3.6
+    gear = gear_for_speed(car.values, v)
+    amp, step, st = _amplitude_for(car, v, gear, lateral_acceleration)
+    steady_gain_r = st["r"] / amp
+    steady_gain_ay = st["v"] * st["r"] / amp
+    starts, windows, t = [], [], 1.0
+    for f in freqs:
+        settle = math.ceil(max(1.0, 1.0 / f) * f) / f
+        starts.append(t)
+        windows.append((t + settle, t + settle + 2.0 / f))
+        t += settle + 2.0 / f
+    end = t
+    loop = ClosedLoop(path=None, speed_control=True)
+    inputs = {"gear": Constant(gear), "v_ref": Constant(v),
+              "delta_sw": SteppedSine(tuple(starts), amp, freqs, end)}  # fmt: skip
+    dt = min(0.01, 1.0 / (50 * max(freqs)))
+    sol = run(car, loop, inputs, end + 0.5, v, dt=dt)
+    rows = []
+    for f, t0, (a, b) in zip(freqs, starts, windows):
+        k = (sol.t >= a) & (sol.t <= b)
+        s = 2 * math.pi * f * (sol.t[k] - t0)
+        basis = np.vstack([np.sin(s), np.cos(s), np.ones_like(s)]).T
+        gr, ga = (np.linalg.lstsq(basis, y[k], rcond=None)[0] for y in (sol["yaw_rate"], sol["ay_b"]))
+        rows.append((f, complex(gr[0], gr[1]) / amp, complex(ga[0], ga[1]) / amp))
+    f = np.array([r[0] for r in rows])
+    Hr = np.array([r[1] for r in rows])
+    Ha = np.array([r[2] for r in rows])
+    k1 = int(np.argmin(np.abs(f - 1.0)))
+    track = single_track(car, st)
+    kpis = {
+        "yaw_rate_gain_1hz_ratio": float(abs(Hr[k1]) / steady_gain_r),
+        "yaw_rate_phase_1hz_deg": float(np.angle(Hr[k1]) * DEG),
+        "lateral_acceleration_gain_1hz_ratio": float(abs(Ha[k1]) / steady_gain_ay),
+        "lateral_acceleration_phase_1hz_deg": float(np.angle(Ha[k1]) * DEG),
+        "yaw_rate_steady_gain": steady_gain_r,
+    }
+    res = ProcedureResult(
+        "frequency-response",
+        "ISO 7401 (lateral transient response, frequency response by stepped sine steering)",
+        {
+            "speed_kmh": speed_kmh,
+            "lateral_acceleration_m_per_s2": lateral_acceleration,
+            "gear": gear,
+            "steering_wheel_amplitude_deg": amp * DEG,
+            "frequencies_hz": list(freqs),
+            "variant": car.model.variant,
+        },  # fmt: skip
+        kpis,
+        runs={"sines": sol, "steady": step},
+    )
+    res.data.update(f=f, yaw_rate=Hr, lateral_acceleration=Ha, single_track=track, speed=v)
+    res.charts["frequency_response.png"] = lambda path: _fr_chart(path, f, Hr, Ha, steady_gain_r, steady_gain_ay,
+                                                                  track, v)  # fmt: skip
+    if out is not None:
+        res.save(out)
+    return res
+
+
+def _fr_chart(path, f, Hr, Ha, g_r, g_a, track, v):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fl = np.logspace(np.log10(0.1), np.log10(3.0), 100)
+    Lr, La = track.response(v, fl)
+    r0, a0 = track.response(v, np.array([1e-4]))
+    fig, axes = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    axes[0].semilogx(f, np.abs(Hr) / g_r, "o-", color="tab:blue", label="yaw rate, vehicle-eom")
+    axes[0].semilogx(fl, np.abs(Lr) / abs(r0[0]), "--", color="tab:blue", label="yaw rate, linear single-track")
+    axes[0].semilogx(f, np.abs(Ha) / g_a, "s-", color="tab:red", label="lateral acceleration, vehicle-eom")
+    axes[0].semilogx(fl, np.abs(La) / abs(a0[0]), "--", color="tab:red",
+                     label="lateral acceleration, linear single-track")  # fmt: skip
+    axes[0].set_ylabel("gain / steady gain [-]")
+    axes[1].semilogx(f, np.angle(Hr) * DEG, "o-", color="tab:blue")
+    axes[1].semilogx(fl, np.angle(Lr) * DEG, "--", color="tab:blue")
+    axes[1].semilogx(f, np.angle(Ha) * DEG, "s-", color="tab:red")
+    axes[1].semilogx(fl, np.angle(La) * DEG, "--", color="tab:red")
+    axes[1].set_ylabel("phase [deg]")
+    axes[1].set_xlabel("steering frequency [Hz]")
+    ticks = [0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5, 2.0, 3.0]
+    axes[1].set_xticks(ticks)
+    axes[1].set_xticklabels([f"{t:g}" for t in ticks])
+    for ax in axes:
+        ax.grid(alpha=0.3, which="both")
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=2, frameon=False)
+    fig.suptitle("ISO 7401 frequency response (steering-wheel input)")
+    fig.tight_layout(rect=(0, 0.1, 1, 0.96))
+    fig.savefig(path, dpi=110, format="png")
+    plt.close(fig)
