@@ -22,8 +22,8 @@ import numpy as np
 from vehicle_eom.runtime.driver import ClosedLoop, closed_loop_model
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.files import atomic_path, atomic_write_text
-from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
 from vehicle_eom.runtime.integrate.interrupts import interruptible
+from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
 from vehicle_eom.runtime.model import Model
 
 G = 9.81  # m/s^2 per g in the KPIs' "per g" (the standards' conversion)
