@@ -10,6 +10,7 @@ The public Python API::
 - `simulate`, `fit`, `sensitivity`, `sweep`: one function per workflow, taking a scenario
   (built-in name, TOML path or `Scenario`) and parameters (dict, TOML path or `Parameters`);
 - `export_fmu`: the model as an FMI 2.0 Model Exchange FMU;
+- `procedures`: the standard test procedures (``ve.procedures.step_steer(...)``);
 - `load_model`, `Simulator` and `SolverOptions` for repeated runs of one model;
 - `Scenario`, `Parameters`, `Solution`, and the exceptions (all derive from `VehicleEOMError`).
 
@@ -19,6 +20,7 @@ vehicle_eom.runtime (see the README's "Python API" section).
 
 from importlib.metadata import PackageNotFoundError, version
 
+from vehicle_eom.runtime import procedures
 from vehicle_eom.runtime.errors import (
     DataError,
     FitError,
@@ -60,6 +62,7 @@ __all__ = [
     "load_model",
     "load_scenario",
     "make_simulator",
+    "procedures",
     "sensitivity",
     "simulate",
     "sweep",

@@ -8,6 +8,7 @@ fit              fit named parameters to measured time series (IDAS sensitivitie
 fit-map          fit the static engine maps (eq 14-16) to steady-state tables
 sensitivity      local normalised sensitivities over time (IDAS forward sensitivities)
 sweep            global sweeps (grid, random, LHS, Sobol, Morris) on a pool or a Dask cluster
+procedure        a standard test procedure (ISO 4138, ISO 7401, ...) on the closed-loop driver
 export-fmu       the model as an FMI 2.0 Model Exchange FMU (checked with FMPy)
 calibrate-paper  recalibrate the paper scenario's transient parameters
 bench            benchmarks (derive, simulate, fit, sweep, fmu), a table of medians
@@ -198,6 +199,19 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--output-step", type=float, default=0.1)
     sw.add_argument("--compiled", action="store_true")
     _add_model_args(sw)
+
+    from vehicle_eom.runtime.procedures import PROCEDURES
+
+    pc = sub.add_parser("procedure", help="a standard vehicle-dynamics test procedure with the closed-loop driver")
+    pc.add_argument("name", choices=sorted(PROCEDURES), help="the procedure")
+    pc.add_argument("--out", type=Path, required=True, metavar="DIR")
+    pc.add_argument("--speed", type=float, default=None, metavar="KMH",
+                    help="test speed in km/h (step-steer, frequency-response; default 80)")  # fmt: skip
+    pc.add_argument("--radius", type=float, default=None, metavar="M",
+                    help="circle radius in m (steady-state-circular; default 100)")  # fmt: skip
+    pc.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
+    pc.add_argument("--interpreted", action="store_true", help="run the interpreted model instead of compiled C code")
+    _add_model_args(pc)
 
     fx = sub.add_parser("export-fmu", help="write the model as an FMI 2.0 Model Exchange FMU")
     fx.add_argument("--out", type=Path, required=True, metavar="FILE.fmu", help="the FMU file to write")
@@ -555,6 +569,31 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_procedure(args) -> int:
+    import vehicle_eom as ve
+
+    if args.dof == "variable":
+        raise ParameterError("--dof variable: the test procedures run the smooth model; leave --dof out")
+    kwargs = dict(approach=args.approach, tyre=args.tyre, variant=args.variant, params=args.params or None,
+                  generated=args.generated, compiled=not args.interpreted)  # fmt: skip
+    if args.speed is not None:
+        if args.name not in ("step-steer", "frequency-response"):
+            raise ParameterError(f"--speed: {args.name} sets its own speeds; leave --speed out")
+        kwargs["speed_kmh"] = args.speed
+    if args.radius is not None:
+        if args.name != "steady-state-circular":
+            raise ParameterError(f"--radius is for steady-state-circular, not {args.name}")
+        kwargs["radius"] = args.radius
+    t0 = time.perf_counter()
+    result = ve.procedures.PROCEDURES[args.name](**kwargs)
+    written = result.save(args.out)
+    print(f"{result.name} ({result.standard}):")
+    for k, v in result.kpis.items():
+        print(f"  {k:40s} {v:.4g}" if isinstance(v, float) else f"  {k:40s} {v}")
+    print(f"wrote {', '.join(str(w) for w in written)} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
 def cmd_export_fmu(args) -> int:
     import vehicle_eom as ve
 
@@ -595,6 +634,7 @@ COMMANDS = {
     "sensitivity": cmd_sensitivity,
     "sweep": cmd_sweep,
     "fit-map": cmd_fit_map,
+    "procedure": cmd_procedure,
     "export-fmu": cmd_export_fmu,
     "calibrate-paper": cmd_calibrate,
     "bench": cmd_bench,

@@ -15,7 +15,8 @@ procedures"):
 - longitudinal, with speed control: u = K_p (v_ref - v) + I, saturated smoothly to
   s = tanh(u) in [-1, 1]; s > 0 is pedal phi_max s, s < 0 brake M_b,max (-s) (a smooth
   split); dI/dt = K_i (v_ref - v) + (s - u) / T_aw (back-calculation anti-windup; state
-  ``drv_speed_int``). The target speed ``v_ref`` is an input (a maneuver of time).
+  ``drv_speed_int``). The target speed ``v_ref`` is an input (a maneuver of time), and
+  so is ``drive_release`` (1 releases pedal and brake, as a test procedure may ask).
 
 The driver's gains are parameters (``drv_*``, with defaults from the vehicle's own
 parameters), so they can be changed, swept and differentiated like any other. The
@@ -64,7 +65,7 @@ DRIVER_PARAMETERS = (
 def default_driver_parameters(vehicle: dict[str, float]) -> dict[str, float]:
     """Driver gains from the vehicle's parameters.
 
-    Preview 1 s (at least 5 m), damping 0.7, lag 0.1 s; the speed loop has a crossover of
+    Preview 0.6 s (at least 5 m), damping 0.7, lag 0.1 s; the speed loop has a crossover of
     about 1 rad/s: K_p = m / F_ref with F_ref the drive force of 200 N m in 3rd gear, K_i =
     K_p / 2 s; full brake is the torque that locks all four wheels at mu g.
     """
@@ -73,7 +74,7 @@ def default_driver_parameters(vehicle: dict[str, float]) -> dict[str, float]:
     f_ref = 200.0 * P[f"i_g{gear}"] * P["i_0"] / P["r_w"]
     kp = P["m"] / f_ref
     return {
-        "drv_T_p": 1.0,
+        "drv_T_p": 0.6,
         "drv_L_min": 5.0,
         "drv_zeta": 0.7,
         "drv_tau_n": 0.1,
@@ -129,7 +130,7 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
     drv_p = [d.name for d in DRIVER_PARAMETERS]
     drv_x = (["drv_delta_sw"] if loop.path is not None else []) + (["drv_speed_int"] if loop.speed_control else [])
     computed = (["delta_sw"] if loop.path is not None else []) + (["phi_p", "M_b"] if loop.speed_control else [])
-    new_u = [n for n in names_u if n not in computed] + (["v_ref"] if loop.speed_control else [])
+    new_u = [n for n in names_u if n not in computed] + (["v_ref", "drive_release"] if loop.speed_control else [])
 
     t = ca.SX.sym("t")
     x = ca.SX.sym("x", model.nx + len(drv_x))
@@ -165,8 +166,9 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
         cmd_u = D["drv_K_p"] * err + XD["drv_speed_int"]
         s = ca.tanh(cmd_u)
         ode_drv.append(D["drv_K_i"] * err + (s - cmd_u) / D["drv_T_aw"])
-        values["phi_p"] = D["drv_phi_max"] * _pos(s)
-        values["M_b"] = D["drv_M_b_max"] * _pos(-s)
+        engaged = 1 - U["drive_release"]
+        values["phi_p"] = engaged * D["drv_phi_max"] * _pos(s)
+        values["M_b"] = engaged * D["drv_M_b_max"] * _pos(-s)
     uv = ca.vertcat(*[values[n] if n in values else U[n] for n in names_u])
     ode, alg = model.dae(t, xv, z, uv, pv)
     y = model.outputs(t, xv, z, uv, pv)
@@ -213,6 +215,8 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
     info["states"] = info["states"] + [{"name": n, "unit": units[n][0], "description": units[n][1]} for n in drv_x]
     in_info = {d["name"]: d for d in manifest["inputs"]}
     in_info["v_ref"] = {"name": "v_ref", "unit": "m/s", "description": "target speed of the driver's speed control"}
+    in_info["drive_release"] = {"name": "drive_release", "unit": "-",
+                                "description": "0: the speed control works pedal and brake; 1: both released"}  # fmt: skip
     info["inputs"] = [in_info[n] for n in new_u]
     info["outputs"] = info["outputs"] + [
         {"name": n, "unit": unit, "description": d} for n, (unit, d) in EXTRA_OUTPUTS.items()

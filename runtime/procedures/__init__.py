@@ -4,6 +4,7 @@ Each is a function returning a `ProcedureResult` (``.kpis``, ``.save(folder)``);
 command ``vehicle-eom procedure NAME`` runs them by their standard names.
 """
 
+from vehicle_eom.runtime.procedures.avoidance import double_lane_change, sine_with_dwell
 from vehicle_eom.runtime.procedures.common import ProcedureResult, SingleTrack, single_track, vehicle
 from vehicle_eom.runtime.procedures.handling import frequency_response, steady_state_circular, step_steer
 
@@ -12,12 +13,16 @@ PROCEDURES = {
     "steady-state-circular": steady_state_circular,
     "step-steer": step_steer,
     "frequency-response": frequency_response,
+    "double-lane-change": double_lane_change,
+    "sine-with-dwell": sine_with_dwell,
 }
 
 __all__ = [
     "PROCEDURES",
     "ProcedureResult",
     "SingleTrack",
+    "double_lane_change",
+    "sine_with_dwell",
     "frequency_response",
     "single_track",
     "steady_state_circular",

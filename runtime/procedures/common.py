@@ -38,6 +38,7 @@ class Vehicle:
     model: Model
     values: dict[str, float]
     compiled: bool = True
+    driver: dict[str, float] = field(default_factory=dict)  # drv_* parameters on top of their defaults
     options: SolverOptions | None = None
     _sims: dict = field(default_factory=dict)
 
@@ -54,7 +55,7 @@ class Vehicle:
         if key not in self._sims:
             opts = self.options or SolverOptions(compiled=self.compiled)
             self._sims[key] = Simulator(cm, opts)
-        given = {n: v for n, v in self.values.items() if n in cm.parameter_names}
+        given = {n: v for n, v in {**self.values, **self.driver}.items() if n in cm.parameter_names}
         return self._sims[key], cm.pack_parameters(given)
 
 

@@ -1,0 +1,315 @@
+"""Obstacle-avoidance and stability tests (the README's "Driver and test procedures").
+
+- `double_lane_change`: ISO 3888-1, the driver follows the lane centres of the standard's
+  cone layout for the car's width at the entry speed, pedal released at the entry;
+  `max_passed_speed_kmh` by bisection on the entry speed;
+- `sine_with_dwell`: FMVSS 126 / UN R140, the steering-wheel angle for 0.3 g from a slowly
+  increasing steer, then 0.7 Hz sines with a 500 ms dwell at rising amplitudes, coasting.
+
+The body outline for the cones is a rectangle of the car's width and length; width and
+overhangs are settings (defaults: the larger track + 0.25 m; 0.85 m in front of the front
+axle, 0.95 m behind the rear one).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from vehicle_eom.runtime.driver import ClosedLoop, gear_for_speed
+from vehicle_eom.runtime.driver.paths import LaneChange
+from vehicle_eom.runtime.errors import SimulationError
+from vehicle_eom.runtime.inputs.maneuvers import Constant, Ramp, SineWithDwell, Step
+from vehicle_eom.runtime.procedures.common import G, ProcedureResult, run, vehicle
+from vehicle_eom.runtime.procedures.handling import DEG, _check
+
+OVERHANG_FRONT, OVERHANG_REAR = 0.85, 0.95
+
+
+def _outline(x, y, psi, front, rear, width):
+    """Corners (4, 2, n) of the body rectangle at each sample."""
+    c, s = np.cos(psi), np.sin(psi)
+    pts = []
+    for lx, ly in ((front, width / 2), (front, -width / 2), (-rear, -width / 2), (-rear, width / 2)):
+        pts.append((x + lx * c - ly * s, y + lx * s + ly * c))
+    return np.array(pts)
+
+
+def cone_clearance(sol, path: LaneChange, front: float, rear: float, width: float) -> tuple[float, list]:
+    """(least clearance in m between the body outline and the cone lines, where it occurs).
+
+    At each sample where the body spans a cone pair's x, the outline's y-extent there must lie
+    between the pair; the clearance is the smaller distance to the two cones (negative: touched).
+    """
+    x, y, psi = sol.state("x_c"), sol.state("y_c"), sol.state("psi")
+    P = _outline(x, y, psi, front, rear, width)  # (4, 2, n)
+    worst, where = math.inf, []
+    for xc, y_left, y_right in path.cones():
+        ys = []
+        for k in range(4):
+            a, b = P[k], P[(k + 1) % 4]
+            lo, hi = np.minimum(a[0], b[0]), np.maximum(a[0], b[0])
+            hit = (lo <= xc) & (xc <= hi) & (hi > lo)
+            f = np.where(hit, (xc - a[0]) / np.where(hi > lo, b[0] - a[0], 1.0), np.nan)
+            ys.append(np.where(hit, a[1] + f * (b[1] - a[1]), np.nan))
+        ys = np.array(ys)
+        spans = np.isfinite(ys).any(axis=0)
+        if not spans.any():
+            continue  # the car never reached this cone (a run that ended early)
+        top, bottom = np.nanmax(ys[:, spans], axis=0), np.nanmin(ys[:, spans], axis=0)
+        clear = min(float(np.min(y_left - top)), float(np.min(bottom - y_right)))
+        if clear < worst:
+            worst, where = clear, [xc, y_left, y_right]
+    return worst, where
+
+
+def _lane_change_run(car, v, gear, path, front, rear, width, dt=0.01):
+    loop = ClosedLoop(path=path, speed_control=True)
+    x_end = path.sections["lane5"][1] + 10.0
+    t_entry = path.lead / v
+    inputs = {"gear": Constant(gear), "v_ref": Constant(v), "drive_release": Step(t_entry, 0.0, 1.0)}
+    sol = run(car, loop, inputs, 1.6 * x_end / v + 2.0, v, dt=dt, throw=False)  # time to coast through
+    clearance, where = cone_clearance(sol, path, front, rear, width)
+    reached = sol.state("x_c")[-1] >= path.sections["lane5"][1]
+    return sol, clearance if reached else -math.inf, where
+
+
+def double_lane_change(
+    *,
+    speed_kmh: float = 80.0,
+    width: float | None = None,
+    approach=None,
+    tyre=None,
+    params=None,
+    generated=None,
+    variant=None,
+    compiled: bool = True,
+    out: Path | None = None,
+    bisection: tuple[float, float] = (40.0, 140.0),
+    tolerance_kmh: float = 1.0,
+) -> ProcedureResult:
+    """ISO 3888-1 double lane change at ``speed_kmh`` and the highest entry speed that passes.
+
+    KPIs: passed (no cone touched by the body outline at ``speed_kmh``), max_passed_speed_kmh
+    (bisection on the entry speed within ``bisection`` km/h to ``tolerance_kmh``; a search,
+    not differentiable), peak_lateral_acceleration (m/s^2, at ``speed_kmh``), min_cone_clearance
+    (m, negative when a cone is touched).
+    """
+    speed_kmh = _check("speed", speed_kmh, 20.0, 200.0, "km/h")
+    car = vehicle(approach, tyre, params, generated, variant, compiled)
+    P = car.values
+    width = max(P["t_f"], P["t_r"]) + 0.25 if width is None else _check("width", width, 1.0, 3.0, "m")
+    front, rear = P["a"] + OVERHANG_FRONT, P["b"] + OVERHANG_REAR
+    path = LaneChange(width=width)
+
+    def attempt(kmh):
+        v = kmh / 3.6
+        return _lane_change_run(car, v, gear_for_speed(P, v), path, front, rear, width)
+
+    sol, clearance, where = attempt(speed_kmh)
+    lo, hi = bisection
+    ok_lo = attempt(lo)[1] >= 0
+    if not ok_lo:
+        best = float("nan")
+    else:
+        while hi - lo > tolerance_kmh:
+            mid = 0.5 * (lo + hi)
+            if attempt(mid)[1] >= 0:
+                lo = mid
+            else:
+                hi = mid
+        best = lo
+    ay = sol["ay_b"]
+    kpis = {
+        "passed": bool(clearance >= 0),
+        "max_passed_speed_kmh": best,
+        "peak_lateral_acceleration": float(np.max(np.abs(ay))),
+        "min_cone_clearance": float(clearance),
+    }
+    res = ProcedureResult(
+        "double-lane-change",
+        "ISO 3888-1 (severe lane-change manoeuvre, double lane change)",
+        {
+            "speed_kmh": speed_kmh,
+            "vehicle_width_m": width,
+            "body_length_m": front + rear,
+            "pedal": "released at the entry of lane 1",
+            "bisection_kmh": list(bisection),
+            "variant": car.model.variant,
+        },  # fmt: skip
+        kpis,
+        runs={"lane_change": sol},
+    )
+    res.notes.append("max_passed_speed_kmh comes from a bisection (a search over runs): it has no derivative")
+    if not ok_lo:
+        res.notes.append(f"the car does not pass even at {bisection[0]} km/h")
+    res.data.update(path=path, front=front, rear=rear, width=width, where=where)
+    res.charts["double_lane_change.png"] = lambda p: _dlc_chart(p, sol, path, front, rear, width, speed_kmh)
+    if out is not None:
+        res.save(out)
+    return res
+
+
+def _dlc_chart(target, sol, path, front, rear, width, kmh):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon
+
+    fig, axes = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True, height_ratios=(2, 1))
+    ax = axes[0]
+    x_end = path.sections["lane5"][1] + 10
+    xs, ys = path.centre_line(x_end)
+    ax.plot(xs, ys, "--", color="0.5", lw=1, label="lane centres (driver's path)")
+    ax.plot(sol.state("x_c"), sol.state("y_c"), color="tab:blue", label="centre of mass")
+    P = _outline(sol.state("x_c"), sol.state("y_c"), sol.state("psi"), front, rear, width)
+    for k in np.linspace(0, len(sol.t) - 1, 14).astype(int):
+        ax.add_patch(Polygon(P[:, :, k], closed=True, fill=False, ec="tab:blue", lw=0.6, alpha=0.6))
+    cones = np.array(path.cones())
+    ax.plot(cones[:, 0], cones[:, 1], "^", color="tab:orange", label="cones")
+    ax.plot(cones[:, 0], cones[:, 2], "^", color="tab:orange")
+    ax.set_ylabel("y [m] (scale stretched)")
+    ax.set_ylim(
+        min(cones[:, 2].min(), sol.state("y_c").min()) - 1.5, max(cones[:, 1].max(), sol.state("y_c").max()) + 1.5
+    )
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=3, frameon=False)
+    axes[1].plot(sol.state("x_c"), sol["ay_b"], color="tab:red")
+    axes[1].set_ylabel("lateral acceleration [m/s²]")
+    axes[1].set_xlabel("x [m]")
+    for a in axes:
+        a.grid(alpha=0.3)
+    fig.suptitle(f"ISO 3888-1 double lane change, entry at {kmh:g} km/h")
+    fig.tight_layout()
+    fig.savefig(target, dpi=110, format="png")
+    plt.close(fig)
+
+
+def _steer_for(car, v, gear, a_target=0.3 * G, rate=13.5 / DEG):
+    """FMVSS 126 slowly increasing steer at ``rate`` (rad/s) to 0.5 g, speed held: the
+    steering-wheel angle at ``a_target`` from a linear fit of delta_sw on a_y in 0.1 g .. 0.375 g."""
+    neutral = 0.5 * G * car.values["i_s"] * car.wheelbase / v**2  # the angle for 0.5 g without understeer
+    t_end = min(max(1.0 + 1.5 * neutral / rate, 5.0), 40.0)
+    loop = ClosedLoop(path=None, speed_control=True)
+    inputs = {"gear": Constant(gear), "v_ref": Constant(v), "delta_sw": Ramp(1.0, t_end, 0.0, rate * (t_end - 1.0))}
+    sol = run(car, loop, inputs, t_end, v, dt=0.02)
+    ay = sol["ay_b"]
+    k = (ay >= 0.1 * G) & (ay <= 0.375 * G)
+    if k.sum() < 5:
+        raise SimulationError("sine with dwell: the slowly increasing steer did not reach 0.375 g")
+    A = np.polyfit(ay[k], sol["delta_sw"][k], 1)
+    return float(np.polyval(A, a_target)), sol
+
+
+def sine_with_dwell(
+    *,
+    speed_kmh: float = 80.0,
+    approach=None,
+    tyre=None,
+    params=None,
+    generated=None,
+    variant=None,
+    compiled: bool = True,
+    out: Path | None = None,
+    max_factor: float = 6.5,
+) -> ProcedureResult:
+    """FMVSS 126 / UN R140 sine with dwell at ``speed_kmh``, coasting in gear.
+
+    A is the steering-wheel angle for 0.3 g (slowly increasing steer); the series runs 1.5 A,
+    2 A, ... up to ``max_factor`` A (at most 270 deg), each from a trimmed start with the pedal
+    released. KPIs: yaw_rate_ratio_1s and yaw_rate_ratio_1_75s (yaw rate 1.0 s and 1.75 s after
+    the completion of steer over the first yaw-rate peak after the steering reversal; worst
+    over the series), lateral_displacement_1_07s (lateral displacement of the centre of mass
+    1.07 s after the beginning of steer; least over the amplitudes of 5 A and more), passed
+    (at most 35 %, 20 %, and at least 1.83 m).
+    """
+    speed_kmh = _check("speed", speed_kmh, 40.0, 160.0, "km/h")
+    car = vehicle(approach, tyre, params, generated, variant, compiled)
+    v = speed_kmh / 3.6
+    gear = gear_for_speed(car.values, v)
+    A, sis = _steer_for(car, v, gear)
+    f, dwell, t0 = 0.7, 0.5, 1.0
+    t_cos = t0 + 1 / f + dwell
+    factors = [x for x in np.arange(1.5, max_factor + 1e-9, 0.5) if x * A * DEG <= 270.0 + 1e-9]
+    rows, runs = [], {}
+    for fac in factors:
+        inputs = {"gear": Constant(gear), "phi_p": Constant(0.0), "M_b": Constant(0.0),
+                  "delta_sw": SineWithDwell(amplitude=fac * A, frequency=f, t_start=t0, dwell=dwell)}  # fmt: skip
+        sol = run(car, ClosedLoop(path=None, speed_control=False), inputs, t_cos + 2.5, v, dt=0.005, throw=False)
+        runs[f"{fac:g}A"] = sol
+        t, r = sol.t, sol["yaw_rate"]
+        after = t >= t0 + 0.75 / f  # from the steering reversal on
+        if t[-1] < t_cos + 1.75:
+            rows.append((fac, math.inf, math.inf, float("nan")))
+            continue
+        k_peak = np.flatnonzero(after)[int(np.argmax(np.abs(r[after])))]
+        peak = r[k_peak]
+        r1 = float(np.interp(t_cos + 1.0, t, r)) / peak
+        r175 = float(np.interp(t_cos + 1.75, t, r)) / peak
+        y = sol.state("y_c")
+        disp = float(np.interp(t0 + 1.07, t, y) - np.interp(t0, t, y))
+        rows.append((fac, r1, r175, disp))
+    worst1 = max(r[1] for r in rows)
+    worst175 = max(r[2] for r in rows)
+    big = [r[3] for r in rows if r[0] >= 5.0 - 1e-9]
+    disp = min(big) if big else float("nan")
+    kpis = {
+        "yaw_rate_ratio_1s": worst1,
+        "yaw_rate_ratio_1_75s": worst175,
+        "lateral_displacement_1_07s": disp,
+        "passed": bool(worst1 <= 0.35 and worst175 <= 0.20 and (not big or disp >= 1.83)),
+        "steering_angle_0_3g_deg": A * DEG,
+    }
+    res = ProcedureResult(
+        "sine-with-dwell",
+        "FMVSS 126 / UN R140 (electronic stability control, sine with dwell)",
+        {
+            "speed_kmh": speed_kmh,
+            "gear": gear,
+            "frequency_hz": f,
+            "dwell_s": dwell,
+            "amplitudes": [f"{x:g} A" for x in factors],
+            "direction": "left first",
+            "pedal": "released",
+            "variant": car.model.variant,
+        },  # fmt: skip
+        kpis,
+        runs={"slowly_increasing_steer": sis, **runs},
+    )
+    res.notes.append("one steering direction (left first); the standard runs both")
+    res.data.update(rows=rows, A=A, t_cos=t_cos, t0=t0)
+    res.charts["sine_with_dwell.png"] = lambda p: _swd_chart(p, runs, t0, t_cos, rows)
+    if out is not None:
+        res.save(out)
+    return res
+
+
+def _swd_chart(target, runs, t0, t_cos, rows):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8.5), sharex=True)
+    cmap = plt.get_cmap("viridis")
+    for i, (name, sol) in enumerate(runs.items()):
+        c = cmap(i / max(len(runs) - 1, 1))
+        axes[0].plot(sol.t - t0, sol["delta_sw"] * DEG, color=c, label=name)
+        axes[1].plot(sol.t - t0, sol["yaw_rate"] * DEG, color=c)
+        axes[2].plot(sol.t - t0, sol.state("y_c") - sol.state("y_c")[0], color=c)
+    for ax in axes:
+        for tm in (t_cos + 1.0, t_cos + 1.75):
+            ax.axvline(tm - t0, color="0.6", ls=":", lw=1)
+        ax.grid(alpha=0.3)
+    axes[2].axvline(1.07, color="tab:red", ls=":", lw=1)
+    axes[0].set_ylabel("steering-wheel angle [deg]")
+    axes[1].set_ylabel("yaw rate [deg/s]")
+    axes[2].set_ylabel("lateral displacement [m]")
+    axes[2].set_xlabel("time after the beginning of steer [s] (dotted: COS + 1 s, COS + 1.75 s, 1.07 s)")
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=min(len(runs), 6), frameon=False)
+    fig.suptitle("FMVSS 126 sine with dwell, 0.7 Hz, 500 ms dwell")
+    fig.tight_layout(rect=(0, 0.07, 1, 0.96))
+    fig.savefig(target, dpi=110, format="png")
+    plt.close(fig)
