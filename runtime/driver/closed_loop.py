@@ -215,8 +215,8 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
     info["states"] = info["states"] + [{"name": n, "unit": units[n][0], "description": units[n][1]} for n in drv_x]
     in_info = {d["name"]: d for d in manifest["inputs"]}
     in_info["v_ref"] = {"name": "v_ref", "unit": "m/s", "description": "target speed of the driver's speed control"}
-    in_info["drive_release"] = {"name": "drive_release", "unit": "-",
-                                "description": "0: the speed control works pedal and brake; 1: both released"}  # fmt: skip
+    release = "0: the speed control works pedal and brake; 1: both released"
+    in_info["drive_release"] = {"name": "drive_release", "unit": "-", "description": release}
     info["inputs"] = [in_info[n] for n in new_u]
     info["outputs"] = info["outputs"] + [
         {"name": n, "unit": unit, "description": d} for n, (unit, d) in EXTRA_OUTPUTS.items()
