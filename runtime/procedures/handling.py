@@ -31,7 +31,7 @@ from vehicle_eom.runtime.procedures.common import (
 )
 
 DEG = 180.0 / math.pi
-LINEAR_RANGE = (0.5, 4.0)  # m/s^2: the linear range of the steady-state circular test
+LINEAR_RANGE = (0.5, 2.0)  # m/s^2: where the steady-state circular curves are straight (within 3 %)
 
 
 def _check(name: str, value: float, low: float, high: float, unit: str) -> float:
@@ -70,11 +70,11 @@ def steady_state_circular(
     speed rises by ``accel`` m/s^2 from a_y = 0.3 m/s^2 until the car leaves the circle.
 
     KPIs: understeer_gradient_deg_per_g (d(delta_sw / i_s - L r / v) / d a_y over the linear
-    range 0.5..4 m/s^2, L r / v being the Ackermann angle of the path actually driven),
+    range 0.5..2 m/s^2, L r / v being the Ackermann angle of the path actually driven),
     sideslip_gradient_deg_per_g, roll_gradient_deg_per_g (outward roll positive),
-    max_lateral_acceleration (m/s^2, the largest 1 s mean of v r: where the tyres saturate the
-    car drifts off the circle and v r stops rising). The linear range is read while the car
-    is within 2 m of the circle.
+    max_lateral_acceleration (m/s^2, the largest 1 s mean of the body's lateral acceleration:
+    where the tyres saturate the car drifts off the circle). The linear range is read while
+    the car is within 2 m of the circle.
     """
     radius = _check("radius", radius, 20.0, 1000.0, "m")
     accel = _check("accel", accel, 0.01, 1.0, "m/s^2")
@@ -112,7 +112,7 @@ def steady_state_circular(
         "understeer_gradient_deg_per_g": K * DEG * G,
         "sideslip_gradient_deg_per_g": beta_grad * DEG * G,
         "roll_gradient_deg_per_g": roll_grad * DEG * G,  # phi > 0 rolls right: outward in this left turn
-        "max_lateral_acceleration": _max_steady(t, ay, t >= settle),
+        "max_lateral_acceleration": _max_steady(t, sol["ay_b"], t >= settle),
     }
     res = ProcedureResult(
         "steady-state-circular",
