@@ -406,6 +406,51 @@ def bench_fmu(repeat: int) -> dict:
     return {"machine": _machine(), "repeat": repeat, "seconds": rows, "extra": extra, "targets": {}}
 
 
+def bench_procedures(repeat: int) -> dict:
+    """The test procedures, compiled, warm (libraries built and loaded): one double lane change
+    at 80 km/h, a whole sine-with-dwell series, the whole steady-state-circular procedure."""
+    from vehicle_eom.runtime.driver import gear_for_speed
+    from vehicle_eom.runtime.driver.paths import LaneChange
+    from vehicle_eom.runtime.procedures import avoidance, common, handling
+
+    car = common.vehicle()
+    P = car.values
+    width = max(P["t_f"], P["t_r"]) + 0.25
+    path = LaneChange(width=width)
+    v = 80 / 3.6
+    args = (car, v, gear_for_speed(P, v), path, P["a"] + avoidance.OVERHANG_FRONT, P["b"] + avoidance.OVERHANG_REAR,
+            width)  # fmt: skip
+    avoidance._lane_change_run(*args)
+    rows = {}
+
+    def timed(fn):
+        out = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            fn()
+            out.append(time.perf_counter() - t0)
+        return statistics.median(out)
+
+    rows["double lane change, one run at 80 km/h (compiled)"] = timed(lambda: avoidance._lane_change_run(*args))
+    avoidance.sine_with_dwell()
+    rows["sine with dwell, whole series (slowly increasing steer + 11 runs)"] = timed(avoidance.sine_with_dwell)
+    handling.steady_state_circular()
+    rows["steady-state circular, whole procedure (about 250 s driven)"] = timed(handling.steady_state_circular)
+    handling.step_steer()
+    rows["step steer, whole procedure (amplitude search + run)"] = timed(handling.step_steer)
+    return {
+        "machine": _machine(),
+        "repeat": repeat,
+        "seconds": rows,
+        "extra": {},
+        "targets": {
+            "double lane change run [s]": ("<=", 0.02),
+            "sine-with-dwell series [s]": ("<=", 1.0),
+            "steady-state circular [s]": ("<=", 1.0),
+        },
+    }
+
+
 def _print(result: dict) -> None:
     print(f"machine: {result['machine']}; medians of {result['repeat']} runs")
     print(f"{'benchmark':62s} {'median':>12s}")
@@ -432,6 +477,8 @@ def run_bench(what: str, repeat: int | None = None, as_json: bool = False) -> in
         result = bench_sweep(repeat or 3)
     elif what == "fmu":
         result = bench_fmu(repeat or 7)
+    elif what == "procedures":
+        result = bench_procedures(repeat or 5)
     else:
         result = bench_simulate(repeat or 7)
     if as_json:

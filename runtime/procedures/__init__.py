@@ -5,7 +5,7 @@ command ``vehicle-eom procedure NAME`` runs them by their standard names.
 """
 
 from vehicle_eom.runtime.procedures.avoidance import double_lane_change, sine_with_dwell
-from vehicle_eom.runtime.procedures.common import ProcedureResult, SingleTrack, single_track, vehicle
+from vehicle_eom.runtime.procedures.common import ProcedureResult, SingleTrack, published_vehicle, single_track, vehicle
 from vehicle_eom.runtime.procedures.handling import frequency_response, steady_state_circular, step_steer
 
 #: command-line name -> function
@@ -22,6 +22,7 @@ __all__ = [
     "ProcedureResult",
     "SingleTrack",
     "double_lane_change",
+    "published_vehicle",
     "sine_with_dwell",
     "frequency_response",
     "single_track",

@@ -153,13 +153,11 @@ def double_lane_change(
 
 
 def _dlc_chart(target, sol, path, front, rear, width, kmh):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.patches import Polygon
 
-    fig, axes = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True, height_ratios=(2, 1))
+    from vehicle_eom.runtime.reports.plots import subplots
+
+    fig, axes = subplots(2, 1, figsize=(11, 6.5), sharex=True, height_ratios=(2, 1))
     ax = axes[0]
     x_end = path.sections["lane5"][1] + 10
     xs, ys = path.centre_line(x_end)
@@ -184,7 +182,6 @@ def _dlc_chart(target, sol, path, front, rear, width, kmh):
     fig.suptitle(f"ISO 3888-1 double lane change, entry at {kmh:g} km/h")
     fig.tight_layout()
     fig.savefig(target, dpi=110, format="png")
-    plt.close(fig)
 
 
 def _steer_for(car, v, gear, a_target=0.3 * G, rate=13.5 / DEG):
@@ -256,8 +253,8 @@ def sine_with_dwell(
     big = [r[3] for r in rows if r[0] >= 5.0 - 1e-9]
     disp = min(big) if big else float("nan")
     kpis = {
-        "yaw_rate_ratio_1s": worst1,
-        "yaw_rate_ratio_1_75s": worst175,
+        "yaw_rate_ratio_1s": float(worst1),
+        "yaw_rate_ratio_1_75s": float(worst175),
         "lateral_displacement_1_07s": disp,
         "passed": bool(worst1 <= 0.35 and worst175 <= 0.20 and (not big or disp >= 1.83)),
         "steering_angle_0_3g_deg": A * DEG,
@@ -287,13 +284,12 @@ def sine_with_dwell(
 
 
 def _swd_chart(target, runs, t0, t_cos, rows):
-    import matplotlib
+    from vehicle_eom.runtime.reports.plots import subplots
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    fig, axes = subplots(3, 1, figsize=(9, 8.5), sharex=True)
+    from matplotlib import colormaps
 
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8.5), sharex=True)
-    cmap = plt.get_cmap("viridis")
+    cmap = colormaps["viridis"]
     for i, (name, sol) in enumerate(runs.items()):
         c = cmap(i / max(len(runs) - 1, 1))
         axes[0].plot(sol.t - t0, sol["delta_sw"] * DEG, color=c, label=name)
@@ -312,4 +308,3 @@ def _swd_chart(target, runs, t0, t_cos, rows):
     fig.suptitle("FMVSS 126 sine with dwell, 0.7 Hz, 500 ms dwell")
     fig.tight_layout(rect=(0, 0.07, 1, 0.96))
     fig.savefig(target, dpi=110, format="png")
-    plt.close(fig)

@@ -59,6 +59,18 @@ class Vehicle:
         return self._sims[key], cm.pack_parameters(given)
 
 
+VEHICLES_DIR = Path(__file__).resolve().parent.parent / "inputs" / "vehicles"
+
+
+def published_vehicle(name: str = "commonroad_bmw320i") -> Path:
+    """The parameter file of a published car shipped with the package (``vehicles/*.toml``)."""
+    path = VEHICLES_DIR / f"{name}.toml"
+    if not path.exists():
+        known = ", ".join(sorted(p.stem for p in VEHICLES_DIR.glob("*.toml")))
+        raise ParameterError(f"no published vehicle {name!r}; known: {known}")
+    return path
+
+
 def vehicle(approach=None, tyre=None, params=None, generated=None, variant=None, compiled=True) -> Vehicle:
     """The procedure's car: the model's defaults with ``params`` on top (no scenario's overrides)."""
     from vehicle_eom.runtime.inputs.scenario import Scenario

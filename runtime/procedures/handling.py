@@ -140,12 +140,9 @@ def steady_state_circular(
 
 
 def _ssc_chart(path, ay, sol, on, lin, P, L, K, beta_grad):
-    import matplotlib
+    from vehicle_eom.runtime.reports.plots import subplots
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2))
+    fig, axes = subplots(1, 3, figsize=(13, 4.2))
     sw = sol["delta_sw"] * DEG
     after = sol.t >= sol.t[on][0] if on.any() else sol.t >= 0
     off = after & ~on
@@ -176,7 +173,6 @@ def _ssc_chart(path, ay, sol, on, lin, P, L, K, beta_grad):
     fig.suptitle("ISO 4138 steady-state circular, constant radius")
     fig.tight_layout(rect=(0, 0.08, 1, 0.95))
     fig.savefig(path, dpi=110, format="png")
-    plt.close(fig)
 
 
 def _steer_step(amplitude: float, t_step: float, rate: float = 400.0 / DEG) -> Ramp:
@@ -265,14 +261,11 @@ def step_steer(
 
 
 def _step_chart(path, sol, t_step, v, track):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from vehicle_eom.runtime.reports.plots import subplots
 
     t = sol.t - t_step
     r_lin, ay_lin = track.step(v, sol.t, sol["delta_sw"])
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    fig, axes = subplots(3, 1, figsize=(8, 8), sharex=True)
     axes[0].plot(t, sol["delta_sw"] * DEG, color="tab:blue")
     axes[0].set_ylabel("steering-wheel angle [deg]")
     axes[1].plot(t, sol["yaw_rate"] * DEG, color="tab:blue", label="vehicle-eom")
@@ -288,7 +281,6 @@ def _step_chart(path, sol, t_step, v, track):
     fig.suptitle("ISO 7401 step steer")
     fig.tight_layout(rect=(0, 0.05, 1, 0.96))
     fig.savefig(path, dpi=110, format="png")
-    plt.close(fig)
 
 
 @dataclass(frozen=True)
@@ -399,15 +391,12 @@ def frequency_response(
 
 
 def _fr_chart(path, f, Hr, Ha, g_r, g_a, track, v):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from vehicle_eom.runtime.reports.plots import subplots
 
     fl = np.logspace(np.log10(0.1), np.log10(3.0), 100)
     Lr, La = track.response(v, fl)
     r0, a0 = track.response(v, np.array([1e-4]))
-    fig, axes = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    fig, axes = subplots(2, 1, figsize=(8, 7), sharex=True)
     axes[0].semilogx(f, np.abs(Hr) / g_r, "o-", color="tab:blue", label="yaw rate, vehicle-eom")
     axes[0].semilogx(fl, np.abs(Lr) / abs(r0[0]), "--", color="tab:blue", label="yaw rate, linear single-track")
     axes[0].semilogx(f, np.abs(Ha) / g_a, "s-", color="tab:red", label="lateral acceleration, vehicle-eom")
@@ -429,4 +418,3 @@ def _fr_chart(path, f, Hr, Ha, g_r, g_a, track, v):
     fig.suptitle("ISO 7401 frequency response (steering-wheel input)")
     fig.tight_layout(rect=(0, 0.1, 1, 0.96))
     fig.savefig(path, dpi=110, format="png")
-    plt.close(fig)
