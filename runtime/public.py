@@ -210,6 +210,41 @@ def sensitivity(
     return local_sensitivities(sim, sc, p, list(outputs), names, output_step)
 
 
+def gradient(
+    scenario,
+    of,
+    *,
+    free: list[str] | None = None,
+    approach: str | None = None,
+    tyre: str | None = None,
+    variant: str | None = None,
+    params=None,
+    generated: Path | None = None,
+    method: str = "adjoint",
+    output_step: float | None = None,
+    rtol: float = 1e-6,
+    atol: float = 1e-6,
+    compiled: bool = True,
+):
+    """Exact gradients of scalar results of a run by IDAS adjoints (README: "Gradients by adjoints").
+
+    ``of``: results such as ``"v@10,y_c@10"`` or ``["mean(ay_b)", "final(v)"]`` (NAME@T, final,
+    mean, rms, integral, max, min, peak); ``free``: parameter names (default every parameter
+    the variant uses). Returns a `GradientResult` (``.gradients[result][parameter]``,
+    ``.normalised``, ``.save(folder)``). The gradient is exact up to the integration
+    tolerances (tighten ``rtol``/``atol`` for more digits).
+    """
+    from vehicle_eom.runtime.studies.gradient import gradients, parse_results
+
+    sc, model, p, _ = resolve(scenario, approach=approach, tyre=tyre, params=params, generated=generated,
+                              variant=variant)  # fmt: skip
+    refuse_variable_dof(model, "gradient")
+    results = parse_results(of, model.output_names, sc.duration)
+    names = model.check_free(list(free), "--free", used=False) if free else used_parameters(model)
+    sim = make_simulator(model, SolverOptions(rtol=rtol, atol=atol, compiled=compiled))
+    return gradients(sim, sc, p, results, names, dt=output_step, method=method, compiled=compiled)
+
+
 def fit(
     data,
     scenario,

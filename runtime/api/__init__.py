@@ -9,6 +9,7 @@ The public Python API::
 
 - `simulate`, `fit`, `sensitivity`, `sweep`: one function per workflow, taking a scenario
   (built-in name, TOML path or `Scenario`) and parameters (dict, TOML path or `Parameters`);
+- `gradient`: exact gradients of scalar results of a run, by IDAS adjoints;
 - `export_fmu`: the model as an FMI 2.0 Model Exchange FMU;
 - `procedures`: the standard test procedures (``ve.procedures.step_steer(...)``);
 - `load_model`, `Simulator` and `SolverOptions` for repeated runs of one model;
@@ -33,7 +34,7 @@ from vehicle_eom.runtime.errors import (
 from vehicle_eom.runtime.inputs.scenario import Scenario, load_scenario
 from vehicle_eom.runtime.integrate import EventOptions, Simulator, SolverOptions, make_simulator
 from vehicle_eom.runtime.model import Model, load_model
-from vehicle_eom.runtime.public import Parameters, export_fmu, fit, sensitivity, simulate, sweep
+from vehicle_eom.runtime.public import Parameters, export_fmu, fit, gradient, sensitivity, simulate, sweep
 from vehicle_eom.runtime.solution import Solution
 
 try:
@@ -59,6 +60,7 @@ __all__ = [
     "__version__",
     "export_fmu",
     "fit",
+    "gradient",
     "load_model",
     "load_scenario",
     "make_simulator",

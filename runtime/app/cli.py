@@ -6,7 +6,8 @@ simulate         run a scenario, write timeseries.csv, summary.json and plots
 compare          the paper's experiment with both approaches (the main job)
 fit              fit named parameters to measured time series (IDAS sensitivities)
 fit-map          fit the static engine maps (eq 14-16) to steady-state tables
-sensitivity      local normalised sensitivities over time (IDAS forward sensitivities)
+sensitivity      local normalised sensitivities over time (IDAS forward sensitivities or adjoints)
+gradient         exact gradients of scalar results of a run (IDAS adjoints)
 sweep            global sweeps (grid, random, LHS, Sobol, Morris) on a pool or a Dask cluster
 procedure        a standard test procedure (ISO 4138, ISO 7401, ...) on the closed-loop driver
 export-fmu       the model as an FMI 2.0 Model Exchange FMU (checked with FMPy)
@@ -181,6 +182,23 @@ def build_parser() -> argparse.ArgumentParser:
     se.add_argument("--atol", type=float, default=1e-6, help="IDAS absolute tolerance (default 1e-6)")
     se.add_argument("--out", type=Path, required=True, metavar="DIR")
     _add_model_args(se)
+
+    gr = sub.add_parser("gradient", help="exact gradients of scalar results of a run (IDAS adjoints)")
+    gr.add_argument("--scenario", required=True)
+    gr.add_argument("--of", required=True, metavar="RESULTS",
+                    help="results: NAME@T (output at T s) or F(NAME) with F in final, mean, rms, integral, max, "
+                    "min, peak; comma-separated, e.g. v@10,y_c@10,mean(ay_b)")  # fmt: skip
+    gr.add_argument("--free", default=None, help="parameters (default: every parameter the variant uses)")
+    gr.add_argument("--method", choices=["adjoint", "forward"], default="adjoint",
+                    help="adjoint: IDAS backwards, once for all results (default); forward: one direction per "
+                    "parameter")  # fmt: skip
+    gr.add_argument("--output-step", type=float, default=None, help="grid of the functionals (s, default: the "
+                    "scenario's output step)")  # fmt: skip
+    gr.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
+    gr.add_argument("--rtol", type=float, default=1e-6)
+    gr.add_argument("--atol", type=float, default=1e-6)
+    gr.add_argument("--out", type=Path, required=True, metavar="DIR")
+    _add_model_args(gr)
 
     sw = sub.add_parser("sweep", help="global sweep over parameter ranges (grid, random, lhs, sobol, morris)")
     sw.add_argument("--design", choices=["grid", "random", "lhs", "sobol", "morris"], required=True)
@@ -545,6 +563,25 @@ def cmd_sensitivity(args) -> int:
     return 0
 
 
+def cmd_gradient(args) -> int:
+    import vehicle_eom as ve
+
+    if args.dof == "variable":
+        raise ParameterError("--dof variable: the mode switches are not differentiable; leave --dof out")
+    free = [n.strip() for n in args.free.split(",") if n.strip()] if args.free else None
+    t0 = time.perf_counter()
+    g = ve.gradient(args.scenario, args.of, free=free, approach=args.approach, tyre=args.tyre, variant=args.variant,
+                    params=list(args.params) or None, generated=args.generated, method=args.method,
+                    output_step=args.output_step, rtol=args.rtol, atol=args.atol)  # fmt: skip
+    written = g.save(args.out)
+    print(f"gradients of {len(g.results)} result(s) to {len(g.free)} parameters ({g.method}, {g.seconds:.2f} s):")
+    for r in g.results:
+        top = sorted(g.normalised[r].items(), key=lambda kv: -abs(kv[1]))[:5]
+        print(f"  {r} = {g.values[r]:.6g}; largest (p/y) dy/dp: " + ", ".join(f"{n} {v:.3g}" for n, v in top))
+    print(f"wrote {', '.join(str(w) for w in written)} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
 def cmd_sweep(args) -> int:
     from vehicle_eom.runtime.public import sweep
     from vehicle_eom.runtime.reports.sweep_report import write_sweep_report
@@ -633,6 +670,7 @@ COMMANDS = {
     "fit": cmd_fit,
     "sensitivity": cmd_sensitivity,
     "sweep": cmd_sweep,
+    "gradient": cmd_gradient,
     "fit-map": cmd_fit_map,
     "procedure": cmd_procedure,
     "export-fmu": cmd_export_fmu,

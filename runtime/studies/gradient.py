@@ -1,0 +1,304 @@
+"""Exact gradients of scalar results of a run with respect to parameters, by IDAS adjoints
+(the README's "Gradients by adjoints").
+
+The run is one CasADi graph of the parameters: the trim (Newton, differentiated by the
+implicit-function theorem), one IDAS call per segment between breakpoints (each a fresh
+start), and the outputs at the times the results need. Its reverse-mode derivative runs
+IDAS backwards through every segment (CasADi's adjoint sensitivities with checkpoints),
+once for all results together: its cost does not grow with the number of parameters.
+
+Results (`parse_results`):
+
+- ``NAME@T``: output NAME at time T (s); ``final(NAME)``: at the end of the run;
+- ``mean(NAME)``, ``rms(NAME)``, ``integral(NAME)``: over the run, by the trapezoidal rule
+  on the output grid (the gradient is exact for that sum);
+- ``max(NAME)``, ``min(NAME)``: the largest / smallest grid value (its derivative is the
+  derivative at that time: exact unless two samples tie);
+- ``peak(NAME)``: a smooth maximum of |NAME| over the grid, s log(mean(exp(k |y| / s))) / k
+  with s = max |y| and k = 50 (within 2 % of the maximum, differentiable everywhere).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from vehicle_eom.runtime.errors import ParameterError
+from vehicle_eom.runtime.files import atomic_write_text
+from vehicle_eom.runtime.inputs.data import Measurement
+from vehicle_eom.runtime.integrate.interrupts import interruptible, reraise_interrupt
+from vehicle_eom.runtime.integrate.simulator import Simulator
+
+FUNCTIONALS = ("final", "mean", "rms", "integral", "max", "min", "peak")
+PEAK_SHARPNESS = 50.0
+_AT = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*@\s*([-+0-9.eE]+)\s*$")
+_FN = re.compile(r"^\s*([a-z]+)\s*\(\s*([A-Za-z_][A-Za-z0-9_]*)\s*\)\s*$")
+
+
+@dataclass(frozen=True)
+class Result:
+    """One scalar result: ``kind`` is "at" (with ``time``) or one of FUNCTIONALS."""
+
+    text: str
+    kind: str
+    output: str
+    time: float = math.nan
+
+
+def parse_results(text, outputs: list[str], duration: float) -> list[Result]:
+    """Results from ``v@10,y_c@10,mean(ay_b)`` (or a list of such strings), checked."""
+    items = [s for s in (text.split(",") if isinstance(text, str) else list(text)) if str(s).strip()]
+    if not items:
+        raise ParameterError("--of: give at least one result, e.g. v@10 or mean(ay_b)")
+    out = []
+    for s in items:
+        s = str(s).strip()
+        m = _AT.match(s)
+        if m:
+            name, t = m.group(1), float(m.group(2))
+            if not (0 < t <= duration + 1e-9):
+                raise ParameterError(f"--of {s}: the time must lie in (0, {duration:g}] s, the scenario's duration")
+            kind = "at"
+        else:
+            m = _FN.match(s)
+            if not m:
+                raise ParameterError(
+                    f"--of {s!r}: write NAME@T (an output at T s) or F(NAME) with F one of {', '.join(FUNCTIONALS)}"
+                )
+            kind, name, t = m.group(1), m.group(2), math.nan
+            if kind not in FUNCTIONALS:
+                raise ParameterError(f"--of {s}: unknown functional {kind!r}; use one of {', '.join(FUNCTIONALS)}")
+        if name not in outputs:
+            import difflib
+
+            close = difflib.get_close_matches(name, outputs, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else " (see the README's output vocabulary)"
+            raise ParameterError(f"--of {s}: {name!r} is not an output{hint}")
+        out.append(Result(s, kind, name, t))
+    return out
+
+
+@dataclass
+class GradientResult:
+    """Values and gradients of the results; ``gradients[result][parameter]`` in SI units."""
+
+    results: list[str]
+    free: list[str]
+    values: dict[str, float]
+    gradients: dict[str, dict[str, float]]
+    normalised: dict[str, dict[str, float]]
+    method: str
+    seconds: float
+    units: dict[str, str] = field(default_factory=dict)
+    reference: dict[str, float] = field(default_factory=dict)  # parameters at 0: the value they are normalised by
+
+    def __repr__(self) -> str:
+        top = {r: max(self.normalised[r].items(), key=lambda kv: abs(kv[1]))[0] for r in self.results}
+        shown = ", ".join(f"{r}={self.values[r]:.4g} (largest: {top[r]})" for r in self.results)
+        return f"GradientResult({len(self.free)} parameters, {self.method}: {shown})"
+
+    def save(self, folder: Path) -> list[Path]:
+        """gradients.json and gradients.png (the ranked normalised gradients) in ``folder``."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        doc = {
+            "method": self.method,
+            "seconds": self.seconds,
+            "results": {
+                r: {"value": self.values[r], "gradient": self.gradients[r], "normalised": self.normalised[r]}
+                for r in self.results
+            },
+            "units": self.units,
+            "reference_values": self.reference,
+            "normalised": "(p / y) dy/dp, with p the parameter's value (or its reference value where it is 0)",
+        }
+        written = [folder / "gradients.json"]
+        atomic_write_text(written[0], json.dumps(doc, indent=2) + "\n")
+        from vehicle_eom.runtime.reports.plots import save_figure
+
+        written.append(save_figure(self.figure(), folder / "gradients.png"))
+        return written
+
+    def figure(self, top: int = 15):
+        from vehicle_eom.runtime.reports.plots import subplots
+
+        n = len(self.results)
+        fig, axes = subplots(1, n, figsize=(4.6 * n, 0.32 * top + 1.6), squeeze=False)
+        for ax, r in zip(axes[0], self.results):
+            ranked = sorted(self.normalised[r].items(), key=lambda kv: -abs(kv[1]))[:top][::-1]
+            names = [k + (" *" if k in self.reference else "") for k, _ in ranked]
+            vals = [v for _, v in ranked]
+            colours = ["tab:red" if v < 0 else "tab:blue" for v in vals]
+            bars = ax.barh(names, vals, color=colours)
+            for bar, (k, _) in zip(bars, ranked):
+                if k in self.reference:
+                    bar.set_hatch("//")
+                    bar.set_alpha(0.6)
+            ax.axvline(0, color="0.3", lw=0.8)
+            ax.set_title(f"{r} = {self.values[r]:.4g}", fontsize=10)
+            ax.set_xlabel("normalised gradient (p/y) dy/dp [-]")
+            ax.grid(axis="x", alpha=0.3)
+        fig.suptitle(f"largest normalised gradients ({self.method})")
+        if self.reference:
+            fig.text(0.5, 0.01, "* hatched: parameter at 0, normalised by a reference value (half its range or its "
+                     "natural scale)", ha="center", fontsize=8)  # fmt: skip
+        fig.tight_layout(rect=(0, 0.04, 1, 1))
+        return fig
+
+
+def _functional(kind: str, t: np.ndarray, y):
+    """The MX expression of a functional of the samples ``y`` (row) at times ``t``."""
+    T = float(t[-1] - t[0])
+    w = np.zeros(len(t))
+    dt = np.diff(t)
+    w[:-1] += dt / 2
+    w[1:] += dt / 2
+    W = ca.DM(w).T
+    if kind == "final":
+        return y[-1]
+    if kind == "integral":
+        return ca.mtimes(W, y.T)
+    if kind == "mean":
+        return ca.mtimes(W, y.T) / T
+    if kind == "rms":
+        return ca.sqrt(ca.mtimes(W, (y**2).T) / T)
+    if kind in ("max", "min"):
+        return y  # picked numerically (`_pick`)
+    if kind == "peak":
+        a = ca.fabs(y)
+        s = ca.mmax(a) + 1e-300
+        k = PEAK_SHARPNESS
+        return s * ca.log(ca.mtimes(W, ca.exp(k * (a / s - 1)).T) / T) / k + s
+    raise ParameterError(f"unknown functional {kind!r}")
+
+
+def functional_grid(scenario, results: list[Result], dt: float) -> np.ndarray:
+    """The output grid of the functionals (0, dt, ..., duration), empty without functionals."""
+    if all(r.kind == "at" for r in results):
+        return np.zeros(0)
+    duration = scenario.duration
+    grid = np.arange(0, int(np.floor(duration / dt + 1e-9)) + 1) * dt
+    if duration - grid[-1] > 1e-9:
+        grid = np.append(grid, duration)
+    return grid
+
+
+def result_times(scenario, results: list[Result], dt: float) -> np.ndarray:
+    """Every output time the results need, with t = 0."""
+    at = [r.time for r in results if r.kind == "at"]
+    return np.unique(np.round(np.concatenate([[0.0], functional_grid(scenario, results, dt), at]), 12))
+
+
+def result_function(sim: Simulator, scenario, p: np.ndarray, results: list[Result], free: list[str], dt: float,
+                    allow_compiled: bool = True):  # fmt: skip
+    """(Function p_free -> the results' values, the output grid)."""
+    from vehicle_eom.runtime.studies.fit import Experiment, trajectory_function
+
+    grid = functional_grid(scenario, results, dt)
+    times = result_times(scenario, results, dt)
+    outs = sorted({r.output for r in results})
+    meas = Measurement(None, times, {o: 0 * times for o in outs}, {o: 1.0 for o in outs})
+    exp = Experiment(meas, scenario.inputs, scenario.initial_speed)
+    traj = trajectory_function(sim, exp, p, free, allow_compiled=allow_compiled)
+    pf = traj.mx_in(0)
+    Y = ca.reshape(traj(pf), len(times), len(outs)).T  # (outputs, times), t = 0 (the trimmed start) first
+    on_grid = np.flatnonzero(np.isin(times, np.round(grid, 12))).tolist()
+    exprs = []
+    for r in results:
+        row = Y[outs.index(r.output), :]
+        if r.kind == "at":
+            exprs.append(row[int(np.argmin(np.abs(times - r.time)))])
+        else:
+            exprs.append(_functional(r.kind, times[on_grid], row[:, on_grid]))
+    return ca.Function("results", [pf], [ca.vertcat(*[e if e.numel() == 1 else ca.vec(e) for e in exprs])]), exprs
+
+
+def gradients(sim: Simulator, scenario, p: np.ndarray, results: list[Result], free: list[str],
+              dt: float | None = None, method: str = "adjoint", compiled: bool = True) -> GradientResult:  # fmt: skip
+    """Values and gradients of ``results`` with respect to ``free`` (see the module docstring).
+
+    ``method``: "adjoint" (reverse mode: IDAS backwards, all results at once) or "forward"
+    (IDAS forward sensitivities, one direction per parameter). ``compiled``: the compiled
+    DAE where a C compiler is found, else (or where it fails) the interpreted one.
+    """
+    if method not in ("adjoint", "forward"):
+        raise ParameterError(f"method must be 'adjoint' or 'forward', got {method!r}")
+    model = sim.model
+    free = model.check_free(free, used=False)
+    dt = dt or scenario.output_step
+    idx = [model.parameter_names.index(n) for n in free]
+    theta = np.asarray(p, float)[idx]
+    t0 = time.perf_counter()
+    attempts = [True, False] if compiled else [False]
+    last = None
+    # one output time per IDAS call: CasADi's IDAS adjoint re-initialises the backward problem
+    # only at the end of a call (seeds at intermediate output times make IDASolveB fail)
+    times = result_times(scenario, results, dt)
+    chunk = float(np.min(np.diff(times))) if len(times) > 1 else scenario.duration
+    for allow in attempts:
+        run = sim.twin(compiled=allow, max_chunk=chunk)
+        try:
+            with interruptible():
+                F, _ = result_function(run, scenario, p, results, free, dt, allow_compiled=allow)
+                # fixed results in the graph (max, min) are sample vectors: pick the extreme sample
+                values = np.array(F(theta)).ravel()
+                F, values = _pick(F, results, values, theta)
+                if method == "adjoint":
+                    R = F.reverse(F.size1_out(0))
+                    J = np.array(R(theta, values, np.eye(len(values)))).reshape(len(free), len(values)).T
+                else:
+                    D = F.forward(len(free))
+                    J = np.array(D(theta, values, np.eye(len(free))))
+            break
+        except RuntimeError as err:
+            reraise_interrupt(err)
+            last = err
+    else:
+        raise ParameterError(f"the gradient could not be computed: {last}") from last
+    seconds = time.perf_counter() - t0
+    from vehicle_eom.runtime.studies.sensitivity import reference_scales
+
+    plan = sim.plan(scenario.inputs, scenario.duration, dt)
+    scale, _ = reference_scales(sim, plan, scenario.initial_speed, np.asarray(p, float), idx)
+    scale = np.where(theta != 0, theta, scale)
+    names = [r.text for r in results]
+    grads = {n: {f: float(J[i, j]) for j, f in enumerate(free)} for i, n in enumerate(names)}
+    normalised = {
+        n: {f: float(J[i, j] * scale[j] / (values[i] if values[i] != 0 else 1.0)) for j, f in enumerate(free)}
+        for i, n in enumerate(names)
+    }
+    units = {p_["name"]: p_["unit"] for p_ in model.manifest["parameters"] if p_["name"] in free}
+    reference = {f: float(scale[j]) for j, f in enumerate(free) if theta[j] == 0}
+    return GradientResult(names, list(free), {n: float(values[i]) for i, n in enumerate(names)}, grads, normalised,
+                          f"{method}, {'compiled' if allow else 'interpreted'}",
+                          seconds, units, reference)  # fmt: skip
+
+
+def _pick(F: ca.Function, results: list[Result], values: np.ndarray, theta):
+    """Replace each max/min sample vector of F by its extreme sample (chosen at ``theta``)."""
+    if not any(r.kind in ("max", "min") for r in results):
+        return F, values
+    pf = F.mx_in(0)
+    flat = F(pf)
+    picks, k = [], 0
+    n_grid = (len(values) - sum(1 for r in results if r.kind not in ("max", "min"))) // max(
+        1, sum(1 for r in results if r.kind in ("max", "min"))
+    )
+    for r in results:
+        if r.kind in ("max", "min"):
+            block = values[k : k + n_grid]
+            j = int(np.argmax(block) if r.kind == "max" else np.argmin(block))
+            picks.append(flat[k + j])
+            k += n_grid
+        else:
+            picks.append(flat[k])
+            k += 1
+    G = ca.Function("results", [pf], [ca.vertcat(*picks)])
+    return G, np.array(G(theta)).ravel()

@@ -1,0 +1,104 @@
+"""Gradients by IDAS adjoints against forward sensitivities and central differences."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import vehicle_eom as ve
+from vehicle_eom.runtime.app.cli import main
+from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
+from vehicle_eom.runtime.public import resolve
+from vehicle_eom.runtime.studies.gradient import gradients, parse_results
+
+FREE = ["mu", "m", "i_g2"]
+TIGHT = SolverOptions(rtol=1e-10, atol=1e-10, compiled=True)
+
+
+@pytest.fixture(scope="module")
+def paper1():
+    """Approach 1: its pedal staircase is four restarts the adjoint runs through."""
+    return resolve("paper", approach="1")[:3]
+
+
+def _central(sc, model, p, name, fn, h_rel=1e-4):
+    ref = Simulator(model, SolverOptions(rtol=1e-11, atol=1e-11))
+    k = model.parameter_names.index(name)
+    h = h_rel * abs(p[k])
+    vals = []
+    for s in (1, -1):
+        q = p.copy()
+        q[k] += s * h
+        vals.append(fn(ref.run(inputs=sc.inputs, parameters=q, duration=sc.duration, output_step=sc.output_step,
+                               initial_speed=sc.initial_speed)))  # fmt: skip
+    return (np.array(vals[0]) - np.array(vals[1])) / (2 * h)
+
+
+def test_adjoint_gradients_equal_forward_sensitivities_and_central_differences(paper1):
+    sc, model, p = paper1
+    sim = Simulator(model, TIGHT)
+    results = parse_results("v@10,y_c@10,integral(v)", model.output_names, sc.duration)
+    adj = gradients(sim, sc, p, results, FREE, method="adjoint")
+    assert adj.method.startswith("adjoint")
+    fwd = gradients(sim, sc, p, results[:2], FREE, method="forward")
+
+    def fn(sol):
+        return sol["v"][-1], sol["y_c"][-1], np.trapezoid(sol["v"], sol.t)
+
+    for name in FREE:
+        cd = _central(sc, model, p, name, fn)
+        got = [adj.gradients[r.text][name] for r in results]
+        np.testing.assert_allclose(got, cd, rtol=2e-5, err_msg=name)
+        np.testing.assert_allclose([fwd.gradients[r.text][name] for r in results[:2]], cd[:2], rtol=2e-5)
+
+
+def test_result_values_equal_plain_runs(paper1):
+    """The values the gradients belong to are those of a plain run on the same grid."""
+    sc, model, p = paper1
+    sim = Simulator(model)
+    results = parse_results("final(v),integral(v),mean(ay_b),rms(ay_b),max(yaw_rate),peak(yaw_rate),y_c@5",
+                            model.output_names, sc.duration)  # fmt: skip
+    g = gradients(sim, sc, p, results, ["mu"])
+    sol = sim.run(inputs=sc.inputs, parameters=p, duration=sc.duration, output_step=sc.output_step,
+                  initial_speed=sc.initial_speed)  # fmt: skip
+    v, ay, r = sol["v"], sol["ay_b"], sol["yaw_rate"]
+    T = sol.t[-1]
+    assert g.values["final(v)"] == pytest.approx(v[-1], rel=1e-6)
+    assert g.values["integral(v)"] == pytest.approx(np.trapezoid(v, sol.t), rel=1e-6)
+    assert g.values["mean(ay_b)"] == pytest.approx(np.trapezoid(ay, sol.t) / T, rel=1e-6)
+    assert g.values["rms(ay_b)"] == pytest.approx(np.sqrt(np.trapezoid(ay**2, sol.t) / T), rel=1e-6)
+    assert g.values["max(yaw_rate)"] == pytest.approx(r.max(), rel=1e-6)
+    assert 0.95 * np.abs(r).max() < g.values["peak(yaw_rate)"] <= np.abs(r).max() * (1 + 1e-9)
+    assert g.values["y_c@5"] == pytest.approx(sol["y_c"][np.argmin(np.abs(sol.t - 5))], rel=1e-6)
+    # the gradient of an integral is the integral of the gradient: d/dmu of final v and of its mean agree in sign
+    assert np.sign(g.gradients["final(v)"]["mu"]) == np.sign(g.gradients["integral(v)"]["mu"])
+
+
+def test_gradient_command_writes_json_and_chart(tmp_path, capsys):
+    assert main(["gradient", "--scenario", "paper", "--of", "v@10,mean(ay_b)", "--free", "mu,m,alpha",
+                 "--out", str(tmp_path)]) == 0  # fmt: skip
+    doc = json.loads((tmp_path / "gradients.json").read_text())
+    assert set(doc["results"]) == {"v@10", "mean(ay_b)"}
+    assert set(doc["results"]["v@10"]["gradient"]) == {"mu", "m", "alpha"}
+    assert doc["results"]["v@10"]["gradient"]["m"] < 0  # a heavier car is slower
+    assert (tmp_path / "gradients.png").stat().st_size > 10_000
+    assert "v@10" in capsys.readouterr().out
+
+
+def test_python_api_gradient_defaults_to_every_used_parameter():
+    g = ve.gradient("paper", "v@10", approach="2")
+    sc, model, p = resolve("paper", approach="2")[:3]
+    unused = set(model.info.get("unused_parameters", ()))
+    assert set(g.free) == set(model.parameter_names) - unused
+    assert "v@10" in repr(g)
+
+
+@pytest.mark.parametrize(
+    "of", ["v@20", "v@0", "avg(v)", "vv@2", "v", "", "mean(v"],
+)
+def test_gradient_errors_exit_2_with_one_line(of, tmp_path, capsys):
+    assert main(["gradient", "--scenario", "paper", "--of", of, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1
