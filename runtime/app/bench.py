@@ -406,6 +406,54 @@ def bench_fmu(repeat: int) -> dict:
     return {"machine": _machine(), "repeat": repeat, "seconds": rows, "extra": extra, "targets": {}}
 
 
+def bench_gradient(repeat: int) -> dict:
+    """Gradient of the paper run's final speed and lateral displacement with respect to every
+    parameter the variant uses, by adjoints, next to a plain run of the same mode (compiled)."""
+    from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
+    from vehicle_eom.runtime.public import used_parameters
+    from vehicle_eom.runtime.studies.gradient import gradients, parse_results, result_function
+
+    sc, prepared = _paper_runs()
+    rows, extra = {}, {}
+    for a, (_, model, p, _) in prepared.items():
+        sim = Simulator(model, SolverOptions(compiled=True))
+        free = used_parameters(model)
+        results = parse_results("v@10,y_c@10", model.output_names, sc.duration)
+        gradients(sim, sc, p, results, free)  # builds and loads what it needs
+        whole = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            gradients(sim, sc, p, results, free)
+            whole.append(time.perf_counter() - t0)
+        run = sim.twin(compiled=True, max_chunk=sc.duration)
+        F, _ = result_function(run, sc, p, results, free, sc.output_step)
+        theta = np.array([p[model.parameter_names.index(n)] for n in free])
+        values = np.array(F(theta)).ravel()
+        R = F.reverse(len(values))
+        seeds = np.eye(len(values))
+        R(theta, values, seeds)
+        sweeps = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            R(theta, values, seeds)
+            sweeps.append(time.perf_counter() - t0)
+        plain, _ = _time_runs(sim, sc, p, repeat)
+        rows[f"Approach {a}: plain compiled run, 10 s"] = statistics.median(plain)
+        rows[f"Approach {a}: gradient of v, y_c at 10 s to {len(free)} parameters, adjoint sweep"] = statistics.median(
+            sweeps
+        )
+        rows[f"Approach {a}: the same, whole ve.gradient call (graph, values, sweep)"] = statistics.median(whole)
+        extra[f"approach{a}_ratio_adjoint_sweep_over_plain_run"] = statistics.median(sweeps) / statistics.median(plain)
+        extra[f"approach{a}_ratio_whole_gradient_over_plain_run"] = statistics.median(whole) / statistics.median(plain)
+    return {
+        "machine": _machine(),
+        "repeat": repeat,
+        "seconds": rows,
+        "extra": extra,
+        "targets": {"gradient of v, y_c (all parameters) / plain run": ("<=", 5.0)},
+    }
+
+
 def bench_procedures(repeat: int) -> dict:
     """The test procedures, compiled, warm (libraries built and loaded): one double lane change
     at 80 km/h, a whole sine-with-dwell series, the whole steady-state-circular procedure."""
@@ -477,6 +525,8 @@ def run_bench(what: str, repeat: int | None = None, as_json: bool = False) -> in
         result = bench_sweep(repeat or 3)
     elif what == "fmu":
         result = bench_fmu(repeat or 7)
+    elif what == "gradient":
+        result = bench_gradient(repeat or 7)
     elif what == "procedures":
         result = bench_procedures(repeat or 5)
     else:

@@ -12,7 +12,7 @@ sweep            global sweeps (grid, random, LHS, Sobol, Morris) on a pool or a
 procedure        a standard test procedure (ISO 4138, ISO 7401, ...) on the closed-loop driver
 export-fmu       the model as an FMI 2.0 Model Exchange FMU (checked with FMPy)
 calibrate-paper  recalibrate the paper scenario's transient parameters
-bench            benchmarks (derive, simulate, fit, sweep, fmu, procedures), a table of medians
+bench            benchmarks (derive, simulate, fit, sweep, fmu, procedures, gradient), a table of medians
 
 Only derive imports SymPy (lazily), so the other commands start fast.
 """
@@ -252,7 +252,9 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--dry-run", action="store_true", help="print the result, do not rewrite paper.toml")
 
     b = sub.add_parser("bench", help="benchmarks; prints a table of medians")
-    b.add_argument("what", choices=["derive", "simulate", "fit", "sweep", "fmu", "procedures"], help="which benchmark")
+    b.add_argument(
+        "what", choices=["derive", "simulate", "fit", "sweep", "fmu", "procedures", "gradient"], help="which benchmark"
+    )
     b.add_argument("--repeat", type=int, default=None, help="repetitions (default per benchmark)")
     b.add_argument("--json", action="store_true", help="print JSON instead of a table")
     _document(ap)

@@ -14,8 +14,9 @@ Results (`parse_results`):
   on the output grid (the gradient is exact for that sum);
 - ``max(NAME)``, ``min(NAME)``: the largest / smallest grid value (its derivative is the
   derivative at that time: exact unless two samples tie);
-- ``peak(NAME)``: a smooth maximum of |NAME| over the grid, s log(mean(exp(k |y| / s))) / k
-  with s = max |y| and k = 50 (within 2 % of the maximum, differentiable everywhere).
+- ``peak(NAME)``: a smooth maximum of |NAME| over the N grid values,
+  s (1 + log(sum exp(k (|y| / s - 1))) / k) with s = max |y| and k = 500: between max |y|
+  and max |y| (1 + ln N / k), and its gradient blends the samples near the maximum.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ from vehicle_eom.runtime.integrate.interrupts import interruptible, reraise_inte
 from vehicle_eom.runtime.integrate.simulator import Simulator
 
 FUNCTIONALS = ("final", "mean", "rms", "integral", "max", "min", "peak")
-PEAK_SHARPNESS = 50.0
+PEAK_SHARPNESS = 500.0
 _AT = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*@\s*([-+0-9.eE]+)\s*$")
 _FN = re.compile(r"^\s*([a-z]+)\s*\(\s*([A-Za-z_][A-Za-z0-9_]*)\s*\)\s*$")
 
@@ -175,7 +176,7 @@ def _functional(kind: str, t: np.ndarray, y):
         a = ca.fabs(y)
         s = ca.mmax(a) + 1e-300
         k = PEAK_SHARPNESS
-        return s * ca.log(ca.mtimes(W, ca.exp(k * (a / s - 1)).T) / T) / k + s
+        return s * ca.log(ca.sum2(ca.exp(k * (a / s - 1)))) / k + s
     raise ParameterError(f"unknown functional {kind!r}")
 
 
