@@ -193,11 +193,15 @@ def sensitivity(
     generated: Path | None = None,
     rtol: float = 1e-6,
     atol: float = 1e-6,
+    method: str = "auto",
 ) -> dict:
-    """Local normalised sensitivities (p/y) dy/dp of ``outputs`` over time (IDAS forward sensitivities).
+    """Local normalised sensitivities (p/y) dy/dp of ``outputs`` over time.
 
-    ``free``: parameter names (default every parameter the variant uses). Returns a dict
-    with "t", "names", and per output "y", "dy_dp" and "S" (see studies/sensitivity.py).
+    ``free``: parameter names (default every parameter the variant uses). ``method``:
+    "forward" (IDAS forward sensitivities), "adjoint" (IDAS backwards, once for all outputs
+    and times) or "auto" (adjoint when outputs x times are fewer than the parameters).
+    Returns a dict with "t", "names", and per output "y", "dy_dp" and "S" (see
+    studies/sensitivity.py).
     """
     from vehicle_eom.runtime.studies.sensitivity import local_sensitivities
 
@@ -207,7 +211,7 @@ def sensitivity(
     refuse_variable_dof(model, "sensitivity")
     names = list(free) if free else used_parameters(model)
     sim = make_simulator(model, SolverOptions(rtol=rtol, atol=atol))
-    return local_sensitivities(sim, sc, p, list(outputs), names, output_step)
+    return local_sensitivities(sim, sc, p, list(outputs), names, output_step, method=method)
 
 
 def gradient(

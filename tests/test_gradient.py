@@ -105,3 +105,30 @@ def test_gradient_errors_exit_2_with_one_line(of, tmp_path, capsys):
     assert main(["gradient", "--scenario", "paper", "--of", of, "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and err.count("\n") == 1
+
+
+def test_sensitivity_by_adjoint_equals_forward(paper1):
+    from vehicle_eom.runtime.studies.sensitivity import local_sensitivities
+
+    sc, model, p = paper1
+    sim = Simulator(model, SolverOptions(rtol=1e-9, atol=1e-9))
+    names = ["mu", "m", "alpha", "i_s"]
+    adj = local_sensitivities(sim, sc, p, ["v", "y_c"], names, dt=2.5, method="adjoint")
+    fwd = local_sensitivities(sim, sc, p, ["v", "y_c"], names, dt=2.5, method="forward")
+    assert adj["method"].startswith("adjoint") and not fwd["method"].startswith("adjoint")
+    np.testing.assert_allclose(adj["t"], fwd["t"])
+    for o in ("v", "y_c"):
+        np.testing.assert_allclose(adj["y"][o], fwd["y"][o], rtol=1e-7)
+        scale = np.abs(fwd["dy_dp"][o]).max(axis=0)
+        assert np.all(np.abs(adj["dy_dp"][o] - fwd["dy_dp"][o]) <= 1e-4 * scale), o
+        np.testing.assert_allclose(adj["S"][o], fwd["S"][o], rtol=1e-3, atol=1e-6)
+    # auto: 2 outputs x 4 times < 65 parameters -> adjoint
+    free = [n for n in model.parameter_names if n not in model.info.get("unused_parameters", ())]
+    auto = local_sensitivities(Simulator(model), sc, p, ["v"], free, dt=5.0, method="auto")
+    assert auto["method"].startswith("adjoint")
+
+
+def test_sensitivity_command_takes_the_method(tmp_path, capsys):
+    assert main(["sensitivity", "--scenario", "paper", "--outputs", "v", "--free", "mu,m", "--output-step", "5",
+                 "--method", "adjoint", "--out", str(tmp_path)]) == 0  # fmt: skip
+    assert "adjoint" in capsys.readouterr().out

@@ -425,7 +425,7 @@ def bench_gradient(repeat: int) -> dict:
             t0 = time.perf_counter()
             gradients(sim, sc, p, results, free)
             whole.append(time.perf_counter() - t0)
-        run = sim.twin(compiled=True, max_chunk=sc.duration)
+        run = sim.twin(compiled=True, max_chunk=sc.duration)  # the first try of `gradients` (one output time)
         F, _ = result_function(run, sc, p, results, free, sc.output_step)
         theta = np.array([p[model.parameter_names.index(n)] for n in free])
         values = np.array(F(theta)).ravel()

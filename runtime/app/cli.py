@@ -180,6 +180,10 @@ def build_parser() -> argparse.ArgumentParser:
         "sensitivities' error, use 1e-8 or tighter for them)",
     )
     se.add_argument("--atol", type=float, default=1e-6, help="IDAS absolute tolerance (default 1e-6)")
+    se.add_argument("--method", choices=["auto", "forward", "adjoint"], default="auto",
+                    help="forward: IDAS forward sensitivities, one direction per parameter; adjoint: IDAS "
+                    "backwards, once for all outputs and times; auto (default): adjoint when outputs x times "
+                    "are fewer than the parameters")  # fmt: skip
     se.add_argument("--out", type=Path, required=True, metavar="DIR")
     _add_model_args(se)
 
@@ -544,16 +548,16 @@ def cmd_sensitivity(args) -> int:
     free = [n.strip() for n in args.free.split(",") if n.strip()] if args.free else None
     outputs = [o.strip() for o in args.outputs.split(",")]
     times = [float(t) for t in args.times.split(",")] if args.times else None
-    print(f"forward sensitivities of {', '.join(outputs)} to {len(free) if free else 'every used'} parameter(s) ...",
+    print(f"sensitivities of {', '.join(outputs)} to {len(free) if free else 'every used'} parameter(s) ...",
           flush=True)  # fmt: skip
     t0 = time.perf_counter()
     result = sensitivity(
         args.scenario, free=free, outputs=outputs, output_step=args.output_step, approach=args.approach,
         tyre=args.tyre, dof=args.dof, variant=args.variant, params=list(args.params), generated=args.generated,
-        rtol=args.rtol, atol=args.atol,
+        rtol=args.rtol, atol=args.atol, method=args.method,
     )  # fmt: skip
     write_sensitivity_report(args.out, result, times)
-    print(f"IDAS forward sensitivities of {len(result['names'])} parameters ({result['method']})")
+    print(f"IDAS sensitivities of {len(result['names'])} parameters ({result['method']})")
     ref = result.get("reference", {})
     for o in outputs:
         top = ", ".join(f"{n}{'*' if n in ref else ''} {v:.3g}" for n, v in ranking(result, o, times)[:5])

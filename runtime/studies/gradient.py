@@ -34,11 +34,13 @@ import numpy as np
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.files import atomic_write_text
 from vehicle_eom.runtime.inputs.data import Measurement
+from vehicle_eom.runtime.integrate.functions import BoundedCache
 from vehicle_eom.runtime.integrate.interrupts import interruptible, reraise_interrupt
 from vehicle_eom.runtime.integrate.simulator import Simulator
 
 FUNCTIONALS = ("final", "mean", "rms", "integral", "max", "min", "peak")
 PEAK_SHARPNESS = 500.0
+CHUNK_CAP = 0.25  # s: IDAS calls of a gradient run where the longest ones' backward problem failed
 _AT = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*@\s*([-+0-9.eE]+)\s*$")
 _FN = re.compile(r"^\s*([a-z]+)\s*\(\s*([A-Za-z_][A-Za-z0-9_]*)\s*\)\s*$")
 
@@ -240,22 +242,28 @@ def gradients(sim: Simulator, scenario, p: np.ndarray, results: list[Result], fr
     attempts = [True, False] if compiled else [False]
     last = None
     # one output time per IDAS call: CasADi's IDAS adjoint re-initialises the backward problem
-    # only at the end of a call (seeds at intermediate output times make IDASolveB fail)
+    # only at the end of a call (seeds at intermediate output times make IDASolveB fail,
+    # casadi issue 3104). Long backward calls of this DAE can fail too: then shorter calls
+    # (CHUNK_CAP, then a fifth of it), then the interpreted DAE
     times = result_times(scenario, results, dt)
     chunk = float(np.min(np.diff(times))) if len(times) > 1 else scenario.duration
-    for allow in attempts:
-        run = sim.twin(compiled=allow, max_chunk=chunk)
+    # where IDAS's backward problem still fails: shorter calls, then the interpreted DAE
+    caps = sorted({chunk, min(chunk, CHUNK_CAP), min(chunk, CHUNK_CAP / 5)}, reverse=True)
+    tries = [(allow, c) for allow in attempts for c in (caps if allow else caps[-1:])]
+    from contextlib import nullcontext
+
+    from vehicle_eom.runtime.integrate.idas import quiet_stderr
+
+    for k, (allow, c) in enumerate(tries):
+        run = sim.twin(compiled=allow, max_chunk=c)
         try:
-            with interruptible():
-                F, _ = result_function(run, scenario, p, results, free, dt, allow_compiled=allow)
-                # fixed results in the graph (max, min) are sample vectors: pick the extreme sample
+            # IDAS prints a failed backward problem's inputs; the next try follows
+            with interruptible(), quiet_stderr() if k + 1 < len(tries) else nullcontext():
+                F, D = _functions(run, scenario, p, results, free, dt, allow, method, theta)
                 values = np.array(F(theta)).ravel()
-                F, values = _pick(F, results, values, theta)
                 if method == "adjoint":
-                    R = F.reverse(F.size1_out(0))
-                    J = np.array(R(theta, values, np.eye(len(values)))).reshape(len(free), len(values)).T
+                    J = np.array(D(theta, values, np.eye(len(values)))).reshape(len(free), len(values)).T
                 else:
-                    D = F.forward(len(free))
                     J = np.array(D(theta, values, np.eye(len(free))))
             break
         except RuntimeError as err:
@@ -280,6 +288,26 @@ def gradients(sim: Simulator, scenario, p: np.ndarray, results: list[Result], fr
     return GradientResult(names, list(free), {n: float(values[i]) for i, n in enumerate(names)}, grads, normalised,
                           f"{method}, {'compiled' if allow else 'interpreted'}",
                           seconds, units, reference)  # fmt: skip
+
+
+_BUILT = BoundedCache(16)  # (run, scenario, results, free, ...) -> (F, its derivative Function)
+
+
+def _functions(run, scenario, p, results, free, dt, allow, method, theta):
+    """The results Function and its reverse (adjoint) or forward derivative, built once per
+    simulator, inputs, results, parameter values and method (CasADi builds its adjoint
+    integrators when the derivative is made: most of a first call)."""
+    key = (id(run), tuple(sorted(scenario.inputs.items())), scenario.duration, scenario.initial_speed,
+           tuple(results), tuple(free), dt, allow, method, np.asarray(p, float).tobytes())  # fmt: skip
+
+    def build():
+        F, _ = result_function(run, scenario, p, results, free, dt, allow_compiled=allow)
+        # max and min are sample vectors in the graph: the extreme sample is picked at theta
+        F, values = _pick(F, results, np.array(F(theta)).ravel(), theta)
+        D = F.reverse(len(values)) if method == "adjoint" else F.forward(len(free))
+        return F, D
+
+    return _BUILT.get(key, build)
 
 
 def _pick(F: ca.Function, results: list[Result], values: np.ndarray, theta):

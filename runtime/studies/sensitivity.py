@@ -15,6 +15,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.inputs.params import bound_value
 from vehicle_eom.runtime.integrate.functions import signals_function
 from vehicle_eom.runtime.integrate.idas import quiet_stderr
@@ -37,8 +38,13 @@ def local_sensitivities(
     names: list[str],
     dt: float | None = None,
     compiled: bool = True,
+    method: str = "forward",
 ) -> dict:
     """Return {"t", "y": {out: (n_t,)}, "dy_dp": {out: (n_t, n_p)}, "S": {out: (n_t, n_p)}, "method"}.
+
+    ``method``: "forward" (below), "adjoint" (IDAS backwards once for every output and time,
+    `studies.gradient`; its cost does not grow with the parameters), or "auto": adjoint
+    when outputs x times are fewer than the parameters.
 
     ``compiled`` (default): IDAS forward sensitivities of the compiled DAE, whose Newton
     matrix leaves out the second-order terms (fastest); where IDAS fails that way (tight
@@ -50,6 +56,11 @@ def local_sensitivities(
 
     sim.model.check_outputs(outputs)
     sim.model.check_free(names, used=False)  # an unused parameter's sensitivity is zero
+    if method not in ("forward", "adjoint", "auto"):
+        raise ParameterError(f"--method must be forward, adjoint or auto, got {method!r}")
+    n_t = int(np.floor(scenario.duration / (dt or scenario.output_step) + 1e-9))
+    if method == "adjoint" or (method == "auto" and len(outputs) * n_t < len(names)):
+        return _adjoint_sensitivities(sim, scenario, p, outputs, names, dt, compiled)
     if compiled and find_compiler() is not None:
         # a step budget (FAST_STEP_BUDGET) turns a badly converging fast path into a fallback
         fast = sim.twin(compiled=True, max_num_steps=min(sim.options.max_num_steps, FAST_STEP_BUDGET))
@@ -110,6 +121,30 @@ def _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled) -
         out["y"][o] = yo
         out["dy_dp"][o] = Jo
         out["S"][o] = Jo * scale_p[None, :] / ref[:, None]
+    return out
+
+
+def _adjoint_sensitivities(sim, scenario, p, outputs, names, dt, compiled) -> dict:
+    from vehicle_eom.runtime.studies.gradient import Result, gradients
+
+    dt = dt or scenario.output_step
+    t = np.arange(1, int(np.floor(scenario.duration / dt + 1e-9)) + 1) * dt
+    results = [Result(f"{o}@{tk:.12g}", "at", o, float(tk)) for o in outputs for tk in t]
+    g = gradients(sim, scenario, p, results, names, dt=dt, method="adjoint", compiled=compiled)
+    out = {"t": t, "names": list(names), "y": {}, "dy_dp": {}, "S": {}, "method": g.method}
+    out["reference"] = {n: (v, "reference") for n, v in g.reference.items()}
+    idx = [sim.model.parameter_names.index(n) for n in names]
+    theta = np.asarray(p, float)[idx]
+    scale = np.array([g.reference.get(n, abs(th)) for n, th in zip(names, theta)])
+    scale = np.where(theta != 0, theta, scale)
+    for o in outputs:
+        keys = [f"{o}@{tk:.12g}" for tk in t]
+        yo = np.array([g.values[k] for k in keys])
+        Jo = np.array([[g.gradients[k][n] for n in names] for k in keys])
+        ref = np.maximum(np.abs(yo), 0.01 * max(np.abs(yo).max(), 1e-300))
+        out["y"][o] = yo
+        out["dy_dp"][o] = Jo
+        out["S"][o] = Jo * scale[None, :] / ref[:, None]
     return out
 
 
