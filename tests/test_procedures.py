@@ -214,3 +214,22 @@ def test_procedure_errors_exit_2_with_one_line(args, tmp_path, capsys):
     assert main(["procedure", *args, "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and err.count("\n") == 1
+
+
+def test_step_steer_kpi_gradient_equals_central_differences_of_the_kpi(step, tmp_path):
+    """The yaw-rate gain's gradient (adjoints + the implicit-function theorem on the amplitude
+    search) against central differences of the whole procedure, and its analytic i_s part:
+    at a fixed steady a_y the amplitude scales with i_s, so (i_s/g) dg/di_s = -1."""
+    from vehicle_eom.runtime.procedures import save_kpi_gradient, step_steer_gradient
+
+    g = step_steer_gradient(step, free=["mu", "m", "i_s", "a"])
+    assert g["value"] == pytest.approx(step.kpis["yaw_rate_gain"], rel=1e-4)
+    base = step.data["car"].values
+    for name in ("mu", "m"):
+        h = 1e-3 * base[name]
+        k = [ve.procedures.step_steer(params={name: base[name] + s * h}).kpis["yaw_rate_gain"] for s in (1, -1)]
+        assert g["gradient"][name] == pytest.approx((k[0] - k[1]) / (2 * h), rel=1e-3), name
+    assert g["normalised"]["i_s"] == pytest.approx(-1.0, abs=0.01)
+    files = save_kpi_gradient(g, tmp_path)
+    assert [f.name for f in files] == ["kpi_gradients.json", "kpi_gradients.png"]
+    assert json.loads(files[0].read_text())["yaw_rate_gain"]["not_differentiated"]

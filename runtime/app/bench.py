@@ -445,12 +445,31 @@ def bench_gradient(repeat: int) -> dict:
         rows[f"Approach {a}: the same, whole ve.gradient call (graph, values, sweep)"] = statistics.median(whole)
         extra[f"approach{a}_ratio_adjoint_sweep_over_plain_run"] = statistics.median(sweeps) / statistics.median(plain)
         extra[f"approach{a}_ratio_whole_gradient_over_plain_run"] = statistics.median(whole) / statistics.median(plain)
+    # a KPI: the step steer's yaw-rate gain, with respect to every parameter the variant uses
+    from vehicle_eom.runtime.procedures import step_steer, step_steer_gradient
+
+    res = step_steer()
+    step_steer_gradient(res)
+    proc, kpi = [], []
+    for _ in range(max(3, repeat // 2)):
+        t0 = time.perf_counter()
+        res = step_steer()
+        proc.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        step_steer_gradient(res)
+        kpi.append(time.perf_counter() - t0)
+    rows["step steer, whole procedure (amplitude search + run)"] = statistics.median(proc)
+    rows["step steer: gradient of yaw_rate_gain to every parameter"] = statistics.median(kpi)
+    extra["ratio_kpi_gradient_over_procedure"] = statistics.median(kpi) / statistics.median(proc)
     return {
         "machine": _machine(),
         "repeat": repeat,
         "seconds": rows,
         "extra": extra,
-        "targets": {"gradient of v, y_c (all parameters) / plain run": ("<=", 5.0)},
+        "targets": {
+            "gradient of v, y_c (all parameters) / plain run": ("<=", 5.0),
+            "step-steer KPI gradient / procedure": ("<=", 5.0),
+        },
     }
 
 

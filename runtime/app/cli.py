@@ -233,6 +233,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="circle radius in m (steady-state-circular; default 100)")  # fmt: skip
     pc.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
     pc.add_argument("--interpreted", action="store_true", help="run the interpreted model instead of compiled C code")
+    pc.add_argument("--gradient", action="store_true",
+                    help="also the KPI's gradient with respect to every parameter the variant uses (IDAS adjoints; "
+                    "step-steer's yaw_rate_gain): kpi_gradients.json and kpi_gradients.png")  # fmt: skip
     _add_model_args(pc)
 
     fx = sub.add_parser("export-fmu", help="write the model as an FMI 2.0 Model Exchange FMU")
@@ -627,9 +630,16 @@ def cmd_procedure(args) -> int:
         if args.name != "steady-state-circular":
             raise ParameterError(f"--radius is for steady-state-circular, not {args.name}")
         kwargs["radius"] = args.radius
+    if args.gradient and args.name not in ve.procedures.GRADIENTS:
+        raise ParameterError(
+            f"--gradient: {args.name}'s KPIs are not differentiated yet (differentiated: "
+            f"{', '.join(ve.procedures.GRADIENTS)}); leave --gradient out"
+        )
     t0 = time.perf_counter()
     result = ve.procedures.PROCEDURES[args.name](**kwargs)
     written = result.save(args.out)
+    if args.gradient:
+        written += ve.procedures.save_kpi_gradient(ve.procedures.GRADIENTS[args.name](result), args.out)
     print(f"{result.name} ({result.standard}):")
     for k, v in result.kpis.items():
         print(f"  {k:40s} {v:.4g}" if isinstance(v, float) else f"  {k:40s} {v}")

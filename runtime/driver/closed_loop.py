@@ -59,6 +59,7 @@ DRIVER_PARAMETERS = (
     DriverParameter("drv_T_aw", "s", "driver: anti-windup time constant of the speed control", 0.01, 100.0),
     DriverParameter("drv_phi_max", "rad", "driver: full pedal", 0.01, 1.0),
     DriverParameter("drv_M_b_max", "N*m", "driver: full brake torque (total)", 10.0, 1e5),
+    DriverParameter("drv_steer_gain", "-", "factor on a steering-wheel input the driver does not compute", 0.0, 10.0),
 )
 
 
@@ -85,6 +86,7 @@ def default_driver_parameters(vehicle: dict[str, float]) -> dict[str, float]:
         "drv_T_aw": 1.0,
         "drv_phi_max": 0.35,
         "drv_M_b_max": P["mu"] * P["g"] * P["m"] * P["r_w"],
+        "drv_steer_gain": 1.0,
     }
 
 
@@ -170,6 +172,10 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
         engaged = 1 - U["drive_release"]
         values["phi_p"] = engaged * D["drv_phi_max"] * _pos(s)
         values["M_b"] = engaged * D["drv_M_b_max"] * _pos(-s)
+    if loop.path is None:
+        # an open-loop steering input, scaled: the derivative of a result with respect to the
+        # steering amplitude (a procedure's amplitude search, differentiated implicitly)
+        values["delta_sw"] = D["drv_steer_gain"] * U["delta_sw"]
     uv = ca.vertcat(*[values[n] if n in values else U[n] for n in names_u])
     ode, alg = model.dae(t, xv, z, uv, pv)
     y = model.outputs(t, xv, z, uv, pv)

@@ -185,17 +185,23 @@ def _step_run(car, v, gear, amplitude, t_step=1.0, hold=4.0, dt=0.005):
     return run(car, loop, inputs, t_step + hold, v, dt=dt)
 
 
-def _amplitude_for(car, v, gear, a_y: float, t_step=1.0, hold=4.0):
-    """The steering-wheel step that gives a steady v r = ``a_y``, and its run (secant on the gain)."""
+def _amplitude_for(car, v, gear, a_y: float, t_step=1.0, hold=4.0, tolerance: float = 1e-6):
+    """The steering-wheel step that gives a steady v r = ``a_y`` to ``tolerance`` (relative), and
+    its run: a secant on the steady lateral acceleration, from the neutral-steer guess."""
     P = car.values
     amp = P["i_s"] * car.wheelbase * a_y / v**2
-    for _ in range(4):
+    prev = None
+    for _ in range(10):
         sol = _step_run(car, v, gear, amp, t_step, hold)
         st = steady_state_values(sol, t_step + hold - 1.0)
         got = st["v"] * st["r"]
-        if abs(got / a_y - 1) < 0.01:
+        if abs(got / a_y - 1) < tolerance:
             break
-        amp *= a_y / got
+        if prev is None or prev[1] == got:
+            nxt = amp * a_y / got
+        else:
+            nxt = amp + (a_y - got) * (amp - prev[0]) / (got - prev[1])
+        prev, amp = (amp, got), nxt
     return amp, sol, st
 
 
@@ -253,7 +259,7 @@ def step_steer(
     )
     res.notes.append("the driver's speed control holds the speed through the step (the standard holds the throttle)")
     track = single_track(car, st)
-    res.data.update(single_track=track, speed=v, amplitude=amp, t_step=t_step)
+    res.data.update(single_track=track, speed=v, amplitude=amp, t_step=t_step, car=car)
     res.charts["step_steer.png"] = lambda path: _step_chart(path, sol, t_step, v, track)
     if out is not None:
         res.save(out)
@@ -418,3 +424,64 @@ def _fr_chart(path, f, Hr, Ha, g_r, g_a, track, v):
     fig.suptitle("ISO 7401 frequency response (steering-wheel input)")
     fig.tight_layout(rect=(0, 0.1, 1, 0.96))
     fig.savefig(path, dpi=110, format="png")
+
+
+def step_steer_gradient(res: ProcedureResult, free: list[str] | None = None, samples: int = 11) -> dict:
+    """Gradient of the step steer's ``yaw_rate_gain`` with respect to the vehicle's parameters.
+
+    The KPI is g = R / A with R the steady yaw rate (mean over the last second, here of
+    ``samples`` equally spaced values) and A the amplitude that makes the steady v r equal
+    the target. A depends on the parameters through that condition; with the steering input
+    scaled by s (``drv_steer_gain``, 1 at the run), the implicit-function theorem on
+    Phi(p, s) = mean(v r) - a_target = 0 gives ds/dp = -Phi_p / Phi_s, and
+    dg/dp = (R_p + R_s ds/dp) / A - (R / A) ds/dp. Every partial derivative comes from one
+    IDAS adjoint sweep (`studies.gradient`). The response, peak and overshoot times are
+    threshold crossings and the maximum of a sampled signal; they are not differentiated here.
+
+    Returns {"kpi", "value", "gradient": {p: dg/dp}, "normalised": {p: (p/g) dg/dp}, "method"}.
+    """
+    from vehicle_eom.runtime.inputs.scenario import Scenario
+    from vehicle_eom.runtime.public import used_parameters
+    from vehicle_eom.runtime.studies.gradient import Result, gradients
+
+    car, v, amp, t_step = res.data["car"], res.data["speed"], res.data["amplitude"], res.data["t_step"]
+    gear = res.settings["gear"]
+    hold = 4.0
+    loop = ClosedLoop(path=None, speed_control=True)
+    sim, p = car.simulator(loop)
+    inputs = {"gear": Constant(gear), "v_ref": Constant(v), "delta_sw": _steer_step(amp, t_step)}
+    sc = Scenario(name="step-steer", duration=t_step + hold, output_step=0.005, initial_speed=v, inputs=inputs)
+    names = list(free) if free else used_parameters(car.model)
+    names = [n for n in names if n != "drv_steer_gain"] + ["drv_steer_gain"]
+    t_end = t_step + hold
+    times = np.linspace(t_end - 1.0, t_end, samples)
+    results = [Result(f"{o}@{t:.6f}", "at", o, float(t)) for o in ("yaw_rate", "v") for t in times]
+    g = gradients(sim, sc, p, results, names)
+    r = np.array([g.values[f"yaw_rate@{t:.6f}"] for t in times])
+    vv = np.array([g.values[f"v@{t:.6f}"] for t in times])
+    dr = np.array([[g.gradients[f"yaw_rate@{t:.6f}"][n] for n in names] for t in times])
+    dv = np.array([[g.gradients[f"v@{t:.6f}"][n] for n in names] for t in times])
+    R = r.mean()
+    dR = dr.mean(axis=0)
+    dPhi = (vv[:, None] * dr + r[:, None] * dv).mean(axis=0)
+    ks = names.index("drv_steer_gain")
+    ds = -dPhi / dPhi[ks]
+    dg = (dR + dR[ks] * ds) / amp - (R / amp) * ds
+    value = R / amp
+    vehicle = [n for n in names if n != "drv_steer_gain"]
+    grad = {n: float(dg[names.index(n)]) for n in vehicle}
+    scale = {n: (car.values[n] if car.values.get(n, 0) != 0 else g.reference.get(n, 1.0)) for n in vehicle}
+    return {
+        "kpi": "yaw_rate_gain",
+        "value": float(value),
+        "gradient": grad,
+        "normalised": {n: grad[n] * scale[n] / value for n in vehicle},
+        "reference_values": {n: float(scale[n]) for n in vehicle if car.values.get(n, 0) == 0},
+        "method": f"IDAS adjoints and the implicit-function theorem on the amplitude ({g.method})",
+        "not_differentiated": [
+            "yaw_rate_response_time_s",
+            "yaw_rate_peak_time_s",
+            "yaw_rate_overshoot",
+            "lateral_acceleration_response_time_s",
+        ],  # fmt: skip
+    }
