@@ -132,3 +132,32 @@ def test_sensitivity_command_takes_the_method(tmp_path, capsys):
     assert main(["sensitivity", "--scenario", "paper", "--outputs", "v", "--free", "mu,m", "--output-step", "5",
                  "--method", "adjoint", "--out", str(tmp_path)]) == 0  # fmt: skip
     assert "adjoint" in capsys.readouterr().out
+
+
+def test_optimise_meets_a_kpi_target_where_the_answer_is_known(tmp_path):
+    """At a fixed steady a_y the yaw-rate gain scales as 1 / i_s, so the i_s that gives a target
+    gain g* is i_s0 g0 / g*: the optimiser must land there."""
+    base = ve.procedures.step_steer().kpis["yaw_rate_gain"]
+    i_s0 = ve.Parameters.defaults()["i_s"]
+    res = ve.optimise("step-steer", {"yaw_rate_gain": 0.36}, ["i_s"], progress=None)
+    assert res.success
+    assert res.optimum["i_s"] == pytest.approx(i_s0 * base / 0.36, rel=1e-4)
+    assert len(res.history) <= 4  # exact gradients: Gauss-Newton converges in a step or two
+    files = res.save(tmp_path, ve.load_model("a1-mf").manifest)
+    assert ve.Parameters.from_toml(files[0])["i_s"] == pytest.approx(res.optimum["i_s"])
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--procedure", "double-lane-change", "--target", "passed=1", "--free", "mu"],
+        ["--procedure", "step-steer", "--target", "yaw_rate_overshoot=0.1", "--free", "mu"],
+        ["--procedure", "step-steer", "--target", "yaw_rate_gain", "--free", "mu"],
+        ["--procedure", "step-steer", "--target", "yaw_rate_gain=0.3", "--free", "foo"],
+        ["--procedure", "step-steer", "--target", "yaw_rate_gain=0.3", "--free", "mu", "--bounds", "mu=2:3"],
+    ],
+)
+def test_optimise_errors_exit_2_with_one_line(args, tmp_path, capsys):
+    assert main(["optimise", *args, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1

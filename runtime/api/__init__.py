@@ -11,6 +11,7 @@ The public Python API::
   (built-in name, TOML path or `Scenario`) and parameters (dict, TOML path or `Parameters`);
 - `gradient`: exact gradients of scalar results of a run, by IDAS adjoints;
 - `export_fmu`: the model as an FMI 2.0 Model Exchange FMU;
+- `optimise`: move parameters so that a procedure's KPIs meet targets;
 - `procedures`: the standard test procedures (``ve.procedures.step_steer(...)``);
 - `load_model`, `Simulator` and `SolverOptions` for repeated runs of one model;
 - `Scenario`, `Parameters`, `Solution`, and the exceptions (all derive from `VehicleEOMError`).
@@ -36,6 +37,7 @@ from vehicle_eom.runtime.integrate import EventOptions, Simulator, SolverOptions
 from vehicle_eom.runtime.model import Model, load_model
 from vehicle_eom.runtime.public import Parameters, export_fmu, fit, gradient, sensitivity, simulate, sweep
 from vehicle_eom.runtime.solution import Solution
+from vehicle_eom.runtime.studies.optimise import optimise
 
 try:
     __version__ = version("vehicle-eom")
@@ -64,6 +66,7 @@ __all__ = [
     "load_model",
     "load_scenario",
     "make_simulator",
+    "optimise",
     "procedures",
     "sensitivity",
     "simulate",

@@ -10,6 +10,7 @@ sensitivity      local normalised sensitivities over time (IDAS forward sensitiv
 gradient         exact gradients of scalar results of a run (IDAS adjoints)
 sweep            global sweeps (grid, random, LHS, Sobol, Morris) on a pool or a Dask cluster
 procedure        a standard test procedure (ISO 4138, ISO 7401, ...) on the closed-loop driver
+optimise         move parameters so that a procedure's KPIs meet targets (adjoint gradients)
 export-fmu       the model as an FMI 2.0 Model Exchange FMU (checked with FMPy)
 calibrate-paper  recalibrate the paper scenario's transient parameters
 bench            benchmarks (derive, simulate, fit, sweep, fmu, procedures, gradient), a table of medians
@@ -237,6 +238,16 @@ def build_parser() -> argparse.ArgumentParser:
                     help="also the KPI's gradient with respect to every parameter the variant uses (IDAS adjoints; "
                     "step-steer's yaw_rate_gain): kpi_gradients.json and kpi_gradients.png")  # fmt: skip
     _add_model_args(pc)
+
+    op = sub.add_parser("optimise", help="move parameters so that a procedure's KPIs meet targets (adjoint gradients)")
+    op.add_argument("--procedure", required=True, help="test procedure whose KPIs have gradients (step-steer)")
+    op.add_argument("--target", required=True, metavar="KEY=VALUE", help="KPI targets, e.g. yaw_rate_gain=0.36")
+    op.add_argument("--free", required=True, help="parameters to move, e.g. i_s,k_s")
+    op.add_argument("--bounds", default=None, help="e.g. i_s=12:20 (within the allowed ranges of `params`)")
+    op.add_argument("--max-evaluations", type=int, default=20, help="most procedure runs (default 20)")
+    op.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
+    op.add_argument("--out", type=Path, required=True, metavar="DIR")
+    _add_model_args(op)
 
     fx = sub.add_parser("export-fmu", help="write the model as an FMI 2.0 Model Exchange FMU")
     fx.add_argument("--out", type=Path, required=True, metavar="FILE.fmu", help="the FMU file to write")
@@ -647,6 +658,26 @@ def cmd_procedure(args) -> int:
     return 0
 
 
+def cmd_optimise(args) -> int:
+    from vehicle_eom.runtime.studies.fit import parse_bounds
+    from vehicle_eom.runtime.studies.optimise import optimise
+
+    if args.max_evaluations < 1:
+        raise ParameterError(f"--max-evaluations must be at least 1, got {args.max_evaluations}")
+    free = [n.strip() for n in args.free.split(",") if n.strip()]
+    t0 = time.perf_counter()
+    print(f"optimise {args.procedure}: {args.target} by {', '.join(free)} ...", flush=True)
+    res = optimise(args.procedure, args.target, free, parse_bounds(args.bounds, free), approach=args.approach,
+                   tyre=args.tyre, params=list(args.params) or None, generated=args.generated, variant=args.variant,
+                   max_evaluations=args.max_evaluations)  # fmt: skip
+    from vehicle_eom.runtime.procedures import vehicle
+
+    written = res.save(args.out, vehicle(args.approach, args.tyre, None, args.generated, args.variant).model.manifest)
+    print(res)
+    print(f"wrote {', '.join(str(w) for w in written)} ({time.perf_counter() - t0:.1f} s)")
+    return 0 if res.success else 3
+
+
 def cmd_export_fmu(args) -> int:
     import vehicle_eom as ve
 
@@ -689,6 +720,7 @@ COMMANDS = {
     "gradient": cmd_gradient,
     "fit-map": cmd_fit_map,
     "procedure": cmd_procedure,
+    "optimise": cmd_optimise,
     "export-fmu": cmd_export_fmu,
     "calibrate-paper": cmd_calibrate,
     "bench": cmd_bench,

@@ -1,0 +1,157 @@
+"""Move chosen parameters so that a test procedure's KPIs meet targets (the README's
+"Gradients by adjoints", optimisation).
+
+Bounded least squares (scipy's trust-region reflective `least_squares`) on the relative
+misses (KPI - target) / target, with the Jacobian from the KPI gradients (IDAS adjoints,
+`procedures.GRADIENTS`). Each iterate runs the procedure once and its gradient once; the
+parameters are the car's (its defaults with ``params`` on top), the allowed ranges of the
+manifest intersected with ``bounds``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from vehicle_eom.runtime.errors import ParameterError
+from vehicle_eom.runtime.files import atomic_write_text
+
+
+@dataclass
+class OptimiseResult:
+    procedure: str
+    targets: dict[str, float]
+    free: list[str]
+    start: dict[str, float]
+    optimum: dict[str, float]
+    kpis: dict[str, float]
+    success: bool
+    message: str
+    history: list[dict] = field(default_factory=list)
+    seconds: float = 0.0
+
+    def __repr__(self) -> str:
+        got = ", ".join(f"{k} {self.kpis[k]:.5g} (target {v:.5g})" for k, v in self.targets.items())
+        moved = ", ".join(f"{n} {self.start[n]:.5g} -> {self.optimum[n]:.5g}" for n in self.free)
+        return f"OptimiseResult({self.procedure}: {got}; {moved}; {self.message})"
+
+    def save(self, folder: Path, manifest: dict) -> list[Path]:
+        """optimised.toml (a parameter file every command accepts), optimise.json, optimise.png."""
+        from vehicle_eom.runtime.inputs.params import format_toml
+        from vehicle_eom.runtime.reports.plots import save_figure, subplots
+
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        toml = folder / "optimised.toml"
+        header = (f"vehicle-eom optimise: {self.procedure}, targets "
+                  + ", ".join(f"{k}={v:g}" for k, v in self.targets.items()))  # fmt: skip
+        atomic_write_text(toml, format_toml(self.optimum, manifest, header))
+        doc = folder / "optimise.json"
+        atomic_write_text(doc, json.dumps({k: v for k, v in vars(self).items()}, indent=2, default=float) + "\n")
+        fig, axes = subplots(1, 2, figsize=(10, 3.8))
+        it = np.arange(len(self.history))
+        for k, target in self.targets.items():
+            axes[0].plot(it, [h["kpis"][k] for h in self.history], "o-", label=k)
+            axes[0].axhline(target, ls="--", color="0.4", lw=1)
+        axes[0].set(xlabel="evaluation", ylabel="KPI (dashed: target)")
+        for n in self.free:
+            axes[1].plot(it, [h["x"][n] / self.start[n] if self.start[n] else h["x"][n] for h in self.history],
+                         "o-", label=n)  # fmt: skip
+        axes[1].set(xlabel="evaluation", ylabel="parameter / start value [-]")
+        for ax in axes:
+            ax.grid(alpha=0.3)
+            ax.legend(loc="best", fontsize=8)
+        fig.suptitle(f"optimise {self.procedure}: {self.message}")
+        fig.tight_layout()
+        return [toml, doc, save_figure(fig, folder / "optimise.png")]
+
+
+def parse_targets(text) -> dict[str, float]:
+    """``yaw_rate_gain=0.36`` (comma-separated) -> {key: value}."""
+    if isinstance(text, dict):
+        return {str(k): float(v) for k, v in text.items()}
+    out = {}
+    for item in str(text).split(","):
+        if not item.strip():
+            continue
+        try:
+            k, v = item.split("=")
+            out[k.strip()] = float(v)
+        except ValueError:
+            raise ParameterError(f"--target: cannot read {item!r}; write KEY=VALUE, e.g. yaw_rate_gain=0.36") from None
+    if not out:
+        raise ParameterError("--target: give at least one KEY=VALUE")
+    return out
+
+
+def optimise(procedure: str, targets, free: list[str], bounds: dict | None = None, *, approach=None, tyre=None,
+             params=None, generated=None, variant=None, max_evaluations: int = 20, tolerance: float = 1e-4,
+             progress=print) -> OptimiseResult:  # fmt: skip
+    """Meet ``targets`` of ``procedure`` (see the module docstring); returns an `OptimiseResult`."""
+    from scipy.optimize import least_squares
+
+    from vehicle_eom.runtime.inputs.params import bound_value, parameter_table
+    from vehicle_eom.runtime.procedures import GRADIENTS, PROCEDURES, vehicle
+
+    if procedure not in PROCEDURES:
+        raise ParameterError(f"--procedure {procedure!r}: one of {', '.join(sorted(PROCEDURES))}")
+    if procedure not in GRADIENTS:
+        raise ParameterError(f"--procedure {procedure}: its KPIs have no gradient yet (have: {', '.join(GRADIENTS)})")
+    targets = parse_targets(targets)
+    car = vehicle(approach, tyre, params, generated, variant)
+    probe = {"step-steer": ["yaw_rate_gain"]}.get(procedure, [])
+    for k, v in targets.items():
+        if k not in probe:
+            raise ParameterError(f"--target {k}: {procedure} differentiates {', '.join(probe)}; use one of those")
+        if not (math.isfinite(v) and v != 0):
+            raise ParameterError(f"--target {k}={v}: a finite, non-zero value")
+    free = car.model.check_free(list(free), "--free")
+    if not free:
+        raise ParameterError("--free: name the parameters to move, e.g. --free i_s,k_s")
+    table = parameter_table(car.model.manifest)
+    lo = np.array([bound_value(table[n]["low"]) for n in free])
+    hi = np.array([bound_value(table[n]["high"]) for n in free])
+    for k, (a, b) in (bounds or {}).items():
+        j = free.index(k)
+        lo[j], hi[j] = max(lo[j], a), min(hi[j], b)
+    x0 = np.array([car.values[n] for n in free])
+    if np.any(x0 < lo) or np.any(x0 > hi):
+        raise ParameterError("--bounds: the start values must lie inside the bounds")
+    scale = np.where(x0 != 0, np.abs(x0), 1.0)
+    history: list[dict] = []
+    cache: dict = {}
+    keys = list(targets)
+    t_start = time.perf_counter()
+
+    def evaluate(y):
+        x = y * scale
+        key = tuple(np.round(x, 14))
+        if key not in cache:
+            values = dict(car.values, **dict(zip(free, x)))
+            res = PROCEDURES[procedure](params=values, approach=approach, tyre=tyre, generated=generated,
+                                        variant=variant)  # fmt: skip
+            grad = GRADIENTS[procedure](res, free=free)
+            r = np.array([(res.kpis[k] - targets[k]) / targets[k] for k in keys])
+            J = np.array([[grad["gradient"][n] * scale[j] / targets[k] for j, n in enumerate(free)] for k in keys])
+            cache[key] = (r, J)
+            history.append({"x": dict(zip(free, map(float, x))), "kpis": {k: float(res.kpis[k]) for k in keys}})
+            if progress:
+                progress(f"  evaluation {len(history)}: " + ", ".join(f"{n}={v:.5g}" for n, v in zip(free, x))
+                         + "; " + ", ".join(f"{k}={res.kpis[k]:.5g}" for k in keys))  # fmt: skip
+        return cache[key]
+
+    sol = least_squares(lambda y: evaluate(y)[0], x0 / scale, jac=lambda y: evaluate(y)[1],
+                        bounds=(lo / scale, hi / scale), xtol=tolerance, ftol=tolerance * 1e-2,
+                        max_nfev=max_evaluations, method="trf")  # fmt: skip
+    best = min(history, key=lambda h: sum(((h["kpis"][k] - targets[k]) / targets[k]) ** 2 for k in keys))
+    met = all(abs(best["kpis"][k] / targets[k] - 1) < 1e-3 for k in keys)
+    return OptimiseResult(
+        procedure, targets, free, dict(zip(free, map(float, x0))), dict(best["x"]), dict(best["kpis"]),
+        bool(met), "targets met within 0.1 %" if met else f"not met: {sol.message}", history,
+        time.perf_counter() - t_start,
+    )  # fmt: skip
