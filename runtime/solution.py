@@ -200,6 +200,13 @@ class Solution:
             return overview_figure(self, title)
         return columns_figure(self, [names] if isinstance(names, str) else list(names), title)
 
+    def animate(self, path: Path, **options) -> Path:
+        """An animation of the run (GIF or MP4): from above on its path and from behind with roll
+        and pitch exaggerated; ``options`` as `vehicle_eom.runtime.reports.animate.animate`."""
+        from vehicle_eom.runtime.reports.animate import animate
+
+        return animate(self.columns, path, title=options.pop("title", str(self.meta.get("scenario", ""))), **options)
+
     def save(self, folder: Path, plots: bool = True) -> list[Path]:
         """Write what ``vehicle-eom simulate`` writes; return the files written.
 

@@ -392,3 +392,22 @@ def test_a_trimmed_start_has_no_driveline_jolt(approach, speed, gear):
     i_ratio = sol.state("phi_d_dot")[0] / (0.5 * (sol.state("gamma3_dot")[0] + sol.state("gamma4_dot")[0]))
     p = ve.Parameters.defaults()
     assert i_ratio == pytest.approx(p[f"i_g{gear}"] * p["i_0"], rel=1e-12)
+
+
+def test_animate_writes_a_gif_of_a_run(tmp_path, capsys):
+    """`vehicle-eom animate --run DIR`: one frame per 1/fps s of the run; bad input is one line."""
+    from PIL import Image
+
+    sc = tmp_path / "short.toml"
+    sc.write_text('[scenario]\nname = "short"\nduration = 1.0\noutput_step = 0.05\ninitial_speed = 8.0\n'
+                  '[inputs]\ngear = 2\ndelta_sw = 0.3\nphi_p = 0.05\n')  # fmt: skip
+    run = tmp_path / "run"
+    assert main(["simulate", "--scenario", str(sc), "--out", str(run), "--no-plots"]) == 0
+    assert main(["animate", "--run", str(run)]) == 0
+    im = Image.open(run / "animation.gif")
+    assert im.n_frames == 21  # 1 s at 20 frames per second, both ends
+    capsys.readouterr()
+    assert main(["animate", "--run", str(tmp_path)]) == 2  # no timeseries.csv
+    assert main(["animate", "--run", str(run), "--out", str(tmp_path / "a.png")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("error: ") == 2 and "Traceback" not in err

@@ -10,6 +10,7 @@ sensitivity      local normalised sensitivities over time (IDAS forward sensitiv
 gradient         exact gradients of scalar results of a run (IDAS adjoints)
 sweep            global sweeps (grid, random, LHS, Sobol, Morris) on a pool or a Dask cluster
 procedure        a standard test procedure (ISO 4138, ISO 7401, ...) on the closed-loop driver
+animate          an animation of a run (from above and from behind), GIF or MP4
 optimise         move parameters so that a procedure's KPIs meet targets (adjoint gradients)
 export-fmu       the model as an FMI 2.0 Model Exchange FMU (checked with FMPy)
 calibrate-paper  recalibrate the paper scenario's transient parameters
@@ -238,6 +239,18 @@ def build_parser() -> argparse.ArgumentParser:
                     help="also the KPI's gradient with respect to every parameter the variant uses (IDAS adjoints; "
                     "step-steer's yaw_rate_gain): kpi_gradients.json and kpi_gradients.png")  # fmt: skip
     _add_model_args(pc)
+
+    an = sub.add_parser("animate", help="an animation (GIF or MP4) of a run written by simulate")
+    an.add_argument(
+        "--run", type=Path, required=True, metavar="DIR", help="a folder written by `simulate` (timeseries.csv)"
+    )
+    an.add_argument(
+        "--out", type=Path, default=None, metavar="FILE", help="GIF or MP4 to write (default DIR/animation.gif)"
+    )
+    an.add_argument(
+        "--exaggerate", type=float, default=5.0, help="factor on roll and pitch in the rear view (default 5)"
+    )
+    an.add_argument("--speedup", type=float, default=1.0, help="simulated seconds per second of animation (default 1)")
 
     op = sub.add_parser("optimise", help="move parameters so that a procedure's KPIs meet targets (adjoint gradients)")
     op.add_argument("--procedure", required=True, help="test procedure whose KPIs have gradients (step-steer)")
@@ -658,6 +671,32 @@ def cmd_procedure(args) -> int:
     return 0
 
 
+def cmd_animate(args) -> int:
+    import numpy as np
+
+    from vehicle_eom.runtime.errors import DataError
+    from vehicle_eom.runtime.files import read_text
+    from vehicle_eom.runtime.reports.animate import animate
+
+    csv = args.run / "timeseries.csv"
+    if not csv.is_file():
+        raise DataError(f"--run {args.run}: no timeseries.csv there; give a folder written by `vehicle-eom simulate`")
+    import io
+
+    data = np.genfromtxt(io.StringIO(read_text(csv, "run file", DataError)), delimiter=",", names=True)
+    if not data.dtype.names:
+        raise DataError(f"{csv}: no header row of column names")
+    for name, v in (("--exaggerate", args.exaggerate), ("--speedup", args.speedup)):
+        if not (v > 0 and np.isfinite(v)):
+            raise ParameterError(f"{name} must be a positive number, got {v}")
+    out = args.out or args.run / "animation.gif"
+    t0 = time.perf_counter()
+    animate({n: data[n] for n in data.dtype.names}, out, exaggerate=args.exaggerate, speedup=args.speedup,
+            title=str(args.run.name))  # fmt: skip
+    print(f"wrote {out} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
 def cmd_optimise(args) -> int:
     from vehicle_eom.runtime.studies.fit import parse_bounds
     from vehicle_eom.runtime.studies.optimise import optimise
@@ -721,6 +760,7 @@ COMMANDS = {
     "fit-map": cmd_fit_map,
     "procedure": cmd_procedure,
     "optimise": cmd_optimise,
+    "animate": cmd_animate,
     "export-fmu": cmd_export_fmu,
     "calibrate-paper": cmd_calibrate,
     "bench": cmd_bench,
