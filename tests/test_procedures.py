@@ -233,3 +233,17 @@ def test_step_steer_kpi_gradient_equals_central_differences_of_the_kpi(step, tmp
     files = save_kpi_gradient(g, tmp_path)
     assert [f.name for f in files] == ["kpi_gradients.json", "kpi_gradients.png"]
     assert json.loads(files[0].read_text())["yaw_rate_gain"]["not_differentiated"]
+
+
+def test_understeer_gradient_kpi_gradient_equals_central_differences_of_the_procedure(ssc):
+    from vehicle_eom.runtime.procedures import steady_state_circular_gradient
+
+    g = steady_state_circular_gradient(ssc, free=["mu", "b", "k_s"])
+    assert g["value"] == pytest.approx(ssc.kpis["understeer_gradient_deg_per_g"], rel=2e-3)  # 40 of the samples
+    base = ssc.data["car"].values
+    for name in ("mu", "b"):
+        h = 1e-3 * base[name]
+        k = [ve.procedures.steady_state_circular(params={name: base[name] + s * h}).kpis[
+            "understeer_gradient_deg_per_g"] for s in (1, -1)]  # fmt: skip
+        assert g["gradient"][name] == pytest.approx((k[0] - k[1]) / (2 * h), rel=1e-2), name
+    assert g["gradient"]["b"] > 0  # the centre of mass forward (b up): more understeer

@@ -9,6 +9,7 @@ from vehicle_eom.runtime.procedures.common import ProcedureResult, SingleTrack, 
 from vehicle_eom.runtime.procedures.handling import (
     frequency_response,
     steady_state_circular,
+    steady_state_circular_gradient,
     step_steer,
     step_steer_gradient,
 )
@@ -23,7 +24,7 @@ PROCEDURES = {
 }
 
 #: procedure -> the function giving its KPI's gradient from its result
-GRADIENTS = {"step-steer": step_steer_gradient}
+GRADIENTS = {"step-steer": step_steer_gradient, "steady-state-circular": steady_state_circular_gradient}
 
 
 def save_kpi_gradient(grad: dict, folder) -> list:
@@ -70,5 +71,6 @@ __all__ = [
     "steady_state_circular",
     "step_steer",
     "step_steer_gradient",
+    "steady_state_circular_gradient",
     "vehicle",
 ]

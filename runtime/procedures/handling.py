@@ -132,7 +132,7 @@ def steady_state_circular(
         "lateral acceleration is v r (steady); the understeer gradient subtracts the Ackermann angle L r / v of "
         "the path driven, so the driver's small path offset does not enter it"
     )
-    res.data.update(car=car, on=on, linear=lin, a_y=ay)
+    res.data.update(car=car, on=on, linear=lin, a_y=ay, inputs=inputs, duration=duration, speed=v0, loop=loop)
     res.charts["steady_state_circular.png"] = lambda path: _ssc_chart(path, ay, sol, on, lin, P, L, K, beta_grad)
     if out is not None:
         res.save(out)
@@ -484,4 +484,65 @@ def step_steer_gradient(res: ProcedureResult, free: list[str] | None = None, sam
             "yaw_rate_overshoot",
             "lateral_acceleration_response_time_s",
         ],  # fmt: skip
+    }
+
+
+def steady_state_circular_gradient(res: ProcedureResult, free: list[str] | None = None, samples: int = 40) -> dict:
+    """Gradient of the understeer gradient of `steady_state_circular` (deg/g) with respect to the
+    vehicle's parameters.
+
+    The KPI is the least-squares slope of s = delta_sw / i_s - L r / v against a_y = v r over
+    the linear range. Here it is taken over ``samples`` equally spaced output times of that
+    range (fixed at the run: which samples lie in the range is a threshold, not differentiated),
+    so its value is within a few 1e-3 of the KPI of all samples. Its gradient: the slope's
+    derivative in every sample (chain rule) times the samples' gradients from one IDAS adjoint
+    sweep, plus the explicit dependence of s on i_s, a and b.
+    """
+    from vehicle_eom.runtime.inputs.scenario import Scenario
+    from vehicle_eom.runtime.public import used_parameters
+    from vehicle_eom.runtime.studies.gradient import Result, gradients
+
+    car, sol, lin = res.data["car"], res.runs["circle"], res.data["linear"]
+    sim, p = car.simulator(res.data["loop"])
+    idx = np.flatnonzero(lin)
+    pick = idx[np.unique(np.linspace(0, len(idx) - 1, min(samples, len(idx))).round().astype(int))]
+    times = sol.t[pick]
+    sc = Scenario(name="steady-state-circular", duration=float(times[-1]), output_step=0.05,
+                  initial_speed=res.data["speed"], inputs=res.data["inputs"])  # fmt: skip
+    names = [n for n in (list(free) if free else used_parameters(car.model)) if not n.startswith("drv_")]
+    outs = ("delta_sw", "yaw_rate", "v")
+    results = [Result(f"{o}@{t:.6f}", "at", o, float(t)) for o in outs for t in times]
+    g = gradients(sim, sc, p, results, names)
+    Y = {o: np.array([g.values[f"{o}@{t:.6f}"] for t in times]) for o in outs}
+    dY = {o: np.array([[g.gradients[f"{o}@{t:.6f}"][n] for n in names] for t in times]) for o in outs}
+    P = car.values
+    L = P["a"] + P["b"]
+    d, r, v = Y["delta_sw"], Y["yaw_rate"], Y["v"]
+    a = v * r
+    s = d / P["i_s"] - L * r / v
+    da = v[:, None] * dY["yaw_rate"] + r[:, None] * dY["v"]
+    ds = dY["delta_sw"] / P["i_s"] - L * (dY["yaw_rate"] / v[:, None] - (r / v**2)[:, None] * dY["v"])
+    for j, n in enumerate(names):  # explicit dependence of s on the parameters
+        if n == "i_s":
+            ds[:, j] += -d / P["i_s"] ** 2
+        if n in ("a", "b"):
+            ds[:, j] += -r / v
+    am, sm = a.mean(), s.mean()
+    Saa = np.sum((a - am) ** 2)
+    K = np.sum((a - am) * (s - sm)) / Saa
+    # dK = sum_i [(s_i - sm) - 2 K (a_i - am)] da_i / Saa + sum_i (a_i - am) ds_i / Saa
+    dK = (((s - sm) - 2 * K * (a - am))[:, None] * da).sum(axis=0) / Saa + ((a - am)[:, None] * ds).sum(axis=0) / Saa
+    unit = DEG * G
+    value = K * unit
+    grad = {n: float(dK[j] * unit) for j, n in enumerate(names)}
+    scale = {n: (P[n] if P.get(n, 0) != 0 else g.reference.get(n, 1.0)) for n in names}
+    return {
+        "kpi": "understeer_gradient_deg_per_g",
+        "value": float(value),
+        "samples": [float(t) for t in times],
+        "gradient": grad,
+        "normalised": {n: grad[n] * scale[n] / value for n in names},
+        "reference_values": {n: float(scale[n]) for n in names if P.get(n, 0) == 0},
+        "method": f"IDAS adjoints of {len(times)} samples of the linear range and the slope's chain rule ({g.method})",
+        "not_differentiated": ["sideslip_gradient_deg_per_g", "roll_gradient_deg_per_g", "max_lateral_acceleration"],
     }

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vehicle_eom.runtime.errors import ParameterError
+from vehicle_eom.runtime.errors import ParameterError, SimulationError
 from vehicle_eom.runtime.files import atomic_write_text
 
 
@@ -104,7 +104,7 @@ def optimise(procedure: str, targets, free: list[str], bounds: dict | None = Non
         raise ParameterError(f"--procedure {procedure}: its KPIs have no gradient yet (have: {', '.join(GRADIENTS)})")
     targets = parse_targets(targets)
     car = vehicle(approach, tyre, params, generated, variant)
-    probe = {"step-steer": ["yaw_rate_gain"]}.get(procedure, [])
+    probe = {"step-steer": ["yaw_rate_gain"], "steady-state-circular": ["understeer_gradient_deg_per_g"]}[procedure]
     for k, v in targets.items():
         if k not in probe:
             raise ParameterError(f"--target {k}: {procedure} differentiates {', '.join(probe)}; use one of those")
@@ -133,9 +133,19 @@ def optimise(procedure: str, targets, free: list[str], bounds: dict | None = Non
         key = tuple(np.round(x, 14))
         if key not in cache:
             values = dict(car.values, **dict(zip(free, x)))
-            res = PROCEDURES[procedure](params=values, approach=approach, tyre=tyre, generated=generated,
-                                        variant=variant)  # fmt: skip
-            grad = GRADIENTS[procedure](res, free=free)
+            try:
+                res = PROCEDURES[procedure](params=values, approach=approach, tyre=tyre, generated=generated,
+                                            variant=variant)  # fmt: skip
+                grad = GRADIENTS[procedure](res, free=free)
+            except SimulationError as err:
+                # a car the procedure cannot run (e.g. no trimmed start): a large miss, so the
+                # trust region shrinks back towards the last good point
+                if progress:
+                    progress("  evaluation at " + ", ".join(f"{n}={v:.5g}" for n, v in zip(free, x))
+                             + f" failed ({str(err)[:80]}); stepping back")  # fmt: skip
+                last = next(reversed(cache.values()), (None, np.zeros((len(keys), len(free)))))[1]
+                cache[key] = (np.full(len(keys), 1e3), last)
+                return cache[key]
             r = np.array([(res.kpis[k] - targets[k]) / targets[k] for k in keys])
             J = np.array([[grad["gradient"][n] * scale[j] / targets[k] for j, n in enumerate(free)] for k in keys])
             cache[key] = (r, J)
