@@ -10,6 +10,7 @@ runs with a variable number of DOF are timed against the smooth ones.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import platform
@@ -79,6 +80,16 @@ def bench_derive(repeat: int) -> dict:
             "derive --check, fresh process (wall) [s]": ("<=", 2.0),
         },
     }
+
+
+def _median_time(fn, repeat: int) -> float:
+    """The median wall time of ``repeat`` calls of ``fn()`` (s)."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
 
 
 def _paper_runs():
@@ -420,31 +431,21 @@ def bench_gradient(repeat: int) -> dict:
         free = used_parameters(model)
         results = parse_results("v@10,y_c@10", model.output_names, sc.duration)
         gradients(sim, sc, p, results, free)  # builds and loads what it needs
-        whole = []
-        for _ in range(repeat):
-            t0 = time.perf_counter()
-            gradients(sim, sc, p, results, free)
-            whole.append(time.perf_counter() - t0)
+        whole = _median_time(functools.partial(gradients, sim, sc, p, results, free), repeat)
         run = sim.twin(compiled=True, max_chunk=sc.duration)  # the first try of `gradients` (one output time)
-        F, _ = result_function(run, sc, p, results, free, sc.output_step)
+        F = result_function(run, sc, p, results, free, sc.output_step)
         theta = np.array([p[model.parameter_names.index(n)] for n in free])
         values = np.array(F(theta)).ravel()
         R = F.reverse(len(values))
         seeds = np.eye(len(values))
         R(theta, values, seeds)
-        sweeps = []
-        for _ in range(repeat):
-            t0 = time.perf_counter()
-            R(theta, values, seeds)
-            sweeps.append(time.perf_counter() - t0)
-        plain, _ = _time_runs(sim, sc, p, repeat)
-        rows[f"Approach {a}: plain compiled run, 10 s"] = statistics.median(plain)
-        rows[f"Approach {a}: gradient of v, y_c at 10 s to {len(free)} parameters, adjoint sweep"] = statistics.median(
-            sweeps
-        )
-        rows[f"Approach {a}: the same, whole ve.gradient call (graph, values, sweep)"] = statistics.median(whole)
-        extra[f"approach{a}_ratio_adjoint_sweep_over_plain_run"] = statistics.median(sweeps) / statistics.median(plain)
-        extra[f"approach{a}_ratio_whole_gradient_over_plain_run"] = statistics.median(whole) / statistics.median(plain)
+        sweep = _median_time(functools.partial(R, theta, values, seeds), repeat)
+        plain = statistics.median(_time_runs(sim, sc, p, repeat)[0])
+        rows[f"Approach {a}: plain compiled run, 10 s"] = plain
+        rows[f"Approach {a}: gradient of v, y_c at 10 s to {len(free)} parameters, adjoint sweep"] = sweep
+        rows[f"Approach {a}: the same, whole ve.gradient call (graph, values, sweep)"] = whole
+        extra[f"approach{a}_ratio_adjoint_sweep_over_plain_run"] = sweep / plain
+        extra[f"approach{a}_ratio_whole_gradient_over_plain_run"] = whole / plain
     # a KPI: the step steer's yaw-rate gain, with respect to every parameter the variant uses
     from vehicle_eom.runtime.procedures import step_steer, step_steer_gradient
 
@@ -487,18 +488,13 @@ def bench_procedures(repeat: int) -> dict:
     v = 80 / 3.6
     args = (car, v, gear_for_speed(P, v), path, P["a"] + avoidance.OVERHANG_FRONT, P["b"] + avoidance.OVERHANG_REAR,
             width)  # fmt: skip
-    avoidance._lane_change_run(*args)
+    avoidance.lane_change_run(*args)
     rows = {}
 
     def timed(fn):
-        out = []
-        for _ in range(repeat):
-            t0 = time.perf_counter()
-            fn()
-            out.append(time.perf_counter() - t0)
-        return statistics.median(out)
+        return _median_time(fn, repeat)
 
-    rows["double lane change, one run at 80 km/h (compiled)"] = timed(lambda: avoidance._lane_change_run(*args))
+    rows["double lane change, one run at 80 km/h (compiled)"] = timed(lambda: avoidance.lane_change_run(*args))
     avoidance.sine_with_dwell()
     rows["sine with dwell, whole series (slowly increasing steer + 11 runs)"] = timed(avoidance.sine_with_dwell)
     handling.steady_state_circular()

@@ -27,7 +27,7 @@ the speed does not change (dv/dt = 0).
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -106,7 +106,6 @@ class ClosedLoop:
 
     path: Path | None = None
     speed_control: bool = True
-    extra: dict = field(default_factory=dict)
 
     def tag(self) -> str:
         parts = []
@@ -148,7 +147,7 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
     X = {n: xv[k] for k, n in enumerate(sn)}
     XD = {n: xd[k] for k, n in enumerate(drv_x)}
     v = ca.sqrt(X["x_c_dot"] ** 2 + X["y_c_dot"] ** 2 + 1e-6)
-    ode_drv, values, extra_y = [], {}, {}
+    ode_drv, values = [], {}
     e_path = e_prev = 0 * t
     if loop.path is not None:
         L = P["a"] + P["b"]
@@ -185,10 +184,8 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
     # the steady rows of the driver's states for the trim: lag at its command, dv/dt = 0
     zi = {n: k for k, n in enumerate(model.algebraic_names)}
     steady = [ode[2 * len(model.coordinates) :]]
-    k = 0
     if loop.path is not None:
-        steady.append(ode_drv[k])
-        k += 1
+        steady.append(ode_drv[0])
     if loop.speed_control:
         steady.append((X["x_c_dot"] * z[zi["x_c_ddot"]] + X["y_c_dot"] * z[zi["y_c_ddot"]]) / v)
 
@@ -230,10 +227,6 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
     ]
     info["spec"] = dict(info["spec"], driver=loop.tag())
     defaults = default_driver_parameters({n: float(p_["default"]) for n, p_ in zip(pn, manifest["parameters"])})
-    defaults.update(loop.extra)
-    unknown = sorted(set(loop.extra) - set(drv_p))
-    if unknown:
-        raise ParameterError(f"unknown driver parameter(s) {unknown}; known: {', '.join(drv_p)}")
     for d in DRIVER_PARAMETERS:
         manifest["parameters"].append(
             {

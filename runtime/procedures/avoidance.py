@@ -22,8 +22,7 @@ from vehicle_eom.runtime.driver import ClosedLoop, gear_for_speed
 from vehicle_eom.runtime.driver.paths import LaneChange
 from vehicle_eom.runtime.errors import SimulationError
 from vehicle_eom.runtime.inputs.maneuvers import Constant, Ramp, SineWithDwell, Step
-from vehicle_eom.runtime.procedures.common import G, ProcedureResult, run, vehicle
-from vehicle_eom.runtime.procedures.handling import DEG, _check
+from vehicle_eom.runtime.procedures.common import DEG, G, ProcedureResult, check_range, run, vehicle
 
 OVERHANG_FRONT, OVERHANG_REAR = 0.85, 0.95
 
@@ -65,7 +64,7 @@ def cone_clearance(sol, path: LaneChange, front: float, rear: float, width: floa
     return worst, where
 
 
-def _lane_change_run(car, v, gear, path, front, rear, width, dt=0.01):
+def lane_change_run(car, v, gear, path, front, rear, width, dt=0.01):
     loop = ClosedLoop(path=path, speed_control=True)
     x_end = path.sections["lane5"][1] + 10.0
     t_entry = path.lead / v
@@ -97,16 +96,16 @@ def double_lane_change(
     not differentiable), peak_lateral_acceleration (m/s^2, at ``speed_kmh``), min_cone_clearance
     (m, negative when a cone is touched).
     """
-    speed_kmh = _check("speed", speed_kmh, 20.0, 200.0, "km/h")
+    speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
     car = vehicle(approach, tyre, params, generated, variant, compiled)
     P = car.values
-    width = max(P["t_f"], P["t_r"]) + 0.25 if width is None else _check("width", width, 1.0, 3.0, "m")
+    width = max(P["t_f"], P["t_r"]) + 0.25 if width is None else check_range("width", width, 1.0, 3.0, "m")
     front, rear = P["a"] + OVERHANG_FRONT, P["b"] + OVERHANG_REAR
     path = LaneChange(width=width)
 
     def attempt(kmh):
         v = kmh / 3.6
-        return _lane_change_run(car, v, gear_for_speed(P, v), path, front, rear, width)
+        return lane_change_run(car, v, gear_for_speed(P, v), path, front, rear, width)
 
     sol, clearance, where = attempt(speed_kmh)
     lo, hi = bisection
@@ -222,7 +221,7 @@ def sine_with_dwell(
     1.07 s after the beginning of steer; least over the amplitudes of 5 A and more), passed
     (at most 35 %, 20 %, and at least 1.83 m).
     """
-    speed_kmh = _check("speed", speed_kmh, 40.0, 160.0, "km/h")
+    speed_kmh = check_range("speed", speed_kmh, 40.0, 160.0, "km/h")
     car = vehicle(approach, tyre, params, generated, variant, compiled)
     v = speed_kmh / 3.6
     gear = gear_for_speed(car.values, v)

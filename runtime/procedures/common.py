@@ -27,6 +27,15 @@ from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
 from vehicle_eom.runtime.model import Model
 
 G = 9.81  # m/s^2 per g in the KPIs' "per g" (the standards' conversion)
+DEG = 180.0 / math.pi
+
+
+def check_range(name: str, value: float, low: float, high: float, unit: str) -> float:
+    """``value`` as a float if it is a number in [low, high], else a ParameterError naming it."""
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and low <= value <= high):
+        raise ParameterError(f"{name} must be between {low} and {high} {unit}, got {value!r}")
+    return float(value)
+
 
 _MODELS: dict = {}
 
@@ -48,13 +57,12 @@ class Vehicle:
 
     def simulator(self, loop: ClosedLoop) -> tuple[Simulator, np.ndarray]:
         """(Simulator of the closed-loop model, its packed parameters)."""
-        key = (self.model.variant, id(self.model), repr(loop))
+        key = (str(self.model.model_dir), self.model.variant, self.model.manifest.get("manifest_hash"), repr(loop))
         if key not in _MODELS:
             _MODELS[key] = closed_loop_model(self.model, loop)
         cm = _MODELS[key]
         if key not in self._sims:
-            opts = self.options or SolverOptions(compiled=self.compiled)
-            self._sims[key] = Simulator(cm, opts)
+            self._sims[key] = Simulator(cm, SolverOptions(compiled=self.compiled))
         given = {n: v for n, v in {**self.values, **self.driver}.items() if n in cm.parameter_names}
         return self._sims[key], cm.pack_parameters(given)
 

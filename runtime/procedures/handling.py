@@ -21,8 +21,10 @@ from vehicle_eom.runtime.driver import Circle, ClosedLoop, gear_for_speed
 from vehicle_eom.runtime.errors import ParameterError, SimulationError
 from vehicle_eom.runtime.inputs.maneuvers import Constant, Maneuver, Piece, Ramp
 from vehicle_eom.runtime.procedures.common import (
+    DEG,
     G,
     ProcedureResult,
+    check_range,
     response_times,
     run,
     single_track,
@@ -30,14 +32,7 @@ from vehicle_eom.runtime.procedures.common import (
     vehicle,
 )
 
-DEG = 180.0 / math.pi
 LINEAR_RANGE = (0.5, 2.0)  # m/s^2: where the steady-state circular curves are straight (within 3 %)
-
-
-def _check(name: str, value: float, low: float, high: float, unit: str) -> float:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and low <= value <= high):
-        raise ParameterError(f"{name} must be between {low} and {high} {unit}, got {value!r}")
-    return float(value)
 
 
 def _slope(x, y) -> float:
@@ -76,8 +71,8 @@ def steady_state_circular(
     where the tyres saturate the car drifts off the circle). The linear range is read while
     the car is within 2 m of the circle.
     """
-    radius = _check("radius", radius, 20.0, 1000.0, "m")
-    accel = _check("accel", accel, 0.01, 1.0, "m/s^2")
+    radius = check_range("radius", radius, 20.0, 1000.0, "m")
+    accel = check_range("accel", accel, 0.01, 1.0, "m/s^2")
     car = vehicle(approach, tyre, params, generated, variant, compiled)
     P = car.values
     v0 = max(math.sqrt(0.3 * radius), 5.0)
@@ -225,8 +220,8 @@ def step_steer(
     steering input to 90 % of the steady response), yaw_rate_peak_time_s, yaw_rate_overshoot
     (peak over steady minus 1), yaw_rate_gain (steady yaw rate over steering-wheel angle, 1/s).
     """
-    speed_kmh = _check("speed", speed_kmh, 20.0, 200.0, "km/h")
-    lateral_acceleration = _check("lateral_acceleration", lateral_acceleration, 0.5, 8.0, "m/s^2")
+    speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
+    lateral_acceleration = check_range("lateral_acceleration", lateral_acceleration, 0.5, 8.0, "m/s^2")
     car = vehicle(approach, tyre, params, generated, variant, compiled)
     v = speed_kmh / 3.6
     gear = gear_for_speed(car.values, v)
@@ -331,7 +326,7 @@ def frequency_response(
     1 Hz over the steady gain) and yaw_rate_phase_1hz_deg (negative: the yaw rate lags).
     The chart shows the linear single-track model built from the run's own stiffnesses.
     """
-    speed_kmh = _check("speed", speed_kmh, 20.0, 200.0, "km/h")
+    speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
     freqs = tuple(float(f) for f in frequencies)
     if not freqs or any(not (0.01 <= f <= 10.0) for f in freqs):
         raise ParameterError(f"frequencies must lie between 0.01 and 10 Hz, got {frequencies!r}")

@@ -201,7 +201,7 @@ def result_times(scenario, results: list[Result], dt: float) -> np.ndarray:
 
 def result_function(sim: Simulator, scenario, p: np.ndarray, results: list[Result], free: list[str], dt: float,
                     allow_compiled: bool = True):  # fmt: skip
-    """(Function p_free -> the results' values, the output grid)."""
+    """Function p_free -> the results' values (max and min: their sample vectors, see `_pick`)."""
     from vehicle_eom.runtime.studies.fit import Experiment, trajectory_function
 
     grid = functional_grid(scenario, results, dt)
@@ -220,7 +220,7 @@ def result_function(sim: Simulator, scenario, p: np.ndarray, results: list[Resul
             exprs.append(row[int(np.argmin(np.abs(times - r.time)))])
         else:
             exprs.append(_functional(r.kind, times[on_grid], row[:, on_grid]))
-    return ca.Function("results", [pf], [ca.vertcat(*[e if e.numel() == 1 else ca.vec(e) for e in exprs])]), exprs
+    return ca.Function("results", [pf], [ca.vertcat(*[e if e.numel() == 1 else ca.vec(e) for e in exprs])])
 
 
 def gradients(sim: Simulator, scenario, p: np.ndarray, results: list[Result], free: list[str],
@@ -301,7 +301,7 @@ def _functions(run, scenario, p, results, free, dt, allow, method, theta):
            tuple(results), tuple(free), dt, allow, method, np.asarray(p, float).tobytes())  # fmt: skip
 
     def build():
-        F, _ = result_function(run, scenario, p, results, free, dt, allow_compiled=allow)
+        F = result_function(run, scenario, p, results, free, dt, allow_compiled=allow)
         # max and min are sample vectors in the graph: the extreme sample is picked at theta
         F, values = _pick(F, results, np.array(F(theta)).ravel(), theta)
         D = F.reverse(len(values)) if method == "adjoint" else F.forward(len(free))
