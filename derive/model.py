@@ -185,6 +185,9 @@ def _outputs(kin, ctx) -> tuple[dict[str, sp.Expr], dict[str, str]]:
             "phi_p": (sym.u["phi_p"], "rad"),
             "delta_sw": (sym.u["delta_sw"], "rad"),
             "gear": (sym.u["gear"], "-"),
+            "clutch": (sym.u["clutch"], "-"),
+            "omega_cl": (Qs["omega_cl"], "rad/s"),
+            "P_cl": (Qs["P_cl"], "W"),
         }
     )
     if ctx.constraints:  # variable-DOF variants: modes, number of DOF, sliding velocities

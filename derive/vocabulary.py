@@ -12,6 +12,7 @@ INPUTS: tuple[tuple[str, str, str], ...] = (
     ("phi_p", "rad", "fuel-control pedal angle"),
     ("M_b", "N*m", "total brake torque, split by brake_front"),
     ("gear", "-", "selected gear, 1..5 (piecewise constant)"),
+    ("clutch", "-", "clutch command, 0 open .. 1 closed (sets the clutch capacity)"),
 )
 
 _WHEEL = {1: "front left", 2: "front right", 3: "rear left", 4: "rear right"}
@@ -41,6 +42,10 @@ DESCRIPTIONS = {
     "phi_p": "fuel-control pedal angle",
     "delta_sw": "steering-wheel angle",
     "gear": "selected gear",
+    "clutch": "clutch command, 0 open .. 1 closed",
+    "omega_cl": "clutch slip speed, crank side",
+    "P_cl": "power dissipated by clutch slip",
+    "dl_twist": "twist of the driveline spring, at the wheels",
     "n_dof": "number of degrees of freedom",
 }
 for _i, _w in _WHEEL.items():

@@ -34,7 +34,9 @@ def conservative(model, **extra) -> np.ndarray:
 
     No drag, damping, rolling resistance or engine torque; tyres without friction
     (mu tiny: wheels spin freely); the lift-off clamp and full-load cap sharpened so the
-    elastic energy 1/2 c delta^2 is exact while every corner is loaded.
+    elastic energy 1/2 c delta^2 is exact while every corner is loaded. The driveline's
+    damper stays (the twist's rate is (T - k_dl z) / c_dl): with the clutch open and no
+    twist it does nothing; otherwise its dissipation and the clutch's are accounted.
     """
     values = {
         "w_x": 0.0,
@@ -44,7 +46,6 @@ def conservative(model, **extra) -> np.ndarray:
         "f_r": 0.0,
         "mu": 1e-12,
         "c_s": 0.0,
-        "c_dl": 0.0,
         "N_eps": 1e-9,
         "M_eps": 1e-12,
     }

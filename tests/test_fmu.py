@@ -26,6 +26,8 @@ from vehicle_eom.runtime.public import resolve  # noqa: E402
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 INTERVAL = 0.02
+#: both integrators at this tolerance (CVODE at 1e-6 is about 1 mm off on the path, at 1e-8 3 um)
+RTOL = 1e-8
 
 
 @pytest.fixture(scope="module", params=["1", "2"])
@@ -38,14 +40,14 @@ def exported(request, tmp_path_factory):
 
 
 def _reference(model, sc, p, duration=None):
-    sim = Simulator(model, SolverOptions(rtol=1e-6, atol=1e-6))
+    sim = Simulator(model, SolverOptions(rtol=RTOL, atol=RTOL))
     duration = duration or sc.duration
     return sim.run(inputs=held_inputs(sc.inputs, duration, INTERVAL), parameters=p, duration=duration,
                    output_step=INTERVAL, initial_speed=sc.initial_speed)  # fmt: skip
 
 
 def _fmpy_run(path, sc, duration=None, start_values=None):
-    res = simulate_fmu(path, sc.inputs, duration or sc.duration, interval=INTERVAL, rtol=1e-6,
+    res = simulate_fmu(path, sc.inputs, duration or sc.duration, interval=INTERVAL, rtol=RTOL,
                        start_values=start_values, outputs=["v", "x_c", "y_c", "yaw_rate"])  # fmt: skip
     return res[np.r_[np.diff(res["time"]) > 0, True]]  # one row per time (a step's second row)
 
@@ -151,7 +153,9 @@ def test_the_fmu_starts_trimmed_and_equals_the_model_equations(exported):
         inst.set_states(x)
         inst.set_real({"delta_sw": 0.3, "phi_p": 0.07, "M_b": 150.0})
         inst.fmu.setTime(0.7)
-        u = np.array([{"delta_sw": 0.3, "phi_p": 0.07, "M_b": 150.0, "gear": 2.0}[n] for n in model.input_names])
+        u = np.array(
+            [{"delta_sw": 0.3, "phi_p": 0.07, "M_b": 150.0, "gear": 2.0, "clutch": 1.0}[n] for n in model.input_names]
+        )
         xdot, y = (np.array(a).ravel() for a in ode_function(model)(0.7, x, u, p))
         np.testing.assert_allclose(inst.derivatives(), xdot, rtol=1e-12, atol=1e-12)
         for n in ("v", "ax_b", "N3", "kappa3", "M_e"):

@@ -326,12 +326,22 @@ def test_physically_questionable_results_are_flagged(tmp_path):
     sol = ve.simulate(scenario)
     s = sol.summary()
     kinds = {w["kind"]: w["t"] for w in s["warnings"]}
-    assert {"crank below idle", "crank reversing", "vehicle reversing", "sideslip at low speed"} <= set(kinds)
+    # braked to a stop with the clutch closed: the governor cannot keep the engine at idle
+    assert {"crank below idle", "sideslip at low speed"} <= set(kinds)
+    moving = np.abs(sol["v"]) >= 1.0
+    assert s["peak_abs_sideslip"] == pytest.approx(np.max(np.abs(sol["beta"][moving])))  # standstill left out
+    # fourth gear, clutch closed, 20 % uphill, pedal released: the car stops and rolls back
+    uphill = tmp_path / "uphill.toml"
+    uphill.write_text(
+        '[scenario]\nname = "uphill"\nduration = 8.0\ninitial_speed = 2.0\n[parameters]\nalpha_x = -0.2\n'
+        "[inputs]\ngear = 4\nphi_p = 0.0\n"
+    )
+    sol = ve.simulate(uphill)
+    kinds = {w["kind"]: w["t"] for w in sol.summary()["warnings"]}
+    assert {"crank below idle", "crank reversing", "vehicle reversing"} <= set(kinds)
     assert kinds["crank below idle"] < kinds["crank reversing"]
     reversing = np.flatnonzero(sol["n_d"] < 0)[0]
     assert kinds["crank reversing"] == pytest.approx(sol.t[reversing])
-    moving = np.abs(sol["v"]) >= 1.0
-    assert s["peak_abs_sideslip"] == pytest.approx(np.max(np.abs(sol["beta"][moving])))  # standstill left out
     assert ve.simulate("paper").summary()["warnings"] == []
 
 

@@ -15,7 +15,7 @@ from vehicle_eom.runtime.inputs.maneuvers import Constant, Ramp
 from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
 from vehicle_eom.runtime.integrate.trim import trim_state
 
-U_REST = np.array([0.0, 0.0, 0.0, 2.0])
+U_REST = np.array([0.0, 0.0, 0.0, 2.0, 1.0])
 
 
 def _outputs(model, sim, t, x, u, p):
@@ -82,20 +82,52 @@ def test_energy_rate_equals_power_of_loads(model):
         x = rng.uniform(-1, 1, model.nx)
         x[model.state_names.index("z_c")] = 0.5
         x[model.state_names.index("x_c_dot")] = rng.uniform(3, 20)
-        u = np.array([rng.uniform(-1, 1), rng.uniform(0, 0.3), rng.uniform(0, 500), 2.0])
+        u = np.array([rng.uniform(-1, 1), rng.uniform(0, 0.3), rng.uniform(0, 500), 2.0, rng.uniform(0, 1)])
         dE_kin, P = _kinetic_rate(model, 0.3, x, u, p)
         assert dE_kin == pytest.approx(P, rel=1e-9, abs=1e-6 * max(1.0, abs(P)))
 
 
+def _driveline_dissipation(model, t, x, u, p):
+    """Clutch slip power (output P_cl) plus the driveline damper's c_dl (dz/dt)^2, in W."""
+    M, f = model.mass_forcing(t, x, u, p)
+    z = np.linalg.solve(M, f)
+    y = dict(zip(model.output_names, np.array(model.outputs(t, x, z, u, p)).ravel()))
+    dz = float(np.array(model.dae(t, x, z, u, p)[0]).ravel()[model.state_names.index("dl_twist")])
+    return y["P_cl"] + dict(zip(model.parameter_names, p))["c_dl"] * dz**2, y
+
+
 def test_energy_rate_zero_without_dissipation(model):
+    """Clutch open, no twist: nothing dissipates; the total energy's rate is zero."""
     rng = np.random.default_rng(8)
     p = conservative(model)
     for _ in range(20):
         x = rng.uniform(-0.05, 0.05, model.nx)
         x[model.state_names.index("z_c")] = 0.5  # every corner compressed
-        x[12:] = rng.uniform(-3, 3, 12)
-        dE, _, _ = _energy_rate(model, 0.0, x, np.array([0.2, 0.1, 0.0, 2.0]), p)
+        x[12:24] = rng.uniform(-3, 3, 12)
+        x[model.state_names.index("dl_twist")] = 0.0
+        dE, _, _ = _energy_rate(model, 0.0, x, np.array([0.2, 0.1, 0.0, 2.0, 0.0]), p)
         assert abs(dE) < 1e-8 * 1e4
+
+
+def test_energy_rate_with_the_clutch_is_its_dissipation(model):
+    """Any clutch command and twist, locked or slipping: dE/dt = -(P_cl + c_dl (dz/dt)^2)."""
+    rng = np.random.default_rng(18)
+    p = conservative(model)
+    slipping = locked = 0
+    for _ in range(40):
+        x = rng.uniform(-0.05, 0.05, model.nx)
+        x[model.state_names.index("z_c")] = 0.5
+        x[12:24] = rng.uniform(-3, 3, 12)
+        x[model.state_names.index("phi_d_dot")] = rng.uniform(-100, 300)
+        x[model.state_names.index("dl_twist")] = rng.uniform(-0.2, 0.2)
+        u = np.array([0.2, 0.1, 0.0, rng.integers(1, 6), rng.uniform(0, 1)])
+        dE, _, _ = _energy_rate(model, 0.0, x, u, p)
+        D, y = _driveline_dissipation(model, 0.0, x, u, p)
+        assert y["P_cl"] >= -1e-9 and D > 0
+        assert dE == pytest.approx(-D, rel=1e-9, abs=1e-9 * max(1.0, D))
+        slipping += abs(y["omega_cl"]) > 1.0
+        locked += abs(y["omega_cl"]) < 1e-3
+    assert slipping > 5 and locked > 5  # both regimes were met
 
 
 def test_energy_conserved_over_10s_through_idas(model):
@@ -125,8 +157,9 @@ def test_energy_conserved_over_10s_through_idas(model):
         "phi_d_dot": 200.0,
     }.items():
         x0[names.index(n)] = v
-    u = np.array([0.1, 0.0, 0.0, 2.0])
-    sol = sim.run(inputs={"delta_sw": Constant(0.1)}, parameters=p, duration=10.0, output_step=0.1, x0=x0)
+    u = np.array([0.1, 0.0, 0.0, 2.0, 0.0])
+    inputs = {"delta_sw": Constant(0.1), "clutch": Constant(0.0)}
+    sol = sim.run(inputs=inputs, parameters=p, duration=10.0, output_step=0.1, x0=x0)
     E = []
     for k in range(len(sol.t)):
         e = np.array(model.energy(sol.t[k], sol.x[:, k], np.zeros(model.nz), u, p)).ravel()
@@ -134,6 +167,40 @@ def test_energy_conserved_over_10s_through_idas(model):
     E = np.array(E)
     assert np.ptp(sol["z_c"]) > 0.02 and np.ptp(sol["theta"]) > 0.005 and np.ptp(sol["phi"]) > 0.01
     assert np.ptp(E) / abs(E[0]) < 1e-6
+
+
+def test_energy_through_a_slipping_clutch_is_its_dissipation(model):
+    """Crank and wheels at different speeds, clutch at 30 %: it slips, then locks.
+
+    Energy balance over 3 s through IDAS: E(t) + the integral of P_cl + c_dl (dz/dt)^2
+    (Simpson on a 1 ms grid) stays E(0), and the work lost is the clutch's and the damper's.
+    """
+    from scipy.integrate import cumulative_simpson
+
+    sim = Simulator(model, SolverOptions(rtol=1e-10, atol=1e-10))
+    p = conservative(model)
+    P = dict(zip(model.parameter_names, p))
+    names = model.state_names
+    x0 = np.zeros(model.nx)
+    for n, v in {"z_c": P["h"] - 0.01, "x_c_dot": 10.0, "gamma3_dot": 31.0, "gamma4_dot": 33.0,
+                 "gamma1_dot": 32.0, "gamma2_dot": 32.0, "phi_d_dot": 150.0}.items():  # fmt: skip
+        x0[names.index(n)] = v
+    u = np.array([0.0, 0.0, 0.0, 2.0, 0.3])
+    sol = sim.run(inputs={"clutch": Constant(0.3)}, parameters=p, duration=3.0, output_step=1e-3, x0=x0)
+    E, D, slip = [], [], []
+    for k in range(len(sol.t)):
+        e = np.array(model.energy(sol.t[k], sol.x[:, k], np.zeros(model.nz), u, p)).ravel()
+        E.append(e[0] + e[1] + e[2])
+        d, y = _driveline_dissipation(model, sol.t[k], sol.x[:, k], u, p)
+        D.append(d)
+        slip.append(y["omega_cl"])
+    E, D, slip = np.array(E), np.array(D), np.array(slip)
+    W = cumulative_simpson(D, x=sol.t, initial=0.0)
+    assert abs(slip[0]) > 50 and np.max(np.abs(slip[-500:])) < 1e-2  # slipped, then locked
+    assert W[-1] > 100.0  # the clutch really dissipated (J)
+    # Simpson's rule is second order only across the lock (the slip power drops within
+    # the smoothing width there): 3e-5 of the dissipated energy on this grid
+    assert np.max(np.abs(E + W - E[0])) < 1e-4 * W[-1]
 
 
 def test_coast_down_with_drag_only(model):

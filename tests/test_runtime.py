@@ -20,7 +20,7 @@ from vehicle_eom.runtime.studies.experiment import paper_checks, run_comparison
 VOCABULARY = (
     "t x_c y_c z_c psi theta phi v vx_b vy_b ax_b ay_b yaw_rate beta delta omega_w1 omega_w2 omega_w3 omega_w4 "
     "N1 N2 N3 N4 Fx1 Fx2 Fx3 Fx4 Fy1 Fy2 Fy3 Fy4 kappa1 kappa2 kappa3 kappa4 alpha1 alpha2 alpha3 alpha4 "
-    "omega_d n_d M_e M_c q_c h phi_p delta_sw gear"
+    "omega_d n_d M_e M_c q_c h phi_p delta_sw gear clutch omega_cl P_cl"
 ).split()
 
 
@@ -102,7 +102,13 @@ def test_compiled_residual_is_bitwise_identical(model):
     for _ in range(50):
         x = rng.uniform(-1, 1, model.nx)
         x[2], x[12] = 0.5, rng.uniform(3, 20)
-        args = (0.1, x, rng.uniform(-1, 1, 12), p, np.concatenate([[0.3], rng.uniform(0, 1, 20)]))
+        args = (
+            0.1,
+            x,
+            rng.uniform(-1, 1, 12),
+            p,
+            np.concatenate([[0.3], rng.uniform(0, 1, 5 * len(model.input_names))]),
+        )
         for ra, rb in zip(fa(*args)[:2], fb(*args)[:2]):
             assert np.array_equal(np.array(ra), np.array(rb))
 

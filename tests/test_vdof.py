@@ -48,7 +48,7 @@ def test_unconstrained_rows_equal_the_smooth_model(vmodel):
     for _ in range(10):
         x = smooth.pack_state({"z_c": 0.55, "x_c_dot": 10.0}) + rng.normal(0, 0.02, smooth.nx)
         x[nq + 6 : nq + 10] = 10.0 / 0.3 + rng.normal(0, 1.0, 4)
-        u = np.array([0.1, 0.08, 0.0, 2.0])
+        u = np.array([0.1, 0.08, 0.0, 2.0, 1.0])
         zq = rng.normal(0, 1.0, nq)
         a_s = np.array(smooth.dae(0.0, x, zq, u, p)[1]).ravel()
         lam = rng.normal(0, 500.0, 4)
@@ -143,7 +143,16 @@ def test_power_balance_across_switches(vmodel, launch):
     n = len(sol.t)
     E, P = np.empty(n), np.empty(n)
     for k in range(n):
-        u = np.array([sol["delta_sw"][k], sol["phi_p"][k], 0.0, sol["gear"][k], *(sol[f"mode{i}"][k] for i in WHEELS)])
+        u = np.array(
+            [
+                sol["delta_sw"][k],
+                sol["phi_p"][k],
+                0.0,
+                sol["gear"][k],
+                sol["clutch"][k],
+                *(sol[f"mode{i}"][k] for i in WHEELS),
+            ]
+        )
         z = sim.consistent_z(sol.t[k], sol.x[:, k], u, p)
         e = np.array(vmodel.energy(sol.t[k], sol.x[:, k], z, u, p)).ravel()
         E[k], P[k] = e[0], e[3]
@@ -161,7 +170,7 @@ def test_engagement_projection_never_adds_energy(vmodel, launch):
     sc, sim, p, values, sol = launch
     k = int(np.searchsorted(sol.t, 2.0))
     x = sol.x[:, k]
-    u = np.array([0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+    u = np.array([0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
     assert abs(sol["vs3"][k]) > 0.1
     y = sim.project(sol.t[k], x, u, p, np.array([1, 1, 1, 1]))
     vs_after = np.array(vmodel.contact(sol.t[k], y, np.zeros(vmodel.nz), u, p)[0]).ravel()

@@ -114,6 +114,11 @@ def smooth_max0(x, eps):
     return (x + sp.sqrt(x**2 + eps**2)) / 2
 
 
+def smooth_max(x, y, eps):
+    """Smooth max(x, y) with width eps."""
+    return (x + y + sp.sqrt((x - y) ** 2 + eps**2)) / 2
+
+
 def smooth_min(x, y, eps):
     """Smooth min(x, y) with width eps."""
     return (x + y - sp.sqrt((x - y) ** 2 + eps**2)) / 2

@@ -1,11 +1,31 @@
-"""Driveline: locked clutch, gearbox, final drive, open differential (M_c of eq 12).
+"""Driveline: friction clutch, gearbox, final drive, open differential (M_c of eq 12).
 
-A torsional spring-damper (k_dl, c_dl) sits between the crank angle referred to the
-wheels, phi_d / (i_g i_0), and the mean angle of the two driven wheels; this compliance
-is what keeps phi_d an independent coordinate. The open differential splits the shaft
-torque T_dl equally between the driven wheels; the crank feels M_c = T_dl / (i_g i_0).
-Gearbox and differential react on the chassis. The gear ratio i_g is chosen by the
-piecewise-constant input ``gear`` from i_g1..i_g5.
+Between the crank and the driven wheels sit, in series, a friction clutch and the
+driveline's torsional spring-damper (k_dl, c_dl, referred to the wheels). The gearbox
+side of the clutch is massless (its inertia is lumped into the crank's I_d and the
+wheels'), so the state of the driveline is the twist z of the spring (``dl_twist``,
+rad at the wheels), with the relative speed of crank and wheels
+
+    v = omega_d / (i_g i_0) - (gamma_l' + gamma_r') / 2.
+
+The torque the locked clutch would carry is T_lock = k_dl z + c_dl v. The clutch carries
+it while it stays within the capacity C = i_g i_0 T_cl_max clutch (the clutch input, 0
+open .. 1 closed, sets the capacity at the crank, referred here to the wheels), and slips
+at C otherwise:
+
+    T = sat(T_lock, C),   dz/dt = (T - k_dl z) / c_dl,
+
+so dz/dt = v while locked and the twist relaxes under a torque C while slipping. sat is
+smooth, sat(x, C) = (sqrt((x + C)^2 + e^2) - sqrt((x - C)^2 + e^2)) / 2 with
+e = i_g i_0 M_cl_eps: odd, 0 for an open clutch, x (1 - e^2 / 2C^2) well inside the capacity.
+The clutch slips at i_g i_0 (v - dz/dt) (at the crank, ``omega_cl``) and dissipates
+P_cl = T (v - dz/dt) >= 0; the damper dissipates c_dl (dz/dt)^2.
+
+The open differential splits T equally between the driven wheels; the crank feels
+M_c = T / (i_g i_0). Gearbox and differential react on the chassis. The gear ratio i_g
+is chosen by the piecewise-constant input ``gear`` from i_g1..i_g5; a shift changes the
+clutch's slip, never the twist. The crank angle phi_d itself appears in no force (it is
+cyclic): the twist carries the driveline's elastic energy.
 """
 
 from __future__ import annotations
@@ -29,6 +49,11 @@ def gear_ratio(p, gear):
     )
 
 
+def smooth_saturation(x, c, eps):
+    """Smooth clip of x to [-c, c]: odd in x, exactly 0 for c = 0, x (1 - eps^2 / 2c^2) for |x| << c."""
+    return (sp.sqrt((x + c) ** 2 + eps**2) - sp.sqrt((x - c) ** 2 + eps**2)) / 2
+
+
 class Driveline:
     name = "driveline"
 
@@ -42,12 +67,29 @@ class Driveline:
         left, right = DRIVEN[self.driven_axle]
         i_g = ctx.define("i_g", gear_ratio(p, ctx.u["gear"]), "-", "gear ratio of the selected gear")
         ratio = i_g * p["i_0"]
-        twist = s.coord("phi_d") / ratio - (s.coord(f"gamma{left}") + s.coord(f"gamma{right}")) / 2
-        rate = s.speed("phi_d") / ratio - (s.speed(f"gamma{left}") + s.speed(f"gamma{right}")) / 2
-        dl = ctx.define("dl_twist", twist, "rad", "driveline twist at the wheels")
-        T = ctx.define("T_dl", p["k_dl"] * dl + p["c_dl"] * rate, "N*m", "driveline shaft torque at the wheels")
+        z = sp.Symbol("dl_twist", real=True)
+        rate = ctx.define(
+            "dl_rate",
+            s.speed("phi_d") / ratio - (s.speed(f"gamma{left}") + s.speed(f"gamma{right}")) / 2,
+            "rad/s",
+            "speed of the crank referred to the wheels less the mean driven-wheel speed",
+        )
+        capacity = ctx.define(
+            "C_cl", ratio * p["T_cl_max"] * ctx.u["clutch"], "N*m", "clutch capacity referred to the wheels"
+        )
+        T_lock = p["k_dl"] * z + p["c_dl"] * rate
+        T = ctx.define(
+            "T_dl",
+            smooth_saturation(T_lock, capacity, ratio * p["M_cl_eps"]),
+            "N*m",
+            "driveline shaft torque at the wheels (the clutch's torque referred to them)",
+        )
+        twist_rate = ctx.define("dl_twist_rate", (T - p["k_dl"] * z) / p["c_dl"], "rad/s", "rate of the twist")
+        ctx.add_state("dl_twist", twist_rate, "rad", "twist of the driveline spring, at the wheels")
+        ctx.define("omega_cl", ratio * (rate - twist_rate), "rad/s", "clutch slip speed, crank side")
+        ctx.define("P_cl", T * (rate - twist_rate), "W", "power dissipated by clutch slip")
         M_c = ctx.define("M_c", T / ratio, "N*m", "load torque of the driveline on the crank (eq 12)")
-        ctx.add_potential("driveline", p["k_dl"] * twist**2 / 2)
+        ctx.add_potential("driveline", p["k_dl"] * z**2 / 2)
         B = kin.B
         loads = [Torque(kin.crank, -M_c * B.x), Torque(B, M_c * B.x)]
         for i in (left, right):

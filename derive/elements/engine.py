@@ -2,7 +2,11 @@
 
 Shared steady-state maps (paper's names):
 
-- pump speed omega_p = i_p * omega_d (eq 17); rack position h = i_r * phi_p;
+- pump speed omega_p = i_p * omega_d (eq 17); rack position h = i_r * phi_e, with phi_e
+  the pedal angle phi_p or, below idle, the idle governor's, whichever is larger:
+  phi_e = max(phi_p, k_gov max(omega_idle - omega_d, 0)), omega_idle = pi n_idle / 30
+  (both max smoothed with width phi_gov_eps), so the engine holds idle with a proportional
+  droop when the clutch opens;
 - cyclic fuel delivery q_c = b1 + b2 w_p + b3 h + b4 w_p^2 + b5 h^2 + b6 w_p h (eq 16);
 - effective torque M = a1 + a2 q + a3 w_d + a4 q^2 + a5 w_d^2 + a6 q w_d (eq 15);
 - external speed characteristic (full load), with n_d in rpm as in the paper:
@@ -18,7 +22,9 @@ Approaches (``ENGINES``):
 - ``fuel_state`` (Approach 2, general form): a fuel-delivery state with
   dq_c/dt = alpha (q_ss - q_c), q_ss from eq 16; equal to eq 18 for a rack step.
 
-The torque acts between crank and chassis (the chassis takes the reaction).
+The torque acts between crank and chassis (the chassis takes the reaction). In Approach 2
+by eq 18 the fuel delivery is a function of time alone, so neither pedal nor governor
+reaches it; Approach 2s (the state form) follows both.
 """
 
 from __future__ import annotations
@@ -26,7 +32,7 @@ from __future__ import annotations
 import sympy as sp
 from sympy.physics.mechanics import Torque
 
-from .base import ModelContext, smooth_min
+from .base import ModelContext, smooth_max, smooth_max0, smooth_min
 
 ENGINES = ("quasi_steady", "quasi_steady_linear", "transient_fuel", "fuel_state")
 
@@ -59,7 +65,13 @@ class Engine:
         w_d = ctx.define("omega_d", s.speed("phi_d"), "rad/s", "crank speed (eq 12)")
         n_d = ctx.define("n_d", 30 * w_d / sp.pi, "rpm", "crank speed in rpm (eq 13-14 only)")
         # the paper's h; named h_rack here because h is also the centre-of-mass height
-        h = ctx.define("h_rack", p["i_r"] * ctx.u["phi_p"], "m", "fuel-rack position h = i_r phi_p")
+        eps = p["phi_gov_eps"]
+        w_idle = sp.pi * p["n_idle"] / 30
+        phi_gov = ctx.define(
+            "phi_gov", smooth_max0(p["k_gov"] * (w_idle - w_d), eps), "rad", "idle governor's pedal angle"
+        )
+        phi_e = ctx.define("phi_e", smooth_max(ctx.u["phi_p"], phi_gov, eps), "rad", "effective pedal angle")
+        h = ctx.define("h_rack", p["i_r"] * phi_e, "m", "fuel-rack position h = i_r phi_e")
         w_p = ctx.define("omega_p", p["i_p"] * w_d, "rad/s", "injection-pump speed (eq 17)")
         q_ss = cyclic_fuel_delivery(p, w_p, h)
         if self.approach in ("quasi_steady", "quasi_steady_linear"):

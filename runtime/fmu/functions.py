@@ -37,11 +37,12 @@ def trim_functions(model: Model, prefix: str) -> list[ca.Function]:
     G = trim.trim_residual(model)
     nw = G.size1_in(0)
     w, prm = ca.MX.sym("w", nw), ca.MX.sym("prm", npar + nu + 3)
-    p, speed, ratio = prm[:npar], prm[npar + nu], prm[npar + nu + 1]
+    p, u0, speed, ratio = prm[:npar], prm[npar : npar + nu], prm[npar + nu], prm[npar + nu + 1]
+    idle = trim.idling(model, speed, u0)
     res = G(w, prm)
     jac = ca.jacobian(res, w)
-    start = trim.trim_guess(model, p, speed, ratio, ca.MX.zeros(nw))
-    x = trim.state_from_unknowns(model, w, speed, ratio, ca.MX.zeros(model.nx))
+    start = trim.trim_guess(model, p, speed, ratio, ca.MX.zeros(nw), idle)
+    x = trim.state_from_unknowns(model, w, speed, ratio, ca.MX.zeros(model.nx), idle)
     return [
         ca.Function(f"{prefix}_trim_start", [prm], [start], ["prm"], ["w0"]),
         ca.Function(f"{prefix}_trim_step", [w, prm], [res, ca.solve(jac, res, "qr")], ["w", "prm"], ["res", "dw"]),

@@ -45,10 +45,10 @@ def u_names(input_names) -> list[str]:
 
 
 def default_input(name: str) -> float:
-    """Value of an input no maneuver sets: gear 2, every wheel rolling, all else 0."""
+    """Value of an input no maneuver sets: gear 2, clutch closed, every wheel rolling, all else 0."""
     if name == "gear":
         return 2.0
-    return 1.0 if name.startswith("mode") else 0.0
+    return 1.0 if name.startswith("mode") or name == "clutch" else 0.0
 
 
 def output_grid(t0: float, t_end: float, dt: float) -> np.ndarray:

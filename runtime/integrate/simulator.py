@@ -194,7 +194,7 @@ class Simulator:
         u0 = plan.inputs_at(plan.t0)[:, 0]
         gear = plan.gear0()
         x0, z0 = self.trim(p, u0, speed, gear, plan.t0)
-        return gear, {"w0": trim_unknowns(self.model, x0, z0), "u0": u0, "speed": speed}, z0
+        return gear, {"w0": trim_unknowns(self.model, x0, z0, u0), "u0": u0, "speed": speed}, z0
 
     def state_sensitivities(self, plan: Plan, p: np.ndarray, speed: float, free: list[str], seeds: np.ndarray):
         """States at the plan's output times and their directional derivatives in ``seeds``.

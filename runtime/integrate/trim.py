@@ -6,8 +6,8 @@ quiet, with Newton's method on the generated DAE residual:
 - ride height z_c, pitch theta and roll phi such that z_c'' = theta'' = phi'' = 0
   (static equilibrium under gravity, including the squat from the initial drive torque);
 - steer angle delta such that delta'' = 0 (steering system against aligning moments);
-- crank angle phi_d, i.e. the driveline pre-wind, such that the driveline twist does
-  not accelerate: phi_d'' / (i_g i_0) = mean driven-wheel acceleration;
+- the driveline twist dl_twist (its pre-wind) such that the driveline does not
+  accelerate: phi_d'' / (i_g i_0) = mean driven-wheel acceleration;
 - wheel speeds gamma_i' such that each wheel keeps rolling with the car,
   r_w gamma_i'' = x_c'': the wheels roll at the initial speed with the small steady slip
   that carries the drive and rolling-resistance torques (free rolling, r_w gamma_i' = v0,
@@ -17,7 +17,10 @@ quiet, with Newton's method on the generated DAE residual:
 with the engine turning with the driven wheels, omega_d = i_g i_0 (gamma_l' + gamma_r') / 2
 (their steady slip included, so the driveline is not jolted at the start), and the algebraic
 accelerations consistent (M z = f).
-An extra engine state (Approach 2 in state form) starts at its steady value.
+
+A car at rest (speed 0) with the clutch open (clutch input 0) starts idling instead: the
+crank speed is the unknown, with phi_d'' = 0 (the governor's idle), and the twist is 0.
+Any other extra state (the fuel state of Approach 2s, a driver's) starts at its steady value.
 """
 
 from __future__ import annotations
@@ -34,15 +37,30 @@ def n_mechanical(model: Model) -> int:
     return 2 * len(model.coordinates)
 
 
-POSITIONS = ("z_c", "theta", "phi", "delta", "phi_d", "gamma1_dot", "gamma2_dot", "gamma3_dot", "gamma4_dot")
+POSITIONS = ("z_c", "theta", "phi", "delta", "dl_twist", "gamma1_dot", "gamma2_dot", "gamma3_dot", "gamma4_dot")
+#: the unknown that is the twist of a rolling start and the crank speed of an idling one
+DRIVELINE = POSITIONS.index("dl_twist")
 
 
-def state_from_unknowns(model: Model, w, speed, ratio, x):
+def other_extra_states(model: Model) -> list[str]:
+    """The extra states after [q, dq/dt] that are not trim positions (engine fuel, driver)."""
+    return [n for n in model.state_names[n_mechanical(model) :] if n not in POSITIONS]
+
+
+def idling(model: Model, speed, u0):
+    """1 for a start at rest with the clutch open (the engine idles), else 0 (number or CasADi)."""
+    clutch = u0[model.input_names.index("clutch")]
+    if isinstance(speed, (ca.SX, ca.MX)) or isinstance(clutch, (ca.SX, ca.MX)):
+        return ca.logic_and(speed == 0, clutch == 0)
+    return float(speed == 0 and clutch == 0)
+
+
+def state_from_unknowns(model: Model, w, speed, ratio, x, idle=0.0):
     """Fill ``x`` (zeros, NumPy or CasADi) with the trimmed state from the trim unknowns ``w``.
 
     The speed is set; the positions and wheel speeds come from w, the engine speed is
-    i_g i_0 times the mean driven-wheel speed, then come the algebraic variables (not part
-    of x) and any extra engine state.
+    i_g i_0 times the mean driven-wheel speed (``idle``: the driveline unknown, with no
+    twist), then come the algebraic variables (not part of x) and the other extra states.
     """
     names = model.state_names
     x[names.index("x_c_dot")] = speed
@@ -50,8 +68,9 @@ def state_from_unknowns(model: Model, w, speed, ratio, x):
         x[names.index(n)] = w[k]
     left, right = driven_wheels(model)
     wl, wr = POSITIONS.index(f"gamma{left}_dot"), POSITIONS.index(f"gamma{right}_dot")
-    x[names.index("phi_d_dot")] = ratio * (w[wl] + w[wr]) / 2
-    for k, n in enumerate(names[n_mechanical(model) :]):
+    x[names.index("phi_d_dot")] = (1 - idle) * ratio * (w[wl] + w[wr]) / 2 + idle * w[DRIVELINE]
+    x[names.index("dl_twist")] = (1 - idle) * w[DRIVELINE]
+    for k, n in enumerate(other_extra_states(model)):
         x[names.index(n)] = w[len(POSITIONS) + model.nz + k]
     return x
 
@@ -67,12 +86,13 @@ def trim_residual(model: Model) -> ca.Function:
     """
     names = model.state_names
     npar, nu = len(model.parameter_names), len(model.input_names)
-    extra = names[n_mechanical(model) :]
+    extra = other_extra_states(model)
     w = ca.SX.sym("w", len(POSITIONS) + model.nz + len(extra))
     prm = ca.SX.sym("prm", npar + nu + 3)
     p, u0, speed, ratio, t0 = prm[:npar], prm[npar : npar + nu], prm[npar + nu], prm[npar + nu + 1], prm[npar + nu + 2]
     r_w = p[model.parameter_names.index("r_w")]
-    x = state_from_unknowns(model, w, speed, ratio, ca.SX.zeros(model.nx))
+    idle = idling(model, speed, u0)
+    x = state_from_unknowns(model, w, speed, ratio, ca.SX.zeros(model.nx), idle)
     z = w[len(POSITIONS) : len(POSITIONS) + model.nz]
     ode, alg = model.dae(t0, x, z, u0, p)
     zi = {n: k for k, n in enumerate(model.algebraic_names)}
@@ -82,7 +102,8 @@ def trim_residual(model: Model) -> ca.Function:
         z[zi["theta_ddot"]],
         z[zi["phi_ddot"]],
         z[zi["delta_ddot"]],
-        z[zi["phi_d_ddot"]] / ratio - (z[zi[f"gamma{left}_ddot"]] + z[zi[f"gamma{right}_ddot"]]) / 2,
+        (1 - idle) * (z[zi["phi_d_ddot"]] / ratio - (z[zi[f"gamma{left}_ddot"]] + z[zi[f"gamma{right}_ddot"]]) / 2)
+        + idle * z[zi["phi_d_ddot"]],
     ]
     wheel = [r_w * z[zi[f"gamma{i}_ddot"]] - z[zi["x_c_ddot"]] for i in (1, 2, 3, 4)]
     if model.variable_dof:
@@ -95,7 +116,8 @@ def trim_residual(model: Model) -> ca.Function:
     cond += wheel
     # extra states at their steady value (a model may say what steady means for its own states)
     steady = model.steady(t0, x, z, u0, p) if model.steady is not None else ode[n_mechanical(model) :]
-    res = ca.vertcat(alg, *cond, steady)
+    rows = [k for k, n in enumerate(names[n_mechanical(model) :]) if n not in POSITIONS]
+    res = ca.vertcat(alg, *cond, *[steady[k] for k in rows])
     return ca.Function("trim_residual", [w, prm], [res], ["w", "prm"], ["res"])
 
 
@@ -157,14 +179,14 @@ def trim_state(
     equilibrium).
     """
     P = dict(zip(model.parameter_names, p))
-    names = model.state_names
-    extra = names[n_mechanical(model) :]
+    extra = other_extra_states(model)
     ratio = P[f"i_g{int(round(gear))}"] * P["i_0"]
+    idle = idling(model, speed, u0)
     if newton is None:
         from vehicle_eom.runtime.integrate.functions import BufferedCall
 
         newton = BufferedCall(trim_newton_function(model), ["w", "prm"], ["res", "jac"])
-    w0 = trim_guess(model, p, speed, ratio, np.zeros(len(POSITIONS) + model.nz + len(extra)))
+    w0 = trim_guess(model, p, speed, ratio, np.zeros(len(POSITIONS) + model.nz + len(extra)), idle)
     prm = np.concatenate([p, u0, [speed, ratio, t0]])
     sol = _newton(newton, w0, prm)
     if sol is None:
@@ -173,26 +195,26 @@ def trim_state(
             f"speeds and driveline pre-wind did not converge at v0 = {speed} m/s, gear {gear}); check the "
             f"parameters (e.g. stiffnesses, mass, geometry) and the initial inputs"
         )
-    x0 = state_from_unknowns(model, sol, speed, ratio, np.zeros(model.nx))
+    x0 = state_from_unknowns(model, sol, speed, ratio, np.zeros(model.nx), idle)
     z0 = sol[len(POSITIONS) : len(POSITIONS) + model.nz]
     if not np.all(np.isfinite(x0)):
         raise SimulationError("the trimmed initial state is not finite; check the parameters")
     return x0, z0
 
 
-def trim_guess(model: Model, p, speed, ratio, w):
+def trim_guess(model: Model, p, speed, ratio, w, idle=0.0):
     """Fill ``w`` (zeros, NumPy or CasADi) with Newton's start for the trim unknowns.
 
-    Ride height h, the driveline pre-wind of a moderate torque (50 N m at the wheels),
-    free rolling, the fuel state of Approach 2s at q0 (1e-5 kg if q0 is 0), any other
-    extra state (a driver's) at 0.
+    Ride height h, the driveline pre-wind of a moderate torque (50 N m at the crank) or,
+    idling, the idle speed; free rolling, the fuel state of Approach 2s at q0 (1e-5 kg if
+    q0 is 0), any other extra state (a driver's) at 0.
     """
     P = dict(zip(model.parameter_names, [p[k] for k in range(len(model.parameter_names))]))
     w[POSITIONS.index("z_c")] = P["h"]
-    w[POSITIONS.index("phi_d")] = ratio * 50.0 * ratio / P["k_dl"]
+    w[DRIVELINE] = (1 - idle) * 50.0 * ratio / P["k_dl"] + idle * np.pi * P["n_idle"] / 30
     for i in (1, 2, 3, 4):
         w[POSITIONS.index(f"gamma{i}_dot")] = speed / P["r_w"]
-    for k, name in enumerate(model.state_names[n_mechanical(model) :]):
+    for k, name in enumerate(other_extra_states(model)):
         if name == "q_fuel":
             q0 = P["q0"]
             start = ca.if_else(q0 != 0, q0, 1e-5) if isinstance(q0, (ca.SX, ca.MX)) else (float(q0) or 1e-5)
@@ -200,10 +222,14 @@ def trim_guess(model: Model, p, speed, ratio, w):
     return w
 
 
-def trim_unknowns(model: Model, x0: np.ndarray, z0: np.ndarray) -> np.ndarray:
+def trim_unknowns(model: Model, x0: np.ndarray, z0: np.ndarray, u0: np.ndarray) -> np.ndarray:
     """The trim unknowns (`POSITIONS`, z, extra states) of a trimmed state: a Newton start."""
     names = model.state_names
-    return np.concatenate([[x0[names.index(n)] for n in POSITIONS], z0, x0[n_mechanical(model) :]])
+    idle = idling(model, x0[names.index("x_c_dot")], u0)
+    slots = [("phi_d_dot" if idle and n == "dl_twist" else n) for n in POSITIONS]
+    return np.concatenate(
+        [[x0[names.index(n)] for n in slots], z0, [x0[names.index(n)] for n in other_extra_states(model)]]
+    )
 
 
 def initial_state_function(model: Model, solver: ca.Function, gear: int) -> ca.Function:
@@ -219,5 +245,5 @@ def initial_state_function(model: Model, solver: ca.Function, gear: int) -> ca.F
     speed = ca.MX.sym("speed")
     ratio = p[names.index(f"i_g{int(gear)}")] * p[names.index("i_0")]
     w = solver(w0, ca.vertcat(p, u0, speed, ratio, 0.0))
-    x = state_from_unknowns(model, w, speed, ratio, ca.MX.zeros(model.nx))
+    x = state_from_unknowns(model, w, speed, ratio, ca.MX.zeros(model.nx), idling(model, speed, u0))
     return ca.Function("initial_state", [p, w0, u0, speed], [x], ["p", "w0", "u0", "speed"], ["x"])
