@@ -284,7 +284,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "N*m",
         "clutch torque capacity at the crank, clutch input 1 (fully closed)",
         400.0,
-        "1.6 times the engine's peak torque, a usual clutch reserve (Naunheimer et al., Automotive Transmissions, 2011)",
+        "1.6 x the engine's peak torque, a usual clutch reserve (Naunheimer et al., Automotive Transmissions, 2011)",
         0,
         100000.0,
         True,
