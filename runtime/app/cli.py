@@ -230,7 +230,12 @@ def build_parser() -> argparse.ArgumentParser:
     pc.add_argument("name", choices=sorted(PROCEDURES), help="the procedure")
     pc.add_argument("--out", type=Path, required=True, metavar="DIR")
     pc.add_argument("--speed", type=float, default=None, metavar="KMH",
-                    help="test speed in km/h (step-steer, frequency-response; default 80)")  # fmt: skip
+                    help="test speed in km/h (step-steer, frequency-response: default 80; braking: initial speed, "
+                    "acceleration: target speed, both default 100)")  # fmt: skip
+    pc.add_argument("--deceleration", type=float, default=None, metavar="M_S2",
+                    help="braking: the deceleration the brake torque is set for (default 6 m/s^2)")  # fmt: skip
+    pc.add_argument("--shift-rpm", type=float, default=None, metavar="RPM",
+                    help="acceleration: engine speed of the upshifts (default 4500 rpm)")  # fmt: skip
     pc.add_argument("--radius", type=float, default=None, metavar="M",
                     help="circle radius in m (steady-state-circular; default 100)")  # fmt: skip
     pc.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
@@ -649,13 +654,21 @@ def cmd_procedure(args) -> int:
     kwargs = dict(approach=args.approach, tyre=args.tyre, variant=args.variant, params=args.params or None,
                   generated=args.generated, compiled=not args.interpreted)  # fmt: skip
     if args.speed is not None:
-        if args.name not in ("step-steer", "frequency-response"):
+        if args.name not in ("step-steer", "frequency-response", "braking", "acceleration"):
             raise ParameterError(f"--speed: {args.name} sets its own speeds; leave --speed out")
         kwargs["speed_kmh"] = args.speed
     if args.radius is not None:
         if args.name != "steady-state-circular":
             raise ParameterError(f"--radius is for steady-state-circular, not {args.name}")
         kwargs["radius"] = args.radius
+    if args.deceleration is not None:
+        if args.name != "braking":
+            raise ParameterError(f"--deceleration is for braking, not {args.name}")
+        kwargs["deceleration"] = args.deceleration
+    if args.shift_rpm is not None:
+        if args.name != "acceleration":
+            raise ParameterError(f"--shift-rpm is for acceleration, not {args.name}")
+        kwargs["shift_rpm"] = args.shift_rpm
     if args.gradient and args.name not in ve.procedures.GRADIENTS:
         raise ParameterError(
             f"--gradient: {args.name}'s KPIs are not differentiated yet (differentiated: "
@@ -668,7 +681,8 @@ def cmd_procedure(args) -> int:
         written += ve.procedures.save_kpi_gradient(ve.procedures.GRADIENTS[args.name](result), args.out)
     print(f"{result.name} ({result.standard}):")
     for k, v in result.kpis.items():
-        print(f"  {k:40s} {v:.4g}" if isinstance(v, float) else f"  {k:40s} {v}")
+        shown = f"{v:.4g}" if isinstance(v, float) else ", ".join(f"{e:.4g}" for e in v) if isinstance(v, list) else v
+        print(f"  {k:40s} {shown}")
     print(f"wrote {', '.join(str(w) for w in written)} ({time.perf_counter() - t0:.1f} s)")
     return 0
 

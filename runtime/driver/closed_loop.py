@@ -16,7 +16,16 @@ procedures"):
   s = tanh(u) in [-1, 1]; s > 0 is pedal phi_max s, s < 0 brake M_b,max (-s) (a smooth
   split); dI/dt = K_i (v_ref - v) + (s - u) / T_aw (back-calculation anti-windup; state
   ``drv_speed_int``). The target speed ``v_ref`` is an input (a maneuver of time), and
-  so is ``drive_release`` (1 releases pedal and brake, as a test procedure may ask).
+  so is ``drive_release`` (1 releases pedal and brake, as a test procedure may ask);
+- clutch, with clutch control: the clutch input becomes the driver's command (1 to drive,
+  0 held open, e.g. for a shift), and the clutch closes with the engine speed,
+  clutch = command (1 + tanh((n_d - n_engage) / n_width)) / 2: it opens when braking
+  pulls the engine down towards idle and closes smoothly to drive off as the engine
+  speeds up (the engine-speed-controlled engagement of an automated clutch); shifts are
+  the procedures' (the gear and clutch command as inputs);
+- traction, with traction control: the pedal is scaled by (1 - tanh((kappa - kappa_max) /
+  kappa_width)) / 2 with kappa the mean slip ratio of the driven wheels, as a driver (or a
+  traction control) eases off a spinning launch.
 
 The driver's gains are parameters (``drv_*``, with defaults from the vehicle's own
 parameters), so they can be changed, swept and differentiated like any other. The
@@ -60,6 +69,10 @@ DRIVER_PARAMETERS = (
     DriverParameter("drv_phi_max", "rad", "driver: full pedal", 0.01, 1.0),
     DriverParameter("drv_M_b_max", "N*m", "driver: full brake torque (total)", 10.0, 1e5),
     DriverParameter("drv_steer_gain", "-", "factor on a steering-wheel input the driver does not compute", 0.0, 10.0),
+    DriverParameter("drv_n_engage", "rpm", "driver: engine speed at which the clutch is half closed", 100.0, 6000.0),
+    DriverParameter("drv_n_width", "rpm", "driver: engine-speed width of the clutch's engagement", 1.0, 2000.0),
+    DriverParameter("drv_kappa_max", "-", "driver: driven-wheel slip ratio the traction control holds", 0.01, 1.0),
+    DriverParameter("drv_kappa_width", "-", "driver: slip-ratio width of the traction control", 0.001, 0.5),
 )
 
 
@@ -69,7 +82,9 @@ def default_driver_parameters(vehicle: dict[str, float]) -> dict[str, float]:
     Preview 0.6 s (at least 5 m), damping 0.7, lag 0.1 s; the speed loop has a crossover of
     about 2 rad/s: K_p = 2 m / F_ref with F_ref the drive force of 200 N m in 3rd gear, and
     K_i = 0.3 K_p per second (a 2 m/s step: 1 % overshoot, 90 % in 1.6 s); full brake is
-    the torque that locks all four wheels at mu g.
+    the torque that locks all four wheels at mu g. The clutch is half closed 400 rpm above
+    idle, over +-80 rpm (open to 5e-5 at idle). The traction control holds the driven
+    wheels near a slip ratio of 0.1, about the peak of the default tyre's force.
     """
     P = vehicle
     gear = 3 if "i_g3" in P else 1
@@ -87,6 +102,10 @@ def default_driver_parameters(vehicle: dict[str, float]) -> dict[str, float]:
         "drv_phi_max": 0.35,
         "drv_M_b_max": P["mu"] * P["g"] * P["m"] * P["r_w"],
         "drv_steer_gain": 1.0,
+        "drv_n_engage": P.get("n_idle", 800.0) + 400.0,
+        "drv_n_width": 80.0,
+        "drv_kappa_max": 0.1,
+        "drv_kappa_width": 0.05,
     }
 
 
@@ -101,11 +120,15 @@ EXTRA_OUTPUTS = {
 
 @dataclass(frozen=True)
 class ClosedLoop:
-    """What the driver does: follow ``path`` (None: the steering wheel stays an input) and hold
-    the target speed ``v_ref`` (``speed_control``; otherwise pedal and brake stay inputs)."""
+    """What the driver does: follow ``path`` (None: the steering wheel stays an input), hold
+    the target speed ``v_ref`` (``speed_control``; otherwise pedal and brake stay inputs),
+    work the clutch (``clutch_control``; otherwise the clutch input is the clutch) and ease
+    off a spinning launch (``traction_control``)."""
 
     path: Path | None = None
     speed_control: bool = True
+    clutch_control: bool = False
+    traction_control: bool = False
 
     def tag(self) -> str:
         parts = []
@@ -113,6 +136,10 @@ class ClosedLoop:
             parts.append(f"path-{self.path.kind}")
         if self.speed_control:
             parts.append("speed")
+        if self.clutch_control:
+            parts.append("clutch")
+        if self.traction_control:
+            parts.append("traction")
         return "+driver(" + ",".join(parts) + ")"
 
 
@@ -124,7 +151,7 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
     """``model`` with the driver of ``loop`` inside its DAE (a new Model; see the module docstring)."""
     if model.variable_dof:
         raise ParameterError(f"the closed-loop driver runs on smooth variants; {model.variant} has variable DOF")
-    if loop.path is None and not loop.speed_control:
+    if loop.path is None and not (loop.speed_control or loop.clutch_control or loop.traction_control):
         return model
     names_u = model.input_names
     sn = model.state_names
@@ -171,10 +198,21 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
         engaged = 1 - U["drive_release"]
         values["phi_p"] = engaged * D["drv_phi_max"] * _pos(s)
         values["M_b"] = engaged * D["drv_M_b_max"] * _pos(-s)
+    if loop.clutch_control:
+        n_d = X["phi_d_dot"] * 30 / np.pi
+        values["clutch"] = U["clutch"] * 0.5 * (1 + ca.tanh((n_d - D["drv_n_engage"]) / D["drv_n_width"]))
     if loop.path is None:
         # an open-loop steering input, scaled: the derivative of a result with respect to the
         # steering amplitude (a procedure's amplitude search, differentiated implicitly)
         values["delta_sw"] = D["drv_steer_gain"] * U["delta_sw"]
+    if loop.traction_control:
+        # slip ratios are functions of the state alone: any inputs do to read them
+        y0 = model.outputs(t, xv, z, ca.vertcat(*[values[n] if n in values else U[n] for n in names_u]), pv)
+        left, right = (1, 2) if model.spec.get("driven_axle") == "front" else (3, 4)
+        on = model.output_names
+        kappa = (y0[on.index(f"kappa{left}")] + y0[on.index(f"kappa{right}")]) / 2
+        ease = 0.5 * (1 - ca.tanh((kappa - D["drv_kappa_max"]) / D["drv_kappa_width"]))
+        values["phi_p"] = ease * values.get("phi_p", U.get("phi_p", 0 * t))
     uv = ca.vertcat(*[values[n] if n in values else U[n] for n in names_u])
     ode, alg = model.dae(t, xv, z, uv, pv)
     y = model.outputs(t, xv, z, uv, pv)
@@ -221,6 +259,9 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
     in_info["v_ref"] = {"name": "v_ref", "unit": "m/s", "description": "target speed of the driver's speed control"}
     release = "0: the speed control works pedal and brake; 1: both released"
     in_info["drive_release"] = {"name": "drive_release", "unit": "-", "description": release}
+    if loop.clutch_control:
+        command = "driver's clutch command: 1 drive (closing with engine speed), 0 held open"
+        in_info["clutch"] = {"name": "clutch", "unit": "-", "description": command}
     info["inputs"] = [in_info[n] for n in new_u]
     info["outputs"] = info["outputs"] + [
         {"name": n, "unit": unit, "description": d} for n, (unit, d) in EXTRA_OUTPUTS.items()

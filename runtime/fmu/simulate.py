@@ -10,25 +10,12 @@ problem.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from vehicle_eom.runtime.errors import ParameterError
-from vehicle_eom.runtime.inputs.maneuvers import Maneuver, Piece
-
-
-@dataclass(frozen=True)
-class Held(Maneuver):
-    """Values held from each time to the next (a zero-order hold)."""
-
-    times: tuple
-    values: tuple
-    kind = "held"
-
-    def _pieces(self):
-        return [Piece(float(t), float(v)) for t, v in zip(self.times, self.values)]
+from vehicle_eom.runtime.inputs.maneuvers import Held, Maneuver
 
 
 def _left(m: Maneuver, t: float) -> float:

@@ -306,6 +306,18 @@ class Table(Maneuver):
         return cls(tuple(t), tuple(v))
 
 
+@dataclass(frozen=True)
+class Held(Maneuver):
+    """Values held from each time to the next (a zero-order hold)."""
+
+    times: tuple
+    values: tuple
+    kind = "held"
+
+    def _pieces(self):
+        return [Piece(float(t), float(v)) for t, v in zip(self.times, self.values)]
+
+
 KINDS = {c.kind: c for c in (Constant, Ramp, Step, Pulse, Staircase, Sine, SineWithDwell, Table)}
 
 

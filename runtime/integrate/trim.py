@@ -18,7 +18,7 @@ with the engine turning with the driven wheels, omega_d = i_g i_0 (gamma_l' + ga
 (their steady slip included, so the driveline is not jolted at the start), and the algebraic
 accelerations consistent (M z = f).
 
-A car at rest (speed 0) with the clutch open (clutch input 0) starts idling instead: the
+With the clutch open (clutch input 0) the engine idles instead, at rest or rolling: the
 crank speed is the unknown, with phi_d'' = 0 (the governor's idle), and the twist is 0.
 Any other extra state (the fuel state of Approach 2s, a driver's) starts at its steady value.
 """
@@ -48,11 +48,11 @@ def other_extra_states(model: Model) -> list[str]:
 
 
 def idling(model: Model, speed, u0):
-    """1 for a start at rest with the clutch open (the engine idles), else 0 (number or CasADi)."""
+    """1 for a start with the clutch open (the engine idles), else 0 (number or CasADi)."""
     clutch = u0[model.input_names.index("clutch")]
-    if isinstance(speed, (ca.SX, ca.MX)) or isinstance(clutch, (ca.SX, ca.MX)):
-        return ca.logic_and(speed == 0, clutch == 0)
-    return float(speed == 0 and clutch == 0)
+    if isinstance(clutch, (ca.SX, ca.MX)):
+        return clutch == 0
+    return float(clutch == 0)
 
 
 def state_from_unknowns(model: Model, w, speed, ratio, x, idle=0.0):

@@ -13,6 +13,7 @@ from vehicle_eom.runtime.procedures.handling import (
     step_steer,
     step_steer_gradient,
 )
+from vehicle_eom.runtime.procedures.longitudinal import acceleration, braking
 
 #: command-line name -> function
 PROCEDURES = {
@@ -21,6 +22,8 @@ PROCEDURES = {
     "frequency-response": frequency_response,
     "double-lane-change": double_lane_change,
     "sine-with-dwell": sine_with_dwell,
+    "braking": braking,
+    "acceleration": acceleration,
 }
 
 #: procedure -> the function giving its KPI's gradient from its result
@@ -59,6 +62,8 @@ def save_kpi_gradient(grad: dict, folder) -> list:
 
 __all__ = [
     "GRADIENTS",
+    "acceleration",
+    "braking",
     "PROCEDURES",
     "ProcedureResult",
     "SingleTrack",
