@@ -26,7 +26,7 @@ from vehicle_eom.runtime.public import resolve  # noqa: E402
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 INTERVAL = 0.02
-#: both integrators at this tolerance (CVODE at 1e-6 is about 1 mm off on the path, at 1e-8 3 um)
+#: both integrators at this tolerance (CVODE at 1e-6 is about 1 mm off on the path; at 1e-8 the runs agree to 0.05 mm)
 RTOL = 1e-8
 
 
