@@ -476,10 +476,11 @@ def bench_gradient(repeat: int) -> dict:
 
 def bench_procedures(repeat: int) -> dict:
     """The test procedures, compiled, warm (libraries built and loaded): one double lane change
-    at 80 km/h, a whole sine-with-dwell series, the whole steady-state-circular procedure."""
+    at 80 km/h, a whole sine-with-dwell series, the whole steady-state-circular procedure, the
+    step steer, braking and 0-100 km/h."""
     from vehicle_eom.runtime.driver import gear_for_speed
     from vehicle_eom.runtime.driver.paths import LaneChange
-    from vehicle_eom.runtime.procedures import avoidance, common, handling
+    from vehicle_eom.runtime.procedures import avoidance, common, handling, longitudinal
 
     car = common.vehicle()
     P = car.values
@@ -501,6 +502,10 @@ def bench_procedures(repeat: int) -> dict:
     rows["steady-state circular, whole procedure (about 250 s driven)"] = timed(handling.steady_state_circular)
     handling.step_steer()
     rows["step steer, whole procedure (amplitude search + run)"] = timed(handling.step_steer)
+    longitudinal.braking()
+    rows["braking from 100 km/h to standstill, whole procedure"] = timed(longitudinal.braking)
+    longitudinal.acceleration()
+    rows["0-100 km/h, whole procedure (a run per shift)"] = timed(longitudinal.acceleration)
     return {
         "machine": _machine(),
         "repeat": repeat,
