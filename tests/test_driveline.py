@@ -131,3 +131,16 @@ def test_procedure_command_runs_braking(tmp_path, capsys):
     assert (tmp_path / "braking.png").stat().st_size > 10_000
     assert "speed_kmh: 60" in (tmp_path / "report.md").read_text()
     assert main(["procedure", "step-steer", "--deceleration", "5", "--out", str(tmp_path / "x")]) == 2
+
+
+def test_stopping_distance_gradient_equals_central_differences_of_the_procedure(braking):
+    """Adjoints and the implicit-function theorem on the stop, against the procedure rerun at p +- h
+    (its brake torque m r_w a set anew each time)."""
+    g = ve.procedures.braking_gradient(braking, free=["r_w", "w_x", "mu", "brake_front", "m"])
+    assert g["value"] == pytest.approx(braking.kpis["stopping_distance"], rel=1e-6)
+    P = braking.data["car"].values
+    for n, tol in (("r_w", 1e-2), ("w_x", 1e-2), ("mu", 1e-2), ("brake_front", 1e-2), ("m", 2e-2)):
+        h = 1e-3 * P[n]
+        up = ve.procedures.braking(params={n: P[n] + h}).kpis["stopping_distance"]
+        down = ve.procedures.braking(params={n: P[n] - h}).kpis["stopping_distance"]
+        assert g["gradient"][n] == pytest.approx((up - down) / (2 * h), rel=tol), n

@@ -247,3 +247,17 @@ def test_understeer_gradient_kpi_gradient_equals_central_differences_of_the_proc
             "understeer_gradient_deg_per_g"] for s in (1, -1)]  # fmt: skip
         assert g["gradient"][name] == pytest.approx((k[0] - k[1]) / (2 * h), rel=1e-2), name
     assert g["gradient"]["b"] > 0  # the centre of mass forward (b up): more understeer
+
+
+def test_sine_with_dwell_kpi_gradient_equals_central_differences_of_the_kpi():
+    """yaw_rate_ratio_1s's gradient (adjoints in the worst run) against the procedure rerun at
+    p +- h with the same A (``steering_angle_0_3g_deg``)."""
+    res = ve.procedures.sine_with_dwell()
+    g = ve.procedures.sine_with_dwell_gradient(res, free=["mu", "I_zz", "B_mf"])
+    assert g["value"] == pytest.approx(res.kpis["yaw_rate_ratio_1s"], rel=1e-4)
+    P, A = res.data["car"].values, res.data["A"] * DEG
+    for n in ("mu", "I_zz", "B_mf"):
+        h = 1e-3 * P[n]
+        up, down = (ve.procedures.sine_with_dwell(params={n: P[n] + s * h}, steering_angle_0_3g_deg=A)
+                    .kpis["yaw_rate_ratio_1s"] for s in (1, -1))  # fmt: skip
+        assert g["gradient"][n] == pytest.approx((up - down) / (2 * h), rel=1e-2), n

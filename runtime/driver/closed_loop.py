@@ -69,6 +69,7 @@ DRIVER_PARAMETERS = (
     DriverParameter("drv_phi_max", "rad", "driver: full pedal", 0.01, 1.0),
     DriverParameter("drv_M_b_max", "N*m", "driver: full brake torque (total)", 10.0, 1e5),
     DriverParameter("drv_steer_gain", "-", "factor on a steering-wheel input the driver does not compute", 0.0, 10.0),
+    DriverParameter("drv_brake_gain", "-", "factor on a brake-torque input the driver does not compute", 0.0, 10.0),
     DriverParameter("drv_n_engage", "rpm", "driver: engine speed at which the clutch is half closed", 100.0, 6000.0),
     DriverParameter("drv_n_width", "rpm", "driver: engine-speed width of the clutch's engagement", 1.0, 2000.0),
     DriverParameter("drv_kappa_max", "-", "driver: driven-wheel slip ratio the traction control holds", 0.01, 1.0),
@@ -102,6 +103,7 @@ def default_driver_parameters(vehicle: dict[str, float]) -> dict[str, float]:
         "drv_phi_max": 0.35,
         "drv_M_b_max": P["mu"] * P["g"] * P["m"] * P["r_w"],
         "drv_steer_gain": 1.0,
+        "drv_brake_gain": 1.0,
         "drv_n_engage": P.get("n_idle", 800.0) + 400.0,
         "drv_n_width": 80.0,
         "drv_kappa_max": 0.1,
@@ -205,6 +207,9 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
         # an open-loop steering input, scaled: the derivative of a result with respect to the
         # steering amplitude (a procedure's amplitude search, differentiated implicitly)
         values["delta_sw"] = D["drv_steer_gain"] * U["delta_sw"]
+    if not loop.speed_control:
+        # likewise the brake torque of an open-loop brake input (a procedure's brake setting)
+        values["M_b"] = D["drv_brake_gain"] * U["M_b"]
     if loop.traction_control:
         # slip ratios are functions of the state alone: any inputs do to read them
         y0 = model.outputs(t, xv, z, ca.vertcat(*[values[n] if n in values else U[n] for n in names_u]), pv)

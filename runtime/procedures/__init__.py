@@ -4,7 +4,7 @@ Each is a function returning a `ProcedureResult` (``.kpis``, ``.save(folder)``);
 command ``vehicle-eom procedure NAME`` runs them by their standard names.
 """
 
-from vehicle_eom.runtime.procedures.avoidance import double_lane_change, sine_with_dwell
+from vehicle_eom.runtime.procedures.avoidance import double_lane_change, sine_with_dwell, sine_with_dwell_gradient
 from vehicle_eom.runtime.procedures.common import ProcedureResult, SingleTrack, published_vehicle, single_track, vehicle
 from vehicle_eom.runtime.procedures.handling import (
     frequency_response,
@@ -13,7 +13,7 @@ from vehicle_eom.runtime.procedures.handling import (
     step_steer,
     step_steer_gradient,
 )
-from vehicle_eom.runtime.procedures.longitudinal import acceleration, braking
+from vehicle_eom.runtime.procedures.longitudinal import acceleration, braking, braking_gradient
 
 #: command-line name -> function
 PROCEDURES = {
@@ -27,7 +27,19 @@ PROCEDURES = {
 }
 
 #: procedure -> the function giving its KPI's gradient from its result
-GRADIENTS = {"step-steer": step_steer_gradient, "steady-state-circular": steady_state_circular_gradient}
+GRADIENTS = {
+    "step-steer": step_steer_gradient,
+    "steady-state-circular": steady_state_circular_gradient,
+    "braking": braking_gradient,
+    "sine-with-dwell": sine_with_dwell_gradient,
+}
+#: procedure -> the KPI its gradient function differentiates
+GRADIENT_KPIS = {
+    "step-steer": "yaw_rate_gain",
+    "steady-state-circular": "understeer_gradient_deg_per_g",
+    "braking": "stopping_distance",
+    "sine-with-dwell": "yaw_rate_ratio_1s",
+}
 
 
 def save_kpi_gradient(grad: dict, folder) -> list:
@@ -62,6 +74,9 @@ def save_kpi_gradient(grad: dict, folder) -> list:
 
 __all__ = [
     "GRADIENTS",
+    "GRADIENT_KPIS",
+    "braking_gradient",
+    "sine_with_dwell_gradient",
     "acceleration",
     "braking",
     "PROCEDURES",

@@ -210,8 +210,12 @@ def sine_with_dwell(
     compiled: bool = True,
     out: Path | None = None,
     max_factor: float = 6.5,
+    steering_angle_0_3g_deg: float | None = None,
 ) -> ProcedureResult:
     """FMVSS 126 / UN R140 sine with dwell at ``speed_kmh``, coasting in gear.
+
+    ``steering_angle_0_3g_deg`` gives A instead of the slowly increasing steer (the series of
+    another car's A, or of this car's at other parameters).
 
     A is the steering-wheel angle for 0.3 g (slowly increasing steer); the series runs 1.5 A,
     2 A, ... up to ``max_factor`` A (at most 270 deg), each from a trimmed start with the pedal
@@ -225,7 +229,10 @@ def sine_with_dwell(
     car = vehicle(approach, tyre, params, generated, variant, compiled)
     v = speed_kmh / 3.6
     gear = gear_for_speed(car.values, v)
-    A, sis = _steer_for(car, v, gear)
+    if steering_angle_0_3g_deg is None:
+        A, sis = _steer_for(car, v, gear)
+    else:
+        A, sis = check_range("steering_angle_0_3g_deg", steering_angle_0_3g_deg, 0.5, 180.0, "deg") / DEG, None
     f, dwell, t0 = 0.7, 0.5, 1.0
     t_cos = t0 + 1 / f + dwell
     factors = [x for x in np.arange(1.5, max_factor + 1e-9, 0.5) if x * A * DEG <= 270.0 + 1e-9]
@@ -272,10 +279,10 @@ def sine_with_dwell(
             "variant": car.model.variant,
         },  # fmt: skip
         kpis,
-        runs={"slowly_increasing_steer": sis, **runs},
+        runs={**({"slowly_increasing_steer": sis} if sis is not None else {}), **runs},
     )
     res.notes.append("one steering direction (left first); the standard runs both")
-    res.data.update(rows=rows, A=A, t_cos=t_cos, t0=t0)
+    res.data.update(rows=rows, A=A, t_cos=t_cos, t0=t0, f=f, dwell=dwell, gear=gear, speed=v, car=car)
     res.charts["sine_with_dwell.png"] = lambda p: _swd_chart(p, runs, t0, t_cos, rows)
     if out is not None:
         res.save(out)
@@ -307,3 +314,61 @@ def _swd_chart(target, runs, t0, t_cos, rows):
     fig.suptitle("FMVSS 126 sine with dwell, 0.7 Hz, 500 ms dwell")
     fig.tight_layout(rect=(0, 0.07, 1, 0.96))
     fig.savefig(target, dpi=110, format="png")
+
+
+def sine_with_dwell_gradient(res: ProcedureResult, free: list[str] | None = None) -> dict:
+    """Gradient of `sine_with_dwell`'s ``yaw_rate_ratio_1s`` with respect to the vehicle's parameters.
+
+    The KPI is the worst run's r(t_COS + 1 s) / r_peak. Differentiated in that run (which
+    run is worst is a choice, not differentiated): r_peak is the largest |r| sample after
+    the steering reversal, whose time does not move the value to first order (at a maximum
+    dr/dt = 0), so d(ratio)/dp = (dr(t_1)/dp - ratio dr(t_peak)/dp) / r_peak, both from one
+    IDAS adjoint sweep. The steering amplitude A is held at the run's (the standard sets A
+    per car from its own slowly increasing steer; ``steering_angle_0_3g_deg`` of the
+    procedure holds it the same way).
+    """
+    from vehicle_eom.runtime.inputs.scenario import Scenario
+    from vehicle_eom.runtime.public import used_parameters
+    from vehicle_eom.runtime.studies.gradient import Result, gradients
+
+    car, rows = res.data["car"], res.data["rows"]
+    k = int(np.argmax([r[1] for r in rows]))
+    fac = rows[k][0]
+    sol = res.runs[f"{fac:g}A"]
+    t0, t_cos, f = res.data["t0"], res.data["t_cos"], res.data["f"]
+    t, r = sol.t, sol["yaw_rate"]
+    after = t >= t0 + 0.75 / f
+    t_peak = float(t[np.flatnonzero(after)[int(np.argmax(np.abs(r[after])))]])
+    t1 = t_cos + 1.0
+    loop = ClosedLoop(path=None, speed_control=False)
+    sim, p = car.simulator(loop)
+    inputs = {"gear": Constant(res.data["gear"]), "phi_p": Constant(0.0), "M_b": Constant(0.0),
+              "delta_sw": SineWithDwell(amplitude=fac * res.data["A"], frequency=f, t_start=t0,
+                                        dwell=res.data["dwell"])}  # fmt: skip
+    sc = Scenario(name="sine-with-dwell", duration=t1, output_step=0.005, initial_speed=res.data["speed"],
+                  inputs=inputs)  # fmt: skip
+    names = [n for n in (list(free) if free else used_parameters(car.model)) if not n.startswith("drv_")]
+    results = [Result(f"yaw_rate@{t_peak:.6f}", "at", "yaw_rate", t_peak),
+               Result(f"yaw_rate@{t1:.6f}", "at", "yaw_rate", t1)]  # fmt: skip
+    g = gradients(sim, sc, p, results, names)
+    peak, r1 = (g.values[x.text] for x in results)
+    value = r1 / peak
+    dpeak, dr1 = (np.array([g.gradients[x.text][n] for n in names]) for x in results)
+    dg = (dr1 - value * dpeak) / peak
+    P = car.values
+    grad = {n: float(dg[j]) for j, n in enumerate(names)}
+    scale = {n: (P[n] if P.get(n, 0) != 0 else g.reference.get(n, 1.0)) for n in names}
+    return {
+        "kpi": "yaw_rate_ratio_1s",
+        "value": float(value),
+        "run": f"{fac:g}A",
+        "gradient": grad,
+        "normalised": {n: grad[n] * scale[n] / value for n in names},
+        "reference_values": {n: float(scale[n]) for n in names if P.get(n, 0) == 0},
+        "method": f"IDAS adjoints in the worst run, A held ({g.method})",
+        "not_differentiated": [
+            "yaw_rate_ratio_1_75s (the same way at COS + 1.75 s)",
+            "lateral_displacement_1_07s",
+            "passed (a yes/no)",
+        ],  # fmt: skip
+    }

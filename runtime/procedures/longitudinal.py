@@ -146,7 +146,7 @@ def braking(
         runs={"braking": sol},
     )
     res.notes.append("pedal released from the start; the driver's clutch control opens the clutch near idle")
-    res.data.update(car=car, t_stop=t_stop, brake_onset=BRAKE_ONSET)
+    res.data.update(car=car, t_stop=t_stop, brake_onset=BRAKE_ONSET, loop=loop, inputs=inputs, speed=v0)
     res.charts["braking.png"] = lambda path: _braking_chart(path, sol, t_stop, P)
     if out is not None:
         res.save(out)
@@ -309,3 +309,54 @@ def _acceleration_chart(path, sol, shifts, t100, target, P):
     fig.suptitle("0-100 km/h acceleration (grey: shifts)")
     fig.tight_layout(rect=(0, 0, 1, 0.96))
     fig.savefig(path, dpi=110, format="png")
+
+
+def braking_gradient(res: ProcedureResult, free: list[str] | None = None) -> dict:
+    """Gradient of `braking`'s ``stopping_distance`` with respect to the vehicle's parameters.
+
+    S = x(t_s) - x(t_0), with t_0 the brake's onset (fixed) and t_s the time the speed falls
+    to V_REST: vx(t_s, p) = V_REST. The implicit-function theorem on that crossing gives
+    dt_s/dp = -(dvx/dp)(t_s) / a(t_s), with a the run's deceleration there (ax_b: on the
+    straight line the body x axis stays along the path), so
+    dS/dp = dx/dp(t_s) + vx(t_s) dt_s/dp - dx/dp(t_0). The procedure sets the brake torque
+    to m r_w a: with the brake input scaled by b (``drv_brake_gain``, 1 at the run),
+    dS/dm and dS/dr_w also hold dS/db / m and dS/db / r_w. Every partial derivative comes
+    from one IDAS adjoint sweep through the run (`studies.gradient`).
+    """
+    from vehicle_eom.runtime.inputs.scenario import Scenario
+    from vehicle_eom.runtime.public import used_parameters
+    from vehicle_eom.runtime.studies.gradient import Result, gradients
+
+    car, sol, t0, ts = res.data["car"], res.runs["braking"], res.data["brake_onset"], res.data["t_stop"]
+    loop, inputs = res.data["loop"], res.data["inputs"]
+    sim, p = car.simulator(loop)
+    names = [n for n in (list(free) if free else used_parameters(car.model)) if not n.startswith("drv_")]
+    names_all = names + ["drv_brake_gain"]
+    sc = Scenario(name="braking", duration=ts, output_step=0.005, initial_speed=res.data["speed"], inputs=inputs)
+    results = [Result(f"x_c@{t0:.6f}", "at", "x_c", t0), Result(f"x_c@{ts:.6f}", "at", "x_c", ts),
+               Result(f"vx_b@{ts:.6f}", "at", "vx_b", ts)]  # fmt: skip
+    g = gradients(sim, sc, p, results, names_all)
+    dx0, dxs, dvs = (np.array([g.gradients[r.text][n] for n in names_all]) for r in results)
+    a = float(np.interp(ts, sol.t, sol["ax_b"]))
+    dts = -dvs / a
+    dS = dxs + V_REST * dts - dx0
+    kb = names_all.index("drv_brake_gain")
+    P = car.values
+    grad = {n: float(dS[j]) for j, n in enumerate(names)}
+    for n in ("m", "r_w"):  # the brake torque m r_w a is set from them
+        if n in grad:
+            grad[n] += float(dS[kb]) / P[n]
+    value = g.values[results[1].text] - g.values[results[0].text]
+    scale = {n: (P[n] if P.get(n, 0) != 0 else g.reference.get(n, 1.0)) for n in names}
+    return {
+        "kpi": "stopping_distance",
+        "value": float(value),
+        "gradient": grad,
+        "normalised": {n: grad[n] * scale[n] / value for n in names},
+        "reference_values": {n: float(scale[n]) for n in names if P.get(n, 0) == 0},
+        "method": f"IDAS adjoints and the implicit-function theorem on the stop ({g.method})",
+        "not_differentiated": [
+            "mean_fully_developed_deceleration (threshold speeds: differentiable the same way)",
+            "stopped (a yes/no)",
+        ],  # fmt: skip
+    }

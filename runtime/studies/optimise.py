@@ -96,7 +96,7 @@ def optimise(procedure: str, targets, free: list[str], bounds: dict | None = Non
     from scipy.optimize import least_squares
 
     from vehicle_eom.runtime.inputs.params import bound_value, parameter_table
-    from vehicle_eom.runtime.procedures import GRADIENTS, PROCEDURES, vehicle
+    from vehicle_eom.runtime.procedures import GRADIENT_KPIS, GRADIENTS, PROCEDURES, vehicle
 
     if procedure not in PROCEDURES:
         raise ParameterError(f"--procedure {procedure!r}: one of {', '.join(sorted(PROCEDURES))}")
@@ -104,7 +104,7 @@ def optimise(procedure: str, targets, free: list[str], bounds: dict | None = Non
         raise ParameterError(f"--procedure {procedure}: its KPIs have no gradient yet (have: {', '.join(GRADIENTS)})")
     targets = parse_targets(targets)
     car = vehicle(approach, tyre, params, generated, variant)
-    probe = {"step-steer": ["yaw_rate_gain"], "steady-state-circular": ["understeer_gradient_deg_per_g"]}[procedure]
+    probe = [GRADIENT_KPIS[procedure]]
     for k, v in targets.items():
         if k not in probe:
             raise ParameterError(f"--target {k}: {procedure} differentiates {', '.join(probe)}; use one of those")
