@@ -261,3 +261,23 @@ def test_sine_with_dwell_kpi_gradient_equals_central_differences_of_the_kpi():
         up, down = (ve.procedures.sine_with_dwell(params={n: P[n] + s * h}, steering_angle_0_3g_deg=A)
                     .kpis["yaw_rate_ratio_1s"] for s in (1, -1))  # fmt: skip
         assert g["gradient"][n] == pytest.approx((up - down) / (2 * h), rel=1e-2), n
+
+
+def test_step_steer_crossing_time_gradients_equal_central_differences_of_the_kpis(step, tmp_path):
+    """Response times (implicit-function theorem on the 90 % crossing) and the overshoot, against
+    the procedure rerun at p +- h with the same steering step (``steering_angle_deg``)."""
+    from vehicle_eom.runtime.procedures import GRADIENTS, save_kpi_gradient
+
+    G = GRADIENTS["step-steer"](step, free=["mu", "I_zz", "m", "B_mf"],
+                                kpis=["yaw_rate_response_time_s", "yaw_rate_overshoot",
+                                      "lateral_acceleration_response_time_s"])  # fmt: skip
+    assert set(G) == {"yaw_rate_response_time_s", "yaw_rate_overshoot", "lateral_acceleration_response_time_s"}
+    P, A = step.data["car"].values, step.data["amplitude"] * DEG
+    for n in ("mu", "I_zz", "m", "B_mf"):
+        h = 1e-3 * P[n]
+        up, down = (ve.procedures.step_steer(params={n: P[n] + s * h}, steering_angle_deg=A).kpis for s in (1, -1))
+        for k, g in G.items():
+            assert g["value"] == pytest.approx(step.kpis[k], rel=1e-3)
+            assert g["gradient"][n] == pytest.approx((up[k] - down[k]) / (2 * h), rel=1e-2, abs=1e-9), (k, n)
+    files = save_kpi_gradient(G, tmp_path)
+    assert set(json.loads(files[0].read_text())) == set(G) and files[1].stat().st_size > 20_000

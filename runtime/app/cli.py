@@ -241,9 +241,10 @@ def build_parser() -> argparse.ArgumentParser:
     pc.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
     pc.add_argument("--interpreted", action="store_true", help="run the interpreted model instead of compiled C code")
     pc.add_argument("--gradient", action="store_true",
-                    help="also the KPI's gradient with respect to every parameter the variant uses (IDAS adjoints; "
-                    "step-steer's yaw_rate_gain, steady-state-circular's understeer gradient): kpi_gradients.json "
-                    "and kpi_gradients.png")  # fmt: skip
+                    help="also the KPIs' gradients with respect to every parameter the variant uses (IDAS "
+                    "adjoints; step-steer: yaw_rate_gain, the response times and the overshoot; "
+                    "steady-state-circular: the understeer gradient; braking: the stopping distance; "
+                    "sine-with-dwell: yaw_rate_ratio_1s): kpi_gradients.json and kpi_gradients.png")  # fmt: skip
     _add_model_args(pc)
 
     an = sub.add_parser("animate", help="an animation (GIF or MP4) of a run written by simulate")
@@ -260,7 +261,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     op = sub.add_parser("optimise", help="move parameters so that a procedure's KPIs meet targets (adjoint gradients)")
     op.add_argument("--procedure", required=True,
-                    help="test procedure whose KPIs have gradients (step-steer, steady-state-circular)")  # fmt: skip
+                    help="test procedure whose KPIs have gradients (step-steer, steady-state-circular, braking, "
+                    "sine-with-dwell)")  # fmt: skip
     op.add_argument("--target", required=True, metavar="KEY=VALUE", help="KPI targets, e.g. yaw_rate_gain=0.36")
     op.add_argument("--free", required=True, help="parameters to move, e.g. i_s,k_s")
     op.add_argument("--bounds", default=None, help="e.g. i_s=12:20 (within the allowed ranges of `params`)")

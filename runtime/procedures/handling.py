@@ -211,8 +211,12 @@ def step_steer(
     variant=None,
     compiled: bool = True,
     out: Path | None = None,
+    steering_angle_deg: float | None = None,
 ) -> ProcedureResult:
     """ISO 7401 step steer at ``speed_kmh`` to a steady ``lateral_acceleration`` (m/s^2).
+
+    ``steering_angle_deg`` gives the step's amplitude instead of the search for the lateral
+    acceleration (e.g. another parameter set at the same steering).
 
     The steering wheel turns at 400 deg/s to the amplitude that gives the steady lateral
     acceleration (found by a secant on the run's own gain); the driver holds the speed.
@@ -226,7 +230,12 @@ def step_steer(
     v = speed_kmh / 3.6
     gear = gear_for_speed(car.values, v)
     t_step = 1.0
-    amp, sol, st = _amplitude_for(car, v, gear, lateral_acceleration, t_step)
+    if steering_angle_deg is None:
+        amp, sol, st = _amplitude_for(car, v, gear, lateral_acceleration, t_step)
+    else:
+        amp = check_range("steering_angle_deg", steering_angle_deg, 0.1, 360.0, "deg") / DEG
+        sol = _step_run(car, v, gear, amp, t_step)
+        st = steady_state_values(sol, t_step + 4.0 - 1.0)
     k = sol.t >= t_step - 0.5
     t, sw = sol.t[k], sol["delta_sw"][k]
     tr, tp, over = response_times(t, sw, sol["yaw_rate"][k], t_step)
@@ -254,7 +263,7 @@ def step_steer(
     )
     res.notes.append("the driver's speed control holds the speed through the step (the standard holds the throttle)")
     track = single_track(car, st)
-    res.data.update(single_track=track, speed=v, amplitude=amp, t_step=t_step, car=car)
+    res.data.update(single_track=track, speed=v, amplitude=amp, t_step=t_step, car=car, run=sol)
     res.charts["step_steer.png"] = lambda path: _step_chart(path, sol, t_step, v, track)
     if out is not None:
         res.save(out)
@@ -541,3 +550,98 @@ def steady_state_circular_gradient(res: ProcedureResult, free: list[str] | None 
         "method": f"IDAS adjoints of {len(times)} samples of the linear range and the slope's chain rule ({g.method})",
         "not_differentiated": ["sideslip_gradient_deg_per_g", "roll_gradient_deg_per_g", "max_lateral_acceleration"],
     }
+
+
+def _crossing_gradient(h, rel_a, rel_b, drel_a, drel_b, level=0.9):
+    """Derivative of t = t_a + h (level - rel_a) / (rel_b - rel_a), the linear interpolation
+    of a threshold crossing between two samples, from the samples' derivatives."""
+    d = rel_b - rel_a
+    return h * (-drel_a * d - (level - rel_a) * (drel_b - drel_a)) / d**2
+
+
+def step_steer_time_gradients(res: ProcedureResult, free: list[str] | None = None) -> dict:
+    """Gradients of the step steer's threshold-crossing KPIs with respect to the vehicle's parameters.
+
+    ``yaw_rate_response_time_s`` and ``lateral_acceleration_response_time_s`` are t90 - t50:
+    t50 the time the steering input reaches half its amplitude, t90 the time the response
+    y crosses 90 % of its steady value, rel = (y - y_0) / (y_ss - y_0) = 0.9, found by linear
+    interpolation between the two samples around it (y_0 the first sample of the window,
+    y_ss the mean of the last 20). By the implicit-function theorem on that crossing, t90's
+    derivative follows from the derivatives of the two samples, of y_0 and of y_ss
+    (`_crossing_gradient`), all from one IDAS adjoint sweep. ``yaw_rate_overshoot``,
+    rel - 1 at the peak sample, follows from that sample's derivative. The steering input
+    (amplitude and rate) is held at the run's, so t50 does not move (``steering_angle_deg``
+    of the procedure holds it the same way). ``yaw_rate_peak_time_s`` is the time of a
+    sampled maximum, piecewise constant in the parameters: not differentiated.
+
+    Returns {kpi: {"value", "gradient", "normalised", ...}} for the three KPIs.
+    """
+    from vehicle_eom.runtime.inputs.scenario import Scenario
+    from vehicle_eom.runtime.public import used_parameters
+    from vehicle_eom.runtime.studies.gradient import Result, gradients
+
+    car, sol, v, amp, t_step = (res.data[k] for k in ("car", "run", "speed", "amplitude", "t_step"))
+    gear = res.settings["gear"]
+    hold = 4.0
+    loop = ClosedLoop(path=None, speed_control=True)
+    sim, p = car.simulator(loop)
+    inputs = {"gear": Constant(gear), "v_ref": Constant(v), "delta_sw": _steer_step(amp, t_step)}
+    sc = Scenario(name="step-steer", duration=t_step + hold, output_step=0.005, initial_speed=v, inputs=inputs)
+    names = [n for n in (list(free) if free else used_parameters(car.model)) if not n.startswith("drv_")]
+    k = sol.t >= t_step - 0.5
+    t = sol.t[k]
+    h = float(t[1] - t[0])
+    plan = {}  # output -> (times of y_0, the bracket, the peak, the last 20)
+    for out in ("yaw_rate", "ay_b"):
+        y = sol[out][k]
+        rel = (y - y[0]) / (np.mean(y[-20:]) - y[0])
+        k90 = int(np.argmax(rel >= 0.9))
+        kp = int(np.argmax(np.where(t >= t_step, rel, -np.inf)))
+        plan[out] = (t[0], t[k90 - 1], t[k90], t[kp], t[-20:])
+    results, seen = [], set()
+    for out, (t0, ta, tb, tp, tss) in plan.items():
+        for tt in (t0, ta, tb, tp, *tss):
+            text = f"{out}@{tt:.6f}"
+            if text not in seen:
+                seen.add(text)
+                results.append(Result(text, "at", out, float(tt)))
+    g = gradients(sim, sc, p, results, names)
+
+    def val(out, tt):
+        return g.values[f"{out}@{tt:.6f}"]
+
+    def der(out, tt):
+        return np.array([g.gradients[f"{out}@{tt:.6f}"][n] for n in names])
+
+    P = car.values
+    scale = {n: (P[n] if P.get(n, 0) != 0 else g.reference.get(n, 1.0)) for n in names}
+    grads = {}
+    for out, key in (("yaw_rate", "yaw_rate_response_time_s"), ("ay_b", "lateral_acceleration_response_time_s")):
+        t0, ta, tb, tp, tss = plan[out]
+        y0, ya, yb, yp = (val(out, x) for x in (t0, ta, tb, tp))
+        dy0, dya, dyb, dyp = (der(out, x) for x in (t0, ta, tb, tp))
+        yss = np.mean([val(out, x) for x in tss])
+        dyss = np.mean([der(out, x) for x in tss], axis=0)
+        span, dspan = yss - y0, dyss - dy0
+
+        def rel_and_d(y, dy):
+            return (y - y0) / span, ((dy - dy0) * span - (y - y0) * dspan) / span**2
+
+        ra, dra = rel_and_d(ya, dya)
+        rb, drb = rel_and_d(yb, dyb)
+        # the KPI is t90 - t50 with t50 held: its value is the procedure's, its derivative t90's
+        entries = [(key, res.kpis[key], _crossing_gradient(h, ra, rb, dra, drb))]
+        if out == "yaw_rate":
+            rp, drp = rel_and_d(yp, dyp)
+            entries.append(("yaw_rate_overshoot", rp - 1.0, drp))
+        for name, value, d in entries:
+            grad = {n: float(d[j]) for j, n in enumerate(names)}
+            grads[name] = {
+                "kpi": name,
+                "value": float(value),
+                "gradient": grad,
+                "normalised": {n: grad[n] * scale[n] / value for n in names},
+                "reference_values": {n: float(scale[n]) for n in names if P.get(n, 0) == 0},
+                "method": f"IDAS adjoints and the implicit-function theorem on the crossing, steering held ({g.method})",
+            }
+    return grads

@@ -104,7 +104,7 @@ def optimise(procedure: str, targets, free: list[str], bounds: dict | None = Non
         raise ParameterError(f"--procedure {procedure}: its KPIs have no gradient yet (have: {', '.join(GRADIENTS)})")
     targets = parse_targets(targets)
     car = vehicle(approach, tyre, params, generated, variant)
-    probe = [GRADIENT_KPIS[procedure]]
+    probe = GRADIENT_KPIS[procedure]
     for k, v in targets.items():
         if k not in probe:
             raise ParameterError(f"--target {k}: {procedure} differentiates {', '.join(probe)}; use one of those")
@@ -136,7 +136,7 @@ def optimise(procedure: str, targets, free: list[str], bounds: dict | None = Non
             try:
                 res = PROCEDURES[procedure](params=values, approach=approach, tyre=tyre, generated=generated,
                                             variant=variant)  # fmt: skip
-                grad = GRADIENTS[procedure](res, free=free)
+                grad = GRADIENTS[procedure](res, free=free, kpis=keys)
             except SimulationError as err:
                 # a car the procedure cannot run (e.g. no trimmed start): a large miss, so the
                 # trust region shrinks back towards the last good point
@@ -147,7 +147,7 @@ def optimise(procedure: str, targets, free: list[str], bounds: dict | None = Non
                 cache[key] = (np.full(len(keys), 1e3), last)
                 return cache[key]
             r = np.array([(res.kpis[k] - targets[k]) / targets[k] for k in keys])
-            J = np.array([[grad["gradient"][n] * scale[j] / targets[k] for j, n in enumerate(free)] for k in keys])
+            J = np.array([[grad[k]["gradient"][n] * scale[j] / targets[k] for j, n in enumerate(free)] for k in keys])
             cache[key] = (r, J)
             history.append({"x": dict(zip(free, map(float, x))), "kpis": {k: float(res.kpis[k]) for k in keys}})
             if progress:
