@@ -559,6 +559,11 @@ def _crossing_gradient(h, rel_a, rel_b, drel_a, drel_b, level=0.9):
     return h * (-drel_a * d - (level - rel_a) * (drel_b - drel_a)) / d**2
 
 
+def _relative(y, dy, y0, dy0, span, dspan):
+    """rel = (y - y0) / span and its derivative from those of y, y0 and span."""
+    return (y - y0) / span, ((dy - dy0) * span - (y - y0) * dspan) / span**2
+
+
 def step_steer_time_gradients(res: ProcedureResult, free: list[str] | None = None) -> dict:
     """Gradients of the step steer's threshold-crossing KPIs with respect to the vehicle's parameters.
 
@@ -624,15 +629,12 @@ def step_steer_time_gradients(res: ProcedureResult, free: list[str] | None = Non
         dyss = np.mean([der(out, x) for x in tss], axis=0)
         span, dspan = yss - y0, dyss - dy0
 
-        def rel_and_d(y, dy):
-            return (y - y0) / span, ((dy - dy0) * span - (y - y0) * dspan) / span**2
-
-        ra, dra = rel_and_d(ya, dya)
-        rb, drb = rel_and_d(yb, dyb)
+        ra, dra = _relative(ya, dya, y0, dy0, span, dspan)
+        rb, drb = _relative(yb, dyb, y0, dy0, span, dspan)
         # the KPI is t90 - t50 with t50 held: its value is the procedure's, its derivative t90's
         entries = [(key, res.kpis[key], _crossing_gradient(h, ra, rb, dra, drb))]
         if out == "yaw_rate":
-            rp, drp = rel_and_d(yp, dyp)
+            rp, drp = _relative(yp, dyp, y0, dy0, span, dspan)
             entries.append(("yaw_rate_overshoot", rp - 1.0, drp))
         for name, value, d in entries:
             grad = {n: float(d[j]) for j, n in enumerate(names)}
@@ -642,6 +644,6 @@ def step_steer_time_gradients(res: ProcedureResult, free: list[str] | None = Non
                 "gradient": grad,
                 "normalised": {n: grad[n] * scale[n] / value for n in names},
                 "reference_values": {n: float(scale[n]) for n in names if P.get(n, 0) == 0},
-                "method": f"IDAS adjoints and the implicit-function theorem on the crossing, steering held ({g.method})",
+                "method": f"IDAS adjoints, the implicit-function theorem on the crossing, steering held ({g.method})",
             }
     return grads
