@@ -281,3 +281,20 @@ def test_step_steer_crossing_time_gradients_equal_central_differences_of_the_kpi
             assert g["gradient"][n] == pytest.approx((up[k] - down[k]) / (2 * h), rel=1e-2, abs=1e-9), (k, n)
     files = save_kpi_gradient(G, tmp_path)
     assert set(json.loads(files[0].read_text())) == set(G) and files[1].stat().st_size > 20_000
+
+
+def test_frequency_response_kpi_gradients_equal_central_differences_of_the_kpis():
+    """1 Hz gain ratio and phase: adjoints of the fit samples and the steady samples, against the
+    procedure rerun at p +- h with the same amplitude (h = 1 % of p: the runs' own integration
+    noise would dominate a smaller step)."""
+    res = ve.procedures.frequency_response(frequencies=(1.0,))
+    G = ve.procedures.GRADIENTS["frequency-response"](res, free=["mu", "I_zz", "m", "B_mf"])
+    P, A = res.data["car"].values, res.data["amplitude"] * DEG
+    for k, g in G.items():
+        assert g["value"] == pytest.approx(res.kpis[k], rel=1e-3)
+    for n in ("mu", "I_zz", "m", "B_mf"):
+        h = 1e-2 * P[n]
+        up, down = (ve.procedures.frequency_response(params={n: P[n] + s * h}, steering_angle_deg=A,
+                                                     frequencies=(1.0,)).kpis for s in (1, -1))  # fmt: skip
+        for k, g in G.items():
+            assert g["gradient"][n] == pytest.approx((up[k] - down[k]) / (2 * h), rel=1e-2), (k, n)

@@ -8,6 +8,7 @@ from vehicle_eom.runtime.procedures.avoidance import double_lane_change, sine_wi
 from vehicle_eom.runtime.procedures.common import ProcedureResult, SingleTrack, published_vehicle, single_track, vehicle
 from vehicle_eom.runtime.procedures.handling import (
     frequency_response,
+    frequency_response_gradients,
     steady_state_circular,
     steady_state_circular_gradient,
     step_steer,
@@ -53,6 +54,9 @@ GRADIENTS = {
     "steady-state-circular": _one(steady_state_circular_gradient),
     "braking": _one(braking_gradient),
     "sine-with-dwell": _one(sine_with_dwell_gradient),
+    "frequency-response": lambda res, free=None, kpis=None: {
+        k: g for k, g in frequency_response_gradients(res, free).items() if kpis is None or k in kpis
+    },
 }
 #: procedure -> the KPIs its gradient function differentiates
 GRADIENT_KPIS = {
@@ -65,6 +69,7 @@ GRADIENT_KPIS = {
     "steady-state-circular": ["understeer_gradient_deg_per_g"],
     "braking": ["stopping_distance"],
     "sine-with-dwell": ["yaw_rate_ratio_1s"],
+    "frequency-response": ["yaw_rate_gain_1hz_ratio", "yaw_rate_phase_1hz_deg"],
 }
 
 
@@ -114,6 +119,7 @@ __all__ = [
     "GRADIENT_KPIS",
     "braking_gradient",
     "step_steer_gradients",
+    "frequency_response_gradients",
     "step_steer_time_gradients",
     "sine_with_dwell_gradient",
     "acceleration",

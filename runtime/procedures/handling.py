@@ -312,6 +312,33 @@ class SteppedSine(Maneuver):
 
 
 FREQUENCIES = (0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5, 2.0, 3.0)
+FIT_PER_CYCLE = 25  # samples per cycle of the frequency response's sine fit
+
+
+def _sine_inputs(v, gear, amp, f):
+    """(inputs, fit times) of a frequency-response run at ``f`` Hz (see `frequency_response`)."""
+    t0 = math.ceil(f * 1.0) / f  # at least 1 s straight, a whole number of cycles
+    settle = math.ceil(max(1.0, 1.0 / f) * f) / f
+    a = t0 + settle
+    times = a + np.arange(2 * FIT_PER_CYCLE) / (FIT_PER_CYCLE * f)
+    end = a + 2.0 / f
+    inputs = {"gear": Constant(gear), "v_ref": Constant(v), "delta_sw": SteppedSine((t0,), amp, (f,), end)}
+    return inputs, times, end, t0
+
+
+def _sine_run(car, v, gear, amp, f):
+    """A frequency-response run at ``f`` Hz: (solution, fit times, on its output grid)."""
+    inputs, times, end, _ = _sine_inputs(v, gear, amp, f)
+    m = max(1, math.ceil(1.0 / (FIT_PER_CYCLE * f) / 0.01))  # output step <= 10 ms, the fit times on the grid
+    return run(car, ClosedLoop(path=None, speed_control=True), inputs, end, v, dt=1.0 / (FIT_PER_CYCLE * f * m)), times
+
+
+def _fourier(f, times, y, t0=0.0):
+    """The complex amplitude s + i c of y ~ s sin(2 pi f t) + c cos(2 pi f t) + const at samples
+    spread evenly over whole cycles (least squares = the discrete Fourier coefficient)."""
+    w = 2 * math.pi * f * (np.asarray(times) - t0)
+    n = len(times)
+    return complex(2.0 / n * np.sum(y * np.sin(w)), 2.0 / n * np.sum(y * np.cos(w)))
 
 
 def frequency_response(
@@ -326,14 +353,18 @@ def frequency_response(
     variant=None,
     compiled: bool = True,
     out: Path | None = None,
+    steering_angle_deg: float | None = None,
 ) -> ProcedureResult:
-    """ISO 7401 frequency response by stepped sines of the steering wheel (0.1 to 3 Hz).
+    """ISO 7401 frequency response by sines of the steering wheel (0.1 to 3 Hz), one run each.
 
-    The amplitude gives a steady ``lateral_acceleration``; each frequency runs for at least
-    1 s and one cycle to settle, then two cycles whose yaw rate and lateral acceleration are
-    fitted by a sine of that frequency (least squares). KPIs: yaw_rate_gain_1hz_ratio (gain at
-    1 Hz over the steady gain) and yaw_rate_phase_1hz_deg (negative: the yaw rate lags).
-    The chart shows the linear single-track model built from the run's own stiffnesses.
+    The amplitude gives a steady ``lateral_acceleration`` (``steering_angle_deg`` gives it
+    instead). Each frequency f is a run from a trimmed straight start: a whole number of
+    cycles of at least 1 s straight, the sine for at least 1 s and one cycle to settle, then
+    two cycles whose yaw rate and lateral acceleration are fitted by a sine of f at 25
+    equally spaced samples per cycle (least squares, a discrete Fourier coefficient). KPIs:
+    yaw_rate_gain_1hz_ratio (gain at 1 Hz over the steady gain) and yaw_rate_phase_1hz_deg
+    (negative: the yaw rate lags). The chart shows the linear single-track model built from
+    the run's own stiffnesses.
     """
     speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
     freqs = tuple(float(f) for f in frequencies)
@@ -344,28 +375,21 @@ def frequency_response(
     car = vehicle(approach, tyre, params, generated, variant, compiled)
     v = speed_kmh / 3.6
     gear = gear_for_speed(car.values, v)
-    amp, step, st = _amplitude_for(car, v, gear, lateral_acceleration)
+    if steering_angle_deg is None:
+        amp, step, st = _amplitude_for(car, v, gear, lateral_acceleration)
+    else:
+        amp = check_range("steering_angle_deg", steering_angle_deg, 0.1, 360.0, "deg") / DEG
+        step = _step_run(car, v, gear, amp)
+        st = steady_state_values(step, 1.0 + 4.0 - 1.0)
     steady_gain_r = st["r"] / amp
     steady_gain_ay = st["v"] * st["r"] / amp
-    starts, windows, t = [], [], 1.0
+    rows, sines = [], {}
     for f in freqs:
-        settle = math.ceil(max(1.0, 1.0 / f) * f) / f
-        starts.append(t)
-        windows.append((t + settle, t + settle + 2.0 / f))
-        t += settle + 2.0 / f
-    end = t
-    loop = ClosedLoop(path=None, speed_control=True)
-    inputs = {"gear": Constant(gear), "v_ref": Constant(v),
-              "delta_sw": SteppedSine(tuple(starts), amp, freqs, end)}  # fmt: skip
-    dt = min(0.01, 1.0 / (50 * max(freqs)))
-    sol = run(car, loop, inputs, end + 0.5, v, dt=dt)
-    rows = []
-    for f, t0, (a, b) in zip(freqs, starts, windows):
-        k = (sol.t >= a) & (sol.t <= b)
-        s = 2 * math.pi * f * (sol.t[k] - t0)
-        basis = np.vstack([np.sin(s), np.cos(s), np.ones_like(s)]).T
-        gr, ga = (np.linalg.lstsq(basis, y[k], rcond=None)[0] for y in (sol["yaw_rate"], sol["ay_b"]))
-        rows.append((f, complex(gr[0], gr[1]) / amp, complex(ga[0], ga[1]) / amp))
+        sol, times = _sine_run(car, v, gear, amp, f)
+        sines[f"{f:g}Hz"] = sol
+        k = np.searchsorted(sol.t, times - 1e-9)
+        gr, ga = (_fourier(f, times, sol[o][k]) for o in ("yaw_rate", "ay_b"))
+        rows.append((f, gr / amp, ga / amp))
     f = np.array([r[0] for r in rows])
     Hr = np.array([r[1] for r in rows])
     Ha = np.array([r[2] for r in rows])
@@ -390,9 +414,10 @@ def frequency_response(
             "variant": car.model.variant,
         },  # fmt: skip
         kpis,
-        runs={"sines": sol, "steady": step},
+        runs={**sines, "steady": step},
     )
-    res.data.update(f=f, yaw_rate=Hr, lateral_acceleration=Ha, single_track=track, speed=v)
+    res.data.update(f=f, yaw_rate=Hr, lateral_acceleration=Ha, single_track=track, speed=v, car=car, amplitude=amp,
+                    gear=gear)  # fmt: skip
     res.charts["frequency_response.png"] = lambda path: _fr_chart(path, f, Hr, Ha, steady_gain_r, steady_gain_ay,
                                                                   track, v)  # fmt: skip
     if out is not None:
@@ -647,3 +672,59 @@ def step_steer_time_gradients(res: ProcedureResult, free: list[str] | None = Non
                 "method": f"IDAS adjoints, the implicit-function theorem on the crossing, steering held ({g.method})",
             }
     return grads
+
+
+def frequency_response_gradients(res: ProcedureResult, free: list[str] | None = None, samples: int = 11) -> dict:
+    """Gradients of the frequency response's ``yaw_rate_gain_1hz_ratio`` and ``yaw_rate_phase_1hz_deg``.
+
+    At 1 Hz the fit is the discrete Fourier coefficient c = s + i c' of the yaw rate's 50
+    samples over two cycles, a linear function of them; the steady gain is the step run's
+    mean yaw rate over its last second, here of ``samples`` equally spaced values. With the
+    steering amplitude held at the run's (``steering_angle_deg`` of the procedure holds it the
+    same way), ratio = |c| / R and phase = arg c, whose derivatives follow by the chain rule
+    from the samples' gradients: one IDAS adjoint sweep of the 1 Hz run and one of the step run.
+
+    Returns {kpi: gradient} for the two KPIs.
+    """
+    from vehicle_eom.runtime.inputs.scenario import Scenario
+    from vehicle_eom.runtime.public import used_parameters
+    from vehicle_eom.runtime.studies.gradient import Result, gradients
+
+    car, v, amp, gear = (res.data[k] for k in ("car", "speed", "amplitude", "gear"))
+    names = [n for n in (list(free) if free else used_parameters(car.model)) if not n.startswith("drv_")]
+    sim, p = car.simulator(ClosedLoop(path=None, speed_control=True))
+    inputs, times, end, _ = _sine_inputs(v, gear, amp, 1.0)
+    sc = Scenario(name="frequency-response", duration=end, output_step=0.01, initial_speed=v, inputs=inputs)
+    g1 = gradients(sim, sc, p, [Result(f"yaw_rate@{t:.6f}", "at", "yaw_rate", float(t)) for t in times], names)
+    y = np.array([g1.values[f"yaw_rate@{t:.6f}"] for t in times])
+    dy = np.array([[g1.gradients[f"yaw_rate@{t:.6f}"][n] for n in names] for t in times])
+    w = 2 * math.pi * times
+    ws, wc = 2.0 / len(times) * np.sin(w), 2.0 / len(times) * np.cos(w)
+    s, c = ws @ y, wc @ y
+    ds, dc = ws @ dy, wc @ dy
+    t_step, hold = 1.0, 4.0
+    steady_inputs = {"gear": Constant(gear), "v_ref": Constant(v), "delta_sw": _steer_step(amp, t_step)}
+    sc2 = Scenario(name="step", duration=t_step + hold, output_step=0.005, initial_speed=v, inputs=steady_inputs)
+    ts = np.linspace(t_step + hold - 1.0, t_step + hold, samples)
+    g2 = gradients(sim, sc2, p, [Result(f"yaw_rate@{t:.6f}", "at", "yaw_rate", float(t)) for t in ts], names)
+    R = np.mean([g2.values[f"yaw_rate@{t:.6f}"] for t in ts])
+    dR = np.mean([[g2.gradients[f"yaw_rate@{t:.6f}"][n] for n in names] for t in ts], axis=0)
+    mag = math.hypot(s, c)
+    ratio = mag / R
+    d_ratio = (s * ds + c * dc) / mag / R - mag * dR / R**2
+    phase = math.atan2(c, s) * DEG
+    d_phase = (s * dc - c * ds) / (s * s + c * c) * DEG
+    P = car.values
+    scale = {n: (P[n] if P.get(n, 0) != 0 else g1.reference.get(n, 1.0)) for n in names}
+    out = {}
+    for key, value, d in (("yaw_rate_gain_1hz_ratio", ratio, d_ratio), ("yaw_rate_phase_1hz_deg", phase, d_phase)):
+        grad = {n: float(d[j]) for j, n in enumerate(names)}
+        out[key] = {
+            "kpi": key,
+            "value": float(value),
+            "gradient": grad,
+            "normalised": {n: grad[n] * scale[n] / value for n in names},
+            "reference_values": {n: float(scale[n]) for n in names if P.get(n, 0) == 0},
+            "method": f"IDAS adjoints of the 1 Hz run's fit samples and the steady samples, amplitude held ({g1.method})",
+        }
+    return out
