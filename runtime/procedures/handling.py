@@ -725,6 +725,6 @@ def frequency_response_gradients(res: ProcedureResult, free: list[str] | None = 
             "gradient": grad,
             "normalised": {n: grad[n] * scale[n] / value for n in names},
             "reference_values": {n: float(scale[n]) for n in names if P.get(n, 0) == 0},
-            "method": f"IDAS adjoints of the 1 Hz run's fit samples and the steady samples, amplitude held ({g1.method})",
+            "method": f"IDAS adjoints of the 1 Hz fit samples and the steady samples, amplitude held ({g1.method})",
         }
     return out
