@@ -144,3 +144,9 @@ def test_stopping_distance_gradient_equals_central_differences_of_the_procedure(
         up = ve.procedures.braking(params={n: P[n] + h}).kpis["stopping_distance"]
         down = ve.procedures.braking(params={n: P[n] - h}).kpis["stopping_distance"]
         assert g["gradient"][n] == pytest.approx((up - down) / (2 * h), rel=tol), n
+
+
+def test_optimise_meets_a_stopping_distance_target():
+    res = ve.optimise("braking", {"stopping_distance": 62.0}, ["w_x"], progress=None)
+    assert res.success and res.kpis["stopping_distance"] == pytest.approx(62.0, rel=1e-3)
+    assert res.optimum["w_x"] > 1.0  # more drag: a shorter stop
