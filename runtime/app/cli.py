@@ -672,9 +672,14 @@ def cmd_procedure(args) -> int:
             raise ParameterError(f"--shift-rpm is for acceleration, not {args.name}")
         kwargs["shift_rpm"] = args.shift_rpm
     if args.gradient and args.name not in ve.procedures.GRADIENTS:
+        why = {
+            "double-lane-change": "its KPIs are a pass/fail and a bisection on it, not differentiable",
+            "acceleration": "the 0-100 time rests on shift times that are threshold crossings of their own; "
+            "not differentiated",
+        }.get(args.name, "its KPIs are not differentiated")
         raise ParameterError(
-            f"--gradient: {args.name}'s KPIs are not differentiated yet (differentiated: "
-            f"{', '.join(ve.procedures.GRADIENTS)}); leave --gradient out"
+            f"--gradient: {args.name}: {why} (differentiated: {', '.join(ve.procedures.GRADIENTS)}); "
+            "leave --gradient out"
         )
     t0 = time.perf_counter()
     result = ve.procedures.PROCEDURES[args.name](**kwargs)
