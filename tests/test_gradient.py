@@ -151,7 +151,7 @@ def test_optimise_meets_a_kpi_target_where_the_answer_is_known(tmp_path):
     "args",
     [
         ["--procedure", "double-lane-change", "--target", "passed=1", "--free", "mu"],
-        ["--procedure", "step-steer", "--target", "yaw_rate_overshoot=0.1", "--free", "mu"],
+        ["--procedure", "step-steer", "--target", "yaw_rate_peak_time_s=0.5", "--free", "mu"],
         ["--procedure", "step-steer", "--target", "yaw_rate_gain", "--free", "mu"],
         ["--procedure", "step-steer", "--target", "yaw_rate_gain=0.3", "--free", "foo"],
         ["--procedure", "step-steer", "--target", "yaw_rate_gain=0.3", "--free", "mu", "--bounds", "mu=2:3"],
