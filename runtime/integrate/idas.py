@@ -13,6 +13,7 @@ sensitivities) at the end of the previous one.
 
 from __future__ import annotations
 
+import io
 import math
 import os
 import sys
@@ -172,6 +173,39 @@ def quiet_stderr():
         os.close(saved)
 
 
+class _Held(io.TextIOBase):
+    """A text stream that holds back every line but the compile notices, which pass on."""
+
+    PASS = ("compiling ",)
+
+    def __init__(self, target):
+        self.target, self.held, self._line = target, [], ""
+
+    def write(self, text: str) -> int:
+        self._line += text
+        while "\n" in self._line:
+            line, self._line = self._line.split("\n", 1)
+            if line.startswith(self.PASS):
+                self.target.write(line + "\n")
+                self.target.flush()
+            else:
+                self.held.append(line + "\n")
+        return len(text)
+
+    def text(self) -> str:
+        return "".join(self.held) + self._line
+
+
+@contextmanager
+def held_stderr():
+    """Hold back IDAS's and CasADi's messages on standard error in the block (both go through
+    Python's sys.stderr); compile notices still pass. Yields a function returning the text held."""
+    sys.stderr.flush()
+    stream = _Held(sys.stderr)
+    with redirect_stderr(stream):
+        yield stream.text
+
+
 def tiled(u: np.ndarray, n: int) -> np.ndarray:
     """A constant DAE input as the (n_u, n) matrix of an integrator on n grid times."""
     return np.repeat(np.asarray(u, dtype=float).reshape(-1, 1), n, axis=1)
@@ -184,12 +218,20 @@ def integrate_plan(sim, plan: Plan, x0: np.ndarray, p: np.ndarray):
     grid time reached (`integrate_stepwise`).
     """
     z0 = np.zeros(sim.model.nz)
-    try:
-        return (*integrate_segments(sim, plan, x0, z0, p), None)
-    except RuntimeError as err:
-        reraise_interrupt(err)
-        with quiet_stderr():  # IDAS said why already; the retry fails the same way
-            return integrate_stepwise(sim, plan, x0, z0, p)
+    # IDAS prints why a call fails (e.g. IDACalcIC's line search at a restart whose algebraic
+    # variables are consistent already); the interval-by-interval retry usually succeeds, and
+    # then that text is noise: it is shown only when the retry fails too
+    with held_stderr() as first:
+        try:
+            return (*integrate_segments(sim, plan, x0, z0, p), None)
+        except RuntimeError as err:
+            reraise_interrupt(err)
+            said = first()
+    with quiet_stderr():
+        X, Z, failure = integrate_stepwise(sim, plan, x0, z0, p)
+    if failure is not None and said:
+        sys.stderr.write(said)
+    return X, Z, failure
 
 
 def integrate_segments(sim, plan: Plan, x, z, p):
