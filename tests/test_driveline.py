@@ -150,3 +150,19 @@ def test_optimise_meets_a_stopping_distance_target():
     res = ve.optimise("braking", {"stopping_distance": 62.0}, ["w_x"], progress=None)
     assert res.success and res.kpis["stopping_distance"] == pytest.approx(62.0, rel=1e-3)
     assert res.optimum["w_x"] > 1.0  # more drag: a shorter stop
+
+
+def test_a_retried_restart_leaves_no_solver_noise(capsys):
+    """The BMW's launch restarts once where IDACalcIC's line search gives up (the retry
+    succeeds): its note is held back; compile notices still pass."""
+    import sys
+
+    from vehicle_eom.runtime.integrate.idas import held_stderr
+
+    with held_stderr() as held:
+        print("compiling f with gcc (once)", file=sys.stderr)
+        print("The linesearch algorithm failed with too small a step.", file=sys.stderr)
+    err = capsys.readouterr().err
+    assert "compiling f" in err and "linesearch" not in err and "linesearch" in held()
+    res = ve.procedures.acceleration(params=ve.procedures.published_vehicle())
+    assert res.kpis["shifts"] >= 2 and "linesearch" not in capsys.readouterr().err
