@@ -486,19 +486,6 @@ def cmd_compare(args) -> int:
     return 0 if all(ok for _, ok in checks) else 1
 
 
-def _pairs(text, what):
-    out = {}
-    for item in (text or "").split(","):
-        if not item.strip():
-            continue
-        try:
-            k, v = item.split("=")
-            out[k.strip()] = float(v)
-        except ValueError:
-            raise VehicleEOMError(f"--{what}: cannot read {item!r}; write name=value, e.g. v=0.05") from None
-    return out
-
-
 def _prepare(args, differentiable: bool = False):
     """Scenario, model, packed and named parameters from the common command-line options.
 
@@ -523,6 +510,7 @@ def _prepare(args, differentiable: bool = False):
 
 
 def cmd_fit(args) -> int:
+    from vehicle_eom.runtime.inputs.params import parse_assignments
     from vehicle_eom.runtime.integrate.simulator import Simulator
     from vehicle_eom.runtime.public import experiments as read_experiments
     from vehicle_eom.runtime.reports.fit_report import write_dynamic_report
@@ -531,7 +519,7 @@ def cmd_fit(args) -> int:
     sc, model, p, values = _prepare(args, differentiable=True)
     free = [n.strip() for n in args.free.split(",") if n.strip()]
     signals = [s.strip() for s in args.signals.split(",")] if args.signals else None
-    experiments = read_experiments(args.data, sc, model, _pairs(args.sigma, "sigma"), signals)
+    experiments = read_experiments(args.data, sc, model, parse_assignments(args.sigma, "sigma", "v=0.05"), signals)
     sims = [Simulator(model) for _ in experiments]
     result = fit(sims, experiments, p, free, parse_bounds(args.bounds, free), args.max_iterations)
     write_dynamic_report(args.out, result, experiments, values, model.manifest, model.output_names)
@@ -648,6 +636,15 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+#: options of `procedure` that only some procedures take: (option, keyword of the function, procedures)
+PROCEDURE_OPTIONS = (
+    ("speed", "speed_kmh", ("step-steer", "frequency-response", "braking", "acceleration")),
+    ("radius", "radius", ("steady-state-circular",)),
+    ("deceleration", "deceleration", ("braking",)),
+    ("shift-rpm", "shift_rpm", ("acceleration",)),
+)
+
+
 def cmd_procedure(args) -> int:
     import vehicle_eom as ve
 
@@ -655,22 +652,13 @@ def cmd_procedure(args) -> int:
         raise ParameterError("--dof variable: the test procedures run the smooth model; leave --dof out")
     kwargs = dict(approach=args.approach, tyre=args.tyre, variant=args.variant, params=args.params or None,
                   generated=args.generated, compiled=not args.interpreted)  # fmt: skip
-    if args.speed is not None:
-        if args.name not in ("step-steer", "frequency-response", "braking", "acceleration"):
-            raise ParameterError(f"--speed: {args.name} sets its own speeds; leave --speed out")
-        kwargs["speed_kmh"] = args.speed
-    if args.radius is not None:
-        if args.name != "steady-state-circular":
-            raise ParameterError(f"--radius is for steady-state-circular, not {args.name}")
-        kwargs["radius"] = args.radius
-    if args.deceleration is not None:
-        if args.name != "braking":
-            raise ParameterError(f"--deceleration is for braking, not {args.name}")
-        kwargs["deceleration"] = args.deceleration
-    if args.shift_rpm is not None:
-        if args.name != "acceleration":
-            raise ParameterError(f"--shift-rpm is for acceleration, not {args.name}")
-        kwargs["shift_rpm"] = args.shift_rpm
+    for option, keyword, takers in PROCEDURE_OPTIONS:
+        value = getattr(args, option.replace("-", "_"))
+        if value is None:
+            continue
+        if args.name not in takers:
+            raise ParameterError(f"--{option} is for {', '.join(takers)}, not {args.name}; leave it out")
+        kwargs[keyword] = value
     if args.gradient and args.name not in ve.procedures.GRADIENTS:
         why = {
             "double-lane-change": "its KPIs are a pass/fail and a bisection on it, not differentiable",

@@ -43,6 +43,7 @@ import numpy as np
 
 from vehicle_eom.runtime.driver.paths import Path
 from vehicle_eom.runtime.errors import ParameterError
+from vehicle_eom.runtime.integrate.trim import driven_wheels
 from vehicle_eom.runtime.model import Model
 
 SMOOTH = 1e-3  # width of the smooth split between pedal and brake (of the command in [-1, 1])
@@ -213,7 +214,7 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
     if loop.traction_control:
         # slip ratios are functions of the state alone: any inputs do to read them
         y0 = model.outputs(t, xv, z, ca.vertcat(*[values[n] if n in values else U[n] for n in names_u]), pv)
-        left, right = (1, 2) if model.spec.get("driven_axle") == "front" else (3, 4)
+        left, right = driven_wheels(model)
         on = model.output_names
         kappa = (y0[on.index(f"kappa{left}")] + y0[on.index(f"kappa{right}")]) / 2
         ease = 0.5 * (1 - ca.tanh((kappa - D["drv_kappa_max"]) / D["drv_kappa_width"]))

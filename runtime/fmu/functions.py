@@ -38,7 +38,7 @@ def trim_functions(model: Model, prefix: str) -> list[ca.Function]:
     nw = G.size1_in(0)
     w, prm = ca.MX.sym("w", nw), ca.MX.sym("prm", npar + nu + 3)
     p, u0, speed, ratio = prm[:npar], prm[npar : npar + nu], prm[npar + nu], prm[npar + nu + 1]
-    idle = trim.idling(model, speed, u0)
+    idle = trim.idling(model, u0)
     res = G(w, prm)
     jac = ca.jacobian(res, w)
     start = trim.trim_guess(model, p, speed, ratio, ca.MX.zeros(nw), idle)

@@ -22,6 +22,21 @@ from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.files import read_text
 
 
+def parse_assignments(text, option: str, example: str) -> dict[str, float]:
+    """``a=1,b=2`` (the text of a command-line option) -> {name: value}; a ParameterError names
+    ``option`` and shows ``example`` for an item that is not NAME=NUMBER."""
+    out = {}
+    for item in str(text or "").split(","):
+        if not item.strip():
+            continue
+        try:
+            k, v = item.split("=")
+            out[k.strip()] = float(v)
+        except ValueError:
+            raise ParameterError(f"--{option}: cannot read {item!r}; write NAME=VALUE, e.g. {example}") from None
+    return out
+
+
 def bound_value(x) -> float:
     """A manifest bound as float (the manifest stores infinities as 'inf' and '-inf')."""
     if isinstance(x, str):

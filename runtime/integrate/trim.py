@@ -47,7 +47,7 @@ def other_extra_states(model: Model) -> list[str]:
     return [n for n in model.state_names[n_mechanical(model) :] if n not in POSITIONS]
 
 
-def idling(model: Model, speed, u0):
+def idling(model: Model, u0):
     """1 for a start with the clutch open (the engine idles), else 0 (number or CasADi)."""
     clutch = u0[model.input_names.index("clutch")]
     if isinstance(clutch, (ca.SX, ca.MX)):
@@ -91,7 +91,7 @@ def trim_residual(model: Model) -> ca.Function:
     prm = ca.SX.sym("prm", npar + nu + 3)
     p, u0, speed, ratio, t0 = prm[:npar], prm[npar : npar + nu], prm[npar + nu], prm[npar + nu + 1], prm[npar + nu + 2]
     r_w = p[model.parameter_names.index("r_w")]
-    idle = idling(model, speed, u0)
+    idle = idling(model, u0)
     x = state_from_unknowns(model, w, speed, ratio, ca.SX.zeros(model.nx), idle)
     z = w[len(POSITIONS) : len(POSITIONS) + model.nz]
     ode, alg = model.dae(t0, x, z, u0, p)
@@ -181,7 +181,7 @@ def trim_state(
     P = dict(zip(model.parameter_names, p))
     extra = other_extra_states(model)
     ratio = P[f"i_g{int(round(gear))}"] * P["i_0"]
-    idle = idling(model, speed, u0)
+    idle = idling(model, u0)
     if newton is None:
         from vehicle_eom.runtime.integrate.functions import BufferedCall
 
@@ -225,7 +225,7 @@ def trim_guess(model: Model, p, speed, ratio, w, idle=0.0):
 def trim_unknowns(model: Model, x0: np.ndarray, z0: np.ndarray, u0: np.ndarray) -> np.ndarray:
     """The trim unknowns (`POSITIONS`, z, extra states) of a trimmed state: a Newton start."""
     names = model.state_names
-    idle = idling(model, x0[names.index("x_c_dot")], u0)
+    idle = idling(model, u0)
     slots = [("phi_d_dot" if idle and n == "dl_twist" else n) for n in POSITIONS]
     return np.concatenate(
         [[x0[names.index(n)] for n in slots], z0, [x0[names.index(n)] for n in other_extra_states(model)]]
@@ -245,5 +245,5 @@ def initial_state_function(model: Model, solver: ca.Function, gear: int) -> ca.F
     speed = ca.MX.sym("speed")
     ratio = p[names.index(f"i_g{int(gear)}")] * p[names.index("i_0")]
     w = solver(w0, ca.vertcat(p, u0, speed, ratio, 0.0))
-    x = state_from_unknowns(model, w, speed, ratio, ca.MX.zeros(model.nx), idling(model, speed, u0))
+    x = state_from_unknowns(model, w, speed, ratio, ca.MX.zeros(model.nx), idling(model, u0))
     return ca.Function("initial_state", [p, w0, u0, speed], [x], ["p", "w0", "u0", "speed"], ["x"])

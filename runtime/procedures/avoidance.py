@@ -22,7 +22,16 @@ from vehicle_eom.runtime.driver import ClosedLoop, gear_for_speed
 from vehicle_eom.runtime.driver.paths import LaneChange
 from vehicle_eom.runtime.errors import SimulationError
 from vehicle_eom.runtime.inputs.maneuvers import Constant, Ramp, SineWithDwell, Step
-from vehicle_eom.runtime.procedures.common import DEG, G, ProcedureResult, check_range, run, vehicle
+from vehicle_eom.runtime.procedures.common import (
+    DEG,
+    G,
+    ProcedureResult,
+    check_range,
+    gradient_parameters,
+    kpi_gradient,
+    run,
+    vehicle,
+)
 
 OVERHANG_FRONT, OVERHANG_REAR = 0.85, 0.95
 
@@ -328,7 +337,6 @@ def sine_with_dwell_gradient(res: ProcedureResult, free: list[str] | None = None
     procedure holds it the same way).
     """
     from vehicle_eom.runtime.inputs.scenario import Scenario
-    from vehicle_eom.runtime.public import used_parameters
     from vehicle_eom.runtime.studies.gradient import Result, gradients
 
     car, rows = res.data["car"], res.data["rows"]
@@ -347,7 +355,7 @@ def sine_with_dwell_gradient(res: ProcedureResult, free: list[str] | None = None
                                         dwell=res.data["dwell"])}  # fmt: skip
     sc = Scenario(name="sine-with-dwell", duration=t1, output_step=0.005, initial_speed=res.data["speed"],
                   inputs=inputs)  # fmt: skip
-    names = [n for n in (list(free) if free else used_parameters(car.model)) if not n.startswith("drv_")]
+    names = gradient_parameters(car, free)
     results = [Result(f"yaw_rate@{t_peak:.6f}", "at", "yaw_rate", t_peak),
                Result(f"yaw_rate@{t1:.6f}", "at", "yaw_rate", t1)]  # fmt: skip
     g = gradients(sim, sc, p, results, names)
@@ -355,20 +363,8 @@ def sine_with_dwell_gradient(res: ProcedureResult, free: list[str] | None = None
     value = r1 / peak
     dpeak, dr1 = (np.array([g.gradients[x.text][n] for n in names]) for x in results)
     dg = (dr1 - value * dpeak) / peak
-    P = car.values
-    grad = {n: float(dg[j]) for j, n in enumerate(names)}
-    scale = {n: (P[n] if P.get(n, 0) != 0 else g.reference.get(n, 1.0)) for n in names}
-    return {
-        "kpi": "yaw_rate_ratio_1s",
-        "value": float(value),
-        "run": f"{fac:g}A",
-        "gradient": grad,
-        "normalised": {n: grad[n] * scale[n] / value for n in names},
-        "reference_values": {n: float(scale[n]) for n in names if P.get(n, 0) == 0},
-        "method": f"IDAS adjoints in the worst run, A held ({g.method})",
-        "not_differentiated": [
-            "yaw_rate_ratio_1_75s (the same way at COS + 1.75 s)",
-            "lateral_displacement_1_07s",
-            "passed (a yes/no)",
-        ],  # fmt: skip
-    }
+    not_differentiated = ["yaw_rate_ratio_1_75s (the same way at COS + 1.75 s)", "lateral_displacement_1_07s",
+                          "passed (a yes/no)"]  # fmt: skip
+    return kpi_gradient("yaw_rate_ratio_1s", value, dg, names, car, g.reference,
+                        f"IDAS adjoints in the worst run, A held ({g.method})", run=f"{fac:g}A",
+                        not_differentiated=not_differentiated)  # fmt: skip

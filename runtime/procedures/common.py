@@ -168,6 +168,32 @@ def run(car: Vehicle, loop: ClosedLoop, inputs: dict, duration: float, speed: fl
                        throw=throw)  # fmt: skip
 
 
+def gradient_parameters(car: Vehicle, free: list[str] | None) -> list[str]:
+    """The vehicle parameters a KPI gradient is taken to: ``free``, or every one the variant uses."""
+    from vehicle_eom.runtime.public import used_parameters
+
+    return [n for n in (list(free) if free else used_parameters(car.model)) if not n.startswith("drv_")]
+
+
+def kpi_gradient(kpi: str, value: float, d, names: list[str], car: Vehicle, reference: dict, method: str,
+                 **extra) -> dict:  # fmt: skip
+    """The record of one KPI's gradient: its value, dKPI/dp (``d`` in ``names`` order) and the
+    normalised (p / KPI) dKPI/dp, a parameter at 0 taking its ``reference`` value (the
+    gradient run's), the method, and any ``extra`` entries (e.g. what is not differentiated)."""
+    P = car.values
+    grad = {n: float(d[j]) for j, n in enumerate(names)}
+    scale = {n: (P[n] if P.get(n, 0) != 0 else reference.get(n, 1.0)) for n in names}
+    return {
+        "kpi": kpi,
+        "value": float(value),
+        "gradient": grad,
+        "normalised": {n: grad[n] * scale[n] / value for n in names},
+        "reference_values": {n: float(scale[n]) for n in names if P.get(n, 0) == 0},
+        "method": method,
+        **extra,
+    }
+
+
 def steady_state_values(sol, t_from: float) -> dict[str, float]:
     """Means from ``t_from`` to the end of: speed, yaw rate, lateral velocity, a_y, delta_sw."""
     k = sol.t >= t_from

@@ -25,6 +25,8 @@ from vehicle_eom.runtime.procedures.common import (
     G,
     ProcedureResult,
     check_range,
+    gradient_parameters,
+    kpi_gradient,
     response_times,
     run,
     single_track,
@@ -496,24 +498,10 @@ def step_steer_gradient(res: ProcedureResult, free: list[str] | None = None, sam
     ks = names.index("drv_steer_gain")
     ds = -dPhi / dPhi[ks]
     dg = (dR + dR[ks] * ds) / amp - (R / amp) * ds
-    value = R / amp
     vehicle = [n for n in names if n != "drv_steer_gain"]
-    grad = {n: float(dg[names.index(n)]) for n in vehicle}
-    scale = {n: (car.values[n] if car.values.get(n, 0) != 0 else g.reference.get(n, 1.0)) for n in vehicle}
-    return {
-        "kpi": "yaw_rate_gain",
-        "value": float(value),
-        "gradient": grad,
-        "normalised": {n: grad[n] * scale[n] / value for n in vehicle},
-        "reference_values": {n: float(scale[n]) for n in vehicle if car.values.get(n, 0) == 0},
-        "method": f"IDAS adjoints and the implicit-function theorem on the amplitude ({g.method})",
-        "not_differentiated": [
-            "yaw_rate_response_time_s",
-            "yaw_rate_peak_time_s",
-            "yaw_rate_overshoot",
-            "lateral_acceleration_response_time_s",
-        ],  # fmt: skip
-    }
+    return kpi_gradient("yaw_rate_gain", R / amp, [dg[names.index(n)] for n in vehicle], vehicle, car, g.reference,
+                        f"IDAS adjoints and the implicit-function theorem on the amplitude ({g.method})",
+                        not_differentiated=["yaw_rate_peak_time_s (a sampled maximum's time)"])  # fmt: skip
 
 
 def steady_state_circular_gradient(res: ProcedureResult, free: list[str] | None = None, samples: int = 40) -> dict:
@@ -528,7 +516,6 @@ def steady_state_circular_gradient(res: ProcedureResult, free: list[str] | None 
     sweep, plus the explicit dependence of s on i_s, a and b.
     """
     from vehicle_eom.runtime.inputs.scenario import Scenario
-    from vehicle_eom.runtime.public import used_parameters
     from vehicle_eom.runtime.studies.gradient import Result, gradients
 
     car, sol, lin = res.data["car"], res.runs["circle"], res.data["linear"]
@@ -538,7 +525,7 @@ def steady_state_circular_gradient(res: ProcedureResult, free: list[str] | None 
     times = sol.t[pick]
     sc = Scenario(name="steady-state-circular", duration=float(times[-1]), output_step=0.05,
                   initial_speed=res.data["speed"], inputs=res.data["inputs"])  # fmt: skip
-    names = [n for n in (list(free) if free else used_parameters(car.model)) if not n.startswith("drv_")]
+    names = gradient_parameters(car, free)
     outs = ("delta_sw", "yaw_rate", "v")
     results = [Result(f"{o}@{t:.6f}", "at", o, float(t)) for o in outs for t in times]
     g = gradients(sim, sc, p, results, names)
@@ -562,19 +549,12 @@ def steady_state_circular_gradient(res: ProcedureResult, free: list[str] | None 
     # dK = sum_i [(s_i - sm) - 2 K (a_i - am)] da_i / Saa + sum_i (a_i - am) ds_i / Saa
     dK = (((s - sm) - 2 * K * (a - am))[:, None] * da).sum(axis=0) / Saa + ((a - am)[:, None] * ds).sum(axis=0) / Saa
     unit = DEG * G
-    value = K * unit
-    grad = {n: float(dK[j] * unit) for j, n in enumerate(names)}
-    scale = {n: (P[n] if P.get(n, 0) != 0 else g.reference.get(n, 1.0)) for n in names}
-    return {
-        "kpi": "understeer_gradient_deg_per_g",
-        "value": float(value),
-        "samples": [float(t) for t in times],
-        "gradient": grad,
-        "normalised": {n: grad[n] * scale[n] / value for n in names},
-        "reference_values": {n: float(scale[n]) for n in names if P.get(n, 0) == 0},
-        "method": f"IDAS adjoints of {len(times)} samples of the linear range and the slope's chain rule ({g.method})",
-        "not_differentiated": ["sideslip_gradient_deg_per_g", "roll_gradient_deg_per_g", "max_lateral_acceleration"],
-    }
+    return kpi_gradient(
+        "understeer_gradient_deg_per_g", K * unit, dK * unit, names, car, g.reference,
+        f"IDAS adjoints of {len(times)} samples of the linear range and the slope's chain rule ({g.method})",
+        samples=[float(t) for t in times],
+        not_differentiated=["sideslip_gradient_deg_per_g", "roll_gradient_deg_per_g", "max_lateral_acceleration"],
+    )  # fmt: skip
 
 
 def _crossing_gradient(h, rel_a, rel_b, drel_a, drel_b, level=0.9):
@@ -607,7 +587,6 @@ def step_steer_time_gradients(res: ProcedureResult, free: list[str] | None = Non
     Returns {kpi: {"value", "gradient", "normalised", ...}} for the three KPIs.
     """
     from vehicle_eom.runtime.inputs.scenario import Scenario
-    from vehicle_eom.runtime.public import used_parameters
     from vehicle_eom.runtime.studies.gradient import Result, gradients
 
     car, sol, v, amp, t_step = (res.data[k] for k in ("car", "run", "speed", "amplitude", "t_step"))
@@ -617,7 +596,7 @@ def step_steer_time_gradients(res: ProcedureResult, free: list[str] | None = Non
     sim, p = car.simulator(loop)
     inputs = {"gear": Constant(gear), "v_ref": Constant(v), "delta_sw": _steer_step(amp, t_step)}
     sc = Scenario(name="step-steer", duration=t_step + hold, output_step=0.005, initial_speed=v, inputs=inputs)
-    names = [n for n in (list(free) if free else used_parameters(car.model)) if not n.startswith("drv_")]
+    names = gradient_parameters(car, free)
     k = sol.t >= t_step - 0.5
     t = sol.t[k]
     h = float(t[1] - t[0])
@@ -643,8 +622,6 @@ def step_steer_time_gradients(res: ProcedureResult, free: list[str] | None = Non
     def der(out, tt):
         return np.array([g.gradients[f"{out}@{tt:.6f}"][n] for n in names])
 
-    P = car.values
-    scale = {n: (P[n] if P.get(n, 0) != 0 else g.reference.get(n, 1.0)) for n in names}
     grads = {}
     for out, key in (("yaw_rate", "yaw_rate_response_time_s"), ("ay_b", "lateral_acceleration_response_time_s")):
         t0, ta, tb, tp, tss = plan[out]
@@ -662,15 +639,9 @@ def step_steer_time_gradients(res: ProcedureResult, free: list[str] | None = Non
             rp, drp = _relative(yp, dyp, y0, dy0, span, dspan)
             entries.append(("yaw_rate_overshoot", rp - 1.0, drp))
         for name, value, d in entries:
-            grad = {n: float(d[j]) for j, n in enumerate(names)}
-            grads[name] = {
-                "kpi": name,
-                "value": float(value),
-                "gradient": grad,
-                "normalised": {n: grad[n] * scale[n] / value for n in names},
-                "reference_values": {n: float(scale[n]) for n in names if P.get(n, 0) == 0},
-                "method": f"IDAS adjoints, the implicit-function theorem on the crossing, steering held ({g.method})",
-            }
+            grads[name] = kpi_gradient(name, value, d, names, car, g.reference,
+                                       f"IDAS adjoints, the implicit-function theorem on the crossing, steering held "
+                                       f"({g.method})")  # fmt: skip
     return grads
 
 
@@ -687,11 +658,10 @@ def frequency_response_gradients(res: ProcedureResult, free: list[str] | None = 
     Returns {kpi: gradient} for the two KPIs.
     """
     from vehicle_eom.runtime.inputs.scenario import Scenario
-    from vehicle_eom.runtime.public import used_parameters
     from vehicle_eom.runtime.studies.gradient import Result, gradients
 
     car, v, amp, gear = (res.data[k] for k in ("car", "speed", "amplitude", "gear"))
-    names = [n for n in (list(free) if free else used_parameters(car.model)) if not n.startswith("drv_")]
+    names = gradient_parameters(car, free)
     sim, p = car.simulator(ClosedLoop(path=None, speed_control=True))
     inputs, times, end, _ = _sine_inputs(v, gear, amp, 1.0)
     sc = Scenario(name="frequency-response", duration=end, output_step=0.01, initial_speed=v, inputs=inputs)
@@ -714,17 +684,7 @@ def frequency_response_gradients(res: ProcedureResult, free: list[str] | None = 
     d_ratio = (s * ds + c * dc) / mag / R - mag * dR / R**2
     phase = math.atan2(c, s) * DEG
     d_phase = (s * dc - c * ds) / (s * s + c * c) * DEG
-    P = car.values
-    scale = {n: (P[n] if P.get(n, 0) != 0 else g1.reference.get(n, 1.0)) for n in names}
-    out = {}
-    for key, value, d in (("yaw_rate_gain_1hz_ratio", ratio, d_ratio), ("yaw_rate_phase_1hz_deg", phase, d_phase)):
-        grad = {n: float(d[j]) for j, n in enumerate(names)}
-        out[key] = {
-            "kpi": key,
-            "value": float(value),
-            "gradient": grad,
-            "normalised": {n: grad[n] * scale[n] / value for n in names},
-            "reference_values": {n: float(scale[n]) for n in names if P.get(n, 0) == 0},
-            "method": f"IDAS adjoints of the 1 Hz fit samples and the steady samples, amplitude held ({g1.method})",
-        }
-    return out
+    method = f"IDAS adjoints of the 1 Hz fit samples and the steady samples, amplitude held ({g1.method})"
+    return {key: kpi_gradient(key, value, d, names, car, g1.reference, method)
+            for key, value, d in (("yaw_rate_gain_1hz_ratio", ratio, d_ratio),
+                                  ("yaw_rate_phase_1hz_deg", phase, d_phase))}  # fmt: skip

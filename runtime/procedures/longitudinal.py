@@ -38,7 +38,15 @@ from vehicle_eom.runtime.driver.closed_loop import gear_for_speed
 from vehicle_eom.runtime.driver.paths import Straight
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.inputs.maneuvers import Constant, Held, Table
-from vehicle_eom.runtime.procedures.common import ProcedureResult, check_range, run, vehicle
+from vehicle_eom.runtime.integrate.trim import driven_wheels
+from vehicle_eom.runtime.procedures.common import (
+    ProcedureResult,
+    check_range,
+    gradient_parameters,
+    kpi_gradient,
+    run,
+    vehicle,
+)
 
 BRAKE_ONSET, BRAKE_RAMP = 0.5, 0.2  # s
 V_REST = 0.01  # m/s: at rest below this speed
@@ -245,15 +253,14 @@ def acceleration(
             f"{3.6 * float(np.max(sol['v'])):.1f} km/h); lower --speed or check the engine and gear parameters"
         )
     end = t100 + 1.0
+    left, right = driven_wheels(sim.model)
     kpis = {
         "time_0_100_s": t100,
         "shifts": len(shifts),
         "shift_times_s": shifts,
         "engine_speed_at_shifts_rpm": [float(np.interp(ts, sol.t, sol["n_d"])) for ts in shifts],
         "peak_acceleration": float(np.max(sol["ax_b"][sol.t <= end])),
-        "peak_driven_wheel_slip": float(np.max(np.maximum(sol["kappa3"], sol["kappa4"])[sol.t <= end]))
-        if sim.model.spec.get("driven_axle") != "front"
-        else float(np.max(np.maximum(sol["kappa1"], sol["kappa2"])[sol.t <= end])),
+        "peak_driven_wheel_slip": float(np.max(np.maximum(sol[f"kappa{left}"], sol[f"kappa{right}"])[sol.t <= end])),
         "min_engine_speed_rpm": float(np.min(sol["n_d"][sol.t <= end])),
     }
     if speed_kmh != 100.0:
@@ -324,13 +331,12 @@ def braking_gradient(res: ProcedureResult, free: list[str] | None = None) -> dic
     from one IDAS adjoint sweep through the run (`studies.gradient`).
     """
     from vehicle_eom.runtime.inputs.scenario import Scenario
-    from vehicle_eom.runtime.public import used_parameters
     from vehicle_eom.runtime.studies.gradient import Result, gradients
 
     car, sol, t0, ts = res.data["car"], res.runs["braking"], res.data["brake_onset"], res.data["t_stop"]
     loop, inputs = res.data["loop"], res.data["inputs"]
     sim, p = car.simulator(loop)
-    names = [n for n in (list(free) if free else used_parameters(car.model)) if not n.startswith("drv_")]
+    names = gradient_parameters(car, free)
     names_all = names + ["drv_brake_gain"]
     sc = Scenario(name="braking", duration=ts, output_step=0.005, initial_speed=res.data["speed"], inputs=inputs)
     results = [Result(f"x_c@{t0:.6f}", "at", "x_c", t0), Result(f"x_c@{ts:.6f}", "at", "x_c", ts),
@@ -341,22 +347,13 @@ def braking_gradient(res: ProcedureResult, free: list[str] | None = None) -> dic
     dts = -dvs / a
     dS = dxs + V_REST * dts - dx0
     kb = names_all.index("drv_brake_gain")
-    P = car.values
-    grad = {n: float(dS[j]) for j, n in enumerate(names)}
-    for n in ("m", "r_w"):  # the brake torque m r_w a is set from them
-        if n in grad:
-            grad[n] += float(dS[kb]) / P[n]
+    d = dS[: len(names)].copy()
+    for j, n in enumerate(names):  # the brake torque m r_w a is set from them
+        if n in ("m", "r_w"):
+            d[j] += dS[kb] / car.values[n]
     value = g.values[results[1].text] - g.values[results[0].text]
-    scale = {n: (P[n] if P.get(n, 0) != 0 else g.reference.get(n, 1.0)) for n in names}
-    return {
-        "kpi": "stopping_distance",
-        "value": float(value),
-        "gradient": grad,
-        "normalised": {n: grad[n] * scale[n] / value for n in names},
-        "reference_values": {n: float(scale[n]) for n in names if P.get(n, 0) == 0},
-        "method": f"IDAS adjoints and the implicit-function theorem on the stop ({g.method})",
-        "not_differentiated": [
-            "mean_fully_developed_deceleration (threshold speeds: differentiable the same way)",
-            "stopped (a yes/no)",
-        ],  # fmt: skip
-    }
+    not_differentiated = ["mean_fully_developed_deceleration (threshold speeds: differentiable the same way)",
+                          "stopped (a yes/no)"]  # fmt: skip
+    return kpi_gradient("stopping_distance", value, d, names, car, g.reference,
+                        f"IDAS adjoints and the implicit-function theorem on the stop ({g.method})",
+                        not_differentiated=not_differentiated)  # fmt: skip

@@ -54,7 +54,9 @@ class OptimiseResult:
         doc = folder / "optimise.json"
         atomic_write_text(doc, json.dumps({k: v for k, v in vars(self).items()}, indent=2, default=float) + "\n")
         fig, axes = subplots(1, 2, figsize=(10, 3.8))
-        it = np.arange(len(self.history))
+        from matplotlib.ticker import MaxNLocator
+
+        it = np.arange(1, len(self.history) + 1)  # numbered as the progress lines number them
         for k, target in self.targets.items():
             axes[0].plot(it, [h["kpis"][k] for h in self.history], "o-", label=k)
             axes[0].axhline(target, ls="--", color="0.4", lw=1)
@@ -66,6 +68,7 @@ class OptimiseResult:
         for ax in axes:
             ax.grid(alpha=0.3)
             ax.legend(loc="best", fontsize=8)
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         fig.suptitle(f"optimise {self.procedure}: {self.message}")
         fig.tight_layout()
         return [toml, doc, save_figure(fig, folder / "optimise.png")]
@@ -73,17 +76,11 @@ class OptimiseResult:
 
 def parse_targets(text) -> dict[str, float]:
     """``yaw_rate_gain=0.36`` (comma-separated) -> {key: value}."""
+    from vehicle_eom.runtime.inputs.params import parse_assignments
+
     if isinstance(text, dict):
         return {str(k): float(v) for k, v in text.items()}
-    out = {}
-    for item in str(text).split(","):
-        if not item.strip():
-            continue
-        try:
-            k, v = item.split("=")
-            out[k.strip()] = float(v)
-        except ValueError:
-            raise ParameterError(f"--target: cannot read {item!r}; write KEY=VALUE, e.g. yaw_rate_gain=0.36") from None
+    out = parse_assignments(text, "target", "yaw_rate_gain=0.36")
     if not out:
         raise ParameterError("--target: give at least one KEY=VALUE")
     return out
