@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 import vehicle_eom as ve
-from vehicle_eom.runtime.integrate.idas import integrate_segments, integrate_stepwise
+from vehicle_eom.runtime.integrate.segments import integrate_segments, integrate_stepwise
 from vehicle_eom.runtime.public import resolve
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -157,7 +157,7 @@ def test_a_retried_restart_leaves_no_solver_noise(capsys):
     succeeds): its note is held back; compile notices still pass."""
     import sys
 
-    from vehicle_eom.runtime.integrate.idas import held_stderr
+    from vehicle_eom.runtime.integrate.segments import held_stderr
 
     with held_stderr() as held:
         print("compiling f with gcc (once)", file=sys.stderr)

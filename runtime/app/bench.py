@@ -119,11 +119,13 @@ def _baseline(spec_approach, sc, p, model, x0, repeat=3, rtol=1e-6, atol=1e-6):
     from vehicle_eom.derive.baseline import lambdified_rhs
     from vehicle_eom.derive.variants import ModelSpec
     from vehicle_eom.runtime.inputs.maneuvers import Constant
+    from vehicle_eom.runtime.integrate.plan import default_input
 
     t_build = time.perf_counter()
     rhs, _ = lambdified_rhs(ModelSpec(approach=spec_approach, tyre=sc.tyre))
     build = time.perf_counter() - t_build
-    man = [sc.inputs.get(name, Constant(2.0 if name == "gear" else 0.0)) for name in model.input_names]
+    # every input the scenario leaves unset at the value a run gives it (clutch closed, gear 2)
+    man = [sc.inputs.get(name, Constant(default_input(name))) for name in model.input_names]
     breaks = sorted({b for m in man for b in m.breakpoints() if 0 < b < sc.duration})
     bounds = [0.0, *breaks, sc.duration]
     times = []
@@ -146,6 +148,58 @@ def _baseline(spec_approach, sc, p, model, x0, repeat=3, rtol=1e-6, atol=1e-6):
     return statistics.median(times), build, x, nfev
 
 
+def _step_counts(sim, sc, p) -> dict:
+    """Steps and right-hand-side (residual) calls of one run of ``sim``'s backend, over its segments."""
+    import casadi as ca
+
+    from vehicle_eom.runtime.integrate.cvodes import cvodes_options
+    from vehicle_eom.runtime.integrate.idas import idas_integrator, idas_options
+
+    m = sim.model
+    plan = sim.plan(sc.inputs, sc.duration, sc.output_step)
+    x, _ = sim.trim(p, sim.start_inputs(plan), sc.initial_speed, plan.gear0(), plan.t0)
+    z = np.zeros(m.nz)
+    steps = calls = 0
+    for seg in plan.segments(sim.options.max_chunk):
+        if sim.options.backend == "idas":
+            F = idas_integrator("idas", sim.functions.dae(), seg.key, idas_options(m, sim.options))
+            res = F(x0=x, z0=z, p=p, u=seg.U)
+            z = np.array(res["zf"])[:, -1]
+        else:
+            F = ca.integrator("cvodes", "cvodes", sim.functions.ode(), seg.key[0], list(seg.key[1:]),
+                              cvodes_options(m, sim.options))  # fmt: skip
+            res = F(x0=x, p=p, u=seg.U)
+        x = np.array(res["xf"])[:, -1]
+        stats = F.stats()
+        steps += stats["nsteps"]
+        calls += stats["nfevals"]
+    return {"steps": steps, "calls": calls}
+
+
+def _backend_rows(a, model, sc, p, repeat, rows, extra) -> None:
+    """The compiled paper run on each integrator backend, alternating, with their step counts."""
+    from vehicle_eom.runtime.integrate.backend import BACKENDS
+    from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
+
+    sims = {b: Simulator(model, SolverOptions(compiled=True, backend=b)) for b in BACKENDS}
+    times = {b: [] for b in sims}
+    finals = {}
+    for b, sim in sims.items():
+        finals[b] = float(_time_runs(sim, sc, p, 1)[1]["v"][-1])  # builds (and compiles) first
+    for _ in range(repeat):
+        for b, sim in sims.items():
+            times[b] += _time_runs(sim, sc, p, 1)[0]
+    for b, sim in sims.items():
+        rows[f"Approach {a}: compiled, backend {b}"] = statistics.median(times[b])
+        counts = _step_counts(sim, sc, p)
+        extra[f"approach{a}_{b}_steps"] = counts["steps"]
+        extra[f"approach{a}_{b}_rhs_calls"] = counts["calls"]
+    extra[f"approach{a}_ratio_cvodes_over_idas"] = (
+        rows[f"Approach {a}: compiled, backend cvodes"] / rows[f"Approach {a}: compiled, backend idas"]
+    )
+    extra[f"approach{a}_cvodes_v_final_minus_idas"] = finals["cvodes"] - finals["idas"]
+
+
 def bench_simulate(repeat: int, baseline: bool = True) -> dict:
     from vehicle_eom.runtime.integrate.events import VariableDofSimulator
     from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
@@ -164,7 +218,7 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
         t0 = time.perf_counter()
         csim.functions.dae()
         rows[f"Approach {a}: compile (cached after the first time)"] = time.perf_counter() - t0
-        _time_runs(csim, sc, p, 1)
+        _, sol_c = _time_runs(csim, sc, p, 1)
         extra[f"approach{a}_compile_message"] = csim.compile_message
         extra[f"approach{a}_v_final"] = float(sol["v"][-1])
         # the same run with a variable number of DOF (rolling constraints, event handling);
@@ -186,14 +240,10 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
         extra[f"approach{a}_ratio_variable_dof_over_smooth_compiled"] = (
             rows[f"Approach {a}: variable DOF, compiled"] / rows[f"Approach {a}: compiled"]
         )
+        _backend_rows(a, model, sc, p, repeat, rows, extra)
         if baseline:
-            man = dict(sc.inputs)
-            u0 = np.array(
-                [
-                    man[n].piece_at(0.0).value(0.0) if n in man else (2.0 if n == "gear" else 0.0)
-                    for n in model.input_names
-                ]
-            )
+            plan = csim.plan(sc.inputs, sc.duration, sc.output_step)
+            u0 = csim.start_inputs(plan)
             x0, _ = trim_state(model, p, u0, sc.initial_speed, u0[model.input_names.index("gear")])
             bt, build, xb, nfev = _baseline(a, sc, p, model, x0)
             # compiled runs right after the baseline's, for a ratio of the same minute
@@ -201,7 +251,14 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
             rows[f"Approach {a}: baseline lambdify + solve_ivp BDF"] = bt
             rows[f"Approach {a}: baseline, lambdify build"] = build
             vx = xb[model.state_names.index("x_c_dot")]
+            vx_compiled = float(sol_c.x[model.state_names.index("x_c_dot"), -1])
+            if abs(vx - vx_compiled) > 1e-3:
+                raise RuntimeError(
+                    f"the baseline of Approach {a} ends at vx = {vx:.6g} m/s and the compiled run at "
+                    f"{vx_compiled:.6g} m/s: they do not integrate the same problem"
+                )
             extra[f"approach{a}_baseline_vx_final"] = float(vx)
+            extra[f"approach{a}_baseline_speed_difference"] = float(vx - vx_compiled)
             extra[f"approach{a}_baseline_nfev"] = nfev
             extra[f"approach{a}_ratio_baseline_over_compiled"] = bt / rows[f"Approach {a}: compiled"]
             extra[f"approach{a}_ratio_baseline_over_interpreted"] = bt / rows[f"Approach {a}: interpreted"]
@@ -530,6 +587,8 @@ def _print(result: dict) -> None:
     for name, value in result.get("extra", {}).items():
         if "ratio" in name and not name.endswith("iterations"):
             print(f"{name:62s} {value:10.1f} x")
+        elif "difference" in name or "minus" in name:
+            print(f"{name:62s} {value:12.2e}")
         elif not name.endswith("message") and "baseline_vx" not in name and "v_final" not in name:
             print(f"{name:62s} {value!s:>12s}")
     for name, (op, target) in result.get("targets", {}).items():

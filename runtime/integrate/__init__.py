@@ -3,7 +3,10 @@
 - plan.py: output times, breakpoints and the inputs' piece coefficients of a run;
 - functions.py: the DAE, outputs and guards, compiled or interpreted, and how they are called;
 - compiled.py: C code generation and the compiled-library cache;
-- idas.py: solver options, segment-wise runs, the stepwise retry, forward sensitivities;
+- options.py: the solver options (which backend, tolerances);
+- backend.py: the integrator seam, one protocol and the table of backends;
+- idas.py: IDAS on the DAE (the default backend); cvodes.py: CVODES on the ODE form;
+- segments.py: segment-wise runs, the stepwise retry, forward sensitivities, for every backend;
 - trim.py: the trimmed initial state;
 - events.py: a variable number of DOF (guards, location, projection);
 - simulator.py: the Simulator that composes them, with per-thread caches.
@@ -12,7 +15,7 @@
 from __future__ import annotations
 
 from vehicle_eom.runtime.integrate.events import EventOptions, VariableDofSimulator
-from vehicle_eom.runtime.integrate.idas import SolverOptions
+from vehicle_eom.runtime.integrate.options import SolverOptions
 from vehicle_eom.runtime.integrate.plan import Plan, make_plan, output_grid
 from vehicle_eom.runtime.integrate.simulator import Simulator
 

@@ -46,9 +46,11 @@ import numpy as np
 from vehicle_eom.runtime.errors import ModelFileError, ParameterError
 from vehicle_eom.runtime.inputs.maneuvers import Constant, Maneuver, Piece
 from vehicle_eom.runtime.integrate.functions import BoundedCache, BufferedCall
-from vehicle_eom.runtime.integrate.idas import SolverOptions, idas_options, tiled
+from vehicle_eom.runtime.integrate.idas import idas_integrator, idas_options
 from vehicle_eom.runtime.integrate.interrupts import reraise_interrupt
+from vehicle_eom.runtime.integrate.options import SolverOptions
 from vehicle_eom.runtime.integrate.plan import pieces_u
+from vehicle_eom.runtime.integrate.segments import tiled
 from vehicle_eom.runtime.integrate.simulator import Simulator
 from vehicle_eom.runtime.model import Model
 
@@ -179,7 +181,7 @@ class VariableDofSimulator(Simulator):
                 ["t", "x", "z", "p", "u"], ["ode", "alg", "quad", "zero"],
             )  # fmt: skip
             opts = idas_options(self.model, self.options, calc_ic=False, step0=1e-5)
-            st.locator = ca.integrator("idas_locate", "idas", fn, 0.0, [1.0], opts)
+            st.locator = idas_integrator("idas_locate", fn, (0.0, 1.0), opts)
         return st.locator
 
     def _stepwise(self, x, z, p, man, rel, t_a, err):

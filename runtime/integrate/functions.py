@@ -1,7 +1,8 @@
-"""The functions IDAS and the output stage call, compiled or interpreted, and how they are called.
+"""The functions the integrators and the output stage call, compiled or interpreted, and how they are called.
 
 - `run_dae`: the DAE of a run, (t, x, z, p, u) -> (ode, alg), with the inputs evaluated
-  from their piece coefficients in ``u`` (runtime/integrate/plan.py).
+  from their piece coefficients in ``u`` (runtime/integrate/plan.py); `run_ode` the same
+  run in ODE form (z = M^-1 f solved inside, for CVODES), `run_accelerations` that z;
 - `ModelFunctions`: the DAE, the outputs, the mass-forcing split and the variable-DOF
   guards of one model, built on first use, compiled in compiled mode.
 - `BufferedCall`: a Function evaluated into preallocated NumPy arrays.
@@ -92,25 +93,62 @@ class BufferedCall:
         return {k: a.T.copy() for k, a in self._out.items()}
 
 
-def run_dae(model: Model) -> ca.Function:
-    """SX Function (t, x, z, p, u) -> (ode, alg, quad, zero) of a run; ``u`` as `plan.u_names`.
+def input_values(u, t, n_inputs: int):
+    """The inputs' values at ``t`` from their piece coefficients ``u`` (`plan.u_names`).
 
     Input k is c0 + c1 s + A sin(w s + phase) at s = u[t_offset] + t.
     """
-    nu = len(model.input_names)
+    s = u[0] + t
+    n = len(COEFFICIENTS)
+    values = [
+        u[1 + n * k] + u[2 + n * k] * s + u[3 + n * k] * ca.sin(u[4 + n * k] * s + u[5 + n * k])
+        for k in range(n_inputs)
+    ]
+    return s, ca.vertcat(*values)
+
+
+def run_dae(model: Model) -> ca.Function:
+    """SX Function (t, x, z, p, u) -> (ode, alg, quad, zero) of a run; ``u`` as `plan.u_names`."""
     t = ca.SX.sym("t")
     x = ca.SX.sym("x", model.nx)
     z = ca.SX.sym("z", model.nz)
     p = ca.SX.sym("p", len(model.parameter_names))
     u = ca.SX.sym("u", len(u_names(model.input_names)))
-    s = u[0] + t
-    n = len(COEFFICIENTS)
-    values = [
-        u[1 + n * k] + u[2 + n * k] * s + u[3 + n * k] * ca.sin(u[4 + n * k] * s + u[5 + n * k]) for k in range(nu)
-    ]
-    ode, alg = model.dae(s, x, z, ca.vertcat(*values), p)
+    s, values = input_values(u, t, len(model.input_names))
+    ode, alg = model.dae(s, x, z, values, p)
     return ca.Function(
         "run_dae", [t, x, z, p, u], [ode, alg, ca.SX(0, 1), ca.SX(0, 1)], ["t", "x", "z", "p", "u"],
+        ["ode", "alg", "quad", "zero"],
+    )  # fmt: skip
+
+
+def run_accelerations(model: Model) -> ca.Function:
+    """MX Function (t, x, p, u) -> z of a run: the accelerations solving M(q) z = f.
+
+    M is factorised numerically by CasADi's sparse QR at every call (as in the FMU); it is
+    never inverted symbolically.
+    """
+    t, x = ca.MX.sym("t"), ca.MX.sym("x", model.nx)
+    p, u = ca.MX.sym("p", len(model.parameter_names)), ca.MX.sym("u", len(u_names(model.input_names)))
+    s, values = input_values(u, t, len(model.input_names))
+    M, f = model.mass_forcing_function(s, x, values, p)
+    return ca.Function("run_accelerations", [t, x, p, u], [ca.solve(M, f, "qr")], ["t", "x", "p", "u"], ["z"])
+
+
+def run_ode(model: Model) -> ca.Function:
+    """MX Function (t, x, z, p, u) -> (ode, alg, quad, zero) of a run in ODE form (z empty).
+
+    x' = [dq/dt, M(q)^-1 f, ...]: the DAE's ode with z from `run_accelerations`, the form
+    the FMU carries and CVODES integrates.
+    """
+    t, x = ca.MX.sym("t"), ca.MX.sym("x", model.nx)
+    p, u = ca.MX.sym("p", len(model.parameter_names)), ca.MX.sym("u", len(u_names(model.input_names)))
+    z = run_accelerations(model)(t, x, p, u)
+    s, values = input_values(u, t, len(model.input_names))
+    ode = model.dae(s, x, z, values, p)[0]
+    empty = ca.MX(0, 1)
+    return ca.Function(
+        "run_ode", [t, x, ca.MX.sym("z", 0), p, u], [ode, empty, empty, empty], ["t", "x", "z", "p", "u"],
         ["ode", "alg", "quad", "zero"],
     )  # fmt: skip
 
@@ -176,6 +214,21 @@ class ModelFunctions:
         tag = self._tag("run_dae") + ("_soc" if self.second_order else "")
         fn, self.compile_message = compile_function(run_dae(self.model), tag, second_order=self.second_order)
         return fn
+
+    def ode(self) -> ca.Function:
+        """The run's ODE form (`run_ode`), compiled with its derivatives in compiled mode."""
+
+        def build():
+            fn = run_ode(self.model)
+            if self.compiled:
+                fn, self.compile_message = compile_function(fn, self._tag("run_ode"))
+            return fn
+
+        return self._get("ode", build)
+
+    def accelerations(self) -> ca.Function:
+        """(t, x, p, u) -> z, the accelerations of a state (`run_accelerations`)."""
+        return self._helper("accelerations", lambda: run_accelerations(self.model))
 
     def _helper(self, key: str, fn_of_model) -> ca.Function:
         def build():

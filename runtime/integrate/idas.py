@@ -1,99 +1,24 @@
-"""SUNDIALS IDAS through CasADi: integrate a plan, retry a failure stepwise, forward sensitivities.
+"""SUNDIALS IDAS through CasADi, the default backend: the DAE M(q) z = f as it is exported.
 
-A run is integrated segment by segment between the plan's breakpoints, each segment one
-IDAS call from a fresh start (`integrate_segments`), with the pieces' coefficients as the
-DAE's input ``u``. IDAS raises on failure and returns nothing of that call, so a failing
-run is integrated again one grid interval at a time (`integrate_stepwise`): everything up
-to the last grid time reached is returned with the time and cause of the failure.
-
-Forward sensitivities (`forward_sensitivities`) and the differentiable graph of a run
-(`state_graph`, for fits) run the same segments, each seeded with the state (and its
-sensitivities) at the end of the previous one.
+`IdasBackend` builds CasADi's IDAS integrator of a run's DAE (runtime/integrate/functions.py)
+on a grid, with the options of `idas_options`; IDAS computes consistent algebraic
+variables at every (re)start. The failure codes of IDAS in words (`short_message`) serve
+every backend's failure messages.
 """
 
 from __future__ import annotations
 
-import io
-import math
-import os
-import sys
-from contextlib import contextmanager, redirect_stderr
-from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
-from vehicle_eom.runtime.errors import ParameterError
-from vehicle_eom.runtime.integrate.interrupts import reraise_interrupt
-from vehicle_eom.runtime.integrate.plan import Plan
+if TYPE_CHECKING:
+    from vehicle_eom.runtime.integrate.functions import ModelFunctions
+    from vehicle_eom.runtime.integrate.options import SolverOptions
 
 #: Nominal magnitude of states by unit (the cyclic fuel delivery, kg per stroke).
 NOMINAL_SCALE = {"kg": 1e-5}
-LINEAR_SOLVERS = ("csparse", "qr", "lapacklu")
-
-
-@dataclass(frozen=True, kw_only=True)
-class SolverOptions:
-    """Settings of the IDAS integration (immutable, validated).
-
-    Parameters
-    ----------
-    rtol, atol : float
-        IDAS relative and absolute tolerances.
-    max_chunk : float
-        Longest segment (s) of a segment-wise integration (sensitivities, fits).
-    compiled : bool
-        Use C code generated from the DAE, compiled and loaded with casadi.external.
-    max_num_steps : int
-        IDAS step limit per call.
-    initial_step : float
-        First step after each (re)start (s); IDAS's own estimate is often far too
-        small after a breakpoint.
-    cache_size : int
-        Number of integrators kept per thread.
-    second_order_correction : bool, optional
-        Forward sensitivities: put the second-derivative terms into the Newton matrix of
-        the augmented system (IDAS option). Default: on when interpreted; off when
-        compiled. On when compiled builds a larger library that carries them.
-    linear_solver : str
-        CasADi linear solver plugin of IDAS's Newton iteration: "csparse" (sparse LU,
-        default), "qr" (sparse QR) or "lapacklu" (dense LU). Forward sensitivities solve
-        with it once per direction and Newton iteration; sparse LU is the fastest here.
-    nonlin_conv_coeff : float
-        IDAS's safety factor of the Newton convergence test (its default is 0.33).
-    """
-
-    rtol: float = 1e-6
-    atol: float = 1e-6
-    max_chunk: float = 10.0
-    compiled: bool = False
-    max_num_steps: int = 20000
-    initial_step: float = 1e-4
-    cache_size: int = 32
-    second_order_correction: bool | None = None
-    linear_solver: str = "csparse"
-    nonlin_conv_coeff: float = 0.33
-
-    def __post_init__(self):
-        for name in ("rtol", "atol", "max_chunk", "initial_step", "nonlin_conv_coeff"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ParameterError(f"solver option {name} must be a positive number, got {v!r}")
-        for name in ("max_num_steps", "cache_size"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ParameterError(f"solver option {name} must be a whole number >= 1, got {v!r}")
-        if self.linear_solver not in LINEAR_SOLVERS:
-            raise ParameterError(
-                f"solver option linear_solver must be one of {', '.join(LINEAR_SOLVERS)}, got {self.linear_solver!r}"
-            )
-
-    @property
-    def uses_second_order(self) -> bool:
-        """Whether forward sensitivities put the second-order terms into the Newton matrix."""
-        if self.second_order_correction is None:
-            return not self.compiled
-        return bool(self.second_order_correction)
 
 
 def absolute_tolerances(model, options: SolverOptions) -> np.ndarray:
@@ -122,9 +47,31 @@ def idas_options(model, options: SolverOptions, calc_ic: bool = True, step0: flo
     }
 
 
-def grid_key(grid) -> tuple[float, ...]:
-    """A grid rounded to 1e-12 s, the key of the integrator caches."""
-    return tuple(np.round(np.asarray(grid, dtype=float), 12).tolist())
+def idas_integrator(name: str, dae: ca.Function, grid, opts: dict) -> ca.Function:
+    """CasADi's IDAS integrator of a DAE Function (t, x, z, p, u) -> (ode, alg, quad, zero)."""
+    return ca.integrator(name, "idas", dae, grid[0], list(grid[1:]), opts)
+
+
+class IdasBackend:
+    """IDAS on the run DAE: every variant, forward sensitivities, adjoints, variable-DOF events."""
+
+    name = "idas"
+
+    def check(self, model) -> None:
+        """Every variant runs on IDAS."""
+
+    def integrator(
+        self, functions: ModelFunctions, options: SolverOptions, grid, *, differentiable: bool = False,
+        calc_ic: bool = True,
+    ) -> ca.Function:  # fmt: skip
+        """(x0, z0, p, u) -> (xf, zf) at grid[1:], from grid[0].
+
+        ``differentiable``: the interpreted DAE without the full-Jacobian wrapper, whose
+        forward derivatives are cheaper (`ModelFunctions.dae`); the same as the plain one
+        when compiled.
+        """
+        dae = functions.dae(differentiable and not options.compiled)
+        return idas_integrator("idas", dae, grid, idas_options(functions.model, options, calc_ic=calc_ic))
 
 
 #: IDAS return codes in words, with what to try.
@@ -140,177 +87,27 @@ IDAS_FAILURES = {
     "IDA_LSETUP_FAIL": "the Newton matrix could not be factorised (singular); check the parameters (masses, "
     "inertias, stiffnesses)",
     "IDA_LSOLVE_FAIL": "the Newton system could not be solved; check the parameters",
+    "CV_TOO_MUCH_WORK": "CVODES took its step limit without reaching the next output time; raise the limit "
+    "(SolverOptions.max_num_steps) or check for a stiff or chattering input",
+    "CV_CONV_FAIL": "CVODES's Newton iteration did not converge even with tiny steps; check the inputs and "
+    "parameters, or tighten the tolerances",
+    "CV_ERR_FAILURE": "CVODES's error test failed repeatedly down to the smallest step; check the inputs and "
+    "parameters near that time",
+    "CV_RHSFUNC_FAIL": "the model could not be evaluated (not finite: a state far out of range); check the "
+    "parameters and inputs",
 }
 #: States named in a failure message (the rest are in the error's ``state``).
 KEY_STATES = ("x_c", "y_c", "z_c", "x_c_dot", "y_c_dot", "psi_dot", "delta", "phi_d_dot")
 
 
 def short_message(err: BaseException) -> str:
-    """The failure of a CasADi/IDAS error in words (the IDAS code and what to try)."""
+    """The failure of a CasADi integrator error in words (the SUNDIALS code and what to try)."""
     text = str(err)
     for code, words in IDAS_FAILURES.items():
         if code in text:
             return f"{code}: {words}"
     lines = text.strip().splitlines()
     for line in reversed(lines):
-        if "IDA" in line or "failed" in line.lower():
+        if "IDA" in line or "CV" in line or "failed" in line.lower():
             return line.strip()
     return lines[-1].strip() if lines else repr(err)
-
-
-@contextmanager
-def quiet_stderr():
-    """Silence standard error for the block: file descriptor 2 (IDAS prints there) and sys.stderr
-    (CasADi's messages go through Python's)."""
-    sys.stderr.flush()
-    saved = os.dup(2)
-    try:
-        with open(os.devnull, "w") as null, redirect_stderr(null):
-            os.dup2(null.fileno(), 2)
-            yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-
-
-class _Held(io.TextIOBase):
-    """A text stream that holds back every line but the compile notices, which pass on."""
-
-    PASS = ("compiling ",)
-
-    def __init__(self, target):
-        self.target, self.held, self._line = target, [], ""
-
-    def write(self, text: str) -> int:
-        self._line += text
-        while "\n" in self._line:
-            line, self._line = self._line.split("\n", 1)
-            if line.startswith(self.PASS):
-                self.target.write(line + "\n")
-                self.target.flush()
-            else:
-                self.held.append(line + "\n")
-        return len(text)
-
-    def text(self) -> str:
-        return "".join(self.held) + self._line
-
-
-@contextmanager
-def held_stderr():
-    """Hold back IDAS's and CasADi's messages on standard error in the block (both go through
-    Python's sys.stderr); compile notices still pass. Yields a function returning the text held."""
-    sys.stderr.flush()
-    stream = _Held(sys.stderr)
-    with redirect_stderr(stream):
-        yield stream.text
-
-
-def tiled(u: np.ndarray, n: int) -> np.ndarray:
-    """A constant DAE input as the (n_u, n) matrix of an integrator on n grid times."""
-    return np.repeat(np.asarray(u, dtype=float).reshape(-1, 1), n, axis=1)
-
-
-def integrate_plan(sim, plan: Plan, x0: np.ndarray, p: np.ndarray):
-    """Integrate a plan: (X, Z, failure) at grid[1:].
-
-    ``failure`` is None, or (t, error) of a failed run, whose X and Z then end at the last
-    grid time reached (`integrate_stepwise`).
-    """
-    z0 = np.zeros(sim.model.nz)
-    # IDAS prints why a call fails (e.g. IDACalcIC's line search at a restart whose algebraic
-    # variables are consistent already); the interval-by-interval retry usually succeeds, and
-    # then that text is noise: it is shown only when the retry fails too
-    with held_stderr() as first:
-        try:
-            return (*integrate_segments(sim, plan, x0, z0, p), None)
-        except RuntimeError as err:
-            reraise_interrupt(err)
-            said = first()
-    with quiet_stderr():
-        X, Z, failure = integrate_stepwise(sim, plan, x0, z0, p)
-    if failure is not None and said:
-        sys.stderr.write(said)
-    return X, Z, failure
-
-
-def integrate_segments(sim, plan: Plan, x, z, p):
-    """One IDAS call per segment between breakpoints, on the plan's grid: (X, Z) at grid[1:].
-
-    Every segment is a fresh IDAS start (order 1, consistent algebraic variables) with the
-    inputs' new pieces. One call over the whole grid with the coefficients as ``u`` would
-    not be: CasADi's IDAS interface re-initialises IDAS only at the first call, and at a
-    change of ``u`` merely stops there and steps on with the multistep history of the old
-    inputs (casadi/interfaces/sundials/idas_interface.cpp, ``reset``), so a step of the
-    inputs would not be a restart.
-    """
-    xs, zs = [], []
-    for seg in plan.segments(sim.options.max_chunk):
-        X, Z = sim.integrate(seg.key, x, z, p, seg.U, rounded=True)
-        xs.append(X)
-        zs.append(Z)
-        x, z = X[:, -1], Z[:, -1]
-    return np.hstack(xs), np.hstack(zs)
-
-
-def integrate_stepwise(sim, plan: Plan, x, z, p):
-    """Integrate a plan one grid interval at a time, up to the first failure: (X, Z, failure)."""
-    cols_x, cols_z = [], []
-    g = plan.grid
-    for k in range(len(g) - 1):
-        a = float(g[k])
-        u = plan.U[:, k : k + 1].copy()
-        u[0] = a  # the interval on a relative grid, its inputs at a + t
-        try:
-            X, Z = sim.integrate((0.0, float(g[k + 1] - a)), x, z, p, u)
-        except RuntimeError as err:
-            reraise_interrupt(err)
-            X = np.column_stack(cols_x) if cols_x else np.zeros((len(x), 0))
-            Z = np.column_stack(cols_z) if cols_z else np.zeros((len(z), 0))
-            return X, Z, (a, err)
-        x, z = X[:, -1], Z[:, -1]
-        cols_x.append(x)
-        cols_z.append(z)
-    return np.column_stack(cols_x), np.column_stack(cols_z), None
-
-
-def forward_sensitivities(sim, plan: Plan, p: np.ndarray, x0, S0, S_p: np.ndarray):
-    """States at the plan's output times and their directional derivatives, segment by segment.
-
-    ``x0`` and ``S0`` (nx, n_dir) are the initial state and its derivatives, ``S_p``
-    (n_p, n_dir) the parameter directions. Returns (X (nx, n_t), dX (nx, n_dir, n_t)) at
-    every output time of the plan, t0 included. Each segment runs one IDAS forward-sensitivity
-    integration, seeded with the sensitivities at the end of the previous one.
-    """
-    nx, nd = sim.model.nx, S_p.shape[1]
-    x, S = np.asarray(x0, dtype=float), np.asarray(S0, dtype=float)
-    z_guess = np.zeros(sim.model.nz)
-    blocks, dblocks = [x[:, None]], [S[:, :, None]]
-    for seg in plan.segments(sim.options.max_chunk):
-        n = len(seg.grid)
-        X, Z = sim.integrate(seg.key, x, z_guess, p, seg.U, differentiable=True, rounded=True)
-        call = sim.sensitivity_integrator(seg.key, nd, rounded=True)
-        args = {"x0": x, "z0": z_guess, "p": p, "u": seg.U, "out_xf": X, "out_zf": Z, "fwd_x0": S, "fwd_p": S_p}
-        dX = call(**{k: args[k] for k in call.inputs})["fwd_xf"].reshape(nx, nd, n)
-        blocks.append(X[:, : seg.n_out])
-        dblocks.append(dX[:, :, : seg.n_out])
-        x, S, z_guess = X[:, -1], dX[:, :, -1], Z[:, -1]
-    return np.concatenate(blocks, axis=1), np.concatenate(dblocks, axis=2)
-
-
-def state_graph(sim, plan: Plan, p, x0) -> ca.MX:
-    """The states at the plan's output times as a CasADi MX graph of ``p`` (and ``x0``).
-
-    One IDAS call per segment; its derivatives are IDAS forward sensitivities.
-    """
-    x = x0
-    z_guess = ca.DM.zeros(sim.model.nz)
-    blocks = [x]
-    for seg in plan.segments(sim.options.max_chunk):
-        F = sim.integrator(seg.key, differentiable=True, rounded=True)
-        res = F(x0=x, z0=z_guess, p=p, u=ca.DM(seg.U))
-        X = res["xf"]
-        blocks.append(X if seg.n_out == len(seg.grid) else X[:, : seg.n_out])
-        x = X[:, -1]
-        z_guess = res["zf"][:, -1]  # a consistent start for the next segment's initialisation
-    return ca.horzcat(*blocks)

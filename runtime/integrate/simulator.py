@@ -1,8 +1,9 @@
 """The simulator: a model, solver options and the per-thread caches of the integration core.
 
 `Simulator.run` builds the plan of a run (runtime/integrate/plan.py), trims the start
-(runtime/integrate/trim.py), integrates the plan with IDAS (runtime/integrate/idas.py)
-and evaluates the outputs. Integrators, buffers and compiled functions are kept per
+(runtime/integrate/trim.py), integrates the plan segment by segment
+(runtime/integrate/segments.py) with the backend its options name (runtime/integrate/
+backend.py: IDAS by default) and evaluates the outputs. Integrators, buffers and compiled functions are kept per
 thread: a Simulator used from several threads (a Dask worker with several threads)
 gives every thread its own, so results do not depend on how many threads share it.
 """
@@ -19,19 +20,13 @@ import numpy as np
 
 from vehicle_eom.runtime.errors import ParameterError, SimulationError
 from vehicle_eom.runtime.inputs.maneuvers import Maneuver
+from vehicle_eom.runtime.integrate.backend import BACKENDS
 from vehicle_eom.runtime.integrate.functions import BoundedCache, BufferedCall, ModelFunctions, depends_on_z
-from vehicle_eom.runtime.integrate.idas import (
-    KEY_STATES,
-    SolverOptions,
-    absolute_tolerances,
-    forward_sensitivities,
-    grid_key,
-    idas_options,
-    integrate_plan,
-    short_message,
-)
+from vehicle_eom.runtime.integrate.idas import KEY_STATES, absolute_tolerances, short_message
 from vehicle_eom.runtime.integrate.interrupts import interruptible
+from vehicle_eom.runtime.integrate.options import SolverOptions
 from vehicle_eom.runtime.integrate.plan import Plan, input_list, make_plan
+from vehicle_eom.runtime.integrate.segments import forward_sensitivities, grid_key, integrate_plan
 from vehicle_eom.runtime.integrate.trim import initial_state_function, trim_solver, trim_state, trim_unknowns
 from vehicle_eom.runtime.model import Model
 from vehicle_eom.runtime.solution import Solution
@@ -48,7 +43,8 @@ def _describe(piece) -> str:
 class Simulator:
     """Run a loaded model; holds the caches of the integration core, one set per thread.
 
-    IDAS computes consistent algebraic variables at every (re)start (``calc_ic``).
+    The backend (``options.backend``) builds the integrators; IDAS computes consistent
+    algebraic variables at every (re)start (``calc_ic``).
 
     Parameters
     ----------
@@ -70,6 +66,8 @@ class Simulator:
             raise ParameterError(f"options must be a SolverOptions, got {type(options).__name__}")
         self.model = model
         self.options = options or SolverOptions()
+        self.backend = BACKENDS[self.options.backend]
+        self.backend.check(model)
         self._local = threading.local()
         self._twins: dict = {}
         self._lock = threading.Lock()
@@ -111,11 +109,11 @@ class Simulator:
 
     # ------------------------------------------------------------------ integrators
     def integrator(self, grid: tuple[float, ...], differentiable: bool = False, rounded: bool = False) -> ca.Function:
-        """IDAS from grid[0] with outputs at grid[1:] (cached per thread).
+        """The backend's integrator from grid[0] with outputs at grid[1:] (cached per thread).
 
-        ``differentiable``: the interpreted DAE without the full-Jacobian wrapper, whose
-        forward derivatives are cheaper (`ModelFunctions.dae`); the same as the plain one
-        when compiled.
+        ``differentiable``: its forward derivatives will be asked for (for IDAS, the
+        interpreted DAE without the full-Jacobian wrapper, whose forward derivatives are
+        cheaper, `ModelFunctions.dae`; the same as the plain one when compiled).
         """
         return self._integrator_entry(grid, differentiable, rounded).F
 
@@ -128,16 +126,17 @@ class Simulator:
         interp_diff = differentiable and not self.options.compiled
 
         def build():
-            dae = self.functions.dae(interp_diff)
-            opts = idas_options(self.model, self.options, calc_ic=self.calc_ic)
-            return SimpleNamespace(F=ca.integrator("idas", "idas", dae, key[0], list(key[1:]), opts), call=None)
+            F = self.backend.integrator(
+                self.functions, self.options, key, differentiable=interp_diff, calc_ic=self.calc_ic
+            )
+            return SimpleNamespace(F=F, call=None)
 
         return self.thread_state.integrators.get((interp_diff, key), build)
 
     def integrate(
         self, grid, x0, z0, p, U, differentiable: bool = False, rounded: bool = False
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Numeric IDAS call from grid[0]: (X, Z) at grid[1:]; ``U`` the DAE input per interval."""
+        """Numeric integrator call from grid[0]: (X, Z) at grid[1:]; ``U`` the DAE input per interval."""
         entry = self._integrator_entry(grid, differentiable, rounded)
         if entry.call is None:
             entry.call = BufferedCall(entry.F, ["x0", "z0", "p", "u"], ["xf", "zf"])
@@ -145,7 +144,7 @@ class Simulator:
         return res["xf"], res["zf"]
 
     def sensitivity_integrator(self, grid: tuple[float, ...], n_dir: int, rounded: bool = False) -> BufferedCall:
-        """IDAS forward sensitivities of an integrator in ``n_dir`` directions, buffered.
+        """Forward sensitivities of an integrator in ``n_dir`` directions, buffered.
 
         Kept here because CasADi holds derivative functions only weakly: built anew for
         every call, the augmented integrator cost more than integrating it.
@@ -369,13 +368,14 @@ class Simulator:
         sol: Solution,
         failure,
         throw: bool,
-        what: str = "IDAS failed",
+        what: str | None = None,
         hint: str = "",
     ) -> Solution:
         """Mark a partial solution (status -1, message with time, cause and state); raise if ``throw``."""
         if failure is None:
             return sol
         t_fail, err = failure
+        what = what or f"{self.options.backend.upper()} failed"
         sol.status = -1
         state = self.model.unpack_state(sol.x[:, -1])
         shown = ", ".join(f"{n} = {state[n]:.6g}" for n in KEY_STATES if n in state)

@@ -28,9 +28,9 @@ from vehicle_eom.runtime.errors import FitError, ParameterError
 from vehicle_eom.runtime.inputs.data import Measurement
 from vehicle_eom.runtime.inputs.params import bound_value
 from vehicle_eom.runtime.integrate.functions import signals_function
-from vehicle_eom.runtime.integrate.idas import state_graph
 from vehicle_eom.runtime.integrate.interrupts import reraise_interrupt
 from vehicle_eom.runtime.integrate.plan import Plan
+from vehicle_eom.runtime.integrate.segments import state_graph
 from vehicle_eom.runtime.integrate.simulator import Simulator
 
 CORRELATION_LIMIT = 0.95

@@ -252,7 +252,7 @@ def gradients(sim: Simulator, scenario, p: np.ndarray, results: list[Result], fr
     tries = [(allow, c) for allow in attempts for c in (caps if allow else caps[-1:])]
     from contextlib import nullcontext
 
-    from vehicle_eom.runtime.integrate.idas import quiet_stderr
+    from vehicle_eom.runtime.integrate.segments import quiet_stderr
 
     for k, (allow, c) in enumerate(tries):
         run = sim.twin(compiled=allow, max_chunk=c)

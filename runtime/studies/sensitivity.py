@@ -18,8 +18,8 @@ import numpy as np
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.inputs.params import bound_value
 from vehicle_eom.runtime.integrate.functions import signals_function
-from vehicle_eom.runtime.integrate.idas import quiet_stderr
 from vehicle_eom.runtime.integrate.interrupts import reraise_interrupt
+from vehicle_eom.runtime.integrate.segments import quiet_stderr
 from vehicle_eom.runtime.integrate.simulator import Simulator
 
 # IDAS steps per output interval on the fast path. Plain runs need < 30 and the full sets of

@@ -1,0 +1,75 @@
+"""The integrator seam (runtime/integrate/backend.py): IDAS and CVODES behind one protocol."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vehicle_eom.runtime.errors import ParameterError
+from vehicle_eom.runtime.inputs.scenario import load_scenario
+from vehicle_eom.runtime.integrate.backend import BACKENDS
+from vehicle_eom.runtime.integrate.options import SolverOptions
+from vehicle_eom.runtime.integrate.simulator import Simulator
+from vehicle_eom.runtime.model import load_model
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_scenario("paper")
+
+
+def test_every_backend_has_the_protocol():
+    for name, backend in BACKENDS.items():
+        assert backend.name == name
+        assert callable(backend.check) and callable(backend.integrator)
+    assert next(iter(BACKENDS)) == "idas" == SolverOptions().backend
+
+
+def test_an_unknown_backend_is_named_with_the_choices():
+    with pytest.raises(ParameterError, match=r"backend must be one of idas, cvodes, got 'rk4'"):
+        SolverOptions(backend="rk4")
+
+
+def test_cvodes_refuses_a_variable_dof_variant():
+    with pytest.raises(ParameterError, match="run on IDAS"):
+        Simulator(load_model("a1-mf-vdof"), SolverOptions(backend="cvodes"))
+
+
+@pytest.mark.parametrize("variant", ["a1-mf", "a2s-tanh"])
+def test_cvodes_on_the_ode_form_converges_to_the_idas_run(model, variant, paper):
+    """Two integrators of two forms of one model (DAE M z = f, ODE z = M^-1 f): their runs
+    agree to the tolerance, and closer as it tightens."""
+    m = model if variant == "a1-mf" else load_model(variant)
+    p = m.pack_parameters({})
+    gaps = []
+    for rtol in (1e-6, 1e-9):  # atol 1e-8 at most: IDACalcIC of the fuel state (1e-5 scale) fails tighter
+        runs = [
+            Simulator(m, SolverOptions(backend=b, rtol=rtol, atol=max(rtol, 1e-8))).run_scenario(
+                paper, p, outputs=["v", "y_c", "ax_b", "N1"]
+            )
+            for b in ("idas", "cvodes")
+        ]
+        assert all(r.status == 0 for r in runs)
+        gaps.append(
+            max(
+                np.max(np.abs(runs[0][c] - runs[1][c]) / (1.0 + np.abs(runs[0][c]))) for c in ("v", "y_c", "ax_b", "N1")
+            )
+        )
+    assert gaps[0] < 1e-3
+    assert gaps[1] < 1e-6
+    assert gaps[1] <= gaps[0]
+
+
+def test_forward_sensitivities_run_through_either_backend(paper):
+    """The segment functions are the backend's: CVODES's sensitivities (through CasADi)
+    equal IDAS's to the tolerance."""
+    m = load_model("a2-mf")
+    p = m.pack_parameters({})
+    k = m.state_names.index("x_c_dot")
+    seeds = np.diag([1.0, 1500.0])
+    out = []
+    for b in ("idas", "cvodes"):
+        sim = Simulator(m, SolverOptions(backend=b))
+        X, dX = sim.state_sensitivities(sim.plan(paper.inputs, 2.0, 0.1), p, paper.initial_speed, ["mu", "m"], seeds)
+        out.append(dX[k, :, -1])
+    np.testing.assert_allclose(out[1], out[0], rtol=1e-3)
