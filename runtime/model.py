@@ -14,6 +14,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from vehicle_eom.runtime.display import html_table, shortened
 from vehicle_eom.runtime.errors import ModelFileError, ParameterError
 
 DEFAULT_VARIANT = "a1-mf"
@@ -54,12 +55,12 @@ def staleness(model_dir: Path, manifest: dict, variant: str | None = None) -> li
     return problems
 
 
-@dataclass
+@dataclass(repr=False)
 class Model:
     """One loaded variant: its CasADi Functions and the names of its packed vectors.
 
     Packed vectors are read and written by name with `pack_*`/`unpack_*`; the order is
-    the manifest's.
+    the manifest's. Its repr is a summary (variant, choices, sizes), never the manifest.
     """
 
     variant: str
@@ -79,6 +80,41 @@ class Model:
     @property
     def info(self) -> dict:
         return self.manifest["variants"][self.variant]
+
+    def sizes(self) -> dict[str, int]:
+        """Lengths of the packed vectors: states, algebraic variables, inputs, parameters (and
+        how many of them the variant's equations use), outputs."""
+        unused = set(self.info.get("unused_parameters", ()))
+        return {
+            "states": self.nx,
+            "algebraic": self.nz,
+            "inputs": len(self.input_names),
+            "parameters": len(self.parameter_names),
+            "used parameters": sum(1 for n in self.parameter_names if n not in unused),
+            "outputs": len(self.output_names),
+        }
+
+    def _choices(self) -> str:
+        names = (("approach", "Approach "), ("tyre", "tyre "), ("dof", "DOF "), ("steering", "steering "))
+        return ", ".join(f"{label}{self.spec[k]}" for k, label in names if k in self.spec)
+
+    def __repr__(self) -> str:
+        n = self.sizes()
+        lines = [
+            f"Model {self.variant}" + (f" ({self._choices()})" if self.spec else ""),
+            f"  {n['states']} states, {n['algebraic']} algebraic variables, {n['inputs']} inputs, "
+            f"{n['parameters']} parameters ({n['used parameters']} used), {n['outputs']} outputs",
+            f"  states: {shortened(self.state_names)}",
+            f"  model set: {self.model_dir}",
+        ]
+        if self.vehicle is not None:
+            lines.append(f"  built on the vehicle variant {self.vehicle.variant}")
+        return "\n".join(lines)
+
+    def _repr_html_(self) -> str:
+        rows = [(k, v) for k, v in self.sizes().items()]
+        rows += [("states (names)", shortened(self.state_names)), ("model set", str(self.model_dir))]
+        return html_table(("", "Model " + self.variant), rows, caption=self._choices())
 
     @property
     def spec(self) -> dict:

@@ -194,14 +194,15 @@ def sensitivity(
     rtol: float = 1e-6,
     atol: float = 1e-6,
     method: str = "auto",
-) -> dict:
+):
     """Local normalised sensitivities (p/y) dy/dp of ``outputs`` over time.
 
     ``free``: parameter names (default every parameter the variant uses). ``method``:
     "forward" (IDAS forward sensitivities), "adjoint" (IDAS backwards, once for all outputs
     and times) or "auto" (adjoint when outputs x times are fewer than the parameters).
-    Returns a dict with "t", "names", and per output "y", "dy_dp" and "S" (see
-    studies/sensitivity.py).
+    Returns a `SensitivityResult`: ``t`` (s), ``names``, per output ``y``, ``dy_dp`` and
+    ``S``, with units, ``ranking(output)``, ``plot()`` and ``to_xarray()``; it reads as a
+    dict of those keys too (``result["S"]["v"]``).
     """
     from vehicle_eom.runtime.studies.sensitivity import local_sensitivities
 

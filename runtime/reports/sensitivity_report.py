@@ -40,30 +40,7 @@ def write_sensitivity_report(out: Path, result: dict, times=None, top: int = 12)
             f"| {k + 1} | {n}{' (reference)' if n in ref else ''} | {s:.4g} |" for k, (n, s) in enumerate(rank[:top])
         ]
         lines.append("")
-        # parameters at zero, normalised by a reference value, below the others and marked
-        names = [n for n, _ in rank[:top] if n not in ref] + [n for n, _ in rank[:top] if n in ref]
-        cols = [result["names"].index(n) for n in names]
-        labels = [f"{n} (by reference {ref[n][0]:.2g})" if n in ref else n for n in names]
-        fig, ax = subplots(1, 2, figsize=(14, 4.8))
-        S = result["S"][o][:, cols]
-        lim = max(np.abs(S).max(), 1e-300)
-        im = ax[0].imshow(
-            S.T, aspect="auto", cmap="RdBu_r", vmin=-lim, vmax=lim,
-            extent=[result["t"][0], result["t"][-1], len(cols) - 0.5, -0.5],
-        )  # fmt: skip
-        ax[0].set_yticks(range(len(cols)), labels)
-        n_plain = sum(1 for n in names if n not in ref)
-        if 0 < n_plain < len(names):
-            ax[0].axhline(n_plain - 0.5, color="k", lw=1.2)
-        ax[0].set(xlabel="t [s]", title=f"normalised sensitivity of {o}")
-        fig.colorbar(im, ax=ax[0], label=f"(p/{o}) ∂{o}/∂p [-]")
-        for k, (j, n) in enumerate(zip(cols, labels)):
-            ax[1].plot(result["t"], result["S"][o][:, j], color=f"C{k % 10}", ls="-" if k < 10 else "--", label=n)
-        ax[1].set(xlabel="t [s]", ylabel=f"(p/{o}) ∂{o}/∂p [-]", title="time histories")
-        ax[1].grid(alpha=0.3)
-        ax[1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
-        fig.tight_layout(w_pad=4.0)
-        save_figure(fig, out / f"sensitivity_{o}.png")
+        save_figure(sensitivity_figure(result, o, times, top, rank), out / f"sensitivity_{o}.png")
         lines.append(f"![{o}](sensitivity_{o}.png)")
     atomic_write_text(out / "report.md", "\n".join(lines) + "\n")
     atomic_write_text(out / "ranking.json", json.dumps(summary, indent=1) + "\n")
@@ -74,3 +51,37 @@ def write_sensitivity_report(out: Path, result: dict, times=None, top: int = 12)
         **{f"S_{o}": v for o, v in result["S"].items()},
         **{f"y_{o}": v for o, v in result["y"].items()},
     )
+
+
+def sensitivity_figure(result, output: str, times=None, top: int = 12, rank=None):
+    """A Figure of one output's normalised sensitivities: a heat map over time of its ``top``
+    parameters (ranked by `ranking` with ``times``, s) and their time histories.
+
+    ``result``: a `SensitivityResult` (or the dict of its keys); ``rank``: a ranking already made.
+    """
+    rank = ranking(result, output, times) if rank is None else rank
+    ref = result.get("reference", {})
+    # parameters at zero, normalised by a reference value, below the others and marked
+    names = [n for n, _ in rank[:top] if n not in ref] + [n for n, _ in rank[:top] if n in ref]
+    cols = [result["names"].index(n) for n in names]
+    labels = [f"{n} (by reference {ref[n][0]:.2g})" if n in ref else n for n in names]
+    fig, ax = subplots(1, 2, figsize=(14, 4.8))
+    S = result["S"][output][:, cols]
+    lim = max(np.abs(S).max(), 1e-300)
+    im = ax[0].imshow(
+        S.T, aspect="auto", cmap="RdBu_r", vmin=-lim, vmax=lim,
+        extent=[result["t"][0], result["t"][-1], len(cols) - 0.5, -0.5],
+    )  # fmt: skip
+    ax[0].set_yticks(range(len(cols)), labels)
+    n_plain = sum(1 for n in names if n not in ref)
+    if 0 < n_plain < len(names):
+        ax[0].axhline(n_plain - 0.5, color="k", lw=1.2)
+    ax[0].set(xlabel="t [s]", ylabel="parameter", title=f"normalised sensitivity of {output}")
+    fig.colorbar(im, ax=ax[0], label=f"(p/{output}) ∂{output}/∂p [-]")
+    for k, (j, n) in enumerate(zip(cols, labels)):
+        ax[1].plot(result["t"], result["S"][output][:, j], color=f"C{k % 10}", ls="-" if k < 10 else "--", label=n)
+    ax[1].set(xlabel="t [s]", ylabel=f"(p/{output}) ∂{output}/∂p [-]", title="time histories")
+    ax[1].grid(alpha=0.3)
+    ax[1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
+    fig.tight_layout(w_pad=4.0)
+    return fig

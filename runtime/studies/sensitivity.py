@@ -8,13 +8,21 @@ signal's own scale there. A parameter whose nominal value is zero has no relativ
 it is normalised by a reference value instead (`reference_scales`: half its allowed range
 where that is finite, e.g. 0.5 rad for a road slope, else the natural scale of its effect
 on the equations), and the result names it.
+
+The result is a `SensitivityResult`: a short repr, ``plot()`` (the report's heat map and
+time histories), ``to_xarray()`` (output x parameter x time) and ``ranking()``; it also
+reads as the dict it used to be (``result["S"]["v"]``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
 import casadi as ca
 import numpy as np
 
+from vehicle_eom.runtime.display import SHOWN, html_table, with_unit
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.inputs.params import bound_value
 from vehicle_eom.runtime.integrate.functions import signals_function
@@ -30,6 +38,150 @@ FAST_STEP_BUDGET = 2000
 CHUNK = 64  # most forward directions per IDAS sensitivity run (all 62 in one run is the fastest)
 
 
+@dataclass(frozen=True, eq=False, repr=False)
+class SensitivityResult(Mapping):
+    """Local sensitivities of outputs to parameters over time.
+
+    Reads as a mapping too, with the keys ``t``, ``names``, ``y``, ``dy_dp``, ``S``,
+    ``method`` and ``reference`` (``result["S"]["v"]`` is ``result.S["v"]``).
+
+    Attributes
+    ----------
+    t : ndarray
+        Output times (s), shape (n_t,).
+    names : list[str]
+        The parameters, in the column order of ``dy_dp`` and ``S``.
+    y : dict[str, ndarray]
+        Each output over time, shape (n_t,), in its unit (``units``).
+    dy_dp : dict[str, ndarray]
+        dy/dp, shape (n_t, n_p), in the output's unit per the parameter's unit.
+    S : dict[str, ndarray]
+        The normalised sensitivities (p / y) dy/dp, shape (n_t, n_p), dimensionless.
+    method : str
+        How they were computed (forward: which DAE; adjoint).
+    reference : dict[str, tuple[float, str]]
+        Parameters at zero: the value they are normalised by instead of p (in the
+        parameter's unit) and how it was chosen (`reference_scales`).
+    units : dict[str, str]
+        Unit of every output and parameter.
+    variant : str
+        The model variant.
+    """
+
+    t: np.ndarray
+    names: list[str]
+    y: dict[str, np.ndarray]
+    dy_dp: dict[str, np.ndarray]
+    S: dict[str, np.ndarray]
+    method: str
+    reference: dict[str, tuple[float, str]] = field(default_factory=dict)
+    units: dict[str, str] = field(default_factory=dict)
+    variant: str = ""
+
+    #: The keys of the mapping (the dict `local_sensitivities` returned before this class).
+    KEYS = ("t", "names", "y", "dy_dp", "S", "method", "reference")
+
+    @property
+    def outputs(self) -> list[str]:
+        return list(self.S)
+
+    def __getitem__(self, key: str):
+        if key not in self.KEYS:
+            raise KeyError(f"no {key!r} in a SensitivityResult (keys: {', '.join(self.KEYS)})")
+        return getattr(self, key)
+
+    def __iter__(self):
+        return iter(self.KEYS)
+
+    def __len__(self) -> int:
+        return len(self.KEYS)
+
+    def ranking(self, output: str, times=None) -> list[tuple[str, float]]:
+        """Parameters by |S| of ``output``: the largest at ``times`` (s), or time-averaged (`ranking`)."""
+        if output not in self.S:
+            raise KeyError(f"no output {output!r} in this result (outputs: {', '.join(self.S)})")
+        return ranking(self, output, times)
+
+    def _span(self) -> str:
+        t = self.t
+        return f"{len(t)} times (t = {t[0]:g} .. {t[-1]:g} s)" if len(t) else "no times"
+
+    def __repr__(self) -> str:
+        lines = [
+            f"SensitivityResult of {self.variant or '?'}: {len(self.S)} outputs x {len(self.names)} parameters x "
+            f"{self._span()}; {self.method}"
+        ]
+        for o in self.outputs[:SHOWN]:
+            top = ", ".join(f"{n} {v:.3g}" for n, v in self.ranking(o)[:3])
+            lines.append(f"  {with_unit(o, self.units.get(o, ''))}: largest time-averaged |S|: {top}")
+        if len(self.S) > SHOWN:
+            lines.append(f"  ... ({len(self.S)} outputs in all)")
+        if self.reference:
+            lines.append(f"  at zero, normalised by a reference value: {', '.join(self.reference)}")
+        return "\n".join(lines)
+
+    def _repr_html_(self) -> str:
+        rows = []
+        for o in self.outputs:
+            top = ", ".join(f"{n} {v:.3g}" for n, v in self.ranking(o)[:5])
+            rows.append((o, self.units.get(o, ""), top))
+        note = f"at zero, normalised by a reference value: {', '.join(self.reference)}" if self.reference else ""
+        caption = f"SensitivityResult of {self.variant or '?'}: {len(self.names)} parameters, {self._span()}; "
+        return html_table(
+            ("output", "unit", "largest time-averaged |S| = |(p/y) dy/dp|"), rows, caption + self.method, note
+        )
+
+    def plot(self, output: str | None = None, times=None, top: int = 12):
+        """A matplotlib Figure of one output (the first by default): the heat map of S over time
+        for its ``top`` parameters (ranked as `ranking` with ``times`` in s) and their time histories."""
+        from vehicle_eom.runtime.reports.sensitivity_report import sensitivity_figure
+
+        output = self.outputs[0] if output is None else output
+        if output not in self.S:
+            raise KeyError(f"no output {output!r} in this result (outputs: {', '.join(self.S)})")
+        return sensitivity_figure(self, output, times, top)
+
+    def to_xarray(self):
+        """An xarray Dataset over output x parameter x time: ``S`` (units "1"), ``dy_dp`` and ``y``.
+
+        ``y`` is in each output's unit (coordinate ``output_unit``), ``dy_dp`` in the output's
+        unit per the parameter's (``parameter_unit``); ``reference_value`` is the value a
+        parameter at zero is normalised by (NaN where it is its own value).
+        """
+        import xarray as xr
+
+        outs, names = self.outputs, list(self.names)
+        dims = ("output", "parameter", "time")
+        per_output = "in the unit of the coordinate output_unit"
+        data = {
+            "S": (dims, np.stack([self.S[o].T for o in outs]),
+                  {"units": "1", "long_name": "normalised sensitivity (p / y) dy/dp"}),
+            "dy_dp": (dims, np.stack([self.dy_dp[o].T for o in outs]),
+                      {"long_name": "sensitivity dy/dp", "unit_of_values": f"{per_output} per parameter_unit"}),
+            "y": (("output", "time"), np.stack([self.y[o] for o in outs]),
+                  {"long_name": "output", "unit_of_values": per_output}),
+        }  # fmt: skip
+        coords = {
+            "output": outs,
+            "parameter": names,
+            "time": ("time", np.asarray(self.t), {"units": "s", "long_name": "time"}),
+            "output_unit": ("output", [self.units.get(o, "") for o in outs], {"long_name": "unit of the output"}),
+            "parameter_unit": ("parameter", [self.units.get(n, "") for n in names],
+                               {"long_name": "unit of the parameter"}),
+            "reference_value": ("parameter", [self.reference[n][0] if n in self.reference else np.nan for n in names],
+                                {"long_name": "value a parameter at zero is normalised by (NaN: by its own value)"}),
+        }  # fmt: skip
+        return xr.Dataset(data, coords=coords, attrs={"method": self.method, "variant": self.variant})
+
+
+def _typed(out: dict, model) -> SensitivityResult:
+    """The SensitivityResult of a dict of `_local_sensitivities` or `_adjoint_sensitivities`, with units."""
+    outputs = {o["name"]: o.get("unit", "") for o in model.info.get("outputs", ())}
+    params = {e["name"]: e.get("unit", "") for e in model.manifest.get("parameters", ())}
+    units = {o: outputs.get(o, "") for o in out["S"]} | {n: params.get(n, "") for n in out["names"]}
+    return SensitivityResult(**out, units=units, variant=model.variant)
+
+
 def local_sensitivities(
     sim: Simulator,
     scenario,
@@ -39,8 +191,8 @@ def local_sensitivities(
     dt: float | None = None,
     compiled: bool = True,
     method: str = "forward",
-) -> dict:
-    """Return {"t", "y": {out: (n_t,)}, "dy_dp": {out: (n_t, n_p)}, "S": {out: (n_t, n_p)}, "method"}.
+) -> SensitivityResult:
+    """A `SensitivityResult`: t, y[out] (n_t,), dy_dp[out] and S[out] (n_t, n_p), method, reference.
 
     ``method``: "forward" (below), "adjoint" (IDAS backwards once for every output and time,
     `studies.gradient`; its cost does not grow with the parameters), or "auto": adjoint
@@ -80,7 +232,7 @@ def local_sensitivities(
     return _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled=False)
 
 
-def _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled) -> dict:
+def _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled) -> SensitivityResult:
     model = sim.model
     dt = dt or scenario.output_step
     t = np.arange(1, int(np.floor(scenario.duration / dt + 1e-9)) + 1) * dt
@@ -121,10 +273,10 @@ def _local_sensitivities(sim, scenario, p, outputs, names, dt, allow_compiled) -
         out["y"][o] = yo
         out["dy_dp"][o] = Jo
         out["S"][o] = Jo * scale_p[None, :] / ref[:, None]
-    return out
+    return _typed(out, model)
 
 
-def _adjoint_sensitivities(sim, scenario, p, outputs, names, dt, compiled) -> dict:
+def _adjoint_sensitivities(sim, scenario, p, outputs, names, dt, compiled) -> SensitivityResult:
     from vehicle_eom.runtime.studies.gradient import Result, gradients
 
     dt = dt or scenario.output_step
@@ -145,7 +297,7 @@ def _adjoint_sensitivities(sim, scenario, p, outputs, names, dt, compiled) -> di
         out["y"][o] = yo
         out["dy_dp"][o] = Jo
         out["S"][o] = Jo * scale[None, :] / ref[:, None]
-    return out
+    return _typed(out, sim.model)
 
 
 def reference_scales(sim, plan, speed, p, idx) -> tuple[np.ndarray, list[str]]:
@@ -202,7 +354,7 @@ def _output_jacobians(model, outputs, t, X, U, p):
     return Y, Jx, Jp
 
 
-def ranking(result: dict, output: str, times=None) -> list[tuple[str, float]]:
+def ranking(result: Mapping, output: str, times=None) -> list[tuple[str, float]]:
     """Parameters by |S| at chosen times (largest over them) or by time-integrated |S|."""
     S = np.abs(result["S"][output])
     t = result["t"]
