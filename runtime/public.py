@@ -317,15 +317,17 @@ def sweep(
     generated: Path | None = None,
     progress: bool = True,
 ):
-    """A global sweep over parameter ranges; returns (Design, xarray Dataset), the Dataset also in ``out/sweep.nc``.
+    """A global sweep over parameter ranges; returns a `SweepResult`, its Dataset also in ``out/sweep.nc``.
 
     ``ranges``: a ranges TOML file or a dict name -> (low, high). ``design``: grid, random,
     lhs, sobol or morris. Runs on ``workers`` local processes or a Dask ``scheduler``
     (address or Client). Every finished batch is on disk at once; calling again with the
-    same settings resumes, other settings on the same ``out`` are refused. Returns a None
-    Dataset if the sweep stopped before every batch was done.
+    same settings resumes, other settings on the same ``out`` are refused. The result
+    unpacks as ``design, ds``; ``ds`` (``result.dataset``) is None if the sweep stopped
+    before every batch was done. ``result.indices(metric)``, ``.plot(metric)``,
+    ``.to_xarray()``.
     """
-    from vehicle_eom.runtime.studies.sweep import Task, make_design, read_ranges, run_sweep
+    from vehicle_eom.runtime.studies.sweep import SweepResult, Task, make_design, read_ranges, run_sweep
 
     if not isinstance(scenario, (str, Path)):
         raise ParameterError("sweep: scenario must be a built-in name or a TOML path (workers load it themselves)")
@@ -347,7 +349,7 @@ def sweep(
     )  # fmt: skip
     ds = run_sweep(dsg, task, Path(out), workers=workers, scheduler=scheduler, batch_size=batch_size,
                    progress=progress)  # fmt: skip
-    return dsg, ds
+    return SweepResult(dsg, ds, Path(out))
 
 
 def used_parameters(model: Model) -> list[str]:

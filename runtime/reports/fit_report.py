@@ -8,6 +8,7 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 
+from vehicle_eom.runtime.display import with_unit
 from vehicle_eom.runtime.files import atomic_write_text
 from vehicle_eom.runtime.inputs.params import format_toml
 from vehicle_eom.runtime.reports.plots import save_figure, subplots
@@ -20,6 +21,31 @@ def _table_md(names, est, se, ci, initial=None):
         init = f"{initial[n]:.6g} | " if initial else ""
         lines.append(f"| {n} | {init}{est[n]:.6g} | {se[n]:.3g} | [{ci[n][0]:.6g}, {ci[n][1]:.6g}] |")
     return lines
+
+
+def output_units(manifest: dict, names) -> list[str]:
+    """The unit of each output column (the output vocabulary of any of the set's variants)."""
+    units = {o["name"]: o.get("unit", "") for v in manifest.get("variants", {}).values() for o in v.get("outputs", ())}
+    return [units.get(n, "") for n in names]
+
+
+def experiment_figure(result, k: int, exp, units: dict | None = None):
+    """A Figure of experiment ``k`` of a fit: each fitted signal, measured and fitted, against time.
+
+    ``units``: unit of each signal, for the axis labels.
+    """
+    units = units or {}
+    sigs = list(exp.measurement.signals)
+    fig, ax = subplots(len(sigs), 1, figsize=(8, 2.8 * len(sigs)), squeeze=False)
+    for a, n in zip(ax[:, 0], sigs):
+        a.plot(exp.measurement.t, exp.measurement.signals[n], ".", ms=3, label="measured")
+        a.plot(exp.measurement.t, result.fitted[(k, n)], "-", label="fitted")
+        a.set(xlabel="t [s]", ylabel=with_unit(n, units.get(n, "")))
+        a.grid(alpha=0.3)
+        a.legend()
+    fig.suptitle(f"experiment {k}: {exp.name}")
+    fig.tight_layout()
+    return fig
 
 
 def write_dynamic_report(out: Path, result, experiments, base_values: dict, manifest: dict, model_outputs) -> None:
@@ -56,17 +82,8 @@ def write_dynamic_report(out: Path, result, experiments, base_values: dict, mani
     for (k, n), r in result.residuals.items():
         lines.append(f"| {k} | {n} | {result.sigma[f'{k}:{n}']:.4g} | {np.sqrt(np.mean(r**2)):.4g} |")
     for k, exp in enumerate(experiments):
-        sigs = list(exp.measurement.signals)
-        fig, ax = subplots(len(sigs), 1, figsize=(8, 2.8 * len(sigs)), squeeze=False)
-        for a, n in zip(ax[:, 0], sigs):
-            a.plot(exp.measurement.t, exp.measurement.signals[n], ".", ms=3, label="measured")
-            a.plot(exp.measurement.t, result.fitted[(k, n)], "-", label="fitted")
-            a.set(xlabel="t [s]", ylabel=n)
-            a.grid(alpha=0.3)
-            a.legend()
-        fig.suptitle(f"experiment {k}: {exp.name}")
-        fig.tight_layout()
-        save_figure(fig, out / f"fit_experiment{k}.png")
+        save_figure(experiment_figure(result, k, exp, dict(zip(model_outputs, output_units(manifest, model_outputs)))),
+                    out / f"fit_experiment{k}.png")  # fmt: skip
         lines += ["", f"![experiment {k}](fit_experiment{k}.png)"]
     atomic_write_text(out / "report.md", "\n".join(lines) + "\n")
 
