@@ -25,6 +25,13 @@ def with_unit(name: str, unit: str) -> str:
     return f"{name} [{unit}]" if unit else name
 
 
+def parameter_units(ds) -> dict[str, str]:
+    """Unit of each parameter of an xarray Dataset with a ``parameter_unit`` coordinate (else empty)."""
+    if ds is None or "parameter_unit" not in ds.coords:
+        return {}
+    return dict(zip(ds["parameter"].values.tolist(), ds["parameter_unit"].values.tolist()))
+
+
 def html_table(header, rows, caption: str = "", note: str = "") -> str:
     """A small HTML table (every cell escaped), with a caption above and a note below."""
     cell = "<td style='text-align:left'>{}</td>".format

@@ -9,11 +9,13 @@ import numpy as np
 
 from vehicle_eom.runtime.files import atomic_write_text
 from vehicle_eom.runtime.reports.plots import save_figure, subplots
-from vehicle_eom.runtime.studies.sensitivity import ranking
 
 
-def write_sensitivity_report(out: Path, result: dict, times=None, top: int = 12) -> None:
+def write_sensitivity_report(out: Path, result, times=None, top: int = 12) -> None:
+    """report.md, ranking.json, sensitivities.npz and a figure per output of a `SensitivityResult`, in ``out``.
 
+    Ranked by the largest |S| at ``times`` (s), or by the time-averaged |S|; ``top`` parameters per output.
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     lines = [
@@ -32,7 +34,7 @@ def write_sensitivity_report(out: Path, result: dict, times=None, top: int = 12)
         ]
     summary = {}
     for o in result["S"]:
-        rank = ranking(result, o, times)
+        rank = result.ranking(o, times)
         summary[o] = rank
         ref = result.get("reference", {})
         lines += [f"## {o}", "", "| rank | parameter | score |", "|---|---|---|"]
@@ -57,10 +59,10 @@ def sensitivity_figure(result, output: str, times=None, top: int = 12, rank=None
     """A Figure of one output's normalised sensitivities: a heat map over time of its ``top``
     parameters (ranked by `ranking` with ``times``, s) and their time histories.
 
-    ``result``: a `SensitivityResult` (or the dict of its keys); ``rank``: a ranking already made.
+    ``result``: a `SensitivityResult`; ``rank``: its ranking of ``output``, where already made.
     """
-    rank = ranking(result, output, times) if rank is None else rank
-    ref = result.get("reference", {})
+    rank = result.ranking(output, times) if rank is None else rank
+    ref = result.reference
     # parameters at zero, normalised by a reference value, below the others and marked
     names = [n for n, _ in rank[:top] if n not in ref] + [n for n, _ in rank[:top] if n in ref]
     cols = [result["names"].index(n) for n in names]

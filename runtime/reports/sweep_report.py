@@ -7,10 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
-from vehicle_eom.runtime.display import with_unit
+from vehicle_eom.runtime.display import parameter_units, with_unit
 from vehicle_eom.runtime.files import atomic_write_text
 from vehicle_eom.runtime.reports.plots import save_figure, subplots
-from vehicle_eom.runtime.studies.sweep import METRICS, parameter_units
+
+
+def metrics(ds) -> list[str]:
+    """The per-sample metrics of a sweep Dataset (its floating-point variables over sample alone)."""
+    return [n for n, v in ds.data_vars.items() if v.dims == ("sample",) and v.dtype.kind == "f"]
 
 
 def scatter_figure(design, ds, metric: str):
@@ -56,7 +60,7 @@ def write_sweep_report(out: Path, design, ds, metric: str, indices: dict | None)
         "| metric | min | median | max |",
         "|---|---|---|---|",
     ]
-    for m in METRICS:
+    for m in metrics(ds):
         v = ds[m].values[~failed]
         if v.size:
             lines.append(f"| {m} | {v.min():.4g} | {np.median(v):.4g} | {v.max():.4g} |")

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vehicle_eom.runtime.display import html_table, shortened, with_unit
+from vehicle_eom.runtime.display import html_table, parameter_units, shortened, with_unit
 from vehicle_eom.runtime.errors import ParameterError, ScenarioError
 from vehicle_eom.runtime.files import atomic_path
 from vehicle_eom.runtime.model import read_manifest
@@ -250,13 +250,6 @@ class SweepResult:
                                                 for m, u, lo, med, hi in self._medians()]  # fmt: skip
         return html_table(("metric", "unit", "min", "median", "max"), rows, self._headline(),
                           "over " + "; ".join(self._ranges()))  # fmt: skip
-
-
-def parameter_units(ds) -> dict[str, str]:
-    """Unit of each sampled parameter of a sweep Dataset (empty for a Dataset without them)."""
-    if ds is None or "parameter_unit" not in ds.coords:
-        return {}
-    return dict(zip(ds["parameter"].values.tolist(), ds["parameter_unit"].values.tolist()))
 
 
 def sweep_units(task: Task) -> tuple[dict[str, str], dict[str, str]]:
