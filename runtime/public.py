@@ -327,7 +327,8 @@ def sweep(
     before every batch was done. ``result.indices(metric)``, ``.plot(metric)``,
     ``.to_xarray()``.
     """
-    from vehicle_eom.runtime.studies.sweep import SweepResult, Task, make_design, read_ranges, run_sweep
+    from vehicle_eom.runtime.studies.sweep import Task, make_design, read_ranges, run_sweep
+    from vehicle_eom.runtime.studies.sweep_result import SweepResult
 
     if not isinstance(scenario, (str, Path)):
         raise ParameterError("sweep: scenario must be a built-in name or a TOML path (workers load it themselves)")

@@ -21,7 +21,8 @@ from vehicle_eom.runtime.errors import FitError, ParameterError, ScenarioError
 from vehicle_eom.runtime.inputs.data import Measurement
 from vehicle_eom.runtime.studies.fit import Experiment, FitResult
 from vehicle_eom.runtime.studies.sensitivity import SensitivityResult, ranking
-from vehicle_eom.runtime.studies.sweep import SweepResult, make_design
+from vehicle_eom.runtime.studies.sweep import make_design
+from vehicle_eom.runtime.studies.sweep_result import SweepResult
 
 matplotlib.use("Agg")
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from vehicle_eom.runtime.display import SHOWN, html_table, with_unit
+from vehicle_eom.runtime.display import SHOWN, html_table, shortened, with_unit
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.inputs.params import bound_value
 from vehicle_eom.runtime.integrate.functions import signals_function
@@ -117,7 +117,7 @@ class SensitivityResult(Mapping):
         if len(self.S) > SHOWN:
             lines.append(f"  ... ({len(self.S)} outputs in all)")
         if self.reference:
-            lines.append(f"  at zero, normalised by a reference value: {', '.join(self.reference)}")
+            lines.append(f"  at zero, normalised by a reference value: {shortened(self.reference)}")
         return "\n".join(lines)
 
     def _repr_html_(self) -> str:
