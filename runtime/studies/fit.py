@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -32,6 +32,7 @@ from vehicle_eom.runtime.integrate.interrupts import reraise_interrupt
 from vehicle_eom.runtime.integrate.plan import Plan
 from vehicle_eom.runtime.integrate.segments import state_graph
 from vehicle_eom.runtime.integrate.simulator import Simulator
+from vehicle_eom.runtime.studies.fit_result import FitResult
 
 CORRELATION_LIMIT = 0.95
 
@@ -125,48 +126,6 @@ def state_sensitivities(
     X, dX = sim.state_sensitivities(plan, p, exp.initial_speed, free, seeds)
     cols = _measured_columns(plan.t_out, exp.measurement.t)
     return X[:, cols], dX[:, :, cols], plan.inputs_at(exp.measurement.t)
-
-
-@dataclass
-class FitResult:
-    free: list[str]
-    estimate: dict[str, float]
-    initial: dict[str, float]
-    std_error: dict[str, float]
-    interval95: dict[str, tuple[float, float]]
-    correlation: np.ndarray
-    sigma: dict[str, float]
-    converged: bool
-    message: str
-    iterations: int
-    simulations: int
-    sensitivity_runs: int
-    seconds: float
-    cost: float
-    condition_number: float
-    warnings: list[str] = field(default_factory=list)
-    residuals: dict = field(default_factory=dict)
-    fitted: dict = field(default_factory=dict)
-
-    def to_json(self) -> dict:
-        return {
-            "free": self.free,
-            "estimate": self.estimate,
-            "initial": self.initial,
-            "std_error": self.std_error,
-            "interval95": {k: list(v) for k, v in self.interval95.items()},
-            "correlation": self.correlation.tolist(),
-            "sigma": self.sigma,
-            "converged": self.converged,
-            "message": self.message,
-            "iterations": self.iterations,
-            "simulations": self.simulations,
-            "sensitivity_runs": self.sensitivity_runs,
-            "seconds": self.seconds,
-            "cost": self.cost,
-            "condition_number": self.condition_number,
-            "warnings": self.warnings,
-        }
 
 
 def parse_bounds(text: str | None, free: list[str]) -> dict[str, tuple[float, float]]:
@@ -371,6 +330,13 @@ def fit(
         warnings=warnings,
         residuals=res,
         fitted=fitted,
+        units={n: table[n].get("unit", "") for n in free},
+        signal_units={
+            o["name"]: o.get("unit", "")
+            for o in model.info["outputs"]
+            if any(o["name"] in e.measurement.signals for e in experiments)
+        },
+        experiments=list(experiments),
     )
 
 

@@ -8,6 +8,8 @@ fails (IDAS error, invalid parameter) is recorded with its error and does not st
 sweep. The assembled results are an xarray Dataset (sample x time for chosen signals,
 per-sample metrics, the sampled parameters, status and error text), saved to NetCDF.
 
+`vehicle_eom.sweep` returns them as a `SweepResult` (studies/sweep_result.py).
+
 Designs: grid, random, Latin hypercube (scipy.stats.qmc), Sobol (SALib's
 sobol.sample, N a power of two) and Morris (SALib). Analysis: Sobol first-order and total
 indices and Morris mu*/sigma, with confidence intervals, by SALib.
@@ -30,7 +32,8 @@ import numpy as np
 
 from vehicle_eom.runtime.errors import ParameterError, ScenarioError
 from vehicle_eom.runtime.files import atomic_path
-from vehicle_eom.runtime.solution import summary_columns
+from vehicle_eom.runtime.model import read_manifest
+from vehicle_eom.runtime.solution import SUMMARY, summary_columns
 
 DESIGNS = ("grid", "random", "lhs", "sobol", "morris")
 SIGNALS = ("v", "y_c", "yaw_rate")
@@ -432,6 +435,18 @@ def _worker_init(parent: int) -> None:
     threading.Thread(target=watch, name="vehicle-eom parent watch", daemon=True).start()
 
 
+def sweep_units(task: Task) -> tuple[dict[str, str], dict[str, str]]:
+    """(units of the signals and metrics, units of the parameters) of a sweep, from its model set.
+
+    A metric has the unit of the first column it is computed from (`SUMMARY`).
+    """
+    manifest = read_manifest(Path(task.model_dir) if task.model_dir else None)
+    columns = {o["name"]: o.get("unit", "") for v in manifest["variants"].values() for o in v.get("outputs", ())}
+    units = {s: columns.get(s, "") for s in SIGNALS}
+    units |= {key: columns.get(needs[0], "") for key, needs, _ in SUMMARY if key in METRICS}
+    return units, {e["name"]: e.get("unit", "") for e in manifest["parameters"]}
+
+
 def assemble(design: Design, task: Task, out: Path, n_batches: int):
     """Join the batch files into an xarray Dataset and write DIR/sweep.nc."""
     import xarray as xr
@@ -441,15 +456,21 @@ def assemble(design: Design, task: Task, out: Path, n_batches: int):
     signals = np.concatenate([p["signals"] for p in parts])
     metrics = np.concatenate([p["metrics"] for p in parts])
     errors = np.concatenate([p["errors"] for p in parts]).astype(str)
+    units, p_units = sweep_units(task)
     ds = xr.Dataset(
         {
-            **{s: (("sample", "time"), signals[:, j]) for j, s in enumerate(SIGNALS)},
-            **{m: ("sample", metrics[:, j]) for j, m in enumerate(METRICS)},
-            "parameters": (("sample", "parameter"), design.samples),
+            **{s: (("sample", "time"), signals[:, j], {"units": units[s]}) for j, s in enumerate(SIGNALS)},
+            **{m: ("sample", metrics[:, j], {"units": units[m]}) for j, m in enumerate(METRICS)},
+            "parameters": (("sample", "parameter"), design.samples, {"long_name": "sampled value, in parameter_unit"}),
             "failed": ("sample", errors != ""),
             "error": ("sample", errors),
         },
-        coords={"sample": np.arange(len(design.samples)), "time": t, "parameter": list(design.names)},
+        coords={
+            "sample": np.arange(len(design.samples)),
+            "time": ("time", t, {"units": "s"}),
+            "parameter": list(design.names),
+            "parameter_unit": ("parameter", [p_units.get(n, "") for n in design.names]),
+        },
         attrs={
             "design": design.kind,
             "seed": design.seed,
