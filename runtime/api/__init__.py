@@ -20,9 +20,11 @@ This package is the folder runtime/api of the source tree; the implementation li
 vehicle_eom.runtime (see the README's "Python API" section).
 """
 
-from importlib.metadata import PackageNotFoundError, version
+from __future__ import annotations
 
-from vehicle_eom.runtime import procedures
+from importlib import import_module
+from typing import TYPE_CHECKING
+
 from vehicle_eom.runtime.errors import (
     DataError,
     FitError,
@@ -32,17 +34,64 @@ from vehicle_eom.runtime.errors import (
     SimulationError,
     VehicleEOMError,
 )
-from vehicle_eom.runtime.inputs.scenario import Scenario, load_scenario
-from vehicle_eom.runtime.integrate import EventOptions, Simulator, SolverOptions, make_simulator
-from vehicle_eom.runtime.model import Model, load_model
-from vehicle_eom.runtime.public import Parameters, export_fmu, fit, gradient, sensitivity, simulate, sweep
-from vehicle_eom.runtime.solution import Solution
-from vehicle_eom.runtime.studies.optimise import optimise
 
-try:
-    __version__ = version("vehicle-eom")
-except PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0+unknown"
+#: public name -> the module that defines it, imported at first use so that ``import
+#: vehicle_eom`` (and the command line's ``--help``) do not load CasADi, NumPy or Matplotlib
+_LAZY = {
+    "Scenario": "vehicle_eom.runtime.inputs.scenario",
+    "load_scenario": "vehicle_eom.runtime.inputs.scenario",
+    "EventOptions": "vehicle_eom.runtime.integrate",
+    "Simulator": "vehicle_eom.runtime.integrate",
+    "SolverOptions": "vehicle_eom.runtime.integrate",
+    "make_simulator": "vehicle_eom.runtime.integrate",
+    "Model": "vehicle_eom.runtime.model",
+    "load_model": "vehicle_eom.runtime.model",
+    "Parameters": "vehicle_eom.runtime.public",
+    "export_fmu": "vehicle_eom.runtime.public",
+    "fit": "vehicle_eom.runtime.public",
+    "gradient": "vehicle_eom.runtime.public",
+    "sensitivity": "vehicle_eom.runtime.public",
+    "simulate": "vehicle_eom.runtime.public",
+    "sweep": "vehicle_eom.runtime.public",
+    "Solution": "vehicle_eom.runtime.solution",
+    "optimise": "vehicle_eom.runtime.studies.optimise",
+}
+
+if TYPE_CHECKING:  # what the lazy names are, for type checkers and editors
+    from vehicle_eom.runtime import procedures
+    from vehicle_eom.runtime.inputs.scenario import Scenario, load_scenario
+    from vehicle_eom.runtime.integrate import EventOptions, Simulator, SolverOptions, make_simulator
+    from vehicle_eom.runtime.model import Model, load_model
+    from vehicle_eom.runtime.public import Parameters, export_fmu, fit, gradient, sensitivity, simulate, sweep
+    from vehicle_eom.runtime.solution import Solution
+    from vehicle_eom.runtime.studies.optimise import optimise
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("vehicle-eom")
+    except PackageNotFoundError:  # running from a source tree that is not installed
+        return "0+unknown"
+
+
+def __getattr__(name: str):
+    if name == "__version__":
+        value = _version()
+    elif name == "procedures":
+        value = import_module("vehicle_eom.runtime.procedures")
+    elif name in _LAZY:
+        value = getattr(import_module(_LAZY[name]), name)
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
+
 
 __all__ = [
     "DataError",

@@ -1,4 +1,4 @@
-"""Benchmarks: ``vehicle-eom bench derive`` and ``vehicle-eom bench simulate``.
+"""Benchmarks: ``vehicle-eom bench derive``, ``simulate``, ..., ``startup``.
 
 Each prints a table of medians (and JSON with --json). ``simulate`` measures the paper
 scenario (10 s simulated, both approaches) interpreted and compiled, and a baseline in
@@ -519,6 +519,30 @@ def bench_procedures(repeat: int) -> dict:
     }
 
 
+def bench_startup(repeat: int) -> dict:
+    """Wall time of ``vehicle-eom --help``, ``--version`` and ``procedure --help``, each a fresh
+    process (the parser imports none of the numerics; each command imports what it needs)."""
+    commands = {"--help": ["--help"], "--version": ["--version"], "procedure --help": ["procedure", "--help"]}
+    rows = {}
+    for name, argv in commands.items():
+        times = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "vehicle_eom.runtime.app.cli", *argv], capture_output=True,
+                           check=True)  # fmt: skip
+            times.append(time.perf_counter() - t0)
+        rows[f"vehicle-eom {name}, fresh process (wall)"] = statistics.median(times)
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "pass"], check=True)
+    rows["python -c pass, fresh process (wall; the interpreter's own start)"] = time.perf_counter() - t0
+    return {
+        "machine": _machine(),
+        "repeat": repeat,
+        "seconds": rows,
+        "targets": {"vehicle-eom --help and --version [s]": ("<=", 0.5)},
+    }
+
+
 def _print(result: dict) -> None:
     print(f"machine: {result['machine']}; medians of {result['repeat']} runs")
     print(f"{'benchmark':62s} {'median':>12s}")
@@ -549,6 +573,8 @@ def run_bench(what: str, repeat: int | None = None, as_json: bool = False) -> in
         result = bench_gradient(repeat or 7)
     elif what == "procedures":
         result = bench_procedures(repeat or 5)
+    elif what == "startup":
+        result = bench_startup(repeat or 9)
     else:
         result = bench_simulate(repeat or 7)
     if as_json:

@@ -24,11 +24,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
 from vehicle_eom.runtime.errors import ParameterError, SimulationError, VehicleEOMError
+from vehicle_eom.runtime.procedures.record import PROCEDURES, gradient_help, option_help, options_by_flag
 
 
 def _version() -> str:
@@ -38,6 +41,25 @@ def _version() -> str:
         return version("vehicle-eom")
     except PackageNotFoundError:
         return "0+unknown"
+
+
+class _VersionAction(argparse.Action):
+    """``--version``, read from the installed package's metadata only when asked for."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help="show the version and exit")
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"{parser.prog} {_version()}")
+        parser.exit()
+
+
+def _procedure_epilog() -> str:
+    lines = ["procedures (KPIs [unit]; * differentiated by --gradient):"]
+    for p in PROCEDURES.values():
+        kpis = ", ".join(f"{k}{'*' if k in p.differentiated else ''} [{u}]" for k, (u, _) in p.kpis.items())
+        lines.append(f"  {p.name}: {p.standard}\n      {kpis}")
+    return "\n".join(lines)
 
 
 def _add_model_args(p, approach=True):
@@ -81,7 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="vehicle-eom", description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    ap.add_argument("--version", action=_VersionAction)
     sub = ap.add_subparsers(dest="command", required=True)
 
     d = sub.add_parser("derive", help="derive the equations and write the model set")
@@ -224,27 +246,16 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--compiled", action="store_true")
     _add_model_args(sw)
 
-    from vehicle_eom.runtime.procedures import PROCEDURES
-
-    pc = sub.add_parser("procedure", help="a standard vehicle-dynamics test procedure with the closed-loop driver")
-    pc.add_argument("name", choices=sorted(PROCEDURES), help="the procedure")
+    pc = sub.add_parser("procedure", help="a standard vehicle-dynamics test procedure with the closed-loop driver",
+                        epilog=_procedure_epilog(), formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    pc.add_argument("name", choices=list(PROCEDURES), help="the procedure")
     pc.add_argument("--out", type=Path, required=True, metavar="DIR")
-    pc.add_argument("--speed", type=float, default=None, metavar="KMH",
-                    help="test speed in km/h (step-steer, frequency-response: default 80; braking: initial speed, "
-                    "acceleration: target speed, both default 100)")  # fmt: skip
-    pc.add_argument("--deceleration", type=float, default=None, metavar="M_S2",
-                    help="braking: the deceleration the brake torque is set for (default 6 m/s^2)")  # fmt: skip
-    pc.add_argument("--shift-rpm", type=float, default=None, metavar="RPM",
-                    help="acceleration: engine speed of the upshifts (default 4500 rpm)")  # fmt: skip
-    pc.add_argument("--radius", type=float, default=None, metavar="M",
-                    help="circle radius in m (steady-state-circular; default 100)")  # fmt: skip
+    for flag, takers in options_by_flag().items():
+        first = takers[0][1]
+        pc.add_argument(f"--{flag}", type=first.type, default=None, metavar=first.metavar, help=option_help(flag))
     pc.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
     pc.add_argument("--interpreted", action="store_true", help="run the interpreted model instead of compiled C code")
-    pc.add_argument("--gradient", action="store_true",
-                    help="also the KPIs' gradients with respect to every parameter the variant uses (IDAS "
-                    "adjoints; step-steer: yaw_rate_gain, the response times and the overshoot; "
-                    "steady-state-circular: the understeer gradient; braking: the stopping distance; "
-                    "sine-with-dwell: yaw_rate_ratio_1s): kpi_gradients.json and kpi_gradients.png")  # fmt: skip
+    pc.add_argument("--gradient", action="store_true", help=gradient_help())
     _add_model_args(pc)
 
     an = sub.add_parser("animate", help="an animation (GIF or MP4) of a run written by simulate")
@@ -261,8 +272,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     op = sub.add_parser("optimise", help="move parameters so that a procedure's KPIs meet targets (adjoint gradients)")
     op.add_argument("--procedure", required=True,
-                    help="test procedure whose KPIs have gradients (step-steer, steady-state-circular, braking, "
-                    "sine-with-dwell)")  # fmt: skip
+                    help="test procedure whose KPIs have gradients: "
+                    + "; ".join(f"{p.name} ({', '.join(p.differentiated)})" for p in PROCEDURES.values()
+                                if p.differentiated))  # fmt: skip
     op.add_argument("--target", required=True, metavar="KEY=VALUE", help="KPI targets, e.g. yaw_rate_gain=0.36")
     op.add_argument("--free", required=True, help="parameters to move, e.g. i_s,k_s")
     op.add_argument("--bounds", default=None, help="e.g. i_s=12:20 (within the allowed ranges of `params`)")
@@ -293,7 +305,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("bench", help="benchmarks; prints a table of medians")
     b.add_argument(
-        "what", choices=["derive", "simulate", "fit", "sweep", "fmu", "procedures", "gradient"], help="which benchmark"
+        "what",
+        choices=["derive", "simulate", "fit", "sweep", "fmu", "procedures", "gradient", "startup"],
+        help="which benchmark",
     )
     b.add_argument("--repeat", type=int, default=None, help="repetitions (default per benchmark)")
     b.add_argument("--json", action="store_true", help="print JSON instead of a table")
@@ -334,10 +348,46 @@ def _document(parser: argparse.ArgumentParser) -> None:
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
-    from vehicle_eom.runtime.integrate.interrupts import interruptible
+    """The ``vehicle-eom`` command: parse ``argv``, run the command, return its exit status.
 
+    A Ctrl-C (SIGINT) or SIGTERM at any moment, imports included, ends it with status 130
+    and one line on stderr. Each command imports what it needs, so ``--help`` and
+    ``--version`` import none of the numerics.
+    """
+    previous = _stop_on_sigterm()
     try:
+        return _run(argv)
+    except KeyboardInterrupt:
+        _ignore_interrupts()  # a second Ctrl-C while the line is printed stays quiet
+        print("interrupted; files on disk are unchanged or complete", file=sys.stderr)
+        return 130
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+def _stop_on_sigterm() -> dict:
+    """SIGTERM raises KeyboardInterrupt, as SIGINT does; the handlers it replaced (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    previous = {signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)}
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    if previous[signal.SIGINT] in (signal.SIG_DFL, signal.SIG_IGN, None):
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    return previous
+
+
+def _ignore_interrupts() -> None:
+    if threading.current_thread() is threading.main_thread():
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, signal.SIG_IGN)
+
+
+def _run(argv) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        from vehicle_eom.runtime.integrate.interrupts import interruptible
+
         with interruptible():  # Ctrl-C and SIGTERM stop IDAS at once: exit 130, finished files kept
             return COMMANDS[args.command](args)
     except SimulationError as err:
@@ -357,9 +407,6 @@ def main(argv=None) -> int:
             file=sys.stderr,
         )
         return 1
-    except KeyboardInterrupt:
-        print("interrupted; files on disk are unchanged or complete", file=sys.stderr)
-        return 130
 
 
 def cmd_derive(args) -> int:
@@ -636,48 +683,37 @@ def cmd_sweep(args) -> int:
     return 0
 
 
-#: options of `procedure` that only some procedures take: (option, keyword of the function, procedures)
-PROCEDURE_OPTIONS = (
-    ("speed", "speed_kmh", ("step-steer", "frequency-response", "braking", "acceleration")),
-    ("radius", "radius", ("steady-state-circular",)),
-    ("deceleration", "deceleration", ("braking",)),
-    ("shift-rpm", "shift_rpm", ("acceleration",)),
-)
-
-
 def cmd_procedure(args) -> int:
     import vehicle_eom as ve
 
+    record = PROCEDURES[args.name]
     if args.dof == "variable":
         raise ParameterError("--dof variable: the test procedures run the smooth model; leave --dof out")
     kwargs = dict(approach=args.approach, tyre=args.tyre, variant=args.variant, params=args.params or None,
                   generated=args.generated, compiled=not args.interpreted)  # fmt: skip
-    for option, keyword, takers in PROCEDURE_OPTIONS:
-        value = getattr(args, option.replace("-", "_"))
+    taken = {o.flag: o for o in record.options}
+    for flag, takers in options_by_flag().items():
+        value = getattr(args, flag.replace("-", "_"))
         if value is None:
             continue
-        if args.name not in takers:
-            raise ParameterError(f"--{option} is for {', '.join(takers)}, not {args.name}; leave it out")
-        kwargs[keyword] = value
-    if args.gradient and args.name not in ve.procedures.GRADIENTS:
-        why = {
-            "double-lane-change": "its KPIs are a pass/fail and a bisection on it, not differentiable",
-            "acceleration": "the 0-100 time rests on shift times that are threshold crossings of their own; "
-            "not differentiated",
-        }.get(args.name, "its KPIs are not differentiated")
-        raise ParameterError(
-            f"--gradient: {args.name}: {why} (differentiated: {', '.join(ve.procedures.GRADIENTS)}); "
-            "leave --gradient out"
-        )
+        if flag not in taken:
+            names = ", ".join(p.name for p, _ in takers)
+            raise ParameterError(f"--{flag} is for {names}, not {args.name}; leave it out")
+        kwargs[taken[flag].keyword] = value
+    if args.gradient and not record.differentiated:
+        have = ", ".join(p.name for p in PROCEDURES.values() if p.differentiated)
+        raise ParameterError(f"--gradient: {args.name} differentiates no KPI ({record.why_not_differentiated()}; "
+                             f"differentiated: {have}); leave --gradient out")  # fmt: skip
     t0 = time.perf_counter()
-    result = ve.procedures.PROCEDURES[args.name](**kwargs)
+    result = record(**kwargs)
     written = result.save(args.out)
     if args.gradient:
-        written += ve.procedures.save_kpi_gradient(ve.procedures.GRADIENTS[args.name](result), args.out)
+        written += ve.procedures.save_kpi_gradient(record.gradients(result), args.out)
     print(f"{result.name} ({result.standard}):")
     for k, v in result.kpis.items():
         shown = f"{v:.4g}" if isinstance(v, float) else ", ".join(f"{e:.4g}" for e in v) if isinstance(v, list) else v
-        print(f"  {k:40s} {shown}")
+        unit = result.kpi(k).unit
+        print(f"  {k:40s} {shown}" + (f" {unit}" if unit not in ("", "-", "yes/no") else ""))
     print(f"wrote {', '.join(str(w) for w in written)} ({time.perf_counter() - t0:.1f} s)")
     return 0
 

@@ -1,76 +1,51 @@
 """Standard vehicle-dynamics test procedures on the closed-loop model (``ve.procedures``).
 
 Each is a function returning a `ProcedureResult` (``.kpis``, ``.save(folder)``); the
-command ``vehicle-eom procedure NAME`` runs them by their standard names.
+command ``vehicle-eom procedure NAME`` runs them by their standard names. `PROCEDURES`
+(record.py) holds one record per procedure: its function, KPI gradients, KPIs with units,
+options, and why a KPI is not differentiated.
 """
 
-from vehicle_eom.runtime.procedures.avoidance import double_lane_change, sine_with_dwell, sine_with_dwell_gradient
-from vehicle_eom.runtime.procedures.common import ProcedureResult, SingleTrack, published_vehicle, single_track, vehicle
-from vehicle_eom.runtime.procedures.handling import (
-    frequency_response,
-    frequency_response_gradients,
-    steady_state_circular,
-    steady_state_circular_gradient,
-    step_steer,
-    step_steer_gradient,
-    step_steer_time_gradients,
-)
-from vehicle_eom.runtime.procedures.longitudinal import acceleration, braking, braking_gradient
+from importlib import import_module
 
-#: command-line name -> function
-PROCEDURES = {
-    "steady-state-circular": steady_state_circular,
-    "step-steer": step_steer,
-    "frequency-response": frequency_response,
-    "double-lane-change": double_lane_change,
-    "sine-with-dwell": sine_with_dwell,
-    "braking": braking,
-    "acceleration": acceleration,
+from vehicle_eom.runtime.procedures.record import PROCEDURES, Procedure
+
+#: name -> module of this package holding it; imported at first use, so that the command
+#: line reads `PROCEDURES` (record.py) without importing the model's numerics
+_LAZY = {
+    "double_lane_change": "avoidance",
+    "sine_with_dwell": "avoidance",
+    "sine_with_dwell_gradient": "avoidance",
+    "ProcedureResult": "common",
+    "SingleTrack": "common",
+    "published_vehicle": "common",
+    "single_track": "common",
+    "vehicle": "common",
+    "frequency_response": "handling",
+    "frequency_response_gradients": "handling",
+    "steady_state_circular": "handling",
+    "steady_state_circular_gradient": "handling",
+    "step_steer": "handling",
+    "step_steer_gradient": "handling",
+    "step_steer_gradients": "handling",
+    "step_steer_time_gradients": "handling",
+    "acceleration": "longitudinal",
+    "braking": "longitudinal",
+    "braking_gradient": "longitudinal",
 }
 
 
-def step_steer_gradients(res, free=None, kpis=None) -> dict:
-    """{kpi: gradient} of the step steer: yaw_rate_gain (`step_steer_gradient`) and the
-    threshold crossings and overshoot (`step_steer_time_gradients`); ``kpis`` picks some."""
-    want = set(kpis or GRADIENT_KPIS["step-steer"])
-    out = {"yaw_rate_gain": step_steer_gradient(res, free)} if "yaw_rate_gain" in want else {}
-    if want - {"yaw_rate_gain"}:
-        out.update({k: g for k, g in step_steer_time_gradients(res, free).items() if k in want})
-    return out
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
 
 
-def _one(fn):
-    def gradient(res, free=None, kpis=None) -> dict:
-        g = fn(res, free)
-        return {g["kpi"]: g}
-
-    gradient.__doc__ = f"{{kpi: gradient}} of `{fn.__name__}`."
-    return gradient
-
-
-#: procedure -> the function (result, free=None, kpis=None) -> {kpi: gradient} of its KPIs
-GRADIENTS = {
-    "step-steer": step_steer_gradients,
-    "steady-state-circular": _one(steady_state_circular_gradient),
-    "braking": _one(braking_gradient),
-    "sine-with-dwell": _one(sine_with_dwell_gradient),
-    "frequency-response": lambda res, free=None, kpis=None: {
-        k: g for k, g in frequency_response_gradients(res, free).items() if kpis is None or k in kpis
-    },
-}
-#: procedure -> the KPIs its gradient function differentiates
-GRADIENT_KPIS = {
-    "step-steer": [
-        "yaw_rate_gain",
-        "yaw_rate_response_time_s",
-        "yaw_rate_overshoot",
-        "lateral_acceleration_response_time_s",
-    ],  # fmt: skip
-    "steady-state-circular": ["understeer_gradient_deg_per_g"],
-    "braking": ["stopping_distance"],
-    "sine-with-dwell": ["yaw_rate_ratio_1s"],
-    "frequency-response": ["yaw_rate_gain_1hz_ratio", "yaw_rate_phase_1hz_deg"],
-}
+def __dir__() -> list[str]:
+    return sorted(__all__)
 
 
 def save_kpi_gradient(grads: dict, folder) -> list:
@@ -114,28 +89,4 @@ def save_kpi_gradient(grads: dict, folder) -> list:
     return [path, save_figure(fig, folder / "kpi_gradients.png")]
 
 
-__all__ = [
-    "GRADIENTS",
-    "GRADIENT_KPIS",
-    "braking_gradient",
-    "step_steer_gradients",
-    "frequency_response_gradients",
-    "step_steer_time_gradients",
-    "sine_with_dwell_gradient",
-    "acceleration",
-    "braking",
-    "PROCEDURES",
-    "ProcedureResult",
-    "SingleTrack",
-    "double_lane_change",
-    "published_vehicle",
-    "save_kpi_gradient",
-    "sine_with_dwell",
-    "frequency_response",
-    "single_track",
-    "steady_state_circular",
-    "step_steer",
-    "step_steer_gradient",
-    "steady_state_circular_gradient",
-    "vehicle",
-]
+__all__ = ["PROCEDURES", "Procedure", "save_kpi_gradient", *_LAZY]

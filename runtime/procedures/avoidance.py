@@ -32,6 +32,7 @@ from vehicle_eom.runtime.procedures.common import (
     run,
     vehicle,
 )
+from vehicle_eom.runtime.procedures.record import PROCEDURES
 
 OVERHANG_FRONT, OVERHANG_REAR = 0.85, 0.95
 
@@ -138,7 +139,7 @@ def double_lane_change(
     }
     res = ProcedureResult(
         "double-lane-change",
-        "ISO 3888-1 (severe lane-change manoeuvre, double lane change)",
+        PROCEDURES["double-lane-change"].standard,
         {
             "speed_kmh": speed_kmh,
             "vehicle_width_m": width,
@@ -276,7 +277,7 @@ def sine_with_dwell(
     }
     res = ProcedureResult(
         "sine-with-dwell",
-        "FMVSS 126 / UN R140 (electronic stability control, sine with dwell)",
+        PROCEDURES["sine-with-dwell"].standard,
         {
             "speed_kmh": speed_kmh,
             "gear": gear,

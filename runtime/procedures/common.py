@@ -25,6 +25,7 @@ from vehicle_eom.runtime.files import atomic_path, atomic_write_text
 from vehicle_eom.runtime.integrate.interrupts import interruptible
 from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
 from vehicle_eom.runtime.model import Model
+from vehicle_eom.runtime.procedures.record import PROCEDURES, Kpi
 
 G = 9.81  # m/s^2 per g in the KPIs' "per g" (the standards' conversion)
 DEG = 180.0 / math.pi
@@ -93,7 +94,7 @@ def vehicle(approach=None, tyre=None, params=None, generated=None, variant=None,
 
 @dataclass
 class ProcedureResult:
-    """A procedure's KPIs (SI units unless the key says otherwise), settings, runs and charts."""
+    """A procedure's KPIs (units in ``units``, from the procedure's record), settings, runs and charts."""
 
     name: str
     standard: str
@@ -107,6 +108,16 @@ class ProcedureResult:
     def __repr__(self) -> str:
         shown = ", ".join(f"{k}={_fmt(v)}" for k, v in self.kpis.items())
         return f"ProcedureResult({self.name}: {shown})"
+
+    def kpi(self, key: str) -> Kpi:
+        """(unit, description) of the KPI ``key``, from the procedure's record ('' where it has none)."""
+        record = PROCEDURES.get(self.name)
+        return record.kpi(key) if record is not None else Kpi("", "")
+
+    @property
+    def units(self) -> dict[str, str]:
+        """{kpi: unit} (``-`` a ratio, ``yes/no`` a pass/fail)."""
+        return {k: self.kpi(k).unit for k in self.kpis}
 
     def save(self, folder: Path) -> list[Path]:
         """Write kpis.json, report.md and the charts into ``folder``; return the files written."""
@@ -129,8 +140,10 @@ class ProcedureResult:
     def report(self, charts: list[str]) -> str:
         lines = [f"# {self.name}", "", f"Standard: {self.standard}.", "", "## Settings", ""]
         lines += [f"- {k}: {_fmt(v)}" for k, v in self.settings.items()]
-        lines += ["", "## Results", "", "| key | value |", "|---|---|"]
-        lines += [f"| {k} | {_fmt(v)} |" for k, v in self.kpis.items()]
+        lines += ["", "## Results", "", "| key | value | unit | what it is |", "|---|---|---|---|"]
+        for k, v in self.kpis.items():
+            unit, what = (x.replace("|", "\\|") for x in self.kpi(k))
+            lines.append(f"| {k} | {_fmt(v)} | {unit} | {what} |")
         if self.notes:
             lines += ["", "## Notes", ""] + [f"- {n}" for n in self.notes]
         if charts:

@@ -33,6 +33,7 @@ from vehicle_eom.runtime.procedures.common import (
     steady_state_values,
     vehicle,
 )
+from vehicle_eom.runtime.procedures.record import PROCEDURES
 
 LINEAR_RANGE = (0.5, 2.0)  # m/s^2: where the steady-state circular curves are straight (within 3 %)
 
@@ -113,7 +114,7 @@ def steady_state_circular(
     }
     res = ProcedureResult(
         "steady-state-circular",
-        "ISO 4138 (steady-state circular driving, constant radius, continuous speed increase)",
+        PROCEDURES["steady-state-circular"].standard,
         {
             "radius_m": radius,
             "speed_rise_m_per_s2": accel,
@@ -252,7 +253,7 @@ def step_steer(
     }
     res = ProcedureResult(
         "step-steer",
-        "ISO 7401 (lateral transient response, step steer input)",
+        PROCEDURES["step-steer"].standard,
         {
             "speed_kmh": speed_kmh,
             "steady_lateral_acceleration_m_per_s2": lateral_acceleration,
@@ -406,7 +407,7 @@ def frequency_response(
     }
     res = ProcedureResult(
         "frequency-response",
-        "ISO 7401 (lateral transient response, frequency response by stepped sine steering)",
+        PROCEDURES["frequency-response"].standard,
         {
             "speed_kmh": speed_kmh,
             "lateral_acceleration_m_per_s2": lateral_acceleration,
@@ -643,6 +644,16 @@ def step_steer_time_gradients(res: ProcedureResult, free: list[str] | None = Non
                                        f"IDAS adjoints, the implicit-function theorem on the crossing, steering held "
                                        f"({g.method})")  # fmt: skip
     return grads
+
+
+def step_steer_gradients(res: ProcedureResult, free: list[str] | None = None, kpis=None) -> dict:
+    """{kpi: gradient} of the step steer: yaw_rate_gain (`step_steer_gradient`) and the threshold
+    crossings and overshoot (`step_steer_time_gradients`); ``kpis`` picks some (default: all four)."""
+    want = set(kpis or PROCEDURES["step-steer"].differentiated)
+    out = {"yaw_rate_gain": step_steer_gradient(res, free)} if "yaw_rate_gain" in want else {}
+    if want - {"yaw_rate_gain"}:
+        out.update({k: g for k, g in step_steer_time_gradients(res, free).items() if k in want})
+    return out
 
 
 def frequency_response_gradients(res: ProcedureResult, free: list[str] | None = None, samples: int = 11) -> dict:

@@ -47,6 +47,7 @@ from vehicle_eom.runtime.procedures.common import (
     run,
     vehicle,
 )
+from vehicle_eom.runtime.procedures.record import PROCEDURES
 
 BRAKE_ONSET, BRAKE_RAMP = 0.5, 0.2  # s
 V_REST = 0.01  # m/s: at rest below this speed
@@ -140,7 +141,7 @@ def braking(
     }
     res = ProcedureResult(
         "braking",
-        "straight-line braking to standstill (MFDD as in UN R13-H)",
+        PROCEDURES["braking"].standard,
         {
             "speed_kmh": speed_kmh,
             "gear": gear,
@@ -267,7 +268,7 @@ def acceleration(
         kpis[f"time_0_{speed_kmh:g}_s"] = kpis.pop("time_0_100_s")
     res = ProcedureResult(
         "acceleration",
-        "full-pedal acceleration from standstill (0-100 km/h) with upshifts",
+        PROCEDURES["acceleration"].standard,
         {
             "speed_kmh": speed_kmh,
             "shift_rpm": shift_rpm,

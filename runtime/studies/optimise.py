@@ -3,7 +3,7 @@
 
 Bounded least squares (scipy's trust-region reflective `least_squares`) on the relative
 misses (KPI - target) / target, with the Jacobian from the KPI gradients (IDAS adjoints,
-`procedures.GRADIENTS`). Each iterate runs the procedure once and its gradient once; the
+the procedure's record in `procedures.PROCEDURES`). Each iterate runs the procedure once and its gradient once; the
 parameters are the car's (its defaults with ``params`` on top), the allowed ranges of the
 manifest intersected with ``bounds``.
 """
@@ -93,18 +93,22 @@ def optimise(procedure: str, targets, free: list[str], bounds: dict | None = Non
     from scipy.optimize import least_squares
 
     from vehicle_eom.runtime.inputs.params import bound_value, parameter_table
-    from vehicle_eom.runtime.procedures import GRADIENT_KPIS, GRADIENTS, PROCEDURES, vehicle
+    from vehicle_eom.runtime.procedures import PROCEDURES, vehicle
 
-    if procedure not in PROCEDURES:
+    record = PROCEDURES.get(procedure)
+    if record is None:
         raise ParameterError(f"--procedure {procedure!r}: one of {', '.join(sorted(PROCEDURES))}")
-    if procedure not in GRADIENTS:
-        raise ParameterError(f"--procedure {procedure}: its KPIs have no gradient yet (have: {', '.join(GRADIENTS)})")
+    if not record.differentiated:
+        have = ", ".join(p.name for p in PROCEDURES.values() if p.differentiated)
+        raise ParameterError(f"--procedure {procedure}: its KPIs have no gradient ({record.why_not_differentiated()}); "
+                             f"have: {have}")  # fmt: skip
     targets = parse_targets(targets)
     car = vehicle(approach, tyre, params, generated, variant)
-    probe = GRADIENT_KPIS[procedure]
+    probe = record.differentiated
     for k, v in targets.items():
         if k not in probe:
-            raise ParameterError(f"--target {k}: {procedure} differentiates {', '.join(probe)}; use one of those")
+            why = f" ({record.not_differentiable[k]})" if k in record.not_differentiable else ""
+            raise ParameterError(f"--target {k}{why}: {procedure} differentiates {', '.join(probe)}; use one of those")
         if not (math.isfinite(v) and v != 0):
             raise ParameterError(f"--target {k}={v}: a finite, non-zero value")
     free = car.model.check_free(list(free), "--free")
@@ -131,9 +135,8 @@ def optimise(procedure: str, targets, free: list[str], bounds: dict | None = Non
         if key not in cache:
             values = dict(car.values, **dict(zip(free, x)))
             try:
-                res = PROCEDURES[procedure](params=values, approach=approach, tyre=tyre, generated=generated,
-                                            variant=variant)  # fmt: skip
-                grad = GRADIENTS[procedure](res, free=free, kpis=keys)
+                res = record(params=values, approach=approach, tyre=tyre, generated=generated, variant=variant)
+                grad = record.gradients(res, free=free, kpis=keys)
             except SimulationError as err:
                 # a car the procedure cannot run (e.g. no trimmed start): a large miss, so the
                 # trust region shrinks back towards the last good point
