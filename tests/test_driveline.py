@@ -58,6 +58,7 @@ def test_a_car_at_rest_with_the_clutch_open_idles_and_stays_at_rest():
 
 def test_braking_to_standstill_stops_and_the_distance_is_the_integral_of_the_deceleration(braking):
     k = braking.kpis
+    assert list(k) == list(ve.procedures.PROCEDURES["braking"].kpis)  # the record lists every KPI
     sol = braking.runs["braking"]
     P = braking.data["car"].values
     assert k["stopped"] and k["movement_last_second"] < 1e-3 and k["max_wheel_rollback"] < 5e-3
@@ -91,6 +92,7 @@ def test_braking_with_the_clutch_held_closed_stalls_the_engine(braking):
 
 def test_launch_from_rest_and_0_100_with_shifts(launch):
     k = launch.kpis
+    assert list(k) == list(ve.procedures.PROCEDURES["acceleration"].kpis)  # the record lists every KPI
     sol = launch.runs["acceleration"]
     P = launch.data["car"].values
     assert sol["v"][0] < 1e-2 and sol["gear"][0] == 1  # from standstill in first gear

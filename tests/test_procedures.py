@@ -38,6 +38,14 @@ def step():
     return ve.procedures.step_steer()
 
 
+def test_the_records_list_every_kpi_the_procedures_return(ssc, step):
+    """Each KPI of a result has a unit and description in its procedure's record, in the result's order
+    (the other five are checked where their runs are, here and in test_driveline)."""
+    for res in (ssc, step):
+        assert list(res.kpis) == list(ve.procedures.PROCEDURES[res.name].kpis)
+        assert all(res.units[k] for k in res.kpis)
+
+
 def _window(sol, mask):
     k = mask
     return {
@@ -80,6 +88,7 @@ def test_step_steer_agrees_with_the_single_track_model(step):
 
 def test_frequency_response_agrees_with_the_single_track_model():
     res = ve.procedures.frequency_response(frequencies=(0.1, 0.5, 1.0, 2.0))
+    assert list(res.kpis) == list(ve.procedures.PROCEDURES[res.name].kpis)  # the record lists every KPI
     f, Hr, track, v = res.data["f"], res.data["yaw_rate"], res.data["single_track"], res.data["speed"]
     g0 = res.kpis["yaw_rate_steady_gain"]
     assert abs(Hr[0]) / g0 == pytest.approx(1.0, abs=0.03)  # 0.1 Hz is quasi-steady
@@ -168,6 +177,7 @@ def test_cone_clearance_of_a_straight_run_is_the_half_lane_margin(car):
 
 def test_double_lane_change_passes_slowly_and_fails_fast():
     res = ve.procedures.double_lane_change(speed_kmh=60.0)
+    assert list(res.kpis) == list(ve.procedures.PROCEDURES[res.name].kpis)  # the record lists every KPI
     assert res.kpis["passed"] and res.kpis["min_cone_clearance"] > 0
     assert 60.0 <= res.kpis["max_passed_speed_kmh"] < 110.0
     fast = ve.procedures.double_lane_change(speed_kmh=res.kpis["max_passed_speed_kmh"] + 8.0, bisection=(50.0, 51.0))
@@ -176,6 +186,7 @@ def test_double_lane_change_passes_slowly_and_fails_fast():
 
 def test_sine_with_dwell_angle_for_0_3_g_matches_the_single_track_model(car):
     res = ve.procedures.sine_with_dwell(max_factor=2.0)
+    assert list(res.kpis) == list(ve.procedures.PROCEDURES[res.name].kpis)  # the record lists every KPI
     sis = res.runs["slowly_increasing_steer"]
     ay = sis["ay_b"]
     track = single_track(car, _window(sis, np.abs(ay - 0.2 * G) < 0.05))
@@ -196,6 +207,7 @@ def test_procedure_command_writes_kpis_charts_and_report(tmp_path, capsys):
     assert (tmp_path / "step_steer.png").stat().st_size > 10_000
     report = (tmp_path / "report.md").read_text()
     assert "ISO 7401" in report and "speed_kmh: 60" in report
+    assert "| yaw_rate_gain |" in report and "| 1/s | steady yaw rate" in report  # units from the record
     out = capsys.readouterr().out
     assert "yaw_rate_gain" in out
 
@@ -266,11 +278,11 @@ def test_sine_with_dwell_kpi_gradient_equals_central_differences_of_the_kpi():
 def test_step_steer_crossing_time_gradients_equal_central_differences_of_the_kpis(step, tmp_path):
     """Response times (implicit-function theorem on the 90 % crossing) and the overshoot, against
     the procedure rerun at p +- h with the same steering step (``steering_angle_deg``)."""
-    from vehicle_eom.runtime.procedures import GRADIENTS, save_kpi_gradient
+    from vehicle_eom.runtime.procedures import PROCEDURES, save_kpi_gradient
 
-    G = GRADIENTS["step-steer"](step, free=["mu", "I_zz", "m", "B_mf"],
-                                kpis=["yaw_rate_response_time_s", "yaw_rate_overshoot",
-                                      "lateral_acceleration_response_time_s"])  # fmt: skip
+    G = PROCEDURES["step-steer"].gradients(step, free=["mu", "I_zz", "m", "B_mf"],
+                                           kpis=["yaw_rate_response_time_s", "yaw_rate_overshoot",
+                                                 "lateral_acceleration_response_time_s"])  # fmt: skip
     assert set(G) == {"yaw_rate_response_time_s", "yaw_rate_overshoot", "lateral_acceleration_response_time_s"}
     P, A = step.data["car"].values, step.data["amplitude"] * DEG
     for n in ("mu", "I_zz", "m", "B_mf"):
@@ -288,7 +300,8 @@ def test_frequency_response_kpi_gradients_equal_central_differences_of_the_kpis(
     procedure rerun at p +- h with the same amplitude (h = 1 % of p: the runs' own integration
     noise would dominate a smaller step)."""
     res = ve.procedures.frequency_response(frequencies=(1.0,))
-    G = ve.procedures.GRADIENTS["frequency-response"](res, free=["mu", "I_zz", "m", "B_mf"])
+    G = ve.procedures.PROCEDURES["frequency-response"].gradients(res, free=["mu", "I_zz", "m", "B_mf"])
+    assert list(G) == ["yaw_rate_gain_1hz_ratio", "yaw_rate_phase_1hz_deg"]
     P, A = res.data["car"].values, res.data["amplitude"] * DEG
     for k, g in G.items():
         assert g["value"] == pytest.approx(res.kpis[k], rel=1e-3)

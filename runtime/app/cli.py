@@ -31,7 +31,6 @@ import time
 from pathlib import Path
 
 from vehicle_eom.runtime.errors import ParameterError, SimulationError, VehicleEOMError
-from vehicle_eom.runtime.procedures.record import PROCEDURES, gradient_help, option_help, options_by_flag
 
 
 def _version() -> str:
@@ -55,6 +54,8 @@ class _VersionAction(argparse.Action):
 
 
 def _procedure_epilog() -> str:
+    from vehicle_eom.runtime.procedures.record import PROCEDURES
+
     lines = ["procedures (KPIs [unit]; * differentiated by --gradient):"]
     for p in PROCEDURES.values():
         kpis = ", ".join(f"{k}{'*' if k in p.differentiated else ''} [{u}]" for k, (u, _) in p.kpis.items())
@@ -100,6 +101,8 @@ def _add_model_args(p, approach=True):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from vehicle_eom.runtime.procedures.record import PROCEDURES, gradient_help, option_help, options_by_flag
+
     ap = argparse.ArgumentParser(
         prog="vehicle-eom", description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -354,8 +357,9 @@ def main(argv=None) -> int:
     and one line on stderr. Each command imports what it needs, so ``--help`` and
     ``--version`` import none of the numerics.
     """
-    previous = _stop_on_sigterm()
+    previous: dict = {}
     try:
+        previous = _stop_on_sigterm()
         return _run(argv)
     except KeyboardInterrupt:
         _ignore_interrupts()  # a second Ctrl-C while the line is printed stays quiet
@@ -371,8 +375,9 @@ def _stop_on_sigterm() -> dict:
     if threading.current_thread() is not threading.main_thread():
         return {}
     previous = {signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)}
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
-    if previous[signal.SIGINT] in (signal.SIG_DFL, signal.SIG_IGN, None):
+    if previous[signal.SIGTERM] is not signal.SIG_IGN:  # an ignored signal (nohup, a background job) stays so
+        signal.signal(signal.SIGTERM, signal.default_int_handler)
+    if previous[signal.SIGINT] in (signal.SIG_DFL, None):
         signal.signal(signal.SIGINT, signal.default_int_handler)
     return previous
 
@@ -685,6 +690,7 @@ def cmd_sweep(args) -> int:
 
 def cmd_procedure(args) -> int:
     import vehicle_eom as ve
+    from vehicle_eom.runtime.procedures.record import PROCEDURES, options_by_flag
 
     record = PROCEDURES[args.name]
     if args.dof == "variable":
