@@ -69,13 +69,16 @@ class Model:
     dae: ca.Function
     outputs: ca.Function
     energy: ca.Function
-    _jac: ca.Function | None = field(default=None, repr=False)
-    _mf: ca.Function | None = field(default=None, repr=False)
-    _contact: ca.Function | None = field(default=None, repr=False)
+    #: the DAE's Jacobians (`jac_dae`) of a composed model, built with it; None: loaded from the model set
+    jacobians: ca.Function | None = field(default=None, repr=False)
     #: (t, x, z, u, p) -> the trim's rows for the states after [q, dq/dt] (default: their ode = 0)
     steady: ca.Function | None = field(default=None, repr=False)
     #: the vehicle variant a composed model (e.g. with a closed-loop driver) is built on
     vehicle: Model | None = field(default=None, repr=False)
+    # loaded or built on first use
+    _jac: ca.Function | None = field(default=None, init=False, repr=False)
+    _mf: ca.Function | None = field(default=None, init=False, repr=False)
+    _contact: ca.Function | None = field(default=None, init=False, repr=False)
 
     @property
     def info(self) -> dict:
@@ -175,6 +178,8 @@ class Model:
     @property
     def jac_dae(self) -> ca.Function:
         """Jacobians of ode and alg with respect to x, z and p (loaded on first use)."""
+        if self.jacobians is not None:
+            return self.jacobians
         if self._jac is None:
             self._jac = ca.Function.load(str(self.model_dir / self.variant / "jac_dae.casadi"))
         return self._jac

@@ -156,48 +156,106 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
         raise ParameterError(f"the closed-loop driver runs on smooth variants; {model.variant} has variable DOF")
     if loop.path is None and not (loop.speed_control or loop.clutch_control or loop.traction_control):
         return model
-    names_u = model.input_names
-    sn = model.state_names
-    pn = model.parameter_names
-    drv_p = [d.name for d in DRIVER_PARAMETERS]
-    drv_x = (["drv_delta_sw"] if loop.path is not None else []) + (["drv_speed_int"] if loop.speed_control else [])
-    computed = (["delta_sw"] if loop.path is not None else []) + (["phi_p", "M_b"] if loop.speed_control else [])
-    new_u = [n for n in names_u if n not in computed] + (["v_ref", "drive_release"] if loop.speed_control else [])
+    sym = _Symbols.of(model, loop)
+    laws = _driver_laws(model, loop, sym)
+    dae, outputs, energy, steady, jac = _composed_functions(model, loop, sym, laws)
+    variant, manifest = _composed_manifest(model, loop, sym)
+    return Model(variant, model.model_dir, manifest, dae, outputs, energy, jacobians=jac, steady=steady, vehicle=model)
 
-    t = ca.SX.sym("t")
-    x = ca.SX.sym("x", model.nx + len(drv_x))
-    z = ca.SX.sym("z", model.nz)
-    u = ca.SX.sym("u", len(new_u))
-    p = ca.SX.sym("p", len(pn) + len(drv_p))
-    xv, xd = x[: model.nx], x[model.nx :]
-    pv = p[: len(pn)]
-    P = {n: pv[k] for k, n in enumerate(pn)}
-    D = {n: p[len(pn) + k] for k, n in enumerate(drv_p)}
-    U = {n: u[k] for k, n in enumerate(new_u)}
-    X = {n: xv[k] for k, n in enumerate(sn)}
-    XD = {n: xd[k] for k, n in enumerate(drv_x)}
-    v = ca.sqrt(X["x_c_dot"] ** 2 + X["y_c_dot"] ** 2 + 1e-6)
-    ode_drv, values = [], {}
-    e_path = e_prev = 0 * t
+
+@dataclass(frozen=True)
+class _Symbols:
+    """The composed model's symbols (t, x, z, u, p) and their named parts."""
+
+    drv_x: list  # the driver's states, after the vehicle's
+    new_u: list  # the composed model's inputs
+    t: ca.SX
+    x: ca.SX
+    z: ca.SX
+    u: ca.SX
+    p: ca.SX
+    xv: ca.SX  # the vehicle's states
+    pv: ca.SX  # the vehicle's parameters
+    P: dict  # vehicle parameters by name
+    D: dict  # driver parameters by name
+    U: dict  # inputs by name
+    X: dict  # vehicle states by name
+    XD: dict  # driver states by name
+    v: ca.SX  # the speed (m/s), regularised at rest
+
+    @classmethod
+    def of(cls, model: Model, loop: ClosedLoop) -> _Symbols:
+        pn = model.parameter_names
+        drv_p = [d.name for d in DRIVER_PARAMETERS]
+        drv_x = (["drv_delta_sw"] if loop.path is not None else []) + (["drv_speed_int"] if loop.speed_control else [])
+        computed = (["delta_sw"] if loop.path is not None else []) + (["phi_p", "M_b"] if loop.speed_control else [])
+        new_u = [n for n in model.input_names if n not in computed]
+        new_u += ["v_ref", "drive_release"] if loop.speed_control else []
+        t = ca.SX.sym("t")
+        x = ca.SX.sym("x", model.nx + len(drv_x))
+        z = ca.SX.sym("z", model.nz)
+        u = ca.SX.sym("u", len(new_u))
+        p = ca.SX.sym("p", len(pn) + len(drv_p))
+        xv, xd = x[: model.nx], x[model.nx :]
+        pv = p[: len(pn)]
+        X = {n: xv[k] for k, n in enumerate(model.state_names)}
+        return cls(
+            drv_x=drv_x,
+            new_u=new_u,
+            t=t,
+            x=x,
+            z=z,
+            u=u,
+            p=p,
+            xv=xv,
+            pv=pv,
+            P={n: pv[k] for k, n in enumerate(pn)},
+            D={n: p[len(pn) + k] for k, n in enumerate(drv_p)},
+            U={n: u[k] for k, n in enumerate(new_u)},
+            X=X,
+            XD={n: xd[k] for k, n in enumerate(drv_x)},
+            v=ca.sqrt(X["x_c_dot"] ** 2 + X["y_c_dot"] ** 2 + 1e-6),
+        )
+
+
+@dataclass
+class _DriverLaws:
+    """What the driver computes: its states' ode, the vehicle inputs it sets, and its outputs."""
+
+    ode: list
+    values: dict  # vehicle input name -> its value
+    e_path: ca.SX
+    e_prev: ca.SX
+    command: ca.SX  # the speed control's command s in [-1, 1]
+
+    def vehicle_inputs(self, model: Model, sym: _Symbols):
+        return ca.vertcat(*[self.values[n] if n in self.values else sym.U[n] for n in model.input_names])
+
+
+def _driver_laws(model: Model, loop: ClosedLoop, sym: _Symbols) -> _DriverLaws:
+    """The lateral, longitudinal, clutch and traction laws of the module docstring."""
+    t, P, D, U, X, XD = sym.t, sym.P, sym.D, sym.U, sym.X, sym.XD
+    v = sym.v
+    laws = _DriverLaws([], {}, 0 * t, 0 * t, 0 * t)
+    values = laws.values
     if loop.path is not None:
         L = P["a"] + P["b"]
         Lp = ca.sqrt((v * D["drv_T_p"]) ** 2 + D["drv_L_min"] ** 2)
         px, py = X["x_c"] + Lp * ca.cos(X["psi"]), X["y_c"] + Lp * ca.sin(X["psi"])
         e_prev, kappa = loop.path.offset_curvature(px, py)
-        e_path, _ = loop.path.offset_curvature(X["x_c"], X["y_c"])
+        laws.e_path, _ = loop.path.offset_curvature(X["x_c"], X["y_c"])
         k_lat = 4 * D["drv_zeta"] ** 2 * L / Lp**2
         # a car on a curved path, heading along it, sees the path curve away by kappa Lp^2 / 2
         # at its preview point: that part of the offset is not an error
-        e_prev = e_prev + 0.5 * kappa * Lp**2
-        cmd = P["i_s"] * (D["drv_ff"] * kappa * L - k_lat * e_prev)
-        ode_drv.append((cmd - XD["drv_delta_sw"]) / D["drv_tau_n"])
+        laws.e_prev = e_prev + 0.5 * kappa * Lp**2
+        cmd = P["i_s"] * (D["drv_ff"] * kappa * L - k_lat * laws.e_prev)
+        laws.ode.append((cmd - XD["drv_delta_sw"]) / D["drv_tau_n"])
         values["delta_sw"] = XD["drv_delta_sw"]
-    s = 0 * t
     if loop.speed_control:
         err = U["v_ref"] - v
         cmd_u = D["drv_K_p"] * err + XD["drv_speed_int"]
-        s = ca.tanh(cmd_u)
-        ode_drv.append(D["drv_K_i"] * err + (s - cmd_u) / D["drv_T_aw"])
+        s = laws.command = ca.tanh(cmd_u)
+        laws.ode.append(D["drv_K_i"] * err + (s - cmd_u) / D["drv_T_aw"])
         engaged = 1 - U["drive_release"]
         values["phi_p"] = engaged * D["drv_phi_max"] * _pos(s)
         values["M_b"] = engaged * D["drv_M_b_max"] * _pos(-s)
@@ -213,29 +271,35 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
         values["M_b"] = D["drv_brake_gain"] * U["M_b"]
     if loop.traction_control:
         # slip ratios are functions of the state alone: any inputs do to read them
-        y0 = model.outputs(t, xv, z, ca.vertcat(*[values[n] if n in values else U[n] for n in names_u]), pv)
+        y0 = model.outputs(t, sym.xv, sym.z, laws.vehicle_inputs(model, sym), sym.pv)
         left, right = driven_wheels(model)
         on = model.output_names
         kappa = (y0[on.index(f"kappa{left}")] + y0[on.index(f"kappa{right}")]) / 2
         ease = 0.5 * (1 - ca.tanh((kappa - D["drv_kappa_max"]) / D["drv_kappa_width"]))
         values["phi_p"] = ease * values.get("phi_p", U.get("phi_p", 0 * t))
-    uv = ca.vertcat(*[values[n] if n in values else U[n] for n in names_u])
+    return laws
+
+
+def _composed_functions(model: Model, loop: ClosedLoop, sym: _Symbols, laws: _DriverLaws):
+    """The composed model's (dae, outputs, energy, steady, jac_dae) Functions."""
+    t, x, z, xv, pv, X, U = sym.t, sym.x, sym.z, sym.xv, sym.pv, sym.X, sym.U
+    uv = laws.vehicle_inputs(model, sym)
     ode, alg = model.dae(t, xv, z, uv, pv)
     y = model.outputs(t, xv, z, uv, pv)
-    brake = values.get("M_b", U.get("M_b", 0 * t))
-    extra_y = [e_path, e_prev, U.get("v_ref", 0 * t), brake, s]
+    brake = laws.values.get("M_b", U.get("M_b", 0 * t))
+    extra_y = [laws.e_path, laws.e_prev, U.get("v_ref", 0 * t), brake, laws.command]
     E = model.energy(t, xv, z, uv, pv)
     # the steady rows of the driver's states for the trim: lag at its command, dv/dt = 0
     zi = {n: k for k, n in enumerate(model.algebraic_names)}
     steady = [ode[2 * len(model.coordinates) :]]
     if loop.path is not None:
-        steady.append(ode_drv[0])
+        steady.append(laws.ode[0])
     if loop.speed_control:
-        steady.append((X["x_c_dot"] * z[zi["x_c_ddot"]] + X["y_c_dot"] * z[zi["y_c_ddot"]]) / v)
+        steady.append((X["x_c_dot"] * z[zi["x_c_ddot"]] + X["y_c_dot"] * z[zi["y_c_ddot"]]) / sym.v)
 
-    args = [t, x, z, u, p]
+    args = [t, x, z, sym.u, sym.p]
     names = ["t", "x", "z", "u", "p"]
-    dae = ca.Function("dae", args, [ca.vertcat(ode, *ode_drv), alg], names, ["ode", "alg"])
+    dae = ca.Function("dae", args, [ca.vertcat(ode, *laws.ode), alg], names, ["ode", "alg"])
     outputs = ca.Function("outputs", args, [ca.vertcat(y, *extra_y)], names, ["y"])
     energy = ca.Function("energy", args, list(E), names, list(model.energy.name_out()))
     steady_fn = ca.Function("steady", args, [ca.vertcat(*steady)], names, ["res"])
@@ -246,21 +310,26 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
         [
             ca.jacobian(ode_all, x),
             ca.jacobian(ode_all, z),
-            ca.jacobian(ode_all, p),
+            ca.jacobian(ode_all, sym.p),
             ca.jacobian(alg_all, x),
             ca.jacobian(alg_all, z),
-            ca.jacobian(alg_all, p),
+            ca.jacobian(alg_all, sym.p),
         ],  # fmt: skip
         names,
         list(model.jac_dae.name_out()),
     )
+    return dae, outputs, energy, steady_fn, jac
 
+
+def _composed_manifest(model: Model, loop: ClosedLoop, sym: _Symbols) -> tuple[str, dict]:
+    """(variant, manifest) of the composed model: the driver's states, inputs, outputs and parameters added."""
+    pn = model.parameter_names
     manifest = copy.deepcopy(model.manifest)
     variant = model.variant + loop.tag()
     info = copy.deepcopy(model.info)
     units = {"drv_delta_sw": ("rad", "driver: steering-wheel angle (lagged command)"),
              "drv_speed_int": ("-", "driver: integral state of the speed control")}  # fmt: skip
-    info["states"] = info["states"] + [{"name": n, "unit": units[n][0], "description": units[n][1]} for n in drv_x]
+    info["states"] = info["states"] + [{"name": n, "unit": units[n][0], "description": units[n][1]} for n in sym.drv_x]
     in_info = {d["name"]: d for d in manifest["inputs"]}
     in_info["v_ref"] = {"name": "v_ref", "unit": "m/s", "description": "target speed of the driver's speed control"}
     release = "0: the speed control works pedal and brake; 1: both released"
@@ -268,7 +337,7 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
     if loop.clutch_control:
         command = "driver's clutch command: 1 drive (closing with engine speed), 0 held open"
         in_info["clutch"] = {"name": "clutch", "unit": "-", "description": command}
-    info["inputs"] = [in_info[n] for n in new_u]
+    info["inputs"] = [in_info[n] for n in sym.new_u]
     info["outputs"] = info["outputs"] + [
         {"name": n, "unit": unit, "description": d} for n, (unit, d) in EXTRA_OUTPUTS.items()
     ]
@@ -289,11 +358,7 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
         )
     manifest["inputs"] = info["inputs"]
     manifest["variants"] = {variant: info}
-    out = Model(variant, model.model_dir, manifest, dae, outputs, energy)
-    out._jac = jac
-    out.steady = steady_fn
-    out.vehicle = model
-    return out
+    return variant, manifest
 
 
 def driver_defaults(model: Model) -> dict[str, float]:

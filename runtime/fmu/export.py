@@ -32,7 +32,7 @@ import numpy as np
 
 from vehicle_eom.runtime.errors import ModelFileError, ParameterError
 from vehicle_eom.runtime.files import atomic_path
-from vehicle_eom.runtime.fmu import description as md
+from vehicle_eom.runtime.fmu.description import Variable, derivative_unit, model_description
 from vehicle_eom.runtime.fmu.functions import dependencies, fmu_functions
 from vehicle_eom.runtime.integrate import trim
 from vehicle_eom.runtime.integrate.compiled import find_compiler
@@ -141,6 +141,51 @@ def export_fmu(
     ``parameters``: packed parameter vector (the tunable parameters' start values);
     ``inputs0``: each driver input's value at t = 0 (gear a whole number of the gearbox).
     """
+    out = _checked_target(model, out, fmi, kind)
+    cc = find_compiler()
+    if cc is None:
+        raise FMUError("no C compiler found (tried $CC, gcc, cc, clang): an FMU needs one to build its binary")
+    folder = platform_folder()
+    ident = identifier_of(model.variant)
+    u0, gear_u, n_gears = _start_inputs(model, parameters, inputs0)
+
+    functions = fmu_functions(model, ident)
+    ode = functions[0]
+    x0, _ = trim.trim_state(model, np.asarray(parameters, float), u0, float(initial_speed), int(u0[gear_u]))
+    shared = _shared_names(model, ode, x0, u0, parameters)
+    layout = _Layout.of(model, shared, gear_u, n_gears)
+    variables = _variables(model, layout, shared, x0, u0, parameters, initial_speed)
+    _add_dependencies(model, layout, variables, ode)
+    data_h = _model_data_header(model, layout, functions[2].size1_out(0), x0, u0, parameters, initial_speed)
+    outputs = [i + 1 for i, v in enumerate(variables) if v.causality == "output"]
+    description = _Description(model, ident, variables, outputs, stop_time, version)
+
+    with tempfile.TemporaryDirectory(prefix="vehicle-eom-fmu-") as tmp:
+        tmp = Path(tmp)
+        src = tmp / "sources"
+        src.mkdir()
+        cg = ca.CodeGenerator("functions.c", {"with_header": True})
+        for f in functions:
+            cg.add(f)
+        cg.generate(f"{src}{os.sep}")
+        shutil.copyfile(WRAPPER, src / "fmi2_model.c")
+        # the GUID: a digest of the C code and the variables, so each different FMU has its own
+        text = data_h + (src / "functions.c").read_text() + WRAPPER.read_text()
+        digest = hashlib.sha256(text.encode() + description.xml(guid="", probe=True)).digest()
+        guid = "{" + str(uuid.UUID(bytes=digest[:16])) + "}"
+        (src / "model_data.h").write_text(data_h.replace("@GUID@", guid))
+        (tmp / "modelDescription.xml").write_bytes(description.xml(guid=guid))
+        suffix = ".dll" if folder.startswith("win") else ".dylib" if folder.startswith("darwin") else ".so"
+        binary = tmp / "binaries" / folder / (ident + suffix)
+        binary.parent.mkdir(parents=True)
+        build_binary(src, binary, cc)
+        with atomic_path(out) as part:
+            _zip(tmp, part)
+    return FMUInfo(out, ident, guid, model.nx, len(outputs), len(model.parameter_names), folder)
+
+
+def _checked_target(model: Model, out: Path, fmi: str, kind: str) -> Path:
+    """``out`` as a Path, if this variant can be written there as the FMU kind asked for."""
     if fmi != "2" or kind != "me":
         raise ParameterError(
             f"--fmi {fmi} --kind {kind}: vehicle-eom writes FMI 2.0 Model Exchange FMUs (--fmi 2 --kind me); "
@@ -156,116 +201,143 @@ def export_fmu(
         raise ParameterError(f"--out {out}: an FMU file name ends in .fmu (e.g. {out.with_suffix('.fmu').name})")
     if out.is_dir():
         raise ParameterError(f"--out {out} is a folder; give a file name such as {out / (model.variant + '.fmu')}")
-    cc = find_compiler()
-    if cc is None:
-        raise FMUError("no C compiler found (tried $CC, gcc, cc, clang): an FMU needs one to build its binary")
-    folder = platform_folder()
-    ident = identifier_of(model.variant)
+    return out
+
+
+def _start_inputs(model: Model, parameters, inputs0: dict[str, float]) -> tuple[np.ndarray, int, int]:
+    """(the inputs at t = 0, the gear input's index, the number of gears), checked."""
     names_u = model.input_names
     if "gear" not in names_u:
         raise FMUError(f"variant {model.variant} has no gear input")
     gear_u = names_u.index("gear")
-    real_u = [k for k, n in enumerate(names_u) if n != "gear"]
     unknown = sorted(set(inputs0) - set(names_u))
     if unknown:
         raise ParameterError(f"initial inputs {unknown} are not inputs of {model.variant}: {', '.join(names_u)}")
     u0 = np.array([float(inputs0.get(n, 0.0)) for n in names_u])
-    pn = model.parameter_names
-    P = dict(zip(pn, parameters))
-    n_gears = sum(1 for n in pn if n.startswith("i_g") and n[3:].isdigit())
+    n_gears = sum(1 for n in model.parameter_names if n.startswith("i_g") and n[3:].isdigit())
     gear0 = u0[gear_u]
     if gear0 != int(gear0) or not 1 <= gear0 <= n_gears:
         raise ParameterError(f"gear at t = 0 is {gear0}; use a whole number from 1 to {n_gears}")
+    return u0, gear_u, n_gears
 
-    functions = fmu_functions(model, ident)
-    ode = functions[0]
-    x0, _ = trim.trim_state(model, np.asarray(parameters, float), u0, float(initial_speed), int(gear0))
-    shared = _shared_names(model, ode, x0, u0, parameters)
-    out_y = [k for k, n in enumerate(model.output_names) if n not in shared and n not in names_u and n != "t"]
-    jx, jy = dependencies(model, ode)
-    n_w = functions[2].size1_out(0)
 
-    # the variables, in value-reference order (see fmi2_model.c)
-    man = model.manifest
-    pinfo = {p["name"]: p for p in man["parameters"]}
+@dataclass(frozen=True)
+class _Layout:
+    """The FMU's variables in value-reference order (see fmi2_model.c): x, der(x), real u, y, p, the rest."""
+
+    nx: int
+    gear_u: int
+    n_gears: int
+    real_u: list  # indices of the real inputs
+    out_y: list  # indices of the outputs the FMU reports (not states, inputs or t)
+    vr_u: int
+    vr_y: int
+    vr_p: int
+    vr_v0: int
+
+    @classmethod
+    def of(cls, model: Model, shared: list[str], gear_u: int, n_gears: int) -> _Layout:
+        names_u = model.input_names
+        real_u = [k for k, n in enumerate(names_u) if n != "gear"]
+        out_y = [k for k, n in enumerate(model.output_names) if n not in shared and n not in names_u and n != "t"]
+        vr_u = 2 * model.nx
+        vr_y = vr_u + len(real_u)
+        vr_p = vr_y + len(out_y)
+        return cls(model.nx, gear_u, n_gears, real_u, out_y, vr_u, vr_y, vr_p, vr_p + len(model.parameter_names))
+
+
+def _unit(u):
+    return None if u in (None, "", "-") else u
+
+
+def _variables(model: Model, lay: _Layout, shared, x0, u0, parameters, initial_speed) -> list[Variable]:
+    """The FMU's variables with their start values, in value-reference order."""
+    names_u, pn, nx = model.input_names, model.parameter_names, lay.nx
+    P = dict(zip(pn, parameters))
+    pinfo = {p["name"]: p for p in model.manifest["parameters"]}
     sinfo = {s["name"]: s for s in model.info["states"]}
-    uinfo = {s["name"]: s for s in man["inputs"]}
+    uinfo = {s["name"]: s for s in model.manifest["inputs"]}
     oinfo = {o["name"]: o for o in model.info["outputs"]}
-    nx = model.nx
-
-    def unit(u):
-        return None if u in (None, "", "-") else u
-
-    V: list[md.Variable] = []
+    unit = _unit
+    V: list[Variable] = []
     for i, n in enumerate(model.state_names):
-        V.append(md.Variable(n, i, "Real", "output" if n in shared else "local", "continuous", "approx",
+        V.append(Variable(n, i, "Real", "output" if n in shared else "local", "continuous", "approx",
                              float(x0[i]), unit(sinfo[n]["unit"]), sinfo[n]["description"]))  # fmt: skip
     for i, n in enumerate(model.state_names):
-        d_unit = md.derivative_unit(unit(sinfo[n]["unit"]))
-        V.append(md.Variable(f"der({n})", nx + i, "Real", "local", "continuous", None, None, d_unit,
+        d_unit = derivative_unit(unit(sinfo[n]["unit"]))
+        V.append(Variable(f"der({n})", nx + i, "Real", "local", "continuous", None, None, d_unit,
                              f"time derivative of {n}", derivative=i + 1))  # fmt: skip
-    vr_u = 2 * nx
-    for j, k in enumerate(real_u):
+    for j, k in enumerate(lay.real_u):
         n = names_u[k]
-        V.append(md.Variable(n, vr_u + j, "Real", "input", "continuous", None, float(u0[k]), unit(uinfo[n]["unit"]),
-                             uinfo[n]["description"]))  # fmt: skip
-    vr_y = vr_u + len(real_u)
-    for j, k in enumerate(out_y):
+        V.append(Variable(n, lay.vr_u + j, "Real", "input", "continuous", None, float(u0[k]),
+                             unit(uinfo[n]["unit"]), uinfo[n]["description"]))  # fmt: skip
+    for j, k in enumerate(lay.out_y):
         n = model.output_names[k]
-        V.append(md.Variable(OUTPUT_NAMES.get(n, n), vr_y + j, "Real", "output", "continuous", None, None,
+        V.append(Variable(OUTPUT_NAMES.get(n, n), lay.vr_y + j, "Real", "output", "continuous", None, None,
                              unit(oinfo[n]["unit"]), oinfo[n]["description"]))  # fmt: skip
-    vr_p = vr_y + len(out_y)
     for j, n in enumerate(pn):
         info = pinfo[n]
-        V.append(md.Variable(n, vr_p + j, "Real", "parameter", "tunable", "exact", float(P[n]), unit(info["unit"]),
-                             info["description"], minimum=float(info["low"]), maximum=float(info["high"])))  # fmt: skip
-    vr_v0 = vr_p + len(pn)
-    V.append(md.Variable("initial_speed", vr_v0, "Real", "parameter", "fixed", "exact", float(initial_speed), "m/s",
+        V.append(Variable(n, lay.vr_p + j, "Real", "parameter", "tunable", "exact", float(P[n]),
+                             unit(info["unit"]), info["description"], minimum=float(info["low"]),
+                             maximum=float(info["high"])))  # fmt: skip
+    vr_v0 = lay.vr_v0
+    V.append(Variable("initial_speed", vr_v0, "Real", "parameter", "fixed", "exact", float(initial_speed), "m/s",
                          "speed of the trimmed start (used with trim = true)", minimum=0.0))  # fmt: skip
-    V.append(md.Variable("gear", vr_v0 + 1, "Integer", "input", "discrete", None, int(gear0), None,
-                         uinfo["gear"]["description"], minimum=1, maximum=n_gears))  # fmt: skip
-    V.append(md.Variable("trim", vr_v0 + 2, "Boolean", "parameter", "fixed", "exact", True, None,
+    V.append(Variable("gear", vr_v0 + 1, "Integer", "input", "discrete", None, int(u0[lay.gear_u]), None,
+                         uinfo["gear"]["description"], minimum=1, maximum=lay.n_gears))  # fmt: skip
+    V.append(Variable("trim", vr_v0 + 2, "Boolean", "parameter", "fixed", "exact", True, None,
                          "start from the trimmed state at initial_speed, the inputs and the parameters when "
                          "initialisation ends (false: from the states' values)"))  # fmt: skip
+    return V
 
+
+def _add_dependencies(model: Model, lay: _Layout, V: list[Variable], ode: ca.Function) -> None:
+    """Set the derivatives' and outputs' dependencies; refuse two variables of one name."""
+    nx, names_u = lay.nx, model.input_names
+    jx, jy = dependencies(model, ode)
     # dependencies: 1-based indices of the knowns (states, then the inputs: real ones, gear)
     known_index = list(range(1, nx + 1))
-    u_index = {k: 2 * nx + 1 + j for j, k in enumerate(real_u)}
-    u_index[gear_u] = len(V) - 1  # gear, 1-based
+    u_index = {k: 2 * nx + 1 + j for j, k in enumerate(lay.real_u)}
+    u_index[lay.gear_u] = len(V) - 1  # gear, 1-based
     known_index += [u_index[k] for k in range(len(names_u))]
     for i in range(nx):
         V[nx + i].dependencies = [known_index[c] for c in np.flatnonzero(jx[i])]
         if V[i].causality == "output":
             V[i].dependencies = [i + 1]
-    first_y = 2 * nx + len(real_u)
-    for j, k in enumerate(out_y):
+    first_y = 2 * nx + len(lay.real_u)
+    for j, k in enumerate(lay.out_y):
         V[first_y + j].dependencies = [known_index[c] for c in np.flatnonzero(jy[k])]
     seen: dict[str, int] = {}
     for v in V:
         if v.name in seen:
             raise FMUError(f"two FMU variables would be named {v.name!r}; add the output to export.OUTPUT_NAMES")
         seen[v.name] = v.vr
-    outputs = [i + 1 for i, v in enumerate(V) if v.causality == "output"]
-    derivs = list(range(nx + 1, 2 * nx + 1))
-    initial = sorted(set(range(1, 2 * nx + 1)) | set(outputs))
 
-    # model_data.h
-    ratio_p = [pn.index(f"i_g{g}") for g in range(1, n_gears + 1)]
+
+def _model_data_header(model: Model, lay: _Layout, n_w: int, x0, u0, parameters, initial_speed) -> str:
+    """model_data.h: sizes, names, defaults and start values (the GUID left as @GUID@)."""
+    pn, nx, names_u = model.parameter_names, lay.nx, model.input_names
+    pinfo = {p["name"]: p for p in model.manifest["parameters"]}
+    ident = identifier_of(model.variant)
+    ratio_p = [pn.index(f"i_g{g}") for g in range(1, lay.n_gears + 1)]
+    vr_v0 = lay.vr_v0
     header = [
         f"/* {model.variant}: sizes, names, defaults and start values of the FMU (written by vehicle-eom) */\n",
         "#include <math.h>\n",
         f'#define MODEL_IDENTIFIER "{ident}"\n',
         '#define MODEL_GUID "@GUID@"\n',
         f"#define PREFIX {ident}\n#define CAT_(a, b) a##b\n#define CAT(a, b) CAT_(a, b)\n",
-        f"#define NX {nx}\n#define NU {len(names_u)}\n#define NUR {len(real_u)}\n#define GEAR_U {gear_u}\n",
-        f"#define NP {len(pn)}\n#define NY {len(model.output_names)}\n#define NOUT {len(out_y)}\n#define NW {n_w}\n",
-        f"#define N_GEARS {n_gears}\n#define I0_P {pn.index('i_0')}\n",
-        f"#define VR_X 0\n#define VR_DX {nx}\n#define VR_U {vr_u}\n#define VR_Y {vr_y}\n#define VR_P {vr_p}\n",
+        f"#define NX {nx}\n#define NU {len(names_u)}\n#define NUR {len(lay.real_u)}\n#define GEAR_U {lay.gear_u}\n",
+        f"#define NP {len(pn)}\n#define NY {len(model.output_names)}\n",
+        f"#define NOUT {len(lay.out_y)}\n#define NW {n_w}\n",
+        f"#define N_GEARS {lay.n_gears}\n#define I0_P {pn.index('i_0')}\n",
+        f"#define VR_X 0\n#define VR_DX {nx}\n#define VR_U {lay.vr_u}\n",
+        f"#define VR_Y {lay.vr_y}\n#define VR_P {lay.vr_p}\n",
         f"#define VR_V0 {vr_v0}\n#define VR_GEAR {vr_v0 + 1}\n#define VR_TRIM {vr_v0 + 2}\n",
         f"#define TRIM_ABSTOL {trim.NEWTON_ABSTOL!r}\n#define TRIM_STEPTOL {trim.NEWTON_STEPTOL!r}\n",
         f"#define TRIM_MAX_ITER {trim.NEWTON_MAX_ITER}\n#define V0_START {float(initial_speed)!r}\n",
-        _c_array("int", "U_REAL", real_u),
-        _c_array("int", "OUT_Y", out_y),
+        _c_array("int", "U_REAL", lay.real_u),
+        _c_array("int", "OUT_Y", lay.out_y),
         _c_array("int", "GEAR_RATIO_P", ratio_p),
         _c_array("double", "P_DEFAULT", parameters),
         _c_array("double", "P_LOW", [float(pinfo[n]["low"]) for n in pn]),
@@ -277,54 +349,40 @@ def export_fmu(
         _c_array("double", "X_START", x0),
         _c_array("double", "U_START", u0),
     ]
-    data_h = "".join(header)
+    return "".join(header)
 
-    with tempfile.TemporaryDirectory(prefix="vehicle-eom-fmu-") as tmp:
-        tmp = Path(tmp)
-        src = tmp / "sources"
-        src.mkdir()
-        cwd = os.getcwd()
-        try:
-            os.chdir(src)
-            cg = ca.CodeGenerator("functions.c", {"with_header": True})
-            for f in functions:
-                cg.add(f)
-            cg.generate()
-        finally:
-            os.chdir(cwd)
-        shutil.copyfile(WRAPPER, src / "fmi2_model.c")
-        # the GUID: a digest of the C code and the variables, so each different FMU has its own
-        text = data_h + (src / "functions.c").read_text() + WRAPPER.read_text()
-        probe = md.model_description(model_name=model.variant, identifier=ident, guid="", description="",
-                                     tool="", variables=V, outputs=outputs, derivatives=derivs,
-                                     initial_unknowns=initial, sources=list(SOURCES), stop_time=stop_time,
-                                     tolerance=TOLERANCE)  # fmt: skip
-        digest = hashlib.sha256(text.encode() + probe).digest()
-        guid = "{" + str(uuid.UUID(bytes=digest[:16])) + "}"
-        (src / "model_data.h").write_text(data_h.replace("@GUID@", guid))
-        xml = md.model_description(
-            model_name=model.variant,
-            identifier=ident,
+
+@dataclass(frozen=True)
+class _Description:
+    """What modelDescription.xml says, given its GUID."""
+
+    model: Model
+    identifier: str
+    variables: list
+    outputs: list
+    stop_time: float
+    version: str
+
+    def xml(self, guid: str, probe: bool = False) -> bytes:
+        """The XML; ``probe``: without description and tool (the form the GUID digests)."""
+        m, nx = self.model, self.model.nx
+        return model_description(
+            model_name=m.variant,
+            identifier=self.identifier,
             guid=guid,
-            description=f"vehicle-eom {model.variant}: 12-DOF vehicle model with transient engine torque "
-            f"(approach {model.spec.get('approach')}, tyre {model.spec.get('tyre')})",
-            tool=f"vehicle-eom {version}".strip(),
-            variables=V,
-            outputs=outputs,
-            derivatives=derivs,
-            initial_unknowns=initial,
+            description=""
+            if probe
+            else f"vehicle-eom {m.variant}: 12-DOF vehicle model with transient engine "
+            f"torque (approach {m.spec.get('approach')}, tyre {m.spec.get('tyre')})",
+            tool="" if probe else f"vehicle-eom {self.version}".strip(),
+            variables=self.variables,
+            outputs=self.outputs,
+            derivatives=list(range(nx + 1, 2 * nx + 1)),
+            initial_unknowns=sorted(set(range(1, 2 * nx + 1)) | set(self.outputs)),
             sources=list(SOURCES),
-            stop_time=stop_time,
+            stop_time=self.stop_time,
             tolerance=TOLERANCE,
         )
-        (tmp / "modelDescription.xml").write_bytes(xml)
-        suffix = ".dll" if folder.startswith("win") else ".dylib" if folder.startswith("darwin") else ".so"
-        binary = tmp / "binaries" / folder / (ident + suffix)
-        binary.parent.mkdir(parents=True)
-        build_binary(src, binary, cc)
-        with atomic_path(out) as part:
-            _zip(tmp, part)
-    return FMUInfo(out, ident, guid, nx, len(outputs), len(pn), folder)
 
 
 def build_binary(sources: Path, binary: Path, cc: str | None = None) -> None:

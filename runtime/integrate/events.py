@@ -45,7 +45,8 @@ import numpy as np
 
 from vehicle_eom.runtime.errors import ModelFileError, ParameterError
 from vehicle_eom.runtime.inputs.maneuvers import Constant, Maneuver, Piece
-from vehicle_eom.runtime.integrate.functions import BoundedCache, BufferedCall
+from vehicle_eom.runtime.integrate.buffered import BufferedCall
+from vehicle_eom.runtime.integrate.functions import BoundedCache
 from vehicle_eom.runtime.integrate.idas import idas_integrator, idas_options
 from vehicle_eom.runtime.integrate.interrupts import reraise_interrupt
 from vehicle_eom.runtime.integrate.options import SolverOptions

@@ -21,7 +21,8 @@ import numpy as np
 from vehicle_eom.runtime.errors import ParameterError, SimulationError
 from vehicle_eom.runtime.inputs.maneuvers import Maneuver
 from vehicle_eom.runtime.integrate.backend import BACKENDS
-from vehicle_eom.runtime.integrate.functions import BoundedCache, BufferedCall, ModelFunctions, depends_on_z
+from vehicle_eom.runtime.integrate.buffered import BufferedCall
+from vehicle_eom.runtime.integrate.functions import BoundedCache, ModelFunctions, depends_on_z
 from vehicle_eom.runtime.integrate.idas import KEY_STATES, absolute_tolerances, short_message
 from vehicle_eom.runtime.integrate.interrupts import interruptible
 from vehicle_eom.runtime.integrate.options import SolverOptions

@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from vehicle_eom.runtime.errors import SimulationError
+from vehicle_eom.runtime.integrate.buffered import BufferedCall
 from vehicle_eom.runtime.model import Model
 
 
@@ -183,8 +184,6 @@ def trim_state(
     ratio = P[f"i_g{int(round(gear))}"] * P["i_0"]
     idle = idling(model, u0)
     if newton is None:
-        from vehicle_eom.runtime.integrate.functions import BufferedCall
-
         newton = BufferedCall(trim_newton_function(model), ["w", "prm"], ["res", "jac"])
     w0 = trim_guess(model, p, speed, ratio, np.zeros(len(POSITIONS) + model.nz + len(extra)), idle)
     prm = np.concatenate([p, u0, [speed, ratio, t0]])

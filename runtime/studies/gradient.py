@@ -37,6 +37,7 @@ from vehicle_eom.runtime.inputs.data import Measurement
 from vehicle_eom.runtime.integrate.functions import BoundedCache
 from vehicle_eom.runtime.integrate.interrupts import interruptible, reraise_interrupt
 from vehicle_eom.runtime.integrate.simulator import Simulator
+from vehicle_eom.runtime.studies.reference import reference_scales
 
 FUNCTIONALS = ("final", "mean", "rms", "integral", "max", "min", "peak")
 PEAK_SHARPNESS = 500.0
@@ -272,8 +273,6 @@ def gradients(sim: Simulator, scenario, p: np.ndarray, results: list[Result], fr
     else:
         raise ParameterError(f"the gradient could not be computed: {last}") from last
     seconds = time.perf_counter() - t0
-    from vehicle_eom.runtime.studies.sensitivity import reference_scales
-
     plan = sim.plan(scenario.inputs, scenario.duration, dt)
     scale, _ = reference_scales(sim, plan, scenario.initial_speed, np.asarray(p, float), idx)
     scale = np.where(theta != 0, theta, scale)

@@ -427,10 +427,14 @@ def _worker_init(parent: int) -> None:
         except (OSError, AttributeError):
             pass
 
+    # an orphaned worker ends at once, without cleanup, as PR_SET_PDEATHSIG ends it
+    # (TerminateProcess on Windows, which has no SIGKILL)
+    kill = getattr(signal, "SIGKILL", signal.SIGTERM)
+
     def watch():
         while os.getppid() == parent:
             time.sleep(0.5)
-        os._exit(1)
+        os.kill(os.getpid(), kill)
 
     threading.Thread(target=watch, name="vehicle-eom parent watch", daemon=True).start()
 
