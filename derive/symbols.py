@@ -96,10 +96,10 @@ class SymbolTable:
     def __init__(self) -> None:
         self.t = sp.Symbol("t", real=True)
         self.q_dyn = dynamicsymbols(" ".join(COORDINATES))
-        # dynamicsymbols are functions of mechanics' own time symbol
-        self._t_dyn = dynamicsymbols._t
-        self.qd_dyn = [qi.diff(self._t_dyn) for qi in self.q_dyn]
-        self.qdd_dyn = [qi.diff(self._t_dyn, 2) for qi in self.q_dyn]
+        # dynamicsymbols are functions of mechanics' own time symbol (its argument)
+        self.t_dyn = self.q_dyn[0].args[0]
+        self.qd_dyn = [qi.diff(self.t_dyn) for qi in self.q_dyn]
+        self.qdd_dyn = [qi.diff(self.t_dyn, 2) for qi in self.q_dyn]
         self.q = [sp.Symbol(n, real=True) for n in COORDINATES]
         self.qd = [sp.Symbol(speed_name(n), real=True) for n in COORDINATES]
         self.qdd = [sp.Symbol(accel_name(n), real=True) for n in COORDINATES]
@@ -114,7 +114,7 @@ class SymbolTable:
             self._plain[a] = b
         for a, b in zip(self.q_dyn, self.q):
             self._plain[a] = b
-        self._plain[self._t_dyn] = self.t
+        self._plain[self.t_dyn] = self.t
 
     def coord(self, name: str):
         """The dynamicsymbol of coordinate ``name``."""

@@ -76,7 +76,7 @@ class ModelContext:
 
     @property
     def t(self):
-        return self.kin.sym._t_dyn
+        return self.kin.sym.t_dyn
 
     def define(self, name: str, expr, unit: str, description: str) -> sp.Symbol:
         """Define the named quantity ``name = expr`` and return its symbol."""

@@ -47,8 +47,7 @@ from sympy.physics.mechanics import Force, Torque
 
 from ..errors import DerivationError
 from ..kinematics import FRONT, WHEELS
-from . import base as el_base
-from .base import ModelContext
+from .base import ModelContext, RollingConstraint
 
 
 def magic_formula(sigma, p):
@@ -117,7 +116,7 @@ class Tyres:
                     f"longitudinal sliding velocity of wheel {i}'s contact point (0 while rolling)",
                 )
                 mode, lam = ctx.u[f"mode{i}"], s.lam[i - 1]
-                ctx.constraints.append(el_base.RollingConstraint(f"rolling{i}", vs, lam, mode))
+                ctx.constraints.append(RollingConstraint(f"rolling{i}", vs, lam, mode))
                 Fx = ctx.define(
                     f"Fx{i}",
                     mode * lam + (1 - mode) * Fx_slip,
