@@ -280,3 +280,26 @@ def make_plan(
     grid = grid[keep]
     grid[0], grid[-1] = t_out[0], t_end
     return Plan(tuple(input_names), tuple(man), t_out, breaks, grid, _u_matrix(man, grid))
+
+
+def check_gears(plan: Plan, parameter_names) -> None:
+    """Refuse a gear input that is not a whole number of the gearbox (gear ratios ``i_g<k>``) held between steps."""
+    gears = sorted(int(n[3:]) for n in parameter_names if n.startswith("i_g") and n[3:].isdigit())
+    k = plan.input_names.index("gear")
+    for piece in plan.maneuvers[k].pieces():
+        if piece.start > plan.t_end:
+            break
+        value = piece.c0
+        if piece.c1 or piece.A or value != int(value) or int(value) not in gears:
+            where = f" from t = {piece.start:g} s" if piece.start > plan.t0 else ""
+            raise ParameterError(
+                f"input gear{where} is {_describe(piece)}; a gear is a whole number of the gearbox "
+                f"({gears[0]}..{gears[-1]}), held constant between steps (use a step, staircase or table "
+                "of whole numbers)"
+            )
+
+
+def _describe(piece) -> str:
+    if piece.c1 or piece.A:
+        return "not constant (it ramps or oscillates)"
+    return f"{piece.c0:g}"

@@ -18,27 +18,34 @@ from types import SimpleNamespace
 import casadi as ca
 import numpy as np
 
-from vehicle_eom.runtime.errors import ParameterError, SimulationError
+from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.inputs.maneuvers import Maneuver
 from vehicle_eom.runtime.integrate.backend import BACKENDS
 from vehicle_eom.runtime.integrate.buffered import BufferedCall
-from vehicle_eom.runtime.integrate.functions import BoundedCache, ModelFunctions, depends_on_z
-from vehicle_eom.runtime.integrate.idas import KEY_STATES, absolute_tolerances, short_message
+from vehicle_eom.runtime.integrate.functions import BoundedCache, ModelFunctions
+from vehicle_eom.runtime.integrate.idas import absolute_tolerances
+from vehicle_eom.runtime.integrate.initial_state import InitialStates
+from vehicle_eom.runtime.integrate.integrators import Integrators
 from vehicle_eom.runtime.integrate.interrupts import interruptible
 from vehicle_eom.runtime.integrate.options import SolverOptions
-from vehicle_eom.runtime.integrate.plan import Plan, input_list, make_plan
-from vehicle_eom.runtime.integrate.segments import forward_sensitivities, grid_key, integrate_plan
-from vehicle_eom.runtime.integrate.trim import initial_state_function, trim_solver, trim_state, trim_unknowns
+from vehicle_eom.runtime.integrate.output_stage import OutputStage, mark_failure
+from vehicle_eom.runtime.integrate.plan import Plan, check_gears, input_list, make_plan
+from vehicle_eom.runtime.integrate.segments import forward_sensitivities, integrate_plan
 from vehicle_eom.runtime.model import Model
 from vehicle_eom.runtime.solution import Solution
 
 __all__ = ["Simulator", "SolverOptions"]
 
 
-def _describe(piece) -> str:
-    if piece.c1 or piece.A:
-        return "not constant (it ramps or oscillates)"
-    return f"{piece.c0:g}"
+def _check_arguments(model, options) -> None:
+    if not isinstance(model, Model):
+        raise ParameterError(
+            f"Simulator takes a loaded model, got {model!r}: write Simulator(load_model({model!r}))"
+            if isinstance(model, str)
+            else f"Simulator takes a loaded model (load_model(...)), got {type(model).__name__}"
+        )
+    if options is not None and not isinstance(options, SolverOptions):
+        raise ParameterError(f"options must be a SolverOptions, got {type(options).__name__}")
 
 
 class Simulator:
@@ -57,14 +64,7 @@ class Simulator:
     calc_ic = True
 
     def __init__(self, model: Model, options: SolverOptions | None = None):
-        if not isinstance(model, Model):
-            raise ParameterError(
-                f"Simulator takes a loaded model, got {model!r}: write Simulator(load_model({model!r}))"
-                if isinstance(model, str)
-                else f"Simulator takes a loaded model (load_model(...)), got {type(model).__name__}"
-            )
-        if options is not None and not isinstance(options, SolverOptions):
-            raise ParameterError(f"options must be a SolverOptions, got {type(options).__name__}")
+        _check_arguments(model, options)
         self.model = model
         self.options = options or SolverOptions()
         self.backend = BACKENDS[self.options.backend]
@@ -76,24 +76,23 @@ class Simulator:
     # ------------------------------------------------------------------ per-thread state
     @property
     def thread_state(self) -> SimpleNamespace:
-        """This thread's caches (functions, integrators, buffers, plans); a subclass adds its own."""
+        """This thread's caches (functions, integrators, starts, outputs, plans), made on first use."""
         st = getattr(self._local, "state", None)
         if st is None:
-            size = self.options.cache_size
-            st = self._local.state = SimpleNamespace(
-                functions=ModelFunctions(
-                    self.model, self.options.compiled, self.options.compiled and self.options.uses_second_order
-                ),
-                integrators=BoundedCache(size),
-                sensitivity=BoundedCache(size),
-                outputs=BoundedCache(size),
-                plans=BoundedCache(size),
-                initial_state={},
-                trim=None,
-                trim_newton=None,
-                mass_forcing=None,
-            )
+            st = self._local.state = self.new_thread_state()
         return st
+
+    def new_thread_state(self) -> SimpleNamespace:
+        """A thread's caches, each owned by the object that uses it; a subclass adds its own."""
+        o = self.options
+        functions = ModelFunctions(self.model, o.compiled, o.compiled and o.uses_second_order)
+        return SimpleNamespace(
+            functions=functions,
+            integrators=Integrators(self.backend, functions, o, self.calc_ic),
+            start=InitialStates(self.model, functions, o.cache_size),
+            outputs=OutputStage(self.model, functions, o.cache_size),
+            plans=BoundedCache(o.cache_size),
+        )
 
     @property
     def functions(self) -> ModelFunctions:
@@ -108,7 +107,7 @@ class Simulator:
         """atol per state and algebraic variable (`idas.absolute_tolerances`)."""
         return absolute_tolerances(self.model, self.options)
 
-    # ------------------------------------------------------------------ integrators
+    # ------------------------------------------------------------------ integrators (`Integrators`)
     def integrator(self, grid: tuple[float, ...], differentiable: bool = False, rounded: bool = False) -> ca.Function:
         """The backend's integrator from grid[0] with outputs at grid[1:] (cached per thread).
 
@@ -116,85 +115,36 @@ class Simulator:
         interpreted DAE without the full-Jacobian wrapper, whose forward derivatives are
         cheaper, `ModelFunctions.dae`; the same as the plain one when compiled).
         """
-        return self._integrator_entry(grid, differentiable, rounded).F
-
-    def _integrator_entry(self, grid, differentiable: bool, rounded: bool) -> SimpleNamespace:
-        """The cached integrator of a grid and its numeric buffer (made on first numeric call).
-
-        ``rounded``: ``grid`` is a key already (`grid_key`, e.g. `plan.Segment.key`).
-        """
-        key = tuple(grid) if rounded else grid_key(grid)
-        interp_diff = differentiable and not self.options.compiled
-
-        def build():
-            F = self.backend.integrator(
-                self.functions, self.options, key, differentiable=interp_diff, calc_ic=self.calc_ic
-            )
-            return SimpleNamespace(F=F, call=None)
-
-        return self.thread_state.integrators.get((interp_diff, key), build)
+        return self.thread_state.integrators.entry(grid, differentiable, rounded).F
 
     def integrate(
         self, grid, x0, z0, p, U, differentiable: bool = False, rounded: bool = False
     ) -> tuple[np.ndarray, np.ndarray]:
         """Numeric integrator call from grid[0]: (X, Z) at grid[1:]; ``U`` the DAE input per interval."""
-        entry = self._integrator_entry(grid, differentiable, rounded)
-        if entry.call is None:
-            entry.call = BufferedCall(entry.F, ["x0", "z0", "p", "u"], ["xf", "zf"])
-        res = entry.call(x0=x0, z0=z0, p=p, u=U)
-        return res["xf"], res["zf"]
+        return self.thread_state.integrators.integrate(grid, x0, z0, p, U, differentiable, rounded)
 
     def sensitivity_integrator(self, grid: tuple[float, ...], n_dir: int, rounded: bool = False) -> BufferedCall:
-        """Forward sensitivities of an integrator in ``n_dir`` directions, buffered.
+        """Forward sensitivities of an integrator in ``n_dir`` directions, buffered (`Integrators.forward`)."""
+        return self.thread_state.integrators.forward(grid, n_dir, rounded)
 
-        Kept here because CasADi holds derivative functions only weakly: built anew for
-        every call, the augmented integrator cost more than integrating it.
-        """
-
-        def build():
-            F = self.integrator(key, differentiable=True, rounded=True).forward(n_dir)
-            # the nominal outputs are inputs of the forward function only where it uses them
-            names = ("x0", "z0", "p", "u", "out_xf", "out_zf", "fwd_x0", "fwd_p")
-            return BufferedCall(F, [n for n in names if F.sparsity_in(n).nnz() > 0], ["fwd_xf"])
-
-        key = tuple(grid) if rounded else grid_key(grid)
-        return self.thread_state.sensitivity.get((key, n_dir), build)
-
-    # ------------------------------------------------------------------ initial state
+    # ------------------------------------------------------------------ initial state (`InitialStates`)
     def trim_solver(self) -> ca.Function:
-        st = self.thread_state
-        if st.trim is None:
-            st.trim = trim_solver(self.model)
-        return st.trim
+        return self.thread_state.start.solver()
 
     def trim(self, p, u0, speed, gear, t0=0.0):
         """Trimmed (x0, z0) at ``speed`` (m/s) in ``gear`` (runtime/integrate/trim.py)."""
-        st = self.thread_state
-        if st.trim_newton is None:
-            st.trim_newton = BufferedCall(self.functions.trim_newton(), ["w", "prm"], ["res", "jac"])
-        return trim_state(self.model, p, u0, speed, gear, t0, newton=st.trim_newton)
+        return self.thread_state.start.trim(p, u0, speed, gear, t0)
 
     def initial_state_function(self, gear: int, n_dir: int = 0) -> ca.Function:
         """(p, w0, u0, speed) -> the trimmed x(0), differentiable in p (implicit function).
 
         With ``n_dir`` > 0 its forward derivative in that many directions (kept).
         """
-        cache = self.thread_state.initial_state
-        key = (int(gear), n_dir)
-        if key not in cache:
-            base = initial_state_function(self.model, self.trim_solver(), int(gear)) if n_dir == 0 else None
-            cache[key] = base if n_dir == 0 else self.initial_state_function(gear).forward(n_dir)
-        return cache[key]
+        return self.thread_state.start.function(gear, n_dir)
 
     def initial_state_inputs(self, plan: Plan, p: np.ndarray, speed: float) -> tuple[int, dict, np.ndarray]:
-        """(gear, numeric inputs but p of `initial_state_function`, z(0)) of a plan's trimmed start.
-
-        The Newton iteration of the differentiable trim starts from the numeric trim at ``p``.
-        """
-        u0 = plan.inputs_at(plan.t0)[:, 0]
-        gear = plan.gear0()
-        x0, z0 = self.trim(p, u0, speed, gear, plan.t0)
-        return gear, {"w0": trim_unknowns(self.model, x0, z0, u0), "u0": u0, "speed": speed}, z0
+        """(gear, numeric inputs but p of `initial_state_function`, z(0)) of a plan's trimmed start."""
+        return self.thread_state.start.inputs(plan, p, speed)
 
     def state_sensitivities(self, plan: Plan, p: np.ndarray, speed: float, free: list[str], seeds: np.ndarray):
         """States at the plan's output times and their directional derivatives in ``seeds``.
@@ -203,24 +153,12 @@ class Simulator:
         over the ``free`` parameters: the trimmed start's derivatives from its
         implicit-function Jacobian, then IDAS forward sensitivities through every segment.
         """
-        m = self.model
-        idx = [m.parameter_names.index(n) for n in free]
-        nd = seeds.shape[1]
-        gear0, args0, _ = self.initial_state_inputs(plan, p, speed)
-        S_p = np.zeros((len(p), nd))
-        S_p[idx, :] = seeds
-        x_dm = self.initial_state_function(gear0)(p=p, **args0)["x"]
-        S0 = np.array(self.initial_state_function(gear0, nd)(p=p, **args0, out_x=x_dm, fwd_p=S_p)["fwd_x"])
-        return forward_sensitivities(self, plan, p, np.array(x_dm).ravel(), S0.reshape(m.nx, nd), S_p)
+        x0, S0, S_p = self.thread_state.start.sensitivities(plan, p, speed, free, seeds)
+        return forward_sensitivities(self, plan, p, x0, S0, S_p)
 
     def consistent_z(self, t, x, u, p) -> np.ndarray:
         """Algebraic variables consistent with a state: M(q) z = f."""
-        st = self.thread_state
-        if st.mass_forcing is None:
-            st.mass_forcing = BufferedCall.dense(self.functions.mass_forcing())
-        c = st.mass_forcing
-        A, f = c(**dict(zip(c.fn.name_in(), (t, x, u, p)))).values()
-        return np.linalg.solve(A, f.ravel())
+        return self.thread_state.outputs.consistent_z(t, x, u, p)
 
     # ------------------------------------------------------------------ running
     def plan(
@@ -301,19 +239,7 @@ class Simulator:
     # the steps of `run` a simulator of another kind (events.VariableDofSimulator) replaces
     def check_plan(self, plan: Plan, inputs: dict) -> None:
         """Refuse inputs this simulator cannot run: a gear must be a whole number of the gearbox."""
-        gears = sorted(int(n[3:]) for n in self.model.parameter_names if n.startswith("i_g") and n[3:].isdigit())
-        k = plan.input_names.index("gear")
-        for piece in plan.maneuvers[k].pieces():
-            if piece.start > plan.t_end:
-                break
-            value = piece.c0
-            if piece.c1 or piece.A or value != int(value) or int(value) not in gears:
-                where = f" from t = {piece.start:g} s" if piece.start > plan.t0 else ""
-                raise ParameterError(
-                    f"input gear{where} is {_describe(piece)}; a gear is a whole number of the gearbox "
-                    f"({gears[0]}..{gears[-1]}), held constant between steps (use a step, staircase or table "
-                    "of whole numbers)"
-                )
+        check_gears(plan, self.model.parameter_names)
 
     def start_inputs(self, plan: Plan) -> np.ndarray:
         """The inputs at t0 the start is trimmed with."""
@@ -322,25 +248,7 @@ class Simulator:
     def integrate_run(self, plan: Plan, p, x0, outputs=None, progress=None) -> tuple[Solution, object, dict]:
         """Integrate a plan from x0: (Solution, failure or None, texts for `finish`)."""
         X, Z, failure = integrate_plan(self, plan, x0, p)
-        cols = plan.output_columns
-        cols = cols[cols < X.shape[1]]
-        nz = self.model.nz
-        t = plan.t_out[: len(cols) + 1]
-        Zo = Z[:, cols].copy()
-        # IDAS's z at an output time is consistent, except at input breakpoints (the left
-        # limit) and at t0: those are solved again with the new inputs (NaN)
-        Zo[:, plan.output_at_break[: len(cols)]] = np.nan
-        sol = self.solution(
-            t,
-            np.hstack([x0[:, None], X[:, cols]]),
-            plan.maneuvers,
-            p,
-            np.hstack([np.full((nz, 1), np.nan), Zo]),
-            U=plan.inputs_out[:, : len(t)],
-            names=outputs,
-        )
-        sol.meta["breakpoints"] = plan.breaks.tolist()
-        return sol, failure, {}
+        return self.thread_state.outputs.plan_solution(plan, x0, X, Z, p, outputs), failure, {}
 
     def run_scenario(self, scenario, parameters: np.ndarray | None = None, **kwargs) -> Solution:
         """`run` with the inputs, duration, output step and initial speed of a Scenario.
@@ -364,31 +272,9 @@ class Simulator:
             **kwargs,
         )
 
-    def finish(
-        self,
-        sol: Solution,
-        failure,
-        throw: bool,
-        what: str | None = None,
-        hint: str = "",
-    ) -> Solution:
+    def finish(self, sol: Solution, failure, throw: bool, what: str | None = None, hint: str = "") -> Solution:
         """Mark a partial solution (status -1, message with time, cause and state); raise if ``throw``."""
-        if failure is None:
-            return sol
-        t_fail, err = failure
-        what = what or f"{self.options.backend.upper()} failed"
-        sol.status = -1
-        state = self.model.unpack_state(sol.x[:, -1])
-        shown = ", ".join(f"{n} = {state[n]:.6g}" for n in KEY_STATES if n in state)
-        sol.message = (
-            f"{what} at t = {t_fail:.6g} s: {short_message(err)}. The solution holds the run up to "
-            f"t = {sol.t[-1]:.6g} s, last state {shown} (all states in the summary's failure_state)."
-            + (f" {hint}" if hint else "")
-        )
-        sol.meta["failure_state"] = state
-        if throw:
-            raise SimulationError(sol.message, solution=sol, t_fail=t_fail, state=state) from err
-        return sol
+        return mark_failure(self.model, sol, failure, throw, what or f"{self.options.backend.upper()} failed", hint)
 
     def solution(self, t, X, maneuvers, p, Z=None, U=None, names=None) -> Solution:
         """A Solution of states X (and z, NaN where unknown) at times t, with its outputs.
@@ -396,38 +282,7 @@ class Simulator:
         ``U``: the inputs at t, if known (else evaluated from the maneuvers); ``names``: the
         output columns (default all; t is always one).
         """
-        m = self.model
-        if U is None:
-            U = np.vstack([mv(t) for mv in maneuvers]) if len(t) else np.zeros((len(maneuvers), 0))
-        n = len(t)
-        if names is not None:
-            unknown = sorted(set(names) - set(m.output_names))
-            if unknown:
-                raise ParameterError(f"unknown output(s) {unknown}; outputs are {', '.join(m.output_names)}")
-            names = tuple(dict.fromkeys(["t", *names]))
-        key = (names, n)
-
-        def build():
-            fn = self.functions.outputs(names)
-            fmap = fn.map("outputs_map", "serial", n, [4], [])  # p shared
-            call = BufferedCall(fmap, [fmap.name_in(i) for i in range(5)], [fmap.name_out(0)])
-            return SimpleNamespace(call=call, needs_z=depends_on_z(fn))
-
-        ymap = self.thread_state.outputs.get(key, build)
-        Z = np.full((m.nz, n), np.nan) if Z is None else np.array(Z, dtype=float)
-        if ymap.needs_z:
-            for k in np.flatnonzero(np.isnan(Z).any(axis=0)):  # consistent accelerations: M z = f
-                Z[:, k] = self.consistent_z(t[k], X[:, k], U[:, k], p)
-        else:
-            Z = np.nan_to_num(Z)
-        call = ymap.call
-        names_in = [call.fn.name_in(i) for i in range(5)]
-        Y = next(iter(call(**dict(zip(names_in, (np.asarray(t)[None, :], X, Z, U, p)))).values()))
-        cols = {name: Y[k] for k, name in enumerate(names or m.output_names)}
-        units = {o["name"]: o["unit"] for o in m.info["outputs"] if o["name"] in cols}
-        descriptions = {o["name"]: o.get("description", "") for o in m.info["outputs"] if o["name"] in cols}
-        meta = {"variant": m.variant}
-        return Solution(np.asarray(t, dtype=float), cols, X, m.state_names, units, meta=meta, descriptions=descriptions)
+        return self.thread_state.outputs.solution(t, X, maneuvers, p, Z, U, names)
 
     def twin(self, compiled: bool, **changes) -> Simulator:
         """This simulator if it runs with the requested options, else its (cached) twin that does.
