@@ -1,14 +1,17 @@
 """The integration core: a plan of a run, the functions IDAS calls, IDAS itself, events, the simulator.
 
 - plan.py: output times, breakpoints and the inputs' piece coefficients of a run;
-- functions.py: the DAE, outputs and guards, compiled or interpreted, and how they are called;
+- functions.py: the DAE, outputs and guards, compiled or interpreted; buffered.py: how they are called;
 - compiled.py: C code generation and the compiled-library cache;
 - options.py: the solver options (which backend, tolerances);
 - backend.py: the integrator seam, one protocol and the table of backends;
 - idas.py: IDAS on the DAE (the default backend); cvodes.py: CVODES on the ODE form;
 - segments.py: segment-wise runs, the stepwise retry, forward sensitivities, for every backend;
 - trim.py: the trimmed initial state;
-- events.py: a variable number of DOF (guards, location, projection);
+- integrators.py, initial_state.py, output_stage.py: one thread's integrators, trimmed starts
+  and output evaluation, each with its bounded caches;
+- events.py: a variable number of DOF (the mode switching, projection); event_location.py: its
+  check grid, guards and event location;
 - simulator.py: the Simulator that composes them, with per-thread caches.
 """
 

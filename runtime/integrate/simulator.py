@@ -4,7 +4,8 @@
 (runtime/integrate/trim.py), integrates the plan segment by segment
 (runtime/integrate/segments.py) with the backend its options name (runtime/integrate/
 backend.py: IDAS by default) and evaluates the outputs. Integrators, buffers and compiled functions are kept per
-thread: a Simulator used from several threads (a Dask worker with several threads)
+thread, each by the object that uses them (`integrators.Integrators`, `initial_state.InitialStates`,
+`output_stage.OutputStage`): a Simulator used from several threads (a Dask worker with several threads)
 gives every thread its own, so results do not depend on how many threads share it.
 """
 
