@@ -1,9 +1,9 @@
 """The public Python API (``import vehicle_eom as ve``): one function per workflow.
 
 Every function takes the same objects: a scenario (a built-in name, a TOML path or a
-`Scenario`), parameters (a dict of name -> value, a TOML path or a `Parameters`), and the
-model choices approach, tyre, dof and generated (a model set folder). The command line
-(`vehicle-eom`) is a thin layer over these functions.
+`Scenario`) and the model choice, the keywords of `ModelChoice` (approach, tyre, dof,
+variant, generated, params, compiled), resolved once per call (runtime/choice.py). The
+command line (`vehicle-eom`) is a thin layer over these functions.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from vehicle_eom.runtime.choice import ModelChoice
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.files import atomic_write_text
 from vehicle_eom.runtime.inputs.params import (
@@ -23,7 +24,7 @@ from vehicle_eom.runtime.inputs.params import (
 )
 from vehicle_eom.runtime.inputs.scenario import Scenario, load_scenario
 from vehicle_eom.runtime.integrate import SolverOptions, make_simulator
-from vehicle_eom.runtime.model import Model, load_model, read_manifest
+from vehicle_eom.runtime.model import Model, read_manifest
 from vehicle_eom.runtime.solution import Solution
 
 
@@ -96,87 +97,45 @@ def _scenario(scenario) -> Scenario:
     raise ParameterError(f"scenario must be a built-in name, a TOML path or a Scenario, got {type(scenario).__name__}")
 
 
-def _parameter_sources(params) -> tuple[tuple[Path, ...], dict | None]:
-    """(parameter files, overrides) of the ``params`` argument of the API functions."""
-    if params is None:
-        return (), None
-    if isinstance(params, Parameters):
-        return (), dict(params.mapping)
-    if isinstance(params, Mapping):
-        return (), dict(params)
-    if isinstance(params, (str, Path)):
-        return (Path(params),), None
-    if isinstance(params, (list, tuple)) and all(isinstance(f, (str, Path)) for f in params):
-        return tuple(Path(f) for f in params), None  # several files, later ones win
-    raise ParameterError(
-        f"params must be a dict, a TOML path (or a list of them) or a Parameters, got {type(params).__name__}"
-    )
+def _resolve(scenario, model: dict):
+    """The `ResolvedModel` of ``scenario`` and the model-choice keywords ``model``."""
+    return ModelChoice.of(**model).resolve(_scenario(scenario))
 
 
-def resolve(scenario, *, approach=None, tyre=None, dof=None, params=None, generated=None, variant=None):
+def resolve(scenario, **model):
     """(Scenario, Model, packed parameters, parameter dict) of a run.
 
-    Parameters are the defaults, then the scenario's own [parameters], then ``params``.
+    ``model``: the model choice, the keywords of `ModelChoice` (approach, tyre, dof,
+    variant, generated, params, compiled) or ``choice=ModelChoice(...)`` with keywords on
+    top. Parameters are the defaults, then the scenario's own [parameters], then ``params``.
     """
-    from vehicle_eom.runtime.run import prepare
-
-    files, overrides = _parameter_sources(params)
-    return prepare(
-        _scenario(scenario),
-        approach=approach,
-        tyre=tyre,
-        dof=dof,
-        param_files=files,
-        overrides=overrides,
-        model_dir=Path(generated) if generated is not None else None,
-        variant=variant,
-    )
+    return _resolve(scenario, model).as_tuple()
 
 
-def simulate(
-    scenario,
-    *,
-    approach: str | None = None,
-    tyre: str | None = None,
-    dof: str | None = None,
-    params=None,
-    compiled: bool = False,
-    generated: Path | None = None,
-    options: SolverOptions | None = None,
-    throw: bool = True,
-) -> Solution:
+def simulate(scenario, *, options: SolverOptions | None = None, throw: bool = True, **model) -> Solution:
     """Run a scenario and return its Solution.
 
     Parameters
     ----------
     scenario : str, Path or Scenario
         A built-in scenario (``"paper"``, ``"launch_low_mu"``), a scenario TOML file, or a Scenario.
-    approach, tyre, dof : str, optional
-        Engine approach (1, 1l, 2, 2s), tyre law (mf, tanh, or one of the model set's) and
-        ``smooth`` or ``variable`` DOF; the scenario's own choices by default.
-    params : dict, Path or Parameters, optional
-        Parameter values on top of the defaults and the scenario's [parameters].
-    compiled : bool
-        Run the compiled C code of the model (built once with the system C compiler).
-    generated : Path, optional
-        A model set written by ``vehicle-eom derive --out DIR``.
+    options : SolverOptions, optional
+        Tolerances and step limits; the mode (compiled or not) is the model choice's.
     throw : bool
         Raise SimulationError on failure (default), else return the partial Solution.
+    **model
+        The model choice (`ModelChoice`): ``approach`` (1, 1l, 2, 2s), ``tyre`` (mf, tanh,
+        or one of the model set's) and ``dof`` (smooth, variable), the scenario's by default;
+        ``variant`` by name; ``params`` (a dict, TOML path or Parameters on top of the
+        defaults and the scenario's [parameters]); ``generated`` (a model set written by
+        ``vehicle-eom derive --out DIR``); ``compiled`` (default True: the model's compiled
+        C code, built once with the system C compiler; False: interpreted). Or
+        ``choice=ModelChoice(...)``. A second call with the same choice and options reuses
+        the first one's simulator (`choice.ModelCache`).
     """
-    from vehicle_eom.runtime.run import simulate_scenario
+    from vehicle_eom.runtime.run import run_resolved
 
-    files, overrides = _parameter_sources(params)
-    return simulate_scenario(
-        _scenario(scenario),
-        approach=approach,
-        tyre=tyre,
-        dof=dof,
-        param_files=files,
-        overrides=overrides,
-        model_dir=Path(generated) if generated is not None else None,
-        options=options or SolverOptions(compiled=compiled),
-        throw=throw,
-    )
+    return run_resolved(_resolve(scenario, model), options=options, throw=throw)
 
 
 def sensitivity(
@@ -185,33 +144,27 @@ def sensitivity(
     free: list[str] | None = None,
     outputs=("v", "y_c", "yaw_rate"),
     output_step: float | None = None,
-    approach: str | None = None,
-    tyre: str | None = None,
-    dof: str | None = None,
-    variant: str | None = None,
-    params=None,
-    generated: Path | None = None,
     rtol: float = 1e-6,
     atol: float = 1e-6,
     method: str = "auto",
+    **model,
 ) -> dict:
     """Local normalised sensitivities (p/y) dy/dp of ``outputs`` over time.
 
     ``free``: parameter names (default every parameter the variant uses). ``method``:
     "forward" (IDAS forward sensitivities), "adjoint" (IDAS backwards, once for all outputs
     and times) or "auto" (adjoint when outputs x times are fewer than the parameters).
-    Returns a dict with "t", "names", and per output "y", "dy_dp" and "S" (see
-    studies/sensitivity.py).
+    ``model``: the model choice (see `simulate`). Returns a dict with "t", "names", and per
+    output "y", "dy_dp" and "S" (see studies/sensitivity.py).
     """
     from vehicle_eom.runtime.studies.sensitivity import local_sensitivities
 
-    sc, model, p, _ = resolve(
-        scenario, approach=approach, tyre=tyre, dof=dof, params=params, generated=generated, variant=variant
-    )
-    refuse_variable_dof(model, "sensitivity")
-    names = list(free) if free else used_parameters(model)
-    sim = make_simulator(model, SolverOptions(rtol=rtol, atol=atol))
-    return local_sensitivities(sim, sc, p, list(outputs), names, output_step, method=method)
+    r = _resolve(scenario, model)
+    refuse_variable_dof(r.model, "sensitivity")
+    names = list(free) if free else used_parameters(r.model)
+    sim = r.simulator(SolverOptions(rtol=rtol, atol=atol))
+    return local_sensitivities(sim, r.scenario, r.parameters, list(outputs), names, output_step, method=method,
+                               compiled=r.choice.compiled)  # fmt: skip
 
 
 def gradient(
@@ -219,34 +172,31 @@ def gradient(
     of,
     *,
     free: list[str] | None = None,
-    approach: str | None = None,
-    tyre: str | None = None,
-    variant: str | None = None,
-    params=None,
-    generated: Path | None = None,
     method: str = "adjoint",
     output_step: float | None = None,
     rtol: float = 1e-6,
     atol: float = 1e-6,
-    compiled: bool = True,
+    **model,
 ):
     """Exact gradients of scalar results of a run by IDAS adjoints (README: "Gradients by adjoints").
 
     ``of``: results such as ``"v@10,y_c@10"`` or ``["mean(ay_b)", "final(v)"]`` (NAME@T, final,
     mean, rms, integral, max, min, peak); ``free``: parameter names (default every parameter
-    the variant uses). Returns a `GradientResult` (``.gradients[result][parameter]``,
+    the variant uses); ``model``: the model choice (see `simulate`; compiled unless
+    ``compiled=False``). Returns a `GradientResult` (``.gradients[result][parameter]``,
     ``.normalised``, ``.save(folder)``). The gradient is exact up to the integration
-    tolerances (tighten ``rtol``/``atol`` for more digits).
+    tolerances (tighten ``rtol``/``atol`` for more digits). A second call with the same
+    choice reuses the first one's simulator and its built adjoint functions.
     """
     from vehicle_eom.runtime.studies.gradient import gradients, parse_results
 
-    sc, model, p, _ = resolve(scenario, approach=approach, tyre=tyre, params=params, generated=generated,
-                              variant=variant)  # fmt: skip
-    refuse_variable_dof(model, "gradient")
-    results = parse_results(of, model.output_names, sc.duration)
-    names = model.check_free(list(free), "--free", used=False) if free else used_parameters(model)
-    sim = make_simulator(model, SolverOptions(rtol=rtol, atol=atol, compiled=compiled))
-    return gradients(sim, sc, p, results, names, dt=output_step, method=method, compiled=compiled)
+    r = _resolve(scenario, model)
+    refuse_variable_dof(r.model, "gradient")
+    results = parse_results(of, r.model.output_names, r.scenario.duration)
+    names = r.model.check_free(list(free), "--free", used=False) if free else used_parameters(r.model)
+    sim = r.simulator(SolverOptions(rtol=rtol, atol=atol))
+    return gradients(sim, r.scenario, r.parameters, results, names, dt=output_step, method=method,
+                     compiled=r.choice.compiled)  # fmt: skip
 
 
 def fit(
@@ -257,29 +207,30 @@ def fit(
     bounds: dict | None = None,
     sigma: dict | None = None,
     signals: list[str] | None = None,
-    approach: str | None = None,
-    tyre: str | None = None,
-    dof: str | None = None,
-    variant: str | None = None,
-    params=None,
-    generated: Path | None = None,
     max_iterations: int = 50,
     progress=print,
+    out: Path | None = None,
+    **model,
 ):
     """Fit ``free`` parameters to measured runs (CSV files with a ``t`` column); returns a FitResult.
 
     ``bounds``: name -> (low, high); ``sigma``: noise level per signal (estimated from the
-    residuals where not given); ``signals``: which measured columns to fit (default all).
+    residuals where not given); ``signals``: which measured columns to fit (default all);
+    ``out``: a folder to write the report into (fitted.toml, report.md, report.json);
+    ``model``: the model choice (see `simulate`).
     """
     from vehicle_eom.runtime.studies.fit import fit as run_fit
 
-    sc, model, p, _ = resolve(
-        scenario, approach=approach, tyre=tyre, dof=dof, params=params, generated=generated, variant=variant
-    )
-    refuse_variable_dof(model, "fit")
-    exps = experiments(data, sc, model, sigma, signals)
-    sims = [make_simulator(model) for _ in exps]
-    return run_fit(sims, exps, p, list(free), bounds or {}, max_iterations, progress=progress)
+    r = _resolve(scenario, model)
+    refuse_variable_dof(r.model, "fit")
+    exps = experiments(data, r.scenario, r.model, sigma, signals)
+    sims = [make_simulator(r.model, r.options()) for _ in exps]
+    result = run_fit(sims, exps, r.parameters, list(free), bounds or {}, max_iterations, progress=progress)
+    if out is not None:
+        from vehicle_eom.runtime.reports.fit_report import write_dynamic_report
+
+        write_dynamic_report(Path(out), result, exps, r.values, r.model.manifest, r.model.output_names)
+    return result
 
 
 def experiments(data, scenario: Scenario, model: Model, sigma: dict | None = None, signals=None) -> list:
@@ -307,14 +258,8 @@ def sweep(
     scheduler=None,
     batch_size: int = 16,
     output_step: float = 0.1,
-    compiled: bool = False,
-    approach: str | None = None,
-    tyre: str | None = None,
-    dof: str | None = None,
-    variant: str | None = None,
-    params=None,
-    generated: Path | None = None,
     progress: bool = True,
+    **model,
 ):
     """A global sweep over parameter ranges; returns (Design, xarray Dataset), the Dataset also in ``out/sweep.nc``.
 
@@ -322,7 +267,8 @@ def sweep(
     lhs, sobol or morris. Runs on ``workers`` local processes or a Dask ``scheduler``
     (address or Client). Every finished batch is on disk at once; calling again with the
     same settings resumes, other settings on the same ``out`` are refused. Returns a None
-    Dataset if the sweep stopped before every batch was done.
+    Dataset if the sweep stopped before every batch was done. ``model``: the model choice
+    (see `simulate`; its ``params`` must be files, which the workers read themselves).
     """
     from vehicle_eom.runtime.studies.sweep import Task, make_design, read_ranges, run_sweep
 
@@ -330,20 +276,17 @@ def sweep(
         raise ParameterError("sweep: scenario must be a built-in name or a TOML path (workers load it themselves)")
     if not (isinstance(output_step, (int, float)) and output_step > 0):
         raise ParameterError(f"--output-step must be a positive number of seconds, got {output_step!r}")
-    sc = _scenario(scenario)
-    files, overrides = _parameter_sources(params)
-    if overrides:
+    choice = ModelChoice.of(**model)
+    if choice.overrides:
         raise ParameterError("sweep: params must be parameter files (the workers read them); got values")
-    variant = variant or sc.variant(approach, tyre, dof)
-    model = load_model(variant, generated)
-    rng = read_ranges(ranges, model.manifest) if isinstance(ranges, (str, Path)) else dict(ranges)
+    r = choice.resolve(_scenario(scenario))
+    rng = read_ranges(ranges, r.model.manifest) if isinstance(ranges, (str, Path)) else dict(ranges)
     for end in (0, 1):  # both ends of every range inside the parameter's allowed range
-        validate_overrides(model.manifest, {k: v[end] for k, v in rng.items()}, "ranges")
+        validate_overrides(r.model.manifest, {k: v[end] for k, v in rng.items()}, "ranges")
     dsg = make_design(design, rng, n, seed)
-    task = Task(
-        str(scenario), approach, tyre, tuple(map(str, files)), str(generated) if generated else None,
-        tuple(rng), compiled, output_step, variant,
-    )  # fmt: skip
+    generated = str(choice.generated) if choice.generated else None
+    task = Task(str(scenario), choice.approach, choice.tyre, tuple(map(str, choice.files)), generated, tuple(rng),
+                choice.compiled, output_step, r.variant)  # fmt: skip
     ds = run_sweep(dsg, task, Path(out), workers=workers, scheduler=scheduler, batch_size=batch_size,
                    progress=progress)  # fmt: skip
     return dsg, ds
@@ -368,18 +311,14 @@ def export_fmu(
     out: Path,
     *,
     scenario="paper",
-    approach: str | None = None,
-    tyre: str | None = None,
-    variant: str | None = None,
-    params=None,
-    generated: Path | None = None,
     initial_speed: float | None = None,
     fmi: str = "2",
     kind: str = "me",
+    **model,
 ):
     """Write the model as an FMI 2.0 Model Exchange FMU and return its `FMUInfo`.
 
-    The variant is the scenario's (or ``approach``/``tyre``, or ``variant`` by name). Start
+    The variant is the scenario's (or that of the model choice ``model``, see `simulate`). Start
     values come from the scenario: its parameters (with ``params`` on top) as the tunable
     parameters' defaults, its inputs at t = 0, its initial speed (or ``initial_speed``, m/s)
     and the trimmed state there. The FMU trims itself again when its initialisation ends
@@ -390,14 +329,14 @@ def export_fmu(
 
     from vehicle_eom.runtime.fmu.export import export_fmu as write_fmu
 
-    sc, model, p, _ = resolve(scenario, approach=approach, tyre=tyre, params=params, generated=generated,
-                              variant=variant)  # fmt: skip
+    r = _resolve(scenario, model)
+    sc = r.scenario
     speed = sc.initial_speed if initial_speed is None else initial_speed
     if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed >= 0):
         raise ParameterError(f"--initial-speed must be a speed >= 0 m/s, got {speed!r}")
     from vehicle_eom.runtime.integrate.plan import input_list
 
-    names = [n for n in model.input_names if n in model.driver_inputs]
+    names = [n for n in r.model.input_names if n in r.model.driver_inputs]
     inputs0 = {n: float(m(0.0)[0]) for n, m in zip(names, input_list(names, sc.inputs))}
     from importlib.metadata import PackageNotFoundError, version
 
@@ -405,5 +344,5 @@ def export_fmu(
         ver = version("vehicle-eom")
     except PackageNotFoundError:
         ver = ""
-    return write_fmu(model, Path(out), parameters=p, inputs0=inputs0, initial_speed=float(speed),
+    return write_fmu(r.model, Path(out), parameters=r.parameters, inputs0=inputs0, initial_speed=float(speed),
                      stop_time=sc.duration, version=ver, fmi=str(fmi), kind=kind)  # fmt: skip

@@ -77,6 +77,18 @@ def _add_model_args(p, approach=True):
         )
 
 
+def _add_mode_args(p):
+    p.add_argument("--interpreted", action="store_true")
+    # compiled is the default: the former switch is still accepted and does nothing
+    p.add_argument("--compiled", action="store_true", help=argparse.SUPPRESS)
+
+
+def _model(args) -> dict:
+    """The model choice of the common options: the keywords of `ModelChoice` the public functions take."""
+    return dict(approach=args.approach, tyre=args.tyre, dof=args.dof, variant=args.variant, generated=args.generated,
+                params=list(args.params) or None, compiled=not getattr(args, "interpreted", False))  # fmt: skip
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="vehicle-eom", description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
@@ -112,7 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--scenario", required=True, help="built-in scenario name (e.g. paper) or a TOML file")
     s.add_argument("--params", type=Path, action="append", default=[], metavar="FILE", help="parameter file(s)")
     s.add_argument("--out", type=Path, required=True, metavar="DIR")
-    s.add_argument("--compiled", action="store_true", help="compile the DAE to C (cached) and run that")
+    _add_mode_args(s)
     s.add_argument("--rtol", type=float, default=1e-6)
     s.add_argument("--atol", type=float, default=1e-6)
     s.add_argument("--max-steps", type=int, default=20000, help="IDAS step limit per segment")
@@ -125,7 +137,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
     c.add_argument("--scenario", default="paper")
-    c.add_argument("--compiled", action="store_true")
+    _add_mode_args(c)
     c.add_argument("--tyre", default=None, metavar="LAW", help="tyre law of the model set (mf, tanh, ...)")
     c.add_argument(
         "--dof",
@@ -204,6 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
     gr.add_argument("--rtol", type=float, default=1e-6)
     gr.add_argument("--atol", type=float, default=1e-6)
     gr.add_argument("--out", type=Path, required=True, metavar="DIR")
+    _add_mode_args(gr)
     _add_model_args(gr)
 
     sw = sub.add_parser("sweep", help="global sweep over parameter ranges (grid, random, lhs, sobol, morris)")
@@ -221,7 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--seed", type=int, default=0)
     sw.add_argument("--metric", default="v_final", help="metric for the Sobol or Morris indices")
     sw.add_argument("--output-step", type=float, default=0.1)
-    sw.add_argument("--compiled", action="store_true")
+    _add_mode_args(sw)
     _add_model_args(sw)
 
     from vehicle_eom.runtime.procedures import PROCEDURES
@@ -309,7 +322,8 @@ COMMON_HELP = {
     "--no-plots": "write no figures",
     "--params": "parameter file (TOML) on top of the defaults; may be given several times, later ones win",
     "--scenario": "built-in scenario name (paper, launch_low_mu) or a scenario TOML file",
-    "--compiled": "run the model's compiled C code (built once with the system C compiler, then cached)",
+    "--interpreted": "run the interpreted model instead of its compiled C code (the default, built once with the "
+    "system C compiler, then cached)",
     "--generated": "model set to load (default: the package's generated/)",
     "--format": "output format (default table)",
     "--max-iterations": "most iterations of the least-squares fit (default 50)",
@@ -418,28 +432,19 @@ def cmd_params(args) -> int:
 
 
 def cmd_simulate(args) -> int:
+    import vehicle_eom as ve
     from vehicle_eom.runtime.integrate.simulator import SolverOptions
-    from vehicle_eom.runtime.run import simulate_scenario
 
-    opts = SolverOptions(rtol=args.rtol, atol=args.atol, compiled=args.compiled, max_num_steps=args.max_steps)
+    opts = SolverOptions(rtol=args.rtol, atol=args.atol, max_num_steps=args.max_steps)
     t0 = time.perf_counter()
-    sol = simulate_scenario(
-        args.scenario,
-        approach=args.approach,
-        tyre=args.tyre,
-        param_files=args.params,
-        model_dir=args.generated,
-        options=opts,
-        throw=False,
-        variant=args.variant,
-        dof=args.dof,
-    )
+    sol = ve.simulate(args.scenario, options=opts, throw=False, **_model(args))
     wall = time.perf_counter() - t0
     out = args.out
     sol.meta["wall_time_s"] = wall
     written = sol.save(out, plots=not args.no_plots)
-    if sol.meta.get("compile_message"):
-        print(sol.meta["compile_message"])
+    note = sol.meta.get("compile_message", "")
+    if note and not note.startswith("compiled model"):  # a fallback to the interpreted model says why
+        print(note)
     s = sol.summary()
     print(
         f"{sol.meta['scenario']} [{sol.meta['variant']}]: t = {s['t_end']:.3f} s, "
@@ -465,7 +470,7 @@ def cmd_compare(args) -> int:
         scenario=args.scenario,
         param_files=args.params,
         model_dir=args.generated,
-        compiled=args.compiled,
+        compiled=not args.interpreted,
         tyre=args.tyre,
         dof=args.dof,
     )
@@ -486,43 +491,16 @@ def cmd_compare(args) -> int:
     return 0 if all(ok for _, ok in checks) else 1
 
 
-def _prepare(args, differentiable: bool = False):
-    """Scenario, model, packed and named parameters from the common command-line options.
-
-    ``differentiable``: the command differentiates the run (fit, sensitivity), which the
-    mode switches of a variable-DOF variant do not allow.
-    """
-    from vehicle_eom.runtime.public import refuse_variable_dof
-    from vehicle_eom.runtime.run import prepare
-
-    out = prepare(
-        args.scenario,
-        approach=args.approach,
-        tyre=args.tyre,
-        param_files=args.params,
-        model_dir=args.generated,
-        variant=args.variant,
-        dof=args.dof,
-    )
-    if differentiable:
-        refuse_variable_dof(out[1], f"`vehicle-eom {args.command}`")
-    return out
-
-
 def cmd_fit(args) -> int:
+    import vehicle_eom as ve
     from vehicle_eom.runtime.inputs.params import parse_assignments
-    from vehicle_eom.runtime.integrate.simulator import Simulator
-    from vehicle_eom.runtime.public import experiments as read_experiments
-    from vehicle_eom.runtime.reports.fit_report import write_dynamic_report
-    from vehicle_eom.runtime.studies.fit import fit, parse_bounds
+    from vehicle_eom.runtime.studies.fit import parse_bounds
 
-    sc, model, p, values = _prepare(args, differentiable=True)
     free = [n.strip() for n in args.free.split(",") if n.strip()]
     signals = [s.strip() for s in args.signals.split(",")] if args.signals else None
-    experiments = read_experiments(args.data, sc, model, parse_assignments(args.sigma, "sigma", "v=0.05"), signals)
-    sims = [Simulator(model) for _ in experiments]
-    result = fit(sims, experiments, p, free, parse_bounds(args.bounds, free), args.max_iterations)
-    write_dynamic_report(args.out, result, experiments, values, model.manifest, model.output_names)
+    result = ve.fit(args.data, args.scenario, free, bounds=parse_bounds(args.bounds, free),
+                    sigma=parse_assignments(args.sigma, "sigma", "v=0.05"), signals=signals,
+                    max_iterations=args.max_iterations, out=args.out, **_model(args))  # fmt: skip
     print(f"\n{'parameter':12s} {'estimate':>14s} {'std. error':>12s}   95 % interval")
     for n in free:
         lo, hi = result.interval95[n]
@@ -575,11 +553,8 @@ def cmd_sensitivity(args) -> int:
     print(f"sensitivities of {', '.join(outputs)} to {len(free) if free else 'every used'} parameter(s) ...",
           flush=True)  # fmt: skip
     t0 = time.perf_counter()
-    result = sensitivity(
-        args.scenario, free=free, outputs=outputs, output_step=args.output_step, approach=args.approach,
-        tyre=args.tyre, dof=args.dof, variant=args.variant, params=list(args.params), generated=args.generated,
-        rtol=args.rtol, atol=args.atol, method=args.method,
-    )  # fmt: skip
+    result = sensitivity(args.scenario, free=free, outputs=outputs, output_step=args.output_step, rtol=args.rtol,
+                         atol=args.atol, method=args.method, **_model(args))  # fmt: skip
     write_sensitivity_report(args.out, result, times)
     print(f"IDAS sensitivities of {len(result['names'])} parameters ({result['method']})")
     ref = result.get("reference", {})
@@ -600,9 +575,8 @@ def cmd_gradient(args) -> int:
         raise ParameterError("--dof variable: the mode switches are not differentiable; leave --dof out")
     free = [n.strip() for n in args.free.split(",") if n.strip()] if args.free else None
     t0 = time.perf_counter()
-    g = ve.gradient(args.scenario, args.of, free=free, approach=args.approach, tyre=args.tyre, variant=args.variant,
-                    params=list(args.params) or None, generated=args.generated, method=args.method,
-                    output_step=args.output_step, rtol=args.rtol, atol=args.atol)  # fmt: skip
+    g = ve.gradient(args.scenario, args.of, free=free, method=args.method, output_step=args.output_step,
+                    rtol=args.rtol, atol=args.atol, **_model(args))  # fmt: skip
     written = g.save(args.out)
     print(f"gradients of {len(g.results)} result(s) to {len(g.free)} parameters ({g.method}, {g.seconds:.2f} s):")
     for r in g.results:
@@ -622,9 +596,7 @@ def cmd_sweep(args) -> int:
     print(f"{args.design} design over {args.ranges}: {args.scenario}", flush=True)
     design, ds = sweep(
         args.scenario, args.ranges, design=args.design, n=args.n, out=args.out, seed=args.seed, workers=args.workers,
-        scheduler=args.scheduler, batch_size=args.batch_size, output_step=args.output_step, compiled=args.compiled,
-        approach=args.approach, tyre=args.tyre, dof=args.dof, variant=args.variant, params=list(args.params),
-        generated=args.generated,
+        scheduler=args.scheduler, batch_size=args.batch_size, output_step=args.output_step, **_model(args),
     )  # fmt: skip
     indices = None
     if args.design in ("sobol", "morris"):
@@ -650,8 +622,7 @@ def cmd_procedure(args) -> int:
 
     if args.dof == "variable":
         raise ParameterError("--dof variable: the test procedures run the smooth model; leave --dof out")
-    kwargs = dict(approach=args.approach, tyre=args.tyre, variant=args.variant, params=args.params or None,
-                  generated=args.generated, compiled=not args.interpreted)  # fmt: skip
+    kwargs = _model(args)
     for option, keyword, takers in PROCEDURE_OPTIONS:
         value = getattr(args, option.replace("-", "_"))
         if value is None:
@@ -717,12 +688,11 @@ def cmd_optimise(args) -> int:
     free = [n.strip() for n in args.free.split(",") if n.strip()]
     t0 = time.perf_counter()
     print(f"optimise {args.procedure}: {args.target} by {', '.join(free)} ...", flush=True)
-    res = optimise(args.procedure, args.target, free, parse_bounds(args.bounds, free), approach=args.approach,
-                   tyre=args.tyre, params=list(args.params) or None, generated=args.generated, variant=args.variant,
-                   max_evaluations=args.max_evaluations)  # fmt: skip
-    from vehicle_eom.runtime.procedures import vehicle
+    res = optimise(args.procedure, args.target, free, parse_bounds(args.bounds, free),
+                   max_evaluations=args.max_evaluations, **_model(args))  # fmt: skip
+    from vehicle_eom.runtime.choice import MODELS
 
-    written = res.save(args.out, vehicle(args.approach, args.tyre, None, args.generated, args.variant).model.manifest)
+    written = res.save(args.out, MODELS.manifest(args.generated))
     print(res)
     print(f"wrote {', '.join(str(w) for w in written)} ({time.perf_counter() - t0:.1f} s)")
     return 0 if res.success else 3
@@ -735,9 +705,8 @@ def cmd_export_fmu(args) -> int:
         raise ParameterError("--dof variable: an FMU carries the smooth model only (rolling constraints and "
                              "mode switches are not an ODE); leave --dof out")  # fmt: skip
     t0 = time.perf_counter()
-    info = ve.export_fmu(args.out, scenario=args.scenario, approach=args.approach, tyre=args.tyre,
-                         variant=args.variant, params=args.params or None, generated=args.generated,
-                         initial_speed=args.initial_speed, fmi=args.fmi, kind=args.kind)  # fmt: skip
+    info = ve.export_fmu(args.out, scenario=args.scenario, initial_speed=args.initial_speed, fmi=args.fmi,
+                         kind=args.kind, **_model(args))  # fmt: skip
     print(f"wrote {info} ({time.perf_counter() - t0:.1f} s)")
     return 0
 

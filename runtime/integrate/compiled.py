@@ -18,6 +18,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import casadi as ca
@@ -72,7 +73,12 @@ def compile_function(
               "from the record); rebuilding it", file=sys.stderr, flush=True)  # fmt: skip
         lib.unlink()
     if not lib.exists():
-        print(f"compiling {name} with {cc} (once; cached in {folder})", file=sys.stderr, flush=True)
+        # one line per library: what it builds, then (when done) how long it took
+        what = "the function" + (", its Jacobian, forward and reverse derivatives" if derivatives else "")
+        what += ", the forward derivative of its Jacobian" if second_order else ""
+        print(f"compiling {name} ({what}) with {cc} (once; cached in {folder}) ...", end="", file=sys.stderr,
+              flush=True)  # fmt: skip
+        t0 = time.perf_counter()
         src = folder / f"{name}-{digest[:16]}.c"
         source = source or _source(fn, name, derivatives, second_order)
         tmp_src = folder / f".{src.name}.{os.getpid()}.tmp"
@@ -80,6 +86,8 @@ def compile_function(
         os.replace(tmp_src, src)
         tmp_lib = folder / f".{lib.name}.{os.getpid()}.tmp"
         proc = subprocess.run([cc, *CFLAGS, str(src), "-o", str(tmp_lib), "-lm"], capture_output=True, text=True)
+        print(f" {'failed' if proc.returncode else 'done'} in {time.perf_counter() - t0:.1f} s", file=sys.stderr,
+              flush=True)  # fmt: skip
         if proc.returncode != 0:
             tmp_lib.unlink(missing_ok=True)
             return fn, f"compiling {src} with {cc} failed ({proc.stderr.strip()[:500]}): running interpreted"

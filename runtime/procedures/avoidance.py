@@ -88,15 +88,10 @@ def double_lane_change(
     *,
     speed_kmh: float = 80.0,
     width: float | None = None,
-    approach=None,
-    tyre=None,
-    params=None,
-    generated=None,
-    variant=None,
-    compiled: bool = True,
     out: Path | None = None,
     bisection: tuple[float, float] = (40.0, 140.0),
     tolerance_kmh: float = 1.0,
+    **model,
 ) -> ProcedureResult:
     """ISO 3888-1 double lane change at ``speed_kmh`` and the highest entry speed that passes.
 
@@ -106,7 +101,7 @@ def double_lane_change(
     (m, negative when a cone is touched).
     """
     speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
-    car = vehicle(approach, tyre, params, generated, variant, compiled)
+    car = vehicle(**model)
     P = car.values
     width = max(P["t_f"], P["t_r"]) + 0.25 if width is None else check_range("width", width, 1.0, 3.0, "m")
     front, rear = P["a"] + OVERHANG_FRONT, P["b"] + OVERHANG_REAR
@@ -211,15 +206,10 @@ def _steer_for(car, v, gear, a_target=0.3 * G, rate=13.5 / DEG):
 def sine_with_dwell(
     *,
     speed_kmh: float = 80.0,
-    approach=None,
-    tyre=None,
-    params=None,
-    generated=None,
-    variant=None,
-    compiled: bool = True,
     out: Path | None = None,
     max_factor: float = 6.5,
     steering_angle_0_3g_deg: float | None = None,
+    **model,
 ) -> ProcedureResult:
     """FMVSS 126 / UN R140 sine with dwell at ``speed_kmh``, coasting in gear.
 
@@ -235,7 +225,7 @@ def sine_with_dwell(
     (at most 35 %, 20 %, and at least 1.83 m).
     """
     speed_kmh = check_range("speed", speed_kmh, 40.0, 160.0, "km/h")
-    car = vehicle(approach, tyre, params, generated, variant, compiled)
+    car = vehicle(**model)
     v = speed_kmh / 3.6
     gear = gear_for_speed(car.values, v)
     if steering_angle_0_3g_deg is None:

@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from vehicle_eom.runtime.driver import ClosedLoop, closed_loop_model
+from vehicle_eom.runtime.choice import MODELS, ModelCache, ModelChoice
+from vehicle_eom.runtime.driver import ClosedLoop
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.files import atomic_path, atomic_write_text
 from vehicle_eom.runtime.integrate.interrupts import interruptible
@@ -37,19 +38,23 @@ def check_range(name: str, value: float, low: float, high: float, unit: str) -> 
     return float(value)
 
 
-_MODELS: dict = {}
-
-
 @dataclass
 class Vehicle:
-    """The variant, its parameter values and the closed-loop simulators of a procedure."""
+    """The variant, its parameter values and the model choice of a procedure's car.
+
+    Its closed-loop models and their simulators are kept in the choice's cache
+    (`choice.ModelCache`): the procedures of one car, and the same car again, share them.
+    """
 
     model: Model
     values: dict[str, float]
-    compiled: bool = True
+    choice: ModelChoice = field(default_factory=ModelChoice)
     driver: dict[str, float] = field(default_factory=dict)  # drv_* parameters on top of their defaults
-    options: SolverOptions | None = None
-    _sims: dict = field(default_factory=dict)
+    cache: ModelCache = MODELS
+
+    @property
+    def compiled(self) -> bool:
+        return self.choice.compiled
 
     @property
     def wheelbase(self) -> float:
@@ -57,14 +62,10 @@ class Vehicle:
 
     def simulator(self, loop: ClosedLoop) -> tuple[Simulator, np.ndarray]:
         """(Simulator of the closed-loop model, its packed parameters)."""
-        key = (str(self.model.model_dir), self.model.variant, self.model.manifest.get("manifest_hash"), repr(loop))
-        if key not in _MODELS:
-            _MODELS[key] = closed_loop_model(self.model, loop)
-        cm = _MODELS[key]
-        if key not in self._sims:
-            self._sims[key] = Simulator(cm, SolverOptions(compiled=self.compiled))
+        cm = self.cache.closed_loop(self.model, loop)
+        sim = self.cache.simulator(cm, SolverOptions(compiled=self.compiled), loop=loop)
         given = {n: v for n, v in {**self.values, **self.driver}.items() if n in cm.parameter_names}
-        return self._sims[key], cm.pack_parameters(given)
+        return sim, cm.pack_parameters(given)
 
 
 VEHICLES_DIR = Path(__file__).resolve().parent.parent / "inputs" / "vehicles"
@@ -79,16 +80,17 @@ def published_vehicle(name: str = "commonroad_bmw320i") -> Path:
     return path
 
 
-def vehicle(approach=None, tyre=None, params=None, generated=None, variant=None, compiled=True) -> Vehicle:
-    """The procedure's car: the model's defaults with ``params`` on top (no scenario's overrides)."""
-    from vehicle_eom.runtime.inputs.scenario import Scenario
-    from vehicle_eom.runtime.public import resolve
+def vehicle(**model) -> Vehicle:
+    """The procedure's car: the model's defaults with ``params`` on top (no scenario's overrides).
 
-    sc = Scenario(name="procedure", duration=1.0, approach=approach or "1", tyre=tyre or "mf")
-    _, model, _, values = resolve(sc, params=params, generated=generated, variant=variant)
-    if model.variable_dof:
+    ``model``: the model choice, the keywords of `ModelChoice` (approach, tyre, variant,
+    generated, params, compiled; Approach 1 and the Magic Formula by default) or
+    ``choice=ModelChoice(...)`` with keywords on top.
+    """
+    r = ModelChoice.of(**model).resolve()
+    if r.model.variable_dof:
         raise ParameterError("the test procedures run the smooth model; leave --dof out (dof='smooth')")
-    return Vehicle(model, values, compiled)
+    return Vehicle(r.model, r.values, r.choice, cache=r.cache)
 
 
 @dataclass

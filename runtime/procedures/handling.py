@@ -55,13 +55,8 @@ def steady_state_circular(
     radius: float = 100.0,
     accel: float = 0.1,
     gear: int | None = None,
-    approach=None,
-    tyre=None,
-    params=None,
-    generated=None,
-    variant=None,
-    compiled: bool = True,
     out: Path | None = None,
+    **model,
 ) -> ProcedureResult:
     """ISO 4138 constant radius: the driver follows a circle of ``radius`` m while the target
     speed rises by ``accel`` m/s^2 from a_y = 0.3 m/s^2 until the car leaves the circle.
@@ -75,7 +70,7 @@ def steady_state_circular(
     """
     radius = check_range("radius", radius, 20.0, 1000.0, "m")
     accel = check_range("accel", accel, 0.01, 1.0, "m/s^2")
-    car = vehicle(approach, tyre, params, generated, variant, compiled)
+    car = vehicle(**model)
     P = car.values
     v0 = max(math.sqrt(0.3 * radius), 5.0)
     v_end = math.sqrt(1.1 * P["mu"] * P["g"] * radius)
@@ -206,14 +201,9 @@ def step_steer(
     *,
     speed_kmh: float = 80.0,
     lateral_acceleration: float = 4.0,
-    approach=None,
-    tyre=None,
-    params=None,
-    generated=None,
-    variant=None,
-    compiled: bool = True,
     out: Path | None = None,
     steering_angle_deg: float | None = None,
+    **model,
 ) -> ProcedureResult:
     """ISO 7401 step steer at ``speed_kmh`` to a steady ``lateral_acceleration`` (m/s^2).
 
@@ -228,7 +218,7 @@ def step_steer(
     """
     speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
     lateral_acceleration = check_range("lateral_acceleration", lateral_acceleration, 0.5, 8.0, "m/s^2")
-    car = vehicle(approach, tyre, params, generated, variant, compiled)
+    car = vehicle(**model)
     v = speed_kmh / 3.6
     gear = gear_for_speed(car.values, v)
     t_step = 1.0
@@ -348,14 +338,9 @@ def frequency_response(
     speed_kmh: float = 80.0,
     lateral_acceleration: float = 2.0,
     frequencies=FREQUENCIES,
-    approach=None,
-    tyre=None,
-    params=None,
-    generated=None,
-    variant=None,
-    compiled: bool = True,
     out: Path | None = None,
     steering_angle_deg: float | None = None,
+    **model,
 ) -> ProcedureResult:
     """ISO 7401 frequency response by sines of the steering wheel (0.1 to 3 Hz), one run each.
 
@@ -374,7 +359,7 @@ def frequency_response(
         raise ParameterError(f"frequencies must lie between 0.01 and 10 Hz, got {frequencies!r}")
     if 1.0 not in freqs:
         freqs = tuple(sorted(set(freqs) | {1.0}))
-    car = vehicle(approach, tyre, params, generated, variant, compiled)
+    car = vehicle(**model)
     v = speed_kmh / 3.6
     gear = gear_for_speed(car.values, v)
     if steering_angle_deg is None:

@@ -76,13 +76,8 @@ def braking(
     *,
     speed_kmh: float = 100.0,
     deceleration: float = 6.0,
-    approach=None,
-    tyre=None,
-    params=None,
-    generated=None,
-    variant=None,
-    compiled: bool = True,
     out: Path | None = None,
+    **model,
 ) -> ProcedureResult:
     """Straight-line braking from ``speed_kmh`` to standstill (module docstring).
 
@@ -91,7 +86,7 @@ def braking(
     """
     speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
     deceleration = check_range("deceleration", deceleration, 1.0, 12.0, "m/s^2")
-    car = vehicle(approach, tyre, params, generated, variant, compiled)
+    car = vehicle(**model)
     _engine_on_rack(car)
     P = car.values
     v0 = speed_kmh / 3.6
@@ -212,18 +207,13 @@ def acceleration(
     *,
     speed_kmh: float = 100.0,
     shift_rpm: float = 4500.0,
-    approach=None,
-    tyre=None,
-    params=None,
-    generated=None,
-    variant=None,
-    compiled: bool = True,
     out: Path | None = None,
+    **model,
 ) -> ProcedureResult:
     """Full-pedal acceleration from rest to ``speed_kmh`` with upshifts at ``shift_rpm`` (module docstring)."""
     speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
     shift_rpm = check_range("shift_rpm", shift_rpm, 1500.0, 8000.0, "rpm")
-    car = vehicle(approach, tyre, params, generated, variant, compiled)
+    car = vehicle(**model)
     _engine_on_rack(car)
     P = car.values
     gears = sorted(int(n[3:]) for n in P if n.startswith("i_g") and n[3:].isdigit())

@@ -12,7 +12,6 @@ import json
 from pathlib import Path
 
 from vehicle_eom.runtime.files import atomic_write_text
-from vehicle_eom.runtime.integrate.simulator import SolverOptions
 from vehicle_eom.runtime.reports import plots
 from vehicle_eom.runtime.run import simulate_scenario
 
@@ -29,15 +28,15 @@ ROWS = (
 
 
 def run_comparison(
-    out: Path, *, scenario="paper", param_files=(), model_dir=None, compiled=False, tyre=None, dof="smooth"
+    out: Path, *, scenario="paper", param_files=(), model_dir=None, compiled=True, tyre=None, dof="smooth"
 ):
     """Run both approaches, write the files, and return (solutions, summaries, checks).
 
-    ``dof="variable"`` runs the variable-DOF variants and also writes modes.png.
+    ``dof="variable"`` runs the variable-DOF variants and also writes modes.png;
+    ``compiled=False`` the interpreted model.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    opts = SolverOptions(compiled=compiled)
     sols, summaries = {}, {}
     for a in ("1", "2"):
         sol = simulate_scenario(
@@ -46,7 +45,7 @@ def run_comparison(
             tyre=tyre,
             param_files=param_files,
             model_dir=model_dir,
-            options=opts,
+            compiled=compiled,
             throw=False,
             dof=dof,
         )

@@ -86,10 +86,12 @@ def parse_targets(text) -> dict[str, float]:
     return out
 
 
-def optimise(procedure: str, targets, free: list[str], bounds: dict | None = None, *, approach=None, tyre=None,
-             params=None, generated=None, variant=None, max_evaluations: int = 20, tolerance: float = 1e-4,
-             progress=print) -> OptimiseResult:  # fmt: skip
-    """Meet ``targets`` of ``procedure`` (see the module docstring); returns an `OptimiseResult`."""
+def optimise(procedure: str, targets, free: list[str], bounds: dict | None = None, *, max_evaluations: int = 20,
+             tolerance: float = 1e-4, progress=print, **model) -> OptimiseResult:  # fmt: skip
+    """Meet ``targets`` of ``procedure`` (see the module docstring); returns an `OptimiseResult`.
+
+    ``model``: the car, the model choice of the procedures (`procedures.vehicle`).
+    """
     from scipy.optimize import least_squares
 
     from vehicle_eom.runtime.inputs.params import bound_value, parameter_table
@@ -100,7 +102,7 @@ def optimise(procedure: str, targets, free: list[str], bounds: dict | None = Non
     if procedure not in GRADIENTS:
         raise ParameterError(f"--procedure {procedure}: its KPIs have no gradient yet (have: {', '.join(GRADIENTS)})")
     targets = parse_targets(targets)
-    car = vehicle(approach, tyre, params, generated, variant)
+    car = vehicle(**model)
     probe = GRADIENT_KPIS[procedure]
     for k, v in targets.items():
         if k not in probe:
@@ -131,8 +133,7 @@ def optimise(procedure: str, targets, free: list[str], bounds: dict | None = Non
         if key not in cache:
             values = dict(car.values, **dict(zip(free, x)))
             try:
-                res = PROCEDURES[procedure](params=values, approach=approach, tyre=tyre, generated=generated,
-                                            variant=variant)  # fmt: skip
+                res = PROCEDURES[procedure](choice=car.choice, params=values)
                 grad = GRADIENTS[procedure](res, free=free, kpis=keys)
             except SimulationError as err:
                 # a car the procedure cannot run (e.g. no trimmed start): a large miss, so the

@@ -1,0 +1,300 @@
+"""Which model a run uses: one value object, resolved once, and the cache of what it loads.
+
+`ModelChoice` holds the choices every command and API function shares (engine approach,
+tyre law, DOF, variant by name, model set, parameter sources, compiled or interpreted),
+validated when it is made. `ModelChoice.resolve` turns it, with a scenario or without
+one, into a `ResolvedModel`: the variant's name, the loaded `Model`, the packed
+parameters and their named values. The public functions (runtime/public.py), the command
+line (runtime/app/cli.py) and the test procedures (runtime/procedures/common.py) all
+resolve through it.
+
+What a resolution loads is kept in a `ModelCache`: manifests, loaded models, closed-loop
+models and their simulators, per thread and at most ``size`` of each (least recently
+used first out), so that a second call of the same workflow in one process reuses the
+simulator (with its integrators and compiled functions) of the first. The simulator does
+not depend on the parameter values: they are packed anew by every resolution.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+from vehicle_eom.runtime.errors import ModelFileError, ParameterError
+from vehicle_eom.runtime.inputs.params import read_parameter_file, resolve_parameters, validate_overrides
+from vehicle_eom.runtime.integrate.functions import BoundedCache
+from vehicle_eom.runtime.model import Model, default_model_dir, load_model, model_choices, read_manifest
+
+DOFS = ("smooth", "variable")
+#: the car of a run without a scenario (the test procedures): Approach 1, Magic Formula, 12 DOF
+DEFAULT_APPROACH, DEFAULT_TYRE, DEFAULT_DOF = "1", "mf", "smooth"
+CACHE_SIZE = 8  # per thread and kind: models, closed-loop models, simulators
+
+
+def parameter_sources(params) -> tuple:
+    """The ``params`` argument as a tuple of sources applied in order: parameter files
+    (Path) and value tables (tuples of (name, value) pairs)."""
+    if params is None:
+        return ()
+    if isinstance(params, Mapping):  # a dict or a public.Parameters
+        return (tuple(dict(params).items()),)
+    if isinstance(params, (str, Path)):
+        return (Path(params),)
+    if isinstance(params, (list, tuple)):
+        out = []
+        for source in params:
+            if isinstance(source, (str, Path)):
+                out.append(Path(source))
+            elif isinstance(source, Mapping):
+                out.append(tuple(dict(source).items()))
+            elif isinstance(source, tuple) and all(isinstance(e, tuple) and len(e) == 2 for e in source):
+                out.append(source)  # a value table already normalised
+            else:
+                raise ParameterError(f"params: each source must be a TOML path or a dict, got {source!r}")
+        return tuple(out)
+    raise ParameterError(
+        f"params must be a dict, a TOML path (or a list of them) or a Parameters, got {type(params).__name__}"
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class ModelChoice:
+    """Which model a run uses (immutable, validated at construction).
+
+    Parameters
+    ----------
+    approach : str, optional
+        Engine approach: 1 (quasi-steady, eq 15-16), 1l (quasi-steady on eq 13), 2
+        (transient fuel delivery, eq 18) or 2s (its state form), or another of the model
+        set's; the scenario's by default.
+    tyre : str, optional
+        Tyre law (mf, tanh, or one of the model set's); the scenario's by default.
+    dof : str, optional
+        ``smooth`` (12 DOF, every tyre force from the slip law) or ``variable`` (rolling
+        constraints that engage and release); the scenario's by default.
+    variant : str, optional
+        A variant by name (e.g. ``a1-mf-ackermann``); wins over approach, tyre and dof.
+    generated : Path, optional
+        Model set folder (``vehicle-eom derive --out DIR``); the package's generated/ by default.
+    params : dict, Path, Parameters or a list of paths and dicts, optional
+        Parameter sources on top of the defaults and the scenario's [parameters], applied
+        in order (later ones win); kept as a tuple of files and (name, value) tables.
+    compiled : bool
+        Run the model's compiled C code (default; built once with the system C compiler
+        and cached), or the interpreted CasADi functions (False).
+    """
+
+    approach: str | None = None
+    tyre: str | None = None
+    dof: str | None = None
+    variant: str | None = None
+    generated: Path | None = None
+    params: tuple = ()
+    compiled: bool = True
+
+    def __post_init__(self):
+        if isinstance(self.approach, int) and not isinstance(self.approach, bool):
+            object.__setattr__(self, "approach", str(self.approach))  # approach=1 as the paper writes it
+        for name in ("approach", "tyre", "variant"):
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, str) and value):
+                raise ParameterError(f"{name} must be a name (a non-empty string), got {value!r}")
+        if self.dof is not None and self.dof not in DOFS:
+            raise ParameterError(f"dof {self.dof!r} is not a choice; choose one of {', '.join(DOFS)}")
+        if not isinstance(self.compiled, bool):
+            raise ParameterError(f"compiled must be True or False, got {self.compiled!r}")
+        if self.generated is not None:
+            if not isinstance(self.generated, (str, Path)):
+                raise ParameterError(f"generated must be a model set folder, got {type(self.generated).__name__}")
+            object.__setattr__(self, "generated", Path(self.generated))
+        object.__setattr__(self, "params", parameter_sources(self.params))
+        manifest = MODELS.manifest(self.generated)
+        have = model_choices(manifest)
+        for name in ("approach", "tyre") if self.variant is None else ():  # a variant wins over both
+            value = getattr(self, name)
+            if value is not None and have[name] and value not in have[name]:
+                raise ParameterError(
+                    f"{name} {value!r} is not in the model set; choose one of {', '.join(have[name])} (or derive "
+                    f"a variant with it: `vehicle-eom derive --variant ... --out DIR`, then generated=DIR)"
+                )
+        if self.variant is not None and self.variant not in manifest.get("variants", {}):
+            raise ModelFileError(
+                f"variant {self.variant!r} is not in {self.model_dir}; it has {', '.join(manifest.get('variants', {}))}"
+                f". Derive it with `vehicle-eom derive --variant {self.variant} --out DIR` and pass --generated DIR"
+            )
+
+    @classmethod
+    def of(cls, choice: ModelChoice | None = None, **keywords) -> ModelChoice:
+        """``choice`` (default: every choice left to the scenario) with ``keywords`` on top.
+
+        The keywords are the fields (approach, tyre, dof, variant, generated, params,
+        compiled); a keyword given as None leaves the choice's value.
+        """
+        known = [f.name for f in fields(cls)]
+        unknown = sorted(set(keywords) - set(known))
+        if unknown:
+            raise TypeError(f"unknown model choice {', '.join(unknown)}; the choices are {', '.join(known)}")
+        if choice is not None and not isinstance(choice, ModelChoice):
+            raise ParameterError(f"choice must be a ModelChoice, got {type(choice).__name__}")
+        given = {k: v for k, v in keywords.items() if v is not None}
+        if choice is None:
+            return cls(**given)
+        return replace(choice, **given) if given else choice
+
+    @property
+    def model_dir(self) -> Path:
+        return self.generated if self.generated is not None else default_model_dir()
+
+    @property
+    def files(self) -> tuple[Path, ...]:
+        """The parameter files among the sources."""
+        return tuple(s for s in self.params if isinstance(s, Path))
+
+    @property
+    def overrides(self) -> dict[str, float]:
+        """The values given directly (not in files), later tables winning."""
+        out: dict = {}
+        for s in self.params:
+            if not isinstance(s, Path):
+                out.update(s)
+        return out
+
+    def variant_for(self, scenario=None) -> str:
+        """The variant name: ``variant``, else the choices over the scenario's (or the defaults)."""
+        if self.variant is not None:
+            return self.variant
+        from vehicle_eom.derive.variants import variant_name  # SymPy-free
+
+        if scenario is None:
+            return variant_name(self.approach or DEFAULT_APPROACH, self.tyre or DEFAULT_TYRE,
+                                dof=self.dof or DEFAULT_DOF)  # fmt: skip
+        return scenario.variant(self.approach, self.tyre, self.dof)
+
+    def resolve(self, scenario=None, *, model: Model | None = None, cache: ModelCache | None = None):
+        """The `ResolvedModel` of this choice for ``scenario`` (a Scenario or None).
+
+        Parameters are the model's defaults, then the scenario's [parameters], then the
+        sources of ``params`` in order. ``model``: an already loaded variant that wins over
+        the choices; ``cache``: where models and simulators are kept (default `MODELS`).
+        """
+        cache = cache or MODELS
+        if model is None:
+            if scenario is not None and self.variant is None:  # the scenario's choices where none is given
+                ModelChoice(approach=self.approach or scenario.approach, tyre=self.tyre or scenario.tyre,
+                            generated=self.generated)  # fmt: skip
+            model = cache.model(self.variant_for(scenario), self.generated)
+        values = resolve_parameters(model.manifest)
+        if scenario is not None:
+            values.update(validate_overrides(model.manifest, scenario.parameters,
+                                             f"scenario {scenario.name!r} [parameters]"))  # fmt: skip
+        for source in self.params:
+            if isinstance(source, Path):
+                values.update(read_parameter_file(source, model.manifest))
+            else:
+                values.update(validate_overrides(model.manifest, dict(source), "overrides"))
+        return ResolvedModel(self, scenario, model.variant, model, model.pack_parameters(values), values, cache)
+
+
+@dataclass(frozen=True, eq=False)
+class ResolvedModel:
+    """A `ModelChoice` resolved: the variant, the loaded model, packed and named parameters."""
+
+    choice: ModelChoice
+    scenario: object  # the Scenario resolved for, or None
+    variant: str
+    model: Model
+    parameters: np.ndarray
+    values: dict[str, float]
+    cache: ModelCache
+
+    def options(self, options=None):
+        """``options`` (default SolverOptions()) in the choice's mode: its ``compiled`` wins."""
+        from vehicle_eom.runtime.integrate import SolverOptions
+
+        options = options or SolverOptions()
+        return options if options.compiled == self.choice.compiled else replace(options, compiled=self.choice.compiled)
+
+    def simulator(self, options=None, events=None):
+        """This model's simulator in the choice's mode, kept in the cache (`ModelCache.simulator`)."""
+        return self.cache.simulator(self.model, self.options(options), events)
+
+    def as_tuple(self) -> tuple:
+        """(scenario, model, packed parameters, parameter dict), as `public.resolve` returns them."""
+        return self.scenario, self.model, self.parameters, self.values
+
+
+def model_key(model: Model) -> tuple:
+    """What identifies a loaded variant: its model set, name and manifest hash."""
+    return str(model.model_dir), model.variant, model.manifest.get("manifest_hash")
+
+
+class ModelCache:
+    """Manifests, loaded models, closed-loop models and simulators, per thread, bounded.
+
+    Every thread has its own entries (a simulator's caches serve one thread at a time
+    best, and results do not depend on the threads), at most ``size`` of each kind, the
+    least recently used dropped first. A model set rewritten on disk (another manifest
+    hash, or another file time) is loaded anew.
+    """
+
+    def __init__(self, size: int = CACHE_SIZE):
+        if isinstance(size, bool) or not (isinstance(size, int) and size >= 1):
+            raise ParameterError(f"size must be a whole number >= 1, got {size!r}")
+        self.size = size
+        self._local = threading.local()
+
+    @property
+    def entries(self) -> SimpleNamespace:
+        """This thread's caches (manifests, models, closed_loop, simulators)."""
+        st = getattr(self._local, "entries", None)
+        if st is None:
+            st = self._local.entries = SimpleNamespace(**{
+                k: BoundedCache(self.size) for k in ("manifests", "models", "closed_loop", "simulators")
+            })  # fmt: skip
+        return st
+
+    def manifest(self, generated: Path | None = None) -> dict:
+        """manifest.json of a model set, read again when the file changed."""
+        folder = Path(generated) if generated is not None else default_model_dir()
+        try:
+            st = (folder / "manifest.json").stat()
+        except OSError:
+            return read_manifest(folder)  # its error names the missing set
+        return self.entries.manifests.get((str(folder), st.st_mtime_ns, st.st_size), lambda: read_manifest(folder))
+
+    def model(self, variant: str, generated: Path | None = None) -> Model:
+        """The loaded variant (`load_model`, its staleness check once per manifest)."""
+        folder = Path(generated) if generated is not None else default_model_dir()
+        key = (str(folder), variant, self.manifest(folder).get("manifest_hash"))
+        return self.entries.models.get(key, lambda: load_model(variant, folder))
+
+    def closed_loop(self, model: Model, loop) -> Model:
+        """The closed-loop model of ``model`` with the driver ``loop`` (`driver.closed_loop_model`)."""
+        from vehicle_eom.runtime.driver import closed_loop_model
+
+        return self.entries.closed_loop.get((model_key(model), repr(loop)), lambda: closed_loop_model(model, loop))
+
+    def simulator(self, model: Model, options=None, events=None, loop=None):
+        """The simulator of ``model`` with ``options`` (and ``events``), made once per thread.
+
+        ``loop``: the model is the closed-loop model of that driver (part of the key, as the
+        closed-loop model's name does not say which driver it carries).
+        """
+        from vehicle_eom.runtime.integrate import SolverOptions, make_simulator
+
+        options = options or SolverOptions()
+        key = (model_key(model), repr(loop), options, events)
+        return self.entries.simulators.get(key, lambda: make_simulator(model, options, events))
+
+    def __len__(self) -> int:
+        """Entries of this thread, every kind."""
+        return sum(len(c) for c in vars(self.entries).values())
+
+
+#: the cache of the public functions, the command line and the procedures
+MODELS = ModelCache()
