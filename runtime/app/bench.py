@@ -109,6 +109,19 @@ def _time_runs(sim, sc, p, repeat):
     return times, sol
 
 
+def _repeated_simulate(csim, sc, p, approach: str, repeat: int) -> tuple[float, float]:
+    """Medians of a kept compiled Simulator's run and of a repeated ``ve.simulate`` of the same
+    run (which resolves the model choice and finds its simulator in the cache), alternating."""
+    from vehicle_eom.runtime.public import simulate
+
+    simulate(sc, approach=approach)  # the first call builds what the next ones reuse
+    kept, again = [], []
+    for _ in range(repeat):
+        kept += _time_runs(csim, sc, p, 1)[0]
+        again.append(_median_time(functools.partial(simulate, sc, approach=approach), 1))
+    return statistics.median(kept), statistics.median(again)
+
+
 def _baseline(spec_approach, sc, p, model, x0, repeat=3, rtol=1e-6, atol=1e-6):
     """solve_ivp (BDF) on lambdified equations, between the same breakpoints, same tolerances.
 
@@ -186,6 +199,9 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
         extra[f"approach{a}_ratio_variable_dof_over_smooth_compiled"] = (
             rows[f"Approach {a}: variable DOF, compiled"] / rows[f"Approach {a}: compiled"]
         )
+        kept, again = _repeated_simulate(csim, sc, p, a, repeat)
+        rows[f"Approach {a}: repeated ve.simulate call (its simulator kept)"] = again
+        extra[f"approach{a}_ratio_repeated_call_over_kept_run"] = again / kept
         if baseline:
             man = dict(sc.inputs)
             u0 = np.array(
@@ -214,6 +230,7 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
             "compiled, per 10 s run [s]": ("<=", 0.005),
             "baseline / compiled": (">=", 50.0),
             "variable DOF / smooth, compiled": ("<=", 3.0),
+            "repeated ve.simulate call / kept Simulator.run": ("<=", 1.5),
         },
     }
 
@@ -421,6 +438,7 @@ def bench_gradient(repeat: int) -> dict:
     """Gradient of the paper run's final speed and lateral displacement with respect to every
     parameter the variant uses, by adjoints, next to a plain run of the same mode (compiled)."""
     from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
+    from vehicle_eom.runtime.public import gradient as ve_gradient
     from vehicle_eom.runtime.public import used_parameters
     from vehicle_eom.runtime.studies.gradient import gradients, parse_results, result_function
 
@@ -446,6 +464,13 @@ def bench_gradient(repeat: int) -> dict:
         rows[f"Approach {a}: the same, whole ve.gradient call (graph, values, sweep)"] = whole
         extra[f"approach{a}_ratio_adjoint_sweep_over_plain_run"] = sweep / plain
         extra[f"approach{a}_ratio_whole_gradient_over_plain_run"] = whole / plain
+        # the public function again: the model choice resolved, its simulator and built functions kept
+        call = functools.partial(ve_gradient, sc, "v@10,y_c@10", approach=a)
+        call()
+        rows[f"Approach {a}: the same, repeated ve.gradient call"] = _median_time(call, repeat)
+        extra[f"approach{a}_ratio_repeated_gradient_over_adjoint_sweep"] = (
+            rows[f"Approach {a}: the same, repeated ve.gradient call"] / sweep
+        )
     # a KPI: the step steer's yaw-rate gain, with respect to every parameter the variant uses
     from vehicle_eom.runtime.procedures import step_steer, step_steer_gradient
 
@@ -470,6 +495,7 @@ def bench_gradient(repeat: int) -> dict:
         "targets": {
             "gradient of v, y_c (all parameters) / plain run": ("<=", 5.0),
             "step-steer KPI gradient / procedure": ("<=", 5.0),
+            "repeated ve.gradient call / adjoint sweep": ("<=", 1.5),
         },
     }
 

@@ -89,6 +89,7 @@ class Simulator:
                 sensitivity=BoundedCache(size),
                 outputs=BoundedCache(size),
                 plans=BoundedCache(size),
+                studies=BoundedCache(size),
                 initial_state={},
                 trim=None,
                 trim_newton=None,
@@ -104,6 +105,11 @@ class Simulator:
     @property
     def compile_message(self) -> str:
         return self.thread_state.functions.compile_message
+
+    def kept(self, key, build):
+        """What a study builds on this simulator (e.g. a gradient's Functions), kept per thread
+        (at most ``options.cache_size`` entries): ``build()`` on first use of ``key``."""
+        return self.thread_state.studies.get(key, build)
 
     def absolute_tolerances(self) -> np.ndarray:
         """atol per state and algebraic variable (`idas.absolute_tolerances`)."""

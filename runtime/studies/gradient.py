@@ -34,7 +34,6 @@ import numpy as np
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.files import atomic_write_text
 from vehicle_eom.runtime.inputs.data import Measurement
-from vehicle_eom.runtime.integrate.functions import BoundedCache
 from vehicle_eom.runtime.integrate.interrupts import interruptible, reraise_interrupt
 from vehicle_eom.runtime.integrate.simulator import Simulator
 
@@ -290,14 +289,11 @@ def gradients(sim: Simulator, scenario, p: np.ndarray, results: list[Result], fr
                           seconds, units, reference)  # fmt: skip
 
 
-_BUILT = BoundedCache(16)  # (run, scenario, results, free, ...) -> (F, its derivative Function)
-
-
 def _functions(run, scenario, p, results, free, dt, allow, method, theta):
     """The results Function and its reverse (adjoint) or forward derivative, built once per
-    simulator, inputs, results, parameter values and method (CasADi builds its adjoint
-    integrators when the derivative is made: most of a first call)."""
-    key = (id(run), tuple(sorted(scenario.inputs.items())), scenario.duration, scenario.initial_speed,
+    simulator (kept by it, `Simulator.kept`), inputs, results, parameter values and method
+    (CasADi builds its adjoint integrators when the derivative is made: most of a first call)."""
+    key = ("gradient", tuple(sorted(scenario.inputs.items())), scenario.duration, scenario.initial_speed,
            tuple(results), tuple(free), dt, allow, method, np.asarray(p, float).tobytes())  # fmt: skip
 
     def build():
@@ -307,7 +303,7 @@ def _functions(run, scenario, p, results, free, dt, allow, method, theta):
         D = F.reverse(len(values)) if method == "adjoint" else F.forward(len(free))
         return F, D
 
-    return _BUILT.get(key, build)
+    return run.kept(key, build)
 
 
 def _pick(F: ca.Function, results: list[Result], values: np.ndarray, theta):
