@@ -182,7 +182,7 @@ class ModelChoice:
         sources of ``params`` in order. ``model``: an already loaded variant that wins over
         the choices; ``cache``: where models and simulators are kept (default `MODELS`).
         """
-        cache = cache or MODELS
+        cache = cache if cache is not None else MODELS
         if model is None:
             if scenario is not None and self.variant is None:  # the scenario's choices where none is given
                 ModelChoice(approach=self.approach or scenario.approach, tyre=self.tyre or scenario.tyre,
@@ -290,10 +290,6 @@ class ModelCache:
         options = options or SolverOptions()
         key = (model_key(model), repr(loop), options, events)
         return self.entries.simulators.get(key, lambda: make_simulator(model, options, events))
-
-    def __len__(self) -> int:
-        """Entries of this thread, every kind."""
-        return sum(len(c) for c in vars(self.entries).values())
 
 
 #: the cache of the public functions, the command line and the procedures

@@ -132,7 +132,8 @@ raise SystemExit(main(["derive", "--variant", "a1-atan", "--out", {str(out)!r}, 
     from vehicle_eom.runtime.app.cli import main
 
     run = tmp_path / "run"
-    args = ["simulate", "--scenario", "paper", "--tyre", "atan", "--generated", str(out), "--out", str(run)]
+    args = ["simulate", "--scenario", "paper", "--tyre", "atan", "--generated", str(out), "--out", str(run),
+            "--interpreted"]  # fmt: skip
     assert main([*args, "--no-plots"]) == 0
     atan = (run / "timeseries.csv").read_text().splitlines()
     assert len(atan) == 502

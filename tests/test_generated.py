@@ -111,7 +111,8 @@ def test_commands_run_a_variant_from_another_model_set(small_set, tmp_path):
     from vehicle_eom.runtime.app.cli import main
 
     out = tmp_path / "run"
-    args = ["simulate", "--scenario", "paper", "--generated", str(small_set), "--out", str(out), "--no-plots"]
+    args = ["simulate", "--scenario", "paper", "--generated", str(small_set), "--out", str(out), "--no-plots",
+            "--interpreted"]  # fmt: skip
     assert main([*args, "--variant", "a1-tanh"]) == 0
     assert (out / "timeseries.csv").exists()
     assert main(args) == 2  # the scenario's own variant (a1-mf) is not in that set: a clear error

@@ -84,8 +84,9 @@ def test_compiled_equals_interpreted(model, tmp_path, monkeypatch):
     # compiled or interpreted, so the runs agree to round-off (measured: bit for bit); at
     # the default and at tight tolerances, states and every output to 1e-9
     for tol in (1e-6, 1e-10):
-        a = simulate_scenario(sc, options=SolverOptions(rtol=tol, atol=tol))
-        b = simulate_scenario(sc, options=SolverOptions(rtol=tol, atol=tol, compiled=True))
+        a = simulate_scenario(sc, options=SolverOptions(rtol=tol, atol=tol), compiled=False)
+        b = simulate_scenario(sc, options=SolverOptions(rtol=tol, atol=tol))  # compiled by default
+        assert not a.meta["compiled"] and b.meta["compiled"]
         assert b.meta["compile_message"].startswith("compiled model")
         state_scale = np.maximum(1.0, np.abs(a.x).max(axis=1))[:, None]
         assert np.max(np.abs(a.x - b.x) / state_scale) <= 1e-9
@@ -287,7 +288,8 @@ def test_linear_solvers_agree():
     """IDAS's Newton iteration with sparse LU, sparse QR and dense LU: the same run."""
     sc = load_scenario("paper")
     solvers = ("csparse", "qr", "lapacklu")
-    runs = [simulate_scenario(sc, options=SolverOptions(rtol=1e-9, atol=1e-9, linear_solver=ls)) for ls in solvers]
+    runs = [simulate_scenario(sc, options=SolverOptions(rtol=1e-9, atol=1e-9, linear_solver=ls),
+                              compiled=False) for ls in solvers]  # fmt: skip
     for other in runs[1:]:
         for col in ("v", "y_c", "omega_w3", "N1"):
             scale = np.abs(runs[0][col]).max()

@@ -8,7 +8,9 @@ The public Python API::
     sol["v"][-1], sol.to_dataframe(), sol.plot()
 
 - `simulate`, `fit`, `sensitivity`, `sweep`: one function per workflow, taking a scenario
-  (built-in name, TOML path or `Scenario`) and parameters (dict, TOML path or `Parameters`);
+  (built-in name, TOML path or `Scenario`) and the model choice as keywords (`ModelChoice`:
+  approach, tyre, dof, variant, generated, params as a dict, TOML path or `Parameters`,
+  compiled; compiled by default, ``compiled=False`` interprets);
 - `gradient`: exact gradients of scalar results of a run, by IDAS adjoints;
 - `export_fmu`: the model as an FMI 2.0 Model Exchange FMU;
 - `optimise`: move parameters so that a procedure's KPIs meet targets;
@@ -23,6 +25,7 @@ vehicle_eom.runtime (see the README's "Python API" section).
 from importlib.metadata import PackageNotFoundError, version
 
 from vehicle_eom.runtime import procedures
+from vehicle_eom.runtime.choice import ModelChoice
 from vehicle_eom.runtime.errors import (
     DataError,
     FitError,
@@ -49,6 +52,7 @@ __all__ = [
     "EventOptions",
     "FitError",
     "Model",
+    "ModelChoice",
     "ModelFileError",
     "Parameters",
     "ParameterError",
