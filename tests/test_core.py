@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import vehicle_eom as ve
 from vehicle_eom.runtime.integrate.segments import integrate_segments, integrate_stepwise
@@ -61,6 +62,7 @@ def test_simulator_shared_by_threads_gives_the_serial_results():
         assert np.array_equal(a, b)
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_a_long_simulate_at_once(tmp_path):
     scenario = tmp_path / "long.toml"
     scenario.write_text(
@@ -94,6 +96,7 @@ def test_ctrl_c_stops_a_long_simulate_at_once(tmp_path):
     assert not out.exists() or not list(out.glob("timeseries.csv"))  # nothing half-written
 
 
+@pytest.mark.slow
 def test_readme_python_api_examples_run(tmp_path):
     """Every ```python block of the README's "Python API" section runs."""
     text = (ROOT / "README.md").read_text()
@@ -117,6 +120,7 @@ def test_solution_summary_repr_and_units():
     assert ds["n_d"].attrs["units"] == "rpm"
 
 
+@pytest.mark.slow
 def test_a_new_tyre_law_is_one_registered_function(tmp_path):
     """Register a law, derive it into a scratch folder, run it with --tyre NAME --generated DIR."""
     out = tmp_path / "models"

@@ -48,6 +48,7 @@ def _random_values(symbols, rng):
     return vals
 
 
+@pytest.mark.slow
 def test_lagrange_agrees_with_kane_at_random_states(sym_model):
     M_k, f_k = kane_equations(sym_model.kinematics, sym_model.loads)
     M_l, f_l = sym_model.mass_matrix, sym_model.forcing
@@ -97,6 +98,7 @@ def test_zyx_kinematics_well_conditioned_at_level_attitude():
     assert abs(np.linalg.det(level_zxz)) < 1e-14
 
 
+@pytest.mark.slow
 def test_validation_names_undeclared_symbol():
     model = build_model(ModelSpec())
     rogue = sp.Symbol("k_rogue", real=True)

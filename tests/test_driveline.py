@@ -135,6 +135,7 @@ def test_procedure_command_runs_braking(tmp_path, capsys):
     assert main(["procedure", "step-steer", "--deceleration", "5", "--out", str(tmp_path / "x")]) == 2
 
 
+@pytest.mark.slow
 def test_stopping_distance_gradient_equals_central_differences_of_the_procedure(braking):
     """Adjoints and the implicit-function theorem on the stop, against the procedure rerun at p +- h
     (its brake torque m r_w a set anew each time)."""
@@ -148,12 +149,14 @@ def test_stopping_distance_gradient_equals_central_differences_of_the_procedure(
         assert g["gradient"][n] == pytest.approx((up - down) / (2 * h), rel=tol), n
 
 
+@pytest.mark.slow
 def test_optimise_meets_a_stopping_distance_target():
     res = ve.optimise("braking", {"stopping_distance": 62.0}, ["w_x"], progress=None)
     assert res.success and res.kpis["stopping_distance"] == pytest.approx(62.0, rel=1e-3)
     assert res.optimum["w_x"] > 1.0  # more drag: a shorter stop
 
 
+@pytest.mark.slow
 def test_a_retried_restart_leaves_no_solver_noise(capsys):
     """The BMW's launch restarts once where IDACalcIC's line search gives up (the retry
     succeeds): its note is held back; compile notices still pass."""

@@ -27,6 +27,7 @@ def paper2():
     return sc, model, p, values
 
 
+@pytest.mark.slow
 def test_sensitivities_match_finite_differences(paper2):
     sc, model, p, _ = paper2
     sim = Simulator(model, SolverOptions(rtol=1e-9, atol=1e-10))
@@ -59,6 +60,7 @@ def test_trajectory_at_irregular_times_equals_a_plain_run(paper2):
     assert _measured_columns(np.array([0.0, 0.1, 0.2]), np.array([0.2, 0.2])) == [2, 2]
 
 
+@pytest.mark.slow
 def test_fit_recovers_parameters_with_honest_intervals(paper2):
     """Synthetic runs with known parameters and seeded noise: coverage over 8 seeds."""
     sc, model, p_true, _ = paper2
@@ -137,6 +139,7 @@ def test_bounds_parsing():
         parse_bounds("m=1:2", ["alpha"])
 
 
+@pytest.mark.slow
 def test_cli_fit_writes_report_and_flags_non_convergence(tmp_path, paper2):
     sc, model, p, _ = paper2
     sim = Simulator(model)

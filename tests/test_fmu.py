@@ -8,21 +8,21 @@ import subprocess
 import zipfile
 from pathlib import Path
 
+import fmpy
 import numpy as np
 import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Model
+from fmpy.validation import validate_fmu
 
-fmpy = pytest.importorskip("fmpy", reason="FMPy is a dev dependency: pip install -e '.[dev]'")
+import vehicle_eom as ve
+from vehicle_eom.runtime.app.cli import main
+from vehicle_eom.runtime.fmu.functions import ode_function
+from vehicle_eom.runtime.fmu.simulate import held_inputs, simulate_fmu
+from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
+from vehicle_eom.runtime.public import resolve
 
-from fmpy import extract, read_model_description  # noqa: E402
-from fmpy.fmi2 import FMU2Model  # noqa: E402
-from fmpy.validation import validate_fmu  # noqa: E402
-
-import vehicle_eom as ve  # noqa: E402
-from vehicle_eom.runtime.app.cli import main  # noqa: E402
-from vehicle_eom.runtime.fmu.functions import ode_function  # noqa: E402
-from vehicle_eom.runtime.fmu.simulate import held_inputs, simulate_fmu  # noqa: E402
-from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions  # noqa: E402
-from vehicle_eom.runtime.public import resolve  # noqa: E402
+pytestmark = pytest.mark.slow  # the whole module: see the README's Tests section
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 INTERVAL = 0.02

@@ -46,6 +46,7 @@ def _derive(out, seed):
     subprocess.run(cmd, check=True, env=env, capture_output=True)
 
 
+@pytest.mark.slow
 def test_deriving_is_deterministic_across_hash_seeds(tmp_path):
     _derive(tmp_path / "a", 1)
     _derive(tmp_path / "b", 4242)
@@ -56,6 +57,7 @@ def test_deriving_is_deterministic_across_hash_seeds(tmp_path):
         assert (tmp_path / "a" / rel).read_bytes() == (tmp_path / "b" / rel).read_bytes(), rel
 
 
+@pytest.mark.slow
 def test_failed_derive_leaves_previous_set_intact(small_set):
     before = {p.name: p.read_bytes() for p in small_set.rglob("*") if p.is_file()}
     with pytest.raises(DerivationError, match="forced failure"):
@@ -93,6 +95,7 @@ def test_check_names_stale_sources_and_missing_variant(small_set, tmp_path):
         load_model("a1-tanh", copy)
 
 
+@pytest.mark.slow
 def test_cli_check_exit_codes(small_set, tmp_path):
     from vehicle_eom.runtime.app.cli import main
 

@@ -36,6 +36,7 @@ def _central(sc, model, p, name, fn, h_rel=1e-4):
     return (np.array(vals[0]) - np.array(vals[1])) / (2 * h)
 
 
+@pytest.mark.slow
 def test_adjoint_gradients_equal_forward_sensitivities_and_central_differences(paper1):
     sc, model, p = paper1
     sim = Simulator(model, TIGHT)
@@ -54,6 +55,7 @@ def test_adjoint_gradients_equal_forward_sensitivities_and_central_differences(p
         np.testing.assert_allclose([fwd.gradients[r.text][name] for r in results[:2]], cd[:2], rtol=2e-5)
 
 
+@pytest.mark.slow
 def test_result_values_equal_plain_runs(paper1):
     """The values the gradients belong to are those of a plain run on the same grid (to the
     tolerance: the gradient's run is cut at every output time, another step sequence at rtol 1e-6)."""
@@ -107,6 +109,7 @@ def test_gradient_errors_exit_2_with_one_line(of, tmp_path, capsys):
     assert err.startswith("error: ") and err.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_sensitivity_by_adjoint_equals_forward(paper1):
     from vehicle_eom.runtime.studies.sensitivity import local_sensitivities
 
@@ -134,6 +137,7 @@ def test_sensitivity_command_takes_the_method(tmp_path, capsys):
     assert "adjoint" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_optimise_meets_a_kpi_target_where_the_answer_is_known(tmp_path):
     """At a fixed steady a_y the yaw-rate gain scales as 1 / i_s, so the i_s that gives a target
     gain g* is i_s0 g0 / g*: the optimiser must land there."""

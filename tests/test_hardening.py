@@ -404,6 +404,7 @@ def test_a_trimmed_start_has_no_driveline_jolt(approach, speed, gear):
     assert i_ratio == pytest.approx(p[f"i_g{gear}"] * p["i_0"], rel=1e-12)
 
 
+@pytest.mark.slow
 def test_animate_writes_a_gif_of_a_run(tmp_path, capsys):
     """`vehicle-eom animate --run DIR`: one frame per 1/fps s of the run; bad input is one line."""
     from PIL import Image

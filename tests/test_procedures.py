@@ -247,6 +247,7 @@ def test_step_steer_kpi_gradient_equals_central_differences_of_the_kpi(step, tmp
     assert json.loads(files[0].read_text())["yaw_rate_gain"]["not_differentiated"]
 
 
+@pytest.mark.slow
 def test_understeer_gradient_kpi_gradient_equals_central_differences_of_the_procedure(ssc):
     from vehicle_eom.runtime.procedures import steady_state_circular_gradient
 
@@ -261,6 +262,7 @@ def test_understeer_gradient_kpi_gradient_equals_central_differences_of_the_proc
     assert g["gradient"]["b"] > 0  # the centre of mass forward (b up): more understeer
 
 
+@pytest.mark.slow
 def test_sine_with_dwell_kpi_gradient_equals_central_differences_of_the_kpi():
     """yaw_rate_ratio_1s's gradient (adjoints in the worst run) against the procedure rerun at
     p +- h with the same A (``steering_angle_0_3g_deg``)."""
@@ -275,6 +277,7 @@ def test_sine_with_dwell_kpi_gradient_equals_central_differences_of_the_kpi():
         assert g["gradient"][n] == pytest.approx((up - down) / (2 * h), rel=1e-2), n
 
 
+@pytest.mark.slow
 def test_step_steer_crossing_time_gradients_equal_central_differences_of_the_kpis(step, tmp_path):
     """Response times (implicit-function theorem on the 90 % crossing) and the overshoot, against
     the procedure rerun at p +- h with the same steering step (``steering_angle_deg``)."""
@@ -295,6 +298,7 @@ def test_step_steer_crossing_time_gradients_equal_central_differences_of_the_kpi
     assert set(json.loads(files[0].read_text())) == set(G) and files[1].stat().st_size > 20_000
 
 
+@pytest.mark.slow
 def test_frequency_response_kpi_gradients_equal_central_differences_of_the_kpis():
     """1 Hz gain ratio and phase: adjoints of the fit samples and the steady samples, against the
     procedure rerun at p +- h with the same amplitude (h = 1 % of p: the runs' own integration

@@ -77,6 +77,7 @@ def test_trimmed_start_has_no_bounce(model, sim):
     assert np.ptp(sol["phi"]) < 2e-4  # rad; the crank torque reaction rolls the body slightly
 
 
+@pytest.mark.slow
 def test_compiled_equals_interpreted(model, tmp_path, monkeypatch):
     monkeypatch.setenv("VEHICLE_EOM_CACHE", str(tmp_path))
     sc = load_scenario("paper")

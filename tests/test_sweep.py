@@ -41,6 +41,7 @@ def test_serial_sweep_dataset(serial):
     assert ds["v_final"].values[order][-1] > ds["v_final"].values[order][0]
 
 
+@pytest.mark.slow
 def test_pool_and_dask_give_identical_results(serial, tmp_path):
     from distributed import Client, LocalCluster
 
@@ -126,6 +127,7 @@ def _central_differences(sim, sc, p, name, h_rel=1e-4, output="v", h=None):
     return (ys[0] - ys[1]) / (2 * h)
 
 
+@pytest.mark.slow
 def test_local_sensitivities_match_finite_differences():
     from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
     from vehicle_eom.runtime.run import prepare

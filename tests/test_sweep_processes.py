@@ -16,6 +16,8 @@ import pytest
 
 from vehicle_eom.runtime.studies.sweep import Task, make_design, run_sweep
 
+pytestmark = pytest.mark.slow  # the whole module: see the README's Tests section
+
 RANGES = {"alpha": (0.5, 2.0), "mu": (0.6, 1.0)}
 TASK = Task("paper", "2", None, (), None, tuple(RANGES), True, 0.1)
 

@@ -116,6 +116,7 @@ def test_undeclared_symbol_is_named():
         tr(X + sp.Symbol("w_q"))
 
 
+@pytest.mark.slow
 def test_deep_tree_does_not_recurse():
     import sys
 

@@ -203,6 +203,7 @@ def test_bad_event_options_and_inputs(vmodel):
         VariableDofSimulator(load_model("a1-mf"))
 
 
+@pytest.mark.slow
 def test_cli_simulate_and_compare_variable_dof(tmp_path, capsys):
     from vehicle_eom.runtime.app.cli import main
 
