@@ -95,7 +95,9 @@ class Table(Path):
 
     def offset_curvature(self, x, y):
         f = self._spline()
-        xs = ca.MX.sym("xs")
+        # an SX function around the spline's call: the closed-loop driver builds its DAE in SX, and an
+        # MX function of a B-spline cannot be evaluated with SX arguments (no eval_sx for BSpline)
+        xs = ca.SX.sym("xs")
         yx = f(xs)
         d1 = ca.jacobian(yx, xs)
         d2 = ca.jacobian(d1, xs)
