@@ -8,9 +8,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+import vehicle_eom.runtime.studies.calibration as calibration
 from vehicle_eom.runtime.inputs.maneuvers import Staircase
 from vehicle_eom.runtime.inputs.scenario import load_scenario
-from vehicle_eom.runtime.studies import calibration
 
 VALUES = {"pedal_start": 0.05, "pedal_end": 0.1234, "duration": 4.5, "steps": 5, "alpha": 1.1, "q0": 1.05e-5,
           "q1": 1.6e-5, "v_final_1": 13.0, "v_final_2": 15.0}  # fmt: skip

@@ -8,15 +8,15 @@ import math
 import numpy as np
 import pytest
 
-from vehicle_eom.runtime.driver import (
+from vehicle_eom.runtime.driver.closed_loop import (
     DRIVER_PARAMETERS,
     ClosedLoop,
-    Straight,
     closed_loop_model,
     default_driver_parameters,
     driver_defaults,
     gear_for_speed,
 )
+from vehicle_eom.runtime.driver.paths import Straight
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.integrate import trim
 from vehicle_eom.runtime.model import load_model

@@ -12,8 +12,8 @@ import zipfile
 import numpy as np
 import pytest
 
+import vehicle_eom.runtime.fmu.export as export
 from vehicle_eom.runtime.errors import ParameterError
-from vehicle_eom.runtime.fmu import export
 from vehicle_eom.runtime.model import load_model
 
 

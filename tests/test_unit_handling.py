@@ -12,8 +12,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+import vehicle_eom.runtime.procedures.handling as handling
 from vehicle_eom.runtime.errors import ParameterError
-from vehicle_eom.runtime.procedures import handling
 from vehicle_eom.runtime.procedures.common import DEG, G
 from vehicle_eom.runtime.solution import Solution
 

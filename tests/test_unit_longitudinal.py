@@ -8,8 +8,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+import vehicle_eom.runtime.procedures.longitudinal as lon
 from vehicle_eom.runtime.errors import ParameterError
-from vehicle_eom.runtime.procedures import longitudinal as lon
 from vehicle_eom.runtime.solution import Solution
 
 

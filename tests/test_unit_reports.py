@@ -16,9 +16,12 @@ import xarray as xr
 from matplotlib.figure import Figure
 
 import vehicle_eom.runtime.reports as reports
+import vehicle_eom.runtime.reports.animate as animate_module
+import vehicle_eom.runtime.reports.fit_report as fit_report
+import vehicle_eom.runtime.reports.plots as plots
+import vehicle_eom.runtime.reports.sensitivity_report as sensitivity_report
+import vehicle_eom.runtime.reports.sweep_report as sweep_report
 from vehicle_eom.runtime.errors import ParameterError
-from vehicle_eom.runtime.reports import animate as animate_module
-from vehicle_eom.runtime.reports import fit_report, plots, sensitivity_report, sweep_report
 from vehicle_eom.runtime.solution import Solution
 from vehicle_eom.runtime.studies.fit_result import FitResult
 from vehicle_eom.runtime.studies.sensitivity import SensitivityResult
