@@ -58,6 +58,7 @@ def test_deriving_is_deterministic_across_hash_seeds(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("small_set")  # one worker derives the module's model set
 def test_failed_derive_leaves_previous_set_intact(small_set):
     before = {p.name: p.read_bytes() for p in small_set.rglob("*") if p.is_file()}
     with pytest.raises(DerivationError, match="forced failure"):
@@ -68,6 +69,7 @@ def test_failed_derive_leaves_previous_set_intact(small_set):
     assert leftovers == []
 
 
+@pytest.mark.xdist_group("small_set")  # one worker derives the module's model set
 def test_check_names_hand_edited_file(small_set, tmp_path):
     import shutil
 
@@ -80,6 +82,7 @@ def test_check_names_hand_edited_file(small_set, tmp_path):
         load_model("a1-tanh", copy)
 
 
+@pytest.mark.xdist_group("small_set")  # one worker derives the module's model set
 def test_check_names_stale_sources_and_missing_variant(small_set, tmp_path):
     import shutil
 
@@ -96,6 +99,7 @@ def test_check_names_stale_sources_and_missing_variant(small_set, tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("small_set")  # one worker derives the module's model set
 def test_cli_check_exit_codes(small_set, tmp_path):
     from vehicle_eom.runtime.app.cli import main
 
@@ -103,6 +107,7 @@ def test_cli_check_exit_codes(small_set, tmp_path):
     assert main(["derive", "--check", "--out", str(tmp_path / "nothing")]) == 1
 
 
+@pytest.mark.xdist_group("small_set")  # one worker derives the module's model set
 def test_missing_set_and_variant_errors(tmp_path, small_set):
     with pytest.raises(ModelFileError, match="manifest.json is missing"):
         load_model("a1-mf", tmp_path)
@@ -110,6 +115,7 @@ def test_missing_set_and_variant_errors(tmp_path, small_set):
         load_model("a2-mf", small_set)
 
 
+@pytest.mark.xdist_group("small_set")  # one worker derives the module's model set
 def test_commands_run_a_variant_from_another_model_set(small_set, tmp_path):
     from vehicle_eom.runtime.app.cli import main
 

@@ -50,7 +50,7 @@ class _Record:
 def stand_in(monkeypatch, model):
     values = {p["name"]: float(p["default"]) for p in model.manifest["parameters"]}
     record = _Record(values["k_s"], values["i_s"])
-    car = SimpleNamespace(model=model, values=values)
+    car = SimpleNamespace(model=model, values=values, choice=None)
     monkeypatch.setattr(procedures, "PROCEDURES", {"stand-in": record})
     monkeypatch.setattr(procedures, "vehicle", lambda *a, **k: car)
     return record, values
