@@ -46,6 +46,7 @@ def _derive(out, seed):
     subprocess.run(cmd, check=True, env=env, capture_output=True)
 
 
+@pytest.mark.slow
 def test_deriving_is_deterministic_across_hash_seeds(tmp_path):
     _derive(tmp_path / "a", 1)
     _derive(tmp_path / "b", 4242)
@@ -56,6 +57,8 @@ def test_deriving_is_deterministic_across_hash_seeds(tmp_path):
         assert (tmp_path / "a" / rel).read_bytes() == (tmp_path / "b" / rel).read_bytes(), rel
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("small_set")  # one worker derives the module's model set
 def test_failed_derive_leaves_previous_set_intact(small_set):
     before = {p.name: p.read_bytes() for p in small_set.rglob("*") if p.is_file()}
     with pytest.raises(DerivationError, match="forced failure"):
@@ -66,6 +69,7 @@ def test_failed_derive_leaves_previous_set_intact(small_set):
     assert leftovers == []
 
 
+@pytest.mark.xdist_group("small_set")  # one worker derives the module's model set
 def test_check_names_hand_edited_file(small_set, tmp_path):
     import shutil
 
@@ -78,6 +82,7 @@ def test_check_names_hand_edited_file(small_set, tmp_path):
         load_model("a1-tanh", copy)
 
 
+@pytest.mark.xdist_group("small_set")  # one worker derives the module's model set
 def test_check_names_stale_sources_and_missing_variant(small_set, tmp_path):
     import shutil
 
@@ -93,6 +98,8 @@ def test_check_names_stale_sources_and_missing_variant(small_set, tmp_path):
         load_model("a1-tanh", copy)
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("small_set")  # one worker derives the module's model set
 def test_cli_check_exit_codes(small_set, tmp_path):
     from vehicle_eom.runtime.app.cli import main
 
@@ -100,6 +107,7 @@ def test_cli_check_exit_codes(small_set, tmp_path):
     assert main(["derive", "--check", "--out", str(tmp_path / "nothing")]) == 1
 
 
+@pytest.mark.xdist_group("small_set")  # one worker derives the module's model set
 def test_missing_set_and_variant_errors(tmp_path, small_set):
     with pytest.raises(ModelFileError, match="manifest.json is missing"):
         load_model("a1-mf", tmp_path)
@@ -107,11 +115,13 @@ def test_missing_set_and_variant_errors(tmp_path, small_set):
         load_model("a2-mf", small_set)
 
 
+@pytest.mark.xdist_group("small_set")  # one worker derives the module's model set
 def test_commands_run_a_variant_from_another_model_set(small_set, tmp_path):
     from vehicle_eom.runtime.app.cli import main
 
     out = tmp_path / "run"
-    args = ["simulate", "--scenario", "paper", "--generated", str(small_set), "--out", str(out), "--no-plots"]
+    args = ["simulate", "--scenario", "paper", "--generated", str(small_set), "--out", str(out), "--no-plots",
+            "--interpreted"]  # fmt: skip
     assert main([*args, "--variant", "a1-tanh"]) == 0
     assert (out / "timeseries.csv").exists()
     assert main(args) == 2  # the scenario's own variant (a1-mf) is not in that set: a clear error

@@ -8,7 +8,9 @@ The public Python API::
     sol["v"][-1], sol.to_dataframe(), sol.plot()
 
 - `simulate`, `fit`, `sensitivity`, `sweep`: one function per workflow, taking a scenario
-  (built-in name, TOML path or `Scenario`) and parameters (dict, TOML path or `Parameters`);
+  (built-in name, TOML path or `Scenario`) and the model choice as keywords (`ModelChoice`:
+  approach, tyre, dof, variant, generated, params as a dict, TOML path or `Parameters`,
+  compiled; compiled by default, ``compiled=False`` interprets);
 - `gradient`: exact gradients of scalar results of a run, by IDAS adjoints;
 - `export_fmu`: the model as an FMI 2.0 Model Exchange FMU;
 - `optimise`: move parameters so that a procedure's KPIs meet targets;
@@ -45,6 +47,7 @@ _LAZY = {
     "SolverOptions": "vehicle_eom.runtime.integrate",
     "make_simulator": "vehicle_eom.runtime.integrate",
     "Model": "vehicle_eom.runtime.model",
+    "ModelChoice": "vehicle_eom.runtime.choice",
     "load_model": "vehicle_eom.runtime.model",
     "Parameters": "vehicle_eom.runtime.public",
     "export_fmu": "vehicle_eom.runtime.public",
@@ -59,6 +62,7 @@ _LAZY = {
 
 if TYPE_CHECKING:  # what the lazy names are, for type checkers and editors
     from vehicle_eom.runtime import procedures
+    from vehicle_eom.runtime.choice import ModelChoice
     from vehicle_eom.runtime.inputs.scenario import Scenario, load_scenario
     from vehicle_eom.runtime.integrate import EventOptions, Simulator, SolverOptions, make_simulator
     from vehicle_eom.runtime.model import Model, load_model
@@ -98,6 +102,7 @@ __all__ = [
     "EventOptions",
     "FitError",
     "Model",
+    "ModelChoice",
     "ModelFileError",
     "Parameters",
     "ParameterError",

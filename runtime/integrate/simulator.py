@@ -49,6 +49,16 @@ def _check_arguments(model, options) -> None:
         raise ParameterError(f"options must be a SolverOptions, got {type(options).__name__}")
 
 
+def _packed_parameters(model: Model, parameters) -> np.ndarray:
+    p = np.asarray(parameters, dtype=float)
+    n = len(model.parameter_names)
+    if p.shape != (n,):
+        raise ParameterError(
+            f"parameter vector has shape {p.shape}, expected ({n},); build it with Model.pack_parameters"
+        )
+    return p
+
+
 class Simulator:
     """Run a loaded model; holds the caches of the integration core, one set per thread.
 
@@ -77,7 +87,7 @@ class Simulator:
     # ------------------------------------------------------------------ per-thread state
     @property
     def thread_state(self) -> SimpleNamespace:
-        """This thread's caches (functions, integrators, starts, outputs, plans), made on first use."""
+        """This thread's caches (functions, integrators, starts, outputs, plans, studies' builds), made on first use."""
         st = getattr(self._local, "state", None)
         if st is None:
             st = self._local.state = self.new_thread_state()
@@ -93,6 +103,7 @@ class Simulator:
             start=InitialStates(self.model, functions, o.cache_size),
             outputs=OutputStage(self.model, functions, o.cache_size),
             plans=BoundedCache(o.cache_size),
+            studies=BoundedCache(o.cache_size),
         )
 
     @property
@@ -103,6 +114,11 @@ class Simulator:
     @property
     def compile_message(self) -> str:
         return self.thread_state.functions.compile_message
+
+    def kept(self, key, build):
+        """What a study builds on this simulator (e.g. a gradient's Functions), kept per thread
+        (at most ``options.cache_size`` entries): ``build()`` on first use of ``key``."""
+        return self.thread_state.studies.get(key, build)
 
     def absolute_tolerances(self) -> np.ndarray:
         """atol per state and algebraic variable (`idas.absolute_tolerances`)."""
@@ -183,13 +199,8 @@ class Simulator:
         return input_list(self.model.input_names, inputs)
 
     def check_parameters(self, parameters) -> np.ndarray:
-        p = np.asarray(parameters, dtype=float)
-        n = len(self.model.parameter_names)
-        if p.shape != (n,):
-            raise ParameterError(
-                f"parameter vector has shape {p.shape}, expected ({n},); build it with Model.pack_parameters"
-            )
-        return p
+        """``parameters`` as a float vector, if it has one value per parameter of the model."""
+        return _packed_parameters(self.model, parameters)
 
     def run(
         self,
