@@ -1,4 +1,4 @@
-"""Unit tests of runtime/integrate/functions.py: the cache, the buffered call and the run's Functions."""
+"""Unit tests of runtime/integrate/functions.py (the cache, the run's Functions) and buffered.py (the buffered call)."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from vehicle_eom.runtime.integrate import trim
+from vehicle_eom.runtime.integrate.buffered import BufferedCall
 from vehicle_eom.runtime.integrate.functions import (
     BoundedCache,
-    BufferedCall,
     ModelFunctions,
     depends_on_z,
     input_values,
