@@ -73,3 +73,22 @@ def test_forward_sensitivities_run_through_either_backend(paper):
         X, dX = sim.state_sensitivities(sim.plan(paper.inputs, 2.0, 0.1), p, paper.initial_speed, ["mu", "m"], seeds)
         out.append(dX[k, :, -1])
     np.testing.assert_allclose(out[1], out[0], rtol=1e-3)
+
+
+def test_simulate_takes_the_backend_on_the_command_line(tmp_path):
+    """`simulate --backend` offers exactly the table's backends and runs through ve.simulate."""
+    import json
+
+    from vehicle_eom.runtime.app.cli import build_parser, main
+
+    base = ["simulate", "--scenario", "paper", "--out", str(tmp_path)]
+    assert [build_parser().parse_args([*base, "--backend", b]).backend for b in BACKENDS] == list(BACKENDS)
+    with pytest.raises(SystemExit):
+        build_parser().parse_args([*base, "--backend", "rk4"])
+    finals = {}
+    for b in BACKENDS:
+        out = tmp_path / b
+        args = ["simulate", "--scenario", "paper", "--out", str(out), "--backend", b, "--interpreted", "--no-plots"]
+        assert main(args) == 0
+        finals[b] = json.loads((out / "summary.json").read_text())["v_final"]
+    assert abs(finals["cvodes"] - finals["idas"]) < 1e-3

@@ -152,7 +152,14 @@ def build_parser() -> argparse.ArgumentParser:
     _add_mode_args(s)
     s.add_argument("--rtol", type=float, default=1e-6)
     s.add_argument("--atol", type=float, default=1e-6)
-    s.add_argument("--max-steps", type=int, default=20000, help="IDAS step limit per segment")
+    s.add_argument("--max-steps", type=int, default=20000, help="integrator step limit per segment")
+    s.add_argument(
+        "--backend",
+        choices=("idas", "cvodes"),
+        default="idas",
+        help="integrator: idas (the DAE M(q) z = f; every variant, the default) or cvodes (the ODE form "
+        "x' = [dq/dt, M^-1 f]; smooth variants); see the README's Layout section",
+    )
     s.add_argument("--no-plots", action="store_true")
     _add_model_args(s)
 
@@ -487,7 +494,7 @@ def cmd_simulate(args) -> int:
     import vehicle_eom as ve
     from vehicle_eom.runtime.integrate.simulator import SolverOptions
 
-    opts = SolverOptions(rtol=args.rtol, atol=args.atol, max_num_steps=args.max_steps)
+    opts = SolverOptions(rtol=args.rtol, atol=args.atol, max_num_steps=args.max_steps, backend=args.backend)
     t0 = time.perf_counter()
     sol = ve.simulate(args.scenario, options=opts, throw=False, **_model(args))
     wall = time.perf_counter() - t0
