@@ -112,15 +112,54 @@ def _model(args) -> dict:
                 params=list(args.params) or None, compiled=not getattr(args, "interpreted", False))  # fmt: skip
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from vehicle_eom.runtime.procedures.record import PROCEDURES, gradient_help, option_help, options_by_flag
+#: Help of the options that mean the same in every command that has them.
+COMMON_HELP = {
+    "--out": "output folder (created; files in it are replaced whole, never half-written)",
+    "--rtol": "relative tolerance of the integrator (default 1e-6)",
+    "--atol": "absolute tolerance of the integrator (default 1e-6)",
+    "--no-plots": "write no figures",
+    "--params": "parameter file (TOML) on top of the defaults; may be given several times, later ones win",
+    "--scenario": "built-in scenario name (paper, launch_low_mu) or a scenario TOML file",
+    "--interpreted": "run the interpreted model instead of its compiled C code (the default, built once with the "
+    "system C compiler, then cached)",
+    "--generated": "model set to load (default: the package's generated/)",
+    "--format": "output format (default table)",
+    "--max-iterations": "most iterations of the least-squares fit (default 50)",
+    "--data": "data file (CSV with a header row); may be given several times",
+    "--output-step": "output step of the runs (s, default 0.1)",
+    "--design": "sampling design: grid, random, lhs (Latin hypercube), sobol (Saltelli), morris",
+    "--batch-size": "samples per batch; each finished batch is written at once (default 16)",
+    "--seed": "seed of the design's random numbers (default 0)",
+}
 
-    ap = argparse.ArgumentParser(
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose options without a help text get the common one (COMMON_HELP)."""
+
+    def add_argument(self, *args, **kwargs):
+        if "help" not in kwargs:
+            kwargs["help"] = next((COMMON_HELP[a] for a in args if a in COMMON_HELP), None)
+        return super().add_argument(*args, **kwargs)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line: the common options, then one subcommand per workflow."""
+    ap = _Parser(
         prog="vehicle-eom", description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--version", action=_VersionAction)
-    sub = ap.add_subparsers(dest="command", required=True)
+    sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    _add_model_set_commands(sub)
+    _add_run_commands(sub)
+    _add_fit_commands(sub)
+    _add_study_commands(sub)
+    _add_procedure_commands(sub)
+    _add_tool_commands(sub)
+    return ap
 
+
+def _add_model_set_commands(sub) -> None:
+    """The subcommands derive and params: the model set."""
     d = sub.add_parser("derive", help="derive the equations and write the model set")
     d.add_argument("--out", type=Path, default=None, metavar="DIR", help="write here instead of generated/")
     d.add_argument(
@@ -145,6 +184,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_model_args(pa, approach=False)
 
+
+def _add_run_commands(sub) -> None:
+    """The subcommands simulate and compare: runs of a scenario."""
     s = sub.add_parser("simulate", help="run a scenario")
     s.add_argument("--scenario", required=True, help="built-in scenario name (e.g. paper) or a TOML file")
     s.add_argument("--params", type=Path, action="append", default=[], metavar="FILE", help="parameter file(s)")
@@ -179,6 +221,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.add_argument("--generated", type=Path, default=None, metavar="DIR")
 
+
+def _add_fit_commands(sub) -> None:
+    """The subcommands fit and fit-map: parameter identification."""
     f = sub.add_parser("fit", help="fit named parameters to measured time series (IDAS sensitivities)")
     f.add_argument(
         "--data",
@@ -211,6 +256,9 @@ def build_parser() -> argparse.ArgumentParser:
     fm.add_argument("--out", type=Path, required=True, metavar="DIR")
     fm.add_argument("--generated", type=Path, default=None, metavar="DIR")
 
+
+def _add_study_commands(sub) -> None:
+    """The subcommands sensitivity, gradient and sweep: studies of a scenario."""
     se = sub.add_parser("sensitivity", help="local normalised sensitivities (p/y) dy/dp over time")
     se.add_argument("--scenario", required=True)
     se.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
@@ -269,6 +317,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_mode_args(sw)
     _add_model_args(sw)
 
+
+def _add_procedure_commands(sub) -> None:
+    """The subcommands procedure, animate and optimise: the standard tests."""
+    from vehicle_eom.runtime.procedures.record import PROCEDURES, gradient_help, option_help, options_by_flag
+
     pc = sub.add_parser("procedure", help="a standard vehicle-dynamics test procedure with the closed-loop driver",
                         epilog=_procedure_epilog(), formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     pc.add_argument("name", choices=list(PROCEDURES), help="the procedure")
@@ -306,6 +359,9 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--out", type=Path, required=True, metavar="DIR")
     _add_model_args(op)
 
+
+def _add_tool_commands(sub) -> None:
+    """The subcommands export-fmu, calibrate-paper and bench."""
     fx = sub.add_parser("export-fmu", help="write the model as an FMI 2.0 Model Exchange FMU")
     fx.add_argument("--out", type=Path, required=True, metavar="FILE.fmu", help="the FMU file to write")
     fx.add_argument("--scenario", default="paper", help="scenario whose parameters, inputs at t = 0 and initial "
@@ -334,41 +390,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     b.add_argument("--repeat", type=int, default=None, help="repetitions (default per benchmark)")
     b.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    _document(ap)
-    return ap
-
-
-#: Help of the options that mean the same in every command that has them.
-COMMON_HELP = {
-    "--out": "output folder (created; files in it are replaced whole, never half-written)",
-    "--rtol": "IDAS relative tolerance (default 1e-6)",
-    "--atol": "IDAS absolute tolerance (default 1e-6)",
-    "--no-plots": "write no figures",
-    "--params": "parameter file (TOML) on top of the defaults; may be given several times, later ones win",
-    "--scenario": "built-in scenario name (paper, launch_low_mu) or a scenario TOML file",
-    "--interpreted": "run the interpreted model instead of its compiled C code (the default, built once with the "
-    "system C compiler, then cached)",
-    "--generated": "model set to load (default: the package's generated/)",
-    "--format": "output format (default table)",
-    "--max-iterations": "most iterations of the least-squares fit (default 50)",
-    "--data": "data file (CSV with a header row); may be given several times",
-    "--output-step": "output step of the runs (s, default 0.1)",
-    "--design": "sampling design: grid, random, lhs (Latin hypercube), sobol (Saltelli), morris",
-    "--batch-size": "samples per batch; each finished batch is written at once (default 16)",
-    "--seed": "seed of the design's random numbers (default 0)",
-}
-
-
-def _document(parser: argparse.ArgumentParser) -> None:
-    """Give every option without a help text the common one (COMMON_HELP)."""
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            for sub in action.choices.values():
-                _document(sub)
-        elif action.help is None:
-            for opt in action.option_strings:
-                if opt in COMMON_HELP:
-                    action.help = COMMON_HELP[opt]
 
 
 def main(argv=None) -> int:

@@ -147,6 +147,158 @@ def parse_bounds(text: str | None, free: list[str]) -> dict[str, tuple[float, fl
     return out
 
 
+class _Residuals:
+    """The weighted residuals of all experiments and their Jacobian, one simulation per new point.
+
+    ``theta`` is the scaled free parameters (p = theta * scale). Residuals alone are cheap;
+    the Jacobian (IDAS forward sensitivities) is computed only when asked.
+    """
+
+    def __init__(self, sims, experiments, p0, free, scale, progress):
+        self.free, self.scale, self.progress = free, scale, progress
+        trajs = [trajectory_function(s, e, p0, free) for s, e in zip(sims, experiments)]
+        thetas = ca.MX.sym("theta", len(free))
+        Yall = ca.vertcat(*[tr(thetas * ca.DM(scale)) for tr in trajs])
+        self.F_y = ca.Function("y", [thetas], [Yall])
+        self.F_j = ca.Function("j", [thetas], [ca.jacobian(Yall, thetas)])
+        self.meas = np.concatenate(
+            [np.concatenate([e.measurement.signals[n] for n in e.measurement.signals]) for e in experiments]
+        )
+        labels = [
+            (k, n)
+            for k, e in enumerate(experiments)
+            for n in e.measurement.signals
+            for _ in range(len(e.measurement.t))
+        ]
+        self.label_idx = {
+            key: np.array([i for i, lab in enumerate(labels) if lab == key]) for key in sorted(set(labels))
+        }
+        self.given = {(k, n): e.measurement.sigma[n] for k, e in enumerate(experiments) for n in e.measurement.signals}
+        self.sigma = {
+            key: (self.given[key] if math.isfinite(self.given[key]) else max(1e-12, 0.01 * np.abs(self.meas[ix]).max()))
+            for key, ix in self.label_idx.items()
+        }
+        self.counter = {"sim": 0, "sens": 0, "it": 0}
+        self.cache: dict = {}
+        self.W = self.weights()
+
+    def _call(self, fn, theta, what):
+        try:
+            return np.array(fn(theta))
+        except RuntimeError as err:
+            reraise_interrupt(err)
+            raise FitError(
+                f"a simulation failed during the fit ({what}) at {dict(zip(self.free, theta * self.scale))}: "
+                f"{str(err).strip().splitlines()[-1]}"
+            ) from err
+
+    def evaluate(self, theta, jacobian=False):
+        """(outputs at the measured times, their Jacobian in theta or None)."""
+        key = theta.tobytes()
+        if self.cache.get("key") != key:
+            self.cache = {"key": key}
+        if "y" not in self.cache:
+            self.counter["sim"] += 1
+            self.cache["y"] = self._call(self.F_y, theta, "simulation").ravel()
+        if jacobian and "J" not in self.cache:
+            self.counter["sens"] += 1
+            self.cache["J"] = self._call(self.F_j, theta, "sensitivities")
+        return self.cache["y"], self.cache.get("J")
+
+    def weights(self) -> np.ndarray:
+        w = np.empty(len(self.meas))
+        for key, ix in self.label_idx.items():
+            w[ix] = 1.0 / self.sigma[key]
+        return w
+
+    def fun(self, theta):
+        y, _ = self.evaluate(theta)
+        r = (y - self.meas) * self.W
+        self.counter["it"] += 1
+        self.progress(
+            f"  evaluation {self.counter['it']:3d}: cost {0.5 * r @ r:.6g}  "
+            + ", ".join(f"{n}={v:.6g}" for n, v in zip(self.free, theta * self.scale))
+        )
+        return r
+
+    def jac(self, theta):
+        _, J = self.evaluate(theta, jacobian=True)
+        return J * self.W[:, None]
+
+    @property
+    def estimates_sigma(self) -> bool:
+        return any(not math.isfinite(v) for v in self.given.values())
+
+    def estimate_sigma(self, theta) -> None:
+        """Noise levels not given: the RMS residual of each signal at ``theta``."""
+        y, _ = self.evaluate(theta)
+        meas = self.meas
+        dof = max(1, len(meas) - len(self.free))
+        for key, ix in self.label_idx.items():
+            if not math.isfinite(self.given[key]):
+                rms = math.sqrt(np.sum((y[ix] - meas[ix]) ** 2) / max(1.0, len(ix) * dof / len(meas)))
+                self.sigma[key] = max(rms, 1e-12)
+
+
+def _scaled_box(model, free, p0, bounds):
+    """(indices, scale, lower, upper, start) of the scaled free parameters within their bounds."""
+    names = model.parameter_names
+    idx = [names.index(n) for n in free]
+    scale = np.array([abs(p0[j]) if p0[j] != 0 else 1.0 for j in idx])
+    table = {e["name"]: e for e in model.manifest["parameters"]}
+    box = [bounds.get(n, (bound_value(table[n]["low"]), bound_value(table[n]["high"]))) for n in free]
+    lb = np.array([b[0] for b in box]) / scale
+    ub = np.array([b[1] for b in box]) / scale
+    strict = np.array([table[n].get("strict_low", False) for n in free])
+    shift = strict & np.isfinite(lb)
+    lb[shift] += 1e-9 * (np.abs(lb[shift]) + 1)  # strictly positive parameters stay off zero
+    return idx, scale, lb, ub, np.clip(p0[idx] / scale, lb, ub)
+
+
+def _minimise(problem: _Residuals, theta, lb, ub, max_iterations):
+    """scipy's trust-region least squares within the bounds; twice when noise levels are estimated."""
+    from scipy.optimize import least_squares
+
+    sol = None
+    for _ in range(2 if problem.estimates_sigma else 1):
+        problem.W = problem.weights()
+        sol = least_squares(
+            problem.fun, theta, jac=problem.jac, bounds=(lb, ub), method="trf", x_scale=1.0,
+            max_nfev=max_iterations, xtol=1e-10, ftol=1e-12, gtol=1e-10,
+        )  # fmt: skip
+        theta = sol.x
+        if problem.estimates_sigma:
+            problem.estimate_sigma(theta)
+    problem.W = problem.weights()
+    return sol
+
+
+def _uncertainty(Jw, scale, est, free, n_meas):
+    """Standard errors, correlation, 95 % intervals and warnings from the Fisher information J^T J."""
+    from scipy.stats import t as student
+
+    info = Jw.T @ Jw
+    cond = float(np.linalg.cond(info)) if info.size else float("nan")
+    cov = np.linalg.pinv(info, rcond=1e-14) * np.outer(scale, scale)
+    se = np.sqrt(np.clip(np.diag(cov), 0, None))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(se, se)
+    q = float(student.ppf(0.975, max(1, n_meas - len(free))))
+    warnings = [
+        f"{free[i]} and {free[j]} are not separately identifiable from these data (correlation {corr[i, j]:+.4f})"
+        for i in range(len(free))
+        for j in range(i + 1, len(free))
+        if abs(corr[i, j]) > CORRELATION_LIMIT
+    ]
+    if cond > 1e12:
+        warnings.append(
+            f"the information matrix is near-singular (condition number {cond:.3g}); "
+            "some combination of the free parameters is not determined by the data"
+        )
+    interval = {n: (float(v - q * s), float(v + q * s)) for n, v, s in zip(free, est, se)}
+    return se, corr, cond, interval, warnings
+
+
 def fit(
     sims: list[Simulator],
     experiments: list[Experiment],
@@ -157,173 +309,43 @@ def fit(
     progress=print,
 ) -> FitResult:
     """Fit ``free`` parameters (by name) to all experiments at once."""
-    from scipy.optimize import least_squares
-
     model = sims[0].model
-    names = model.parameter_names
     model.check_free(free)
     if not free:
         raise FitError("no free parameters: name them with --free, e.g. --free alpha,q1")
-    idx = [names.index(n) for n in free]
     p0 = np.asarray(p_nominal, dtype=float)
-    scale = np.array([abs(p0[j]) if p0[j] != 0 else 1.0 for j in idx])
-    bounds = bounds or {}
-    table = {e["name"]: e for e in model.manifest["parameters"]}
-
-    box = [bounds.get(n, (bound_value(table[n]["low"]), bound_value(table[n]["high"]))) for n in free]
-    lb = np.array([b[0] for b in box]) / scale
-    ub = np.array([b[1] for b in box]) / scale
-    strict = np.array([table[n].get("strict_low", False) for n in free])
-    shift = strict & np.isfinite(lb)
-    lb[shift] += 1e-9 * (np.abs(lb[shift]) + 1)  # strictly positive parameters stay off zero
-    theta0 = np.clip(p0[idx] / scale, lb, ub)
-
+    idx, scale, lb, ub, theta0 = _scaled_box(model, free, p0, bounds or {})
     t0 = time.perf_counter()
     progress(f"building the sensitivity graph for {len(experiments)} experiment(s), free: {', '.join(free)}")
-    trajs = [trajectory_function(s, e, p0, free) for s, e in zip(sims, experiments)]
-    thetas = ca.MX.sym("theta", len(free))
-    Ys = [tr(thetas * ca.DM(scale)) for tr in trajs]
-    Yall = ca.vertcat(*Ys)
-    # residuals alone are cheap; the Jacobian (IDAS forward sensitivities) only when asked
-    F_y = ca.Function("y", [thetas], [Yall])
-    F_j = ca.Function("j", [thetas], [ca.jacobian(Yall, thetas)])
-    meas = np.concatenate(
-        [np.concatenate([e.measurement.signals[n] for n in e.measurement.signals]) for e in experiments]
-    )
-    labels = [
-        (k, n) for k, e in enumerate(experiments) for n in e.measurement.signals for _ in range(len(e.measurement.t))
-    ]
-    keys = sorted({(k, n) for k, n in labels})
-    label_idx = {key: np.array([i for i, lab in enumerate(labels) if lab == key]) for key in keys}
-    given = {(k, n): e.measurement.sigma[n] for k, e in enumerate(experiments) for n in e.measurement.signals}
-    sigma = {
-        key: (given[key] if math.isfinite(given[key]) else max(1e-12, 0.01 * np.abs(meas[ix]).max()))
-        for key, ix in label_idx.items()
-    }
-    counter = {"sim": 0, "sens": 0, "it": 0}
-    cache = {}
-
-    def _call(fn, theta, what):
-        try:
-            return np.array(fn(theta))
-        except RuntimeError as err:
-            reraise_interrupt(err)
-            raise FitError(
-                f"a simulation failed during the fit ({what}) at {dict(zip(free, theta * scale))}: "
-                f"{str(err).strip().splitlines()[-1]}"
-            ) from err
-
-    def evaluate(theta, jacobian=False):
-        key = theta.tobytes()
-        if cache.get("key") != key:
-            cache.clear()
-            cache["key"] = key
-        if "y" not in cache:
-            counter["sim"] += 1
-            cache["y"] = _call(F_y, theta, "simulation").ravel()
-        if jacobian and "J" not in cache:
-            counter["sens"] += 1
-            cache["J"] = _call(F_j, theta, "sensitivities")
-        return cache["y"], cache.get("J")
-
-    def weights():
-        w = np.empty(len(meas))
-        for key, ix in label_idx.items():
-            w[ix] = 1.0 / sigma[key]
-        return w
-
-    def fun(theta):
-        y, _ = evaluate(theta)
-        r = (y - meas) * W
-        counter["it"] += 1
-        progress(
-            f"  evaluation {counter['it']:3d}: cost {0.5 * r @ r:.6g}  "
-            + ", ".join(f"{n}={v:.6g}" for n, v in zip(free, theta * scale))
-        )
-        return r
-
-    def jac(theta):
-        _, J = evaluate(theta, jacobian=True)
-        return J * W[:, None]
-
-    estimate_sigma = any(not math.isfinite(v) for v in given.values())
-    passes = 2 if estimate_sigma else 1
-    theta = theta0
-    sol = None
-    for _ in range(passes):
-        W = weights()
-        sol = least_squares(
-            fun,
-            theta,
-            jac=jac,
-            bounds=(lb, ub),
-            method="trf",
-            x_scale=1.0,
-            max_nfev=max_iterations,
-            xtol=1e-10,
-            ftol=1e-12,
-            gtol=1e-10,
-        )
-        theta = sol.x
-        if estimate_sigma:
-            y, _ = evaluate(theta)
-            dof = max(1, len(meas) - len(free))
-            for key, ix in label_idx.items():
-                if not math.isfinite(given[key]):
-                    rms = math.sqrt(np.sum((y[ix] - meas[ix]) ** 2) / max(1.0, len(ix) * dof / len(meas)))
-                    sigma[key] = max(rms, 1e-12)
-    W = weights()
-    y, J = evaluate(theta, jacobian=True)
-    Jw = J * W[:, None]
-    info = Jw.T @ Jw
-    cond = float(np.linalg.cond(info)) if info.size else float("nan")
-    cov_theta = np.linalg.pinv(info, rcond=1e-14)
-    cov = cov_theta * np.outer(scale, scale)
-    se = np.sqrt(np.clip(np.diag(cov), 0, None))
+    problem = _Residuals(sims, experiments, p0, free, scale, progress)
+    sol = _minimise(problem, theta0, lb, ub, max_iterations)
+    theta = sol.x
+    y, J = problem.evaluate(theta, jacobian=True)
     est = theta * scale
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(se, se)
-    from scipy.stats import t as student
-
-    dof = max(1, len(meas) - len(free))
-    q = float(student.ppf(0.975, dof))
-    warnings = []
-    for i in range(len(free)):
-        for j in range(i + 1, len(free)):
-            if abs(corr[i, j]) > CORRELATION_LIMIT:
-                warnings.append(
-                    f"{free[i]} and {free[j]} are not separately identifiable from these data "
-                    f"(correlation {corr[i, j]:+.4f})"
-                )
-    if cond > 1e12:
-        warnings.append(
-            f"the information matrix is near-singular (condition number {cond:.3g}); "
-            "some combination of the free parameters is not determined by the data"
-        )
+    se, corr, cond, interval, warnings = _uncertainty(J * problem.W[:, None], scale, est, free, len(problem.meas))
     converged = bool(sol.success) and sol.status > 0
     message = sol.message if converged else f"did not converge: {sol.message}; the last iterate is reported"
-    res = {}
-    fitted = {}
-    offset = 0
+    fitted, res, offset = {}, {}, 0
     for k, e in enumerate(experiments):
         for n in e.measurement.signals:
             ln = len(e.measurement.t)
             fitted[(k, n)] = y[offset : offset + ln]
-            res[(k, n)] = y[offset : offset + ln] - meas[offset : offset + ln]
+            res[(k, n)] = y[offset : offset + ln] - problem.meas[offset : offset + ln]
             offset += ln
+    table = {e["name"]: e for e in model.manifest["parameters"]}
     return FitResult(
         free=list(free),
         estimate=dict(zip(free, map(float, est))),
         initial=dict(zip(free, map(float, p0[idx]))),
         std_error=dict(zip(free, map(float, se))),
-        interval95={n: (float(v - q * s), float(v + q * s)) for n, v, s in zip(free, est, se)},
+        interval95=interval,
         correlation=corr,
-        sigma={f"{k}:{n}": float(v) for (k, n), v in sigma.items()},
+        sigma={f"{k}:{n}": float(v) for (k, n), v in problem.sigma.items()},
         converged=converged,
         message=message,
         iterations=int(sol.nfev),
-        simulations=counter["sim"],
-        sensitivity_runs=counter["sens"],
+        simulations=problem.counter["sim"],
+        sensitivity_runs=problem.counter["sens"],
         seconds=time.perf_counter() - t0,
         cost=float(sol.cost),
         condition_number=cond,
