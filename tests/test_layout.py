@@ -19,13 +19,6 @@ SCANNED = ("runtime", "derive")
 MAX_FUNCTION_LINES = 100
 MAX_CLASS_LINES = 250
 
-#: Findings still open, each being fixed on its own branch: remove an entry when it is fixed.
-ALLOWED = {
-    # the CLI's parser walks argparse's own sub-parser actions
-    "private attribute": {"runtime/app/cli.py parser._actions", "runtime/app/cli.py argparse._SubParsersAction"},
-    "long function": {"runtime/app/cli.py build_parser", "runtime/studies/fit.py fit"},
-}
-
 
 def module_name(path: Path) -> str:
     """The dotted name a file of the source tree is imported as (runtime/api is `vehicle_eom` itself)."""
@@ -160,11 +153,11 @@ def test_no_private_imports(findings):
 
 
 def test_no_private_attribute_reaches(findings):
-    assert sorted(set(findings.private_attributes) - ALLOWED["private attribute"]) == []
+    assert findings.private_attributes == []
 
 
 def test_no_function_over_100_lines(findings):
-    assert sorted(set(findings.long_functions) - ALLOWED["long function"]) == []
+    assert findings.long_functions == []
 
 
 def test_no_class_over_250_lines(findings):
