@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -40,21 +41,67 @@ def atomic_write_text(path: Path, text: str) -> None:
         fh.write(text)
 
 
+#: Largest text file read whole (a parameter, scenario, ranges or data file), bytes.
+MAX_TEXT_BYTES = 512 * 2**20
+
+
 def read_text(path: Path, what: str, error: type[Exception]) -> str:
-    """The UTF-8 text of ``path``; any reason it cannot be read raises ``error`` naming the file and the fix."""
+    """The UTF-8 text of ``path``; any reason it cannot be read raises ``error`` naming the file and the fix.
+
+    Every input file of a command comes through here: only a regular file of at most
+    `MAX_TEXT_BYTES` is read. A FIFO, a device (``/dev/zero``) or a socket is refused before
+    it is read, so nothing waits for a writer or reads without end.
+    """
     path = Path(path)
     try:
-        return path.read_text(encoding="utf-8")
+        # O_NONBLOCK: opening a FIFO with no writer returns at once instead of waiting
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
     except FileNotFoundError as err:
         raise error(f"{what} {path} does not exist") from err
     except IsADirectoryError as err:
         raise error(f"{what} {path} is a folder, not a file; give the path of the file") from err
     except PermissionError as err:
         raise error(f"{what} {path} cannot be read (permission denied)") from err
+    except OSError as err:
+        raise error(f"{what} {path} cannot be read: {err.strerror or err}") from err
+    try:
+        info = os.fstat(fd)
+        if stat.S_ISDIR(info.st_mode):
+            raise error(f"{what} {path} is a folder, not a file; give the path of the file")
+        if not stat.S_ISREG(info.st_mode):
+            raise error(f"{what} {path} is {_kind(info.st_mode)}, not a regular file; give the path of a file on disk")
+        if info.st_size > MAX_TEXT_BYTES:
+            raise error(
+                f"{what} {path} has {info.st_size / 2**20:.0f} MiB, more than the {MAX_TEXT_BYTES // 2**20} MiB "
+                "read at most; give a smaller file (fewer rows, or a coarser time step)"
+            )
+        os.set_blocking(fd, True)
+        with os.fdopen(fd, "rb") as fh:
+            fd = -1
+            data = fh.read(MAX_TEXT_BYTES + 1)
+    except OSError as err:
+        raise error(f"{what} {path} cannot be read: {err.strerror or err}") from err
+    finally:
+        if fd >= 0:
+            os.close(fd)
+    if len(data) > MAX_TEXT_BYTES:  # it grew while read
+        raise error(f"{what} {path} has more than the {MAX_TEXT_BYTES // 2**20} MiB read at most; give a smaller file")
+    try:
+        text = data.decode("utf-8")
     except UnicodeDecodeError as err:
         raise error(
             f"{what} {path} is not UTF-8 text (byte {err.object[err.start]:#04x} at position {err.start}); "
             "save it as UTF-8, e.g. `iconv -f latin1 -t utf-8 FILE > NEW`"
         ) from err
-    except OSError as err:
-        raise error(f"{what} {path} cannot be read: {err.strerror or err}") from err
+    return text.replace("\r\n", "\n").replace("\r", "\n")  # universal newlines, as text mode reads them
+
+
+def _kind(mode: int) -> str:
+    """What a file that is not a regular one is, in words."""
+    if stat.S_ISFIFO(mode):
+        return "a named pipe (FIFO)"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "a special file"

@@ -181,7 +181,8 @@ class Model:
 
     def check_outputs(self, names, option: str = "--outputs") -> list[str]:
         """``names`` if every one is an output column, else a ParameterError with suggestions."""
-        return _check_names(list(names), self.output_names, f"{option}: output", "the output vocabulary")
+        descriptions = {o["name"]: o.get("description", "") for o in self.info["outputs"]}
+        return _check_names(list(names), self.output_names, f"{option}: output", "the output vocabulary", descriptions)
 
     def check_free(self, names, option: str = "--free", used: bool = True) -> list[str]:
         """``names`` if each is a parameter (with ``used``: one this variant's equations use), else a ParameterError.
@@ -189,7 +190,9 @@ class Model:
         A parameter the variant does not use has no effect on it: fitting it would report a
         meaningless estimate, so the error names the variants that use it.
         """
-        names = _check_names(list(names), self.parameter_names, f"{option}: parameter", "`vehicle-eom params`")
+        descriptions = {p["name"]: p["description"] for p in self.manifest["parameters"]}
+        names = _check_names(list(names), self.parameter_names, f"{option}: parameter", "`vehicle-eom params`",
+                             descriptions)  # fmt: skip
         unused = set(self.info.get("unused_parameters", ())) if used else set()
         for n in names:
             if n in unused:
@@ -288,15 +291,13 @@ def load_model(variant: str = DEFAULT_VARIANT, model_dir: Path | None = None, ch
     return Model(variant, model_dir, manifest, fns["dae"], fns["outputs"], fns["energy"])
 
 
-def _check_names(names: list[str], known: list[str], what: str, listing: str) -> list[str]:
-    import difflib
+def _check_names(names: list[str], known: list[str], what: str, listing: str,
+                 descriptions: dict[str, str] | None = None) -> list[str]:  # fmt: skip
+    from vehicle_eom.runtime.suggest import did_you_mean
 
     for n in names:
         if n not in known:
-            close = difflib.get_close_matches(n, known, n=1)
-            raise ParameterError(
-                f"{what} {n!r} does not exist" + (f"; did you mean {close[0]!r}?" if close else f"; see {listing}")
-            )
+            raise ParameterError(f"{what} {n!r} does not exist" + did_you_mean(n, known, descriptions, listing))
     return names
 
 

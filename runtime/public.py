@@ -64,6 +64,7 @@ class Parameters(Mapping):
 
     def info(self, name: str) -> dict:
         """Unit, description, source, default and allowed range of a parameter."""
+        self[name]  # an unknown name: a KeyError with suggestions
         return dict(parameter_table(self.manifest)[name])
 
     def unit(self, name: str) -> str:
@@ -72,11 +73,14 @@ class Parameters(Mapping):
     def __getitem__(self, name: str) -> float:
         try:
             return self.mapping[name]
-        except KeyError:
-            import difflib
+        except (KeyError, TypeError):
+            from vehicle_eom.runtime.suggest import did_you_mean
 
-            close = difflib.get_close_matches(name, list(self.mapping), n=1)
-            raise KeyError(f"no parameter {name!r}" + (f"; did you mean {close[0]!r}?" if close else "")) from None
+            if not isinstance(name, str):
+                raise TypeError(f"Parameters are indexed by name, e.g. params['m'], not by {name!r}") from None
+            descriptions = {n: e["description"] for n, e in parameter_table(self.manifest).items()}
+            hint = did_you_mean(name, list(self.mapping), descriptions, "`vehicle-eom params`")
+            raise KeyError(f"no parameter {name!r}{hint}") from None
 
     def __iter__(self):
         return iter(self.mapping)
@@ -220,8 +224,10 @@ def fit(
     ``out``: a folder to write the report into (fitted.toml, report.md, report.json);
     ``model``: the model choice (see `simulate`).
     """
+    from vehicle_eom.runtime.studies.fit import check_max_iterations
     from vehicle_eom.runtime.studies.fit import fit as run_fit
 
+    check_max_iterations(max_iterations)  # before the model is loaded and the data read
     r = _resolve(scenario, model)
     refuse_variable_dof(r.model, "fit")
     exps = experiments(data, r.scenario, r.model, sigma, signals)
@@ -236,15 +242,27 @@ def fit(
 
 def experiments(data, scenario: Scenario, model: Model, sigma: dict | None = None, signals=None) -> list:
     """One `Experiment` per measured CSV file (``data``: a path or a list of paths) of a scenario."""
+    from vehicle_eom.runtime.errors import DataError
     from vehicle_eom.runtime.inputs.data import read_measurement
     from vehicle_eom.runtime.studies.fit import Experiment
+    from vehicle_eom.runtime.suggest import did_you_mean
 
     files = [data] if isinstance(data, (str, Path)) else list(data)
-    return [
+    exps = [
         Experiment(read_measurement(f, model.output_names, scenario.duration, sigma or {}, signals),
                    scenario.inputs, scenario.initial_speed, str(f))
         for f in files
     ]  # fmt: skip
+    fitted = list(dict.fromkeys(n for e in exps for n in e.measurement.signals))
+    for name in sigma or {}:  # a noise level of a column no file has would be silently unused
+        if name not in fitted:
+            where = f"the data file {files[0]}" if len(files) == 1 else f"the {len(files)} data files"
+            raise DataError(
+                f"--sigma {name}: no fitted column {name!r} in {where} (fitted: {', '.join(fitted)})"
+                + did_you_mean(name, fitted)
+                + "; give noise levels of fitted columns only"
+            )
+    return exps
 
 
 def sweep(
@@ -273,7 +291,15 @@ def sweep(
     ``.to_xarray()``. ``model``: the model choice (see `simulate`; its ``params`` must be
     files, which the workers read themselves).
     """
-    from vehicle_eom.runtime.studies.sweep import Task, make_design, read_ranges, run_sweep
+    from vehicle_eom.runtime.studies.sweep import (
+        Task,
+        check_ranges,
+        check_sweep_size,
+        make_design,
+        n_sample_times,
+        read_ranges,
+        run_sweep,
+    )
     from vehicle_eom.runtime.studies.sweep_result import SweepResult
 
     if not isinstance(scenario, (str, Path)):
@@ -284,9 +310,12 @@ def sweep(
     if choice.overrides:
         raise ParameterError("sweep: params must be parameter files (the workers read them); got values")
     r = choice.resolve(_scenario(scenario))
-    rng = read_ranges(ranges, r.model.manifest) if isinstance(ranges, (str, Path)) else dict(ranges)
-    for end in (0, 1):  # both ends of every range inside the parameter's allowed range
-        validate_overrides(r.model.manifest, {k: v[end] for k, v in rng.items()}, "ranges")
+    if isinstance(ranges, (str, Path)):
+        rng = read_ranges(ranges, r.model.manifest)
+    else:
+        rng = check_ranges(dict(ranges) if isinstance(ranges, Mapping) else ranges, r.model.manifest)
+    # every size before anything is allocated: the samples and their signals over the run
+    check_sweep_size(design, n, len(rng), n_sample_times(r.scenario.duration, output_step))
     dsg = make_design(design, rng, n, seed)
     generated = str(choice.generated) if choice.generated else None
     task = Task(str(scenario), choice.approach, choice.tyre, tuple(map(str, choice.files)), generated, tuple(rng),

@@ -136,15 +136,20 @@ class Solution:
         return "\n".join(lines)
 
     def __getitem__(self, name: str) -> np.ndarray:
+        if not isinstance(name, str):
+            some = ", ".join(["t", *list(self.columns)[:6]])
+            raise TypeError(
+                f"a Solution is indexed by column name, e.g. sol['v'], not by {name!r} (columns: {some}, ...; "
+                "sol.columns lists them all); for a time use sol.t"
+            )
         if name == "t":
             return self.t
         try:
             return self.columns[name]
         except KeyError:
-            import difflib
+            from vehicle_eom.runtime.suggest import did_you_mean
 
-            close = difflib.get_close_matches(name, list(self.columns), n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
+            hint = did_you_mean(name, list(self.columns), self.descriptions)
             raise KeyError(f"no column {name!r}{hint} (columns: {', '.join(self.columns)})") from None
 
     def state(self, name: str) -> np.ndarray:

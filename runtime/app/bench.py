@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from vehicle_eom.runtime.errors import ParameterError
+
 
 def _machine() -> str:
     return f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
@@ -646,6 +648,9 @@ def _print(result: dict) -> None:
 
 
 def run_bench(what: str, repeat: int | None = None, as_json: bool = False) -> int:
+    if repeat is not None and (isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1):
+        raise ParameterError(f"--repeat must be a whole number >= 1 (repetitions), got {repeat!r}; leave it out for "
+                             "the benchmark's default")  # fmt: skip
     if what == "derive":
         result = bench_derive(repeat or 1)
     elif what == "fit":

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import signal
 import sys
@@ -629,7 +630,7 @@ def cmd_sensitivity(args) -> int:
 
     free = [n.strip() for n in args.free.split(",") if n.strip()] if args.free else None
     outputs = [o.strip() for o in args.outputs.split(",")]
-    times = [float(t) for t in args.times.split(",")] if args.times else None
+    times = _times(args.times, "--times", "2,5,10")
     print(f"sensitivities of {', '.join(outputs)} to {len(free) if free else 'every used'} parameter(s) ...",
           flush=True)  # fmt: skip
     t0 = time.perf_counter()
@@ -646,6 +647,22 @@ def cmd_sensitivity(args) -> int:
         print(f"  * at zero, normalised by a reference value: {refs}")
     print(f"wrote {args.out}/report.md, ranking.json, sensitivities.npz and plots ({time.perf_counter() - t0:.1f} s)")
     return 0
+
+
+def _times(text: str | None, option: str, example: str) -> list[float] | None:
+    """``2,5,10`` -> [2.0, 5.0, 10.0] (s), each a finite number >= 0; a ParameterError naming ``option``."""
+    if text is None:
+        return None
+    out = []
+    for item in text.split(","):
+        try:
+            t = float(item)
+        except ValueError:
+            t = math.nan
+        if not (t >= 0 and math.isfinite(t)):
+            raise ParameterError(f"{option}: {item.strip()!r} is not a time of the run (s, >= 0); write e.g. {example}")
+        out.append(t)
+    return out
 
 
 def cmd_gradient(args) -> int:

@@ -13,7 +13,6 @@ non-physical values are errors naming the parameter and its allowed range.
 
 from __future__ import annotations
 
-import difflib
 import math
 import tomllib
 from pathlib import Path
@@ -69,16 +68,24 @@ def check_value(entry: dict, value, where: str = "") -> float:
     return value
 
 
+def unknown_parameter(name, manifest: dict, where: str = "") -> ParameterError:
+    """The error for a parameter name the model set does not have, with the closest names
+    (by spelling, or by the words of the parameters' descriptions: ``mass`` -> ``m``)."""
+    from vehicle_eom.runtime.suggest import did_you_mean
+
+    descriptions = {n: e["description"] for n, e in parameter_table(manifest).items()}
+    loc = f" in {where}" if where else ""
+    hint = did_you_mean(name, descriptions, descriptions, "`vehicle-eom params`, which lists them")
+    return ParameterError(f"unknown parameter {name!r}{loc}{hint}")
+
+
 def validate_overrides(manifest: dict, overrides: dict, where: str = "") -> dict[str, float]:
     """Check names and values of ``overrides``; return them as floats."""
     table = parameter_table(manifest)
     out = {}
-    loc = f" in {where}" if where else ""
     for name, value in overrides.items():
         if name not in table:
-            close = difflib.get_close_matches(name, table, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else "; `vehicle-eom params` lists them"
-            raise ParameterError(f"unknown parameter {name!r}{loc}{hint}")
+            raise unknown_parameter(name, manifest, where)
         out[name] = check_value(table[name], value, where)
     return out
 

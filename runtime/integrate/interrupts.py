@@ -23,8 +23,14 @@ def _handler(signum, frame):
 
 @contextmanager
 def interruptible():
-    """Within the block, Ctrl-C (SIGINT) and SIGTERM stop IDAS calls (main thread only; nests)."""
-    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGINT) is _handler:
+    """Within the block, Ctrl-C (SIGINT) and SIGTERM stop IDAS calls (main thread only; nests).
+
+    A process that ignores SIGINT is left as it is: a sweep's pool worker, whose parent
+    handles Ctrl-C and ends the workers with SIGTERM (which must kill them quietly, not
+    raise a KeyboardInterrupt in them), or a background job started with Ctrl-C ignored.
+    """
+    main = threading.current_thread() is threading.main_thread()
+    if not main or signal.getsignal(signal.SIGINT) in (_handler, signal.SIG_IGN):
         yield
         return
     _interrupted.clear()

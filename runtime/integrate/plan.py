@@ -31,6 +31,8 @@ from vehicle_eom.runtime.inputs.maneuvers import Constant, Maneuver
 COEFFICIENTS = ("c0", "c1", "A", "w", "phase")
 #: Most output times of one run (each costs a column of every output).
 MAX_OUTPUTS = 2_000_000
+#: Most numbers one result may hold (output times x columns, samples x values): 8 bytes each, 2 GB.
+MAX_VALUES = 250_000_000
 #: Most input pieces of one run (each is an IDAS restart).
 MAX_PIECES = 100_000
 _EPS = 1e-12
@@ -51,18 +53,46 @@ def default_input(name: str) -> float:
     return 1.0 if name.startswith("mode") or name == "clutch" else 0.0
 
 
-def output_grid(t0: float, t_end: float, dt: float) -> np.ndarray:
-    """Output times t0, t0 + dt, ..., t_end (the last one exact)."""
-    if not (isinstance(dt, (int, float)) and dt > 0 and math.isfinite(dt)):
+#: The values each input may take: (low, high, what they mean). Every piece of a maneuver is
+#: checked over the run (`check_input_ranges`); the gear, a whole number of the gearbox, is
+#: checked against the model's gear ratios (`Simulator.check_plan`).
+INPUT_RANGES: dict[str, tuple[float, float, str]] = {
+    "delta_sw": (-math.inf, math.inf, "a steering-wheel angle in rad"),
+    "phi_p": (0.0, math.inf, "a pedal angle in rad, 0 released"),
+    "M_b": (0.0, math.inf, "a brake torque in N*m, 0 released"),
+    "clutch": (0.0, 1.0, "0 open .. 1 closed"),
+}
+
+
+def check_size(rows: int, columns: int, what: str, fix: str, max_rows: int | None = None) -> None:
+    """Refuse a result of ``rows`` x ``columns`` numbers beyond `MAX_VALUES` (or ``rows`` beyond
+    ``max_rows``) before anything is allocated: a ParameterError saying ``what`` and ``fix``.
+
+    Every size a user chooses (output step, output times, samples) is checked here.
+    """
+    rows, columns = int(rows), max(1, int(columns))
+    if max_rows is not None and rows > max_rows:
+        raise ParameterError(f"{what} gives {rows} output times (at most {max_rows}); {fix}")
+    if rows * columns > MAX_VALUES:
+        raise ParameterError(
+            f"{what} gives {rows} x {columns} values ({rows * columns * 8 / 2**30:.3g} GiB; at most {MAX_VALUES}, "
+            f"{MAX_VALUES * 8 / 2**30:.3g} GiB); {fix}"
+        )
+
+
+def output_grid(t0: float, t_end: float, dt: float, columns: int = 1, max_rows: int = MAX_OUTPUTS) -> np.ndarray:
+    """Output times t0, t0 + dt, ..., t_end (the last one exact), checked (`check_size`) to hold
+    at most ``max_rows`` times and `MAX_VALUES` numbers in ``columns`` columns."""
+    if isinstance(dt, bool) or not (isinstance(dt, (int, float, np.integer, np.floating)) and dt > 0
+                                    and math.isfinite(dt)):  # fmt: skip
         raise ParameterError(f"output step must be a positive number of seconds, got {dt!r}")
     if not t_end > t0:
         raise ParameterError(f"duration must be > 0 s (t_end {t_end} <= t0 {t0})")
-    n = int(math.floor((t_end - t0) / dt + 1e-9))
-    if n + 1 > MAX_OUTPUTS:
-        raise ParameterError(
-            f"output step {dt:g} s over {t_end - t0:g} s gives {n + 1} output times (at most {MAX_OUTPUTS}); "
-            f"use an output step of at least {(t_end - t0) / (MAX_OUTPUTS - 1):.3g} s"
-        )
+    ratio = (t_end - t0) / dt
+    n = int(math.floor(ratio + 1e-9)) if ratio < 1e18 else 10**18  # a step of 1e-300 s is "too many" too
+    most = min(max_rows, MAX_VALUES // max(1, int(columns)))
+    check_size(n + 1, columns, f"output step {dt:g} s over {t_end - t0:g} s",
+               f"use an output step of at least {(t_end - t0) / max(1, most - 1):.3g} s", max_rows)  # fmt: skip
     t = t0 + dt * np.arange(n + 1)
     if t_end - t[-1] > 1e-9 * max(1.0, dt):
         t = np.append(t, t_end)
@@ -91,6 +121,51 @@ def input_list(input_names, inputs: dict[str, Maneuver]) -> list[Maneuver]:
             )
         out.append(mv)
     return out
+
+
+def piece_extremes(piece, a: float, b: float) -> list[tuple[float, float]]:
+    """(value, time) of a piece's smallest and largest values on [a, b]: its ends and the
+    turning points of c0 + c1 d + A sin(w d + phase), d = t - start, inside (first and last
+    of each kind: with a trend c1 the extreme one is at either end of the run of peaks)."""
+    out = [(float(piece.value(a)), a), (float(piece.value(b)), b)]
+    A, w, c1 = piece.A, piece.w, piece.c1
+    if A and w and b > a and abs(c1) <= abs(A * w):
+        # du/dt = c1 + A w cos(theta) = 0 at theta = +-acos(-c1 / (A w)) + 2 pi k, theta = w d + phase
+        th_a, th_b = sorted((w * (a - piece.start) + piece.phase, w * (b - piece.start) + piece.phase))
+        base = math.acos(max(-1.0, min(1.0, -c1 / (A * w))))
+        for root in (base, -base):
+            first = root + 2 * math.pi * math.ceil((th_a - root) / (2 * math.pi))
+            last = root + 2 * math.pi * math.floor((th_b - root) / (2 * math.pi))
+            for th in {first, last}:
+                if th_a <= th <= th_b:
+                    t = piece.start + (th - piece.phase) / w
+                    out.append((float(piece.value(t)), t))
+    return out
+
+
+def check_input_ranges(plan: Plan) -> None:
+    """Refuse a plan whose inputs leave their ranges (`INPUT_RANGES`) during the run: a ParameterError
+    naming the input, the value, the time and the allowed range (a ramp's end, a sine's peaks)."""
+    for name, mv in zip(plan.input_names, plan.maneuvers):
+        if name not in INPUT_RANGES:
+            continue
+        low, high, meaning = INPUT_RANGES[name]
+        pieces = mv.pieces()
+        ends = [p.start for p in pieces[1:]] + [math.inf]
+        for piece, end in zip(pieces, ends):
+            a, b = max(piece.start, plan.t0), min(end, plan.t_end)
+            if a > plan.t_end:
+                break
+            if b < a:
+                continue
+            for value, t in sorted(piece_extremes(piece, a, b), key=lambda vt: vt[1]):
+                # a rounding tolerance: a ramp to 1 may end at 1 + 2e-16
+                if not (math.isfinite(value) and low - 1e-9 * max(1, abs(low)) <= value <= high + 1e-9 * max(1, high)):
+                    allowed = "a finite number" if math.isinf(low) and math.isinf(high) else f"in [{low:g}, {high:g}]"
+                    raise ParameterError(
+                        f"input {name} is {value:.6g} at t = {t:.6g} s ({mv.kind}); it must be {allowed} "
+                        f"({meaning}): change the scenario's [inputs] {name}"
+                    )
 
 
 def pieces_u(maneuvers, t: float, offset: float = 0.0) -> np.ndarray:

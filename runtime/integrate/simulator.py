@@ -25,7 +25,7 @@ from vehicle_eom.runtime.integrate.functions import BoundedCache, BufferedCall, 
 from vehicle_eom.runtime.integrate.idas import KEY_STATES, absolute_tolerances, short_message
 from vehicle_eom.runtime.integrate.interrupts import interruptible
 from vehicle_eom.runtime.integrate.options import SolverOptions
-from vehicle_eom.runtime.integrate.plan import Plan, input_list, make_plan
+from vehicle_eom.runtime.integrate.plan import Plan, check_input_ranges, input_list, make_plan
 from vehicle_eom.runtime.integrate.segments import forward_sensitivities, grid_key, integrate_plan
 from vehicle_eom.runtime.integrate.trim import initial_state_function, trim_solver, trim_state, trim_unknowns
 from vehicle_eom.runtime.model import Model
@@ -305,7 +305,9 @@ class Simulator:
 
     # the steps of `run` a simulator of another kind (events.VariableDofSimulator) replaces
     def check_plan(self, plan: Plan, inputs: dict) -> None:
-        """Refuse inputs this simulator cannot run: a gear must be a whole number of the gearbox."""
+        """Refuse inputs this simulator cannot run: each input in its range over the run (`check_input_ranges`),
+        a gear a whole number of the gearbox."""
+        check_input_ranges(plan)
         gears = sorted(int(n[3:]) for n in self.model.parameter_names if n.startswith("i_g") and n[3:].isdigit())
         k = plan.input_names.index("gear")
         for piece in plan.maneuvers[k].pieces():

@@ -128,6 +128,15 @@ def state_sensitivities(
     return X[:, cols], dX[:, :, cols], plan.inputs_at(exp.measurement.t)
 
 
+def check_max_iterations(max_iterations) -> int:
+    """``max_iterations`` if it is a whole number >= 1, else a ParameterError naming the option."""
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or max_iterations < 1:
+        raise ParameterError(
+            f"--max-iterations (max_iterations) must be a whole number >= 1, got {max_iterations!r}; the default is 50"
+        )
+    return int(max_iterations)
+
+
 def parse_bounds(text: str | None, free: list[str]) -> dict[str, tuple[float, float]]:
     """``alpha=0.1:10,q1=0:1e-4`` -> {name: (low, high)}."""
     out = {}
@@ -309,6 +318,7 @@ def fit(
     progress=print,
 ) -> FitResult:
     """Fit ``free`` parameters (by name) to all experiments at once."""
+    check_max_iterations(max_iterations)
     model = sims[0].model
     model.check_free(free)
     if not free:

@@ -35,11 +35,14 @@ from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.files import atomic_write_text
 from vehicle_eom.runtime.inputs.data import Measurement
 from vehicle_eom.runtime.integrate.interrupts import interruptible, reraise_interrupt
+from vehicle_eom.runtime.integrate.plan import output_grid
 from vehicle_eom.runtime.integrate.simulator import Simulator
 
 FUNCTIONALS = ("final", "mean", "rms", "integral", "max", "min", "peak")
 PEAK_SHARPNESS = 500.0
 CHUNK_CAP = 0.25  # s: IDAS calls of a gradient run where the longest ones' backward problem failed
+#: Most output times of a gradient's functionals (each is an IDAS call, forwards and backwards).
+MAX_GRADIENT_TIMES = 20_000
 _AT = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*@\s*([-+0-9.eE]+)\s*$")
 _FN = re.compile(r"^\s*([a-z]+)\s*\(\s*([A-Za-z_][A-Za-z0-9_]*)\s*\)\s*$")
 
@@ -78,10 +81,9 @@ def parse_results(text, outputs: list[str], duration: float) -> list[Result]:
             if kind not in FUNCTIONALS:
                 raise ParameterError(f"--of {s}: unknown functional {kind!r}; use one of {', '.join(FUNCTIONALS)}")
         if name not in outputs:
-            import difflib
+            from vehicle_eom.runtime.suggest import did_you_mean
 
-            close = difflib.get_close_matches(name, outputs, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else " (see the README's output vocabulary)"
+            hint = did_you_mean(name, outputs, listing="the README's output vocabulary")
             raise ParameterError(f"--of {s}: {name!r} is not an output{hint}")
         out.append(Result(s, kind, name, t))
     return out
@@ -182,14 +184,14 @@ def _functional(kind: str, t: np.ndarray, y):
 
 
 def functional_grid(scenario, results: list[Result], dt: float) -> np.ndarray:
-    """The output grid of the functionals (0, dt, ..., duration), empty without functionals."""
+    """The output grid of the functionals (0, dt, ..., duration), empty without functionals.
+
+    Each of its times is an IDAS call in the gradient's graph: at most `MAX_GRADIENT_TIMES`.
+    """
     if all(r.kind == "at" for r in results):
         return np.zeros(0)
-    duration = scenario.duration
-    grid = np.arange(0, int(np.floor(duration / dt + 1e-9)) + 1) * dt
-    if duration - grid[-1] > 1e-9:
-        grid = np.append(grid, duration)
-    return grid
+    outputs = len({r.output for r in results})
+    return output_grid(0.0, scenario.duration, dt, columns=outputs, max_rows=MAX_GRADIENT_TIMES)
 
 
 def result_times(scenario, results: list[Result], dt: float) -> np.ndarray:
@@ -234,7 +236,11 @@ def gradients(sim: Simulator, scenario, p: np.ndarray, results: list[Result], fr
         raise ParameterError(f"method must be 'adjoint' or 'forward', got {method!r}")
     model = sim.model
     free = model.check_free(free, used=False)
-    dt = dt or scenario.output_step
+    dt = scenario.output_step if dt is None else dt
+    try:  # the functionals' grid, checked before anything is built (a step of 0 s, or of 1e-9 s)
+        output_grid(0.0, scenario.duration, dt, max_rows=MAX_GRADIENT_TIMES)
+    except ParameterError as err:
+        raise ParameterError(f"--output-step: {err}") from None
     idx = [model.parameter_names.index(n) for n in free]
     theta = np.asarray(p, float)[idx]
     t0 = time.perf_counter()

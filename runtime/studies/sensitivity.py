@@ -27,6 +27,7 @@ from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.inputs.params import bound_value
 from vehicle_eom.runtime.integrate.functions import signals_function
 from vehicle_eom.runtime.integrate.interrupts import reraise_interrupt
+from vehicle_eom.runtime.integrate.plan import output_grid
 from vehicle_eom.runtime.integrate.segments import quiet_stderr
 from vehicle_eom.runtime.integrate.simulator import Simulator
 
@@ -210,7 +211,12 @@ def local_sensitivities(
     sim.model.check_free(names, used=False)  # an unused parameter's sensitivity is zero
     if method not in ("forward", "adjoint", "auto"):
         raise ParameterError(f"--method must be forward, adjoint or auto, got {method!r}")
-    n_t = int(np.floor(scenario.duration / (dt or scenario.output_step) + 1e-9))
+    dt = scenario.output_step if dt is None else dt
+    try:  # state and output sensitivities at every output time, checked before anything is allocated
+        output_grid(0.0, scenario.duration, dt, columns=(sim.model.nx + len(outputs)) * max(1, len(names)))
+    except ParameterError as err:
+        raise ParameterError(f"--output-step: {err}") from None
+    n_t = int(np.floor(scenario.duration / dt + 1e-9))
     if method == "adjoint" or (method == "auto" and len(outputs) * n_t < len(names)):
         return _adjoint_sensitivities(sim, scenario, p, outputs, names, dt, compiled)
     if compiled and find_compiler() is not None:

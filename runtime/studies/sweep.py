@@ -22,6 +22,7 @@ import itertools
 import json
 import math
 import os
+import signal
 import sys
 import threading
 import time
@@ -56,32 +57,43 @@ class Design:
 
 
 def read_ranges(path: Path, manifest: dict | None = None) -> dict[str, tuple[float, float]]:
-    """Read ``[ranges]`` from TOML; names are checked against the manifest."""
+    """Read ``[ranges]`` from TOML, checked by `check_ranges`."""
     from vehicle_eom.runtime.inputs.params import read_toml
 
     path = Path(path)
     table = read_toml(path, "ranges file", ScenarioError).get("ranges")
     if not isinstance(table, dict) or not table:
         raise ScenarioError(f"ranges file {path}: needs a [ranges] table of name = [low, high]")
-    known = {p["name"] for p in manifest["parameters"]} if manifest else None
+    return check_ranges(table, manifest, f"ranges file {path}")
+
+
+def check_ranges(table, manifest: dict | None = None, where: str = "ranges") -> dict[str, tuple[float, float]]:
+    """``{name: (low, high)}`` checked by name: a known parameter (with ``manifest``), two finite
+    numbers with low < high, both inside the parameter's allowed range; else a ParameterError
+    or ScenarioError that names the parameter and ``where`` the ranges come from."""
+    from vehicle_eom.runtime.inputs.params import parameter_table, unknown_parameter, validate_overrides
+
+    if not isinstance(table, dict) or not table:
+        raise ScenarioError(f"{where}: give a dict of parameter name -> (low, high), e.g. {{'mu': (0.6, 1.0)}}")
+    known = parameter_table(manifest) if manifest else None
     out = {}
     for name, rng in table.items():
         if known is not None and name not in known:
-            import difflib
-
-            close = difflib.get_close_matches(name, known, n=1)
-            raise ParameterError(
-                f"ranges file {path}: unknown parameter {name!r}" + (f"; did you mean {close[0]!r}?" if close else "")
-            )
+            raise unknown_parameter(name, manifest, where)
         if not (
-            isinstance(rng, list)
+            isinstance(rng, (list, tuple, np.ndarray))
             and len(rng) == 2
-            and all(isinstance(v, (int, float)) for v in rng)
-            and rng[0] < rng[1]
+            and all(isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) for v in rng)
             and all(math.isfinite(v) for v in rng)
+            and rng[0] < rng[1]
         ):
-            raise ScenarioError(f"ranges file {path}: {name} must be [low, high] with low < high, got {rng!r}")
+            shown = list(rng) if isinstance(rng, (tuple, np.ndarray)) else rng
+            raise ScenarioError(f"{where}: {name} must be [low, high], two finite numbers with low < high, "
+                                f"got {shown!r}")  # fmt: skip
         out[name] = (float(rng[0]), float(rng[1]))
+    if manifest:
+        for end in (0, 1):  # both ends of every range inside the parameter's allowed range
+            validate_overrides(manifest, {k: v[end] for k, v in out.items()}, where)
     return out
 
 
@@ -91,6 +103,9 @@ def make_design(kind: str, ranges: dict[str, tuple[float, float]], n: int, seed:
         raise ScenarioError(f"unknown design {kind!r}; choose one of {', '.join(DESIGNS)}")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ScenarioError(f"--n must be a whole number >= 1 (samples of the {kind} design), got {n!r}")
+    if not ranges:
+        raise ScenarioError("a sweep needs at least one parameter range, name = [low, high]")
+    check_sweep_size(kind, n, len(ranges), 0)  # the samples themselves
     names = tuple(ranges)
     bounds = np.array([ranges[k] for k in names], dtype=float)
     k = len(names)
@@ -195,14 +210,49 @@ def _load_simulator(task: Task):
     return _WORKER_SIMS[key]
 
 
+def n_sample_times(duration: float, output_step: float) -> int:
+    """How many times the time axis of a sample has (`sample_times`), without making it."""
+    ratio = duration / output_step
+    return int(math.floor(ratio + 1e-9)) + 1 if ratio < 1e18 else 10**18
+
+
+def sample_times(duration: float, output_step: float) -> np.ndarray:
+    """The time axis of every sample: 0, output_step, ... up to ``duration`` (s)."""
+    n_t = n_sample_times(duration, output_step)
+    return np.linspace(0.0, (n_t - 1) * output_step, n_t)
+
+
+def design_size(kind: str, n: int, k: int) -> int:
+    """How many samples `make_design` makes of ``n`` over ``k`` parameters (without making them)."""
+    if kind == "grid":
+        return max(2, int(round(n ** (1 / k)))) ** k
+    if kind == "sobol":
+        return n * (k + 2)  # Saltelli without second order
+    if kind == "morris":
+        return n * (k + 1)
+    return n
+
+
+def check_sweep_size(kind: str, n: int, k: int, n_times: int) -> None:
+    """Refuse, before any sample is made, a sweep whose results would not fit in memory (`check_size`)."""
+    from vehicle_eom.runtime.integrate.plan import check_size
+
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1 or k < 1:
+        return  # not a size: `make_design` says why
+    samples = design_size(kind, int(n), k)
+    columns = len(SIGNALS) * n_times + len(METRICS) + k
+    what = f"--n {n} ({samples} samples of the {kind} design, each {len(SIGNALS)} signals at {n_times} times)"
+    check_size(samples, columns, what, "use a smaller --n or a larger --output-step")
+
+
 def run_batch(task: Task, batch: int, samples: np.ndarray) -> dict:
     """Run a batch of samples; a failing sample is recorded, not raised."""
     from vehicle_eom.runtime.inputs.params import validate_overrides
 
     sc, model, p0, sim = _simulator(task)
     idx = [model.parameter_names.index(n) for n in task.names]
-    n_t = int(math.floor(sc.duration / task.output_step + 1e-9)) + 1
-    t = np.linspace(0.0, (n_t - 1) * task.output_step, n_t)
+    t = sample_times(sc.duration, task.output_step)
+    n_t = len(t)
     signals = np.full((len(samples), len(SIGNALS), n_t), np.nan)
     metrics = np.full((len(samples), len(METRICS)), np.nan)
     errors = []
@@ -267,11 +317,8 @@ def claim_folder(out: Path, wanted: dict) -> None:
     results with the new parameters.
     """
     record = out / "sweep.json"
-    if record.exists():
-        try:
-            have = json.loads(record.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as err:
-            raise ScenarioError(f"{record} cannot be read ({err}); remove {out} or choose another --out") from err
+    if record.exists() or record.is_symlink():
+        have = _read_record(record, out)
         differ = [k for k in wanted if have.get(k) != wanted[k]]
         if differ:
             raise ScenarioError(
@@ -289,13 +336,37 @@ def claim_folder(out: Path, wanted: dict) -> None:
     atomic_write_text(record, json.dumps(wanted, indent=1) + "\n")
 
 
-def _batch_done(path: Path, n: int) -> bool:
-    """Whether a batch file is complete and whole (a damaged one is run again)."""
+def _read_record(record: Path, out: Path) -> dict:
+    """The settings in a sweep's ``sweep.json``; a ScenarioError naming it when it is not a sweep's record."""
+    from vehicle_eom.runtime.files import read_text
+
+    fix = f"remove {out} to start over, or choose another --out"
+    try:
+        have = json.loads(read_text(record, "sweep record", ScenarioError))
+    except ScenarioError as err:
+        raise ScenarioError(f"{err}; {fix}") from err
+    except ValueError as err:  # not JSON
+        raise ScenarioError(f"sweep record {record} is not JSON ({err}); {fix}") from err
+    if not isinstance(have, dict):
+        raise ScenarioError(
+            f"sweep record {record} holds {json.dumps(have)[:40]}, not the settings of a sweep (a JSON object); {fix}"
+        )
+    return have
+
+
+def _batch_done(path: Path, n: int, t: np.ndarray) -> bool:
+    """Whether a batch file is complete and whole, on the time axis ``t`` (a damaged one is run again)."""
     if not path.exists():
         return False
     try:
         with np.load(path) as f:
-            return f["signals"].shape[0] == n and f["metrics"].shape[0] == n and len(f["errors"]) == n
+            return (
+                f["signals"].shape == (n, len(SIGNALS), len(t))
+                and f["metrics"].shape == (n, len(METRICS))
+                and f["errors"].shape == (n,)
+                and f["t"].shape == t.shape
+                and np.allclose(f["t"], t, rtol=0, atol=1e-9)
+            )
     except Exception:  # noqa: BLE001 - any unreadable file is run again
         return False
 
@@ -324,11 +395,15 @@ def run_sweep(
         raise ScenarioError(f"--batch-size must be a whole number >= 1, got {batch_size!r}")
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
         raise ScenarioError(f"--workers must be a whole number >= 1, got {workers!r}")
+    from vehicle_eom.runtime.inputs.scenario import load_scenario
+
     out = Path(out)
     runs = out / "runs"
+    t = sample_times(load_scenario(task.scenario).duration, task.output_step)
     claim_folder(out, definition(design, task, batch_size))
     batches = [(b, design.samples[i : i + batch_size]) for b, i in enumerate(range(0, len(design.samples), batch_size))]
-    todo = [(b, s) for b, s in batches if not _batch_done(runs / f"batch_{b:05d}.npz", len(s))]
+    # a batch of another time axis (a file copied in, a damaged one) is run again
+    todo = [(b, s) for b, s in batches if not _batch_done(runs / f"batch_{b:05d}.npz", len(s), t)]
     bar = None
     if progress:
         from tqdm import tqdm
@@ -362,16 +437,16 @@ def run_sweep(
     finally:
         if bar is not None:
             bar.close()
-    if not all(_batch_done(runs / f"batch_{b:05d}.npz", len(s)) for b, s in batches):
+    if not all(_batch_done(runs / f"batch_{b:05d}.npz", len(s), t) for b, s in batches):
         return None  # stopped: the finished batches are on disk
     return assemble(design, task, out, len(batches))
 
 
 def _run_parallel(task, todo, finished, workers, scheduler, stop_after):
     if scheduler:
-        from distributed import Client, as_completed
+        from distributed import as_completed
 
-        client = Client(scheduler) if isinstance(scheduler, str) else scheduler
+        client = _client(scheduler) if isinstance(scheduler, str) else scheduler
         futures = [client.submit(run_batch, task, b, s, pure=False) for b, s in todo]
         try:
             for count, fut in enumerate(as_completed(futures)):
@@ -388,9 +463,15 @@ def _run_parallel(task, todo, finished, workers, scheduler, stop_after):
     # one BLAS thread per worker process: the workers already use every core
     saved = os.environ.get("OPENBLAS_NUM_THREADS")
     os.environ["OPENBLAS_NUM_THREADS"] = "1"
+    # the workers start with Ctrl-C ignored (a new process inherits an ignored signal), so one
+    # while they import cannot raise in them: Ctrl-C is the parent's, which ends the pool
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
         pool = multiprocessing.get_context("spawn").Pool(workers, initializer=_worker_init, initargs=(os.getpid(),))
     finally:
+        if main:
+            signal.signal(signal.SIGINT, previous)
         if saved is None:
             os.environ.pop("OPENBLAS_NUM_THREADS")
         else:
@@ -405,6 +486,20 @@ def _run_parallel(task, todo, finished, workers, scheduler, stop_after):
         pool.join()
 
 
+def _client(address: str):
+    """A Dask client of the scheduler at ``address``; a ParameterError naming it when it cannot be reached."""
+    from distributed import Client
+
+    try:
+        return Client(address)
+    except (OSError, ValueError, TypeError) as err:  # refused, timed out, no such host, not an address
+        why = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise ParameterError(
+            f"--scheduler {address}: the Dask scheduler cannot be reached ({why}); start it (`dask scheduler`) "
+            "and give its address (tcp://HOST:8786), or leave --scheduler out to run on local processes"
+        ) from err
+
+
 def _run_batch_args(args) -> dict:
     return run_batch(*args)
 
@@ -412,13 +507,13 @@ def _run_batch_args(args) -> dict:
 def _worker_init(parent: int) -> None:
     """A pool worker: Ctrl-C is the parent's to handle, and the worker ends when the parent does.
 
-    Linux ends it with the parent (PR_SET_PDEATHSIG); elsewhere, and as a fallback, a
-    daemon thread checks every half second that the parent is still there.
+    SIGINT stays ignored (the runs see that and install no handler of their own,
+    `interruptible`), and SIGTERM, by which the parent ends the pool, kills the worker
+    quietly. Linux ends it with the parent (PR_SET_PDEATHSIG); elsewhere, and as a
+    fallback, a daemon thread checks every half second that the parent is still there.
     """
-    import signal
-    import threading
-
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if sys.platform.startswith("linux"):
         try:
             import ctypes
