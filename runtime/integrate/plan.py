@@ -161,7 +161,12 @@ def check_input_ranges(plan: Plan) -> None:
             for value, t in sorted(piece_extremes(piece, a, b), key=lambda vt: vt[1]):
                 # a rounding tolerance: a ramp to 1 may end at 1 + 2e-16
                 if not (math.isfinite(value) and low - 1e-9 * max(1, abs(low)) <= value <= high + 1e-9 * max(1, high)):
-                    allowed = "a finite number" if math.isinf(low) and math.isinf(high) else f"in [{low:g}, {high:g}]"
+                    allowed = (
+                        "a finite number" if math.isinf(low) and math.isinf(high)
+                        else f">= {low:g}" if math.isinf(high)
+                        else f"<= {high:g}" if math.isinf(low)
+                        else f"in [{low:g}, {high:g}]"
+                    )  # fmt: skip
                     raise ParameterError(
                         f"input {name} is {value:.6g} at t = {t:.6g} s ({mv.kind}); it must be {allowed} "
                         f"({meaning}): change the scenario's [inputs] {name}"
