@@ -30,7 +30,7 @@ from vehicle_eom.runtime.integrate.integrators import Integrators
 from vehicle_eom.runtime.integrate.interrupts import interruptible
 from vehicle_eom.runtime.integrate.options import SolverOptions
 from vehicle_eom.runtime.integrate.output_stage import OutputStage, mark_failure
-from vehicle_eom.runtime.integrate.plan import Plan, check_gears, input_list, make_plan
+from vehicle_eom.runtime.integrate.plan import Plan, check_gears, check_input_ranges, input_list, make_plan
 from vehicle_eom.runtime.integrate.segments import forward_sensitivities, integrate_plan
 from vehicle_eom.runtime.model import Model
 from vehicle_eom.runtime.solution import Solution
@@ -116,8 +116,7 @@ class Simulator:
         return self.thread_state.functions.compile_message
 
     def kept(self, key, build):
-        """What a study builds on this simulator (e.g. a gradient's Functions), kept per thread
-        (at most ``options.cache_size`` entries): ``build()`` on first use of ``key``."""
+        """What a study builds here (a gradient's Functions), kept per thread: ``build()`` on first use of ``key``."""
         return self.thread_state.studies.get(key, build)
 
     def absolute_tolerances(self) -> np.ndarray:
@@ -250,7 +249,8 @@ class Simulator:
 
     # the steps of `run` a simulator of another kind (events.VariableDofSimulator) replaces
     def check_plan(self, plan: Plan, inputs: dict) -> None:
-        """Refuse inputs this simulator cannot run: a gear must be a whole number of the gearbox."""
+        """Refuse inputs this simulator cannot run: an input out of its range, a gear not of the gearbox."""
+        check_input_ranges(plan)
         check_gears(plan, self.model.parameter_names)
 
     def start_inputs(self, plan: Plan) -> np.ndarray:
