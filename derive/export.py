@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -96,13 +97,14 @@ def write_model_set(out: Path, variants=VARIANTS, show_progress: bool = True, _f
     Returns the stage times in seconds. ``_fail_after`` (tests only) raises after that
     many variants, to show that the previous set survives a failure.
     """
+    if out is None or (isinstance(out, str) and not out.strip()):  # Path("") would be the working folder
+        raise DerivationError(f"out is {'missing' if out is None else 'empty'}: name the folder of the model set")
     out = Path(out).resolve()
     check_target(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir()
+    # a fresh folder of a random name (never one that exists, so nothing of the user's is removed)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    os.chmod(tmp, _folder_mode())
     timer = StageTimer(show_progress)
     cache: dict = {}
     try:
@@ -194,11 +196,12 @@ def check_target(out: Path) -> None:
             f"--out {out} is not a model set (no manifest.json) and holds {shown}; it would be replaced whole. "
             f"Name a new or empty folder, e.g. --out {out / 'models'}"
         )
-    try:
-        variants = set(json.loads((out / "manifest.json").read_text(encoding="utf-8")).get("variants", {}))
-    except (OSError, ValueError, AttributeError):
-        variants = {p.name for p in out.iterdir() if p.is_dir()}
+    variants = manifest_variants(out / "manifest.json")
     foreign = [e for e in entries if e not in MODEL_SET_FILES and e not in variants]
+    for name in sorted(variants & set(entries)):  # a variant folder holds model files only
+        folder = out / name
+        kept = [f for f in folder.iterdir() if not _model_file(f)] if folder.is_dir() else [folder]
+        foreign += [str(f.relative_to(out)) for f in sorted(kept)]
     if foreign:
         raise DerivationError(
             f"--out {out} is a model set but also holds {', '.join(foreign[:5])}, which rewriting it would delete; "
@@ -206,18 +209,64 @@ def check_target(out: Path) -> None:
         )
 
 
+def _model_file(path: Path) -> bool:
+    """Whether ``path`` is a file a variant folder holds (what `write_model_set` writes there)."""
+    return path.is_file() and not path.is_symlink() and (path.suffix == ".casadi" or path.name == "equations.md")
+
+
+def manifest_variants(path: Path) -> set[str]:
+    """The variant folders a model set's manifest names: the only folders a rewrite may replace.
+
+    A manifest that cannot be read, or is not a JSON object with a ``variants`` object,
+    names nothing for sure, so it is an error naming the file rather than a guess (every
+    sub-folder taken for a variant would delete a user's folders).
+    """
+    fix = f"nothing in {path.parent} is replaced; name a new or empty folder for --out"
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as err:
+        reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err).splitlines()[0]
+        raise DerivationError(f"the model set's manifest {path} cannot be read ({reason}); {fix}") from err
+    json_type = {dict: "an object", list: "an array", str: "a string", type(None): "null", bool: "a boolean"}
+    variants = manifest.get("variants") if isinstance(manifest, dict) else None
+    if not isinstance(manifest, dict):
+        got = json_type.get(type(manifest), "a number")
+    elif not isinstance(variants, dict):
+        got = f"'variants' {json_type.get(type(variants), 'a number')}"
+    else:
+        bad = [v for v in variants if not v or "/" in v or "\\" in v or v in (".", "..")]
+        got = f"the variant names {bad}" if bad else None
+    if got:
+        raise DerivationError(
+            f"the model set's manifest {path} is not a manifest (a JSON object whose 'variants' object is keyed by "
+            f"folder names; it holds {got}); {fix}"
+        )
+    return set(variants)
+
+
 def _num(x: float):
     return x if abs(x) != float("inf") else ("inf" if x > 0 else "-inf")
 
 
+def _folder_mode() -> int:
+    """The mode a new folder gets under the process's umask (mkdtemp's are 0700)."""
+    umask = os.umask(0o022)
+    os.umask(umask)
+    return 0o777 & ~umask
+
+
 def _swap(new: Path, out: Path) -> None:
-    old = out.parent / f".{out.name}.old-{os.getpid()}"
-    if out.exists():
+    # renamed onto an empty folder of a random name: no folder of the user's is in the way
+    old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+    moved = out.exists()
+    if moved:
         os.rename(out, old)
     try:
         os.rename(new, out)
     except BaseException:
-        if old.exists():
+        if moved:
             os.rename(old, out)
+        else:
+            old.rmdir()
         raise
     shutil.rmtree(old, ignore_errors=True)
