@@ -8,6 +8,26 @@ from contextlib import contextmanager
 from pathlib import Path
 
 
+def output_path(value, what: str = "out", kind: str = "folder", example: str = "out/run1") -> Path:
+    """The output folder (or file, ``kind``) ``value`` a user named, as a Path.
+
+    An empty or missing name is an input error naming ``what`` (an option such as
+    ``--out``, or a keyword): ``Path("")`` is the working folder, so it would write there
+    and replace files of the same names.
+    """
+    from vehicle_eom.runtime.errors import ParameterError
+
+    if value is None or (isinstance(value, (str, bytes)) and not value.strip()):
+        example = f"{what} {example}" if what.startswith("-") else f"{what}={example!r}"
+        raise ParameterError(
+            f"{what} is {'missing' if value is None else 'empty'}, which would write into the working folder and "
+            f"replace its files of the same names; name the output {kind}, e.g. {example}"
+        )
+    if not isinstance(value, (str, os.PathLike)):
+        raise ParameterError(f"{what} must be the name of a {kind} (str or Path), got {type(value).__name__} {value!r}")
+    return Path(value)
+
+
 def _file_mode() -> int:
     """The mode a new file gets under the process's umask (mkstemp's files are 0600)."""
     umask = os.umask(0o022)
@@ -58,3 +78,38 @@ def read_text(path: Path, what: str, error: type[Exception]) -> str:
         ) from err
     except OSError as err:
         raise error(f"{what} {path} cannot be read: {err.strerror or err}") from err
+
+
+def referenced_files(data, base_dir: Path) -> list[tuple[str, Path]]:
+    """Every string in a parsed TOML document (``data``) that names an existing file: (as written, path).
+
+    Relative names are taken from ``base_dir`` (the document's folder), as the scenario's
+    ``table`` inputs are. Any string counts, whatever its key, so a file a future field
+    refers to is found too; a string that happens to name a file only adds that file.
+    """
+    found, stack = [], [data]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, dict):
+            stack.extend(item.values())
+        elif isinstance(item, list):
+            stack.extend(item)
+        elif isinstance(item, str) and item.strip():
+            path = Path(item) if Path(item).is_absolute() else Path(base_dir) / item
+            try:
+                if path.is_file():
+                    found.append((item, path))
+            except (OSError, ValueError):  # a name too long, or with a NUL: not a file
+                pass
+    return sorted(set(found))
+
+
+def file_sha256(path: Path) -> str:
+    """sha256 of a file's content, read in blocks."""
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from vehicle_eom.runtime.choice import ModelChoice
 from vehicle_eom.runtime.errors import ParameterError
-from vehicle_eom.runtime.files import atomic_write_text
+from vehicle_eom.runtime.files import atomic_write_text, output_path
 from vehicle_eom.runtime.inputs.params import (
     format_toml,
     parameter_table,
@@ -222,6 +222,8 @@ def fit(
     """
     from vehicle_eom.runtime.studies.fit import fit as run_fit
 
+    if out is not None:
+        out = output_path(out)  # checked before the fit, not after it
     r = _resolve(scenario, model)
     refuse_variable_dof(r.model, "fit")
     exps = experiments(data, r.scenario, r.model, sigma, signals)
@@ -230,7 +232,7 @@ def fit(
     if out is not None:
         from vehicle_eom.runtime.reports.fit_report import write_dynamic_report
 
-        write_dynamic_report(Path(out), result, exps, r.values, r.model.manifest, r.model.output_names)
+        write_dynamic_report(out, result, exps, r.values, r.model.manifest, r.model.output_names)
     return result
 
 
@@ -276,6 +278,7 @@ def sweep(
     from vehicle_eom.runtime.studies.sweep import Task, make_design, read_ranges, run_sweep
     from vehicle_eom.runtime.studies.sweep_result import SweepResult
 
+    out = output_path(out)
     if not isinstance(scenario, (str, Path)):
         raise ParameterError("sweep: scenario must be a built-in name or a TOML path (workers load it themselves)")
     if not (isinstance(output_step, (int, float)) and output_step > 0):
@@ -291,9 +294,9 @@ def sweep(
     generated = str(choice.generated) if choice.generated else None
     task = Task(str(scenario), choice.approach, choice.tyre, tuple(map(str, choice.files)), generated, tuple(rng),
                 choice.compiled, output_step, r.variant)  # fmt: skip
-    ds = run_sweep(dsg, task, Path(out), workers=workers, scheduler=scheduler, batch_size=batch_size,
+    ds = run_sweep(dsg, task, out, workers=workers, scheduler=scheduler, batch_size=batch_size,
                    progress=progress)  # fmt: skip
-    return SweepResult(dsg, ds, Path(out))
+    return SweepResult(dsg, ds, out)
 
 
 def used_parameters(model: Model) -> list[str]:
@@ -333,6 +336,7 @@ def export_fmu(
 
     from vehicle_eom.runtime.fmu.export import export_fmu as write_fmu
 
+    out = output_path(out, kind="file", example="out/model.fmu")
     r = _resolve(scenario, model)
     sc = r.scenario
     speed = sc.initial_speed if initial_speed is None else initial_speed
@@ -348,5 +352,5 @@ def export_fmu(
         ver = version("vehicle-eom")
     except PackageNotFoundError:
         ver = ""
-    return write_fmu(r.model, Path(out), parameters=r.parameters, inputs0=inputs0, initial_speed=float(speed),
+    return write_fmu(r.model, out, parameters=r.parameters, inputs0=inputs0, initial_speed=float(speed),
                      stop_time=sc.duration, version=ver, fmi=str(fmi), kind=kind)  # fmt: skip

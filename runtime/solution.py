@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vehicle_eom.runtime.files import atomic_path, atomic_write_text
+from vehicle_eom.runtime.files import atomic_path, atomic_write_text, output_path
 
 __all__ = ["Solution", "atomic_path", "atomic_write_text"]
 
@@ -215,7 +215,7 @@ class Solution:
         """
         from vehicle_eom.runtime.reports import plots as figures
 
-        folder = Path(folder)
+        folder = output_path(folder, "folder")
         folder.mkdir(parents=True, exist_ok=True)
         written = [self.to_csv(folder / "timeseries.csv"), folder / "columns.json", folder / "summary.json"]
         atomic_write_text(written[1], json.dumps(self.column_info(), indent=1) + "\n")

@@ -134,12 +134,34 @@ COMMON_HELP = {
 
 
 class _Parser(argparse.ArgumentParser):
-    """An argument parser whose options without a help text get the common one (COMMON_HELP)."""
+    """An argument parser whose options without a help text get the common one (COMMON_HELP).
+
+    Every ``--out`` is read by `_output_type`: an empty name is refused here, in one place.
+    """
 
     def add_argument(self, *args, **kwargs):
         if "help" not in kwargs:
             kwargs["help"] = next((COMMON_HELP[a] for a in args if a in COMMON_HELP), None)
+        if "--out" in args:
+            kwargs["type"] = _output_type(str(kwargs.get("metavar", "DIR")))
         return super().add_argument(*args, **kwargs)
+
+
+def _output_type(metavar: str):
+    """The argparse type of an ``--out`` option: a Path, never an empty name (the working folder)."""
+    is_file = metavar.startswith("FILE")
+    kind, example = ("file", "out/" + metavar.replace("FILE", "name")) if is_file else ("folder", "out/run1")
+
+    def output(text: str) -> Path:
+        from vehicle_eom.runtime.files import output_path
+
+        try:
+            return output_path(text, "--out", kind, example)
+        except ParameterError as err:  # argparse's message starts "argument --out: "
+            raise argparse.ArgumentTypeError(str(err).removeprefix("--out ")) from err
+
+    output.__name__ = f"output {kind}"  # argparse names the type in some of its messages
+    return output
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -78,8 +78,8 @@ def builtin_names() -> list[str]:
     return sorted(p.stem for p in BUILTIN_DIR.glob("*.toml"))
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """A built-in scenario by name, or a scenario TOML file by path."""
+def scenario_path(name_or_path: str | Path) -> Path:
+    """The TOML file of a built-in scenario's name, or the path given."""
     path = Path(name_or_path)
     if not path.suffix and not path.exists():
         candidate = BUILTIN_DIR / f"{name_or_path}.toml"
@@ -91,6 +91,12 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                 f"{hint}; or give the path of a scenario TOML file"
             )
         path = candidate
+    return path
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """A built-in scenario by name, or a scenario TOML file by path."""
+    path = scenario_path(name_or_path)
     data = read_toml(path, "scenario file", ScenarioError)
     return scenario_from_dict(data, str(path), path.parent)
 

@@ -22,7 +22,7 @@ import numpy as np
 from vehicle_eom.runtime.choice import MODELS, ModelCache, ModelChoice
 from vehicle_eom.runtime.driver import ClosedLoop
 from vehicle_eom.runtime.errors import ParameterError
-from vehicle_eom.runtime.files import atomic_path, atomic_write_text
+from vehicle_eom.runtime.files import atomic_path, atomic_write_text, output_path
 from vehicle_eom.runtime.integrate.interrupts import interruptible
 from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
 from vehicle_eom.runtime.model import Model
@@ -123,7 +123,7 @@ class ProcedureResult:
 
     def save(self, folder: Path) -> list[Path]:
         """Write kpis.json, report.md and the charts into ``folder``; return the files written."""
-        folder = Path(folder)
+        folder = output_path(folder, "folder")
         folder.mkdir(parents=True, exist_ok=True)
         written = []
         path = folder / "kpis.json"

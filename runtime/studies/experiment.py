@@ -35,7 +35,9 @@ def run_comparison(
     ``dof="variable"`` runs the variable-DOF variants and also writes modes.png;
     ``compiled=False`` the interpreted model.
     """
-    out = Path(out)
+    from vehicle_eom.runtime.files import output_path
+
+    out = output_path(out)
     out.mkdir(parents=True, exist_ok=True)
     sols, summaries = {}, {}
     for a in ("1", "2"):

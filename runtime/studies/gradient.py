@@ -108,7 +108,9 @@ class GradientResult:
 
     def save(self, folder: Path) -> list[Path]:
         """gradients.json and gradients.png (the ranked normalised gradients) in ``folder``."""
-        folder = Path(folder)
+        from vehicle_eom.runtime.files import output_path
+
+        folder = output_path(folder, "folder")
         folder.mkdir(parents=True, exist_ok=True)
         doc = {
             "method": self.method,

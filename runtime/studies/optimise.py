@@ -42,10 +42,11 @@ class OptimiseResult:
 
     def save(self, folder: Path, manifest: dict) -> list[Path]:
         """optimised.toml (a parameter file every command accepts), optimise.json, optimise.png."""
+        from vehicle_eom.runtime.files import output_path
         from vehicle_eom.runtime.inputs.params import format_toml
         from vehicle_eom.runtime.reports.plots import save_figure, subplots
 
-        folder = Path(folder)
+        folder = output_path(folder, "folder")
         folder.mkdir(parents=True, exist_ok=True)
         toml = folder / "optimised.toml"
         header = (f"vehicle-eom optimise: {self.procedure}, targets "

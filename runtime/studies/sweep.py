@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from vehicle_eom.runtime.errors import ParameterError, ScenarioError
-from vehicle_eom.runtime.files import atomic_path
+from vehicle_eom.runtime.files import atomic_path, output_path
 from vehicle_eom.runtime.model import read_manifest
 from vehicle_eom.runtime.solution import SUMMARY, summary_columns
 
@@ -232,26 +232,37 @@ def run_batch(task: Task, batch: int, samples: np.ndarray) -> dict:
 def definition(design: Design, task: Task, batch_size: int) -> dict:
     """Everything that defines a sweep's results: the design, the task and the batching.
 
-    Scenario, parameter files and the model set are included by content (sha256), so an
-    edited file is a different sweep even under the same name.
+    Scenario, parameter files, every file they refer to (a ``table`` input's CSV, ...)
+    and the model set are included by content (sha256), so an edited file is a different
+    sweep even under the same name.
     """
+    from vehicle_eom.runtime.files import file_sha256, referenced_files
+    from vehicle_eom.runtime.inputs.params import read_toml
+    from vehicle_eom.runtime.inputs.scenario import scenario_path
     from vehicle_eom.runtime.model import read_manifest
 
     def content(path):
         p = Path(path)
-        return hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else str(path)
+        return file_sha256(p) if p.is_file() else str(path)
 
+    sources = [(scenario_path(task.scenario), "scenario file", ScenarioError)]
+    sources += [(Path(f), "parameter file", ParameterError) for f in task.param_files]
+    files = {}
+    for path, what, error in sources:
+        for written, ref in referenced_files(read_toml(path, what, error), path.parent):
+            files[f"{path.name}: {written}"] = file_sha256(ref)
     return {
         "design": design.kind,
         "names": list(design.names),
         "bounds": design.bounds.tolist(),
         "seed": design.seed,
         "samples": hashlib.sha256(np.ascontiguousarray(design.samples).tobytes()).hexdigest(),
-        "scenario": content(task.scenario),
+        "scenario": content(scenario_path(task.scenario)),
         "approach": task.approach,
         "tyre": task.tyre,
         "variant": task.variant,
         "params": [content(f) for f in task.param_files],
+        "files": files,
         "model_set": read_manifest(Path(task.model_dir) if task.model_dir else None).get("manifest_hash"),
         "compiled": task.compiled,
         "output_step": task.output_step,
@@ -324,7 +335,7 @@ def run_sweep(
         raise ScenarioError(f"--batch-size must be a whole number >= 1, got {batch_size!r}")
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
         raise ScenarioError(f"--workers must be a whole number >= 1, got {workers!r}")
-    out = Path(out)
+    out = output_path(out)
     runs = out / "runs"
     claim_folder(out, definition(design, task, batch_size))
     batches = [(b, design.samples[i : i + batch_size]) for b, i in enumerate(range(0, len(design.samples), batch_size))]
