@@ -43,5 +43,10 @@ class SimulationError(VehicleEOMError):
         self.state = state or {}
 
 
+class CompileCacheError(VehicleEOMError):
+    """The compile cache (its folder, a library or a record in it) cannot be used safely; the message
+    names the cache and the fix."""
+
+
 class FitError(VehicleEOMError):
     """A parameter fit could not be set up or did not converge."""

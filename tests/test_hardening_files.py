@@ -8,8 +8,14 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
+import stat
+import subprocess
+import sys
+import time
 from pathlib import Path
 
+import casadi as ca
 import pytest
 
 from vehicle_eom.derive.errors import DerivationError
@@ -154,3 +160,195 @@ def test_a_sweep_key_covers_every_file_its_inputs_refer_to(tmp_path):
     # a built-in scenario is keyed by its file's content too, not by its name
     builtin = definition(design, Task("paper", "2", None, (), None, ("mu",), False, 0.5), 2)
     assert len(builtin["scenario"]) == 64 and builtin["scenario"] != "paper"
+
+
+# --------------------------------------------------------------------------- the compile cache
+def _square():
+    x = ca.SX.sym("x")
+    return ca.Function("f", [x], [x**2])
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    folder = tmp_path / "cache"
+    monkeypatch.setenv("VEHICLE_EOM_CACHE", str(folder))
+    return folder
+
+
+def _compile(name="hard_sq"):
+    from vehicle_eom.runtime.integrate.compiled import compile_function
+
+    fn, message = compile_function(_square(), name, derivatives=False)
+    assert message.startswith("compiled model"), message
+    assert float(fn(3.0)) == 9.0
+    return fn, message
+
+
+def test_the_cache_location_follows_xdg(tmp_path, monkeypatch):
+    from vehicle_eom.runtime.integrate.compiled import cache_dir
+
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    monkeypatch.delenv("VEHICLE_EOM_CACHE", raising=False)
+    monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
+    assert cache_dir() == tmp_path / "home" / ".cache" / "vehicle-eom"
+    monkeypatch.setenv("XDG_CACHE_HOME", "relative/cache")  # ignored, as the XDG specification says
+    assert cache_dir() == tmp_path / "home" / ".cache" / "vehicle-eom"
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache_dir() == tmp_path / "xdg" / "vehicle-eom"
+    monkeypatch.setenv("VEHICLE_EOM_CACHE", str(tmp_path / "mine"))
+    assert cache_dir() == tmp_path / "mine"
+
+
+def test_the_cache_is_private_whatever_the_umask(cache):
+    old = os.umask(0o002)  # a group-writable umask, as on shared workstations
+    try:
+        _compile()
+    finally:
+        os.umask(old)
+    modes = {p.suffix: stat.S_IMODE(p.stat().st_mode) for p in cache.iterdir()}
+    assert stat.S_IMODE(cache.stat().st_mode) == 0o700
+    assert modes == {".so": 0o700, ".c": 0o600, ".sha256": 0o600}
+
+
+def test_a_cache_others_could_change_is_refused(cache):
+    """A folder or file writable by group or others, or not the user's, is never loaded from."""
+    from vehicle_eom.runtime.errors import CompileCacheError
+
+    _compile()
+    os.chmod(cache, 0o770)
+    with pytest.raises(CompileCacheError, match=rf"compile cache folder {cache} is writable .* chmod 700 {cache}"):
+        _compile()
+    os.chmod(cache, 0o700)
+    (lib,) = cache.glob("*.so")
+    os.chmod(lib, 0o777)
+    with pytest.raises(CompileCacheError, match=rf"library {lib} is writable by group or others .*VEHICLE_EOM_CACHE"):
+        _compile()
+    os.chmod(lib, 0o700)
+    _compile()
+    if os.geteuid() != 0:
+        pytest.skip("a file of another user needs root to make (os.chown); the mode checks above ran")
+    os.chown(lib, 12345, -1)
+    with pytest.raises(CompileCacheError, match=rf"library {lib} is owned by uid 12345, not by you"):
+        _compile()
+    os.chown(lib, 0, -1)
+    os.chown(cache, 12345, -1)
+    with pytest.raises(CompileCacheError, match=r"folder .* is owned by uid 12345"):
+        _compile()
+
+
+def test_cache_temporary_files_never_follow_a_planted_link(tmp_path, cache, monkeypatch):
+    """A link at any name a build could use (the former .NAME.c.<pid>.tmp) does not get written through."""
+    _compile()
+    (lib,) = cache.glob("*.so")
+    shutil.rmtree(cache)
+    cache.mkdir(mode=0o700)
+    victim = tmp_path / "victim.txt"
+    victim.write_text("mine")
+    for name in (f".{lib.stem}.c.{os.getpid()}.tmp", f".{lib.name}.{os.getpid()}.tmp",
+                 f".{lib.name}.sha256.{os.getpid()}.tmp"):  # fmt: skip
+        (cache / name).symlink_to(victim)
+    _compile()
+    assert victim.read_text() == "mine"
+    assert sorted(p.name for p in cache.iterdir() if not p.is_symlink()) == sorted(
+        [lib.name, lib.stem + ".c", lib.name + ".sha256"]
+    )
+
+
+@pytest.mark.parametrize("step", ["source", "compiler", "record"])
+def test_a_failed_build_leaves_nothing_behind(cache, monkeypatch, step):
+    """A full disk (or Ctrl-C) at any step: no temporary file left, no library, the error names the cache."""
+    import errno
+
+    from vehicle_eom.runtime.errors import CompileCacheError
+    from vehicle_eom.runtime.integrate import compiled
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", str(cache / "x.tmp"))
+
+    if step == "compiler":
+        monkeypatch.setattr(compiled, "run_compiler", lambda command: (_ for _ in ()).throw(KeyboardInterrupt()))
+        expected = KeyboardInterrupt
+    else:
+        monkeypatch.setattr(compiled, "_write_new" if step == "source" else "_write_record", full)
+        expected = CompileCacheError
+    with pytest.raises(expected) as info:
+        _compile()
+    if expected is CompileCacheError:
+        assert f"the compile cache {cache}" in str(info.value) and "No space left" in str(info.value)
+    assert [p.name for p in cache.iterdir() if p.suffix != ".c"] == []
+
+
+def test_cache_errors_name_the_cache(cache, monkeypatch):
+    """A library replaced by a folder (or a record by a folder) is the cache's error, with the fix."""
+    from vehicle_eom.runtime.errors import CompileCacheError, VehicleEOMError
+
+    _compile()
+    (lib,) = cache.glob("*.so")
+    for path in (lib, Path(str(lib) + ".sha256")):
+        saved = path.read_bytes()
+        path.unlink()
+        path.mkdir()
+        with pytest.raises(CompileCacheError, match=rf"compile cache {cache}: the .* is a folder, not a file; remove"):
+            _compile()
+        path.rmdir()
+        path.write_bytes(saved)
+    assert issubclass(CompileCacheError, VehicleEOMError)  # the CLI prints it as one line, exit 2
+    monkeypatch.setenv("VEHICLE_EOM_CACHE", str(lib))  # a file where the folder should be
+    with pytest.raises(CompileCacheError, match="is not a folder"):
+        _compile()
+
+
+_BUILD_AND_WAIT = """
+import signal, sys
+import casadi as ca
+from vehicle_eom.runtime.integrate import compiled
+
+lines = ["#include <math.h>", "double big(double x) {", "  double a = x, b = 1.0, c = 2.0;"]
+lines += [f"  a = a * {1 + i * 1e-7!r} + sin(b) * {i % 7 + 1}.0; b = b + cos(a) * c; c = c * 0.5 + a;"
+          for i in range(1500)]  # about 15 s of gcc -O2: it would outlive the checks below
+compiled._source = lambda *args, **kwargs: "\\n".join(lines) + "\\n  return a + b + c;\\n}\\n"
+if sys.argv[1] == "cli":
+    signal.signal(signal.SIGTERM, signal.default_int_handler)  # as the command line's main does
+x = ca.SX.sym("x")
+try:
+    compiled.compile_function(ca.Function("f", [x], [x**2]), "sigterm_f", derivatives=False)
+except KeyboardInterrupt:
+    sys.exit(130)
+"""
+
+
+def _processes_naming(text: str) -> list[str]:
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if entry.name.isdigit() and text in cmdline and "python" not in cmdline:
+            found.append(cmdline)
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc/self/cmdline").exists(), reason="lists processes through /proc (Linux)")
+@pytest.mark.parametrize("handler", ["cli", "default"])
+def test_sigterm_during_a_build_ends_the_compiler(cache, handler):
+    """SIGTERM while gcc builds: the compiler's whole group (cc1 too) ends with vehicle-eom, and the
+    build's temporary folder is removed; with SIGTERM's default action the process still dies of it."""
+    env = dict(os.environ, VEHICLE_EOM_CACHE=str(cache))
+    child = subprocess.Popen([sys.executable, "-c", _BUILD_AND_WAIT, handler], env=env, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 30
+        while not any("cc1" in c for c in _processes_naming(str(cache))):
+            assert child.poll() is None and time.monotonic() < deadline, "the compiler never started"
+            time.sleep(0.02)
+        child.send_signal(signal.SIGTERM)
+        code = child.wait(20)
+    finally:
+        if child.poll() is None:
+            child.kill()
+    assert code == (130 if handler == "cli" else -signal.SIGTERM), child.stderr.read().decode()
+    deadline = time.monotonic() + 1  # killed at once, so gone at once; a compiler left running is not
+    while _processes_naming(str(cache)) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert _processes_naming(str(cache)) == []
+    assert [p.name for p in cache.iterdir() if p.suffix != ".c"] == []

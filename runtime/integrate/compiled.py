@@ -2,11 +2,20 @@
 
 The shared library (the function with its Jacobian and first-order forward and reverse
 derivatives, which IDAS and the sensitivity code call) is cached outside the repository
-(``$VEHICLE_EOM_CACHE`` or ``~/.cache/vehicle-eom``) under a sha256 of the function's
-serialised expression graph, the CasADi version, the compiler and its flags, and loaded
-with casadi.external. A cached library is found from the graph alone, without generating
-its C code (about 80 ms); the key is written into the first line of the C file. Without a
-C compiler the interpreted Function is returned with a message saying so.
+(`cache_dir`: ``$VEHICLE_EOM_CACHE``, else ``$XDG_CACHE_HOME/vehicle-eom``, else
+``~/.cache/vehicle-eom``) under a sha256 of the function's serialised expression graph, the
+CasADi version, the compiler and its flags, and loaded with casadi.external. A cached
+library is found from the graph alone, without generating its C code (about 80 ms); the
+key is written into the first line of the C file. Without a C compiler the interpreted
+Function is returned with a message saying so.
+
+A library is code that runs in the process, so the cache is private: its folder is
+created 0700 and its files 0600 (libraries 0700) whatever the umask, nothing is loaded
+from a folder or file that is not the user's or that group or others may write, and a
+library is loaded only with the size and sha256 recorded when it was built. A build
+happens in a fresh temporary folder of a random name inside the cache (no name another
+user could plant a link at), is renamed into place when complete, and is removed on every
+way out; the compiler runs in its own process group, ended on every way out too.
 """
 
 from __future__ import annotations
@@ -15,23 +24,96 @@ import functools
 import hashlib
 import os
 import shutil
+import signal
+import stat
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import casadi as ca
+
+from vehicle_eom.runtime.errors import CompileCacheError
 
 # no contraction into fused multiply-adds: each operation rounds as in CasADi's own
 # evaluation, so compiled and interpreted runs agree to round-off on every platform
 CFLAGS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
 SOURCE_LAYOUT = "fn, jacobian, forward(1), reverse(1)"  # part of the cache key: change with _source
+ELSEWHERE = "or set VEHICLE_EOM_CACHE to another folder"
 
 
 def cache_dir() -> Path:
+    """``$VEHICLE_EOM_CACHE``, else ``$XDG_CACHE_HOME/vehicle-eom``, else ``~/.cache/vehicle-eom``.
+
+    A relative ``XDG_CACHE_HOME`` is ignored, as the XDG Base Directory specification says.
+    """
     root = os.environ.get("VEHICLE_EOM_CACHE")
-    return Path(root) if root else Path.home() / ".cache" / "vehicle-eom"
+    if root:
+        return Path(root).expanduser()
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    if xdg and Path(xdg).is_absolute():
+        return Path(xdg) / "vehicle-eom"
+    return Path.home() / ".cache" / "vehicle-eom"
+
+
+def private_cache(folder: Path | None = None) -> Path:
+    """The cache folder: created 0700 (whatever the umask), or checked to be private if it exists.
+
+    Raises CompileCacheError naming the folder and the fix if it cannot be created, or is
+    not a folder, not the user's, or writable by group or others.
+    """
+    folder = Path(folder) if folder is not None else cache_dir()
+    try:
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        folder.mkdir(mode=0o700)
+        os.chmod(folder, 0o700)  # mkdir's mode is masked by the umask
+    except FileExistsError:
+        pass
+    except OSError as err:
+        raise CompileCacheError(
+            f"the compile cache {folder} cannot be created ({err.strerror or err}); {ELSEWHERE} you can write"
+        ) from err
+    check_private(folder, "folder")
+    return folder
+
+
+def check_private(path: Path, what: str) -> None:
+    """Refuse a cache ``what`` ("folder", "library", "record") that another user could change.
+
+    Its type (a folder, or a regular file that is not a link), its owner (the user) and its
+    mode (no write bit for group or others) are checked; the error names the path and the fix.
+    """
+    path = Path(path)
+    try:
+        st, lst = path.stat(), path.lstat()
+    except OSError as err:
+        raise CompileCacheError(f"the compile cache {what} {path} cannot be read ({err.strerror or err}); "
+                                f"{ELSEWHERE}") from err  # fmt: skip
+    if what == "folder":
+        if not stat.S_ISDIR(st.st_mode):
+            raise CompileCacheError(f"the compile cache {path} is not a folder; remove it, {ELSEWHERE}")
+    elif stat.S_ISLNK(lst.st_mode) or not stat.S_ISREG(st.st_mode):
+        kind = "link" if stat.S_ISLNK(lst.st_mode) else "folder" if stat.S_ISDIR(st.st_mode) else "special file"
+        raise CompileCacheError(
+            f"the compile cache {path.parent}: the {what} {path.name} is a {kind}, not a file; remove it "
+            f"(rm -r {path}), {ELSEWHERE}"
+        )
+    uid = os.geteuid()
+    for s in (st, lst):
+        if s.st_uid != uid:
+            raise CompileCacheError(
+                f"the compile cache {what} {path} is owned by uid {s.st_uid}, not by you (uid {uid}), and its code "
+                f"would run in your process: refused; {ELSEWHERE} of your own"
+            )
+    if st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        fix = f"chmod 700 {path}" if what in ("folder", "library") else f"chmod 600 {path}"
+        raise CompileCacheError(
+            f"the compile cache {what} {path} is writable by group or others (mode {stat.S_IMODE(st.st_mode):04o}), "
+            f"so anyone could replace the code it runs: refused; {fix}, {ELSEWHERE}"
+        )
 
 
 def find_compiler() -> str | None:
@@ -50,6 +132,7 @@ def compile_function(
     are compiled too (IDAS and the sensitivities need them); with ``second_order`` also
     the forward derivative of the Jacobian, which IDAS's forward sensitivities need for
     the second-order terms of their Newton matrix (a larger library, about 20 s to build).
+    Raises CompileCacheError if the cache is not private or cannot be written.
     """
     cc = find_compiler()
     if cc is None:
@@ -65,49 +148,152 @@ def compile_function(
     layout = SOURCE_LAYOUT + (", forward(1) of the jacobian" if second_order else "")
     key = "|".join([graph or source, name, str(derivatives), layout, ca.__version__, cc, " ".join(CFLAGS)])
     digest = hashlib.sha256(key.encode()).hexdigest()
-    folder = cache_dir()
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = private_cache()
     lib = folder / f"{name}-{digest[:16]}.so"
-    if lib.exists() and not verified(lib):
-        print(f"the cached library {lib} cannot be verified (no build record, or its size or sha256 differ "
-              "from the record); rebuilding it", file=sys.stderr, flush=True)  # fmt: skip
-        lib.unlink()
+    if os.path.lexists(lib):
+        check_private(lib, "library")
+        if os.path.lexists(_record_path(lib)):
+            check_private(_record_path(lib), "record")
+        if not verified(lib):
+            print(f"the cached library {lib} cannot be verified (no build record, or its size or sha256 differ "
+                  "from the record); rebuilding it", file=sys.stderr, flush=True)  # fmt: skip
+            _cache_io(folder, lib.unlink)
     if not lib.exists():
-        # one line per library: what it builds, then (when done) how long it took
-        what = "the function" + (", its Jacobian, forward and reverse derivatives" if derivatives else "")
-        what += ", the forward derivative of its Jacobian" if second_order else ""
-        print(f"compiling {name} ({what}) with {cc} (once; cached in {folder}) ...", end="", file=sys.stderr,
-              flush=True)  # fmt: skip
-        t0 = time.perf_counter()
-        src = folder / f"{name}-{digest[:16]}.c"
-        source = source or _source(fn, name, derivatives, second_order)
-        tmp_src = folder / f".{src.name}.{os.getpid()}.tmp"
-        tmp_src.write_text(f"/* sha256 {digest} */\n" + source)
-        os.replace(tmp_src, src)
-        tmp_lib = folder / f".{lib.name}.{os.getpid()}.tmp"
-        proc = subprocess.run([cc, *CFLAGS, str(src), "-o", str(tmp_lib), "-lm"], capture_output=True, text=True)
-        print(f" {'failed' if proc.returncode else 'done'} in {time.perf_counter() - t0:.1f} s", file=sys.stderr,
-              flush=True)  # fmt: skip
-        if proc.returncode != 0:
-            tmp_lib.unlink(missing_ok=True)
-            return fn, f"compiling {src} with {cc} failed ({proc.stderr.strip()[:500]}): running interpreted"
-        # the record first: a library without a matching record is rebuilt, never loaded
-        _write_record(lib, tmp_lib)
-        os.replace(tmp_lib, lib)
+        with _sigterm_ends_the_build():
+            failure = _build(cc, folder, lib, digest, lambda: source or _source(fn, name, derivatives, second_order),
+                             name, derivatives, second_order)  # fmt: skip
+        if failure:
+            return fn, failure
     # jac_penalty 0: derivative requests use the compiled full Jacobian (one call) instead of
     # one forward sweep per direction, which made the Jacobian IDAS needs 15 times slower
     return ca.external(fn.name(), str(lib), {"jac_penalty": 0}), f"compiled model {lib}"
+
+
+def _build(cc, folder: Path, lib: Path, digest: str, source, name, derivatives, second_order) -> str | None:
+    """Build ``lib`` (None when done, else the failure's message); its C source is kept beside it.
+
+    Every file is written in a fresh private folder (mkdtemp: a random name, created
+    exclusively, 0700) and renamed into the cache only when complete; the folder is
+    removed on every way out (a failure, a full disk, Ctrl-C, SIGTERM).
+    """
+    # one line per library: what it builds, then (when done) how long it took
+    what = "the function" + (", its Jacobian, forward and reverse derivatives" if derivatives else "")
+    what += ", the forward derivative of its Jacobian" if second_order else ""
+    print(f"compiling {name} ({what}) with {cc} (once; cached in {folder}) ...", end="", file=sys.stderr,
+          flush=True)  # fmt: skip
+    t0 = time.perf_counter()
+    src = lib.with_suffix(".c")
+    work = _cache_io(folder, tempfile.mkdtemp, prefix=f".{lib.stem}.", suffix=".tmp", dir=folder)
+    try:
+        text = f"/* sha256 {digest} */\n" + source()
+        _cache_io(folder, _write_new, Path(work) / src.name, text.encode())
+        _cache_io(folder, os.replace, Path(work) / src.name, src)
+        built = Path(work) / lib.name
+        proc = run_compiler([cc, *CFLAGS, str(src), "-o", str(built), "-lm"])
+        ended = "failed" if proc.returncode else "done"
+        if proc.returncode != 0:
+            return f"compiling {src} with {cc} failed ({proc.stderr.strip()[:500]}): running interpreted"
+        _cache_io(folder, os.chmod, built, 0o700)  # the linker's mode follows the umask
+        # the record first: a library without a matching record is rebuilt, never loaded
+        _cache_io(folder, _write_record, lib, built, Path(work))
+        _cache_io(folder, os.replace, built, lib)
+        return None
+    except BaseException as err:
+        ended = "stopped" if isinstance(err, (KeyboardInterrupt, _Terminated)) else "failed"
+        raise
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+        print(f" {ended} in {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
+
+
+def _cache_io(folder: Path, op, *args, **kwargs):
+    """``op(*args)``; an OSError (a full disk, a removed folder) becomes a CompileCacheError naming the cache."""
+    try:
+        return op(*args, **kwargs)
+    except OSError as err:
+        where = f" {err.filename}" if err.filename else ""
+        raise CompileCacheError(
+            f"the compile cache {folder}: cannot write{where} ({err.strerror or err}); free disk space, {ELSEWHERE}"
+        ) from err
+
+
+def _write_new(path: Path, data: bytes) -> None:
+    """Write a new file 0600: created exclusively, never through a link."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o600)
+    with os.fdopen(fd, "wb") as fh:
+        fh.write(data)
+
+
+def run_compiler(command: list[str]) -> subprocess.CompletedProcess:
+    """Run the compiler in its own process group, and end the group on every way out.
+
+    Ctrl-C, the CLI's SIGTERM (raised as KeyboardInterrupt) or any exception while it
+    runs end the compiler and what it started (``cc1``, ``as``, ``ld``), so nothing keeps
+    compiling after vehicle-eom has stopped (see also `_sigterm_ends_the_build`).
+    """
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
+    try:
+        out, err = proc.communicate()
+    except BaseException:
+        _end_group(proc)
+        raise
+    return subprocess.CompletedProcess(command, proc.returncode, out, err)
+
+
+def _end_group(proc: subprocess.Popen) -> None:
+    """SIGTERM to the compiler's process group (it removes its temporary files), SIGKILL after 2 s."""
+    for sig, wait in ((signal.SIGTERM, 2.0), (signal.SIGKILL, None)):
+        try:
+            os.killpg(proc.pid, sig)  # the pid is not reused before the wait below reaps it
+        except (ProcessLookupError, PermissionError):
+            pass
+        try:
+            proc.wait(wait)
+            return
+        except subprocess.TimeoutExpired:
+            continue
+
+
+class _Terminated(BaseException):
+    """SIGTERM during a build, where its default action would have killed the process."""
+
+
+@contextmanager
+def _sigterm_ends_the_build():
+    """Within the block, a SIGTERM whose action is the default (killing the process at once) raises,
+    so the build's clean-up runs (its compiler's group ended, its temporary folder removed);
+    then the signal is delivered again and the process ends of it, as it would have."""
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGTERM) not in (
+        signal.SIG_DFL,
+        None,
+    ):  # the CLI's handler (it raises KeyboardInterrupt) or the caller's own: left as it is
+        yield
+        return
+
+    def handler(signum, frame):
+        raise _Terminated
+
+    signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    except _Terminated:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        os.kill(os.getpid(), signal.SIGTERM)
+        raise
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _record_path(lib: Path) -> Path:
     return lib.with_name(lib.name + ".sha256")
 
 
-def _write_record(lib: Path, built: Path) -> None:
-    """Write ``<lib>.sha256`` ("sha256 size") of the freshly built file ``built``, atomically."""
+def _write_record(lib: Path, built: Path, work: Path) -> None:
+    """Write ``<lib>.sha256`` ("sha256 size") of the freshly built file ``built``, through ``work``."""
     data = built.read_bytes()
-    tmp = lib.with_name(f".{lib.name}.sha256.{os.getpid()}.tmp")
-    tmp.write_text(f"{hashlib.sha256(data).hexdigest()} {len(data)}\n")
+    tmp = work / _record_path(lib).name
+    _write_new(tmp, f"{hashlib.sha256(data).hexdigest()} {len(data)}\n".encode())
     os.replace(tmp, _record_path(lib))
 
 
