@@ -24,6 +24,11 @@ def check_model_set(path: Path, variants=None) -> list[str]:
         manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as err:
         return [f"{manifest_path} is not valid JSON ({err}); run `vehicle-eom derive`"]
+    except (OSError, UnicodeDecodeError) as err:
+        return [f"{manifest_path} cannot be read ({err}); run `vehicle-eom derive`"]
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("variants", {}), dict):
+        what = type(manifest).__name__ if not isinstance(manifest, dict) else "its variants not an object"
+        return [f"{manifest_path} is not a model set's manifest (a JSON {what}); run `vehicle-eom derive`"]
     problems = []
     if manifest.get("format") != FORMAT:
         problems.append(f"format {manifest.get('format')} != {FORMAT}")

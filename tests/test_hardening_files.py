@@ -352,3 +352,13 @@ def test_sigterm_during_a_build_ends_the_compiler(cache, handler):
         time.sleep(0.05)
     assert _processes_naming(str(cache)) == []
     assert [p.name for p in cache.iterdir() if p.suffix != ".c"] == []
+
+
+@pytest.mark.parametrize("text", ["[]", "null", '"x"', '{"variants": []}'])
+def test_derive_check_names_a_manifest_that_is_not_a_model_sets(tmp_path, text, capsys):
+    from vehicle_eom.runtime.app.cli import main
+
+    (tmp_path / "manifest.json").write_text(text)
+    assert main(["derive", "--check", "--out", str(tmp_path)]) == 1
+    out = capsys.readouterr()
+    assert "is not a model set's manifest" in out.out + out.err and "Traceback" not in out.err
