@@ -21,6 +21,18 @@ V_MIN = 1.0
 IDLE_RPM = 500.0  # a crank slower than this would stall a real engine
 SLIP_LIMIT = 0.5  # |kappa| beyond this: a locked or spinning wheel
 LIFT_OFF_N = 10.0  # a normal load below this (N): the wheel has left the road
+# Reversing: a braked car that comes to rest pitches back on its suspension, which moves the
+# centre of mass back by 7-10 mm at up to 0.03 m/s and creeps the wheels back by 1.1-1.6 mm
+# at their treads (0.004-0.005 rad on a 0.3 m wheel). A car reverses only when its wheels roll
+# back, at a speed and over a distance that pitching cannot give: both thresholds below.
+REVERSE_SPEED = 0.1  # m/s, backwards vx_b: three times the pitching body's
+REVERSE_TURN = 0.2  # rad of backward wheel turn (6 cm at a 0.3 m wheel): 40 times the pitching body's
+REVERSE_DISTANCE = 0.1  # m of the body's travel back (a car sliding back on locked wheels): 10 times pitch's
+
+
+def _integral(t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The running integral of y over t by the trapezoidal rule, 0 at t[0]."""
+    return np.concatenate([[0.0], np.cumsum(np.diff(t) * (y[1:] + y[:-1]) / 2)])
 
 
 def _moving(c) -> np.ndarray:
@@ -51,7 +63,9 @@ def plausibility_warnings(t: np.ndarray, c: dict) -> list[dict]:
     """Where a run is valid numerically but physically questionable, each with the time it starts.
 
     A crank slower than idle or turning backwards (a locked clutch at standstill), a vehicle
-    that reverses, wheels locked or spinning, a wheel lifting off, and sideslip taken below
+    that reverses (faster than `REVERSE_SPEED`, with its wheels turned back by more than
+    `REVERSE_TURN` or its body by more than `REVERSE_DISTANCE`: more than a body pitching back
+    on its suspension at a stop), wheels locked or spinning, a wheel lifting off, and sideslip taken below
     `V_MIN` (left out of the metrics).
     """
     out = []
@@ -66,8 +80,19 @@ def plausibility_warnings(t: np.ndarray, c: dict) -> list[dict]:
         first((c["n_d"] >= 0) & (c["n_d"] < IDLE_RPM), "crank below idle",
               f"the crank is below {IDLE_RPM:g} rpm, where a real engine would stall")  # fmt: skip
     if "vx_b" in c:
-        first((np.maximum.accumulate(c["vx_b"]) > V_MIN) & (c["vx_b"] < -0.01), "vehicle reversing",
-              "the vehicle rolls backwards (vx_b < 0) after moving forwards")  # fmt: skip
+        # distances back from the furthest point reached (trapezoidal rule on the output grid)
+        travel = _integral(t, c["vx_b"])
+        far = np.maximum.accumulate(travel) - travel > REVERSE_DISTANCE
+        spins = [c[f"omega_w{i}"] for i in (1, 2, 3, 4) if f"omega_w{i}" in c]
+        if len(spins) == 4:
+            turn = _integral(t, np.mean(spins, axis=0))
+            far |= np.maximum.accumulate(turn) - turn > REVERSE_TURN
+        reversing = (np.maximum.accumulate(c["vx_b"]) > V_MIN) & (c["vx_b"] < -REVERSE_SPEED) & far
+        text = (
+            f"the vehicle moves backwards after moving forwards (vx_b < -{REVERSE_SPEED:g} m/s, its wheels "
+            f"turned back by more than {REVERSE_TURN:g} rad or its body by more than {REVERSE_DISTANCE:g} m)"
+        )
+        first(reversing, "vehicle reversing", text)
     for i in (1, 2, 3, 4):
         if f"kappa{i}" in c:
             first(c[f"kappa{i}"] < -SLIP_LIMIT, f"wheel {i} locked", f"wheel {i} locks (kappa < -{SLIP_LIMIT:g})")

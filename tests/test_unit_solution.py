@@ -131,7 +131,7 @@ def test_plausibility_warnings_start_where_the_condition_starts():
     t = np.linspace(0.0, 2.0, 21)
     c = {
         "n_d": np.where(t < 1.0, 900.0, 300.0),
-        "vx_b": np.where(t < 1.5, 3.0, -0.5),
+        "vx_b": np.where(t < 1.5, 3.0, -0.5),  # back by REVERSE_DISTANCE (0.1 m) at 1.8 s
         "kappa1": np.where(t >= 0.5, -0.8, 0.0),
         "N3": np.where(t >= 0.3, 5.0, 3000.0),
         "v": np.where(t < 1.8, 3.0, 0.2),
@@ -140,8 +140,32 @@ def test_plausibility_warnings_start_where_the_condition_starts():
     w = plausibility_warnings(t, c)
     starts = {x["kind"]: x["t"] for x in w}
     assert starts == pytest.approx(
-        {"crank below idle": 1.0, "vehicle reversing": 1.5, "wheel 1 locked": 0.5, "wheel 3 lifted": 0.3,
+        {"crank below idle": 1.0, "vehicle reversing": 1.8, "wheel 1 locked": 0.5, "wheel 3 lifted": 0.3,
          "sideslip at low speed": 1.8}
     )  # fmt: skip
     assert [x["t"] for x in w] == sorted(x["t"] for x in w)
     assert plausibility_warnings(t, {"n_d": np.full_like(t, 2000.0)}) == []
+
+
+def _stop(t, vx_back, wheel_back_speed):
+    """A car braked from 10 m/s to rest at t = 1 s that then moves back at vx_back (body) with its
+    wheels turning back at wheel_back_speed (rad/s)."""
+    moving = t < 1.0
+    return {"vx_b": np.where(moving, 10.0 * (1 - t), vx_back),
+            **{f"omega_w{i}": np.where(moving, 33.0 * (1 - t), wheel_back_speed) for i in (1, 2, 3, 4)}}  # fmt: skip
+
+
+def test_a_body_pitching_back_at_a_stop_is_not_reversing():
+    t = np.linspace(0.0, 3.0, 151)
+    # the measured pitch-back of a braking stop: the centre of mass at -0.03 m/s, the wheels creeping
+    # back 1.6 mm at a 0.3 m tread over 0.3 s
+    pitch = _stop(t, np.where(t < 1.3, -0.03, 0.0), np.where(t < 1.3, -0.0016 / 0.3 / 0.3, 0.0))
+    assert [w["kind"] for w in plausibility_warnings(t, pitch)] == []
+    # a car that rolls back at 0.5 m/s on its wheels (1.67 rad/s at 0.3 m) is flagged once its wheels
+    # have turned back by REVERSE_TURN (0.2 rad: 0.12 s)
+    back = plausibility_warnings(t, _stop(t, -0.5, -0.5 / 0.3))
+    assert [w["kind"] for w in back] == ["vehicle reversing"]
+    assert back[0]["t"] == pytest.approx(1.0 + 0.2 / (0.5 / 0.3), abs=0.03)
+    # the body sliding back on locked wheels is flagged once it has gone back REVERSE_DISTANCE (0.1 m)
+    slide = plausibility_warnings(t, _stop(t, -0.5, 0.0))
+    assert [w["kind"] for w in slide] == ["vehicle reversing"] and slide[0]["t"] == pytest.approx(1.2, abs=0.03)
