@@ -253,8 +253,6 @@ def test_bad_values_through_fmi_are_errors_naming_them(exported):
 @pytest.mark.parametrize(
     "args",
     [
-        ["--fmi", "3"],
-        ["--kind", "cs"],
         ["--variant", "a1-mf-vdof"],
         ["--initial-speed", "-3"],
         ["--approach", "7"],

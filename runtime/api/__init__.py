@@ -58,6 +58,7 @@ _LAZY = {
     "sweep": "vehicle_eom.runtime.public",
     "Solution": "vehicle_eom.runtime.solution",
     "optimise": "vehicle_eom.runtime.studies.optimise",
+    "simulate_fmu": "vehicle_eom.runtime.fmu.simulate",
 }
 
 if TYPE_CHECKING:  # what the lazy names are, for type checkers and editors
@@ -68,6 +69,7 @@ if TYPE_CHECKING:  # what the lazy names are, for type checkers and editors
     from vehicle_eom.runtime.model import Model, load_model
     from vehicle_eom.runtime.public import Parameters, export_fmu, fit, gradient, sensitivity, simulate, sweep
     from vehicle_eom.runtime.solution import Solution
+    from vehicle_eom.runtime.fmu.simulate import simulate_fmu
     from vehicle_eom.runtime.studies.optimise import optimise
 
 
@@ -124,5 +126,6 @@ __all__ = [
     "procedures",
     "sensitivity",
     "simulate",
+    "simulate_fmu",
     "sweep",
 ]

@@ -63,7 +63,38 @@ def _procedure_epilog() -> str:
     return "\n".join(lines)
 
 
-def _add_model_args(p, approach=True):
+def _shipped_choices() -> dict[str, list[str]]:
+    """The engine approaches and tyre laws of the package's model set, read from its manifest.json
+    as plain JSON (the help must stay fast: no CasADi, no NumPy); empty where it cannot be read."""
+    import importlib.util
+    import json
+
+    try:
+        spec = importlib.util.find_spec("vehicle_eom.generated")
+        folder = Path(next(iter(spec.submodule_search_locations)))
+        specs = [v.get("spec", {}) for v in json.loads((folder / "manifest.json").read_text())["variants"].values()]
+    except (ImportError, AttributeError, StopIteration, OSError, ValueError, KeyError, TypeError):
+        return {"approach": [], "tyre": []}
+    return {key: sorted({str(s[key]) for s in specs if key in s}) for key in ("approach", "tyre")}
+
+
+#: what the engine approaches and tyre laws of the package's model set are
+APPROACH_HELP = {"1": "quasi-steady (eq 15-16)", "1l": "quasi-steady on eq 13", "2": "transient fuel delivery "
+                 "(eq 18)", "2s": "eq 18's state form"}  # fmt: skip
+TYRE_HELP = {"mf": "Magic Formula", "tanh": "the tanh law"}
+
+
+def _choice_help(what: str, key: str, names: dict, default: str) -> str:
+    have = _shipped_choices()[key]
+    listed = ", ".join(f"{c} {names[c]}" if c in names else c for c in have) or "those of the model set"
+    return f"{what}: {listed} (a --generated DIR may hold others; default: {default})"
+
+
+def _default(default: str | dict, key: str) -> str:
+    return default[key] if isinstance(default, dict) else default
+
+
+def _add_model_args(p, approach=True, default: str | dict = "the scenario's"):
     p.add_argument(
         "--generated",
         type=Path,
@@ -82,21 +113,20 @@ def _add_model_args(p, approach=True):
         p.add_argument(
             "--approach",
             default=None,
-            help="engine approach: 1 quasi-steady (eq 15-16), 1l quasi-steady on eq 13, "
-            "2 transient fuel delivery (eq 18), 2s its state form (default: the scenario's)",
+            help=_choice_help("engine approach", "approach", APPROACH_HELP, _default(default, "approach")),
         )
         p.add_argument(
             "--tyre",
             metavar="LAW",
             default=None,
-            help="tyre law: Magic Formula or the tanh law (default: the scenario's)",
+            help=_choice_help("tyre law", "tyre", TYRE_HELP, _default(default, "tyre")),
         )
         p.add_argument(
             "--dof",
             choices=["smooth", "variable"],
             default=None,
             help="smooth: 12 DOF, every tyre force from the slip law; variable: rolling constraints that "
-            "engage and release with wheel slip (the '-vdof' variants; default: the scenario's)",
+            f"engage and release with wheel slip (the '-vdof' variants; default: {_default(default, 'dof')})",
         )
 
 
@@ -212,7 +242,8 @@ def _add_run_commands(sub) -> None:
     c.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
     c.add_argument("--scenario", default="paper")
     _add_mode_args(c)
-    c.add_argument("--tyre", default=None, metavar="LAW", help="tyre law of the model set (mf, tanh, ...)")
+    c.add_argument("--tyre", default=None, metavar="LAW",
+                   help=_choice_help("tyre law", "tyre", TYRE_HELP, "the scenario's"))  # fmt: skip
     c.add_argument(
         "--dof",
         choices=["smooth", "variable"],
@@ -318,6 +349,10 @@ def _add_study_commands(sub) -> None:
     _add_model_args(sw)
 
 
+#: the model choice of a procedure, which has no scenario (runtime/choice.py's DEFAULT_APPROACH, ...)
+_PROCEDURE_DEFAULT = {"approach": "1", "tyre": "mf", "dof": "smooth"}
+
+
 def _add_procedure_commands(sub) -> None:
     """The subcommands procedure, animate and optimise: the standard tests."""
     from vehicle_eom.runtime.procedures.record import PROCEDURES, gradient_help, option_help, options_by_flag
@@ -332,7 +367,7 @@ def _add_procedure_commands(sub) -> None:
     pc.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
     pc.add_argument("--interpreted", action="store_true", help="run the interpreted model instead of compiled C code")
     pc.add_argument("--gradient", action="store_true", help=gradient_help())
-    _add_model_args(pc)
+    _add_model_args(pc, default=_PROCEDURE_DEFAULT)
 
     an = sub.add_parser("animate", help="an animation (GIF or MP4) of a run written by simulate")
     an.add_argument(
@@ -357,7 +392,7 @@ def _add_procedure_commands(sub) -> None:
     op.add_argument("--max-evaluations", type=int, default=20, help="most procedure runs (default 20)")
     op.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
     op.add_argument("--out", type=Path, required=True, metavar="DIR")
-    _add_model_args(op)
+    _add_model_args(op, default=_PROCEDURE_DEFAULT)
 
 
 def _add_tool_commands(sub) -> None:
@@ -369,14 +404,8 @@ def _add_tool_commands(sub) -> None:
     fx.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
     fx.add_argument("--initial-speed", type=float, default=None, metavar="V",
                     help="speed of the trimmed start in m/s (default: the scenario's)")  # fmt: skip
-    fx.add_argument("--fmi", choices=["2", "3"], default="2", help="FMI version (2: FMI 2.0, the one written)")
-    fx.add_argument(
-        "--kind",
-        choices=["me", "cs"],
-        default="me",
-        help="me: Model Exchange, the importer integrates (the one written); cs: Co-Simulation",
-    )
-    _add_model_args(fx)
+    # FMI 2.0 Model Exchange is the only kind written (see the README), so no option offers another
+    _add_model_args(fx, default="the --scenario's")
     fx.set_defaults(dof=None)
 
     cp = sub.add_parser("calibrate-paper", help="calibrate the paper scenario's transient parameters")
@@ -622,6 +651,11 @@ def cmd_fit_map(args) -> int:
     return 0
 
 
+def _count(items, noun: str) -> str:
+    """'1 parameter', '3 parameters'."""
+    return f"{len(items)} {noun}{'' if len(items) == 1 else 's'}"
+
+
 def cmd_sensitivity(args) -> int:
     from vehicle_eom.runtime.public import sensitivity
     from vehicle_eom.runtime.reports.sensitivity_report import write_sensitivity_report
@@ -630,8 +664,8 @@ def cmd_sensitivity(args) -> int:
     free = [n.strip() for n in args.free.split(",") if n.strip()] if args.free else None
     outputs = [o.strip() for o in args.outputs.split(",")]
     times = [float(t) for t in args.times.split(",")] if args.times else None
-    print(f"sensitivities of {', '.join(outputs)} to {len(free) if free else 'every used'} parameter(s) ...",
-          flush=True)  # fmt: skip
+    which = _count(free, "parameter") if free else "every parameter the variant uses"
+    print(f"sensitivities of {', '.join(outputs)} to {which} ...", flush=True)
     t0 = time.perf_counter()
     result = sensitivity(args.scenario, free=free, outputs=outputs, output_step=args.output_step, rtol=args.rtol,
                          atol=args.atol, method=args.method, **_model(args))  # fmt: skip
@@ -775,8 +809,7 @@ def cmd_export_fmu(args) -> int:
         raise ParameterError("--dof variable: an FMU carries the smooth model only (rolling constraints and "
                              "mode switches are not an ODE); leave --dof out")  # fmt: skip
     t0 = time.perf_counter()
-    info = ve.export_fmu(args.out, scenario=args.scenario, initial_speed=args.initial_speed, fmi=args.fmi,
-                         kind=args.kind, **_model(args))  # fmt: skip
+    info = ve.export_fmu(args.out, scenario=args.scenario, initial_speed=args.initial_speed, **_model(args))
     print(f"wrote {info} ({time.perf_counter() - t0:.1f} s)")
     return 0
 

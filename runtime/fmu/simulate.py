@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from vehicle_eom.runtime.errors import ParameterError
-from vehicle_eom.runtime.inputs.maneuvers import Held, Maneuver
+from vehicle_eom.runtime.inputs.maneuvers import Constant, Held, Maneuver
 
 
 def _left(m: Maneuver, t: float) -> float:
@@ -78,6 +78,12 @@ def simulate_fmu(
         import fmpy
     except ImportError as err:  # pragma: no cover - a dev dependency
         raise ParameterError("running an FMU needs FMPy: pip install fmpy") from err
+    inputs = dict(inputs)
+    # an input the scenario leaves at its default (the clutch, closed) is held at the FMU's start
+    # value, as vehicle-eom holds it, instead of FMPy's warning and its own default
+    for v in fmpy.read_model_description(str(fmu)).modelVariables:
+        if v.causality == "input" and v.name not in inputs:
+            inputs[v.name] = Constant(float(v.start))
     return fmpy.simulate_fmu(
         str(fmu),
         start_time=0.0,

@@ -16,14 +16,16 @@ from vehicle_eom.runtime.reports import plots
 from vehicle_eom.runtime.run import simulate_scenario
 
 PAPER = {"v_initial": 5.0, "v_final": {"1": 13.0, "2": 15.0}, "tolerance": 0.5}
+#: (label, summary key, format) of the comparison table: fixed decimals per row, so both
+#: columns show the same digits (13.00 and 15.00, not 13 and 15.01)
 ROWS = (
-    ("final speed [m/s]", "v_final"),
-    ("lateral displacement [m]", "lateral_displacement"),
-    ("peak |sideslip| [rad]", "peak_abs_sideslip"),
-    ("peak |yaw rate| [rad/s]", "peak_abs_yaw_rate"),
-    ("min N_i [N]", "min_normal_load"),
-    ("min number of DOF", "min_n_dof"),
-    ("mode switches", "n_switches"),
+    ("final speed [m/s]", "v_final", ".2f"),
+    ("lateral displacement [m]", "lateral_displacement", ".2f"),
+    ("peak |sideslip| [rad]", "peak_abs_sideslip", ".5f"),
+    ("peak |yaw rate| [rad/s]", "peak_abs_yaw_rate", ".4f"),
+    ("min N_i [N]", "min_normal_load", ".0f"),
+    ("min number of DOF", "min_n_dof", "d"),
+    ("mode switches", "n_switches", "d"),
 )
 
 
@@ -91,10 +93,10 @@ def paper_checks(summaries: dict) -> list[tuple[str, bool]]:
 
 def format_table(summaries: dict) -> str:
     lines = [f"{'':28s}{'Approach 1':>14s}{'Approach 2':>14s}"]
-    for label, key in ROWS:
+    for label, key, spec in ROWS:
         vals = [summaries[a].get(key) for a in ("1", "2")]
         if all(v is None for v in vals):
             continue
-        cells = "".join(f"{v:14.4g}" if isinstance(v, (int, float)) else f"{'-':>14s}" for v in vals)
+        cells = "".join(f"{v:>14{spec}}" if isinstance(v, (int, float)) else f"{'-':>14s}" for v in vals)
         lines.append(f"{label:28s}{cells}")
     return "\n".join(lines)
