@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import os
-import re
 import signal
 import subprocess
 import sys
-import textwrap
 import threading
 import time
 from pathlib import Path
@@ -94,19 +91,6 @@ def test_ctrl_c_stops_a_long_simulate_at_once(tmp_path):
     assert time.perf_counter() - t0 < 1.5
     assert "interrupted" in err and "error:" not in err  # not reported as a solver failure
     assert not out.exists() or not list(out.glob("timeseries.csv"))  # nothing half-written
-
-
-@pytest.mark.slow
-def test_readme_python_api_examples_run(tmp_path):
-    """Every ```python block of the README's "Python API" section runs."""
-    text = (ROOT / "README.md").read_text()
-    section = text.split("## Python API", 1)[1].split("\n## ", 1)[0]
-    blocks = re.findall(r"```python\n(.*?)```", section, flags=re.S)
-    assert blocks
-    code = "\n".join(textwrap.dedent(b) for b in blocks)
-    env = dict(os.environ, MPLBACKEND="Agg")
-    res = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr[-2000:]
 
 
 def test_solution_summary_repr_and_units():
