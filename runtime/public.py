@@ -213,7 +213,10 @@ def fit(
     out: Path | None = None,
     **model,
 ):
-    """Fit ``free`` parameters to measured runs (CSV files with a ``t`` column); returns a FitResult.
+    """Fit ``free`` parameters to measured runs; returns a FitResult.
+
+    ``data``: one measured run or a list of them, each a CSV file or a table in memory (a pandas
+    DataFrame, a dict of arrays or a structured array) with a ``t`` column (s) and vocabulary columns.
 
     ``bounds``: name -> (low, high); ``sigma``: noise level per signal (estimated from the
     residuals where not given); ``signals``: which measured columns to fit (default all);
@@ -235,16 +238,19 @@ def fit(
 
 
 def experiments(data, scenario: Scenario, model: Model, sigma: dict | None = None, signals=None) -> list:
-    """One `Experiment` per measured CSV file (``data``: a path or a list of paths) of a scenario."""
-    from vehicle_eom.runtime.inputs.data import read_measurement
+    """One `Experiment` per measured run of a scenario (``data``: one run or a list of them, each a
+    CSV path or a table in memory, see `fit`)."""
+    from vehicle_eom.runtime.inputs.data import in_memory_columns, read_measurement
     from vehicle_eom.runtime.studies.fit import Experiment
 
-    files = [data] if isinstance(data, (str, Path)) else list(data)
-    return [
-        Experiment(read_measurement(f, model.output_names, scenario.duration, sigma or {}, signals),
-                   scenario.inputs, scenario.initial_speed, str(f))
-        for f in files
-    ]  # fmt: skip
+    # a DataFrame or a dict iterates over its column names: it is one run, never a list of files
+    runs = [data] if isinstance(data, (str, Path)) or in_memory_columns(data) is not None else list(data)
+    out = []
+    for k, run in enumerate(runs, start=1):
+        name = str(run) if isinstance(run, (str, Path)) else f"{k} ({type(run).__name__})"
+        m = read_measurement(run, model.output_names, scenario.duration, sigma or {}, signals, name=name)
+        out.append(Experiment(m, scenario.inputs, scenario.initial_speed, name))
+    return out
 
 
 def sweep(

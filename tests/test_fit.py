@@ -174,3 +174,24 @@ def test_cli_fit_map(tmp_path, model):
     assert main(["fit-map", *files, "--out", str(tmp_path / "maps")]) == 0
     assert (tmp_path / "maps" / "map_family.png").exists()
     assert "R²" in (tmp_path / "maps" / "report.md").read_text()
+
+
+def test_fit_takes_a_dataframe_a_dict_of_arrays_or_a_csv_alike(tmp_path, paper2):
+    """ve.fit(df, ...): one run per table in memory (never its column names read as files)."""
+    import pandas as pd
+
+    import vehicle_eom as ve
+
+    sc, model, p, _ = paper2
+    exp = synthetic_experiment(Simulator(model), sc.inputs, p, 10.0, 0.5, {"v": 0.02}, np.random.default_rng(3))
+    csv = tmp_path / "run.csv"
+    write_measurement_csv(csv, exp)
+    columns = {"t": exp.measurement.t, "v": exp.measurement.signals["v"]}
+    kw = dict(free=["alpha"], approach="2", sigma={"v": 0.02}, progress=lambda *a, **k: None)
+    from_csv = ve.fit(csv, "paper", **kw).estimate["alpha"]
+    for data in (pd.DataFrame(columns), columns, [pd.DataFrame(columns)]):
+        assert ve.fit(data, "paper", **kw).estimate["alpha"] == pytest.approx(from_csv, rel=1e-9), type(data)
+    with pytest.raises(DataError, match="missing column"):
+        ve.fit(pd.DataFrame({"v": columns["v"]}), "paper", **kw)
+    with pytest.raises(DataError, match="not in the output vocabulary"):
+        ve.fit(pd.DataFrame({**columns, "speed": columns["v"]}), "paper", **kw)

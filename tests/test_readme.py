@@ -140,3 +140,27 @@ def test_the_readme_mass_example_ends_slower():
     assert '{"m": 1700.0}' in README
     light, heavy = (ve.simulate("paper", approach="2", params={"m": m})["v"][-1] for m in (1400.0, 1700.0))
     assert light == pytest.approx(15.0, abs=5e-3) and heavy < light - 0.5
+
+
+def _help(argv, capsys) -> str:
+    with pytest.raises(SystemExit):
+        main([*argv, "--help"])
+    return " ".join(capsys.readouterr().out.split())
+
+
+def test_help_names_the_choices_and_defaults_it_has(capsys):
+    for argv in (["simulate"], ["procedure"], ["export-fmu"], ["compare"]):
+        text = _help(argv, capsys)
+        assert "mf Magic Formula, tanh the tanh law" in text, argv  # the model set's tyre laws
+    assert "1 quasi-steady (eq 15-16), 1l" in _help(["simulate"], capsys)
+    procedure = _help(["procedure"], capsys)
+    assert "scenario's" not in procedure and "default: 1)" in procedure and "default: mf)" in procedure
+    export = _help(["export-fmu"], capsys)
+    assert "--fmi" not in export and "--kind" not in export  # only FMI 2.0 Model Exchange is written
+
+
+def test_the_sensitivity_log_counts_its_parameters(tmp_path, capsys):
+    main(["sensitivity", "--scenario", "paper", "--free", "mu", "--outputs", "v", "--output-step", "1",
+          "--out", str(tmp_path)])  # fmt: skip
+    out = capsys.readouterr().out
+    assert "to 1 parameter ..." in out and "(s)" not in out

@@ -35,13 +35,7 @@ class Table:
         return len(next(iter(self.columns.values()))) if self.columns else 0
 
 
-def read_table(path: Path, required=(), allowed=None) -> Table:
-    """Read a numeric CSV; check required columns, allowed names and every value."""
-    path = Path(path)
-    rows = list(csv.reader(io.StringIO(read_text(path, "data file", DataError), newline="")))
-    if not rows:
-        raise DataError(f"data file {path} is empty; it needs a header row with column names")
-    header = [h.strip() for h in rows[0]]
+def _check_header(path, header: list[str], required, allowed) -> None:
     if len(set(header)) != len(header):
         dup = sorted({h for h in header if header.count(h) > 1})
         raise DataError(f"data file {path}: duplicate column(s) {dup}")
@@ -55,6 +49,53 @@ def read_table(path: Path, required=(), allowed=None) -> Table:
                 f"data file {path}: column(s) {unknown} are not in the output vocabulary; "
                 f"rename them to vocabulary names (e.g. v, n_d, y_c, yaw_rate) or drop them"
             )
+
+
+def in_memory_columns(data) -> dict | None:
+    """The columns of a table held in memory: a pandas DataFrame, a dict of arrays, or a NumPy
+    structured array; None for anything else (a file name, a list of tables)."""
+    if hasattr(data, "columns") and hasattr(data, "to_numpy"):  # a DataFrame, without importing pandas
+        return {str(c): data[c].to_numpy() for c in data.columns}
+    if isinstance(data, dict):
+        return {str(k): v for k, v in data.items()}
+    if isinstance(data, np.ndarray) and data.dtype.names:
+        return {n: data[n] for n in data.dtype.names}
+    return None
+
+
+def table_from_columns(columns: dict, name: str, required=(), allowed=None) -> Table:
+    """A `Table` of columns held in memory, checked as `read_table` checks a file (``name`` in the messages)."""
+    _check_header(name, list(columns), required, allowed)
+    out = {}
+    for c, values in columns.items():
+        try:
+            arr = np.asarray(values, dtype=float)
+        except (TypeError, ValueError):
+            raise DataError(f"data {name}, column {c!r}: the values are not numbers") from None
+        if arr.ndim != 1:
+            raise DataError(f"data {name}, column {c!r}: a column is one-dimensional, not of shape {arr.shape}")
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            raise DataError(f"data {name}, column {c!r}, index {bad[0]}: value is {arr[bad[0]]}; remove it or fill it")
+        out[c] = arr
+    lengths = {len(a) for a in out.values()}
+    if len(lengths) > 1:
+        raise DataError(
+            f"data {name}: columns of different lengths ({', '.join(f'{c} {len(a)}' for c, a in out.items())})"
+        )
+    if not out or not lengths.pop():
+        raise DataError(f"data {name} has no rows")
+    return Table(Path(name), out)
+
+
+def read_table(path: Path, required=(), allowed=None) -> Table:
+    """Read a numeric CSV; check required columns, allowed names and every value."""
+    path = Path(path)
+    rows = list(csv.reader(io.StringIO(read_text(path, "data file", DataError), newline="")))
+    if not rows:
+        raise DataError(f"data file {path} is empty; it needs a header row with column names")
+    header = [h.strip() for h in rows[0]]
+    _check_header(path, header, required, allowed)
     data = np.empty((len(rows) - 1, len(header)))
     for r, row in enumerate(rows[1:], start=2):
         if len(row) != len(header):
@@ -86,10 +127,19 @@ class Measurement:
 
 
 def read_measurement(
-    path: Path, vocabulary, duration: float | None = None, sigma: dict | None = None, signals=None
+    path, vocabulary, duration: float | None = None, sigma: dict | None = None, signals=None, name: str | None = None
 ) -> Measurement:
-    """Read a measured time series and validate it against the vocabulary and scenario."""
-    table = read_table(path, required=("t",), allowed=set(vocabulary))
+    """Read a measured time series and validate it against the vocabulary and scenario.
+
+    ``path``: a CSV file, or a table in memory (a DataFrame with a ``t`` column, a dict of
+    arrays, a structured array; see `in_memory_columns`), called ``name`` in the messages.
+    """
+    columns = in_memory_columns(path)
+    if columns is not None:
+        table = table_from_columns(columns, name or "in memory", required=("t",), allowed=set(vocabulary))
+        path = table.path
+    else:
+        table = read_table(path, required=("t",), allowed=set(vocabulary))
     t = table["t"]
     bad = np.flatnonzero(np.diff(t) <= 0)
     if bad.size:
