@@ -147,11 +147,13 @@ def sensitivity(
     rtol: float = 1e-6,
     atol: float = 1e-6,
     method: str = "auto",
+    settings: bool = False,
     **model,
 ):
     """Local normalised sensitivities (p/y) dy/dp of ``outputs`` over time.
 
-    ``free``: parameter names (default every parameter the variant uses). ``method``:
+    ``free``: parameter names (default every parameter the variant uses but g and the road
+    slopes, `SETTINGS`, which ``settings=True`` adds). ``method``:
     "forward" (IDAS forward sensitivities), "adjoint" (IDAS backwards, once for all outputs
     and times) or "auto" (adjoint when outputs x times are fewer than the parameters).
     ``model``: the model choice (see `simulate`). Returns a `SensitivityResult`: ``t`` (s),
@@ -162,7 +164,7 @@ def sensitivity(
 
     r = _resolve(scenario, model)
     refuse_variable_dof(r.model, "sensitivity")
-    names = list(free) if free else used_parameters(r.model)
+    names = list(free) if free else used_parameters(r.model, settings)
     sim = r.simulator(SolverOptions(rtol=rtol, atol=atol))
     return local_sensitivities(sim, r.scenario, r.parameters, list(outputs), names, output_step, method=method,
                                compiled=r.choice.compiled)  # fmt: skip
@@ -177,13 +179,15 @@ def gradient(
     output_step: float | None = None,
     rtol: float = 1e-6,
     atol: float = 1e-6,
+    settings: bool = False,
     **model,
 ):
     """Exact gradients of scalar results of a run by IDAS adjoints (README: "Gradients by adjoints").
 
     ``of``: results such as ``"v@10,y_c@10"`` or ``["mean(ay_b)", "final(v)"]`` (NAME@T, final,
     mean, rms, integral, max, min, peak); ``free``: parameter names (default every parameter
-    the variant uses); ``model``: the model choice (see `simulate`; compiled unless
+    the variant uses but g and the road slopes, `SETTINGS`, which ``settings=True`` adds);
+    ``model``: the model choice (see `simulate`; compiled unless
     ``compiled=False``). Returns a `GradientResult` (``.gradients[result][parameter]``,
     ``.normalised``, ``.save(folder)``). The gradient is exact up to the integration
     tolerances (tighten ``rtol``/``atol`` for more digits). A second call with the same
@@ -194,7 +198,7 @@ def gradient(
     r = _resolve(scenario, model)
     refuse_variable_dof(r.model, "gradient")
     results = parse_results(of, r.model.output_names, r.scenario.duration)
-    names = r.model.check_free(list(free), "--free", used=False) if free else used_parameters(r.model)
+    names = r.model.check_free(list(free), "--free", used=False) if free else used_parameters(r.model, settings)
     sim = r.simulator(SolverOptions(rtol=rtol, atol=atol))
     return gradients(sim, r.scenario, r.parameters, results, names, dt=output_step, method=method,
                      compiled=r.choice.compiled)  # fmt: skip
@@ -302,10 +306,16 @@ def sweep(
     return SweepResult(dsg, ds, Path(out))
 
 
-def used_parameters(model: Model) -> list[str]:
-    """The parameters a variant's equations use."""
+#: Parameters that set the test rather than describe the car: a constant of nature and the road's
+#: geometry. Rankings leave them out unless asked (``settings=True``, ``--include-settings``):
+#: g moves every load at once, and the slopes, at zero, are normalised by a reference value.
+SETTINGS = {"g": "constant of nature", "alpha_x": "road geometry", "alpha_y": "road geometry"}
+
+
+def used_parameters(model: Model, settings: bool = True) -> list[str]:
+    """The parameters a variant's equations use (without `SETTINGS` unless ``settings``)."""
     unused = set(model.info.get("unused_parameters", ()))
-    return [n for n in model.parameter_names if n not in unused]
+    return [n for n in model.parameter_names if n not in unused and (settings or n not in SETTINGS)]
 
 
 def refuse_variable_dof(model: Model, what: str) -> None:

@@ -165,3 +165,27 @@ def test_optimise_errors_exit_2_with_one_line(args, tmp_path, capsys):
     assert main(["optimise", *args, "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and err.count("\n") == 1
+
+
+def test_rankings_leave_out_g_and_the_road_unless_asked_and_mark_parameters_at_zero(tmp_path, capsys):
+    """g and the road slopes set the test, they do not describe the car: out of the default rankings;
+    b4 (at zero) is marked, and the heat map's colour scale is that of the physical parameters."""
+    import vehicle_eom as ve
+    from vehicle_eom.runtime.app.cli import main
+    from vehicle_eom.runtime.public import SETTINGS
+    from vehicle_eom.runtime.reports.sensitivity_report import sensitivity_figure
+
+    res = ve.sensitivity("paper", outputs=["v"], output_step=0.5, method="forward")
+    assert not set(SETTINGS) & set(res["names"]) and "b4" in res["names"] and "m" in res["names"]
+    assert set(ve.sensitivity("paper", outputs=["v"], output_step=0.5, settings=True)["names"]) >= set(SETTINGS)
+    assert "b4" in res.reference  # at zero: normalised by a reference value
+    fig = sensitivity_figure(res, "v", top=12)
+    shown = [n for n, _ in res.ranking("v")[:12]]
+    assert "b4" in shown  # b4 ranks high on its reference value
+    plain = [res["names"].index(n) for n in shown if n not in res.reference]
+    assert fig.axes[0].images[0].get_clim()[1] == pytest.approx(np.abs(res["S"]["v"][:, plain]).max())
+    assert main(["gradient", "--scenario", "paper", "--of", "v@10", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "to 1 result" not in out and "1 result to" in out and " g " not in out
+    assert "* at zero, normalised by a reference value" in out and "b4" in out
+    assert main(["gradient", "--scenario", "paper", "--of", "v@10", "--include-settings", "--out", str(tmp_path)]) == 0

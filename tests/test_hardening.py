@@ -416,7 +416,7 @@ def test_animate_writes_a_gif_of_a_run(tmp_path, capsys):
     assert main(["simulate", "--scenario", str(sc), "--out", str(run), "--no-plots"]) == 0
     assert main(["animate", "--run", str(run)]) == 0
     im = Image.open(run / "animation.gif")
-    assert im.n_frames == 21  # 1 s at 20 frames per second, both ends
+    assert im.n_frames == 13  # 1 s at 12.5 frames per second
     capsys.readouterr()
     assert main(["animate", "--run", str(tmp_path)]) == 2  # no timeseries.csv
     assert main(["animate", "--run", str(run), "--out", str(tmp_path / "a.png")]) == 2

@@ -102,6 +102,23 @@ def test_animate_writes_a_gif_and_refuses_what_it_cannot_draw(run, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.gif"]
 
 
+def test_animate_a_10_s_run_in_seconds_with_a_progress_bar(tmp_path, capfd):
+    """126 frames of a 10 s run (12.5 per second), static parts drawn once: well under 30 s."""
+    import time
+
+    from PIL import Image
+
+    t = np.linspace(0.0, 10.0, 501)
+    cols = {"t": t, "x_c": 10 * t, "y_c": 0.2 * t**2, "psi": 0.04 * t, "phi": 0.01 * np.sin(t),
+            "theta": -0.005 * np.sin(t), "z_c": 0.55 + 0.0 * t}  # fmt: skip
+    t0 = time.perf_counter()
+    path = animate_module.animate(cols, tmp_path / "run.gif")
+    assert time.perf_counter() - t0 < 30.0
+    im = Image.open(path)
+    assert im.n_frames == 126 and im.size == (880, 368)
+    assert "/126 [" in capfd.readouterr().err  # the progress bar (tqdm refreshes a few times a second)
+
+
 class _Measurement:
     def __init__(self, t, signals):
         self.t, self.signals = t, signals

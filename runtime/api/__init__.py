@@ -64,12 +64,12 @@ _LAZY = {
 if TYPE_CHECKING:  # what the lazy names are, for type checkers and editors
     from vehicle_eom.runtime import procedures
     from vehicle_eom.runtime.choice import ModelChoice
+    from vehicle_eom.runtime.fmu.simulate import simulate_fmu
     from vehicle_eom.runtime.inputs.scenario import Scenario, load_scenario
     from vehicle_eom.runtime.integrate import EventOptions, Simulator, SolverOptions, make_simulator
     from vehicle_eom.runtime.model import Model, load_model
     from vehicle_eom.runtime.public import Parameters, export_fmu, fit, gradient, sensitivity, simulate, sweep
     from vehicle_eom.runtime.solution import Solution
-    from vehicle_eom.runtime.fmu.simulate import simulate_fmu
     from vehicle_eom.runtime.studies.optimise import optimise
 
 

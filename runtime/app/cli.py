@@ -288,13 +288,19 @@ def _add_fit_commands(sub) -> None:
     fm.add_argument("--generated", type=Path, default=None, metavar="DIR")
 
 
+SETTINGS_HELP = ("also rank g (a constant of nature) and the road slopes alpha_x, alpha_y (road geometry), "
+                 "which set the test rather than describe the car")  # fmt: skip
+
+
 def _add_study_commands(sub) -> None:
     """The subcommands sensitivity, gradient and sweep: studies of a scenario."""
     se = sub.add_parser("sensitivity", help="local normalised sensitivities (p/y) dy/dp over time")
     se.add_argument("--scenario", required=True)
     se.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
     se.add_argument("--outputs", default="v,y_c,yaw_rate", help="vocabulary columns (default v,y_c,yaw_rate)")
-    se.add_argument("--free", default=None, help="parameters (default: every parameter the variant uses)")
+    se.add_argument("--free", default=None, help="parameters (default: every parameter the variant uses but g and "
+                    "the road slopes)")  # fmt: skip
+    se.add_argument("--include-settings", action="store_true", help=SETTINGS_HELP)
     se.add_argument("--times", default=None, help="rank at these times (s), e.g. 2,5,10 (default: time average)")
     se.add_argument("--output-step", type=float, default=0.1)
     se.add_argument(
@@ -317,7 +323,9 @@ def _add_study_commands(sub) -> None:
     gr.add_argument("--of", required=True, metavar="RESULTS",
                     help="results: NAME@T (output at T s) or F(NAME) with F in final, mean, rms, integral, max, "
                     "min, peak; comma-separated, e.g. v@10,y_c@10,mean(ay_b)")  # fmt: skip
-    gr.add_argument("--free", default=None, help="parameters (default: every parameter the variant uses)")
+    gr.add_argument("--free", default=None, help="parameters (default: every parameter the variant uses but g and "
+                    "the road slopes)")  # fmt: skip
+    gr.add_argument("--include-settings", action="store_true", help=SETTINGS_HELP)
     gr.add_argument("--method", choices=["adjoint", "forward"], default="adjoint",
                     help="adjoint: IDAS backwards, once for all results (default); forward: one direction per "
                     "parameter")  # fmt: skip
@@ -668,7 +676,8 @@ def cmd_sensitivity(args) -> int:
     print(f"sensitivities of {', '.join(outputs)} to {which} ...", flush=True)
     t0 = time.perf_counter()
     result = sensitivity(args.scenario, free=free, outputs=outputs, output_step=args.output_step, rtol=args.rtol,
-                         atol=args.atol, method=args.method, **_model(args))  # fmt: skip
+                         atol=args.atol, method=args.method, settings=args.include_settings,
+                         **_model(args))  # fmt: skip
     write_sensitivity_report(args.out, result, times)
     print(f"IDAS sensitivities of {len(result['names'])} parameters ({result['method']})")
     ref = result.get("reference", {})
@@ -690,12 +699,18 @@ def cmd_gradient(args) -> int:
     free = [n.strip() for n in args.free.split(",") if n.strip()] if args.free else None
     t0 = time.perf_counter()
     g = ve.gradient(args.scenario, args.of, free=free, method=args.method, output_step=args.output_step,
-                    rtol=args.rtol, atol=args.atol, **_model(args))  # fmt: skip
+                    rtol=args.rtol, atol=args.atol, settings=args.include_settings, **_model(args))  # fmt: skip
     written = g.save(args.out)
-    print(f"gradients of {len(g.results)} result(s) to {len(g.free)} parameters ({g.method}, {g.seconds:.2f} s):")
+    print(
+        f"gradients of {_count(g.results, 'result')} to {_count(g.free, 'parameter')} ({g.method}, {g.seconds:.2f} s):"
+    )
     for r in g.results:
         top = sorted(g.normalised[r].items(), key=lambda kv: -abs(kv[1]))[:5]
-        print(f"  {r} = {g.values[r]:.6g}; largest (p/y) dy/dp: " + ", ".join(f"{n} {v:.3g}" for n, v in top))
+        print(f"  {r} = {g.values[r]:.6g}; largest (p/y) dy/dp: "
+              + ", ".join(f"{n}{'*' if n in g.reference else ''} {v:.3g}" for n, v in top))  # fmt: skip
+    if g.reference:
+        refs = ", ".join(f"{n} {v:.3g}" for n, v in g.reference.items())
+        print(f"  * at zero, normalised by a reference value: {refs}")
     print(f"wrote {', '.join(str(w) for w in written)} ({time.perf_counter() - t0:.1f} s)")
     return 0
 

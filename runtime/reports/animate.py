@@ -1,7 +1,13 @@
 """An animation of a run: the car from above on its path, and from behind with roll and
-pitch exaggerated (matplotlib's Pillow writer for GIF, ffmpeg for MP4 where installed).
+pitch exaggerated (Pillow for GIF, ffmpeg for MP4 where installed).
 
 Needs the columns x_c, y_c, psi, phi, theta and z_c (every run's output vocabulary has them).
+
+Speed: the figure's static part (axes, path, cones) is drawn once; each frame restores it
+and draws only the moving artists (blitting), and GIF frames are kept as 8-bit palette
+images on one shared palette. The default 12.5 frames per simulated second (at speedup 1)
+is smooth enough for a car body and keeps a 10 s run's GIF small (a full redraw and an RGBA
+copy of every frame at 20 fps took minutes and hundreds of MB).
 """
 
 from __future__ import annotations
@@ -24,18 +30,21 @@ def animate(
     width: float = 1.75,
     rear: float = 2.4,
     exaggerate: float = 5.0,
-    fps: int = 20,
+    fps: float = 12.5,
     speedup: float = 1.0,
     cones=None,
     title: str = "",
+    dpi: int = 80,
+    progress: bool = True,
 ) -> Path:
     """Write an animation of the run in ``columns`` (name -> array) to ``path`` (.gif or .mp4).
 
     ``length``, ``width``: the body rectangle; ``rear``: centre of mass to its rear end (m).
     ``exaggerate``: factor on roll and pitch in the rear view. ``speedup``: simulated seconds
-    per second of animation. ``cones``: (x, y_left, y_right) rows drawn in the top view.
+    per second of animation. ``fps``: frames per second of animation; ``dpi``: pixels per inch
+    of the 11 x 4.6 in figure. ``cones``: (x, y_left, y_right) rows drawn in the top view.
+    ``progress``: a progress bar of the frames on stderr.
     """
-    from matplotlib.animation import FuncAnimation, PillowWriter
     from matplotlib.patches import Polygon
 
     from vehicle_eom.runtime.reports.plots import subplots
@@ -63,17 +72,17 @@ def animate(
     pad = max(length, 3.0)
     top.plot([x.min() - pad, x.max() + pad], [y.min() - pad, y.max() + pad], alpha=0)  # room for the body
     top.set_aspect("equal", adjustable="datalim")
-    top.set(xlabel="x [m]", ylabel="y [m]", title="from above")
+    top.set(xlabel="x_c [m]", ylabel="y_c [m]", title="from above")
     top.legend(loc="upper left", fontsize=8)
-    body = Polygon(np.zeros((4, 2)), closed=True, fc="tab:blue", ec="k", alpha=0.8)
+    body = Polygon(np.zeros((4, 2)), closed=True, fc="tab:blue", ec="k", alpha=0.8, animated=True)
     top.add_patch(body)
     back.set(xlim=(-1.6, 1.6), ylim=(-0.2, 2.0), xlabel="lateral [m]", ylabel="height [m]",
              title=f"from behind (roll and pitch x{exaggerate:g})")  # fmt: skip
     back.set_aspect("equal")
     back.axhline(0, color="0.3", lw=2)
-    shell = Polygon(np.zeros((4, 2)), closed=True, fc="tab:blue", ec="k", alpha=0.8)
+    shell = Polygon(np.zeros((4, 2)), closed=True, fc="tab:blue", ec="k", alpha=0.8, animated=True)
     back.add_patch(shell)
-    label = back.text(0.02, 0.95, "", transform=back.transAxes, va="top", fontsize=9)
+    label = back.text(0.02, 0.95, "", transform=back.transAxes, va="top", fontsize=9, animated=True)
     fig.suptitle(title)
     fig.tight_layout()
     front = length - rear
@@ -90,14 +99,58 @@ def animate(
         label.set_text(f"t = {t[k]:5.2f} s\nroll {np.degrees(phi[k]):+.2f} deg, pitch {np.degrees(theta[k]):+.2f} deg")
         return body, shell, label
 
-    anim = FuncAnimation(fig, draw, frames=frames, blit=False)
-    with atomic_path(path) as tmp:
-        if path.suffix == ".gif":
-            anim.save(tmp, writer=PillowWriter(fps=fps))
-        else:
-            from matplotlib.animation import FFMpegWriter
+    from tqdm import tqdm
 
-            if not FFMpegWriter.isAvailable():
-                raise ParameterError("animate: MP4 needs ffmpeg on the PATH; write a .gif instead")
-            anim.save(tmp, writer=FFMpegWriter(fps=fps))
+    fig.set_dpi(dpi)
+    bar = tqdm(total=len(frames), desc=f"animate {path.name}", unit="frame", disable=not progress, leave=False)
+    try:
+        with atomic_path(path) as tmp:
+            if path.suffix == ".gif":
+                _write_gif(fig, draw, frames, tmp, fps, bar)
+            else:
+                _write_mp4(fig, draw, frames, tmp, fps, dpi, bar)
+    finally:
+        bar.close()
     return path
+
+
+def _blitted_frames(fig, draw, frames):
+    """RGB arrays of the frames: the static figure drawn once, the moving artists over it."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)  # the figure is made outside pyplot: give it a raster canvas
+    canvas.draw()  # everything but the animated artists
+    background = canvas.copy_from_bbox(fig.bbox)
+    for k in frames:
+        canvas.restore_region(background)
+        for artist in draw(k):
+            artist.axes.draw_artist(artist)
+        yield np.asarray(canvas.buffer_rgba())[..., :3]
+
+
+def _write_gif(fig, draw, frames, tmp: Path, fps: float, bar) -> None:
+    from PIL import Image
+
+    images, palette = [], None
+    for rgb in _blitted_frames(fig, draw, frames):
+        image = Image.fromarray(rgb)  # copies the canvas's buffer
+        if palette is None:  # one palette for every frame: no flicker, and quantising against it is fast
+            palette = image.quantize(colors=128, method=Image.Quantize.MEDIANCUT)
+        images.append(image.quantize(palette=palette, dither=Image.Dither.NONE))
+        bar.update()
+    images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)
+
+
+def _write_mp4(fig, draw, frames, tmp: Path, fps: float, dpi: int, bar) -> None:
+    from matplotlib.animation import FFMpegWriter
+
+    if not FFMpegWriter.isAvailable():
+        raise ParameterError("animate: MP4 needs ffmpeg on the PATH; write a .gif instead")
+    for artist in draw(frames[0]):  # the writer grabs whole figures: the moving artists drawn with them
+        artist.set_animated(False)
+    writer = FFMpegWriter(fps=fps)
+    with writer.saving(fig, str(tmp), dpi):
+        for k in frames:
+            draw(k)
+            writer.grab_frame()
+            bar.update()

@@ -69,9 +69,12 @@ def sensitivity_figure(result, output: str, times=None, top: int = 12, rank=None
     labels = [f"{n} (by reference {ref[n][0]:.2g})" if n in ref else n for n in names]
     fig, ax = subplots(1, 2, figsize=(14, 4.8))
     S = result["S"][output][:, cols]
-    lim = max(np.abs(S).max(), 1e-300)
+    # the colour scale of the parameters normalised by their own value: one at zero, normalised by a
+    # reference value of its own choosing, may be larger and would wash out the physical ones
+    plain = [k for k, n in enumerate(names) if n not in ref]
+    lim = max(np.abs(S[:, plain] if plain else S).max(), 1e-300)
     im = ax[0].imshow(
-        S.T, aspect="auto", cmap="RdBu_r", vmin=-lim, vmax=lim,
+        np.clip(S, -lim, lim).T, aspect="auto", cmap="RdBu_r", vmin=-lim, vmax=lim,
         extent=[result["t"][0], result["t"][-1], len(cols) - 0.5, -0.5],
     )  # fmt: skip
     ax[0].set_yticks(range(len(cols)), labels)
