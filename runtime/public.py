@@ -151,11 +151,13 @@ def sensitivity(
     rtol: float = 1e-6,
     atol: float = 1e-6,
     method: str = "auto",
+    settings: bool = False,
     **model,
 ):
     """Local normalised sensitivities (p/y) dy/dp of ``outputs`` over time.
 
-    ``free``: parameter names (default every parameter the variant uses). ``method``:
+    ``free``: parameter names (default every parameter the variant uses but g and the road
+    slopes, `SETTINGS`, which ``settings=True`` adds). ``method``:
     "forward" (IDAS forward sensitivities), "adjoint" (IDAS backwards, once for all outputs
     and times) or "auto" (adjoint when outputs x times are fewer than the parameters).
     ``model``: the model choice (see `simulate`). Returns a `SensitivityResult`: ``t`` (s),
@@ -166,7 +168,7 @@ def sensitivity(
 
     r = _resolve(scenario, model)
     refuse_variable_dof(r.model, "sensitivity")
-    names = list(free) if free else used_parameters(r.model)
+    names = list(free) if free else used_parameters(r.model, settings)
     sim = r.simulator(SolverOptions(rtol=rtol, atol=atol))
     return local_sensitivities(sim, r.scenario, r.parameters, list(outputs), names, output_step, method=method,
                                compiled=r.choice.compiled)  # fmt: skip
@@ -181,13 +183,15 @@ def gradient(
     output_step: float | None = None,
     rtol: float = 1e-6,
     atol: float = 1e-6,
+    settings: bool = False,
     **model,
 ):
     """Exact gradients of scalar results of a run by IDAS adjoints (README: "Gradients by adjoints").
 
     ``of``: results such as ``"v@10,y_c@10"`` or ``["mean(ay_b)", "final(v)"]`` (NAME@T, final,
     mean, rms, integral, max, min, peak); ``free``: parameter names (default every parameter
-    the variant uses); ``model``: the model choice (see `simulate`; compiled unless
+    the variant uses but g and the road slopes, `SETTINGS`, which ``settings=True`` adds);
+    ``model``: the model choice (see `simulate`; compiled unless
     ``compiled=False``). Returns a `GradientResult` (``.gradients[result][parameter]``,
     ``.normalised``, ``.save(folder)``). The gradient is exact up to the integration
     tolerances (tighten ``rtol``/``atol`` for more digits). A second call with the same
@@ -198,7 +202,7 @@ def gradient(
     r = _resolve(scenario, model)
     refuse_variable_dof(r.model, "gradient")
     results = parse_results(of, r.model.output_names, r.scenario.duration)
-    names = r.model.check_free(list(free), "--free", used=False) if free else used_parameters(r.model)
+    names = r.model.check_free(list(free), "--free", used=False) if free else used_parameters(r.model, settings)
     sim = r.simulator(SolverOptions(rtol=rtol, atol=atol))
     return gradients(sim, r.scenario, r.parameters, results, names, dt=output_step, method=method,
                      compiled=r.choice.compiled)  # fmt: skip
@@ -217,7 +221,10 @@ def fit(
     out: Path | None = None,
     **model,
 ):
-    """Fit ``free`` parameters to measured runs (CSV files with a ``t`` column); returns a FitResult.
+    """Fit ``free`` parameters to measured runs; returns a FitResult.
+
+    ``data``: one measured run or a list of them, each a CSV file or a table in memory (a pandas
+    DataFrame, a dict of arrays or a structured array) with a ``t`` column (s) and vocabulary columns.
 
     ``bounds``: name -> (low, high); ``sigma``: noise level per signal (estimated from the
     residuals where not given); ``signals``: which measured columns to fit (default all);
@@ -243,22 +250,24 @@ def fit(
 
 
 def experiments(data, scenario: Scenario, model: Model, sigma: dict | None = None, signals=None) -> list:
-    """One `Experiment` per measured CSV file (``data``: a path or a list of paths) of a scenario."""
+    """One `Experiment` per measured run of a scenario (``data``: one run or a list of them, each a
+    CSV path or a table in memory, see `fit`)."""
     from vehicle_eom.runtime.errors import DataError
-    from vehicle_eom.runtime.inputs.data import read_measurement
+    from vehicle_eom.runtime.inputs.data import in_memory_columns, read_measurement
     from vehicle_eom.runtime.studies.fit import Experiment
     from vehicle_eom.runtime.suggest import did_you_mean
 
-    files = [data] if isinstance(data, (str, Path)) else list(data)
-    exps = [
-        Experiment(read_measurement(f, model.output_names, scenario.duration, sigma or {}, signals),
-                   scenario.inputs, scenario.initial_speed, str(f))
-        for f in files
-    ]  # fmt: skip
+    # a DataFrame or a dict iterates over its column names: it is one run, never a list of files
+    runs = [data] if isinstance(data, (str, Path)) or in_memory_columns(data) is not None else list(data)
+    exps = []
+    for k, run in enumerate(runs, start=1):
+        name = str(run) if isinstance(run, (str, Path)) else f"{k} ({type(run).__name__})"
+        m = read_measurement(run, model.output_names, scenario.duration, sigma or {}, signals, name=name)
+        exps.append(Experiment(m, scenario.inputs, scenario.initial_speed, name))
     fitted = list(dict.fromkeys(n for e in exps for n in e.measurement.signals))
-    for name in sigma or {}:  # a noise level of a column no file has would be silently unused
+    for name in sigma or {}:  # a noise level of a column no run has would be silently unused
         if name not in fitted:
-            where = f"the data file {files[0]}" if len(files) == 1 else f"the {len(files)} data files"
+            where = f"the data {exps[0].name}" if len(exps) == 1 else f"the {len(exps)} measured runs"
             raise DataError(
                 f"--sigma {name}: no fitted column {name!r} in {where} (fitted: {', '.join(fitted)})"
                 + did_you_mean(name, fitted)
@@ -328,10 +337,16 @@ def sweep(
     return SweepResult(dsg, ds, out)
 
 
-def used_parameters(model: Model) -> list[str]:
-    """The parameters a variant's equations use."""
+#: Parameters that set the test rather than describe the car: a constant of nature and the road's
+#: geometry. Rankings leave them out unless asked (``settings=True``, ``--include-settings``):
+#: g moves every load at once, and the slopes, at zero, are normalised by a reference value.
+SETTINGS = {"g": "constant of nature", "alpha_x": "road geometry", "alpha_y": "road geometry"}
+
+
+def used_parameters(model: Model, settings: bool = True) -> list[str]:
+    """The parameters a variant's equations use (without `SETTINGS` unless ``settings``)."""
     unused = set(model.info.get("unused_parameters", ()))
-    return [n for n in model.parameter_names if n not in unused]
+    return [n for n in model.parameter_names if n not in unused and (settings or n not in SETTINGS)]
 
 
 def refuse_variable_dof(model: Model, what: str) -> None:

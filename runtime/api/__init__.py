@@ -58,11 +58,13 @@ _LAZY = {
     "sweep": "vehicle_eom.runtime.public",
     "Solution": "vehicle_eom.runtime.solution",
     "optimise": "vehicle_eom.runtime.studies.optimise",
+    "simulate_fmu": "vehicle_eom.runtime.fmu.simulate",
 }
 
 if TYPE_CHECKING:  # what the lazy names are, for type checkers and editors
     from vehicle_eom.runtime import procedures
     from vehicle_eom.runtime.choice import ModelChoice
+    from vehicle_eom.runtime.fmu.simulate import simulate_fmu
     from vehicle_eom.runtime.inputs.scenario import Scenario, load_scenario
     from vehicle_eom.runtime.integrate import EventOptions, Simulator, SolverOptions, make_simulator
     from vehicle_eom.runtime.model import Model, load_model
@@ -124,5 +126,6 @@ __all__ = [
     "procedures",
     "sensitivity",
     "simulate",
+    "simulate_fmu",
     "sweep",
 ]
