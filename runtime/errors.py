@@ -23,6 +23,10 @@ class DataError(VehicleEOMError, ValueError):
     """Measured data is invalid; the message names the file, column and row."""
 
 
+class TyreFileError(DataError):
+    """A tyre property file (.tir) is invalid; the message names the file, the line and the key."""
+
+
 class SimulationError(VehicleEOMError):
     """The integrator failed. ``solution`` holds what was computed up to ``t_fail``.
 

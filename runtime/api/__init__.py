@@ -16,6 +16,7 @@ The public Python API::
 - `optimise`: move parameters so that a procedure's KPIs meet targets;
 - `procedures`: the standard test procedures (``ve.procedures.step_steer(...)``);
 - `load_model`, `Simulator` and `SolverOptions` for repeated runs of one model;
+- `Tyre`: a tyre from a .tir file (MF 6.1/6.2, PAC2002) alone: forces, stiffnesses, charts;
 - `Scenario`, `Parameters`, `Solution`, and the exceptions (all derive from `VehicleEOMError`).
 
 This package is the folder runtime/api of the source tree; the implementation lives in
@@ -34,6 +35,7 @@ from vehicle_eom.runtime.errors import (
     ParameterError,
     ScenarioError,
     SimulationError,
+    TyreFileError,
     VehicleEOMError,
 )
 
@@ -58,6 +60,7 @@ _LAZY = {
     "sweep": "vehicle_eom.runtime.public",
     "Solution": "vehicle_eom.runtime.solution",
     "optimise": "vehicle_eom.runtime.studies.optimise",
+    "Tyre": "vehicle_eom.runtime.tyre",
 }
 
 if TYPE_CHECKING:  # what the lazy names are, for type checkers and editors
@@ -69,6 +72,7 @@ if TYPE_CHECKING:  # what the lazy names are, for type checkers and editors
     from vehicle_eom.runtime.public import Parameters, export_fmu, fit, gradient, sensitivity, simulate, sweep
     from vehicle_eom.runtime.solution import Solution
     from vehicle_eom.runtime.studies.optimise import optimise
+    from vehicle_eom.runtime.tyre import Tyre
 
 
 def _version() -> str:
@@ -112,6 +116,8 @@ __all__ = [
     "Simulator",
     "Solution",
     "SolverOptions",
+    "Tyre",
+    "TyreFileError",
     "VehicleEOMError",
     "__version__",
     "export_fmu",

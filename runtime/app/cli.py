@@ -13,6 +13,7 @@ procedure        a standard test procedure (ISO 4138, ISO 7401, ...) on the clos
 animate          an animation of a run (from above and from behind), GIF or MP4
 optimise         move parameters so that a procedure's KPIs meet targets (adjoint gradients)
 export-fmu       the model as an FMI 2.0 Model Exchange FMU (checked with FMPy)
+tyre             a tyre property file (.tir) alone: its standard charts and tyre.json
 calibrate-paper  recalibrate the paper scenario's transient parameters
 bench            benchmarks (derive, simulate, fit, sweep, fmu, procedures, gradient), a table of medians
 
@@ -155,6 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_study_commands(sub)
     _add_procedure_commands(sub)
     _add_tool_commands(sub)
+    _add_tyre_commands(sub)
     return ap
 
 
@@ -390,6 +392,13 @@ def _add_tool_commands(sub) -> None:
     )
     b.add_argument("--repeat", type=int, default=None, help="repetitions (default per benchmark)")
     b.add_argument("--json", action="store_true", help="print JSON instead of a table")
+
+
+def _add_tyre_commands(sub) -> None:
+    """The subcommand tyre: a tyre property file on its own."""
+    ty = sub.add_parser("tyre", help="a tyre property file (.tir) alone: the standard charts and tyre.json")
+    ty.add_argument("--tir", type=Path, required=True, metavar="FILE", help="the .tir file (MF 6.1, 6.2 or PAC2002)")
+    ty.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for tyre.png and tyre.json")
 
 
 def main(argv=None) -> int:
@@ -792,6 +801,16 @@ def cmd_calibrate(args) -> int:
     return 0
 
 
+def cmd_tyre(args) -> int:
+    from vehicle_eom.runtime.tyre import Tyre, tyre_report
+
+    t0 = time.perf_counter()
+    written = tyre_report(args.tir, args.out)
+    print(Tyre.from_tir(args.tir))
+    print(f"wrote {', '.join(str(w) for w in written)} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
 def cmd_bench(args) -> int:
     from vehicle_eom.runtime.app.bench import run_bench
 
@@ -814,6 +833,7 @@ COMMANDS = {
     "export-fmu": cmd_export_fmu,
     "calibrate-paper": cmd_calibrate,
     "bench": cmd_bench,
+    "tyre": cmd_tyre,
 }
 
 
