@@ -14,8 +14,8 @@ def _loads(tyre) -> list[float]:
 
 
 def _pure_slip(ax, tyre) -> None:
-    alpha = np.radians(np.linspace(-15, 15, 301))
-    kappa = np.linspace(-0.5, 0.5, 301)
+    alpha = np.radians(np.linspace(-15, 15, 121))
+    kappa = np.linspace(-0.5, 0.5, 121)
     for i, Fz in enumerate(_loads(tyre)):
         label = f"Fz = {Fz / 1e3:.1f} kN"
         lat = tyre.forces(0.0, alpha, Fz)
@@ -31,7 +31,7 @@ def _pure_slip(ax, tyre) -> None:
 
 
 def _envelope(ax, tyre) -> None:
-    kappa = np.linspace(-0.6, 0.6, 401)
+    kappa = np.linspace(-0.6, 0.6, 241)
     for i, deg in enumerate((0, 1, 2, 4, 8)):
         f = tyre.forces(kappa, np.radians(deg), tyre.nominal_load)
         ax.plot(f.Fy / 1e3, f.Fx / 1e3, color=f"C{i}", label=f"alpha = {deg} deg")
