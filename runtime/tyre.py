@@ -28,6 +28,7 @@ NUMPY = mf61.Math.of(np)
 SIDES = ("left", "right")
 #: loads of the charts and the summary, as multiples of FNOMIN
 LOAD_FACTORS = (0.5, 1.0, 1.5, 2.0)
+FORCE_NAMES = ("Fx", "Fy", "Mz", "Mx", "My")
 
 
 class TyreForces(NamedTuple):
@@ -126,7 +127,7 @@ class Tyre:
             sets My's speed terms; default the file's LONGVL.
         """
         out = self._evaluate(slip_ratio, slip_angle, load, camber, pressure, side, speed)
-        return TyreForces(*(np.asarray(out[k]) for k in TyreForces._fields))
+        return TyreForces(*(np.asarray(out[k]) for k in FORCE_NAMES))
 
     def terms(self, slip_ratio, slip_angle, load, camber=0.0, pressure=None, side="left", speed=None) -> dict:
         """Every term of ``mf61.steady_state`` (G_xalpha, G_ykappa, the shifts, ...), as ``forces``."""
@@ -153,7 +154,7 @@ class Tyre:
         """The standard charts (a matplotlib Figure); written to ``path`` (PNG) if given."""
         from vehicle_eom.runtime.reports.tyre_charts import tyre_figure
 
-        return tyre_figure(self, path)
+        return tyre_figure(self, [f * self.nominal_load for f in LOAD_FACTORS], path)
 
 
 def _per_load(fn, Fz0: float) -> tuple[float, float, float]:

@@ -7,16 +7,10 @@ import numpy as np
 from vehicle_eom.runtime.reports.plots import save_figure, subplots
 
 
-def _loads(tyre) -> list[float]:
-    from vehicle_eom.runtime.tyre import LOAD_FACTORS
-
-    return [f * tyre.nominal_load for f in LOAD_FACTORS]
-
-
-def _pure_slip(ax, tyre) -> None:
+def _pure_slip(ax, tyre, loads) -> None:
     alpha = np.radians(np.linspace(-15, 15, 121))
     kappa = np.linspace(-0.5, 0.5, 121)
-    for i, Fz in enumerate(_loads(tyre)):
+    for i, Fz in enumerate(loads):
         label = f"Fz = {Fz / 1e3:.1f} kN"
         lat = tyre.forces(0.0, alpha, Fz)
         ax[0].plot(np.degrees(alpha), lat.Fy / 1e3, color=f"C{i}", label=label)
@@ -54,12 +48,12 @@ def _load_dependence(ax, tyre) -> None:
         a.axvline(tyre.nominal_load / 1e3, color="0.6", lw=0.8, ls="--")
 
 
-def tyre_figure(tyre, path=None):
-    """Six panels: Fy, Mz against alpha and Fx against kappa at four loads, the combined-slip
+def tyre_figure(tyre, loads, path=None):
+    """Six panels: Fy, Mz against alpha and Fx against kappa at ``loads`` (N), the combined-slip
     envelope at nominal load, slip stiffnesses and peak friction against load (ISO 8855 axes, left side)."""
     fig, ax = subplots(2, 3, figsize=(15, 8.5))
     ax = ax.ravel()
-    _pure_slip(ax[:3], tyre)
+    _pure_slip(ax[:3], tyre, loads)
     _envelope(ax[3], tyre)
     _load_dependence(ax[4:], tyre)
     for a in ax:
