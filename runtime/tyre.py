@@ -24,6 +24,10 @@ from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.files import atomic_write_text
 from vehicle_eom.runtime.inputs.tir import TirFile, read_tir
 
+#: The shipped tyre property files (runtime/inputs/tyres/, with their sources and licences).
+SAMPLE_DIR = Path(__file__).resolve().parent / "inputs" / "tyres"
+SAMPLES = ("externdata_sample_225_50R17", "chrono_pac2002_185_80R14")
+
 NUMPY = mf61.Math.of(np)
 SIDES = ("left", "right")
 #: loads of the charts and the summary, as multiples of FNOMIN
@@ -62,6 +66,13 @@ class Tyre:
     def from_tir(cls, path) -> Tyre:
         """Read a .tir file (MF 6.1, 6.2 or PAC2002); raises ``TyreFileError`` naming file, line and key."""
         return cls(read_tir(path))
+
+    @classmethod
+    def sample(cls, name: str = "externdata_sample_225_50R17") -> Tyre:
+        """A tyre property file shipped with the package (`SAMPLES`; sources and licences in their SOURCES.md)."""
+        if name not in SAMPLES:
+            raise ParameterError(f"no sample tyre {name!r}; the samples are {', '.join(SAMPLES)}")
+        return cls.from_tir(SAMPLE_DIR / f"{name}.tir")
 
     @property
     def fmt(self) -> str:

@@ -207,7 +207,7 @@ def test_the_cache_is_private_whatever_the_umask(cache):
         os.umask(old)
     modes = {p.suffix: stat.S_IMODE(p.stat().st_mode) for p in cache.iterdir()}
     assert stat.S_IMODE(cache.stat().st_mode) == 0o700
-    assert modes == {".so": 0o700, ".c": 0o600, ".sha256": 0o600}
+    assert modes == {".so": 0o700, ".c": 0o600, ".sha256": 0o600}  # the library, its parts' sources, its record
 
 
 def test_a_cache_others_could_change_is_refused(cache):
@@ -250,7 +250,7 @@ def test_cache_temporary_files_never_follow_a_planted_link(tmp_path, cache, monk
     _compile()
     assert victim.read_text() == "mine"
     assert sorted(p.name for p in cache.iterdir() if not p.is_symlink()) == sorted(
-        [lib.name, lib.stem + ".c", lib.name + ".sha256"]
+        [lib.name, lib.stem + ".fn.c", lib.name + ".sha256"]  # the source of its one part (no derivatives)
     )
 
 
@@ -266,7 +266,7 @@ def test_a_failed_build_leaves_nothing_behind(cache, monkeypatch, step):
         raise OSError(errno.ENOSPC, "No space left on device", str(cache / "x.tmp"))
 
     if step == "compiler":
-        monkeypatch.setattr(compiled, "run_compiler", lambda command: (_ for _ in ()).throw(KeyboardInterrupt()))
+        monkeypatch.setattr(compiled, "run_compilers", lambda commands: (_ for _ in ()).throw(KeyboardInterrupt()))
         expected = KeyboardInterrupt
     else:
         monkeypatch.setattr(compiled, "_write_new" if step == "source" else "_write_record", full)
@@ -306,7 +306,7 @@ from vehicle_eom.runtime.integrate import compiled
 lines = ["#include <math.h>", "double big(double x) {", "  double a = x, b = 1.0, c = 2.0;"]
 lines += [f"  a = a * {1 + i * 1e-7!r} + sin(b) * {i % 7 + 1}.0; b = b + cos(a) * c; c = c * 0.5 + a;"
           for i in range(1500)]  # about 15 s of gcc -O2: it would outlive the checks below
-compiled._source = lambda *args, **kwargs: "\\n".join(lines) + "\\n  return a + b + c;\\n}\\n"
+compiled._sources = lambda *args, **kwargs: [("fn", "\\n".join(lines) + "\\n  return a + b + c;\\n}\\n")]
 if sys.argv[1] == "cli":
     signal.signal(signal.SIGTERM, signal.default_int_handler)  # as the command line's main does
 x = ca.SX.sym("x")

@@ -306,3 +306,15 @@ def test_to_json_and_the_command_write_the_summary_and_charts(tmp_path, sample):
     written = json.loads((tmp_path / "tyre.json").read_text())
     assert written["format"] == "PAC2002" and written["units"]["cornering_stiffness"]["value"] == "N/rad"
     assert (tmp_path / "tyre.png").stat().st_size > 50_000
+
+
+def test_the_shipped_samples_are_found_by_name_with_their_sources():
+    from vehicle_eom.runtime.errors import ParameterError
+    from vehicle_eom.runtime.tyre import SAMPLE_DIR, SAMPLES, Tyre
+
+    sources = (SAMPLE_DIR / "SOURCES.md").read_text()
+    for name in SAMPLES:
+        assert Tyre.sample(name).nominal_load > 0
+        assert f"{name}.tir" in sources
+    with pytest.raises(ParameterError, match="the samples are"):
+        Tyre.sample("nope")

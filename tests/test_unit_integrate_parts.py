@@ -117,3 +117,30 @@ def test_reference_scales_are_nominal_or_half_the_allowed_range(model):
     assert how == ["nominal", "half range"]
     e = entries[names[zero]]
     assert scale[0] == abs(p[nonzero]) and scale[1] == pytest.approx((e["high"] - e["low"]) / 2)
+
+
+def test_a_library_is_built_from_its_parts_side_by_side(tmp_path, monkeypatch):
+    """Function, Jacobian, forward and reverse derivative compile as separate translation units
+    (the Jacobian at PART_OPTIMISATION's level), linked into one library whose derivatives
+    equal CasADi's own."""
+    import casadi as ca
+
+    import vehicle_eom.runtime.integrate.compiled as compiled
+
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("VEHICLE_EOM_CACHE", str(cache))
+    commands = []
+    run = compiled.run_compilers
+    monkeypatch.setattr(compiled, "run_compilers", lambda cmds: commands.extend(cmds) or run(cmds))
+    x = ca.SX.sym("x", 2)
+    f = ca.Function("g2", [x], [ca.vertcat(ca.sin(x[0]) * x[1], x[0] ** 3)], ["x"], ["y"])
+    ext, message = compiled.compile_function(f, "unit_g2")
+    assert message.startswith("compiled model"), message
+    parts = sorted(p.name.split(".")[-2] for p in cache.glob("unit_g2-*.c"))
+    assert parts == ["adj", "fn", "fwd", "jac"]
+    opt = {c[c.index("-o") + 1].rsplit("/", 1)[-1]: c[1] for c in commands}
+    assert opt == {"fn.o": "-O2", "jac.o": compiled.PART_OPTIMISATION["jac"], "fwd.o": "-O2", "adj.o": "-O2"}
+    x0, seed = ca.DM([0.3, -1.2]), ca.DM([0.7, 0.2])
+    np.testing.assert_allclose(np.array(ext.jacobian()(x0, 0)), np.array(f.jacobian()(x0, 0)), rtol=1e-15)
+    np.testing.assert_allclose(np.array(ext.forward(1)(x0, 0, seed)), np.array(f.forward(1)(x0, 0, seed)), rtol=1e-15)
+    np.testing.assert_allclose(np.array(ext.reverse(1)(x0, 0, seed)), np.array(f.reverse(1)(x0, 0, seed)), rtol=1e-15)

@@ -41,7 +41,14 @@ from vehicle_eom.runtime.errors import CompileCacheError
 # no contraction into fused multiply-adds: each operation rounds as in CasADi's own
 # evaluation, so compiled and interpreted runs agree to round-off on every platform
 CFLAGS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
-SOURCE_LAYOUT = "fn, jacobian, forward(1), reverse(1)"  # part of the cache key: change with _source
+#: Optimisation of each part of a library (`_sources`); the others get CFLAGS' -O2. The full
+#: Jacobian is one very large function that IDAS calls once per Newton-matrix update (77
+#: times in a 10 s paper run, against 1006 residuals): gcc needs 9 s for it at -O1 or -O2
+#: and 1.5 s at -O0, and a compiled run is no slower with it unoptimised (measured 38.5 ms
+#: against 37.5 ms on a loaded machine); the same holds for the forward derivative of the
+#: Jacobian (second-order sensitivities).
+PART_OPTIMISATION = {"jac": "-O0", "jac_fwd": "-O0"}
+SOURCE_LAYOUT = "fn, jacobian, forward(1), reverse(1); one translation unit each"  # in the key: change with _sources
 ELSEWHERE = "or set VEHICLE_EOM_CACHE to another folder"
 
 
@@ -144,9 +151,10 @@ def compile_function(
         graph = fn.serialize()
     except RuntimeError:  # not serialisable: key on the generated source instead
         graph = None
-    source = None if graph is not None else _source(fn, name, derivatives, second_order)
+    source = None if graph is not None else "\n".join(text for _, text in _sources(fn, name, derivatives, second_order))
     layout = SOURCE_LAYOUT + (", forward(1) of the jacobian" if second_order else "")
-    key = "|".join([graph or source, name, str(derivatives), layout, ca.__version__, cc, " ".join(CFLAGS)])
+    flags = " ".join(CFLAGS) + " " + repr(sorted(PART_OPTIMISATION.items()))
+    key = "|".join([graph or source, name, str(derivatives), layout, ca.__version__, cc, flags])
     digest = hashlib.sha256(key.encode()).hexdigest()
     folder = private_cache()
     lib = folder / f"{name}-{digest[:16]}.so"
@@ -160,7 +168,7 @@ def compile_function(
             _cache_io(folder, lib.unlink)
     if not lib.exists():
         with _sigterm_ends_the_build():
-            failure = _build(cc, folder, lib, digest, lambda: source or _source(fn, name, derivatives, second_order),
+            failure = _build(cc, folder, lib, digest, lambda: _sources(fn, name, derivatives, second_order),
                              name, derivatives, second_order)  # fmt: skip
         if failure:
             return fn, failure
@@ -182,17 +190,23 @@ def _build(cc, folder: Path, lib: Path, digest: str, source, name, derivatives, 
     print(f"compiling {name} ({what}) with {cc} (once; cached in {folder}) ...", end="", file=sys.stderr,
           flush=True)  # fmt: skip
     t0 = time.perf_counter()
-    src = lib.with_suffix(".c")
     work = _cache_io(folder, tempfile.mkdtemp, prefix=f".{lib.stem}.", suffix=".tmp", dir=folder)
     try:
-        text = f"/* sha256 {digest} */\n" + source()
-        _cache_io(folder, _write_new, Path(work) / src.name, text.encode())
-        _cache_io(folder, os.replace, Path(work) / src.name, src)
+        objects, commands = [], []
+        for part, text in source():
+            # each part is a translation unit of its own, kept beside the library
+            src = lib.with_name(f"{lib.stem}.{part}.c")
+            _cache_io(folder, _write_new, Path(work) / src.name, f"/* sha256 {digest} */\n{text}".encode())
+            _cache_io(folder, os.replace, Path(work) / src.name, src)
+            obj = Path(work) / f"{part}.o"
+            opt = PART_OPTIMISATION.get(part, CFLAGS[0])
+            commands.append([cc, opt, *CFLAGS[1:-1], "-c", str(src), "-o", str(obj)])
+            objects.append(str(obj))
         built = Path(work) / lib.name
-        proc = run_compiler([cc, *CFLAGS, str(src), "-o", str(built), "-lm"])
+        proc = run_compilers(commands) or run_compiler([cc, *CFLAGS[1:], *objects, "-o", str(built), "-lm"])
         ended = "failed" if proc.returncode else "done"
         if proc.returncode != 0:
-            return f"compiling {src} with {cc} failed ({proc.stderr.strip()[:500]}): running interpreted"
+            return f"compiling {name} with {cc} failed ({proc.stderr.strip()[:500]}): running interpreted"
         _cache_io(folder, os.chmod, built, 0o700)  # the linker's mode follows the umask
         # the record first: a library without a matching record is rebuilt, never loaded
         _cache_io(folder, _write_record, lib, built, Path(work))
@@ -239,6 +253,32 @@ def run_compiler(command: list[str]) -> subprocess.CompletedProcess:
         _end_group(proc)
         raise
     return subprocess.CompletedProcess(command, proc.returncode, out, err)
+
+
+def run_compilers(commands: list[list[str]]) -> subprocess.CompletedProcess | None:
+    """Run compiler commands side by side, at most one per core; None when all succeed, else the first failure.
+
+    Each runs in its own process group, and every group still running is ended on every
+    way out (as `run_compiler`).
+    """
+    pending, running, failed = list(commands), [], None
+    try:
+        while pending or running:
+            while pending and len(running) < max(1, os.cpu_count() or 1):
+                command = pending.pop(0)
+                proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                        start_new_session=True)  # fmt: skip
+                running.append((command, proc))
+            command, proc = running[0]
+            out, err = proc.communicate()
+            running.pop(0)
+            if proc.returncode != 0 and failed is None:
+                failed = subprocess.CompletedProcess(command, proc.returncode, out, err)
+    except BaseException:
+        for _, proc in running:
+            _end_group(proc)
+        raise
+    return failed
 
 
 def _end_group(proc: subprocess.Popen) -> None:
@@ -319,17 +359,24 @@ def _verified(path: str, size: int, mtime_ns: int) -> bool:
         return False
 
 
-def _source(fn: ca.Function, name: str, derivatives: bool, second_order: bool = False) -> str:
-    """C source of ``fn`` (and its Jacobian, forward and reverse derivatives)."""
+def _sources(fn: ca.Function, name: str, derivatives: bool, second_order: bool = False) -> list[tuple[str, str]]:
+    """(part, C source) of ``fn`` and, with ``derivatives``, its Jacobian, forward and reverse derivatives.
+
+    Each part is generated on its own (its helpers are static), so the parts compile side
+    by side and link into one library whose symbols casadi.external finds by name
+    (``NAME``, ``jac_NAME``, ``fwd1_NAME``, ``adj1_NAME``, ``fwd1_jac_NAME``).
+    """
+    parts = [("fn", fn)]
+    if derivatives:
+        parts += [("jac", fn.jacobian()), ("fwd", fn.forward(1)), ("adj", fn.reverse(1))]
+        if second_order:
+            parts.append(("jac_fwd", fn.jacobian().forward(1)))
+    out = []
     with tempfile.TemporaryDirectory() as tmp:
-        cname = f"{name}.c"
-        cg = ca.CodeGenerator(cname, {"with_header": False})
-        cg.add(fn)
-        if derivatives:
-            cg.add(fn.jacobian())
-            cg.add(fn.forward(1))
-            cg.add(fn.reverse(1))
-            if second_order:
-                cg.add(fn.jacobian().forward(1))  # "fwd1_jac_<name>", found by casadi.external
-        cg.generate(tmp + os.sep)
-        return (Path(tmp) / cname).read_text()
+        for part, f in parts:
+            cname = f"{name.rstrip('_')}_{part}.c"  # CasADi refuses names with a double underscore
+            cg = ca.CodeGenerator(cname, {"with_header": False})
+            cg.add(f)
+            cg.generate(tmp + os.sep)
+            out.append((part, (Path(tmp) / cname).read_text()))
+    return out
