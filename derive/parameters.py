@@ -326,16 +326,7 @@ PARAMETERS: tuple[Parameter, ...] = (
     _p("a_fl1", "N*m", "eq 14 full-load curve, constant (n_d in rpm)", 170.0, _MAPS),
     _p("a_fl2", "N*m*min", "eq 14 full-load curve, coefficient of n_d (rpm)", 0.08, _MAPS),
     _p("a_fl3", "N*m*min^2", "eq 14 full-load curve, coefficient of n_d^2 (rpm)", -2.0e-5, _MAPS),
-    _p(
-        "M_eps",
-        "N*m",
-        "half-width of the band where the full-load cap min(M, M_fl) is blended (exact beyond it)",
-        2.0,
-        _NUM,
-        0,
-        100.0,
-        True,
-    ),
+    _p("M_eps", "N*m", "smoothing width of the full-load cap min(M, M_fl)", 2.0, _NUM, 0, 100.0, True),
     # --- idle governor
     _p("n_idle", "rpm", "idle speed the governor holds", 800.0, "typical passenger-car diesel", 0, 5000.0, True),
     _p(
@@ -348,16 +339,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         10.0,
         True,
     ),
-    _p(
-        "phi_gov_eps",
-        "rad",
-        "half-width of the band where the governor's max(pedal, governor) is blended (exact beyond it)",
-        1e-3,
-        _NUM,
-        0,
-        0.1,
-        True,
-    ),
+    _p("phi_gov_eps", "rad", "smoothing width of the governor's max(pedal, governor)", 1e-3, _NUM, 0, 0.1, True),
     _p("k", "N*m*min", "eq 13 slope of the straight partial characteristics (n_d in rpm)", -0.01, _MAPS),
     _p("a_i", "N*m/m", "eq 13 intercept per metre of rack travel, a_i(h) = a_i * h", 2.5e4, _MAPS),
     # --- Approach 2: transient cyclic fuel delivery (eq 18)

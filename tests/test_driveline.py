@@ -56,29 +56,6 @@ def test_a_car_at_rest_with_the_clutch_open_idles_and_stays_at_rest():
     assert np.max(np.abs(sol["M_c"])) < 1e-9  # an open clutch carries nothing
 
 
-@pytest.mark.parametrize("variant", ["a1-mf", "a2s-mf"])
-def test_a_released_pedal_above_idle_injects_no_fuel(variant):
-    """Coasting in gear above the governor's band, the torque is the maps' drag at zero rack
-    (eq 15-16 with h = 0, below the full-load cap of eq 14), exactly: the governor's and the
-    cap's blends reach nothing beyond their bands."""
-    model = load_model(variant)
-    P = model.defaults()
-    sol = Simulator(model).run(inputs={"phi_p": Constant(0.0), "gear": Constant(3.0)},
-                               parameters=model.pack_parameters({}), duration=1.0, output_step=0.1,
-                               initial_speed=15.0)  # fmt: skip
-    w = sol["omega_d"]
-    assert np.all(w > math.pi * P["n_idle"] / 30 + 10 * P["phi_gov_eps"] / P["k_gov"])  # above the band
-    wp = P["i_p"] * w
-    q = P["b1"] + P["b2"] * wp + P["b4"] * wp**2  # eq 16, h = 0
-    drag = P["a1"] + P["a2"] * q + P["a3"] * w + P["a4"] * q**2 + P["a5"] * w**2 + P["a6"] * q * w  # eq 15
-    n = 30 * w / math.pi
-    assert np.all(drag < P["a_fl1"] + P["a_fl2"] * n + P["a_fl3"] * n**2 - P["M_eps"])  # eq 14 far away
-    assert np.all(drag < 0)  # the engine drags
-    assert np.max(np.abs(sol["h"])) == 0.0  # the rack stays shut
-    if variant == "a1-mf":  # the state form's fuel decays towards zero: compare the rack only
-        assert np.max(np.abs(sol["M_e"] - drag)) < 1e-12 * np.max(np.abs(drag))
-
-
 def test_braking_to_standstill_stops_and_the_distance_is_the_integral_of_the_deceleration(braking):
     k = braking.kpis
     assert list(k) == list(ve.procedures.PROCEDURES["braking"].kpis)  # the record lists every KPI

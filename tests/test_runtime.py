@@ -294,9 +294,7 @@ def test_linear_solvers_agree():
     for other in runs[1:]:
         for col in ("v", "y_c", "omega_w3", "N1"):
             scale = np.abs(runs[0][col]).max()
-            # measured against sparse LU: sparse QR 8e-13 (v) to 2e-11 (N1); dense LU, since the engine's
-            # compact blends (fmin/fmax), 2e-10 (v) to 9e-9 (N1, through the stiff suspension) of the peak
-            assert np.abs(other[col] - runs[0][col]).max() <= 1e-8 * scale, col
+            assert np.abs(other[col] - runs[0][col]).max() <= 1e-10 * scale, col  # measured <= 5e-13
 
 
 def test_bench_prints_a_table(monkeypatch, capsys):

@@ -122,27 +122,3 @@ def smooth_max(x, y, eps):
 def smooth_min(x, y, eps):
     """Smooth min(x, y) with width eps."""
     return (x + y - sp.sqrt((x - y) ** 2 + eps**2)) / 2
-
-
-def compact_ramp(x, width):
-    """max(x, 0), exactly, for |x| >= width; a C2 polynomial blend inside.
-
-    The blend's second derivative is 3 (1 - s^2) / (4 width), s = x / width, which vanishes
-    at s = +-1, so value, slope and curvature meet the two straight pieces there:
-    ramp = width (3 + 8 s + 6 s^2 - s^4) / 16 inside, 3 width / 16 at 0. Unlike the sqrt
-    forms above, whose correction eps^2 / (4 |x|) never vanishes, nothing of the blend
-    reaches beyond its band (an engine with the pedal released gets no fuel at all).
-    Written with Max and Min (CasADi's fmax and fmin), not a Piecewise.
-    """
-    s = sp.Min(sp.Max(x / width, -1), 1)
-    return width * (3 + 8 * s + 6 * s**2 - s**4) / 16 + sp.Max(x - width, 0)
-
-
-def compact_max(x, y, width):
-    """max(x, y), exactly, where |x - y| >= width; C2 (``compact_ramp``) inside."""
-    return y + compact_ramp(x - y, width)
-
-
-def compact_min(x, y, width):
-    """min(x, y), exactly, where |x - y| >= width; C2 (``compact_ramp``) inside."""
-    return x - compact_ramp(x - y, width)

@@ -4,17 +4,13 @@ Shared steady-state maps (paper's names):
 
 - pump speed omega_p = i_p * omega_d (eq 17); rack position h = i_r * phi_e, with phi_e
   the pedal angle phi_p or, below idle, the idle governor's, whichever is larger:
-  phi_e = max(phi_p, k_gov (omega_idle - omega_d)), omega_idle = pi n_idle / 30, so the
-  engine holds idle with a proportional droop when the clutch opens. The max is a compact
-  C2 blend of width phi_gov_eps (``compact_max``): exact outside the band, so with the
-  pedal released above omega_idle + phi_gov_eps / k_gov the rack is exactly 0 and the
-  engine only drags (a sqrt-smoothed max would inject phi_gov_eps / 2 of pedal there);
-  for a pedal angle phi_p >= 0 it equals max(phi_p, k_gov max(omega_idle - omega_d, 0));
+  phi_e = max(phi_p, k_gov max(omega_idle - omega_d, 0)), omega_idle = pi n_idle / 30
+  (both max smoothed with width phi_gov_eps), so the engine holds idle with a proportional
+  droop when the clutch opens;
 - cyclic fuel delivery q_c = b1 + b2 w_p + b3 h + b4 w_p^2 + b5 h^2 + b6 w_p h (eq 16);
 - effective torque M = a1 + a2 q + a3 w_d + a4 q^2 + a5 w_d^2 + a6 q w_d (eq 15);
 - external speed characteristic (full load), with n_d in rpm as in the paper:
-  M_fl = a_fl1 + a_fl2 n_d + a_fl3 n_d^2 (eq 14), which caps the torque: a compact C2
-  min of width M_eps, exact where the torque is M_eps or more below the cap.
+  M_fl = a_fl1 + a_fl2 n_d + a_fl3 n_d^2 (eq 14), which caps the torque (smooth min).
 
 Approaches (``ENGINES``):
 
@@ -36,7 +32,7 @@ from __future__ import annotations
 import sympy as sp
 from sympy.physics.mechanics import Torque
 
-from .base import ModelContext, compact_max, compact_min
+from .base import ModelContext, smooth_max, smooth_max0, smooth_min
 
 ENGINES = ("quasi_steady", "quasi_steady_linear", "transient_fuel", "fuel_state")
 
@@ -72,11 +68,9 @@ class Engine:
         eps = p["phi_gov_eps"]
         w_idle = sp.pi * p["n_idle"] / 30
         phi_gov = ctx.define(
-            "phi_gov", p["k_gov"] * (w_idle - w_d), "rad", "idle governor's pedal angle (negative above idle)"
+            "phi_gov", smooth_max0(p["k_gov"] * (w_idle - w_d), eps), "rad", "idle governor's pedal angle"
         )
-        # one max over pedal and governor, exact outside its band: with two nested smooth maxima the
-        # released pedal and the idle governor would meet at max(0, 0) and inject fuel above idle
-        phi_e = ctx.define("phi_e", compact_max(ctx.u["phi_p"], phi_gov, eps), "rad", "effective pedal angle")
+        phi_e = ctx.define("phi_e", smooth_max(ctx.u["phi_p"], phi_gov, eps), "rad", "effective pedal angle")
         h = ctx.define("h_rack", p["i_r"] * phi_e, "m", "fuel-rack position h = i_r phi_e")
         w_p = ctx.define("omega_p", p["i_p"] * w_d, "rad/s", "injection-pump speed (eq 17)")
         q_ss = cyclic_fuel_delivery(p, w_p, h)
@@ -102,6 +96,6 @@ class Engine:
         else:
             M_part = effective_torque(p, q_c, w_d)  # eq 15
         M_fl = ctx.define("M_fl", full_load_torque(p, n_d), "N*m", "full-load torque (eq 14)")
-        M_e = ctx.define("M_e", compact_min(M_part, M_fl, p["M_eps"]), "N*m", "effective engine torque")
+        M_e = ctx.define("M_e", smooth_min(M_part, M_fl, p["M_eps"]), "N*m", "effective engine torque")
         B = kin.B
         return [Torque(kin.crank, M_e * B.x), Torque(B, -M_e * B.x)]
