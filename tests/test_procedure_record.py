@@ -79,6 +79,7 @@ def test_gradients_of_a_kpi_without_one_say_why():
         (["procedure", "double-lane-change", "--gradient"], "bisection on the pass/fail"),
         (["procedure", "acceleration", "--gradient"], "threshold crossings of their own"),
         (["procedure", "braking", "--radius", "50"], "--radius is for steady-state-circular, not braking"),
+        (["procedure", "braking", "--include-settings"], "with --gradient"),
         (["optimise", "--procedure", "acceleration", "--target", "shifts=2", "--free", "mu"], "no gradient"),
         (
             ["optimise", "--procedure", "step-steer", "--target", "yaw_rate_peak_time_s=0.5", "--free", "mu"],
@@ -100,3 +101,78 @@ def test_procedure_help_lists_each_procedure_its_options_and_differentiated_kpis
         assert name in out and all(k in out for k in rec.kpis)
     assert "frequency-response: yaw_rate_gain_1hz_ratio, yaw_rate_phase_1hz_deg" in " ".join(out.split())
     assert "--shift-rpm RPM" in out and "default 4500" in out
+
+
+def _fake_braking(monkeypatch, seen: list):
+    """braking's record with a function that runs nothing and a gradient that records its ``free``."""
+    import dataclasses
+
+    from vehicle_eom.runtime.procedures.common import ProcedureResult, gradient_parameters, vehicle
+
+    car = vehicle()
+
+    def run(**_):
+        kpis = {k: 1.0 for k in PROCEDURES["braking"].kpis}
+        return ProcedureResult("braking", "test", {}, kpis, data={"car": car})
+
+    def gradient(result, free=None):
+        names = gradient_parameters(result.data["car"], free)
+        seen.append(names)
+        normalised = {n: 7.0 if n == "alpha_x" else 0.1 for n in names}
+        return {"kpi": "stopping_distance", "value": 1.0, "gradient": dict.fromkeys(names, 1.0),
+                "normalised": normalised, "reference_values": {"alpha_x": 0.5}}  # fmt: skip
+
+    class Now:  # a Lazy whose function is already here
+        def __init__(self, fn):
+            self.fn = fn
+
+        def resolve(self):
+            return self.fn
+
+        def __call__(self, **kwargs):
+            return self.fn(**kwargs)
+
+    fake = dataclasses.replace(PROCEDURES["braking"], function=Now(run), gradient=Now(gradient))
+    monkeypatch.setitem(PROCEDURES, "braking", fake)
+    return fake, car
+
+
+def test_kpi_gradients_leave_out_g_and_the_road_slopes_unless_asked(monkeypatch):
+    from vehicle_eom.runtime.public import SETTINGS, used_parameters
+
+    seen = []
+    record, car = _fake_braking(monkeypatch, seen)
+    result = record()
+    assert set(record.gradients(result)["stopping_distance"]["gradient"]) == set(used_parameters(car.model, False))
+    assert not {"g", "alpha_x", "alpha_y"} & set(seen[-1]) and "m" in seen[-1]
+    assert set(record.gradients(result, settings=True)["stopping_distance"]["gradient"]) >= set(SETTINGS)
+    assert record.gradients(result, free=["m"], settings=True)["stopping_distance"]["gradient"] == {"m": 1.0}
+
+
+def test_procedure_gradient_command_takes_include_settings_and_marks_zeros(monkeypatch, tmp_path, capsys):
+    import json
+
+    seen = []
+    _fake_braking(monkeypatch, seen)
+    assert main(["procedure", "braking", "--gradient", "--out", str(tmp_path / "a")]) == 0
+    assert not {"g", "alpha_x", "alpha_y"} & set(seen[-1])
+    assert main(["procedure", "braking", "--gradient", "--include-settings", "--out", str(tmp_path / "b")]) == 0
+    assert {"g", "alpha_x", "alpha_y"} <= set(seen[-1])
+    out = capsys.readouterr().out
+    assert "alpha_x* 7" in out and "* at zero, normalised by a reference value: alpha_x 0.5" in out
+    grads = json.loads((tmp_path / "b" / "kpi_gradients.json").read_text())
+    assert "g" in grads["stopping_distance"]["gradient"]
+    assert "g" not in json.loads((tmp_path / "a" / "kpi_gradients.json").read_text())["stopping_distance"]["gradient"]
+
+
+def test_kpis_json_carries_the_records_unit_of_every_kpi(tmp_path):
+    import json
+
+    from vehicle_eom.runtime.procedures.common import ProcedureResult
+
+    kpis = {k: 1.5 for k in PROCEDURES["step-steer"].kpis}
+    ProcedureResult("step-steer", "ISO 7401", {}, kpis).save(tmp_path)
+    saved = json.loads((tmp_path / "kpis.json").read_text())
+    assert {k: saved[k] for k in kpis} == kpis  # the KPIs stay numbers at their keys
+    assert saved["units"] == {k: kpi.unit for k, kpi in PROCEDURES["step-steer"].kpis.items()}
+    assert saved["units"]["yaw_rate_gain"] == "1/s" and set(saved) == {*kpis, "units"}

@@ -204,6 +204,7 @@ def test_procedure_command_writes_kpis_charts_and_report(tmp_path, capsys):
     kpis = json.loads((tmp_path / "kpis.json").read_text())
     assert set(kpis) >= {"yaw_rate_response_time_s", "yaw_rate_peak_time_s", "yaw_rate_overshoot",
                          "lateral_acceleration_response_time_s", "yaw_rate_gain"}  # fmt: skip
+    assert kpis["units"] == {k: ve.procedures.PROCEDURES["step-steer"].kpi(k).unit for k in kpis if k != "units"}
     assert (tmp_path / "step_steer.png").stat().st_size > 10_000
     report = (tmp_path / "report.md").read_text()
     assert "ISO 7401" in report and "speed_kmh: 60" in report

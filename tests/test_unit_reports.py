@@ -149,6 +149,7 @@ def test_fit_experiment_figure_has_the_signals_with_units():
     fig = fit_report.experiment_figure(res, 0, res.experiments[0], res.signal_units)
     assert [ax.get_ylabel() for ax in fig.axes] == ["v [m/s]", "n_d [rpm]"]
     assert all(ax.get_xlabel() == "t [s]" for ax in fig.axes)
+    assert [ax.get_ylabel() for ax in res.plot(0).axes] == ["v [m/s]", "n_d [rpm]"]  # FitResult's own units
     assert np.array_equal(fig.axes[0].lines[1].get_ydata(), res.fitted[(0, "v")])
 
 
@@ -243,8 +244,12 @@ def test_sweep_figures_and_report(tmp_path):
     assert len(fig.axes[0].lines[0].get_xdata()) == 7  # the failed sample left out
     indices = {"S1": np.array([0.9, 0.05]), "S1_conf": np.array([0.01, 0.01]), "ST": np.array([0.95, 0.06]),
                "ST_conf": np.array([0.02, 0.02])}  # fmt: skip
-    fig = sweep_report.indices_figure(design, "v_final", indices)
-    assert fig.axes[0].get_ylabel() == "Sobol index [-]"
+    fig = sweep_report.indices_figure(design, "v_final", indices, ds)
+    assert fig.axes[0].get_ylabel() == "Sobol index [-]" and "[" in fig.axes[0].get_xlabel()
+    assert [t.get_text() for t in fig.axes[0].get_xticklabels()] == ["m [kg]", "mu [-]"]
+    morris = {"mu_star": np.array([2.0, 0.5]), "mu_star_conf": np.array([0.1, 0.1]), "sigma": np.array([0.2, 0.1])}
+    fig = sweep_report.indices_figure(design, "v_final", morris, ds)
+    assert fig.axes[0].get_ylabel() == "elementary effect on v_final [m/s]"
     sweep_report.write_sweep_report(tmp_path, design, ds, "v_final", indices)
     md = (tmp_path / "report.md").read_text()
     assert "8 runs, 1 failed" in md and "- sample 5: IDA_CONV_FAIL" in md

@@ -400,6 +400,7 @@ def _add_procedure_commands(sub) -> None:
     pc.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
     pc.add_argument("--interpreted", action="store_true", help="run the interpreted model instead of compiled C code")
     pc.add_argument("--gradient", action="store_true", help=gradient_help())
+    pc.add_argument("--include-settings", action="store_true", help=f"with --gradient: {SETTINGS_HELP}")
     _add_model_args(pc, default=_PROCEDURE_DEFAULT)
 
     an = sub.add_parser("animate", help="an animation (GIF or MP4) of a run written by simulate")
@@ -806,16 +807,28 @@ def cmd_procedure(args) -> int:
         have = ", ".join(p.name for p in PROCEDURES.values() if p.differentiated)
         raise ParameterError(f"--gradient: {args.name} differentiates no KPI ({record.why_not_differentiated()}; "
                              f"differentiated: {have}); leave --gradient out")  # fmt: skip
+    if args.include_settings and not args.gradient:
+        raise ParameterError("--include-settings ranks the KPI gradients' parameters: give it with --gradient")
     t0 = time.perf_counter()
     result = record(**kwargs)
     written = result.save(args.out)
-    if args.gradient:
-        written += ve.procedures.save_kpi_gradient(record.gradients(result), args.out)
+    grads = record.gradients(result, settings=args.include_settings) if args.gradient else {}
+    if grads:
+        written += ve.procedures.save_kpi_gradient(grads, args.out)
     print(f"{result.name} ({result.standard}):")
     for k, v in result.kpis.items():
         shown = f"{v:.4g}" if isinstance(v, float) else ", ".join(f"{e:.4g}" for e in v) if isinstance(v, list) else v
         unit = result.kpi(k).unit
         print(f"  {k:40s} {shown}" + (f" {unit}" if unit not in ("", "-", "yes/no") else ""))
+    reference = {}
+    for k, g in grads.items():
+        ref = g.get("reference_values", {})
+        reference |= ref
+        top = sorted(g["normalised"].items(), key=lambda kv: -abs(kv[1]))[:5]
+        print(f"  {k}: largest (p/g) dg/dp: " + ", ".join(f"{n}{'*' if n in ref else ''} {v:.3g}" for n, v in top))
+    if reference:
+        refs = ", ".join(f"{n} {v:.3g}" for n, v in reference.items())
+        print(f"  * at zero, normalised by a reference value: {refs}")
     print(f"wrote {', '.join(str(w) for w in written)} ({time.perf_counter() - t0:.1f} s)")
     return 0
 

@@ -122,12 +122,15 @@ class ProcedureResult:
         return {k: self.kpi(k).unit for k in self.kpis}
 
     def save(self, folder: Path) -> list[Path]:
-        """Write kpis.json, report.md and the charts into ``folder``; return the files written."""
+        """Write kpis.json, report.md and the charts into ``folder``; return the files written.
+
+        kpis.json holds {kpi: value} and, after the KPIs, ``"units": {kpi: unit}`` (the record's).
+        """
         folder = output_path(folder, "folder")
         folder.mkdir(parents=True, exist_ok=True)
         written = []
         path = folder / "kpis.json"
-        atomic_write_text(path, json.dumps(_jsonable(self.kpis), indent=2) + "\n")
+        atomic_write_text(path, json.dumps(_jsonable({**self.kpis, "units": self.units}), indent=2) + "\n")
         written.append(path)
         for name, draw in self.charts.items():
             target = folder / name
@@ -183,11 +186,12 @@ def run(car: Vehicle, loop: ClosedLoop, inputs: dict, duration: float, speed: fl
                        throw=throw)  # fmt: skip
 
 
-def gradient_parameters(car: Vehicle, free: list[str] | None) -> list[str]:
-    """The vehicle parameters a KPI gradient is taken to: ``free``, or every one the variant uses."""
+def gradient_parameters(car: Vehicle, free: list[str] | None, settings: bool = False) -> list[str]:
+    """The vehicle parameters a KPI gradient is taken to: ``free``, or every one the variant uses
+    but g and the road slopes (`public.SETTINGS`, which ``settings=True`` adds)."""
     from vehicle_eom.runtime.public import used_parameters
 
-    return [n for n in (list(free) if free else used_parameters(car.model)) if not n.startswith("drv_")]
+    return [n for n in (list(free) if free else used_parameters(car.model, settings)) if not n.startswith("drv_")]
 
 
 def kpi_gradient(kpi: str, value: float, d, names: list[str], car: Vehicle, reference: dict, method: str,

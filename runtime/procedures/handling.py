@@ -458,7 +458,6 @@ def step_steer_gradient(res: ProcedureResult, free: list[str] | None = None, sam
     Returns {"kpi", "value", "gradient": {p: dg/dp}, "normalised": {p: (p/g) dg/dp}, "method"}.
     """
     from vehicle_eom.runtime.inputs.scenario import Scenario
-    from vehicle_eom.runtime.public import used_parameters
     from vehicle_eom.runtime.studies.gradient import Result, gradients
 
     car, v, amp, t_step = res.data["car"], res.data["speed"], res.data["amplitude"], res.data["t_step"]
@@ -468,8 +467,7 @@ def step_steer_gradient(res: ProcedureResult, free: list[str] | None = None, sam
     sim, p = car.simulator(loop)
     inputs = {"gear": Constant(gear), "v_ref": Constant(v), "delta_sw": _steer_step(amp, t_step)}
     sc = Scenario(name="step-steer", duration=t_step + hold, output_step=0.005, initial_speed=v, inputs=inputs)
-    names = list(free) if free else used_parameters(car.model)
-    names = [n for n in names if n != "drv_steer_gain"] + ["drv_steer_gain"]
+    names = gradient_parameters(car, free) + ["drv_steer_gain"]
     t_end = t_step + hold
     times = np.linspace(t_end - 1.0, t_end, samples)
     results = [Result(f"{o}@{t:.6f}", "at", o, float(t)) for o in ("yaw_rate", "v") for t in times]

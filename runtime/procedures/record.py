@@ -145,11 +145,13 @@ class Procedure:
         """One line: why the KPIs without a gradient have none."""
         return "; ".join(f"{k}: {why}" for k, why in self.not_differentiable.items())
 
-    def gradients(self, result, free: list[str] | None = None, kpis: list[str] | None = None) -> dict:
+    def gradients(self, result, free: list[str] | None = None, kpis: list[str] | None = None,
+                  settings: bool = False) -> dict:  # fmt: skip
         """{kpi: gradient record} of the differentiated KPIs of ``result`` (or those of ``kpis``).
 
-        ``free`` are the parameters (default: every one the variant uses). A gradient
-        function that takes ``kpis`` is told which are wanted and skips the others' work.
+        ``free`` are the parameters (default: every one the variant uses but g and the road
+        slopes, `public.SETTINGS`, which ``settings=True`` adds). A gradient function that
+        takes ``kpis`` is told which are wanted and skips the others' work.
         """
         want = list(kpis) if kpis else list(self.differentiated)
         unknown = [k for k in want if k not in self.differentiated]
@@ -159,6 +161,10 @@ class Procedure:
             raise ParameterError(f"{self.name} has no gradient of {', '.join(unknown)} ({why}); differentiated: {have}")
         import inspect
 
+        if not free and settings:
+            from vehicle_eom.runtime.procedures.common import gradient_parameters
+
+            free = gradient_parameters(result.data["car"], None, settings=True)
         fn = self.gradient.resolve()
         got = fn(result, free, kpis=want) if "kpis" in inspect.signature(fn).parameters else fn(result, free)
         if "kpi" in got:  # one KPI's record
@@ -405,7 +411,8 @@ def gradient_help() -> str:
     """The help of ``--gradient``: which KPIs each procedure differentiates."""
     parts = [f"{p.name}: {', '.join(p.differentiated)}" for p in PROCEDURES.values() if p.differentiated]
     none = [p.name for p in PROCEDURES.values() if not p.differentiated]
-    return ("also the KPIs' gradients with respect to every parameter the variant uses (IDAS adjoints; "
+    return ("also the KPIs' gradients with respect to every parameter the variant uses but g and the road "
+            "slopes (IDAS adjoints; "
             + "; ".join(parts) + f"; none of {', '.join(none)}): kpi_gradients.json and kpi_gradients.png")  # fmt: skip
 
 

@@ -30,8 +30,13 @@ def scatter_figure(design, ds, metric: str):
     return fig
 
 
-def indices_figure(design, metric: str, indices: dict):
-    """A bar chart of the Sobol (S1, ST) or Morris (mu*, sigma) indices of ``metric``, with confidence intervals."""
+def indices_figure(design, metric: str, indices: dict, ds=None):
+    """A bar chart of the Sobol (S1, ST) or Morris (mu*, sigma) indices of ``metric``, with confidence intervals.
+
+    ``ds``: the sweep's Dataset, for the units of the metric (Morris) and of the parameters (tick labels).
+    """
+    units = parameter_units(ds)
+    unit = ds[metric].attrs.get("units", "") if ds is not None and metric in ds else ""
     fig, ax = subplots(figsize=(max(5, 1.2 * len(design.names)), 3.8))
     x = np.arange(len(design.names))
     if "S1" in indices:
@@ -41,9 +46,10 @@ def indices_figure(design, metric: str, indices: dict):
     else:
         ax.bar(x - 0.2, indices["mu_star"], 0.4, yerr=indices["mu_star_conf"], label="mu*", capsize=3)
         ax.bar(x + 0.2, indices["sigma"], 0.4, label="sigma")
-        ax.set_ylabel(f"elementary effect on {metric}")
-    ax.set_xticks(x, design.names)
-    ax.set(xlabel="parameter", title=f"{design.kind} indices of {metric}")
+        # SALib's elementary effects are per step of the normalised range: in the metric's unit
+        ax.set_ylabel(with_unit(f"elementary effect on {metric}", unit))
+    ax.set_xticks(x, [with_unit(n, units.get(n, "")) for n in design.names])
+    ax.set(xlabel="parameter [unit]", title=f"{design.kind} indices of {metric}")
     ax.grid(alpha=0.3, axis="y")
     ax.legend()
     fig.tight_layout()
@@ -87,6 +93,6 @@ def write_sweep_report(out: Path, design, ds, metric: str, indices: dict | None)
                 f"| {n} | {indices['mu_star'][k]:.4g} ± {indices['mu_star_conf'][k]:.3g} | {indices['sigma'][k]:.4g} |"
                 for k, n in enumerate(design.names)
             ]
-        save_figure(indices_figure(design, metric, indices), out / "indices.png")
+        save_figure(indices_figure(design, metric, indices, ds), out / "indices.png")
         lines += ["", "![indices](indices.png)"]
     atomic_write_text(out / "report.md", "\n".join(lines) + "\n")

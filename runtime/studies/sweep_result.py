@@ -71,7 +71,7 @@ class SweepResult:
         if kind == "scatter":
             return scatter_figure(self.design, self.dataset, metric)
         if kind == "indices":
-            return indices_figure(self.design, metric, self.indices(metric))
+            return indices_figure(self.design, metric, self.indices(metric), self.dataset)
         raise ParameterError(f"kind must be 'scatter' or 'indices', got {kind!r}")
 
     def _ranges(self) -> list[str]:
