@@ -248,6 +248,16 @@ def test_step_steer_kpi_gradient_equals_central_differences_of_the_kpi(step, tmp
     assert json.loads(files[0].read_text())["yaw_rate_gain"]["not_differentiated"]
 
 
+def test_a_procedures_kpi_gradient_leaves_out_g_and_the_road_slopes_unless_asked(step):
+    record = ve.procedures.PROCEDURES["step-steer"]
+    default = record.gradients(step, kpis=["yaw_rate_gain"])["yaw_rate_gain"]
+    assert not {"g", "alpha_x", "alpha_y"} & set(default["gradient"]) and "m" in default["gradient"]
+    every = record.gradients(step, kpis=["yaw_rate_gain"], settings=True)["yaw_rate_gain"]
+    assert set(every["gradient"]) == set(default["gradient"]) | {"g", "alpha_x", "alpha_y"}
+    assert every["gradient"]["m"] == pytest.approx(default["gradient"]["m"], rel=1e-9)
+    assert {"alpha_x", "alpha_y"} <= set(every["reference_values"])  # at zero: normalised by a reference
+
+
 @pytest.mark.slow
 def test_understeer_gradient_kpi_gradient_equals_central_differences_of_the_procedure(ssc):
     from vehicle_eom.runtime.procedures import steady_state_circular_gradient
