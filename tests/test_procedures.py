@@ -204,6 +204,7 @@ def test_procedure_command_writes_kpis_charts_and_report(tmp_path, capsys):
     kpis = json.loads((tmp_path / "kpis.json").read_text())
     assert set(kpis) >= {"yaw_rate_response_time_s", "yaw_rate_peak_time_s", "yaw_rate_overshoot",
                          "lateral_acceleration_response_time_s", "yaw_rate_gain"}  # fmt: skip
+    assert kpis["units"] == {k: ve.procedures.PROCEDURES["step-steer"].kpi(k).unit for k in kpis if k != "units"}
     assert (tmp_path / "step_steer.png").stat().st_size > 10_000
     report = (tmp_path / "report.md").read_text()
     assert "ISO 7401" in report and "speed_kmh: 60" in report
@@ -245,6 +246,16 @@ def test_step_steer_kpi_gradient_equals_central_differences_of_the_kpi(step, tmp
     files = save_kpi_gradient(g, tmp_path)
     assert [f.name for f in files] == ["kpi_gradients.json", "kpi_gradients.png"]
     assert json.loads(files[0].read_text())["yaw_rate_gain"]["not_differentiated"]
+
+
+def test_a_procedures_kpi_gradient_leaves_out_g_and_the_road_slopes_unless_asked(step):
+    record = ve.procedures.PROCEDURES["step-steer"]
+    default = record.gradients(step, kpis=["yaw_rate_gain"])["yaw_rate_gain"]
+    assert not {"g", "alpha_x", "alpha_y"} & set(default["gradient"]) and "m" in default["gradient"]
+    every = record.gradients(step, kpis=["yaw_rate_gain"], settings=True)["yaw_rate_gain"]
+    assert set(every["gradient"]) == set(default["gradient"]) | {"g", "alpha_x", "alpha_y"}
+    assert every["gradient"]["m"] == pytest.approx(default["gradient"]["m"], rel=1e-9)
+    assert {"alpha_x", "alpha_y"} <= set(every["reference_values"])  # at zero: normalised by a reference
 
 
 @pytest.mark.slow
