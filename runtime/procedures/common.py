@@ -26,7 +26,7 @@ from vehicle_eom.runtime.files import atomic_path, atomic_write_text, output_pat
 from vehicle_eom.runtime.integrate.interrupts import interruptible
 from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
 from vehicle_eom.runtime.model import Model
-from vehicle_eom.runtime.procedures.record import PROCEDURES, Kpi
+from vehicle_eom.runtime.procedures.record import PROCEDURES, Kpi, gradient_parameters  # noqa: F401
 
 G = 9.81  # m/s^2 per g in the KPIs' "per g" (the standards' conversion)
 DEG = 180.0 / math.pi
@@ -184,14 +184,6 @@ def run(car: Vehicle, loop: ClosedLoop, inputs: dict, duration: float, speed: fl
     with interruptible():
         return sim.run(inputs=inputs, parameters=p, duration=duration, output_step=dt, initial_speed=speed,
                        throw=throw)  # fmt: skip
-
-
-def gradient_parameters(car: Vehicle, free: list[str] | None, settings: bool = False) -> list[str]:
-    """The vehicle parameters a KPI gradient is taken to: ``free``, or every one the variant uses
-    but g and the road slopes (`public.SETTINGS`, which ``settings=True`` adds)."""
-    from vehicle_eom.runtime.public import used_parameters
-
-    return [n for n in (list(free) if free else used_parameters(car.model, settings)) if not n.startswith("drv_")]
 
 
 def kpi_gradient(kpi: str, value: float, d, names: list[str], car: Vehicle, reference: dict, method: str,

@@ -25,6 +25,14 @@ from vehicle_eom.runtime.errors import ParameterError
 _PACKAGE = "vehicle_eom.runtime.procedures"
 
 
+def gradient_parameters(car, free: list[str] | None, settings: bool = False) -> list[str]:
+    """The vehicle parameters a KPI gradient is taken to: ``free``, or every one the variant uses
+    but g and the road slopes (`public.SETTINGS`, which ``settings=True`` adds)."""
+    from vehicle_eom.runtime.public import used_parameters
+
+    return [n for n in (list(free) if free else used_parameters(car.model, settings)) if not n.startswith("drv_")]
+
+
 @dataclass(frozen=True)
 class Lazy:
     """A function named by its module (within runtime/procedures/) and attribute, imported when first called."""
@@ -162,8 +170,6 @@ class Procedure:
         import inspect
 
         if not free and settings:
-            from vehicle_eom.runtime.procedures.common import gradient_parameters
-
             free = gradient_parameters(result.data["car"], None, settings=True)
         fn = self.gradient.resolve()
         got = fn(result, free, kpis=want) if "kpis" in inspect.signature(fn).parameters else fn(result, free)
