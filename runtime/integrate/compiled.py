@@ -138,7 +138,7 @@ def compile_function(
     With ``derivatives`` the Jacobian and first-order forward and reverse derivatives
     are compiled too (IDAS and the sensitivities need them); with ``second_order`` also
     the forward derivative of the Jacobian, which IDAS's forward sensitivities need for
-    the second-order terms of their Newton matrix (a larger library, about 20 s to build).
+    the second-order terms of their Newton matrix (a larger library, about 6 s to build).
     Raises CompileCacheError if the cache is not private or cannot be written.
     """
     cc = find_compiler()
