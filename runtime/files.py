@@ -65,7 +65,7 @@ def atomic_write_text(path: Path, text: str) -> None:
 MAX_TEXT_BYTES = 512 * 2**20
 
 
-def read_text(path: Path, what: str, error: type[Exception]) -> str:
+def read_text(path: Path, what: str, error: type[Exception], fallback_encoding: str | None = None) -> str:
     """The UTF-8 text of ``path``; any reason it cannot be read raises ``error`` naming the file and the fix.
 
     Every input file of a command comes through here: only a regular file of at most
@@ -109,6 +109,8 @@ def read_text(path: Path, what: str, error: type[Exception]) -> str:
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as err:
+        if fallback_encoding is not None:  # e.g. vendors' tyre files, often Windows-1252
+            return data.decode(fallback_encoding).replace("\r\n", "\n").replace("\r", "\n")
         raise error(
             f"{what} {path} is not UTF-8 text (byte {err.object[err.start]:#04x} at position {err.start}); "
             "save it as UTF-8, e.g. `iconv -f latin1 -t utf-8 FILE > NEW`"

@@ -25,6 +25,7 @@ from pathlib import Path
 
 from vehicle_eom.derive import mf61
 from vehicle_eom.runtime.errors import TyreFileError
+from vehicle_eom.runtime.files import read_text
 from vehicle_eom.runtime.inputs import tir_keys as K
 
 #: keys whose value is text, not a number
@@ -106,18 +107,8 @@ def _closest(name: str, known) -> str:
 
 
 def _decode(path: Path) -> str:
-    try:
-        data = Path(path).read_bytes()
-    except FileNotFoundError as err:
-        raise TyreFileError(f"tyre property file {path} does not exist") from err
-    except IsADirectoryError as err:
-        raise TyreFileError(f"tyre property file {path} is a folder; give the path of the .tir file") from err
-    except OSError as err:
-        raise TyreFileError(f"tyre property file {path} cannot be read: {err.strerror or err}") from err
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError:
-        return data.decode("latin-1")  # vendors' files are often Windows-1252; keys are ASCII either way
+    """The file's text: a regular file only (`files.read_text`), UTF-8 or else Latin-1 (keys are ASCII either way)."""
+    return read_text(path, "tyre property file", TyreFileError, fallback_encoding="latin-1")
 
 
 def _split_value(text: str) -> tuple[str, bool]:
