@@ -41,6 +41,10 @@ class Findings:
     imports: dict[str, set[str]] = field(default_factory=dict)  # module -> internal modules it imports
 
 
+#: Names with a leading underscore that their library documents as public.
+DOCUMENTED = {"os._exit"}  # the process ends without running cleanup (library finalisers)
+
+
 def _private(name: str) -> bool:
     return name.startswith("_") and not name.startswith("__")
 
@@ -84,7 +88,9 @@ def scan() -> Findings:
             elif isinstance(node, ast.Import) and id(node) not in skip:
                 edges.update(a.name for a in node.names if a.name in modules)
             elif isinstance(node, ast.Attribute) and _private(node.attr):
-                if not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls")):
+                if ast.unparse(node) in DOCUMENTED:
+                    pass
+                elif not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls")):
                     found.private_attributes.append(f"{rel} {ast.unparse(node)}")
             elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 if node.end_lineno - node.lineno + 1 > MAX_FUNCTION_LINES:

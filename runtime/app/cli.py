@@ -482,6 +482,22 @@ def main(argv=None) -> int:
             signal.signal(signum, handler)
 
 
+def entry() -> None:
+    """The console command: `main`, then exit with its status.
+
+    After an interruption the process ends at once (``os._exit``), without the
+    interpreter's finalisation: a signal can land inside a C extension's import or call
+    (CasADi's), whose state finalisation then trips over ("Fatal Python error" and status
+    -6 instead of 130). Every file is written whole or not at all, so nothing is lost.
+    """
+    code = main()
+    if code == 130:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    sys.exit(code)
+
+
 def _stop_on_sigterm() -> dict:
     """SIGTERM raises KeyboardInterrupt, as SIGINT does; the handlers it replaced (main thread only)."""
     if threading.current_thread() is not threading.main_thread():
@@ -938,4 +954,4 @@ COMMANDS = {
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    entry()
