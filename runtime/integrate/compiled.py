@@ -44,9 +44,9 @@ CFLAGS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
 #: Optimisation of each part of a library (`_sources`); the others get CFLAGS' -O2. The full
 #: Jacobian is one very large function that IDAS calls once per Newton-matrix update (77
 #: times in a 10 s paper run, against 1006 residuals): gcc needs 9 s for it at -O1 or -O2
-#: and 1.5 s at -O0, and a compiled run is no slower with it unoptimised (measured 38.5 ms
-#: against 37.5 ms on a loaded machine); the same holds for the forward derivative of the
-#: Jacobian (second-order sensitivities).
+#: and 1.5 s at -O0, for runs about 10 % slower (the paper run, Approach 1: 20.9 ms against
+#: 18.9 ms, medians of 25 alternating runs); the same holds for the forward derivative of
+#: the Jacobian (second-order sensitivities).
 PART_OPTIMISATION = {"jac": "-O0", "jac_fwd": "-O0"}
 SOURCE_LAYOUT = "fn, jacobian, forward(1), reverse(1); one translation unit each"  # in the key: change with _sources
 ELSEWHERE = "or set VEHICLE_EOM_CACHE to another folder"
