@@ -107,7 +107,8 @@ def _fake_braking(monkeypatch, seen: list):
     """braking's record with a function that runs nothing and a gradient that records its ``free``."""
     import dataclasses
 
-    from vehicle_eom.runtime.procedures.common import ProcedureResult, gradient_parameters, vehicle
+    from vehicle_eom.runtime.procedures.common import ProcedureResult, vehicle
+    from vehicle_eom.runtime.procedures.record import gradient_parameters
 
     car = vehicle()
 

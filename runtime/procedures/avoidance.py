@@ -27,12 +27,11 @@ from vehicle_eom.runtime.procedures.common import (
     G,
     ProcedureResult,
     check_range,
-    gradient_parameters,
     kpi_gradient,
     run,
     vehicle,
 )
-from vehicle_eom.runtime.procedures.record import PROCEDURES
+from vehicle_eom.runtime.procedures.record import PROCEDURES, gradient_parameters
 
 OVERHANG_FRONT, OVERHANG_REAR = 0.85, 0.95
 

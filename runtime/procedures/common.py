@@ -26,7 +26,7 @@ from vehicle_eom.runtime.files import atomic_path, atomic_write_text, output_pat
 from vehicle_eom.runtime.integrate.interrupts import interruptible
 from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
 from vehicle_eom.runtime.model import Model
-from vehicle_eom.runtime.procedures.record import PROCEDURES, Kpi, gradient_parameters  # noqa: F401
+from vehicle_eom.runtime.procedures.record import PROCEDURES, Kpi
 
 G = 9.81  # m/s^2 per g in the KPIs' "per g" (the standards' conversion)
 DEG = 180.0 / math.pi

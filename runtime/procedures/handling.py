@@ -25,7 +25,6 @@ from vehicle_eom.runtime.procedures.common import (
     G,
     ProcedureResult,
     check_range,
-    gradient_parameters,
     kpi_gradient,
     response_times,
     run,
@@ -33,7 +32,7 @@ from vehicle_eom.runtime.procedures.common import (
     steady_state_values,
     vehicle,
 )
-from vehicle_eom.runtime.procedures.record import PROCEDURES
+from vehicle_eom.runtime.procedures.record import PROCEDURES, gradient_parameters
 
 LINEAR_RANGE = (0.5, 2.0)  # m/s^2: where the steady-state circular curves are straight (within 3 %)
 

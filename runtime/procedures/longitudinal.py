@@ -42,12 +42,11 @@ from vehicle_eom.runtime.integrate.trim import driven_wheels
 from vehicle_eom.runtime.procedures.common import (
     ProcedureResult,
     check_range,
-    gradient_parameters,
     kpi_gradient,
     run,
     vehicle,
 )
-from vehicle_eom.runtime.procedures.record import PROCEDURES
+from vehicle_eom.runtime.procedures.record import PROCEDURES, gradient_parameters
 
 BRAKE_ONSET, BRAKE_RAMP = 0.5, 0.2  # s
 V_REST = 0.01  # m/s: at rest below this speed
