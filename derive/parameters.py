@@ -167,6 +167,25 @@ PARAMETERS: tuple[Parameter, ...] = (
         1000000.0,
     ),
     _p("N_eps", "N", "width of the smooth lift-off clamp of N_i", 5.0, _NUM, 0, 1000.0, True),
+    # --- anti-roll bars: torque k_arb phi per axle, as -+ k_arb phi / t on the axle's normal loads
+    _p(
+        "k_arb_f",
+        "N*m/rad",
+        "front anti-roll bar, roll stiffness per rad of body roll",
+        0.0,
+        "none on the default car (the paper's model has none)",
+        0,
+        1e6,
+    ),
+    _p(
+        "k_arb_r",
+        "N*m/rad",
+        "rear anti-roll bar, roll stiffness per rad of body roll",
+        0.0,
+        "none on the default car (the paper's model has none)",
+        0,
+        1e6,
+    ),
     # --- tyres (eq 8-10)
     _p("mu", "-", "tyre-road friction coefficient (eq 10)", 0.9, "dry asphalt", 0, 3.0, True),
     _p(
