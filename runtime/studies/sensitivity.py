@@ -11,7 +11,7 @@ on the equations), and the result names it.
 
 The result is a `SensitivityResult`: a short repr, ``plot()`` (the report's heat map and
 time histories), ``to_xarray()`` (output x parameter x time) and ``ranking()``; it also
-reads as the dict it used to be (``result["S"]["v"]``).
+reads as a dict of its fields (``result["S"]["v"]``).
 """
 
 from __future__ import annotations
