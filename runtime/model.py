@@ -313,14 +313,3 @@ def model_choices(manifest: dict) -> dict[str, list[str]]:
         "approach": sorted({str(s.get("approach")) for s in specs if "approach" in s}),
         "tyre": sorted({str(s.get("tyre")) for s in specs if "tyre" in s}),
     }
-
-
-def check_choices(manifest: dict, **chosen) -> None:
-    """Raise ParameterError naming the option when a chosen approach or tyre law is not in the set."""
-    have = model_choices(manifest)
-    for key, value in chosen.items():
-        if value is not None and have.get(key) and str(value) not in have[key]:
-            raise ParameterError(
-                f"--{key} {value!r}: the model set has {', '.join(have[key])}; "
-                f"derive a variant with it (`vehicle-eom derive --variant ... --out DIR`) and pass --generated DIR"
-            )

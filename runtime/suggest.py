@@ -20,11 +20,6 @@ def _words(text: str) -> list[str]:
     return [w[:-1] if len(w) > 3 and w.endswith("s") else w for w in _WORD.findall(text.lower())]
 
 
-def close_names(name, known, descriptions: dict[str, str] | None = None, n: int = 3) -> list[str]:
-    """Up to ``n`` known names close to ``name``: by case, by spelling, then by description words."""
-    return _close(name, known, descriptions, n)[0]
-
-
 def _close(name, known, descriptions, n) -> tuple[list[str], bool]:
     """(names, whether they were found by their descriptions).
 
