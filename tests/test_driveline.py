@@ -30,11 +30,16 @@ def launch():
 
 
 def _idle_speed_by_hand(P):
-    """The crank speed at which the governed engine's torque is zero (eq 14-16 and the governor law,
-    written out here, every smoothing width taken to zero)."""
+    """The crank speed at which the governed engine's torque is zero (eq 14-16 and the governor law
+    with its band as the README states it, written out here; the full-load cap's smoothing width
+    taken to zero)."""
+
+    def governed_pedal(demand, pedal=0.0):
+        u = min(max((demand - pedal) / P["phi_gov_eps"], 0.01), 0.99)
+        return pedal + (demand - pedal) * (1 - math.tanh((1 / u - 1 / (1 - u)) / 2)) / 2
 
     def torque(w):
-        phi = max(0.0, P["k_gov"] * (math.pi * P["n_idle"] / 30 - w))
+        phi = governed_pedal(P["k_gov"] * (math.pi * P["n_idle"] / 30 - w))
         h, wp = P["i_r"] * phi, P["i_p"] * w
         q = P["b1"] + P["b2"] * wp + P["b3"] * h + P["b4"] * wp**2 + P["b5"] * h**2 + P["b6"] * wp * h
         return P["a1"] + P["a2"] * q + P["a3"] * w + P["a4"] * q**2 + P["a5"] * w**2 + P["a6"] * q * w
@@ -54,6 +59,25 @@ def test_a_car_at_rest_with_the_clutch_open_idles_and_stays_at_rest():
     assert 0 < P["n_idle"] - sol["n_d"][-1] < 20  # the governor's droop, a few rpm
     assert np.max(np.abs(sol["x_c"] - sol["x_c"][0])) < 1e-9 and np.max(np.abs(sol["vx_b"])) < 1e-6
     assert np.max(np.abs(sol["M_c"])) < 1e-9  # an open clutch carries nothing
+
+
+def test_above_idle_with_the_pedal_released_the_governor_adds_no_fuel():
+    """A coast in 3rd gear from 20 m/s, pedal at 0: the engine runs far above idle, so the
+    governor's demand is below the pedal and the rack is exactly 0; the run is the run of
+    an engine without a governor (k_gov = 0) to round-off."""
+    model = load_model("a1-mf")
+    sim = Simulator(model)
+    inputs = {"phi_p": Constant(0.0), "gear": Constant(3.0)}
+
+    def coast(**values):
+        return sim.run(inputs=inputs, parameters=model.pack_parameters(values), duration=4.0, output_step=0.1,
+                       initial_speed=20.0)  # fmt: skip
+
+    governed, ungoverned = coast(), coast(k_gov=0.0)
+    assert governed["n_d"].min() > model.defaults()["n_idle"] + 500  # far above the governor's band
+    assert np.all(governed["h"] == 0.0)  # no fuel at all, not a smoothed remainder
+    for name in ("v", "x_c", "n_d"):
+        assert np.max(np.abs(governed[name] - ungoverned[name])) <= 1e-12 * max(1.0, np.max(np.abs(ungoverned[name])))
 
 
 def test_braking_to_standstill_stops_and_the_distance_is_the_integral_of_the_deceleration(braking):

@@ -177,3 +177,29 @@ def test_kpis_json_carries_the_records_unit_of_every_kpi(tmp_path):
     assert {k: saved[k] for k in kpis} == kpis  # the KPIs stay numbers at their keys
     assert saved["units"] == {k: kpi.unit for k, kpi in PROCEDURES["step-steer"].kpis.items()}
     assert saved["units"]["yaw_rate_gain"] == "1/s" and set(saved) == {*kpis, "units"}
+
+
+def test_the_kpi_gradient_chart_and_json_carry_each_kpis_value_and_unit(monkeypatch, tmp_path):
+    import json
+
+    import matplotlib.figure
+
+    titles, labels = [], []
+    original = matplotlib.figure.Figure.savefig
+
+    def keep_text(fig, *args, **kwargs):
+        for ax in fig.axes:
+            if ax.get_visible():
+                titles.append(ax.get_title())
+                labels.append(ax.get_xlabel())
+        return original(fig, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", keep_text)
+    record, _ = _fake_braking(monkeypatch, [])
+    grads = record.gradients(record())
+    assert grads["stopping_distance"]["unit"] == record.kpi("stopping_distance").unit == "m"
+    ve.procedures.save_kpi_gradient(grads, tmp_path)
+    value = grads["stopping_distance"]["value"]
+    assert titles == [f"stopping_distance = {value:.4g} m"]
+    assert "(p / KPI) dKPI/dp [-]" in labels[0] and "stopping_distance [m]" in labels[0]
+    assert json.loads((tmp_path / "kpi_gradients.json").read_text())["stopping_distance"]["unit"] == "m"

@@ -134,3 +134,28 @@ def test_deep_tree_does_not_recurse():
         sys.setrecursionlimit(limit)
     val = ca.Function("f", [xs], [out])([0.1, 0, 0])
     assert np.isfinite(float(val))
+
+
+def test_compact_max_is_exact_outside_its_band_and_smooth_at_its_edges():
+    from vehicle_eom.derive.elements.base import compact_max
+
+    eps = 0.03
+    xs = ca.SX.sym("v", 3)
+    out = SympyToCasadi({s: xs[k] for k, s in enumerate(SYMS)})(compact_max(X, Y, eps))
+    f = ca.Function("f", [xs], [out])
+    d1 = ca.Function("d1", [xs], [ca.gradient(out, xs)[1]])
+    d2 = ca.Function("d2", [xs], [ca.hessian(out, xs)[0][1, 1]])
+    x = 0.0137
+    for y in (-1.0, x - 0.5 * eps, x, x + 0.01 * eps):  # at or below the band: exactly x
+        assert float(f([x, y, 0])) == x
+    for y in (x + 0.99 * eps, x + eps, x + 2.0):  # above it: exactly y
+        assert float(f([x, y, 0])) == y
+    inside = np.linspace(x, x + eps, 301)
+    values = np.array([float(f([x, y, 0])) for y in inside])
+    assert np.all(values >= x) and np.all(values <= np.maximum(x, inside) + 1e-15)
+    assert np.all(np.diff(values) >= 0)  # monotone in y
+    # first and second derivatives finite everywhere, and continuous at the band's edges
+    for y in np.concatenate([inside, [x - 1e-9, x + eps + 1e-9]]):
+        assert math.isfinite(float(d1([x, y, 0]))) and math.isfinite(float(d2([x, y, 0])))
+    assert float(d1([x, x + 0.011 * eps, 0])) == pytest.approx(0.0, abs=1e-12)
+    assert float(d1([x, x + 0.989 * eps, 0])) == pytest.approx(1.0, abs=1e-12)

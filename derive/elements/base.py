@@ -119,6 +119,23 @@ def smooth_max(x, y, eps):
     return (x + y + sp.sqrt((x - y) ** 2 + eps**2)) / 2
 
 
+def compact_max(x, y, eps):
+    """max(x, y) blended over a band of width eps above x, exact outside it.
+
+    Returns x while y <= x + 0.01 eps and y from y >= x + 0.99 eps, bit for bit, and in
+    between x + (y - x) S(u), u = (y - x)/eps, with the C-infinity step
+
+        S(u) = (1 - tanh((1/u - 1/(1 - u))/2))/2.
+
+    u is clamped to [0.01, 0.99], where S is already exactly 0 and 1 in double precision,
+    so the clamp changes no value and keeps 1/u finite in the derivatives. The blend lies
+    between x and max(x, y).
+    """
+    u = sp.Min(sp.Max((y - x) / eps, sp.Rational(1, 100)), sp.Rational(99, 100))
+    step = (1 - sp.tanh((1 / u - 1 / (1 - u)) / 2)) / 2
+    return x + (y - x) * step
+
+
 def smooth_min(x, y, eps):
     """Smooth min(x, y) with width eps."""
     return (x + y - sp.sqrt((x - y) ** 2 + eps**2)) / 2

@@ -3,10 +3,12 @@
 Shared steady-state maps (paper's names):
 
 - pump speed omega_p = i_p * omega_d (eq 17); rack position h = i_r * phi_e, with phi_e
-  the pedal angle phi_p or, below idle, the idle governor's, whichever is larger:
-  phi_e = max(phi_p, k_gov max(omega_idle - omega_d, 0)), omega_idle = pi n_idle / 30
-  (both max smoothed with width phi_gov_eps), so the engine holds idle with a proportional
-  droop when the clutch opens;
+  the pedal angle phi_p or, below idle, the idle governor's demand, whichever is larger:
+  phi_e = max(phi_p, k_gov (omega_idle - omega_d)), omega_idle = pi n_idle / 30, so the
+  engine holds idle with a proportional droop when the clutch opens. The max is
+  ``compact_max`` with the band phi_gov_eps: phi_e is exactly phi_p while the demand is
+  at or below the pedal (the governor adds no fuel above idle) and exactly the demand
+  from phi_p + phi_gov_eps on, blended C-infinity in between;
 - cyclic fuel delivery q_c = b1 + b2 w_p + b3 h + b4 w_p^2 + b5 h^2 + b6 w_p h (eq 16);
 - effective torque M = a1 + a2 q + a3 w_d + a4 q^2 + a5 w_d^2 + a6 q w_d (eq 15);
 - external speed characteristic (full load), with n_d in rpm as in the paper:
@@ -32,7 +34,7 @@ from __future__ import annotations
 import sympy as sp
 from sympy.physics.mechanics import Torque
 
-from .base import ModelContext, smooth_max, smooth_max0, smooth_min
+from .base import ModelContext, compact_max, smooth_min
 
 ENGINES = ("quasi_steady", "quasi_steady_linear", "transient_fuel", "fuel_state")
 
@@ -68,9 +70,9 @@ class Engine:
         eps = p["phi_gov_eps"]
         w_idle = sp.pi * p["n_idle"] / 30
         phi_gov = ctx.define(
-            "phi_gov", smooth_max0(p["k_gov"] * (w_idle - w_d), eps), "rad", "idle governor's pedal angle"
+            "phi_gov", p["k_gov"] * (w_idle - w_d), "rad", "idle governor's demand (negative above idle)"
         )
-        phi_e = ctx.define("phi_e", smooth_max(ctx.u["phi_p"], phi_gov, eps), "rad", "effective pedal angle")
+        phi_e = ctx.define("phi_e", compact_max(ctx.u["phi_p"], phi_gov, eps), "rad", "effective pedal angle")
         h = ctx.define("h_rack", p["i_r"] * phi_e, "m", "fuel-rack position h = i_r phi_e")
         w_p = ctx.define("omega_p", p["i_p"] * w_d, "rad/s", "injection-pump speed (eq 17)")
         q_ss = cyclic_fuel_delivery(p, w_p, h)

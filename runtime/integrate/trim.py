@@ -205,12 +205,12 @@ def trim_guess(model: Model, p, speed, ratio, w, idle=0.0):
     """Fill ``w`` (zeros, NumPy or CasADi) with Newton's start for the trim unknowns.
 
     Ride height h, the driveline pre-wind of a moderate torque (50 N m at the crank) or,
-    idling, the idle speed; free rolling, the fuel state of Approach 2s at q0 (1e-5 kg if
+    idling, a speed inside the governor's band (`idle_speed_guess`); free rolling, the fuel state of Approach 2s at q0 (1e-5 kg if
     q0 is 0), any other extra state (a driver's) at 0.
     """
     P = dict(zip(model.parameter_names, [p[k] for k in range(len(model.parameter_names))]))
     w[POSITIONS.index("z_c")] = P["h"]
-    w[DRIVELINE] = (1 - idle) * 50.0 * ratio / P["k_dl"] + idle * np.pi * P["n_idle"] / 30
+    w[DRIVELINE] = (1 - idle) * 50.0 * ratio / P["k_dl"] + idle * idle_speed_guess(P)
     for i in (1, 2, 3, 4):
         w[POSITIONS.index(f"gamma{i}_dot")] = speed / P["r_w"]
     for k, name in enumerate(other_extra_states(model)):
@@ -219,6 +219,21 @@ def trim_guess(model: Model, p, speed, ratio, w, idle=0.0):
             start = ca.if_else(q0 != 0, q0, 1e-5) if isinstance(q0, (ca.SX, ca.MX)) else (float(q0) or 1e-5)
             w[len(POSITIONS) + model.nz + k] = start
     return w
+
+
+def idle_speed_guess(P) -> float:
+    """Newton's start for the idle speed, rad/s: inside the governor's band.
+
+    Half the band (phi_gov_eps) below the pedal-free demand k_gov (omega_idle - omega_d):
+    at omega_idle itself the governor adds nothing and the torque is flat in the speed,
+    so Newton would start where its Jacobian gives no direction. With no governor
+    (k_gov = 0) it is omega_idle. Numbers or CasADi expressions.
+    """
+    w_idle = np.pi * P["n_idle"] / 30
+    k_gov, eps = P["k_gov"], P["phi_gov_eps"]
+    if isinstance(k_gov, (ca.SX, ca.MX)) or isinstance(eps, (ca.SX, ca.MX)):
+        return w_idle - ca.if_else(k_gov > 0, eps / 2 / ca.fmax(k_gov, 1e-12), 0)
+    return w_idle - (eps / 2 / k_gov if k_gov > 0 else 0.0)
 
 
 def trim_unknowns(model: Model, x0: np.ndarray, z0: np.ndarray, u0: np.ndarray) -> np.ndarray:

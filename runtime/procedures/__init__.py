@@ -49,8 +49,9 @@ def __dir__() -> list[str]:
 
 
 def save_kpi_gradient(grads: dict, folder) -> list:
-    """kpi_gradients.json and kpi_gradients.png (ranked normalised gradients, a panel per KPI) in
-    ``folder``; ``grads`` is {kpi: gradient} (or one gradient)."""
+    """kpi_gradients.json and kpi_gradients.png (ranked normalised gradients, a panel per KPI, each
+    titled with the KPI's value and unit) in ``folder``; ``grads`` is {kpi: gradient} (or one
+    gradient), as `Procedure.gradients` gives them."""
     import json
     from pathlib import Path
 
@@ -78,8 +79,10 @@ def save_kpi_gradient(grads: dict, folder) -> list:
                 bar.set_alpha(0.6)
                 hatched = True
         ax.axvline(0, color="0.3", lw=0.8)
-        ax.set_xlabel(f"normalised gradient (p/g) dg/dp of {grad['kpi']} [-]")
-        ax.set_title(f"{grad['kpi']} = {grad['value']:.4g}", fontsize=10)
+        unit = grad.get("unit", "")
+        shown = f" {unit}" if unit not in ("", "-") else ""
+        ax.set_xlabel(f"normalised gradient (p / KPI) dKPI/dp [-]\nKPI: {grad['kpi']} [{unit or '-'}]")
+        ax.set_title(f"{grad['kpi']} = {grad['value']:.4g}{shown}", fontsize=10)
         ax.grid(axis="x", alpha=0.3)
     for ax in axes.ravel()[n:]:
         ax.set_visible(False)

@@ -155,7 +155,8 @@ class Procedure:
 
     def gradients(self, result, free: list[str] | None = None, kpis: list[str] | None = None,
                   settings: bool = False) -> dict:  # fmt: skip
-        """{kpi: gradient record} of the differentiated KPIs of ``result`` (or those of ``kpis``).
+        """{kpi: gradient record} of the differentiated KPIs of ``result`` (or those of ``kpis``),
+        each with the KPI's ``unit``.
 
         ``free`` are the parameters (default: every one the variant uses but g and the road
         slopes, `public.SETTINGS`, which ``settings=True`` adds). A gradient function that
@@ -175,7 +176,7 @@ class Procedure:
         got = fn(result, free, kpis=want) if "kpis" in inspect.signature(fn).parameters else fn(result, free)
         if "kpi" in got:  # one KPI's record
             got = {got["kpi"]: got}
-        return {k: got[k] for k in want}
+        return {k: {**got[k], "unit": self.kpi(k).unit} for k in want}
 
 
 _SPEED = "test speed"
