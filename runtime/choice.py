@@ -1,8 +1,8 @@
 """Which model a run uses: one value object, resolved once, and the cache of what it loads.
 
 `ModelChoice` holds the choices every command and API function shares (engine approach,
-tyre law, DOF, variant by name, model set, parameter sources, compiled or interpreted),
-validated when it is made. `ModelChoice.resolve` turns it, with a scenario or without
+tyre law, DOF, variant by name, model set, tyre property files, parameter sources, compiled
+or interpreted), validated when it is made. `ModelChoice.resolve` turns it, with a scenario or without
 one, into a `ResolvedModel`: the variant's name, the loaded `Model`, the packed
 parameters and their named values. The public functions (runtime/public.py), the command
 line (runtime/app/cli.py) and the test procedures (runtime/procedures/common.py) all
@@ -26,14 +26,51 @@ from types import SimpleNamespace
 import numpy as np
 
 from vehicle_eom.runtime.errors import ModelFileError, ParameterError
-from vehicle_eom.runtime.inputs.params import read_parameter_file, resolve_parameters, validate_overrides
+from vehicle_eom.runtime.inputs.params import (
+    parameter_file_tyres,
+    read_parameter_file,
+    resolve_parameters,
+    validate_overrides,
+)
 from vehicle_eom.runtime.integrate.functions import BoundedCache
 from vehicle_eom.runtime.model import Model, default_model_dir, load_model, model_choices, read_manifest
 
 DOFS = ("smooth", "variable")
+#: the tyre law of the variants whose tyres come from property files (--tir, [tyres])
+TIR_TYRE = "mf61"
 #: the car of a run without a scenario (the test procedures): Approach 1, Magic Formula, 12 DOF
 DEFAULT_APPROACH, DEFAULT_TYRE, DEFAULT_DOF = "1", "mf", "smooth"
 CACHE_SIZE = 8  # per thread and kind: models, closed-loop models, simulators
+
+
+def tyre_files(tir, option: str = "tir") -> tuple:
+    """``tir`` as (front, rear) paths: one file (both axles), a pair, a ``"FRONT,REAR"`` text
+    (the command line's), or a mapping with ``front`` (and ``rear``); () for None. Rear
+    defaults to front; each file is read once here, so a bad one fails before any work."""
+    if tir is None or (isinstance(tir, (tuple, list)) and not tir):
+        return ()
+    if isinstance(tir, Mapping):
+        unknown = sorted(set(tir) - {"front", "rear"})
+        if unknown or "front" not in tir:
+            raise ParameterError(f"{option}: a mapping of tyre files takes front and rear (rear defaults to front), "
+                                 f"got {', '.join(map(str, tir)) or 'nothing'}")  # fmt: skip
+        items = [tir["front"], tir.get("rear", tir["front"])]
+    elif isinstance(tir, str) and "," in tir:
+        items = [t.strip() for t in tir.split(",")]
+    elif isinstance(tir, (str, Path)):
+        items = [tir]
+    elif isinstance(tir, (tuple, list)):
+        items = list(tir)
+    else:
+        raise ParameterError(f"{option} must be a .tir file or a pair (front, rear) of them, got {type(tir).__name__}")
+    if not 1 <= len(items) <= 2 or not all(isinstance(t, (str, Path)) and str(t).strip() for t in items):
+        raise ParameterError(f"{option}: give FRONT.tir or FRONT.tir,REAR.tir (one file is both axles), got {tir!r}")
+    front, rear = Path(items[0]), Path(items[-1])
+    from vehicle_eom.runtime.inputs.tir import read_tir
+
+    for path in dict.fromkeys((front, rear)):
+        read_tir(path)  # its TyreFileError names the file, the line and the key
+    return (front, rear)
 
 
 def parameter_sources(params) -> tuple:
@@ -79,6 +116,11 @@ class ModelChoice:
         constraints that engage and release); the scenario's by default.
     variant : str, optional
         A variant by name (e.g. ``a1-mf-ackermann``); wins over approach, tyre and dof.
+    tir : path, (front, rear) paths, or {"front": ..., "rear": ...}, optional
+        Tyre property files (.tir: MF 6.1, 6.2, PAC2002), one for both axles or one per
+        axle; their coefficients become the parameters ``front.NAME``, ``rear.NAME``
+        (runtime/inputs/tyre_params.py) before every named value. Without ``tyre`` they
+        choose the mf61 tyre; another tyre law is an error.
     generated : Path, optional
         Model set folder (``vehicle-eom derive --out DIR``); the package's generated/ by default.
     params : dict, Path, Parameters or a list of paths and dicts, optional
@@ -94,6 +136,7 @@ class ModelChoice:
     dof: str | None = None
     variant: str | None = None
     generated: Path | None = None
+    tir: tuple = ()
     params: tuple = ()
     compiled: bool = True
 
@@ -113,7 +156,10 @@ class ModelChoice:
                 raise ParameterError(f"generated must be a model set folder, got {type(self.generated).__name__}")
             object.__setattr__(self, "generated", Path(self.generated))
         object.__setattr__(self, "params", parameter_sources(self.params))
+        object.__setattr__(self, "tir", tyre_files(self.tir))
         manifest = MODELS.manifest(self.generated)
+        if self.tir:
+            self._choose_tir_tyre(manifest)
         have = model_choices(manifest)
         for name in ("approach", "tyre") if self.variant is None else ():  # a variant wins over both
             value = getattr(self, name)
@@ -128,11 +174,26 @@ class ModelChoice:
                 f". Derive it with `vehicle-eom derive --variant {self.variant} --out DIR` and pass --generated DIR"
             )
 
+    def _choose_tir_tyre(self, manifest: dict) -> None:
+        """With tyre files: the mf61 tyre where no tyre law is given; another law or variant is an error."""
+        if self.variant is not None:
+            law = manifest.get("variants", {}).get(self.variant, {}).get("spec", {}).get("tyre")
+            if law is not None and law != TIR_TYRE:
+                raise ParameterError(f"--tir (tir=) gives the tyres of a {TIR_TYRE} variant, but --variant "
+                                     f"{self.variant} has the {law} tyre; leave --tir out or choose a {TIR_TYRE} "
+                                     f"variant (e.g. a1-{TIR_TYRE})")  # fmt: skip
+        elif self.tyre is None:
+            object.__setattr__(self, "tyre", TIR_TYRE)
+        elif self.tyre != TIR_TYRE:
+            raise ParameterError(f"--tir (tir=) gives Magic Formula 6.1 tyres, which --tyre {self.tyre} (tyre="
+                                 f"{self.tyre!r}) does not have; leave --tyre out (--tir chooses {TIR_TYRE}) or give "
+                                 f"--tyre {TIR_TYRE}")  # fmt: skip
+
     @classmethod
     def of(cls, choice: ModelChoice | None = None, **keywords) -> ModelChoice:
         """``choice`` (default: every choice left to the scenario) with ``keywords`` on top.
 
-        The keywords are the fields (approach, tyre, dof, variant, generated, params,
+        The keywords are the fields (approach, tyre, dof, variant, generated, tir, params,
         compiled); a keyword given as None leaves the choice's value.
         """
         known = [f.name for f in fields(cls)]
@@ -178,8 +239,10 @@ class ModelChoice:
     def resolve(self, scenario=None, *, model: Model | None = None, cache: ModelCache | None = None):
         """The `ResolvedModel` of this choice for ``scenario`` (a Scenario or None).
 
-        Parameters are the model's defaults, then the scenario's [parameters], then the
-        sources of ``params`` in order. ``model``: an already loaded variant that wins over
+        Parameters are the model's defaults, then the tyre files (the last of the
+        scenario's [tyres], the parameter files' [tyres] and ``tir``), then the scenario's
+        [parameters], then the sources of ``params`` in order: a named value such as
+        ``front.LMUY`` wins over a file. ``model``: an already loaded variant that wins over
         the choices; ``cache``: where models and simulators are kept (default `MODELS`).
         """
         cache = cache if cache is not None else MODELS
@@ -189,6 +252,12 @@ class ModelChoice:
                             generated=self.generated)  # fmt: skip
             model = cache.model(self.variant_for(scenario), self.generated)
         values = resolve_parameters(model.manifest)
+        tyres = self.tyre_setup(scenario, model)
+        if tyres is not None:
+            from vehicle_eom.runtime.inputs.tyre_params import for_model
+
+            values.update(validate_overrides(model.manifest, for_model(tyres, model.parameter_names),
+                                             f"the tyre files {', '.join(sorted({p.name for p in tyres.files.values()}))}"))  # fmt: skip
         if scenario is not None:
             values.update(validate_overrides(model.manifest, scenario.parameters,
                                              f"scenario {scenario.name!r} [parameters]"))  # fmt: skip
@@ -197,7 +266,38 @@ class ModelChoice:
                 values.update(read_parameter_file(source, model.manifest))
             else:
                 values.update(validate_overrides(model.manifest, dict(source), "overrides"))
-        return ResolvedModel(self, scenario, model.variant, model, model.pack_parameters(values), values, cache)
+        return ResolvedModel(self, scenario, model.variant, model, model.pack_parameters(values), values, cache,
+                             tyres)  # fmt: skip
+
+    def tyre_sources(self, scenario=None) -> list[tuple[str, tuple]]:
+        """(where, (front, rear)) of every source of tyre files, in the order they apply (the last wins)."""
+        out = []
+        if scenario is not None and getattr(scenario, "tyres", None):
+            out.append((f"scenario {scenario.name!r} [tyres]", scenario.tyres))
+        for source in self.params:
+            if isinstance(source, Path):
+                files = parameter_file_tyres(source)
+                if files:
+                    out.append((f"parameter file {source} [tyres]", files))
+        if self.tir:
+            out.append(("--tir (tir=)", self.tir))
+        return out
+
+    def tyre_setup(self, scenario=None, model: Model | None = None):
+        """The `TyreSetup` of the tyre files that apply (the last source), or None without any.
+
+        On a variant without the mf61 tyre, tyre files are an error naming where they come from.
+        """
+        sources = self.tyre_sources(scenario)
+        if not sources:
+            return None
+        where, (front, rear) = sources[-1]
+        if model is not None and "front.FNOMIN" not in model.parameter_names:
+            raise ParameterError(f"{where} names tyre files, which need a variant with the {TIR_TYRE} tyre; "
+                                 f"{model.variant} has another. Give --tyre {TIR_TYRE} (tyre={TIR_TYRE!r})")  # fmt: skip
+        from vehicle_eom.runtime.inputs.tyre_params import tyre_setup
+
+        return tyre_setup(front, rear)
 
 
 @dataclass(frozen=True, eq=False)
@@ -211,6 +311,7 @@ class ResolvedModel:
     parameters: np.ndarray
     values: dict[str, float]
     cache: ModelCache
+    tyres: object = None  # the TyreSetup of the tyre files that apply (runtime/inputs/tyre_params.py), or None
 
     def options(self, options=None):
         """``options`` (default SolverOptions()) in the choice's mode: its ``compiled`` wins."""

@@ -9,6 +9,7 @@ from vehicle_eom.runtime.inputs.scenario import Scenario, load_scenario
 from vehicle_eom.runtime.integrate.simulator import SolverOptions
 from vehicle_eom.runtime.model import Model
 from vehicle_eom.runtime.solution import Solution
+from vehicle_eom.runtime.tyre_ranges import run_tyres
 
 
 def choose(param_files=(), overrides: dict | None = None, model_dir: Path | None = None, **model) -> ModelChoice:
@@ -40,6 +41,9 @@ def run_resolved(resolved: ResolvedModel, *, options: SolverOptions | None = Non
     sol = sim.run_scenario(resolved.scenario, resolved.parameters, throw=throw, progress=progress)
     sol.meta.update({"scenario": resolved.scenario.name, "variant": resolved.variant,
                      "compiled": bool(sim.options.compiled), "compile_message": sim.compile_message})  # fmt: skip
+    tyres = run_tyres(resolved)
+    if tyres is not None:  # the tyre files and their ranges, for the range warnings of the summary
+        sol.meta["tyres"] = tyres
     return sol
 
 

@@ -271,7 +271,10 @@ class Solution:
                     out[key] = value(c)
             if "n_dof" in c:
                 out["n_switches"] = sum(1 for e in self.meta.get("events", []) if e["kind"] != "engage refused")
-            out["warnings"] = plausibility_warnings(self.t, c)
+            from vehicle_eom.runtime.tyre_ranges import range_warnings
+
+            warnings = plausibility_warnings(self.t, c) + range_warnings(self.t, c, self.meta.get("tyres"))
+            out["warnings"] = sorted(warnings, key=lambda w: w["t"])
         out.update(self.meta)
         return out
 

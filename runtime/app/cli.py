@@ -130,6 +130,15 @@ def _add_model_args(p, approach=True, default: str | dict = "the scenario's"):
             help="smooth: 12 DOF, every tyre force from the slip law; variable: rolling constraints that "
             f"engage and release with wheel slip (the '-vdof' variants; default: {_default(default, 'dof')})",
         )
+        _add_tir_arg(p)
+
+
+def _add_tir_arg(p):
+    p.add_argument("--tir", default=None, metavar="FRONT.tir[,REAR.tir]", help=TIR_HELP)
+
+
+TIR_HELP = ("tyre property files (MF 6.1, 6.2, PAC2002): one for both axles, or front,rear; their coefficients are "
+            "the parameters front.NAME, rear.NAME, under every named value (--params). Chooses the mf61 tyre")  # fmt: skip
 
 
 def _add_mode_args(p):
@@ -141,7 +150,8 @@ def _add_mode_args(p):
 def _model(args) -> dict:
     """The model choice of the common options: the keywords of `ModelChoice` the public functions take."""
     return dict(approach=args.approach, tyre=args.tyre, dof=args.dof, variant=args.variant, generated=args.generated,
-                params=list(args.params) or None, compiled=not getattr(args, "interpreted", False))  # fmt: skip
+                tir=args.tir, params=list(args.params) or None,
+                compiled=not getattr(args, "interpreted", False))  # fmt: skip
 
 
 #: Help of the options that mean the same in every command that has them.
@@ -276,6 +286,7 @@ def _add_run_commands(sub) -> None:
         help="variable: wheels switch between rolling (constraint) and slipping (default: smooth)",
     )
     c.add_argument("--generated", type=Path, default=None, metavar="DIR")
+    _add_tir_arg(c)
 
 
 def _add_fit_commands(sub) -> None:
@@ -639,6 +650,7 @@ def cmd_compare(args) -> int:
         compiled=not args.interpreted,
         tyre=args.tyre,
         dof=args.dof,
+        tir=args.tir,
     )
     wall = time.perf_counter() - t0
     dof = ", variable DOF" if args.dof == "variable" else ""

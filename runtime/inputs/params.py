@@ -7,6 +7,12 @@ table (as ``vehicle-eom fit`` writes them)::
     m = 1450.0      # kg
     alpha = 0.8     # 1/s
 
+A TOML table gives dotted names: ``[front]`` with ``PKY1 = -15.3`` under it (or
+``[parameters.front]``) is the parameter ``front.PKY1``, as is ``"front.PKY1" = -15.3``.
+A ``[tyres]`` table names tyre property files, ``front = "a.tir"`` and ``rear = "b.tir"``
+(rear defaults to front; paths relative to the parameter file), which the mf61 variants
+read before every named value (runtime/choice.py).
+
 Unknown names are errors that suggest the closest known name; NaN, infinite and
 non-physical values are errors naming the parameter and its allowed range.
 """
@@ -100,10 +106,44 @@ def read_toml(path: Path, what: str, error: type[Exception]) -> dict:
         raise error(f"{what} {path} is not valid TOML: {err}") from err
 
 
-def read_parameter_file(path: Path, manifest: dict) -> dict[str, float]:
-    """Read a TOML parameter file and validate it against the manifest."""
-    path = Path(path)
-    data = read_toml(path, "parameter file", ParameterError)
+def dotted(table: dict, prefix: str = "") -> dict:
+    """A TOML table's values by dotted name: {"front": {"PKY1": 1.0}} -> {"front.PKY1": 1.0}."""
+    out = {}
+    for key, value in table.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(dotted(value, f"{name}."))
+        else:
+            out[name] = value
+    return out
+
+
+TYRE_KEYS = ("front", "rear")
+
+
+def tyre_table(table, where: str, base_dir: Path) -> tuple[Path, Path]:
+    """A ``[tyres]`` table (front, rear: .tir files relative to ``base_dir``) as (front, rear) paths."""
+    import difflib
+
+    if not isinstance(table, dict):
+        raise ParameterError(f"{where}: 'tyres' must be a table ([tyres] with front = \"FILE.tir\"), got {table!r}")
+    for key, value in table.items():
+        if key not in TYRE_KEYS:
+            close = difflib.get_close_matches(key, TYRE_KEYS, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ParameterError(f"{where}: [tyres] {key}: unknown key{hint} (front, rear; rear defaults to front)")
+        if not (isinstance(value, str) and value.strip()):
+            raise ParameterError(f"{where}: [tyres] {key} must be the path of a .tir file, got {value!r}")
+    if "front" not in table:
+        raise ParameterError(f"{where}: [tyres] needs front = \"FILE.tir\" (rear defaults to front)")
+    front = Path(base_dir) / table["front"]
+    return front, Path(base_dir) / table.get("rear", table["front"])
+
+
+def _parameter_data(path: Path) -> tuple[dict, dict | None]:
+    """A parameter file's values by (dotted) name, and its [tyres] table (None without one)."""
+    data = dict(read_toml(path, "parameter file", ParameterError))
+    tyres = data.pop("tyres", None)
     if "parameters" in data:
         extra = sorted(set(data) - {"parameters", "meta"})
         if extra:
@@ -114,7 +154,21 @@ def read_parameter_file(path: Path, manifest: dict) -> dict[str, float]:
         data = data["parameters"]
         if not isinstance(data, dict):
             raise ParameterError(f"parameter file {path}: 'parameters' must be a table ([parameters]), got {data!r}")
+    return dotted(data), tyres
+
+
+def read_parameter_file(path: Path, manifest: dict) -> dict[str, float]:
+    """Read a TOML parameter file and validate it against the manifest (its [tyres] apart: `parameter_file_tyres`)."""
+    path = Path(path)
+    data, _ = _parameter_data(path)
     return validate_overrides(manifest, data, str(path))
+
+
+def parameter_file_tyres(path: Path) -> tuple[Path, Path] | tuple:
+    """The (front, rear) tyre files of a parameter file's [tyres] table, relative to its folder; () without one."""
+    path = Path(path)
+    _, tyres = _parameter_data(path)
+    return () if tyres is None else tyre_table(tyres, f"parameter file {path}", path.parent)
 
 
 def resolve_parameters(manifest: dict, files=(), overrides: dict | None = None) -> dict[str, float]:

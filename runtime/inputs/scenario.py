@@ -23,6 +23,9 @@ A scenario is a TOML file::
     [parameters]           # optional parameter overrides of this scenario
     mu = 0.9
 
+    [tyres]                # optional tyre property files (the mf61 tyre; paths relative to this file)
+    front = "front.tir"    # rear defaults to front
+
 Built-in scenarios live in runtime/inputs/scenarios/ and are named without the extension
 (``paper`` is the paper's experiment).
 """
@@ -36,9 +39,9 @@ from pathlib import Path
 
 from vehicle_eom.derive.variants import variant_name  # SymPy-free
 from vehicle_eom.derive.vocabulary import INPUTS
-from vehicle_eom.runtime.errors import ScenarioError
+from vehicle_eom.runtime.errors import ParameterError, ScenarioError
 from vehicle_eom.runtime.inputs.maneuvers import Maneuver, maneuver_from_dict
-from vehicle_eom.runtime.inputs.params import read_toml
+from vehicle_eom.runtime.inputs.params import dotted, read_toml, tyre_table
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "scenarios"
 SCENARIO_KEYS = {"name", "description", "duration", "output_step", "initial_speed", "approach", "tyre", "dof"}
@@ -56,6 +59,7 @@ class Scenario:
     dof: str = "smooth"
     inputs: dict[str, Maneuver] = field(default_factory=dict)
     parameters: dict[str, float] = field(default_factory=dict)
+    tyres: tuple = ()  # (front, rear) .tir paths of a [tyres] table, or ()
     description: str = ""
     source: str = ""
 
@@ -109,10 +113,11 @@ def _number(table: dict, key: str, default: float, where: str) -> float:
 
 
 def scenario_from_dict(data: dict, where: str = "scenario", base_dir: Path | None = None) -> Scenario:
-    extra = sorted(set(data) - {"scenario", "inputs", "parameters"})
+    extra = sorted(set(data) - {"scenario", "inputs", "parameters", "tyres"})
     if extra:
-        raise ScenarioError(f"{where}: unknown top-level table(s) {extra}; expected [scenario], [inputs], [parameters]")
-    for table in ("scenario", "inputs", "parameters"):
+        raise ScenarioError(f"{where}: unknown top-level table(s) {extra}; expected [scenario], [inputs], [parameters], "
+                            "[tyres]")  # fmt: skip
+    for table in ("scenario", "inputs", "parameters", "tyres"):
         if not isinstance(data.get(table, {}), dict):
             raise ScenarioError(f"{where}: '{table}' must be a table ([{table}]), got {data[table]!r}")
     sc = dict(data.get("scenario", {}))
@@ -134,7 +139,16 @@ def scenario_from_dict(data: dict, where: str = "scenario", base_dir: Path | Non
             hint = f"; did you mean {close[0]!r}?" if close else ""
             raise ScenarioError(f"{where}: unknown input {name!r} (inputs: {', '.join(INPUT_NAMES)}){hint}")
         inputs[name] = maneuver_from_dict(spec, f"{where}: inputs.{name}", base_dir)
-    params = data.get("parameters", {})
+    params = dotted(data.get("parameters", {}))
+    tyres = ()
+    if "tyres" in data:
+        try:
+            tyres = tyre_table(data["tyres"], where, base_dir if base_dir is not None else Path("."))
+        except ParameterError as err:
+            raise ScenarioError(str(err)) from None
+        if "tyre" in sc and str(sc["tyre"]) != "mf61":
+            raise ScenarioError(f"{where}: [tyres] gives tyre files, which need tyre = \"mf61\", not "
+                                f"{sc['tyre']!r}; remove the tyre key or set it to \"mf61\"")  # fmt: skip
     return Scenario(
         name=str(sc.get("name", Path(where).stem)),
         description=str(sc.get("description", "")),
@@ -142,9 +156,10 @@ def scenario_from_dict(data: dict, where: str = "scenario", base_dir: Path | Non
         output_step=sc.get("output_step", 0.02),
         initial_speed=_number(sc, "initial_speed", 5.0, where),
         approach=str(sc.get("approach", "1")),
-        tyre=str(sc.get("tyre", "mf")),
+        tyre=str(sc.get("tyre", "mf61" if tyres else "mf")),
         dof=str(sc.get("dof", "smooth")),
         inputs=inputs,
         parameters=dict(params),
+        tyres=tyres,
         source=where,
     )

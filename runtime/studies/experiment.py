@@ -30,12 +30,12 @@ ROWS = (
 
 
 def run_comparison(
-    out: Path, *, scenario="paper", param_files=(), model_dir=None, compiled=True, tyre=None, dof="smooth"
+    out: Path, *, scenario="paper", param_files=(), model_dir=None, compiled=True, tyre=None, dof="smooth", tir=None
 ):
     """Run both approaches, write the files, and return (solutions, summaries, checks).
 
     ``dof="variable"`` runs the variable-DOF variants and also writes modes.png;
-    ``compiled=False`` the interpreted model.
+    ``compiled=False`` the interpreted model; ``tir``: tyre property files (`choice.ModelChoice`).
     """
     from vehicle_eom.runtime.files import output_path
 
@@ -52,6 +52,7 @@ def run_comparison(
             compiled=compiled,
             throw=False,
             dof=dof,
+            tir=tir,
         )
         sol.to_csv(out / f"approach{a}.csv")
         sols[a] = sol

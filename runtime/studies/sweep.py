@@ -178,6 +178,7 @@ class Task:
     compiled: bool
     output_step: float
     variant: str | None = None
+    tir: tuple[str, ...] = ()  # (front, rear) tyre property files, or ()
 
 
 _WORKER_SIMS: dict = {}  # per worker process: one loaded model and simulator per task
@@ -202,6 +203,7 @@ def _load_simulator(task: Task):
             param_files=task.param_files,
             model_dir=Path(task.model_dir) if task.model_dir else None,
             variant=task.variant,
+            tir=task.tir or None,
         )
         from vehicle_eom.runtime.integrate import make_simulator
 
@@ -282,9 +284,10 @@ def run_batch(task: Task, batch: int, samples: np.ndarray) -> dict:
 def definition(design: Design, task: Task, batch_size: int) -> dict:
     """Everything that defines a sweep's results: the design, the task and the batching.
 
-    Scenario, parameter files, every file they refer to (a ``table`` input's CSV, ...)
-    and the model set are included by content (sha256), so an edited file is a different
-    sweep even under the same name.
+    Scenario, parameter files, every file they refer to (a ``table`` input's CSV, a
+    [tyres] table's .tir files, ...), the tyre files of ``--tir`` and the model set are
+    included by content (sha256), so an edited file is a different sweep even under the
+    same name.
     """
     from vehicle_eom.runtime.files import file_sha256, referenced_files
     from vehicle_eom.runtime.inputs.params import read_toml
@@ -313,11 +316,16 @@ def definition(design: Design, task: Task, batch_size: int) -> dict:
         "variant": task.variant,
         "params": [content(f) for f in task.param_files],
         "files": files,
+        "tir": [content(f) for f in task.tir],
         "model_set": read_manifest(Path(task.model_dir) if task.model_dir else None).get("manifest_hash"),
         "compiled": task.compiled,
         "output_step": task.output_step,
         "batch_size": batch_size,
     }
+
+
+#: the value of a key a sweep.json written before the key existed stands for
+RECORD_DEFAULTS = {"tir": []}
 
 
 def claim_folder(out: Path, wanted: dict) -> None:
@@ -330,7 +338,7 @@ def claim_folder(out: Path, wanted: dict) -> None:
     record = out / "sweep.json"
     if record.exists() or record.is_symlink():
         have = _read_record(record, out)
-        differ = [k for k in wanted if have.get(k) != wanted[k]]
+        differ = [k for k in wanted if have.get(k, RECORD_DEFAULTS.get(k)) != wanted[k]]
         if differ:
             raise ScenarioError(
                 f"{out} holds another sweep (it differs in {', '.join(differ)}); its finished batches cannot be "
