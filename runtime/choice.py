@@ -256,8 +256,9 @@ class ModelChoice:
         if tyres is not None:
             from vehicle_eom.runtime.inputs.tyre_params import for_model
 
+            names = ", ".join(sorted({p.name for p in tyres.files.values()}))
             values.update(validate_overrides(model.manifest, for_model(tyres, model.parameter_names),
-                                             f"the tyre files {', '.join(sorted({p.name for p in tyres.files.values()}))}"))  # fmt: skip
+                                             f"the tyre files {names}"))  # fmt: skip
         if scenario is not None:
             values.update(validate_overrides(model.manifest, scenario.parameters,
                                              f"scenario {scenario.name!r} [parameters]"))  # fmt: skip
@@ -294,7 +295,8 @@ class ModelChoice:
         where, (front, rear) = sources[-1]
         if model is not None and "front.FNOMIN" not in model.parameter_names:
             raise ParameterError(f"{where} names tyre files, which need a variant with the {TIR_TYRE} tyre; "
-                                 f"{model.variant} has another. Give --tyre {TIR_TYRE} (tyre={TIR_TYRE!r})")  # fmt: skip
+                                 f"{model.variant} has another. Give --tyre {TIR_TYRE} "
+                                 f"(tyre={TIR_TYRE!r})")  # fmt: skip
         from vehicle_eom.runtime.inputs.tyre_params import tyre_setup
 
         return tyre_setup(front, rear)

@@ -137,8 +137,9 @@ def _add_tir_arg(p):
     p.add_argument("--tir", default=None, metavar="FRONT.tir[,REAR.tir]", help=TIR_HELP)
 
 
-TIR_HELP = ("tyre property files (MF 6.1, 6.2, PAC2002): one for both axles, or front,rear; their coefficients are "
-            "the parameters front.NAME, rear.NAME, under every named value (--params). Chooses the mf61 tyre")  # fmt: skip
+TIR_HELP = ("tyre property files (MF 6.1, 6.2, PAC2002): one for both axles, or front,rear; their coefficients "
+            "are the parameters front.NAME, rear.NAME, under every named value (--params). Chooses the mf61 "
+            "tyre")  # fmt: skip
 
 
 def _add_mode_args(p):

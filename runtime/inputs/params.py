@@ -135,7 +135,7 @@ def tyre_table(table, where: str, base_dir: Path) -> tuple[Path, Path]:
         if not (isinstance(value, str) and value.strip()):
             raise ParameterError(f"{where}: [tyres] {key} must be the path of a .tir file, got {value!r}")
     if "front" not in table:
-        raise ParameterError(f"{where}: [tyres] needs front = \"FILE.tir\" (rear defaults to front)")
+        raise ParameterError(f'{where}: [tyres] needs front = "FILE.tir" (rear defaults to front)')
     front = Path(base_dir) / table["front"]
     return front, Path(base_dir) / table.get("rear", table["front"])
 

@@ -115,8 +115,8 @@ def _number(table: dict, key: str, default: float, where: str) -> float:
 def scenario_from_dict(data: dict, where: str = "scenario", base_dir: Path | None = None) -> Scenario:
     extra = sorted(set(data) - {"scenario", "inputs", "parameters", "tyres"})
     if extra:
-        raise ScenarioError(f"{where}: unknown top-level table(s) {extra}; expected [scenario], [inputs], [parameters], "
-                            "[tyres]")  # fmt: skip
+        raise ScenarioError(f"{where}: unknown top-level table(s) {extra}; expected [scenario], [inputs], "
+                            "[parameters], [tyres]")  # fmt: skip
     for table in ("scenario", "inputs", "parameters", "tyres"):
         if not isinstance(data.get(table, {}), dict):
             raise ScenarioError(f"{where}: '{table}' must be a table ([{table}]), got {data[table]!r}")

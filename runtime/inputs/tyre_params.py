@@ -126,7 +126,8 @@ def tyre_setup(front, rear=None) -> TyreSetup:
         tir = tyres[axle]
         own, own_notes = axle_parameters(tir)
         values.update({f"{axle}.{k}": v for k, v in own.items()})
-        kept = [n for n in tir.notes if not n.startswith("not used, relaxation")]  # the model's -relax variants use them
+        # the relaxation coefficients are parameters here: the -relax variants use them
+        kept = [n for n in tir.notes if not n.startswith("not used, relaxation")]
         notes += [f"{axle} ({tir.path.name}): {n}" for n in [*kept, *own_notes]]
     return TyreSetup(values, {a: tyres[a].path for a in AXLES}, tyres, tuple(notes))
 
