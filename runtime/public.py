@@ -168,7 +168,7 @@ def sensitivity(
 
     r = _resolve(scenario, model)
     refuse_variable_dof(r.model, "sensitivity")
-    names = list(free) if free else used_parameters(r.model, settings)
+    names = list(free) if free else used_parameters(r.model, settings, r.values)
     sim = r.simulator(SolverOptions(rtol=rtol, atol=atol))
     return local_sensitivities(sim, r.scenario, r.parameters, list(outputs), names, output_step, method=method,
                                compiled=r.choice.compiled)  # fmt: skip
@@ -202,7 +202,8 @@ def gradient(
     r = _resolve(scenario, model)
     refuse_variable_dof(r.model, "gradient")
     results = parse_results(of, r.model.output_names, r.scenario.duration)
-    names = r.model.check_free(list(free), "--free", used=False) if free else used_parameters(r.model, settings)
+    names = (r.model.check_free(list(free), "--free", used=False) if free
+             else used_parameters(r.model, settings, r.values))  # fmt: skip
     sim = r.simulator(SolverOptions(rtol=rtol, atol=atol))
     return gradients(sim, r.scenario, r.parameters, results, names, dt=output_step, method=method,
                      compiled=r.choice.compiled)  # fmt: skip
@@ -343,9 +344,18 @@ def sweep(
 SETTINGS = {"g": "constant of nature", "alpha_x": "road geometry", "alpha_y": "road geometry"}
 
 
-def used_parameters(model: Model, settings: bool = True) -> list[str]:
-    """The parameters a variant's equations use (without `SETTINGS` unless ``settings``)."""
+def used_parameters(model: Model, settings: bool = True, values: Mapping[str, float] | None = None) -> list[str]:
+    """The parameters a variant's equations use (without `SETTINGS` unless ``settings``).
+
+    With the run's ``values``, also without the tyre switches (front.side, front.pac2002, ...)
+    and the tyre coefficients at zero (`tyre_params.left_out_of_rankings`): a ranking takes
+    them only when they are named (``free``).
+    """
+    from vehicle_eom.runtime.inputs.tyre_params import left_out_of_rankings
+
     unused = set(model.info.get("unused_parameters", ()))
+    if values is not None:
+        unused |= set(left_out_of_rankings(values))
     return [n for n in model.parameter_names if n not in unused and (settings or n not in SETTINGS)]
 
 

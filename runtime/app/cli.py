@@ -335,8 +335,9 @@ def _add_study_commands(sub) -> None:
     se.add_argument("--scenario", required=True)
     se.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
     se.add_argument("--outputs", default="v,y_c,yaw_rate", help="vocabulary columns (default v,y_c,yaw_rate)")
-    se.add_argument("--free", default=None, help="parameters (default: every parameter the variant uses but g and "
-                    "the road slopes)")  # fmt: skip
+    se.add_argument("--free", default=None, help="parameters (default: every parameter the variant uses but g, "
+                    "the road slopes, the tyre switches front.side, front.pac2002, ... and the tyre coefficients at "
+                    "zero)")  # fmt: skip
     se.add_argument("--include-settings", action="store_true", help=SETTINGS_HELP)
     se.add_argument("--times", default=None, help="rank at these times (s), e.g. 2,5,10 (default: time average)")
     se.add_argument("--output-step", type=float, default=0.1)
@@ -360,8 +361,9 @@ def _add_study_commands(sub) -> None:
     gr.add_argument("--of", required=True, metavar="RESULTS",
                     help="results: NAME@T (output at T s) or F(NAME) with F in final, mean, rms, integral, max, "
                     "min, peak; comma-separated, e.g. v@10,y_c@10,mean(ay_b)")  # fmt: skip
-    gr.add_argument("--free", default=None, help="parameters (default: every parameter the variant uses but g and "
-                    "the road slopes)")  # fmt: skip
+    gr.add_argument("--free", default=None, help="parameters (default: every parameter the variant uses but g, "
+                    "the road slopes, the tyre switches front.side, front.pac2002, ... and the tyre coefficients at "
+                    "zero)")  # fmt: skip
     gr.add_argument("--include-settings", action="store_true", help=SETTINGS_HELP)
     gr.add_argument("--method", choices=["adjoint", "forward"], default="adjoint",
                     help="adjoint: IDAS backwards, once for all results (default); forward: one direction per "

@@ -148,6 +148,24 @@ def tyre_parameters(front, rear=None) -> dict[str, float]:
     return dict(tyre_setup(front, rear).values)
 
 
+def left_out_of_rankings(values: dict[str, float]) -> dict[str, str]:
+    """The tyre parameters a ranking leaves out unless named (``--free``), with the reason: the
+    switches ``side`` and ``pac2002`` (a choice of equations, not a quantity), and every
+    coefficient at zero, a term the file's fit does not use (the normalised derivative of a
+    term at zero says how the model would move if the tyre had it, not what moves the car)."""
+    coefficients = set(mf61.COEFFICIENTS) | set(RELAXATION) | set(STRUCTURAL)
+    out = {}
+    for name, value in values.items():
+        axle, _, key = name.partition(".")
+        if axle not in AXLES:
+            continue
+        if key in SWITCHES:
+            out[name] = "tyre switch"
+        elif key in coefficients and value == 0:
+            out[name] = "tyre coefficient at zero"
+    return out
+
+
 def for_model(setup: TyreSetup, parameter_names) -> dict[str, float]:
     """The values of ``setup`` the model declares; a ParameterError if it declares a per-axle
     tyre parameter the files do not set (other than camber, camber_gain and the [STRUCTURAL]

@@ -27,10 +27,12 @@ _PACKAGE = "vehicle_eom.runtime.procedures"
 
 def gradient_parameters(car, free: list[str] | None, settings: bool = False) -> list[str]:
     """The vehicle parameters a KPI gradient is taken to: ``free``, or every one the variant uses
-    but g and the road slopes (`public.SETTINGS`, which ``settings=True`` adds)."""
+    but g and the road slopes (`public.SETTINGS`, which ``settings=True`` adds), the tyre
+    switches and the tyre coefficients at zero (`public.used_parameters`)."""
     from vehicle_eom.runtime.public import used_parameters
 
-    return [n for n in (list(free) if free else used_parameters(car.model, settings)) if not n.startswith("drv_")]
+    names = list(free) if free else used_parameters(car.model, settings, car.values)
+    return [n for n in names if not n.startswith("drv_")]
 
 
 @dataclass(frozen=True)
