@@ -75,6 +75,11 @@ class Tyre:
         return cls.from_tir(SAMPLE_DIR / f"{name}.tir")
 
     @property
+    def path(self) -> Path:
+        """The .tir file (what ``tir=`` and ``--tir`` take to put this tyre on a car)."""
+        return self.data.path
+
+    @property
     def fmt(self) -> str:
         """``"MF61"`` or ``"PAC2002"``."""
         return self.data.fmt

@@ -9,14 +9,16 @@ The public Python API::
 
 - `simulate`, `fit`, `sensitivity`, `sweep`: one function per workflow, taking a scenario
   (built-in name, TOML path or `Scenario`) and the model choice as keywords (`ModelChoice`:
-  approach, tyre, dof, variant, generated, params as a dict, TOML path or `Parameters`,
-  compiled; compiled by default, ``compiled=False`` interprets);
+  approach, tyre, dof, variant, generated, tir (tyre property files), params as a dict,
+  TOML path or `Parameters`, compiled; compiled by default, ``compiled=False`` interprets);
 - `gradient`: exact gradients of scalar results of a run, by IDAS adjoints;
 - `export_fmu`: the model as an FMI 2.0 Model Exchange FMU;
 - `optimise`: move parameters so that a procedure's KPIs meet targets;
 - `procedures`: the standard test procedures (``ve.procedures.step_steer(...)``);
 - `load_model`, `Simulator` and `SolverOptions` for repeated runs of one model;
 - `Tyre`: a tyre from a .tir file (MF 6.1/6.2, PAC2002) alone: forces, stiffnesses, charts;
+  `tyre_parameters`: the model parameters (front.NAME, rear.NAME) tyre files set, which
+  every workflow takes as ``tir=`` (the mf61 variants);
 - `Scenario`, `Parameters`, `Solution`, and the exceptions (all derive from `VehicleEOMError`).
 
 This package is the folder runtime/api of the source tree; the implementation lives in
@@ -63,6 +65,7 @@ _LAZY = {
     "optimise": "vehicle_eom.runtime.studies.optimise",
     "simulate_fmu": "vehicle_eom.runtime.fmu.simulate",
     "Tyre": "vehicle_eom.runtime.tyre",
+    "tyre_parameters": "vehicle_eom.runtime.inputs.tyre_params",
 }
 
 if TYPE_CHECKING:  # what the lazy names are, for type checkers and editors
@@ -70,6 +73,7 @@ if TYPE_CHECKING:  # what the lazy names are, for type checkers and editors
     from vehicle_eom.runtime.choice import ModelChoice
     from vehicle_eom.runtime.fmu.simulate import simulate_fmu
     from vehicle_eom.runtime.inputs.scenario import Scenario, load_scenario
+    from vehicle_eom.runtime.inputs.tyre_params import tyre_parameters
     from vehicle_eom.runtime.integrate import EventOptions, Simulator, SolverOptions, make_simulator
     from vehicle_eom.runtime.model import Model, load_model
     from vehicle_eom.runtime.public import Parameters, export_fmu, fit, gradient, sensitivity, simulate, sweep
@@ -136,4 +140,5 @@ __all__ = [
     "simulate",
     "simulate_fmu",
     "sweep",
+    "tyre_parameters",
 ]
