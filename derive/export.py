@@ -75,6 +75,7 @@ def _variant_manifest(model, files: dict[str, str]) -> dict:
             "steering": model.spec.steering,
             "driven_axle": model.spec.driven_axle,
             "dof": model.spec.dof,
+            **({"relaxation": True} if model.spec.relaxation else {}),
         },
         "inputs": [{"name": n, "unit": u, "description": d} for n, u, d in INPUTS + MODE_INPUTS if n in inputs],
         "states": states,

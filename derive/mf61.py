@@ -24,6 +24,15 @@ camber terms: gamma scaled by LGAX, LGAY, LGAZ, the lateral shift PHY3 gamma ins
 camber stiffness PKY6, PKY7, PKY4 = 2, no pressure terms (dpi = 0) and My = -R0 Fz (...)
 (the reader supplies QSY7 = 1); ``fmt`` selects them.
 
+One set of equations for both formats. ``fmt`` may also be a number or a symbol w, the
+PAC2002 weight (0 MF 6.1, 1 PAC2002): the camber terms of the lateral force are then
+w (PAC2002's) + (1 - w) (MF 6.1's), the inclination is always scaled by LGAX, LGAY, LGAZ
+and the pressure terms always act. That is each format's equations exactly when the
+coefficients the format lacks hold the values its equations amount to: for a PAC2002
+file those of ``PAC2002_ABSENT`` (with any NOMPRES > 0), for an MF 6.1 file LGAX = LGAY =
+LGAZ = 1 and PHY3 = 0 (``MF61_NEUTRAL``). The derived model (derive/elements/mf61_tyre.py)
+uses this form, so one variant serves both formats.
+
 Smoothness. The same code must be differentiable in CasADi and SymPy, so nothing here
 branches on a value: sign and abs are smooth (``smooth_sign``, ``smooth_abs``, widths below),
 the 4.E77-4.E78 equivalent slips take a smooth sign of alpha_t, and the low-speed
@@ -110,6 +119,12 @@ PAC2002_ABSENT = {
 }  # fmt: skip
 #: what MF 6.1 does not have: PAC2002's (and MF 5.2's) camber scalings and lateral camber shift
 MF61_ABSENT = ("LGAX", "LGAY", "LGAZ", "PHY3")
+#: ... as the values MF 6.1's equations amount to
+MF61_NEUTRAL = {"LGAX": 1.0, "LGAY": 1.0, "LGAZ": 1.0, "PHY3": 0.0}
+#: coefficients of the relaxation lengths in PAC2002's form (``relaxation_lengths``)
+RELAXATION = ("PTX1", "PTX2", "PTX3", "PTY1", "PTY2", "LSGKP", "LSGAL")
+#: shortest relaxation length the model uses (m), so a wheel off the ground keeps a finite rate
+SIGMA_MIN = 0.02
 
 
 def coefficient_names(fmt: str) -> tuple[str, ...]:
@@ -189,10 +204,11 @@ def _common(m: Math, c: Mapping, kappa, alpha, Fz, gamma, p, vx, fmt) -> _Common
     dfz = (Fz - Fz0p) / Fz0p  # 4.E2a
     pac = fmt == PAC2002
     dpi = 0 if pac else (p - c["NOMPRES"]) / c["NOMPRES"]  # 4.E2b; PAC2002 has no pressure terms
+    weighted = not isinstance(fmt, str)  # a PAC2002 weight: every camber scaling acts (1 in MF 6.1 files)
     # 4.E7: friction falling with the slip speed Vs = |vx| |(kappa, tan alpha)| (smooth at 0)
     Vs = smooth_abs(m, vx * m.sqrt(kappa * kappa + (m.sin(alpha) / m.cos(alpha)) ** 2 + EPS_SLIP**2), EPS_SLIP)
     decay = 1 + c["LMUV"] * Vs / c["LONGVL"]
-    if pac:
+    if pac or weighted:
         gx, gy, gz = gamma * c["LGAX"], gamma * c["LGAY"], gamma * c["LGAZ"]
     else:
         gx = gy = gz = gamma
@@ -229,10 +245,17 @@ def _lateral(m: Math, c: Mapping, q: _Common, alpha, gy, fmt) -> dict:
         SVyg = Fz * (c["PVY3"] + c["PVY4"] * dfz) * gy * c["LVY"] * q.lmuy
         Kyg0 = c["PHY3"] * Kya + Fz * (c["PVY3"] + c["PVY4"] * dfz)
         SHy = (c["PHY1"] + c["PHY2"] * dfz) * c["LHY"] + c["PHY3"] * gy
-    else:
+    elif fmt == MF61:
         SVyg = Fz * (c["PVY3"] + c["PVY4"] * dfz) * gy * c["LKYC"] * q.lmuy  # 4.E28
         Kyg0 = Fz * (c["PKY6"] + c["PKY7"] * dfz) * (1 + c["PPY5"] * dpi) * c["LKYC"]  # 4.E30
         SHy = (c["PHY1"] + c["PHY2"] * dfz) * c["LHY"] + (Kyg0 * gy - SVyg) / Kya_p  # 4.E27
+    else:  # the PAC2002 weight w: w PAC2002's camber terms + (1 - w) MF 6.1's
+        w = fmt
+        Fzv = Fz * (c["PVY3"] + c["PVY4"] * dfz)
+        SVyg = Fzv * gy * q.lmuy * (w * c["LVY"] + (1 - w) * c["LKYC"])
+        Kyg_mf = Fz * (c["PKY6"] + c["PKY7"] * dfz) * (1 + c["PPY5"] * dpi) * c["LKYC"]
+        Kyg0 = w * (c["PHY3"] * Kya + Fzv) + (1 - w) * Kyg_mf
+        SHy = (c["PHY1"] + c["PHY2"] * dfz) * c["LHY"] + w * c["PHY3"] * gy + (1 - w) * (Kyg_mf * gy - SVyg) / Kya_p
     SHy = SHy * q.r
     SVy = (Fz * (c["PVY1"] + c["PVY2"] * dfz) * c["LVY"] * q.lmuy + SVyg) * q.r  # 4.E29
     ay = alpha + SHy  # 4.E20
@@ -335,7 +358,8 @@ def steady_state(m: Math, c: Mapping, kappa, alpha, Fz, gamma=0, p=None, vx=None
     gamma : inclination angle (rad), the file's convention.
     p : inflation pressure (Pa); ignored by PAC2002 (no pressure terms).
     vx : longitudinal speed of the wheel centre (m/s); None: LONGVL, the measurement speed.
-    fmt : ``MF61`` or ``PAC2002``.
+    fmt : ``MF61`` or ``PAC2002``, or the PAC2002 weight (a number or symbol, see the
+        module docstring; then ``c`` holds every name of ``COEFFICIENTS`` and ``p`` is given).
 
     Returns
     -------
@@ -344,8 +368,8 @@ def steady_state(m: Math, c: Mapping, kappa, alpha, Fz, gamma=0, p=None, vx=None
         terms: ``Fx0``, ``Fy0``, ``Mz0``, ``mux``, ``muy``, ``Kxk`` (N), ``Kya``, ``Kyg0``
         (N/rad), ``Gxa``, ``Gyk``, ``SVyk``, ``SHx``, ``SVx``, ``SHy``, ``SVy``, ``t``, ``Mzr``.
     """
-    if fmt not in FORMATS:
-        raise ValueError(f"unknown Magic Formula format {fmt!r}; one of {', '.join(FORMATS)}")
+    if isinstance(fmt, str) and fmt not in FORMATS:
+        raise ValueError(f"unknown Magic Formula format {fmt!r}; one of {', '.join(FORMATS)} or a PAC2002 weight")
     if fmt == PAC2002:
         c = {**c, **PAC2002_ABSENT}
     vx = c["LONGVL"] if vx is None else vx
@@ -416,17 +440,42 @@ def rolling_resistance_moment(m: Math, c: Mapping, Fz, gamma, Fx, dpi, vx):
     return -R0 * Fz0 * c["LMY"] * inner * (fz_pos / Fz0) ** c["QSY7"] * (1 + dpi) ** c["QSY8"] * direction
 
 
-def iso8855(m: Math, c: Mapping, kappa, alpha, Fz, gamma=0, p=None, vx=None, *, mirrored, fmt: str = MF61) -> dict:
+def iso8855(
+    m: Math, c: Mapping, kappa, alpha, Fz, gamma=0, p=None, vx=None, *, mirrored=False, fmt=MF61, sign=None
+) -> dict:
     """The tyre's forces in the model's ISO 8855 axes: the one place the axes are mapped.
 
     ``mirrored`` is True when the wheel is on the other side than the file's TYRESIDE (a
     left-side file on a right wheel, or the reverse): then the file is evaluated at
     (kappa, -alpha, -gamma) and Fy, Mz, Mx change sign; Fx, My and every stiffness and
-    friction coefficient do not. Arguments and results as ``steady_state``, with alpha,
-    gamma, Fy, Mz, Mx in the wheel's ISO axes.
+    friction coefficient do not. ``sign`` (a number or symbol, +1 on the file's side, -1
+    mirrored) may stand for ``mirrored``, so the side can be a parameter. Arguments and
+    results as ``steady_state``, with alpha, gamma, Fy, Mz, Mx in the wheel's ISO axes.
     """
-    s = -1 if mirrored else 1
+    s = (-1 if mirrored else 1) if sign is None else sign
     out = steady_state(m, c, kappa, s * alpha, Fz, s * gamma, p, vx, fmt)
     for k in ("Fy", "Mz", "Mx", "Fy0", "Mz0", "SHy", "SVy", "SVyk"):
         out[k] = s * out[k]
     return out
+
+
+def relaxation_lengths(m: Math, c: Mapping, Fz, gamma=0):
+    """Relaxation lengths (sigma_kappa, sigma_alpha) in m, PAC2002's form (MSC Adams, PAC2002):
+
+        sigma_kappa = Fz (PTX1 + PTX2 dfz) exp(-PTX3 dfz) (R0 / Fz0') LSGKP
+        sigma_alpha = PTY1 sin(2 atan(Fz / (PTY2 Fz0'))) (1 - PKY3 |gamma|) R0 LFZO LSGAL
+
+    with Fz0' = LFZO FNOMIN; each kept above ``SIGMA_MIN`` by a smooth max, so a wheel
+    that leaves the ground keeps a finite relaxation rate.
+    """
+    Fz0p = c["LFZO"] * c["FNOMIN"]
+    dfz = (Fz - Fz0p) / Fz0p
+    R0 = c["UNLOADED_RADIUS"]
+    sk = Fz * (c["PTX1"] + c["PTX2"] * dfz) * m.exp(-c["PTX3"] * dfz) * (R0 / Fz0p) * c["LSGKP"]
+    sa = c["PTY1"] * m.sin(2 * m.atan(Fz / (c["PTY2"] * Fz0p))) * (1 - c["PKY3"] * smooth_abs(m, gamma, EPS_SLIP))
+    sa = sa * R0 * c["LFZO"] * c["LSGAL"]
+
+    def floor(x):
+        return 0.5 * (x + SIGMA_MIN + m.sqrt((x - SIGMA_MIN) ** 2 + (0.1 * SIGMA_MIN) ** 2))
+
+    return floor(sk), floor(sa)

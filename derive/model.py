@@ -17,7 +17,7 @@ from .kinematics import WHEELS, build_kinematics
 from .lagrange import generalized_forces, mass_matrix, velocity_terms
 from .parameters import PARAMETERS
 from .symbols import COORDINATES, INPUTS, Quantity, SymbolTable, accel_name, speed_name
-from .variants import APPROACHES, VARIANTS, ModelSpec
+from .variants import APPROACHES, MF61_TYRE, VARIANTS, ModelSpec
 
 __all__ = ["APPROACHES", "VARIANTS", "ModelSpec", "SymbolicModel", "build_model", "elements"]
 
@@ -28,8 +28,10 @@ def elements(spec: ModelSpec) -> list:
         el.Gravity(),
         el.AeroDrag(),
         el.Suspension(),
-        el.Tyres(spec.tyre, rolling_constraints=spec.dof == "variable"),
-        el.WheelTorques(),
+        el.MagicFormulaTyres(spec.relaxation)
+        if spec.tyre == MF61_TYRE
+        else el.Tyres(spec.tyre, rolling_constraints=spec.dof == "variable"),
+        el.WheelTorques(rolling_resistance=spec.tyre != MF61_TYRE),
         el.SteeringSystem(),
         el.Driveline(spec.driven_axle),
         el.Engine(APPROACHES[spec.approach]),
@@ -190,6 +192,10 @@ def _outputs(kin, ctx) -> tuple[dict[str, sp.Expr], dict[str, str]]:
             "P_cl": (Qs["P_cl"], "W"),
         }
     )
+    if "incl1" in Qs:  # Magic Formula tyres: inclination and the tyre's moments
+        for name, unit in (("incl", "rad"), ("Mx", "N*m"), ("My", "N*m"), ("Mz_tyre", "N*m")):
+            for i in WHEELS:
+                out[f"{name}{i}"] = (Qs[f"{name}{i}"], unit)
     if ctx.constraints:  # variable-DOF variants: modes, number of DOF, sliding velocities
         for c in ctx.constraints:
             out[c.mode.name] = (c.mode, "-")

@@ -25,6 +25,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .tyre_parameters import TYRE_PARAMETER_ROWS
+
 
 @dataclass(frozen=True)
 class Parameter:
@@ -365,4 +367,6 @@ PARAMETERS: tuple[Parameter, ...] = (
     _p("q0", "kg", "eq 18 cyclic fuel delivery at the start of the transient", 1.0e-5, _CALIB, 0, 0.001),
     _p("q1", "kg", "eq 18 rise of the cyclic fuel delivery", 1.0e-5, _CALIB, -INF, INF),
     _p("alpha", "1/s", "eq 18 rate of the fuel-delivery transient", 1.0, _CALIB, 0, 1000.0, True),
+    # --- Magic Formula 6.1 / PAC2002 tyres, front.NAME and rear.NAME (derive/tyre_parameters.py)
+    *(Parameter(*row) for row in TYRE_PARAMETER_ROWS),
 )

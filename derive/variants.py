@@ -15,6 +15,9 @@ APPROACHES = {"1": "quasi_steady", "1l": "quasi_steady_linear", "2": "transient_
 #: Tyre laws of the variants shipped in generated/ (the laws themselves are registered in
 #: derive.elements.tyre.TYRE_LAWS; a model set's manifest lists those it holds).
 SHIPPED_TYRES = ("mf", "tanh")
+#: The Magic Formula 6.1 / PAC2002 tyre with its coefficients from .tir files (derive/mf61.py,
+#: derive/elements/mf61_tyre.py); its variants may carry tyre relaxation.
+MF61_TYRE = "mf61"
 
 
 def variant_name(
@@ -23,8 +26,9 @@ def variant_name(
     steering: str = "parallel",
     driven_axle: str = "rear",
     dof: str = "smooth",
+    relaxation: bool = False,
 ) -> str:
-    """The variant name of these options, e.g. ``a1-mf`` or ``a2-tanh-ackermann-vdof``.
+    """The variant name of these options, e.g. ``a1-mf``, ``a2-tanh-ackermann-vdof`` or ``a1-mf61-relax``.
 
     The one place variant names are built (ModelSpec.name, scenarios, the command line).
     """
@@ -35,6 +39,8 @@ def variant_name(
         parts.append(f"{driven_axle}wd")
     if dof == "variable":
         parts.append("vdof")
+    if relaxation:
+        parts.append("relax")
     return "-".join(parts)
 
 
@@ -47,14 +53,18 @@ class ModelSpec:
     approach : {"1", "1l", "2", "2s"}
         Engine representation: Approach 1 on eq 15-16 or on eq 13; Approach 2 by eq 18
         or by its fuel-delivery state form.
-    tyre : {"mf", "tanh"}
-        Tyre law: Magic Formula or the smooth saturating tanh law.
+    tyre : {"mf", "tanh", "mf61"}
+        Tyre law: Magic Formula of the combined slip, the smooth saturating tanh law, or
+        Magic Formula 6.1 / PAC2002 with coefficients per axle (from .tir files).
     steering : {"parallel", "ackermann"}
     driven_axle : {"rear", "front"}
     dof : {"smooth", "variable"}
         ``smooth``: twelve DOF, every tyre force from the slip law. ``variable``: per
         wheel a rolling constraint whose multiplier is the longitudinal tyre force, on
         or off by the mode inputs mode1..mode4 (the runtime switches them).
+    relaxation : bool
+        ``mf61`` only: first-order relaxation of each wheel's slip ratio and slip angle
+        (eight states beside the twelve DOF).
     """
 
     approach: str = "1"
@@ -62,11 +72,12 @@ class ModelSpec:
     steering: str = "parallel"
     driven_axle: str = "rear"
     dof: str = "smooth"
+    relaxation: bool = False
 
     def __post_init__(self):
         if self.approach not in APPROACHES:
             raise DerivationError(f"unknown approach {self.approach!r}; choose one of {sorted(APPROACHES)}")
-        if self.tyre not in SHIPPED_TYRES:
+        if self.tyre not in SHIPPED_TYRES + (MF61_TYRE,):
             from .elements.tyre import TYRE_LAWS  # SymPy: only for a law not shipped
 
             if self.tyre not in TYRE_LAWS:
@@ -80,11 +91,15 @@ class ModelSpec:
             raise DerivationError(f"unknown driven axle {self.driven_axle!r}; use 'rear' or 'front'")
         if self.dof not in ("smooth", "variable"):
             raise DerivationError(f"unknown dof {self.dof!r}; use 'smooth' or 'variable'")
+        if self.tyre == MF61_TYRE and self.dof != "smooth":
+            raise DerivationError("the mf61 tyre has no variable-DOF variant; use dof 'smooth'")
+        if self.relaxation and self.tyre != MF61_TYRE:
+            raise DerivationError(f"tyre relaxation comes with the mf61 tyre only, not {self.tyre!r}")
 
     @property
     def name(self) -> str:
         """Variant name, e.g. ``a1-mf`` (options other than the defaults are appended)."""
-        return variant_name(self.approach, self.tyre, self.steering, self.driven_axle, self.dof)
+        return variant_name(self.approach, self.tyre, self.steering, self.driven_axle, self.dof, self.relaxation)
 
     @classmethod
     def from_name(cls, name: str) -> ModelSpec:
@@ -99,13 +114,18 @@ class ModelSpec:
                 kw["driven_axle"] = "front"
             elif b == "vdof":
                 kw["dof"] = "variable"
+            elif b == "relax":
+                kw["relaxation"] = True
             else:
                 raise DerivationError(f"unknown option {b!r} in variant name {name!r}")
         return cls(**kw)
 
 
-#: The variants exported to generated/: every engine approach with both tyre laws, and
-#: the paper's two approaches with a variable number of DOF.
-VARIANTS: tuple[ModelSpec, ...] = tuple(
-    ModelSpec(approach=a, tyre=t) for a, t in itertools.product(APPROACHES, SHIPPED_TYRES)
-) + (ModelSpec(approach="1", dof="variable"), ModelSpec(approach="2", dof="variable"))
+#: The variants exported to generated/: every engine approach with both tyre laws, the
+#: paper's two approaches with a variable number of DOF, and the paper's two approaches
+#: with the Magic Formula 6.1 tyre, without and with relaxation.
+VARIANTS: tuple[ModelSpec, ...] = (
+    tuple(ModelSpec(approach=a, tyre=t) for a, t in itertools.product(APPROACHES, SHIPPED_TYRES))
+    + (ModelSpec(approach="1", dof="variable"), ModelSpec(approach="2", dof="variable"))
+    + tuple(ModelSpec(approach=a, tyre=MF61_TYRE, relaxation=r) for r in (False, True) for a in ("1", "2"))
+)

@@ -59,6 +59,10 @@ for _i, _w in _WHEEL.items():
             f"alpha{_i}": f"slip angle of wheel {_i} ({_w})",
             f"mode{_i}": f"mode of wheel {_i} ({_w}): 1 rolling, 0 slipping",
             f"vs{_i}": f"sliding velocity of wheel {_i} ({_w})",
+            f"incl{_i}": f"inclination of wheel {_i} ({_w}), ISO: about its heading, top towards -y",
+            f"Mx{_i}": f"overturning moment of tyre {_i} ({_w}), about its heading",
+            f"My{_i}": f"rolling-resistance moment of tyre {_i} ({_w}), about its spin axis",
+            f"Mz_tyre{_i}": f"aligning moment of tyre {_i} ({_w}), about the road normal",
         }
     )
 

@@ -4,6 +4,7 @@ from .base import ExtraState, ForceElement, ModelContext, RollingConstraint
 from .chassis import AeroDrag, Gravity
 from .driveline import Driveline
 from .engine import ENGINES, Engine
+from .mf61_tyre import MagicFormulaTyres
 from .steering import SteeringSystem
 from .suspension import Suspension
 from .tyre import TYRE_LAWS, Tyres, WheelTorques
@@ -16,6 +17,7 @@ __all__ = [
     "ExtraState",
     "ForceElement",
     "Gravity",
+    "MagicFormulaTyres",
     "ModelContext",
     "RollingConstraint",
     "SteeringSystem",

@@ -144,9 +144,14 @@ class WheelTorques:
     sign(dgamma/dt) is smoothed as tanh(dgamma/dt / omega_eps). Rolling resistance is a
     moment from the road on the wheel; the brake torque acts between wheel and knuckle
     (front) or chassis (rear). The brake torque M_b is split by brake_front.
+    ``rolling_resistance=False`` leaves f_r out, for a tyre that has its own rolling-resistance
+    moment (the Magic Formula's My, derive/elements/mf61_tyre.py).
     """
 
     name = "wheel_torques"
+
+    def __init__(self, rolling_resistance: bool = True):
+        self.rolling_resistance = rolling_resistance
 
     def to_loads(self, ctx: ModelContext) -> list:
         p, kin, s = ctx.p, ctx.kin, ctx.sym
@@ -154,12 +159,14 @@ class WheelTorques:
         for i in WHEELS:
             w = kin.wheels[i]
             sgn = sp.tanh(s.speed(f"gamma{i}") / p["omega_eps"])
-            M_r = ctx.define(
-                f"M_r{i}",
-                p["f_r"] * ctx.quantity(f"N{i}") * p["r_w"] * sgn,
-                "N*m",
-                f"rolling-resistance moment of wheel {i} (eq 6)",
-            )
+            M_r = 0
+            if self.rolling_resistance:
+                M_r = ctx.define(
+                    f"M_r{i}",
+                    p["f_r"] * ctx.quantity(f"N{i}") * p["r_w"] * sgn,
+                    "N*m",
+                    f"rolling-resistance moment of wheel {i} (eq 6)",
+                )
             share = p["brake_front"] / 2 if i in FRONT else (1 - p["brake_front"]) / 2
             M_bi = ctx.define(f"M_b{i}", share * ctx.u["M_b"] * sgn, "N*m", f"brake torque of wheel {i} (eq 6)")
             axle = w.knuckle.y
