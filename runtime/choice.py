@@ -257,7 +257,7 @@ class ModelChoice:
             from vehicle_eom.runtime.inputs.tyre_params import for_model
 
             names = ", ".join(sorted({p.name for p in tyres.files.values()}))
-            values.update(validate_overrides(model.manifest, for_model(tyres, model.parameter_names),
+            values.update(validate_overrides(model.manifest, for_model(tyres, model),
                                              f"the tyre files {names}"))  # fmt: skip
         if scenario is not None:
             values.update(validate_overrides(model.manifest, scenario.parameters,
@@ -293,12 +293,12 @@ class ModelChoice:
         if not sources:
             return None
         where, (front, rear) = sources[-1]
-        if model is not None and "front.FNOMIN" not in model.parameter_names:
+        from vehicle_eom.runtime.inputs.tyre_params import tyre_setup, uses_tyre_files
+
+        if model is not None and not uses_tyre_files(model):
             raise ParameterError(f"{where} names tyre files, which need a variant with the {TIR_TYRE} tyre; "
                                  f"{model.variant} has another. Give --tyre {TIR_TYRE} "
                                  f"(tyre={TIR_TYRE!r})")  # fmt: skip
-        from vehicle_eom.runtime.inputs.tyre_params import tyre_setup
-
         return tyre_setup(front, rear)
 
 

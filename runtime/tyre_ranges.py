@@ -46,8 +46,10 @@ def run_tyres(resolved) -> dict | None:
 
     None for a variant without the mf61 tyre; the mf61 defaults are the ExternData sample's.
     """
+    from vehicle_eom.runtime.inputs.tyre_params import uses_tyre_files
+
     values = resolved.values
-    if "front.FNOMIN" not in values:
+    if not uses_tyre_files(resolved.model):
         return None
     setup = resolved.tyres if resolved.tyres is not None else _default_setup()
     out = {}

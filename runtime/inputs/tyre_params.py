@@ -166,12 +166,19 @@ def left_out_of_rankings(values: dict[str, float]) -> dict[str, str]:
     return out
 
 
-def for_model(setup: TyreSetup, parameter_names) -> dict[str, float]:
-    """The values of ``setup`` the model declares; a ParameterError if it declares a per-axle
-    tyre parameter the files do not set (other than camber, camber_gain and the [STRUCTURAL]
-    stiffnesses, which keep the model's value where a file has none) or none at all."""
-    names = set(parameter_names)
-    if "front.FNOMIN" not in names:
+def uses_tyre_files(model) -> bool:
+    """Whether a loaded variant's equations use the tyre parameters (the mf61 variants): the
+    parameter vector is the model set's, so a variant without the tyre declares them unused."""
+    return "front.FNOMIN" in model.parameter_names and "front.FNOMIN" not in model.info.get("unused_parameters", ())
+
+
+def for_model(setup: TyreSetup, model) -> dict[str, float]:
+    """The values of ``setup`` the model (a loaded variant) declares; a ParameterError if it does
+    not use tyre files, or declares a per-axle tyre parameter the files do not set (other than
+    camber, camber_gain and the [STRUCTURAL] stiffnesses, which keep the model's value where a
+    file has none)."""
+    names = set(model.parameter_names)
+    if not uses_tyre_files(model):
         raise ParameterError("tyre files (--tir, [tyres]) need a variant with the mf61 tyre (--tyre mf61)")
     declared = {n for n in names if n.split(".", 1)[0] in AXLES and n.split(".", 1)[1] not in VEHICLE}
     unset = sorted(n for n in declared - set(setup.values) if n.split(".", 1)[1] not in STRUCTURAL)
