@@ -196,6 +196,12 @@ def test_tyre_files_apply_first_and_every_named_value_overrides_them(tmp_path):
     assert r2.tyres.files["rear"] == MF61_FILE and r2.values["front.LMUY"] == 0.7
     with pytest.raises(ParameterError, match=r"parameter file .*car.toml \[tyres\] names tyre files, which need"):
         ModelChoice(tyre="mf", params=[car]).resolve(sc)
+    # what a run records for its range warnings: the files, or the defaults' file; nothing without the tyre
+    from vehicle_eom.runtime.tyre_ranges import run_tyres
+
+    assert run_tyres(r)["rear"]["file"] == str(PAC_FILE) and run_tyres(r)["rear"]["side"] == 1.0
+    assert run_tyres(ModelChoice(tyre="mf61").resolve(sc))["front"]["file"].endswith("externdata_sample_225_50R17.tir")
+    assert run_tyres(ModelChoice().resolve(sc)) is None  # the paper's a1-mf
 
 
 def _synthetic_run(tyres: dict) -> Solution:
