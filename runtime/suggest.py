@@ -13,7 +13,7 @@ import re
 
 _WORD = re.compile(r"[a-z]+")
 #: Where the head of a description ("total vehicle mass") ends and its qualifiers begin.
-_QUALIFIER = re.compile(r",| \(| of | about | to | at | per | in | from | along | above | between | with | by ")
+_QUALIFIER = re.compile(r",| \(| of | on | about | to | at | per | in | from | along | above | between | with | by ")
 
 
 def _words(text: str) -> list[str]:
