@@ -176,6 +176,10 @@ def test_tyres_tables_and_dotted_tables_in_parameter_and_scenario_files(tmp_path
                 "parameters": {"rear": {"LKY": 1.1}}}  # fmt: skip
     sc = scenario_from_dict(scenario, "sc.toml", tmp_path)
     assert sc.tyres == (tmp_path / "tyres/f.tir",) * 2 and sc.tyre == "mf61" and sc.parameters == {"rear.LKY": 1.1}
+    from vehicle_eom.runtime.studies.sweep import read_ranges
+
+    (tmp_path / "ranges.toml").write_text("[ranges]\nfront.LMUY = [0.8, 1.0]\n[ranges.rear]\nLKY = [0.9, 1.1]\n")
+    assert read_ranges(tmp_path / "ranges.toml") == {"front.LMUY": (0.8, 1.0), "rear.LKY": (0.9, 1.1)}
     with pytest.raises(ScenarioError, match=r'\[tyres\] gives tyre files, which need tyre = "mf61", not \'mf\''):
         scenario_from_dict({**scenario, "scenario": {"duration": 1.0, "tyre": "mf"}}, "sc.toml", tmp_path)
 

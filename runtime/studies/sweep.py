@@ -57,14 +57,15 @@ class Design:
 
 
 def read_ranges(path: Path, manifest: dict | None = None) -> dict[str, tuple[float, float]]:
-    """Read ``[ranges]`` from TOML, checked by `check_ranges`."""
-    from vehicle_eom.runtime.inputs.params import read_toml
+    """Read ``[ranges]`` from TOML, checked by `check_ranges`; a table gives dotted names
+    (``front.LMUY = [0.8, 1.0]`` or ``[ranges.front]`` with ``LMUY = [0.8, 1.0]``)."""
+    from vehicle_eom.runtime.inputs.params import dotted, read_toml
 
     path = Path(path)
     table = read_toml(path, "ranges file", ScenarioError).get("ranges")
     if not isinstance(table, dict) or not table:
         raise ScenarioError(f"ranges file {path}: needs a [ranges] table of name = [low, high]")
-    return check_ranges(table, manifest, f"ranges file {path}")
+    return check_ranges(dotted(table), manifest, f"ranges file {path}")
 
 
 def check_ranges(table, manifest: dict | None = None, where: str = "ranges") -> dict[str, tuple[float, float]]:
