@@ -4,7 +4,8 @@ The mf61 variants' defaults are the ExternData sample (derive/tyre_parameters.py
 that file is the default run bit for bit, and a run on the PAC2002 file with every coefficient
 where the files differ named back at its default is too; the PAC2002 run itself differs. The
 scenario's [tyres] table, ``--tir`` on the command line and ``tir=`` in Python are one
-path: the same run. Short runs of the compiled a1-mf61 variant.
+path: the same run. A file's side acts exactly through the tyre's asymmetric terms. Short runs
+of the compiled a1-mf61 variant.
 """
 
 from __future__ import annotations
@@ -72,3 +73,25 @@ def test_tyres_table_tir_option_and_tir_keyword_are_the_same_run(short, tmp_path
     summary = json.loads((tmp_path / "a" / "summary.json").read_text())
     assert summary["variant"] == "a1-mf61" and summary["tyres"]["rear"]["file"] == str(PAC_FILE)
     assert summary["tyres"]["front"]["ranges"]["load"] == [190.0, 8550.0]  # FZMIN, FZMAX of the file
+
+
+#: the terms of MF 6.1 that are not odd in (alpha, gamma) for Fy, Mz, Mx (or even for Fx): conicity and
+#: ply-steer shifts, the residual torque's offset, Fx's moment arm at zero Fy, camber-odd trail terms, ...
+ODD_BREAKING = ("PHY1", "PHY2", "PVY1", "PVY2", "PEY3", "QHZ1", "QHZ2", "QDZ3", "QBZ4", "QEZ4", "QDZ6", "QDZ7",
+                "SSZ1", "RBY3", "RVY1", "RVY2", "RHX1", "QSX1")  # fmt: skip
+
+
+def test_the_side_a_file_names_matters_exactly_through_the_tyres_asymmetric_terms(short, tmp_path):
+    """A right-side file of the same numbers puts every wheel's mirror image on the car. A tyre
+    without the terms that break its mirror symmetry is its own mirror image: then the side
+    changes no run at all; with any one of them it does (here the conicity shift PHY1)."""
+    text = DEFAULT_FILE.read_text(encoding="latin-1")
+    right = tmp_path / "right.tir"
+    right.write_text(text.replace("TYRESIDE                 = 'Left'", "TYRESIDE = 'Right'"), encoding="latin-1")
+    assert ve.tyre_parameters(right)["front.side"] == -1.0
+    symmetric = {f"{axle}.{n}": 0.0 for axle in ("front", "rear") for n in ODD_BREAKING}
+    a, b = (ve.simulate(short, tir=f, params=symmetric) for f in (DEFAULT_FILE, right))
+    assert np.max(np.abs(a["Fy1"])) > 200 and _same(a, b)  # a turning run, the same to the last bit
+    conicity = {**symmetric, "front.PHY1": -0.0018, "rear.PHY1": -0.0018}
+    a, b = (ve.simulate(short, tir=f, params=conicity) for f in (DEFAULT_FILE, right))
+    assert np.max(np.abs(a["Fy3"] - b["Fy3"])) > 0.05 * np.max(np.abs(a["Fy3"]))
