@@ -130,8 +130,10 @@ def simulate(scenario, *, options: SolverOptions | None = None, throw: bool = Tr
     **model
         The model choice (`ModelChoice`): ``approach`` (1, 1l, 2, 2s), ``tyre`` (mf, tanh,
         or one of the model set's) and ``dof`` (smooth, variable), the scenario's by default;
-        ``variant`` by name; ``params`` (a dict, TOML path or Parameters on top of the
-        defaults and the scenario's [parameters]); ``generated`` (a model set written by
+        ``variant`` by name; ``tir`` (tyre property files, front and rear, for the mf61
+        tyre: README "Tyres from property files"); ``params`` (a dict, TOML path or
+        Parameters on top of the defaults, the tyre files and the scenario's [parameters]);
+        ``generated`` (a model set written by
         ``vehicle-eom derive --out DIR``); ``compiled`` (default True: the model's compiled
         C code, built once with the system C compiler; False: interpreted). Or
         ``choice=ModelChoice(...)``. A second call with the same choice and options reuses
