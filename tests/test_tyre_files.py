@@ -295,3 +295,15 @@ def test_rankings_leave_out_the_tyre_switches_and_the_coefficients_a_file_has_at
     assert "front.PKY1" in ranked and not set(out) & set(ranked) and "m" in ranked
     assert set(out) & set(used_parameters(r.model))  # without the run's values nothing is left out
     assert math.isfinite(r.values["front.INFLPRES"])
+
+
+def test_params_lists_the_values_tyre_files_set_under_the_named_ones(tmp_path, capsys):
+    car = tmp_path / "car.toml"
+    car.write_text("[front]\nLKY = 1.25\n")
+    assert main(["params", "--format", "json", "--tir", str(PAC_FILE), "--params", str(car)]) == 0
+    rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
+    pac = read_tir(PAC_FILE).coefficients
+    assert rows["front.PKY1"]["value"] == pac["PKY1"] and rows["front.PKY1"]["source"] == str(PAC_FILE)
+    assert rows["rear.pac2002"]["value"] == 1.0 and rows["front.LKY"]["value"] == 1.25  # the named value wins
+    assert rows["front.LKY"]["source"] == str(car)
+    assert rows["m"]["source"] != str(PAC_FILE)

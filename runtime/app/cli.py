@@ -250,6 +250,7 @@ def _add_model_set_commands(sub) -> None:
         help="parameter file(s) to apply before listing",
     )
     _add_model_args(pa, approach=False)
+    _add_tir_arg(pa)
 
 
 def _add_run_commands(sub) -> None:
@@ -592,12 +593,34 @@ def cmd_derive(args) -> int:
 
 
 def cmd_params(args) -> int:
-    from vehicle_eom.runtime.inputs.params import bound_value, format_toml, resolve_parameters
+    from vehicle_eom.runtime.choice import tyre_files
+    from vehicle_eom.runtime.inputs.params import (
+        bound_value,
+        format_toml,
+        parameter_file_tyres,
+        read_parameter_file,
+        resolve_parameters,
+        validate_overrides,
+    )
+    from vehicle_eom.runtime.inputs.tyre_params import tyre_setup
     from vehicle_eom.runtime.model import read_manifest
 
     manifest = read_manifest(args.generated)
-    values = resolve_parameters(manifest, args.params)
-    table = {p["name"]: p for p in manifest["parameters"]}
+    values = resolve_parameters(manifest)
+    files = [parameter_file_tyres(f) for f in args.params] + [tyre_files(args.tir, "--tir")]
+    files = [f for f in files if f]
+    table = {p["name"]: dict(p) for p in manifest["parameters"]}
+    if files:  # the last source of tyre files, before every named value (as a run's model choice)
+        setup = tyre_setup(*files[-1])
+        values.update(validate_overrides(manifest, {k: v for k, v in setup.values.items() if k in values},
+                                         "the tyre files"))  # fmt: skip
+        for name in setup.values.keys() & values.keys():
+            table[name]["source"] = str(setup.files[name.split(".", 1)[0]])
+    for f in args.params:
+        named = read_parameter_file(f, manifest)
+        values.update(named)
+        for name in named:
+            table[name]["source"] = str(f)
     if args.format == "json":
         print(json.dumps([table[n] | {"value": v} for n, v in values.items()], indent=1))
     elif args.format == "toml":
