@@ -36,7 +36,7 @@ def cache(monkeypatch):
 def test_a_bad_choice_is_named_with_the_choices():
     with pytest.raises(ParameterError, match=r"approach '7' is not in the model set; choose one of 1, 1l, 2, 2s"):
         ModelChoice(approach="7")
-    with pytest.raises(ParameterError, match=r"tyre 'nosuch' .* choose one of mf, tanh"):
+    with pytest.raises(ParameterError, match=r"tyre 'nosuch' .* choose one of mf, mf61, tanh"):
         ModelChoice(tyre="nosuch")
     with pytest.raises(ParameterError, match=r"dof 'rigid' is not a choice; choose one of smooth, variable"):
         ModelChoice(dof="rigid")

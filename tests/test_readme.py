@@ -151,7 +151,7 @@ def _help(argv, capsys) -> str:
 def test_help_names_the_choices_and_defaults_it_has(capsys):
     for argv in (["simulate"], ["procedure"], ["export-fmu"], ["compare"]):
         text = _help(argv, capsys)
-        assert "mf Magic Formula, tanh the tanh law" in text, argv  # the model set's tyre laws
+        assert "mf Magic Formula, mf61 Magic Formula 6.1 / PAC2002 (.tir), tanh the tanh law" in text, argv
     assert "1 quasi-steady (eq 15-16), 1l" in _help(["simulate"], capsys)
     procedure = _help(["procedure"], capsys)
     assert "scenario's" not in procedure and "default: 1)" in procedure and "default: mf)" in procedure

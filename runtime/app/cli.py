@@ -83,7 +83,7 @@ def _shipped_choices() -> dict[str, list[str]]:
 #: what the engine approaches and tyre laws of the package's model set are
 APPROACH_HELP = {"1": "quasi-steady (eq 15-16)", "1l": "quasi-steady on eq 13", "2": "transient fuel delivery "
                  "(eq 18)", "2s": "eq 18's state form"}  # fmt: skip
-TYRE_HELP = {"mf": "Magic Formula", "tanh": "the tanh law"}
+TYRE_HELP = {"mf": "Magic Formula", "mf61": "Magic Formula 6.1 / PAC2002 (.tir)", "tanh": "the tanh law"}
 
 
 def _choice_help(what: str, key: str, names: dict, default: str) -> str:

@@ -133,5 +133,6 @@ def format_toml(values: dict[str, float], manifest: dict, header: str = "") -> s
     lines = [f"# {line}" for line in header.splitlines()] + ["[parameters]"]
     for name, value in values.items():
         e = table[name]
-        lines.append(f"{name} = {float(value)!r}  # {e['unit']}; {e['description']}")
+        key = f'"{name}"' if "." in name else name  # a tyre's front.NAME is one key, not a table
+        lines.append(f"{key} = {float(value)!r}  # {e['unit']}; {e['description']}")
     return "\n".join(lines) + "\n"
