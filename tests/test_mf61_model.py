@@ -171,3 +171,21 @@ def test_roll_stiffness_to_the_front_raises_the_understeer_gradient_as_the_singl
     ref = [_single_track_understeer(r, tyre) for r in balance]
     change, predicted = K[1] - K[0], ref[1] - ref[0]
     assert abs(predicted / change - 1) < 0.15, (change, predicted)
+
+
+@pytest.mark.slow
+def test_the_adjoint_gradient_of_the_understeer_gradient_along_the_split_agrees_with_central_differences(balance):
+    res = balance[1]  # 30/10 kN*m/rad
+    kf, kr = SPLITS[1]
+    g = handling.steady_state_circular_gradient(res, free=["k_arb_f", "k_arb_r"])
+    K = g["value"]
+    along = g["gradient"]["k_arb_f"] - g["gradient"]["k_arb_r"]  # k_arb_f up, k_arb_r down by the same
+    assert kf / K * along > 0.05
+    h = 2000.0
+    K_plus, K_minus = (
+        handling.steady_state_circular(variant="a1-mf61", params={"k_arb_f": kf + s, "k_arb_r": kr - s}).kpis[
+            "understeer_gradient_deg_per_g"
+        ]
+        for s in (h, -h)
+    )
+    assert along == pytest.approx((K_plus - K_minus) / (2 * h), rel=0.05)

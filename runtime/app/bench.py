@@ -215,6 +215,24 @@ def _backend_rows(a, model, sc, p, repeat, rows, extra) -> None:
     extra[f"approach{a}_cvodes_v_final_minus_idas"] = finals["cvodes"] - finals["idas"]
 
 
+def _mf61_rows(a, csim, sc, p, repeat, rows, extra) -> None:
+    """The paper run with the Magic Formula 6.1 tyre (``a{a}-mf61``) against the mf run, both
+    compiled, alternating in the same minute."""
+    from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
+    from vehicle_eom.runtime.run import prepare
+
+    _, model, mp, _ = prepare(sc, variant=f"a{a}-mf61")
+    msim = Simulator(model, SolverOptions(compiled=True))
+    _time_runs(msim, sc, mp, 1)
+    mf, mf61 = [], []
+    for _ in range(repeat):
+        mf += _time_runs(csim, sc, p, 1)[0]
+        mf61 += _time_runs(msim, sc, mp, 1)[0]
+    rows[f"Approach {a}: compiled, mf tyre (alternating with mf61)"] = statistics.median(mf)
+    rows[f"Approach {a}: compiled, mf61 tyre (Magic Formula 6.1)"] = statistics.median(mf61)
+    extra[f"approach{a}_ratio_mf61_over_mf_compiled"] = statistics.median(mf61) / statistics.median(mf)
+
+
 def bench_simulate(repeat: int, baseline: bool = True) -> dict:
     from vehicle_eom.runtime.integrate.events import VariableDofSimulator
     from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
@@ -256,6 +274,7 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
             rows[f"Approach {a}: variable DOF, compiled"] / rows[f"Approach {a}: compiled"]
         )
         _backend_rows(a, model, sc, p, repeat, rows, extra)
+        _mf61_rows(a, csim, sc, p, repeat, rows, extra)
         kept, again = _repeated_simulate(csim, sc, p, a, repeat)
         rows[f"Approach {a}: repeated ve.simulate call (its simulator kept)"] = again
         extra[f"approach{a}_ratio_repeated_call_over_kept_run"] = again / kept
@@ -289,6 +308,7 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
             "compiled, per 10 s run [s]": ("<=", 0.005),
             "baseline / compiled": (">=", 50.0),
             "variable DOF / smooth, compiled": ("<=", 3.0),
+            "mf61 tyre / mf tyre, compiled": ("<=", 2.0),
             "repeated ve.simulate call / kept Simulator.run": ("<=", 1.5),
         },
     }
