@@ -248,6 +248,12 @@ def test_range_warnings_name_wheel_range_first_time_and_extreme_and_mirror_the_o
     assert ours["wheel 3 slip ratio outside the tyre file's range"]["extreme"] == pytest.approx(-1.4)
     assert ours["front tyre pressure outside the tyre file's range"]["t"] == 0.0
     json.dumps(s)  # summary.json takes it as it is
+    # a procedure's runs: the same warnings, named by run, in its report.md
+    from vehicle_eom.runtime.procedures.common import ProcedureResult
+
+    result = ProcedureResult("braking", "ISO 21994", {}, {}, runs={"braking": _synthetic_run(tyres)})
+    assert {w["message"] for w in result.warnings} == {f"braking: {w['message']}" for w in ours.values()}
+    assert "## Warnings\n\n- braking: wheel 1 (front left): normal load outside" in result.report([])
     # a right-side file: the left wheels are the mirrored ones
     tyres = {a: {**v, "side": -1.0, "pressure": 2.0e5} for a, v in tyres.items()}
     kinds = {w["kind"] for w in _synthetic_run(tyres).summary()["warnings"] if "slip angle" in w["kind"]}

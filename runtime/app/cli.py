@@ -884,6 +884,8 @@ def cmd_procedure(args) -> int:
     if reference:
         refs = ", ".join(f"{n} {v:.3g}" for n, v in reference.items())
         print(f"  * at zero, normalised by a reference value: {refs}")
+    for w in result.warnings:
+        print(f"warning: {w['message']}")
     print(f"wrote {', '.join(str(w) for w in written)} ({time.perf_counter() - t0:.1f} s)")
     return 0
 

@@ -27,6 +27,7 @@ from vehicle_eom.runtime.integrate.interrupts import interruptible
 from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
 from vehicle_eom.runtime.model import Model
 from vehicle_eom.runtime.procedures.record import PROCEDURES, Kpi
+from vehicle_eom.runtime.tyre_ranges import range_warnings, run_tyres
 
 G = 9.81  # m/s^2 per g in the KPIs' "per g" (the standards' conversion)
 DEG = 180.0 / math.pi
@@ -52,6 +53,7 @@ class Vehicle:
     choice: ModelChoice = field(default_factory=ModelChoice)
     driver: dict[str, float] = field(default_factory=dict)  # drv_* parameters on top of their defaults
     cache: ModelCache = MODELS
+    tyres: object = None  # the TyreSetup of its tyre files (runtime/inputs/tyre_params.py), or None
 
     @property
     def compiled(self) -> bool:
@@ -85,13 +87,13 @@ def vehicle(**model) -> Vehicle:
     """The procedure's car: the model's defaults with ``params`` on top (no scenario's overrides).
 
     ``model``: the model choice, the keywords of `ModelChoice` (approach, tyre, variant,
-    generated, params, compiled; Approach 1 and the Magic Formula by default) or
+    generated, tir, params, compiled; Approach 1 and the Magic Formula by default) or
     ``choice=ModelChoice(...)`` with keywords on top.
     """
     r = ModelChoice.of(**model).resolve()
     if r.model.variable_dof:
         raise ParameterError("the test procedures run the smooth model; leave --dof out (dof='smooth')")
-    return Vehicle(r.model, r.values, r.choice, cache=r.cache)
+    return Vehicle(r.model, r.values, r.choice, cache=r.cache, tyres=r.tyres)
 
 
 @dataclass
@@ -110,6 +112,17 @@ class ProcedureResult:
     def __repr__(self) -> str:
         shown = ", ".join(f"{k}={_fmt(v)}" for k, v in self.kpis.items())
         return f"ProcedureResult({self.name}: {shown})"
+
+    @property
+    def warnings(self) -> list[dict]:
+        """Where its runs leave the ranges of their tyre files (`tyre_ranges.range_warnings`), each
+        with ``run`` (the name of the run in ``runs``) and the message prefixed by it."""
+        out = []
+        for name, sol in self.runs.items():
+            tyres = getattr(sol, "meta", {}).get("tyres")
+            for w in range_warnings(sol.t, sol.columns, tyres) if tyres else ():
+                out.append({**w, "run": name, "message": f"{name}: {w['message']}"})
+        return out
 
     def kpi(self, key: str) -> Kpi:
         """(unit, description) of the KPI ``key``, from the procedure's record ('' where it has none)."""
@@ -151,6 +164,9 @@ class ProcedureResult:
             lines.append(f"| {k} | {_fmt(v)} | {unit} | {what} |")
         if self.notes:
             lines += ["", "## Notes", ""] + [f"- {n}" for n in self.notes]
+        warnings = self.warnings
+        if warnings:
+            lines += ["", "## Warnings", ""] + [f"- {w['message']}" for w in warnings]
         if charts:
             lines += ["", "## Charts", ""] + [f"![{c}]({c})" for c in charts]
         return "\n".join(lines) + "\n"
@@ -182,8 +198,12 @@ def run(car: Vehicle, loop: ClosedLoop, inputs: dict, duration: float, speed: fl
     unless ``throw`` is False (then the partial run is returned)."""
     sim, p = car.simulator(loop)
     with interruptible():
-        return sim.run(inputs=inputs, parameters=p, duration=duration, output_step=dt, initial_speed=speed,
-                       throw=throw)  # fmt: skip
+        sol = sim.run(inputs=inputs, parameters=p, duration=duration, output_step=dt, initial_speed=speed,
+                      throw=throw)  # fmt: skip
+    tyres = run_tyres(car)
+    if tyres is not None:  # the tyre files' ranges, for `ProcedureResult.warnings`
+        sol.meta["tyres"] = tyres
+    return sol
 
 
 def kpi_gradient(kpi: str, value: float, d, names: list[str], car: Vehicle, reference: dict, method: str,
