@@ -193,6 +193,8 @@ def test_tyre_files_apply_first_and_every_named_value_overrides_them(tmp_path):
     assert r.variant == "a1-mf61" and r.tyres.files == {"front": MF61_FILE, "rear": PAC_FILE}  # --tir wins
     assert r.values["front.LMUY"] == 0.7 and r.values["rear.LKY"] == 1.2  # named values over the files
     expected = tyre_parameters(MF61_FILE, PAC_FILE)
+    per_axle = {n for n in r.model.parameter_names if n.split(".")[0] in ("front", "rear")}
+    assert set(expected) == per_axle - {f"{a}.{n}" for a in ("front", "rear") for n in ("camber", "camber_gain")}
     differ = {n for n, v in expected.items() if n in r.values and r.values[n] != v}
     assert differ == {"front.LMUY", "rear.LKY"}
     # only the parameter file's [tyres]: its files, relative to it

@@ -16,9 +16,10 @@ evaluates either format on either side:
   not have (``mf61.PAC2002_ABSENT``: no pressure terms, no camber stiffness PKY6-7, ...),
   except NOMPRES: the equations divide by it, so NOMPRES = INFLPRES > 0 (the file's
   INFLPRES if it has one, else `PAC2002_PRESSURE`), which makes dpi = 0 exactly.
-- Relaxation: PTX1-3, PTY1-2 and their scalings LSGKP, LSGAL as the file has them;
-  where it has none, the ExternData sample's (runtime/inputs/tyres/), each named in the notes.
-  [STRUCTURAL] stiffnesses are passed on where a file has them and the model declares them.
+- Relaxation: PTX1-3, PTY1-2 and their scalings LSGKP, LSGAL (``mf61.RELAXATION``, the
+  relaxation lengths of PAC2002's form) as the file has them; where it has none, the
+  ExternData sample's (runtime/inputs/tyres/), each named in the notes. An MF 6.x file's
+  [STRUCTURAL] stiffnesses are not used (README: "Tyres from property files").
 
 ``rear`` defaults to ``front``. Everything else of a file stays in `TyreSetup`: its
 ranges (for the range warnings of a run, runtime/tyre_ranges.py) and its notes.
@@ -35,10 +36,8 @@ from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.inputs.tir import TirFile, read_tir
 
 AXLES = ("front", "rear")
-#: relaxation coefficients (PAC2002 / MF-Tyre 6.1 PTX*, PTY*, with their scaling factors)
-RELAXATION = ("PTX1", "PTX2", "PTX3", "PTY1", "PTY2", "LSGKP", "LSGAL")
-#: [STRUCTURAL] stiffnesses of MF 6.1/6.2 files (N/m), the other source of relaxation lengths
-STRUCTURAL = ("LONGITUDINAL_STIFFNESS", "LATERAL_STIFFNESS")
+#: relaxation coefficients (PTX*, PTY* with their scaling factors LSGKP, LSGAL)
+RELAXATION = mf61.RELAXATION
 #: the per-axle parameters a tyre file never sets: the vehicle's static camber and camber gain
 VEHICLE = ("camber", "camber_gain")
 #: the per-axle switches: the side the coefficients describe and the camber terms' format
@@ -100,7 +99,7 @@ def axle_parameters(tir: TirFile) -> tuple[dict[str, float], list[str]]:
         notes.append(f"PAC2002 has no pressure terms: NOMPRES = INFLPRES = {pressure:g} Pa, so dpi = 0")
         out = {**c, "INFLPRES": pressure, "pac2002": 1.0}
     else:
-        c.update({"LGAX": 1.0, "LGAY": 1.0, "LGAZ": 1.0, "PHY3": 0.0})  # PAC2002's camber terms as MF 6.1's
+        c.update(mf61.MF61_NEUTRAL)  # LGAX = LGAY = LGAZ = 1, PHY3 = 0: PAC2002's camber terms as MF 6.1's
         out = {**c, "INFLPRES": float(tir.inflation_pressure), "pac2002": 0.0}
     out["side"] = 1.0 if tir.side == "left" else -1.0
     missing = [n for n in RELAXATION if n not in tir.values]
@@ -111,9 +110,6 @@ def axle_parameters(tir: TirFile) -> tuple[dict[str, float], list[str]]:
         shown = ", ".join(f"{n} = {defaults[n]:g}" for n in missing)
         notes.append(f"no relaxation coefficients {', '.join(missing)} in the file; taken from {DEFAULT_FILE.name}: "
                      f"{shown}")  # fmt: skip
-    for n in STRUCTURAL:
-        if n in tir.values:
-            out[n] = tir.values[n]
     return {k: float(v) for k, v in out.items()}, notes
 
 
@@ -153,7 +149,7 @@ def left_out_of_rankings(values: dict[str, float]) -> dict[str, str]:
     switches ``side`` and ``pac2002`` (a choice of equations, not a quantity), and every
     coefficient at zero, a term the file's fit does not use (the normalised derivative of a
     term at zero says how the model would move if the tyre had it, not what moves the car)."""
-    coefficients = set(mf61.COEFFICIENTS) | set(RELAXATION) | set(STRUCTURAL)
+    coefficients = set(mf61.COEFFICIENTS) | set(RELAXATION)
     out = {}
     for name, value in values.items():
         axle, _, key = name.partition(".")
@@ -173,15 +169,14 @@ def uses_tyre_files(model) -> bool:
 
 
 def for_model(setup: TyreSetup, model) -> dict[str, float]:
-    """The values of ``setup`` the model (a loaded variant) declares; a ParameterError if it does
-    not use tyre files, or declares a per-axle tyre parameter the files do not set (other than
-    camber, camber_gain and the [STRUCTURAL] stiffnesses, which keep the model's value where a
-    file has none)."""
+    """The values of ``setup`` for the model (a loaded variant); a ParameterError if it does not
+    use tyre files, or declares a per-axle tyre parameter the files do not set (other than the
+    car's camber and camber_gain)."""
     names = set(model.parameter_names)
     if not uses_tyre_files(model):
         raise ParameterError("tyre files (--tir, [tyres]) need a variant with the mf61 tyre (--tyre mf61)")
     declared = {n for n in names if n.split(".", 1)[0] in AXLES and n.split(".", 1)[1] not in VEHICLE}
-    unset = sorted(n for n in declared - set(setup.values) if n.split(".", 1)[1] not in STRUCTURAL)
+    unset = sorted(declared - set(setup.values))
     if unset:
         raise ParameterError(f"the tyre files set no value of {', '.join(unset[:6])}: this model set's mf61 variant "
                              "declares parameters runtime/inputs/tyre_params.py does not map")  # fmt: skip
