@@ -39,7 +39,12 @@ Relaxation (``relaxation=True``): per wheel two first-order states,
 
 V = sqrt(v_x^2 + v_eps^2) (so the rate stays finite at standstill), sigma from
 ``mf61.relaxation_lengths`` at the wheel's load (PAC2002's PTX/PTY form, at least 2 cm).
-The trim starts them at their steady value (kappa_r = kappa, alpha_r = alpha).
+The forces take kappa_t = kappa_r + f (kappa - kappa_r) and the same for alpha, with the
+low-speed blend f = 1 - tanh(2 (v_x / VXLOW)^2) (``mf61.low_speed_factor``): 1 at
+standstill, where the relaxed tyre would otherwise be an undamped spring that keeps a
+stopped car rocking (MF-Tyre damps it below VXLOW for the same reason), and 0 to machine
+precision from 3 VXLOW on. The trim starts the states at their steady value
+(kappa_r = kappa, alpha_r = alpha).
 
 Building the expressions: the tyre's equations are written once for a generic wheel in
 placeholder symbols, reduced by common-subexpression elimination, and each wheel gets the
@@ -129,7 +134,20 @@ class MagicFormulaTyres:
             if self.relaxation:
                 kappa_r = sp.Symbol(f"kappa_r{i}", real=True)  # the states added below
                 alpha_r = sp.Symbol(f"alpha_r{i}", real=True)
-                kappa_in, alpha_in = kappa_r, alpha_r
+                # below VXLOW the relaxed slips blend into the instantaneous ones (no undamped
+                # tyre spring at standstill); above 3 VXLOW the blend is 0 to machine precision
+                fade = ctx.define(
+                    f"relax_fade{i}",
+                    1 - mf61.low_speed_factor(SYMPY, vx, P["VXLOW"]),
+                    "-",
+                    f"low-speed blend of wheel {i}'s relaxed slips into the instantaneous ones",
+                )
+                kappa_in = ctx.define(
+                    f"kappa_t{i}", kappa_r + fade * (kappa - kappa_r), "-", f"slip ratio tyre {i}'s forces use"
+                )
+                alpha_in = ctx.define(
+                    f"alpha_t{i}", alpha_r + fade * (alpha - alpha_r), "rad", f"slip angle tyre {i}'s forces use"
+                )
             else:
                 kappa_in, alpha_in = kappa, alpha
             bind = {
