@@ -138,6 +138,11 @@ def sym_q(model: SymbolicModel, name: str) -> sp.Symbol:
     return next(q.symbol for q in model.quantities if q.name == name)
 
 
+def _text(expr) -> str:
+    """An expression as text, its terms in the order SymPy holds them (sorting costs 3x the time)."""
+    return sp.sstr(expr, order="none")
+
+
 def render_markdown(model: SymbolicModel) -> str:
     """A readable rendering of M(q), f and the named quantities, for review."""
     sym = model.sym
@@ -156,14 +161,14 @@ def render_markdown(model: SymbolicModel) -> str:
         for j in range(i, len(names)):
             e = model.mass_matrix[i, j]
             if e != 0:
-                lines.append(f"M[{names[i]}, {names[j]}] = {sp.sstr(e)}")
+                lines.append(f"M[{names[i]}, {names[j]}] = {_text(e)}")
     lines += ["```", "", "## Generalised forces Q", "", "```"]
     for n, e in zip(names, model.generalized_forces):
-        lines.append(f"Q[{n}] = {sp.sstr(e)}")
+        lines.append(f"Q[{n}] = {_text(e)}")
     c = model.generalized_forces - model.forcing
     lines += ["```", "", "## Velocity terms c", "", "```"]
     for n, e in zip(names, c):
-        lines.append(f"c[{n}] = {sp.sstr(e)}")
+        lines.append(f"c[{n}] = {_text(e)}")
     lines += [
         "```",
         "",
@@ -173,7 +178,7 @@ def render_markdown(model: SymbolicModel) -> str:
         "|---|---|---|---|",
     ]
     for q in model.quantities:
-        lines.append(f"| {q.name} | {q.unit} | {q.description} | `{sp.sstr(q.expr)}` |")
+        lines.append(f"| {q.name} | {q.unit} | {q.description} | `{_text(q.expr)}` |")
     if model.constraints:
         lines += [
             "",
@@ -188,5 +193,5 @@ def render_markdown(model: SymbolicModel) -> str:
     if model.states:
         lines += ["", "## Extra states", ""]
         for s in model.states:
-            lines.append(f"- d({s.symbol.name})/dt = `{sp.sstr(s.rhs)}` [{s.unit}]: {s.description}")
+            lines.append(f"- d({s.symbol.name})/dt = `{_text(s.rhs)}` [{s.unit}]: {s.description}")
     return "\n".join(lines) + "\n"

@@ -31,6 +31,7 @@ from .hashing import FORMAT, file_hash, manifest_hash, source_hash
 from .model import VARIANTS, build_model
 from .parameters import PARAMETERS
 from .symbols import COORDINATE_UNITS, COORDINATES, INPUTS, MODE_INPUTS, speed_name
+from .variants import MF61_TYRE
 from .vocabulary import describe
 
 INIT_TEXT = '''"""Generated model set: CasADi Functions of the vehicle model.
@@ -107,7 +108,6 @@ def write_model_set(out: Path, variants=VARIANTS, show_progress: bool = True, _f
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
     os.chmod(tmp, _folder_mode())
     timer = StageTimer(show_progress)
-    cache: dict = {}
     try:
         manifest = {
             "format": FORMAT,
@@ -131,32 +131,10 @@ def write_model_set(out: Path, variants=VARIANTS, show_progress: bool = True, _f
             ],
             "variants": {},
         }
-        bar = timer.run(list(variants), "derive")
-        stage = getattr(bar, "set_postfix_str", lambda text: None)
-        for count, spec in enumerate(bar):
-            if _fail_after is not None and count >= _fail_after:
-                raise DerivationError(f"forced failure after {count} variants (test)")
-            t0 = time.perf_counter()
-            model = build_model(spec, cache=cache, progress=lambda name, v=spec.name, show=stage: show(f"{v}: {name}"))
-            stage(f"{spec.name}: CasADi translation")
-            t1 = time.perf_counter()
-            timer.add("sympy: equations of motion", t1 - t0)
-            fns = casadi_functions(model)
-            t2 = time.perf_counter()
-            timer.add("casadi: translation", t2 - t1)
-            stage(f"{spec.name}: writing files")
-            vdir = tmp / spec.name
-            vdir.mkdir()
-            files = {}
-            for name in fns:
-                path = vdir / f"{name}.casadi"
-                fns[name].save(str(path))
-                files[path.name] = file_hash(path)
-            md = vdir / "equations.md"
-            md.write_text(render_markdown(model), encoding="utf-8")
-            files[md.name] = file_hash(md)
-            timer.add("write files", time.perf_counter() - t2)
-            manifest["variants"][spec.name] = _variant_manifest(model, files)
+        for name, entry, times in _derive_all(list(variants), tmp, timer, _fail_after):
+            manifest["variants"][name] = entry
+            for stage, sec in times.items():
+                timer.add(stage, sec)
         unused_everywhere = set.intersection(*(set(v["unused_parameters"]) for v in manifest["variants"].values()))
         if len(variants) == len(VARIANTS) and unused_everywhere:
             raise DerivationError(
@@ -171,6 +149,76 @@ def write_model_set(out: Path, variants=VARIANTS, show_progress: bool = True, _f
         raise
     _swap(tmp, out)
     return timer.times
+
+
+def mechanics_group(spec) -> tuple:
+    """What decides a variant's loads, hence its mechanics (M, Q, c): variants alike in it share them."""
+    return (spec.steering, spec.dof, spec.tyre == MF61_TYRE)
+
+
+def derive_variants(specs, folder: Path, stage=None, fail_after=None) -> list[tuple[str, dict, dict]]:
+    """Derive ``specs`` into ``folder`` (one sub-folder each), sharing their mechanics.
+
+    Returns (name, manifest entry, stage times) per variant. ``stage``: a callable shown each
+    stage's name; ``fail_after`` (tests only): raise after that many variants.
+    """
+    cache: dict = {}
+    stage = stage or (lambda text: None)
+    done = []
+    for count, spec in enumerate(specs):
+        if fail_after is not None and count >= fail_after:
+            raise DerivationError(f"forced failure after {count} variants (test)")
+        times = {}
+        t0 = time.perf_counter()
+        model = build_model(spec, cache=cache, progress=lambda name, v=spec.name: stage(f"{v}: {name}"))
+        stage(f"{spec.name}: CasADi translation")
+        t1 = time.perf_counter()
+        times["sympy: equations of motion"] = t1 - t0
+        fns = casadi_functions(model)
+        t2 = time.perf_counter()
+        times["casadi: translation"] = t2 - t1
+        stage(f"{spec.name}: writing files")
+        vdir = folder / spec.name
+        vdir.mkdir()
+        files = {}
+        for name in fns:
+            path = vdir / f"{name}.casadi"
+            fns[name].save(str(path))
+            files[path.name] = file_hash(path)
+        md = vdir / "equations.md"
+        md.write_text(render_markdown(model), encoding="utf-8")
+        files[md.name] = file_hash(md)
+        times["write files"] = time.perf_counter() - t2
+        done.append((spec.name, _variant_manifest(model, files), times))
+    return done
+
+
+#: processes a full derive runs on (the machine's two cores)
+PROCESSES = 2
+
+
+def _derive_all(specs, folder: Path, timer: StageTimer, fail_after=None) -> list[tuple[str, dict, dict]]:
+    """Every variant of ``specs``, in their order: the groups that share mechanics
+    (`mechanics_group`) on up to `PROCESSES` processes, the largest group alone, the
+    others together; on one process when there is one group (or a test's ``fail_after``)."""
+    groups: dict = {}
+    for spec in specs:
+        groups.setdefault(mechanics_group(spec), []).append(spec)
+    parts = sorted(groups.values(), key=len, reverse=True)
+    if len(parts) == 1 or fail_after is not None or PROCESSES < 2:
+        bar = timer.run([specs], "derive")
+        stage = getattr(bar, "set_postfix_str", lambda text: None)
+        return [row for chunk in bar for row in derive_variants(chunk, folder, stage, fail_after)]
+    batches = [parts[0], [s for part in parts[1:] for s in part]]
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
+
+    rows = {}
+    with ProcessPoolExecutor(len(batches), mp_context=get_context("fork")) as pool:
+        futures = [pool.submit(derive_variants, batch, folder) for batch in batches]
+        for future in timer.run(futures, "derive"):
+            rows.update({row[0]: row for row in future.result()})
+    return [rows[spec.name] for spec in specs]
 
 
 #: What a model set folder holds besides its variant folders.

@@ -64,3 +64,15 @@ def test_the_fmu_of_the_relaxed_variant_validates_and_runs_as_idas_does(tmp_path
     )  # fmt: skip
     for name in ("v", "yaw_rate"):
         assert np.abs(res[name] - sol[name]).max() < 1e-4 * np.abs(sol[name]).max(), name
+
+
+@pytest.mark.slow
+def test_the_relaxed_variant_brakes_to_rest_and_launches_from_rest_as_the_steady_one():
+    from vehicle_eom.runtime.procedures import longitudinal
+
+    steady, relaxed = (longitudinal.braking(variant=v) for v in ("a1-mf61", "a1-mf61-relax"))
+    assert relaxed.kpis["stopped"] and relaxed.kpis["movement_last_second"] < 1e-3
+    for key in ("stopping_distance", "mean_fully_developed_deceleration"):
+        assert relaxed.kpis[key] == pytest.approx(steady.kpis[key], rel=0.01), key
+    steady, relaxed = (longitudinal.acceleration(variant=v) for v in ("a1-mf61", "a1-mf61-relax"))
+    assert relaxed.kpis["time_0_100_s"] == pytest.approx(steady.kpis["time_0_100_s"], rel=0.03)
