@@ -43,7 +43,7 @@ DEFAULT_APPROACH, DEFAULT_TYRE, DEFAULT_DOF = "1", "mf", "smooth"
 CACHE_SIZE = 8  # per thread and kind: models, closed-loop models, simulators
 
 
-def tyre_files(tir, option: str = "tir") -> tuple:
+def tyre_files(tir, option: str = "--tir (tir=)") -> tuple:
     """``tir`` as (front, rear) paths: one file (both axles), a pair, a ``"FRONT,REAR"`` text
     (the command line's), or a mapping with ``front`` (and ``rear``); () for None. Rear
     defaults to front; each file is read once here, so a bad one fails before any work."""

@@ -168,6 +168,7 @@ def test_tyres_tables_and_dotted_tables_in_parameter_and_scenario_files(tmp_path
         ('[tyres]\nfornt = "a.tir"\n', "fornt: unknown key; did you mean 'front'"),
         ('[tyres]\nrear = "a.tir"\n', "needs front"),
         ("[tyres]\nfront = 3\n", "path of a .tir"),
+        ('[tyres]\nfront = "no.tir"\n', r"front = 'no.tir': no file .*no.tir \(a path relative to the file's folder"),
     ):
         top.write_text(text)
         with pytest.raises(ParameterError, match=match):

@@ -136,6 +136,10 @@ def tyre_table(table, where: str, base_dir: Path) -> tuple[Path, Path]:
             raise ParameterError(f"{where}: [tyres] {key} must be the path of a .tir file, got {value!r}")
     if "front" not in table:
         raise ParameterError(f'{where}: [tyres] needs front = "FILE.tir" (rear defaults to front)')
+    for key, value in table.items():
+        if not (Path(base_dir) / value).is_file():
+            raise ParameterError(f"{where}: [tyres] {key} = {value!r}: no file {Path(base_dir) / value} (a path "
+                                 "relative to the file's folder, or absolute)")  # fmt: skip
     front = Path(base_dir) / table["front"]
     return front, Path(base_dir) / table.get("rear", table["front"])
 
