@@ -16,6 +16,10 @@ narrow enough to catch a slip of units (mu = 1e6, a mass in grams); the coeffici
 engine maps (a1..a6, b1..b6, a_fl1..a_fl3, k, a_i, q1) are regression coefficients of
 either sign and have none.
 
+The tyres of the Magic Formula 6.1 variants add 170 parameters per axle, ``front.NAME`` and
+``rear.NAME``, declared in derive/tyre_parameters.py (whose docstring lists the names) and
+appended here; their fitted coefficients are regression coefficients too.
+
 The numbers here are plain data; `derive.symbols` turns them into SymPy symbols and
 the exporter copies them into generated/manifest.json.
 """

@@ -185,7 +185,7 @@ def short_solution(tmp_path_factory):
     [
         (lambda sol: ve.Parameters.defaults().updated({"mass": 1500.0}), ParameterError, "did you mean 'm'"),
         (lambda sol: ve.Parameters.defaults()["Mu"], KeyError, "did you mean 'mu'"),
-        (lambda sol: ve.Parameters.defaults().info("friction"), KeyError, "did you mean 'mu'"),
+        (lambda sol: ve.Parameters.defaults().info("road friction"), KeyError, "did you mean 'mu'"),
         (lambda sol: sol["V"], KeyError, "did you mean 'v'"),
         (lambda sol: sol["crank speed in rpm"], KeyError, "did you mean 'n_d'"),
         (lambda sol: sol[0], TypeError, "indexed by column name.*'v'"),
