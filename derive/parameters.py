@@ -16,6 +16,10 @@ narrow enough to catch a slip of units (mu = 1e6, a mass in grams); the coeffici
 engine maps (a1..a6, b1..b6, a_fl1..a_fl3, k, a_i, q1) are regression coefficients of
 either sign and have none.
 
+The tyres of the Magic Formula 6.1 variants add 170 parameters per axle, ``front.NAME`` and
+``rear.NAME``, declared in derive/tyre_parameters.py (whose docstring lists the names) and
+appended here; their fitted coefficients are regression coefficients too.
+
 The numbers here are plain data; `derive.symbols` turns them into SymPy symbols and
 the exporter copies them into generated/manifest.json.
 """
@@ -24,6 +28,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+from .tyre_parameters import TYRE_PARAMETER_ROWS
 
 
 @dataclass(frozen=True)
@@ -373,4 +379,6 @@ PARAMETERS: tuple[Parameter, ...] = (
     _p("q0", "kg", "eq 18 cyclic fuel delivery at the start of the transient", 1.0e-5, _CALIB, 0, 0.001),
     _p("q1", "kg", "eq 18 rise of the cyclic fuel delivery", 1.0e-5, _CALIB, -INF, INF),
     _p("alpha", "1/s", "eq 18 rate of the fuel-delivery transient", 1.0, _CALIB, 0, 1000.0, True),
+    # --- Magic Formula 6.1 / PAC2002 tyres, front.NAME and rear.NAME (derive/tyre_parameters.py)
+    *(Parameter(*row) for row in TYRE_PARAMETER_ROWS),
 )

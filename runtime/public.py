@@ -130,8 +130,10 @@ def simulate(scenario, *, options: SolverOptions | None = None, throw: bool = Tr
     **model
         The model choice (`ModelChoice`): ``approach`` (1, 1l, 2, 2s), ``tyre`` (mf, tanh,
         or one of the model set's) and ``dof`` (smooth, variable), the scenario's by default;
-        ``variant`` by name; ``params`` (a dict, TOML path or Parameters on top of the
-        defaults and the scenario's [parameters]); ``generated`` (a model set written by
+        ``variant`` by name; ``tir`` (tyre property files, front and rear, for the mf61
+        tyre: README "Tyres from property files"); ``params`` (a dict, TOML path or
+        Parameters on top of the defaults, the tyre files and the scenario's [parameters]);
+        ``generated`` (a model set written by
         ``vehicle-eom derive --out DIR``); ``compiled`` (default True: the model's compiled
         C code, built once with the system C compiler; False: interpreted). Or
         ``choice=ModelChoice(...)``. A second call with the same choice and options reuses
@@ -168,7 +170,7 @@ def sensitivity(
 
     r = _resolve(scenario, model)
     refuse_variable_dof(r.model, "sensitivity")
-    names = list(free) if free else used_parameters(r.model, settings)
+    names = list(free) if free else used_parameters(r.model, settings, r.values)
     sim = r.simulator(SolverOptions(rtol=rtol, atol=atol))
     return local_sensitivities(sim, r.scenario, r.parameters, list(outputs), names, output_step, method=method,
                                compiled=r.choice.compiled)  # fmt: skip
@@ -202,7 +204,8 @@ def gradient(
     r = _resolve(scenario, model)
     refuse_variable_dof(r.model, "gradient")
     results = parse_results(of, r.model.output_names, r.scenario.duration)
-    names = r.model.check_free(list(free), "--free", used=False) if free else used_parameters(r.model, settings)
+    names = (r.model.check_free(list(free), "--free", used=False) if free
+             else used_parameters(r.model, settings, r.values))  # fmt: skip
     sim = r.simulator(SolverOptions(rtol=rtol, atol=atol))
     return gradients(sim, r.scenario, r.parameters, results, names, dt=output_step, method=method,
                      compiled=r.choice.compiled)  # fmt: skip
@@ -331,7 +334,7 @@ def sweep(
     dsg = make_design(design, rng, n, seed)
     generated = str(choice.generated) if choice.generated else None
     task = Task(str(scenario), choice.approach, choice.tyre, tuple(map(str, choice.files)), generated, tuple(rng),
-                choice.compiled, output_step, r.variant)  # fmt: skip
+                choice.compiled, output_step, r.variant, tuple(map(str, choice.tir)))  # fmt: skip
     ds = run_sweep(dsg, task, out, workers=workers, scheduler=scheduler, batch_size=batch_size,
                    progress=progress)  # fmt: skip
     return SweepResult(dsg, ds, out)
@@ -343,9 +346,18 @@ def sweep(
 SETTINGS = {"g": "constant of nature", "alpha_x": "road geometry", "alpha_y": "road geometry"}
 
 
-def used_parameters(model: Model, settings: bool = True) -> list[str]:
-    """The parameters a variant's equations use (without `SETTINGS` unless ``settings``)."""
+def used_parameters(model: Model, settings: bool = True, values: Mapping[str, float] | None = None) -> list[str]:
+    """The parameters a variant's equations use (without `SETTINGS` unless ``settings``).
+
+    With the run's ``values``, also without the tyre switches (front.side, front.pac2002, ...)
+    and the tyre coefficients at zero (`tyre_params.left_out_of_rankings`): a ranking takes
+    them only when they are named (``free``).
+    """
+    from vehicle_eom.runtime.inputs.tyre_params import left_out_of_rankings
+
     unused = set(model.info.get("unused_parameters", ()))
+    if values is not None:
+        unused |= set(left_out_of_rankings(values))
     return [n for n in model.parameter_names if n not in unused and (settings or n not in SETTINGS)]
 
 

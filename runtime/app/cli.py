@@ -83,7 +83,8 @@ def _shipped_choices() -> dict[str, list[str]]:
 #: what the engine approaches and tyre laws of the package's model set are
 APPROACH_HELP = {"1": "quasi-steady (eq 15-16)", "1l": "quasi-steady on eq 13", "2": "transient fuel delivery "
                  "(eq 18)", "2s": "eq 18's state form"}  # fmt: skip
-TYRE_HELP = {"mf": "Magic Formula", "tanh": "the tanh law"}
+TYRE_HELP = {"mf": "Magic Formula", "mf61": "Magic Formula 6.1 / PAC2002 from tyre property files (--tir)",
+             "tanh": "the tanh law"}  # fmt: skip
 
 
 def _choice_help(what: str, key: str, names: dict, default: str) -> str:
@@ -130,6 +131,16 @@ def _add_model_args(p, approach=True, default: str | dict = "the scenario's"):
             help="smooth: 12 DOF, every tyre force from the slip law; variable: rolling constraints that "
             f"engage and release with wheel slip (the '-vdof' variants; default: {_default(default, 'dof')})",
         )
+        _add_tir_arg(p)
+
+
+def _add_tir_arg(p):
+    p.add_argument("--tir", default=None, metavar="FRONT.tir[,REAR.tir]", help=TIR_HELP)
+
+
+TIR_HELP = ("tyre property files (MF 6.1, 6.2, PAC2002): one for both axles, or front,rear; their coefficients "
+            "are the parameters front.NAME, rear.NAME, under every named value (--params). Chooses the mf61 "
+            "tyre")  # fmt: skip
 
 
 def _add_mode_args(p):
@@ -141,7 +152,8 @@ def _add_mode_args(p):
 def _model(args) -> dict:
     """The model choice of the common options: the keywords of `ModelChoice` the public functions take."""
     return dict(approach=args.approach, tyre=args.tyre, dof=args.dof, variant=args.variant, generated=args.generated,
-                params=list(args.params) or None, compiled=not getattr(args, "interpreted", False))  # fmt: skip
+                tir=args.tir, params=list(args.params) or None,
+                compiled=not getattr(args, "interpreted", False))  # fmt: skip
 
 
 #: Help of the options that mean the same in every command that has them.
@@ -238,6 +250,7 @@ def _add_model_set_commands(sub) -> None:
         help="parameter file(s) to apply before listing",
     )
     _add_model_args(pa, approach=False)
+    _add_tir_arg(pa)
 
 
 def _add_run_commands(sub) -> None:
@@ -276,6 +289,7 @@ def _add_run_commands(sub) -> None:
         help="variable: wheels switch between rolling (constraint) and slipping (default: smooth)",
     )
     c.add_argument("--generated", type=Path, default=None, metavar="DIR")
+    _add_tir_arg(c)
 
 
 def _add_fit_commands(sub) -> None:
@@ -323,8 +337,9 @@ def _add_study_commands(sub) -> None:
     se.add_argument("--scenario", required=True)
     se.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
     se.add_argument("--outputs", default="v,y_c,yaw_rate", help="vocabulary columns (default v,y_c,yaw_rate)")
-    se.add_argument("--free", default=None, help="parameters (default: every parameter the variant uses but g and "
-                    "the road slopes)")  # fmt: skip
+    se.add_argument("--free", default=None, help="parameters (default: every parameter the variant uses but g, "
+                    "the road slopes, the tyre switches front.side, front.pac2002, ... and the tyre coefficients at "
+                    "zero)")  # fmt: skip
     se.add_argument("--include-settings", action="store_true", help=SETTINGS_HELP)
     se.add_argument("--times", default=None, help="rank at these times (s), e.g. 2,5,10 (default: time average)")
     se.add_argument("--output-step", type=float, default=0.1)
@@ -348,8 +363,9 @@ def _add_study_commands(sub) -> None:
     gr.add_argument("--of", required=True, metavar="RESULTS",
                     help="results: NAME@T (output at T s) or F(NAME) with F in final, mean, rms, integral, max, "
                     "min, peak; comma-separated, e.g. v@10,y_c@10,mean(ay_b)")  # fmt: skip
-    gr.add_argument("--free", default=None, help="parameters (default: every parameter the variant uses but g and "
-                    "the road slopes)")  # fmt: skip
+    gr.add_argument("--free", default=None, help="parameters (default: every parameter the variant uses but g, "
+                    "the road slopes, the tyre switches front.side, front.pac2002, ... and the tyre coefficients at "
+                    "zero)")  # fmt: skip
     gr.add_argument("--include-settings", action="store_true", help=SETTINGS_HELP)
     gr.add_argument("--method", choices=["adjoint", "forward"], default="adjoint",
                     help="adjoint: IDAS backwards, once for all results (default); forward: one direction per "
@@ -577,12 +593,34 @@ def cmd_derive(args) -> int:
 
 
 def cmd_params(args) -> int:
-    from vehicle_eom.runtime.inputs.params import bound_value, format_toml, resolve_parameters
+    from vehicle_eom.runtime.choice import tyre_files
+    from vehicle_eom.runtime.inputs.params import (
+        bound_value,
+        format_toml,
+        parameter_file_tyres,
+        read_parameter_file,
+        resolve_parameters,
+        validate_overrides,
+    )
+    from vehicle_eom.runtime.inputs.tyre_params import tyre_setup
     from vehicle_eom.runtime.model import read_manifest
 
     manifest = read_manifest(args.generated)
-    values = resolve_parameters(manifest, args.params)
-    table = {p["name"]: p for p in manifest["parameters"]}
+    values = resolve_parameters(manifest)
+    files = [parameter_file_tyres(f) for f in args.params] + [tyre_files(args.tir, "--tir")]
+    files = [f for f in files if f]
+    table = {p["name"]: dict(p) for p in manifest["parameters"]}
+    if files:  # the last source of tyre files, before every named value (as a run's model choice)
+        setup = tyre_setup(*files[-1])
+        values.update(validate_overrides(manifest, {k: v for k, v in setup.values.items() if k in values},
+                                         "the tyre files"))  # fmt: skip
+        for name in setup.values.keys() & values.keys():
+            table[name]["source"] = str(setup.files[name.split(".", 1)[0]])
+    for f in args.params:
+        named = read_parameter_file(f, manifest)
+        values.update(named)
+        for name in named:
+            table[name]["source"] = str(f)
     if args.format == "json":
         print(json.dumps([table[n] | {"value": v} for n, v in values.items()], indent=1))
     elif args.format == "toml":
@@ -639,6 +677,7 @@ def cmd_compare(args) -> int:
         compiled=not args.interpreted,
         tyre=args.tyre,
         dof=args.dof,
+        tir=args.tir,
     )
     wall = time.perf_counter() - t0
     dof = ", variable DOF" if args.dof == "variable" else ""
@@ -845,6 +884,8 @@ def cmd_procedure(args) -> int:
     if reference:
         refs = ", ".join(f"{n} {v:.3g}" for n, v in reference.items())
         print(f"  * at zero, normalised by a reference value: {refs}")
+    for w in result.warnings:
+        print(f"warning: {w['message']}")
     print(f"wrote {', '.join(str(w) for w in written)} ({time.perf_counter() - t0:.1f} s)")
     return 0
 
