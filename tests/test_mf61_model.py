@@ -87,6 +87,27 @@ def test_the_models_tyre_forces_are_the_tyre_alone_at_the_models_slips_loads_and
     assert np.abs(sol["Fy1"]).max() > 500 and np.abs(sol["Mx2"]).max() > 5 and np.all(sol["My3"][10:] < 0)
 
 
+def test_a_pac2002_file_on_the_rear_axle_gives_pac2002s_forces_through_the_weight_and_a_mirrored_side():
+    """The rear axle carries the Chrono PAC2002 file as a right-side tyre (side -1): its
+    parameters as the PAC2002 weight needs them (absent terms at their neutral values)."""
+    pac = Tyre.sample("chrono_pac2002_185_80R14")
+    values = {**pac.coefficients, **mf61.PAC2002_ABSENT, "NOMPRES": 2e5, "INFLPRES": 2e5, "pac2002": 1.0,
+              "side": -1.0, **{k: pac.data.values[k] for k in mf61.RELAXATION}}  # fmt: skip
+    params = {f"rear.{k}": v for k, v in values.items()}
+    sol = ve.simulate("paper", variant="a1-mf61", params=params)
+    P = {**DEFAULTS, **params}
+    k = slice(20, None, 25)
+    for i in (3, 4):
+        # the file describes a left tyre; side -1 tells the model it is a right one, so the
+        # model's left wheel 3 is the mirror image: ve.Tyre's "right" for it, "left" for wheel 4
+        f = pac.forces(sol[f"kappa{i}"][k], sol[f"alpha{i}"][k], sol[f"N{i}"][k], sol[f"incl{i}"][k],
+                       side="right" if i == 3 else "left", speed=_wheel_speed(sol, i, P)[k])  # fmt: skip
+        for name, got in (("Fx", "Fx"), ("Fy", "Fy"), ("Mz", "Mz_tyre"), ("Mx", "Mx"), ("My", "My")):
+            want = getattr(f, name)
+            np.testing.assert_allclose(sol[f"{got}{i}"][k], want, rtol=1e-8, atol=1e-6 * np.abs(want).max(),
+                                       err_msg=f"{got}{i}")  # fmt: skip
+
+
 STEER = dict(speed_kmh=60.0, steering_angle_deg=40.0)
 
 
