@@ -1,4 +1,4 @@
-"""Model variants: which engine approach, tyre law, steering geometry and driven axle.
+"""Model variants: which engine approach, tyre law, steering geometry, driven axle, DOF and tyre relaxation.
 
 Kept free of SymPy so that ``vehicle-eom derive --check`` starts fast.
 """
