@@ -30,6 +30,7 @@ def elements(spec: ModelSpec) -> list:
         el.Suspension(),
         el.Tyres(spec.tyre, rolling_constraints=spec.dof == "variable"),
         el.WheelTorques(),
+        el.Brakes(),
         el.SteeringSystem(),
         el.Driveline(spec.driven_axle),
         el.Engine(APPROACHES[spec.approach]),
@@ -190,6 +191,9 @@ def _outputs(kin, ctx) -> tuple[dict[str, sp.Expr], dict[str, str]]:
             "P_cl": (Qs["P_cl"], "W"),
         }
     )
+    for st in ctx.states:  # each wheel's brake torque behind its actuator
+        if st.symbol.name.startswith("M_brake"):
+            out[st.symbol.name] = (st.symbol, "N*m")
     if ctx.constraints:  # variable-DOF variants: modes, number of DOF, sliding velocities
         for c in ctx.constraints:
             out[c.mode.name] = (c.mode, "-")

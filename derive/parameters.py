@@ -218,6 +218,17 @@ PARAMETERS: tuple[Parameter, ...] = (
     _p("omega_eps", "rad/s", "smoothing of sign(dgamma/dt) in eq 6", 0.5, _NUM, 0, 100.0, True),
     _p("brake_front", "-", "front share of the brake torque", 0.65, "typical brake balance", 0, 1.0),
     _p(
+        "tau_brake",
+        "s",
+        "time constant of each wheel's first-order brake actuator (pressure build-up)",
+        0.03,
+        "hydraulic brake with ABS modulator: pressure rise times of 20-50 ms, Reif (ed.), Brakes, "
+        "Brake Control and Driver Assistance Systems (2014)",
+        0,
+        1.0,
+        True,
+    ),
+    _p(
         "tau_c",
         "s",
         "time constant of the drift stabilisation of the rolling constraints (variable-DOF variants)",

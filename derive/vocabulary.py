@@ -13,6 +13,14 @@ INPUTS: tuple[tuple[str, str, str], ...] = (
     ("M_b", "N*m", "total brake torque, split by brake_front"),
     ("gear", "-", "selected gear, 1..5 (piecewise constant)"),
     ("clutch", "-", "clutch command, 0 open .. 1 closed (sets the clutch capacity)"),
+    ("M_b_fl", "N*m", "brake torque demand of the front-left wheel, on top of its share of M_b"),
+    ("M_b_fr", "N*m", "brake torque demand of the front-right wheel, on top of its share of M_b"),
+    ("M_b_rl", "N*m", "brake torque demand of the rear-left wheel, on top of its share of M_b"),
+    ("M_b_rr", "N*m", "brake torque demand of the rear-right wheel, on top of its share of M_b"),
+    ("mu_fl", "-", "friction factor of the road under the front-left wheel (multiplies mu; default 1)"),
+    ("mu_fr", "-", "friction factor of the road under the front-right wheel (multiplies mu; default 1)"),
+    ("mu_rl", "-", "friction factor of the road under the rear-left wheel (multiplies mu; default 1)"),
+    ("mu_rr", "-", "friction factor of the road under the rear-right wheel (multiplies mu; default 1)"),
 )
 
 _WHEEL = {1: "front left", 2: "front right", 3: "rear left", 4: "rear right"}
@@ -59,6 +67,7 @@ for _i, _w in _WHEEL.items():
             f"alpha{_i}": f"slip angle of wheel {_i} ({_w})",
             f"mode{_i}": f"mode of wheel {_i} ({_w}): 1 rolling, 0 slipping",
             f"vs{_i}": f"sliding velocity of wheel {_i} ({_w})",
+            f"M_brake{_i}": f"brake torque of wheel {_i} ({_w}) behind its actuator",
         }
     )
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
+from conftest import with_wheels
 from sympy.physics.mechanics import ReferenceFrame, dynamicsymbols
 
 from vehicle_eom.derive.errors import DerivationError
@@ -69,7 +70,7 @@ def test_mass_matrix_symmetric_positive_definite(model):
     for _ in range(20):
         x = rng.uniform(-1, 1, model.nx)
         x[model.state_names.index("theta")] = rng.uniform(-1.2, 1.2)
-        M, _ = model.mass_forcing(0.0, x, np.array([0.0, 0.1, 0.0, 2.0, 1.0]), p)
+        M, _ = model.mass_forcing(0.0, x, with_wheels([0.0, 0.1, 0.0, 2.0, 1.0]), p)
         assert np.allclose(M, M.T, rtol=0, atol=1e-12 * np.abs(M).max())
         assert np.linalg.eigvalsh(M).min() > 0
 

@@ -19,6 +19,7 @@ import vehicle_eom as ve
 from vehicle_eom.runtime.app.cli import main
 from vehicle_eom.runtime.fmu.functions import ode_function
 from vehicle_eom.runtime.fmu.simulate import held_inputs, simulate_fmu
+from vehicle_eom.runtime.integrate.plan import default_input
 from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
 from vehicle_eom.runtime.public import resolve
 
@@ -154,7 +155,10 @@ def test_the_fmu_starts_trimmed_and_equals_the_model_equations(exported):
         inst.set_real({"delta_sw": 0.3, "phi_p": 0.07, "M_b": 150.0})
         inst.fmu.setTime(0.7)
         u = np.array(
-            [{"delta_sw": 0.3, "phi_p": 0.07, "M_b": 150.0, "gear": 2.0, "clutch": 1.0}[n] for n in model.input_names]
+            [
+                {"delta_sw": 0.3, "phi_p": 0.07, "M_b": 150.0, "gear": 2.0}.get(n, default_input(n))
+                for n in model.input_names
+            ]
         )
         xdot, y = (np.array(a).ravel() for a in ode_function(model)(0.7, x, u, p))
         np.testing.assert_allclose(inst.derivatives(), xdot, rtol=1e-12, atol=1e-12)

@@ -9,13 +9,13 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
-from conftest import conservative
+from conftest import conservative, with_wheels
 
 from vehicle_eom.runtime.inputs.maneuvers import Constant, Ramp
 from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
 from vehicle_eom.runtime.integrate.trim import trim_state
 
-U_REST = np.array([0.0, 0.0, 0.0, 2.0, 1.0])
+U_REST = with_wheels([0.0, 0.0, 0.0, 2.0, 1.0])
 
 
 def _outputs(model, sim, t, x, u, p):
@@ -82,7 +82,7 @@ def test_energy_rate_equals_power_of_loads(model):
         x = rng.uniform(-1, 1, model.nx)
         x[model.state_names.index("z_c")] = 0.5
         x[model.state_names.index("x_c_dot")] = rng.uniform(3, 20)
-        u = np.array([rng.uniform(-1, 1), rng.uniform(0, 0.3), rng.uniform(0, 500), 2.0, rng.uniform(0, 1)])
+        u = with_wheels([rng.uniform(-1, 1), rng.uniform(0, 0.3), rng.uniform(0, 500), 2.0, rng.uniform(0, 1)])
         dE_kin, P = _kinetic_rate(model, 0.3, x, u, p)
         assert dE_kin == pytest.approx(P, rel=1e-9, abs=1e-6 * max(1.0, abs(P)))
 
@@ -96,16 +96,23 @@ def _driveline_dissipation(model, t, x, u, p):
     return y["P_cl"] + dict(zip(model.parameter_names, p))["c_dl"] * dz**2, y
 
 
+def _released(model, values):
+    """A state with the brake actuators at 0 (released) and ``values`` in the other states."""
+    x = np.zeros(model.nx)
+    x[[k for k, n in enumerate(model.state_names) if not n.startswith("M_brake")]] = values
+    return x
+
+
 def test_energy_rate_zero_without_dissipation(model):
     """Clutch open, no twist: nothing dissipates; the total energy's rate is zero."""
     rng = np.random.default_rng(8)
     p = conservative(model)
     for _ in range(20):
-        x = rng.uniform(-0.05, 0.05, model.nx)
+        x = _released(model, rng.uniform(-0.05, 0.05, model.nx - 4))
         x[model.state_names.index("z_c")] = 0.5  # every corner compressed
         x[12:24] = rng.uniform(-3, 3, 12)
         x[model.state_names.index("dl_twist")] = 0.0
-        dE, _, _ = _energy_rate(model, 0.0, x, np.array([0.2, 0.1, 0.0, 2.0, 0.0]), p)
+        dE, _, _ = _energy_rate(model, 0.0, x, with_wheels([0.2, 0.1, 0.0, 2.0, 0.0]), p)
         assert abs(dE) < 1e-8 * 1e4
 
 
@@ -115,12 +122,12 @@ def test_energy_rate_with_the_clutch_is_its_dissipation(model):
     p = conservative(model)
     slipping = locked = 0
     for _ in range(40):
-        x = rng.uniform(-0.05, 0.05, model.nx)
+        x = _released(model, rng.uniform(-0.05, 0.05, model.nx - 4))
         x[model.state_names.index("z_c")] = 0.5
         x[12:24] = rng.uniform(-3, 3, 12)
         x[model.state_names.index("phi_d_dot")] = rng.uniform(-100, 300)
         x[model.state_names.index("dl_twist")] = rng.uniform(-0.2, 0.2)
-        u = np.array([0.2, 0.1, 0.0, rng.integers(1, 6), rng.uniform(0, 1)])
+        u = with_wheels([0.2, 0.1, 0.0, rng.integers(1, 6), rng.uniform(0, 1)])
         dE, _, _ = _energy_rate(model, 0.0, x, u, p)
         D, y = _driveline_dissipation(model, 0.0, x, u, p)
         assert y["P_cl"] >= -1e-9 and D > 0
@@ -157,7 +164,7 @@ def test_energy_conserved_over_10s_through_idas(model):
         "phi_d_dot": 200.0,
     }.items():
         x0[names.index(n)] = v
-    u = np.array([0.1, 0.0, 0.0, 2.0, 0.0])
+    u = with_wheels([0.1, 0.0, 0.0, 2.0, 0.0])
     inputs = {"delta_sw": Constant(0.1), "clutch": Constant(0.0)}
     sol = sim.run(inputs=inputs, parameters=p, duration=10.0, output_step=0.1, x0=x0)
     E = []
@@ -185,7 +192,7 @@ def test_energy_through_a_slipping_clutch_is_its_dissipation(model):
     for n, v in {"z_c": P["h"] - 0.01, "x_c_dot": 10.0, "gamma3_dot": 31.0, "gamma4_dot": 33.0,
                  "gamma1_dot": 32.0, "gamma2_dot": 32.0, "phi_d_dot": 150.0}.items():  # fmt: skip
         x0[names.index(n)] = v
-    u = np.array([0.0, 0.0, 0.0, 2.0, 0.3])
+    u = with_wheels([0.0, 0.0, 0.0, 2.0, 0.3])
     sol = sim.run(inputs={"clutch": Constant(0.3)}, parameters=p, duration=3.0, output_step=1e-3, x0=x0)
     E, D, slip = [], [], []
     for k in range(len(sol.t)):

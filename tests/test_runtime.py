@@ -20,7 +20,7 @@ from vehicle_eom.runtime.studies.experiment import paper_checks, run_comparison
 VOCABULARY = (
     "t x_c y_c z_c psi theta phi v vx_b vy_b ax_b ay_b yaw_rate beta delta omega_w1 omega_w2 omega_w3 omega_w4 "
     "N1 N2 N3 N4 Fx1 Fx2 Fx3 Fx4 Fy1 Fy2 Fy3 Fy4 kappa1 kappa2 kappa3 kappa4 alpha1 alpha2 alpha3 alpha4 "
-    "omega_d n_d M_e M_c q_c h phi_p delta_sw gear clutch omega_cl P_cl"
+    "omega_d n_d M_e M_c q_c h phi_p delta_sw gear clutch omega_cl P_cl M_brake1 M_brake2 M_brake3 M_brake4"
 ).split()
 
 

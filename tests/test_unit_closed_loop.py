@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import with_wheels
 
 from vehicle_eom.runtime.driver.closed_loop import (
     DRIVER_PARAMETERS,
@@ -20,6 +21,9 @@ from vehicle_eom.runtime.driver.paths import Straight
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.integrate import trim
 from vehicle_eom.runtime.model import load_model
+
+WHEEL_INPUTS = ["M_b_fl", "M_b_fr", "M_b_rl", "M_b_rr", "mu_fl", "mu_fr", "mu_rl", "mu_rr"]
+WHEEL_DEFAULTS = (0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0)
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +66,7 @@ def test_the_loop_model_declares_its_states_inputs_and_parameters(model, speed_l
     cm = speed_loop
     assert cm.variant == "a1-mf+driver(speed)"
     assert cm.state_names == model.state_names + ["drv_speed_int"]
-    assert cm.input_names == ["delta_sw", "gear", "clutch", "v_ref", "drive_release"]
+    assert cm.input_names == ["delta_sw", "gear", "clutch", *WHEEL_INPUTS, "v_ref", "drive_release"]
     assert cm.parameter_names == model.parameter_names + [p.name for p in DRIVER_PARAMETERS]
     assert driver_defaults(cm) == pytest.approx(default_driver_parameters(
         {p["name"]: float(p["default"]) for p in model.manifest["parameters"]}))  # fmt: skip
@@ -72,13 +76,13 @@ def test_the_loop_model_declares_its_states_inputs_and_parameters(model, speed_l
 def test_the_speed_control_rows_follow_the_control_law(model, speed_loop):
     cm = speed_loop
     p_v = model.pack_parameters({})
-    x_v, z = trim.trim_state(model, p_v, np.array([0.0, 0.1, 0.0, 3.0, 1.0]), 12.0, 3)
+    x_v, z = trim.trim_state(model, p_v, with_wheels([0.0, 0.1, 0.0, 3.0, 1.0]), 12.0, 3)
     x_v, z = np.asarray(x_v, float).ravel(), np.asarray(z, float).ravel()
     integ, v_ref = 0.2, 13.0
     x = np.concatenate([x_v, [integ]])
     p = cm.pack_parameters({})
     D = driver_defaults(cm)
-    u = np.array([0.0, 3.0, 1.0, v_ref, 0.0])
+    u = np.array([0.0, 3.0, 1.0, *WHEEL_DEFAULTS, v_ref, 0.0])
     ode, _ = cm.dae(0.0, x, z, u, p)
     sn = model.state_names
     v = math.sqrt(x_v[sn.index("x_c_dot")] ** 2 + x_v[sn.index("y_c_dot")] ** 2 + 1e-6)
@@ -94,14 +98,14 @@ def test_the_speed_control_rows_follow_the_control_law(model, speed_loop):
     assert y[on.index("phi_p")] == pytest.approx(D["drv_phi_max"] * 0.5 * (s + math.sqrt(s * s + eps * eps)))
     assert y[on.index("M_b")] == pytest.approx(D["drv_M_b_max"] * 0.5 * (-s + math.sqrt(s * s + eps * eps)))
     # drive_release = 1 lets go of pedal and brake
-    y = np.array(cm.outputs(0.0, x, z, np.array([0.0, 3.0, 1.0, v_ref, 1.0]), p)).ravel()
+    y = np.array(cm.outputs(0.0, x, z, np.array([0.0, 3.0, 1.0, *WHEEL_DEFAULTS, v_ref, 1.0]), p)).ravel()
     assert y[on.index("phi_p")] == 0.0 and y[on.index("M_b")] == 0.0
 
 
 def test_the_path_row_steers_towards_the_path(model):
     cm = closed_loop_model(model, ClosedLoop(path=Straight(0.0), speed_control=False))
     p_v = model.pack_parameters({})
-    x_v, z = trim.trim_state(model, p_v, np.array([0.0, 0.1, 0.0, 3.0, 1.0]), 15.0, 3)
+    x_v, z = trim.trim_state(model, p_v, with_wheels([0.0, 0.1, 0.0, 3.0, 1.0]), 15.0, 3)
     x_v, z = np.asarray(x_v, float).ravel().copy(), np.asarray(z, float).ravel()
     sn = model.state_names
     x_v[sn.index("y_c")] = 0.5  # half a metre left of the line, heading along it
@@ -109,8 +113,8 @@ def test_the_path_row_steers_towards_the_path(model):
     P = dict(zip(model.parameter_names, p_v))
     lag = 0.01
     x = np.concatenate([x_v, [lag]])
-    u = np.array([0.0, 0.0, 3.0, 1.0])  # phi_p, M_b, gear, clutch (delta_sw is the driver's)
-    assert cm.input_names == ["phi_p", "M_b", "gear", "clutch"]
+    u = np.array([0.0, 0.0, 3.0, 1.0, *WHEEL_DEFAULTS])  # phi_p, M_b, gear, clutch, wheels (delta_sw: the driver's)
+    assert cm.input_names == ["phi_p", "M_b", "gear", "clutch", *WHEEL_INPUTS]
     ode, _ = cm.dae(0.0, x, z, u, cm.pack_parameters({}))
     v = math.sqrt(x_v[sn.index("x_c_dot")] ** 2 + x_v[sn.index("y_c_dot")] ** 2 + 1e-6)
     Lp = math.sqrt((v * D["drv_T_p"]) ** 2 + D["drv_L_min"] ** 2)

@@ -90,8 +90,10 @@ def test_input_values_are_c0_c1_s_a_sin_w_s_phase():
 def point(model):
     """A trimmed state at 8 m/s in 2nd gear, its inputs and parameters."""
     p = model.pack_parameters({})
-    u0 = np.array([0.05, 0.1, 0.0, 2.0, 1.0])  # delta_sw, phi_p, M_b, gear, clutch
-    assert list(model.input_names) == ["delta_sw", "phi_p", "M_b", "gear", "clutch"]
+    wheels = ("fl", "fr", "rl", "rr")
+    names = ["delta_sw", "phi_p", "M_b", "gear", "clutch", *(f"M_b_{w}" for w in wheels), *(f"mu_{w}" for w in wheels)]
+    assert list(model.input_names) == names
+    u0 = np.array([0.05, 0.1, 0.0, 2.0, 1.0] + [0.0] * 4 + [1.0] * 4)
     x0, z0 = trim.trim_state(model, p, u0, 8.0, 2)
     return np.asarray(x0, float).ravel(), np.asarray(z0, float).ravel(), u0, p
 

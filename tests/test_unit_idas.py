@@ -5,6 +5,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
+from conftest import with_wheels
 
 from vehicle_eom.runtime.integrate.functions import ModelFunctions
 from vehicle_eom.runtime.integrate.idas import (
@@ -82,7 +83,7 @@ def test_the_backend_integrates_the_model_dae_over_a_short_grid(model):
     from vehicle_eom.runtime.integrate.plan import u_names
 
     p = model.pack_parameters({})
-    u0 = np.array([0.0, 0.0, 0.0, 2.0, 0.0])  # clutch open, no pedal: coasting
+    u0 = with_wheels([0.0, 0.0, 0.0, 2.0, 0.0])  # clutch open, no pedal: coasting
     x0, z0 = trim.trim_state(model, p, u0, 10.0, 2)
     names = u_names(model.input_names)
     u = np.zeros(len(names))

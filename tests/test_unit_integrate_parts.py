@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import with_wheels
 
 import vehicle_eom.runtime.integrate.cvodes as cvodes
 import vehicle_eom.runtime.integrate.event_location as event_location
@@ -62,7 +63,7 @@ def test_consistent_accelerations_zero_the_dae_residual(model):
     p = model.pack_parameters({})
     x = sim.trim(p, sim.start_inputs(sim.plan({}, 1.0, 0.5)), 8.0, 2)[0]
     x = x + 0.01 * np.random.default_rng(1).standard_normal(len(x))  # not a trimmed state
-    u = np.array([0.0, 0.05, 0.0, 2.0, 1.0])  # delta_sw, phi_p, M_b, gear, clutch
+    u = with_wheels([0.0, 0.05, 0.0, 2.0, 1.0])  # delta_sw, phi_p, M_b, gear, clutch
     z = output_stage.OutputStage(model, ModelFunctions(model), 4).consistent_z(0.3, x, u, p)
     alg = np.array(model.dae(0.3, ca.DM(x), ca.DM(z), ca.DM(u), ca.DM(p))[1]).ravel()
     assert np.max(np.abs(alg)) < 1e-6 * (1 + np.max(np.abs(z)))

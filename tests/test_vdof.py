@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import with_wheels
 
 from vehicle_eom.runtime.errors import ParameterError, SimulationError
 from vehicle_eom.runtime.inputs.maneuvers import Constant, Step
@@ -48,7 +49,7 @@ def test_unconstrained_rows_equal_the_smooth_model(vmodel):
     for _ in range(10):
         x = smooth.pack_state({"z_c": 0.55, "x_c_dot": 10.0}) + rng.normal(0, 0.02, smooth.nx)
         x[nq + 6 : nq + 10] = 10.0 / 0.3 + rng.normal(0, 1.0, 4)
-        u = np.array([0.1, 0.08, 0.0, 2.0, 1.0])
+        u = with_wheels([0.1, 0.08, 0.0, 2.0, 1.0])
         zq = rng.normal(0, 1.0, nq)
         a_s = np.array(smooth.dae(0.0, x, zq, u, p)[1]).ravel()
         lam = rng.normal(0, 500.0, 4)
@@ -143,7 +144,7 @@ def test_power_balance_across_switches(vmodel, launch):
     n = len(sol.t)
     E, P = np.empty(n), np.empty(n)
     for k in range(n):
-        u = np.array(
+        u = with_wheels(
             [
                 sol["delta_sw"][k],
                 sol["phi_p"][k],
@@ -170,7 +171,7 @@ def test_engagement_projection_never_adds_energy(vmodel, launch):
     sc, sim, p, values, sol = launch
     k = int(np.searchsorted(sol.t, 2.0))
     x = sol.x[:, k]
-    u = np.array([0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+    u = with_wheels([0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
     assert abs(sol["vs3"][k]) > 0.1
     y = sim.project(sol.t[k], x, u, p, np.array([1, 1, 1, 1]))
     vs_after = np.array(vmodel.contact(sol.t[k], y, np.zeros(vmodel.nz), u, p)[0]).ravel()

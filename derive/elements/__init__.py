@@ -1,6 +1,7 @@
 """Force elements of the vehicle model; each returns loads for the equations of motion."""
 
 from .base import ExtraState, ForceElement, ModelContext, RollingConstraint
+from .brakes import Brakes
 from .chassis import AeroDrag, Gravity
 from .driveline import Driveline
 from .engine import ENGINES, Engine
@@ -10,6 +11,7 @@ from .tyre import TYRE_LAWS, Tyres, WheelTorques
 
 __all__ = [
     "AeroDrag",
+    "Brakes",
     "Driveline",
     "ENGINES",
     "Engine",

@@ -7,7 +7,7 @@ max(|v_x|, v_eps) of the paper replaced by the smooth sqrt(v_x^2 + v_eps^2):
     tan(alpha_i) = v_y,i / sqrt(v_x,i^2 + v_eps^2)
 
 Combined slip is isotropic: s = (kappa, tan alpha), sigma = |s| (regularised by
-sigma_eps), and the resultant is F = mu * N * g(sigma) with a shape function
+sigma_eps), and the resultant is F = mu_i * N * g(sigma) with a shape function
 0 <= g < 1, directed along (kappa, -tan alpha). Hence eq 10, Fx^2 + Fy^2 <= (mu N)^2,
 holds for every input, and the resultant is exactly opposite to the slip velocity
 (v_x - r_w dgamma/dt, v_y) of the wheel-centre velocity and the rolling radius, so it
@@ -18,6 +18,10 @@ spin through the rolling radius r_w (torque -r_w Fx about the axle). Shape funct
   Magic Formula applied to the combined slip magnitude (similarity method);
 - ``tanh``: g = tanh(K_s sigma / mu), a smooth saturating brush-type law whose slope
   at zero is K_s per unit load.
+
+The friction at wheel i is mu_i = mu * mu_fl (mu_fr, mu_rl, mu_rr): the road's mu times
+the wheel's friction-factor input (1 by default), so a road can give each wheel its own
+friction (split-mu, a wet patch, a mu step). A shape function sees mu_i as its ``mu``.
 
 To add a tyre law, register one function g(sigma, p) in ``TYRE_LAWS`` under the short name
 that variant names use (``a1-NAME``); ``vehicle-eom derive --variant a1-NAME --out DIR``
@@ -48,6 +52,7 @@ from sympy.physics.mechanics import Force, Torque
 from ..errors import DerivationError
 from ..kinematics import FRONT, WHEELS
 from .base import ModelContext, RollingConstraint
+from .brakes import WHEEL_SUFFIX
 
 
 def magic_formula(sigma, p):
@@ -101,9 +106,11 @@ class Tyres:
                 "-",
                 f"combined slip magnitude of wheel {i}",
             )
+            # the road's friction at this wheel: mu times the wheel's friction factor (split-mu, a patch)
+            at_wheel = dict(p, mu=p["mu"] * ctx.u[f"mu_{WHEEL_SUFFIX[i]}"])
             F = ctx.define(
                 f"F{i}",
-                p["mu"] * ctx.quantity(f"N{i}") * shape(sigma, p),
+                at_wheel["mu"] * ctx.quantity(f"N{i}") * shape(sigma, at_wheel),
                 "N",
                 f"resultant tyre force of wheel {i} (eq 10: F <= mu N)",
             )
@@ -139,11 +146,10 @@ class Tyres:
 
 
 class WheelTorques:
-    """Rolling resistance f_r N_i r_w and brake torque, both opposing spin (eq 6).
+    """Rolling resistance f_r N_i r_w, opposing spin (eq 6; the brakes are brakes.py's).
 
     sign(dgamma/dt) is smoothed as tanh(dgamma/dt / omega_eps). Rolling resistance is a
-    moment from the road on the wheel; the brake torque acts between wheel and knuckle
-    (front) or chassis (rear). The brake torque M_b is split by brake_front.
+    moment from the road on the wheel.
     """
 
     name = "wheel_torques"
@@ -160,9 +166,5 @@ class WheelTorques:
                 "N*m",
                 f"rolling-resistance moment of wheel {i} (eq 6)",
             )
-            share = p["brake_front"] / 2 if i in FRONT else (1 - p["brake_front"]) / 2
-            M_bi = ctx.define(f"M_b{i}", share * ctx.u["M_b"] * sgn, "N*m", f"brake torque of wheel {i} (eq 6)")
-            axle = w.knuckle.y
-            loads.append(Torque(w.frame, -(M_r + M_bi) * axle))
-            loads.append(Torque(w.knuckle, M_bi * axle))
+            loads.append(Torque(w.frame, -M_r * w.knuckle.y))
         return loads

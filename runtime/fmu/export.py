@@ -36,6 +36,7 @@ from vehicle_eom.runtime.fmu.description import Variable, derivative_unit, model
 from vehicle_eom.runtime.fmu.functions import dependencies, fmu_functions
 from vehicle_eom.runtime.integrate import trim
 from vehicle_eom.runtime.integrate.compiled import find_compiler
+from vehicle_eom.runtime.integrate.plan import default_input
 from vehicle_eom.runtime.model import Model
 
 WRAPPER = Path(__file__).with_name("fmi2_model.c")
@@ -139,7 +140,8 @@ def export_fmu(
     """Write ``out`` (.fmu) for ``model`` with the given start values; see the module docstring.
 
     ``parameters``: packed parameter vector (the tunable parameters' start values);
-    ``inputs0``: each driver input's value at t = 0 (gear a whole number of the gearbox).
+    ``inputs0``: each driver input's value at t = 0 (gear a whole number of the gearbox; an input
+    not given takes its run default, `plan.default_input`).
     """
     out = _checked_target(model, out, fmi, kind)
     cc = find_compiler()
@@ -213,7 +215,7 @@ def _start_inputs(model: Model, parameters, inputs0: dict[str, float]) -> tuple[
     unknown = sorted(set(inputs0) - set(names_u))
     if unknown:
         raise ParameterError(f"initial inputs {unknown} are not inputs of {model.variant}: {', '.join(names_u)}")
-    u0 = np.array([float(inputs0.get(n, 0.0)) for n in names_u])
+    u0 = np.array([float(inputs0.get(n, default_input(n))) for n in names_u])
     n_gears = sum(1 for n in model.parameter_names if n.startswith("i_g") and n[3:].isdigit())
     gear0 = u0[gear_u]
     if gear0 != int(gear0) or not 1 <= gear0 <= n_gears:

@@ -47,10 +47,11 @@ def u_names(input_names) -> list[str]:
 
 
 def default_input(name: str) -> float:
-    """Value of an input no maneuver sets: gear 2, clutch closed, every wheel rolling, all else 0."""
+    """Value of an input no maneuver sets: gear 2, clutch closed, every wheel rolling, each wheel's
+    friction factor 1, all else 0."""
     if name == "gear":
         return 2.0
-    return 1.0 if name.startswith("mode") or name == "clutch" else 0.0
+    return 1.0 if name.startswith(("mode", "mu_")) or name == "clutch" else 0.0
 
 
 #: The values each input may take: (low, high, what they mean). Every piece of a maneuver is
@@ -61,6 +62,8 @@ INPUT_RANGES: dict[str, tuple[float, float, str]] = {
     "phi_p": (0.0, math.inf, "a pedal angle in rad, 0 released"),
     "M_b": (0.0, math.inf, "a brake torque in N*m, 0 released"),
     "clutch": (0.0, 1.0, "0 open .. 1 closed"),
+    **{f"M_b_{w}": (0.0, math.inf, "a brake torque in N*m, 0 released") for w in ("fl", "fr", "rl", "rr")},
+    **{f"mu_{w}": (0.0, 10.0, "a friction factor on mu, 1 the road's mu") for w in ("fl", "fr", "rl", "rr")},
 }
 
 
