@@ -87,6 +87,11 @@ class ModelChoice:
     compiled : bool
         Run the model's compiled C code (default; built once with the system C compiler
         and cached), or the interpreted CasADi functions (False).
+    abs, esc, tcs : bool
+        Chassis controllers in the DAE (runtime/driver/chassis.py): ABS, ESC and traction
+        control, each off by default. Their parameters (``abs_*``, ``esc_*``, ``tcs_*``) are
+        then parameters of the model, their defaults from the car's (e.g. ``abs_slip``: its
+        tyre's peak slip).
     """
 
     approach: str | None = None
@@ -96,6 +101,9 @@ class ModelChoice:
     generated: Path | None = None
     params: tuple = ()
     compiled: bool = True
+    abs: bool = False
+    esc: bool = False
+    tcs: bool = False
 
     def __post_init__(self):
         if isinstance(self.approach, int) and not isinstance(self.approach, bool):
@@ -106,8 +114,9 @@ class ModelChoice:
                 raise ParameterError(f"{name} must be a name (a non-empty string), got {value!r}")
         if self.dof is not None and self.dof not in DOFS:
             raise ParameterError(f"dof {self.dof!r} is not a choice; choose one of {', '.join(DOFS)}")
-        if not isinstance(self.compiled, bool):
-            raise ParameterError(f"compiled must be True or False, got {self.compiled!r}")
+        for name in ("compiled", "abs", "esc", "tcs"):
+            if not isinstance(getattr(self, name), bool):
+                raise ParameterError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.generated is not None:
             if not isinstance(self.generated, (str, Path)):
                 raise ParameterError(f"generated must be a model set folder, got {type(self.generated).__name__}")
@@ -175,6 +184,11 @@ class ModelChoice:
                                 dof=self.dof or DEFAULT_DOF)  # fmt: skip
         return scenario.variant(self.approach, self.tyre, self.dof)
 
+    @property
+    def controllers(self) -> dict[str, bool]:
+        """{abs, esc, tcs: on or off}."""
+        return {"abs": self.abs, "esc": self.esc, "tcs": self.tcs}
+
     def resolve(self, scenario=None, *, model: Model | None = None, cache: ModelCache | None = None):
         """The `ResolvedModel` of this choice for ``scenario`` (a Scenario or None).
 
@@ -188,15 +202,32 @@ class ModelChoice:
                 ModelChoice(approach=self.approach or scenario.approach, tyre=self.tyre or scenario.tyre,
                             generated=self.generated)  # fmt: skip
             model = cache.model(self.variant_for(scenario), self.generated)
+        if any(self.controllers.values()) and model.vehicle is None:
+            if model.variable_dof:
+                raise ParameterError(
+                    f"the chassis controllers run on smooth variants; {model.variant} has variable DOF"
+                )
+            from vehicle_eom.runtime.driver import ClosedLoop
+
+            model = cache.closed_loop(model, ClosedLoop(path=None, speed_control=False, **self.controllers))
         values = resolve_parameters(model.manifest)
+        given: set[str] = set()
         if scenario is not None:
             values.update(validate_overrides(model.manifest, scenario.parameters,
                                              f"scenario {scenario.name!r} [parameters]"))  # fmt: skip
+            given |= set(scenario.parameters)
         for source in self.params:
             if isinstance(source, Path):
-                values.update(read_parameter_file(source, model.manifest))
+                read = read_parameter_file(source, model.manifest)
             else:
-                values.update(validate_overrides(model.manifest, dict(source), "overrides"))
+                read = validate_overrides(model.manifest, dict(source), "overrides")
+            values.update(read)
+            given |= set(read)
+        if any(self.controllers.values()):  # the controllers' defaults for this car
+            from vehicle_eom.runtime.driver.chassis import chassis_defaults
+
+            car = chassis_defaults(values, model.spec.get("tyre", "mf"))
+            values.update({n: car[n] for n in values if n in car and n not in given})
         return ResolvedModel(self, scenario, model.variant, model, model.pack_parameters(values), values, cache)
 
 

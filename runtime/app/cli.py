@@ -138,10 +138,22 @@ def _add_mode_args(p):
     p.add_argument("--compiled", action="store_true", help=argparse.SUPPRESS)
 
 
+def _add_controller_args(p):
+    """--abs, --esc/--no-esc, --tcs: the chassis controllers in the DAE (runtime/driver/chassis.py)."""
+    p.add_argument("--abs", action="store_true", help="anti-lock brakes: per-wheel slip control at abs_slip")
+    p.add_argument("--esc", action=argparse.BooleanOptionalAction, default=False,
+                   help="electronic stability control: yaw-rate and sideslip control by braking single wheels "
+                   "(default off; sine-with-dwell with --esc also runs the series without it)")  # fmt: skip
+    p.add_argument("--tcs", action="store_true",
+                   help="traction control: brakes a spinning driven wheel, cuts the pedal")  # fmt: skip
+
+
 def _model(args) -> dict:
     """The model choice of the common options: the keywords of `ModelChoice` the public functions take."""
+    controllers = {k: bool(getattr(args, k)) for k in ("abs", "esc", "tcs") if getattr(args, k, False)}
     return dict(approach=args.approach, tyre=args.tyre, dof=args.dof, variant=args.variant, generated=args.generated,
-                params=list(args.params) or None, compiled=not getattr(args, "interpreted", False))  # fmt: skip
+                params=list(args.params) or None, compiled=not getattr(args, "interpreted", False),
+                **controllers)  # fmt: skip
 
 
 #: Help of the options that mean the same in every command that has them.
@@ -258,6 +270,7 @@ def _add_run_commands(sub) -> None:
         "x' = [dq/dt, M^-1 f]; smooth variants); see the README's Layout section",
     )
     s.add_argument("--no-plots", action="store_true")
+    _add_controller_args(s)
     _add_model_args(s)
 
     c = sub.add_parser("compare", help="the paper's experiment: both approaches under identical conditions")
@@ -401,6 +414,7 @@ def _add_procedure_commands(sub) -> None:
     pc.add_argument("--interpreted", action="store_true", help="run the interpreted model instead of compiled C code")
     pc.add_argument("--gradient", action="store_true", help=gradient_help())
     pc.add_argument("--include-settings", action="store_true", help=f"with --gradient: {SETTINGS_HELP}")
+    _add_controller_args(pc)
     _add_model_args(pc, default=_PROCEDURE_DEFAULT)
 
     an = sub.add_parser("animate", help="an animation (GIF or MP4) of a run written by simulate")
@@ -426,6 +440,7 @@ def _add_procedure_commands(sub) -> None:
     op.add_argument("--max-evaluations", type=int, default=20, help="most procedure runs (default 20)")
     op.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
     op.add_argument("--out", type=Path, required=True, metavar="DIR")
+    _add_controller_args(op)
     _add_model_args(op, default=_PROCEDURE_DEFAULT)
 
 

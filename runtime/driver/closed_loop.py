@@ -36,11 +36,13 @@ the speed does not change (dv/dt = 0).
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
+from vehicle_eom.runtime.driver.chassis import OUTPUT_INFO as CHASSIS_OUTPUTS
+from vehicle_eom.runtime.driver.chassis import WHEEL_SUFFIX, chassis_defaults, chassis_laws, controller_parameters
 from vehicle_eom.runtime.driver.paths import Path
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.integrate.trim import driven_wheels
@@ -132,6 +134,15 @@ class ClosedLoop:
     speed_control: bool = True
     clutch_control: bool = False
     traction_control: bool = False
+    #: the chassis controllers (runtime/driver/chassis.py)
+    abs: bool = False
+    esc: bool = False
+    tcs: bool = False
+
+    @property
+    def controllers(self) -> bool:
+        """True when a chassis controller is on."""
+        return self.abs or self.esc or self.tcs
 
     def tag(self) -> str:
         parts = []
@@ -143,6 +154,7 @@ class ClosedLoop:
             parts.append("clutch")
         if self.traction_control:
             parts.append("traction")
+        parts += [name for name in ("abs", "esc", "tcs") if getattr(self, name)]
         return "+driver(" + ",".join(parts) + ")"
 
 
@@ -154,7 +166,8 @@ def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
     """``model`` with the driver of ``loop`` inside its DAE (a new Model; see the module docstring)."""
     if model.variable_dof:
         raise ParameterError(f"the closed-loop driver runs on smooth variants; {model.variant} has variable DOF")
-    if loop.path is None and not (loop.speed_control or loop.clutch_control or loop.traction_control):
+    if loop.path is None and not (loop.speed_control or loop.clutch_control or loop.traction_control
+                                  or loop.controllers):  # fmt: skip
         return model
     sym = _Symbols.of(model, loop)
     laws = _driver_laws(model, loop, sym)
@@ -177,7 +190,7 @@ class _Symbols:
     xv: ca.SX  # the vehicle's states
     pv: ca.SX  # the vehicle's parameters
     P: dict  # vehicle parameters by name
-    D: dict  # driver parameters by name
+    D: dict  # driver and controller parameters by name
     U: dict  # inputs by name
     X: dict  # vehicle states by name
     XD: dict  # driver states by name
@@ -186,7 +199,8 @@ class _Symbols:
     @classmethod
     def of(cls, model: Model, loop: ClosedLoop) -> _Symbols:
         pn = model.parameter_names
-        drv_p = [d.name for d in DRIVER_PARAMETERS]
+        drv_p = [d.name for d in DRIVER_PARAMETERS] + [c.name for c in controller_parameters(loop.abs, loop.esc,
+                                                                                               loop.tcs)]  # fmt: skip
         drv_x = (["drv_delta_sw"] if loop.path is not None else []) + (["drv_speed_int"] if loop.speed_control else [])
         computed = (["delta_sw"] if loop.path is not None else []) + (["phi_p", "M_b"] if loop.speed_control else [])
         new_u = [n for n in model.input_names if n not in computed]
@@ -227,6 +241,7 @@ class _DriverLaws:
     e_path: ca.SX
     e_prev: ca.SX
     command: ca.SX  # the speed control's command s in [-1, 1]
+    chassis: dict = field(default_factory=dict)  # the chassis controllers' outputs by name
 
     def vehicle_inputs(self, model: Model, sym: _Symbols):
         return ca.vertcat(*[self.values[n] if n in self.values else sym.U[n] for n in model.input_names])
@@ -277,7 +292,25 @@ def _driver_laws(model: Model, loop: ClosedLoop, sym: _Symbols) -> _DriverLaws:
         kappa = (y0[on.index(f"kappa{left}")] + y0[on.index(f"kappa{right}")]) / 2
         ease = 0.5 * (1 - ca.tanh((kappa - D["drv_kappa_max"]) / D["drv_kappa_width"]))
         values["phi_p"] = ease * values.get("phi_p", U.get("phi_p", 0 * t))
+    if loop.controllers:
+        _apply_chassis(model, loop, sym, laws)
     return laws
+
+
+def _apply_chassis(model: Model, loop: ClosedLoop, sym: _Symbols, laws: _DriverLaws) -> None:
+    """The chassis controllers' changes of the wheels' brake demands and of the pedal (chassis.py)."""
+    values, U, P = laws.values, sym.U, sym.P
+    # slips, yaw rate and sideslip are functions of the state alone: any inputs do to read them
+    y0 = model.outputs(sym.t, sym.xv, sym.z, laws.vehicle_inputs(model, sym), sym.pv)
+    Y = {n: y0[k] for k, n in enumerate(model.output_names)}
+    vin = {n: values[n] if n in values else U[n] for n in model.input_names}
+    demand = {i: (P["brake_front"] / 2 if i in (1, 2) else (1 - P["brake_front"]) / 2) * vin["M_b"]
+              + vin[f"M_b_{w}"] for i, w in WHEEL_SUFFIX.items()}  # fmt: skip
+    ch = chassis_laws(loop, model.spec.get("tyre", "mf"), P, sym.D, Y, vin, sym.v, demand, driven_wheels(model))
+    for i, w in WHEEL_SUFFIX.items():
+        values[f"M_b_{w}"] = vin[f"M_b_{w}"] + ch.brake[i]
+    values["phi_p"] = ch.pedal * vin["phi_p"]
+    laws.chassis = ch.outputs
 
 
 def _composed_functions(model: Model, loop: ClosedLoop, sym: _Symbols, laws: _DriverLaws):
@@ -287,7 +320,7 @@ def _composed_functions(model: Model, loop: ClosedLoop, sym: _Symbols, laws: _Dr
     ode, alg = model.dae(t, xv, z, uv, pv)
     y = model.outputs(t, xv, z, uv, pv)
     brake = laws.values.get("M_b", U.get("M_b", 0 * t))
-    extra_y = [laws.e_path, laws.e_prev, U.get("v_ref", 0 * t), brake, laws.command]
+    extra_y = [laws.e_path, laws.e_prev, U.get("v_ref", 0 * t), brake, laws.command, *laws.chassis.values()]
     E = model.energy(t, xv, z, uv, pv)
     # the steady rows of the driver's states for the trim: lag at its command, dv/dt = 0
     zi = {n: k for k, n in enumerate(model.algebraic_names)}
@@ -341,6 +374,8 @@ def _composed_manifest(model: Model, loop: ClosedLoop, sym: _Symbols) -> tuple[s
     info["outputs"] = info["outputs"] + [
         {"name": n, "unit": unit, "description": d} for n, (unit, d) in EXTRA_OUTPUTS.items()
     ]
+    info["outputs"] += [{"name": n, "unit": CHASSIS_OUTPUTS[n][0], "description": CHASSIS_OUTPUTS[n][1]}
+                        for n in chassis_output_names(loop)]  # fmt: skip
     info["spec"] = dict(info["spec"], driver=loop.tag())
     defaults = default_driver_parameters({n: float(p_["default"]) for n, p_ in zip(pn, manifest["parameters"])})
     for d in DRIVER_PARAMETERS:
@@ -356,9 +391,22 @@ def _composed_manifest(model: Model, loop: ClosedLoop, sym: _Symbols) -> tuple[s
                 "strict_low": False,
             }  # fmt: skip
         )
+    car = {n: float(p_["default"]) for n, p_ in zip(pn, manifest["parameters"])}
+    ctrl = chassis_defaults(car, model.spec.get("tyre", "mf"))
+    for c in controller_parameters(loop.abs, loop.esc, loop.tcs):
+        manifest["parameters"].append({"name": c.name, "unit": c.unit, "description": c.description,
+                                       "default": float(ctrl[c.name]), "source": c.source, "low": c.low,
+                                       "high": c.high, "strict_low": False})  # fmt: skip
     manifest["inputs"] = info["inputs"]
     manifest["variants"] = {variant: info}
     return variant, manifest
+
+
+def chassis_output_names(loop: ClosedLoop) -> list[str]:
+    """The outputs the chassis controllers of ``loop`` add, in the composed model's order."""
+    names = ["yaw_rate_ref", "esc_request", "K_us"] if loop.esc else []
+    names += [f"abs_release{i}" for i in (1, 2, 3, 4)] if loop.abs else []
+    return names + ([f"M_b_ctrl{i}" for i in (1, 2, 3, 4)] if loop.controllers else [])
 
 
 def driver_defaults(model: Model) -> dict[str, float]:

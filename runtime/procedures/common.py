@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -61,8 +61,18 @@ class Vehicle:
     def wheelbase(self) -> float:
         return self.values["a"] + self.values["b"]
 
+    def controlled(self, loop: ClosedLoop) -> ClosedLoop:
+        """``loop`` with the chassis controllers of the car's model choice switched on."""
+        on = {k: v for k, v in self.choice.controllers.items() if v}
+        return replace(loop, **on) if on else loop
+
+    def without(self, *names: str) -> Vehicle:
+        """The same car with the chassis controllers ``names`` (abs, esc, tcs) off."""
+        return replace(self, choice=replace(self.choice, **{n: False for n in names}))
+
     def simulator(self, loop: ClosedLoop) -> tuple[Simulator, np.ndarray]:
-        """(Simulator of the closed-loop model, its packed parameters)."""
+        """(Simulator of the closed-loop model with the car's controllers, its packed parameters)."""
+        loop = self.controlled(loop)
         cm = self.cache.closed_loop(self.model, loop)
         sim = self.cache.simulator(cm, SolverOptions(compiled=self.compiled), loop=loop)
         given = {n: v for n, v in {**self.values, **self.driver}.items() if n in cm.parameter_names}
@@ -91,7 +101,11 @@ def vehicle(**model) -> Vehicle:
     r = ModelChoice.of(**model).resolve()
     if r.model.variable_dof:
         raise ParameterError("the test procedures run the smooth model; leave --dof out (dof='smooth')")
-    return Vehicle(r.model, r.values, r.choice, cache=r.cache)
+    if r.model.vehicle is None:
+        return Vehicle(r.model, r.values, r.choice, cache=r.cache)
+    # with chassis controllers: the procedures compose them with their own driver (`Vehicle.simulator`)
+    values = {n: v for n, v in r.values.items() if not n.startswith("drv_")}
+    return Vehicle(r.model.vehicle, values, r.choice, cache=r.cache)
 
 
 @dataclass

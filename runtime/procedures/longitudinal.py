@@ -12,7 +12,10 @@ while the clutch is open.
   (UN R13-H: (v_b^2 - v_e^2) / (2 (s_e - s_b)) between 80 % and 10 % of the initial speed),
   ``stopped`` (at rest at the end, held still for the last second, no wheel turned
   backwards by more than `ROLLBACK` at its tread and the crank never backwards), the
-  engine speed at rest. The brake torque's sign(wheel speed) is smoothed (omega_eps), so
+  engine speed at rest, the heading change and the largest steering-wheel angle of the
+  driver holding the straight line, and the wheels that locked (slip ratio below -0.9 above
+  2 m/s). With ``abs=True`` the ABS (runtime/driver/chassis.py) works the brakes. The
+  brake torque's sign(wheel speed) is smoothed (omega_eps), so
   as the body pitches back at the stop the wheels creep back by about a millimetre
   (``max_wheel_rollback``); a wheel that turns back further counts as turning backwards.
 - `acceleration`: from rest with the engine idling and the clutch open, full pedal and the
@@ -52,6 +55,8 @@ BRAKE_ONSET, BRAKE_RAMP = 0.5, 0.2  # s
 V_REST = 0.01  # m/s: at rest below this speed
 MAX_DURATION = 60.0  # s: the longest acceleration run
 ROLLBACK = 5e-3  # m at the tread: more is a wheel turning backwards
+LOCK_SLIP, LOCK_SPEED = -0.9, 2.0  # a wheel is locked when its slip ratio falls below -0.9 above 2 m/s
+WHEEL_NAMES = {1: "fl", 2: "fr", 3: "rl", 4: "rr"}
 SHIFT = {"open": 0.1, "gear": 0.15, "close_from": 0.2, "closed": 0.5, "pedal_back": 0.4}  # s after the shift starts
 
 
@@ -121,6 +126,8 @@ def braking(
                    (sol.state(f"gamma{i}") * P["r_w"] for i in (1, 2, 3, 4)))  # fmt: skip
     crank_min = float(np.min(sol["n_d"]))
     held = float(np.ptp(x[last]))
+    moving = after & (sol["v"] > LOCK_SPEED)
+    locked = [w for i, w in WHEEL_NAMES.items() if np.any(sol[f"kappa{i}"][moving] < LOCK_SLIP)]
     stopped = bool(vx[-1] < V_REST and held < 1e-3 and rollback < ROLLBACK and crank_min > 0)
     kpis = {
         "stopping_distance": s_stop,
@@ -132,6 +139,11 @@ def braking(
         "max_wheel_rollback": rollback,
         "min_engine_speed_rpm": crank_min,
         "movement_last_second": held,
+        "heading_change_deg": float(
+            np.degrees(np.max(np.abs(sol["psi"][after] - np.interp(BRAKE_ONSET, t, sol["psi"]))))
+        ),
+        "max_steer_deg": float(np.degrees(np.max(np.abs(sol["delta_sw"][after])))),
+        "locked_wheels": locked,
     }
     res = ProcedureResult(
         "braking",
@@ -144,6 +156,7 @@ def braking(
             "brake_onset_s": BRAKE_ONSET,
             "brake_ramp_s": BRAKE_RAMP,
             "variant": car.model.variant,
+            "abs": car.choice.abs,
         },
         kpis,
         runs={"braking": sol},

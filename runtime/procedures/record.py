@@ -331,6 +331,9 @@ BRAKING = Procedure(
         "max_wheel_rollback": ("m", "largest backward turn of a wheel, at its tread"),
         "min_engine_speed_rpm": ("rpm", "lowest crank speed"),
         "movement_last_second": ("m", "travel in the last second"),
+        "heading_change_deg": ("deg", "largest change of the heading from the brake's onset"),
+        "max_steer_deg": ("deg", "largest steering-wheel angle of the driver holding the line"),
+        "locked_wheels": ("-", "the wheels (fl, fr, rl, rr) whose slip ratio fell below −0.9 above 2 m/s; empty: none"),
     },
     options=(
         Option("speed", "speed_kmh", "km/h", 100.0, "initial speed", "KMH"),
@@ -345,6 +348,9 @@ BRAKING = Procedure(
         "max_wheel_rollback": "a maximum of running maxima over samples",
         "min_engine_speed_rpm": f"a sampled minimum; {_NOT_YET}",
         "movement_last_second": "a peak-to-peak over samples, about 0 at rest",
+        "heading_change_deg": f"a sampled maximum; {_NOT_YET}",
+        "max_steer_deg": f"a sampled maximum; {_NOT_YET}",
+        "locked_wheels": "a list of names",
     },
 )
 
