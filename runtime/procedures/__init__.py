@@ -32,6 +32,7 @@ _LAZY = {
     "acceleration": "longitudinal",
     "braking": "longitudinal",
     "braking_gradient": "longitudinal",
+    "split_mu_braking": "split_mu",
 }
 
 

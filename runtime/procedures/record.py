@@ -354,6 +354,36 @@ BRAKING = Procedure(
     },
 )
 
+
+def _split_mu_kpis() -> dict:
+    out = {}
+    for key, label in (("abs", "with ABS"), ("no_abs", "without ABS")):
+        out.update({
+            f"stopping_distance_{key}": ("m", f"{label}: brake onset to rest (as the crow flies; NaN: not at rest)"),
+            f"yaw_angle_deg_{key}": ("deg", f"{label}: largest yaw angle after the brake's onset"),
+            f"max_steer_deg_{key}": ("deg", f"{label}: largest steering-wheel angle of the driver holding the line"),
+            f"stopped_{key}": ("yes/no", f"{label}: at rest before the end of the run"),
+            f"locked_wheels_{key}": ("-", f"{label}: wheels whose slip ratio fell below −0.9 above 2 m/s"),
+        })  # fmt: skip
+    return out
+
+
+SPLIT_MU_BRAKING = Procedure(
+    name="split-mu-braking",
+    standard="ISO 14512 (straight-ahead braking on a surface with split coefficient of friction)",
+    summary="from 100 km/h, full brake torque (drv_M_b_max) over 0.2 s from t = 0.5 s, left wheels on μ 0.8 and "
+    "right ones on μ 0.2 (friction factors), the driver holding the line; run with and without ABS",
+    function=Lazy("split_mu", "split_mu_braking"),
+    gradient=None,
+    kpis=_split_mu_kpis(),
+    options=(
+        Option("speed", "speed_kmh", "km/h", 100.0, "initial speed", "KMH"),
+        Option("mu-left", "mu_left", "-", 0.8, "friction of the left wheels' road", "MU"),
+        Option("mu-right", "mu_right", "-", 0.2, "friction of the right wheels' road", "MU"),
+    ),
+    not_differentiable={k: "a run that may not stop, or a pass/fail or list" for k in _split_mu_kpis()},
+)
+
 ACCELERATION = Procedure(
     name="acceleration",
     standard="full-pedal acceleration from standstill (0-100 km/h) with upshifts",
@@ -395,6 +425,7 @@ PROCEDURES: dict[str, Procedure] = {
         DOUBLE_LANE_CHANGE,
         SINE_WITH_DWELL,
         BRAKING,
+        SPLIT_MU_BRAKING,
         ACCELERATION,
     )
 }

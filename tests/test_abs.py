@@ -1,0 +1,65 @@
+"""ABS (runtime/driver/chassis.py) on straight and split-friction stops: the slip it holds against
+its target, locked wheels, heading and deceleration against mu g, with and without it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import vehicle_eom as ve
+from vehicle_eom.runtime.driver.chassis import peak_slip
+
+
+@pytest.fixture(scope="module")
+def full_demand():
+    """Braking from 100 km/h at the demand of mu g (the driver's full brake), without and with ABS."""
+    mu_g = 0.9 * 9.81
+    return mu_g, {abs_: ve.procedures.braking(deceleration=mu_g, abs=abs_) for abs_ in (False, True)}
+
+
+def test_the_target_slip_is_the_tyres_peak(model):
+    """The default abs_slip is where the Magic Formula's force peaks: its slope there is zero."""
+    P = model.defaults()
+    s = peak_slip(P, "mf")
+
+    def g(x):
+        Bs = P["B_mf"] * x
+        return np.sin(P["C_mf"] * np.arctan(Bs - P["E_mf"] * (Bs - np.arctan(Bs))))
+
+    assert g(s) == pytest.approx(1.0, abs=1e-12)
+    assert g(s) > g(s - 1e-3) and g(s) > g(s + 1e-3)
+
+
+def test_abs_holds_the_commanded_slip_once_settled():
+    """At 12 m/s^2 of demand every wheel reaches the band: a wheel the ABS releases (the rear pair
+    by the wheel of larger slip, select-low) stays within 0.02 of abs_slip once settled."""
+    res = ve.procedures.braking(deceleration=12.0, abs=True)
+    sol = res.runs["braking"]
+    target = peak_slip(res.data["car"].values, "mf")
+    settled = (sol.t > 1.2) & (sol["v"] > 3.0)
+    slip = {i: -sol[f"kappa{i}"][settled] for i in (1, 2, 3, 4)}
+    rel = {i: sol[f"abs_release{i}"][settled] for i in (1, 2, 3, 4)}
+    governing = {1: slip[1], 2: slip[2], 3: np.maximum(slip[3], slip[4])}
+    for key, s in governing.items():
+        acting = rel[key] > 0.01
+        assert np.mean(acting) > 0.5, key  # the ABS works this wheel most of the stop
+        assert np.max(np.abs(s[acting] - target)) <= 0.02, key
+    assert res.kpis["locked_wheels"] == []
+
+
+def test_with_abs_no_wheel_locks_at_full_demand(full_demand):
+    mu_g, runs = full_demand
+    off, on = runs[False].kpis, runs[True].kpis
+    assert off["locked_wheels"] and off["heading_change_deg"] > 5.0  # without it the rear locks and the car yaws
+    assert on["locked_wheels"] == [] and on["heading_change_deg"] <= 2.0
+    assert on["mean_fully_developed_deceleration"] >= 0.9 * mu_g
+    assert on["stopped"] and on["stopping_distance"] < off["stopping_distance"]
+    assert set(on) >= {"heading_change_deg", "max_steer_deg", "locked_wheels"}
+
+
+def test_split_mu_braking_with_and_without_abs():
+    res = ve.procedures.split_mu_braking()
+    k = res.kpis
+    assert k["stopped_abs"] and k["locked_wheels_abs"] == [] and k["yaw_angle_deg_abs"] < 5.0
+    assert set(k["locked_wheels_no_abs"]) == {"fl", "fr", "rl", "rr"} and k["yaw_angle_deg_no_abs"] > 45.0
+    assert k["max_steer_deg_abs"] < 0.1 * k["max_steer_deg_no_abs"]
