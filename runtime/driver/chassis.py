@@ -71,7 +71,8 @@ ABS_PARAMETERS = (
 ESC_PARAMETERS = (
     ControllerParameter("esc_k_yaw", "N*m*s/rad", "ESC: brake torque per rad/s of yaw-rate error", 0.0, 1e6, _TUNED),
     ControllerParameter("esc_deadband", "rad/s", "ESC: yaw-rate error that gives no intervention", 0.0, 1.0,
-                        "0.05 rad/s, above the sensor's noise and a driver's corrections"),
+                        "0.02 rad/s: above a yaw-rate sensor's noise; wider bands let the BMW 320i's rear "
+                        "snap back after the dwell (FMVSS 126 fails at 0.05)"),
     ControllerParameter("esc_beta_max", "rad", "ESC: sideslip beyond which it intervenes", 0.005, 0.5,
                         "4 deg: the sideslip a driver still controls, van Zanten (2000)"),
     ControllerParameter("esc_k_beta", "N*m/rad", "ESC: brake torque per rad of sideslip beyond esc_beta_max",
@@ -124,7 +125,7 @@ def chassis_defaults(P: dict, tyre: str) -> dict[str, float]:
     return {
         "abs_slip": peak_slip(P, tyre), "abs_band": 0.02, "abs_release_max": 0.95, "abs_v_fade": 0.5,
         "abs_front_ratio": 1.4, "abs_front_offset": 100.0,
-        "esc_k_yaw": 12000.0, "esc_deadband": 0.05, "esc_beta_max": math.radians(4.0), "esc_k_beta": 20000.0,
+        "esc_k_yaw": 12000.0, "esc_deadband": 0.02, "esc_beta_max": math.radians(4.0), "esc_k_beta": 20000.0,
         "esc_k_under": 0.5, "esc_T_max": 3000.0, "esc_v_min": 5.0, "esc_T_cut": 500.0, "esc_cut": 1.0,
         "tcs_slip_low": 0.06, "tcs_slip_high": 0.1, "tcs_T_max": 2000.0, "tcs_cut": 0.8,
     }  # fmt: skip

@@ -229,41 +229,19 @@ def sine_with_dwell(
     v = speed_kmh / 3.6
     gear = gear_for_speed(car.values, v)
     if steering_angle_0_3g_deg is None:
-        A, sis = _steer_for(car, v, gear)
+        A, sis = _steer_for(car.without("esc"), v, gear)
     else:
         A, sis = check_range("steering_angle_0_3g_deg", steering_angle_0_3g_deg, 0.5, 180.0, "deg") / DEG, None
     f, dwell, t0 = 0.7, 0.5, 1.0
     t_cos = t0 + 1 / f + dwell
     factors = [x for x in np.arange(1.5, max_factor + 1e-9, 0.5) if x * A * DEG <= 270.0 + 1e-9]
-    rows, runs = [], {}
-    for fac in factors:
-        inputs = {"gear": Constant(gear), "phi_p": Constant(0.0), "M_b": Constant(0.0),
-                  "delta_sw": SineWithDwell(amplitude=fac * A, frequency=f, t_start=t0, dwell=dwell)}  # fmt: skip
-        sol = run(car, ClosedLoop(path=None, speed_control=False), inputs, t_cos + 2.5, v, dt=0.005, throw=False)
-        runs[f"{fac:g}A"] = sol
-        t, r = sol.t, sol["yaw_rate"]
-        after = t >= t0 + 0.75 / f  # from the steering reversal on
-        if t[-1] < t_cos + 1.75:
-            rows.append((fac, math.inf, math.inf, float("nan")))
-            continue
-        k_peak = np.flatnonzero(after)[int(np.argmax(np.abs(r[after])))]
-        peak = r[k_peak]
-        r1 = float(np.interp(t_cos + 1.0, t, r)) / peak
-        r175 = float(np.interp(t_cos + 1.75, t, r)) / peak
-        y = sol.state("y_c")
-        disp = float(np.interp(t0 + 1.07, t, y) - np.interp(t0, t, y))
-        rows.append((fac, r1, r175, disp))
-    worst1 = max(r[1] for r in rows)
-    worst175 = max(r[2] for r in rows)
-    big = [r[3] for r in rows if r[0] >= 5.0 - 1e-9]
-    disp = min(big) if big else float("nan")
-    kpis = {
-        "yaw_rate_ratio_1s": float(worst1),
-        "yaw_rate_ratio_1_75s": float(worst175),
-        "lateral_displacement_1_07s": disp,
-        "passed": bool(worst1 <= 0.35 and worst175 <= 0.20 and (not big or disp >= 1.83)),
-        "steering_angle_0_3g_deg": A * DEG,
-    }
+    rows, runs = _swd_series(car, A, gear, v, factors, f, dwell, t0)
+    kpis = _swd_kpis(rows, A)
+    if car.choice.esc:  # the same series without ESC, for the report
+        rows_off, runs_off = _swd_series(car.without("esc"), A, gear, v, factors, f, dwell, t0)
+        off = _swd_kpis(rows_off, A)
+        kpis.update({f"{k}_without_esc": off[k] for k in ("yaw_rate_ratio_1s", "yaw_rate_ratio_1_75s",
+                                                           "lateral_displacement_1_07s", "passed")})  # fmt: skip
     res = ProcedureResult(
         "sine-with-dwell",
         PROCEDURES["sine-with-dwell"].standard,
@@ -283,9 +261,80 @@ def sine_with_dwell(
     res.notes.append("one steering direction (left first); the standard runs both")
     res.data.update(rows=rows, A=A, t_cos=t_cos, t0=t0, f=f, dwell=dwell, gear=gear, speed=v, car=car)
     res.charts["sine_with_dwell.png"] = lambda p: _swd_chart(p, runs, t0, t_cos, rows)
+    if car.choice.esc:
+        res.settings["esc"] = "on; the series without ESC in the *_without_esc KPIs and the second chart"
+        res.runs.update({f"{k} without ESC": sol for k, sol in runs_off.items()})
+        res.data.update(rows_without_esc=rows_off)
+        res.charts["sine_with_dwell_esc.png"] = lambda p: _swd_esc_chart(p, runs, runs_off, t0, t_cos)
     if out is not None:
         res.save(out)
     return res
+
+
+def _swd_series(car, A, gear, v, factors, f, dwell, t0):
+    """The runs of the series 1.5 A, 2 A, ...: rows (factor, ratio at 1 s, at 1.75 s, displacement), runs."""
+    t_cos = t0 + 1 / f + dwell
+    rows, runs = [], {}
+    for fac in factors:
+        inputs = {"gear": Constant(gear), "phi_p": Constant(0.0), "M_b": Constant(0.0),
+                  "delta_sw": SineWithDwell(amplitude=fac * A, frequency=f, t_start=t0, dwell=dwell)}  # fmt: skip
+        sol = run(car, ClosedLoop(path=None, speed_control=False), inputs, t_cos + 2.5, v, dt=0.005, throw=False)
+        runs[f"{fac:g}A"] = sol
+        t, r = sol.t, sol["yaw_rate"]
+        after = t >= t0 + 0.75 / f  # from the steering reversal on
+        if t[-1] < t_cos + 1.75:
+            rows.append((fac, math.inf, math.inf, float("nan")))
+            continue
+        k_peak = np.flatnonzero(after)[int(np.argmax(np.abs(r[after])))]
+        peak = r[k_peak]
+        r1 = float(np.interp(t_cos + 1.0, t, r)) / peak
+        r175 = float(np.interp(t_cos + 1.75, t, r)) / peak
+        y = sol.state("y_c")
+        disp = float(np.interp(t0 + 1.07, t, y) - np.interp(t0, t, y))
+        rows.append((fac, r1, r175, disp))
+    return rows, runs
+
+
+def _swd_kpis(rows, A) -> dict:
+    worst1 = max(r[1] for r in rows)
+    worst175 = max(r[2] for r in rows)
+    big = [r[3] for r in rows if r[0] >= 5.0 - 1e-9]
+    disp = min(big) if big else float("nan")
+    return {
+        "yaw_rate_ratio_1s": float(worst1),
+        "yaw_rate_ratio_1_75s": float(worst175),
+        "lateral_displacement_1_07s": disp,
+        "passed": bool(worst1 <= 0.35 and worst175 <= 0.20 and (not big or disp >= 1.83)),
+        "steering_angle_0_3g_deg": A * DEG,
+    }
+
+
+def _swd_esc_chart(target, runs, runs_off, t0, t_cos):
+    """Yaw rate and lateral displacement of the largest amplitude, with and without ESC."""
+    from vehicle_eom.runtime.reports.plots import subplots
+
+    name = list(runs)[-1]
+    fig, axes = subplots(3, 1, figsize=(9, 8.5), sharex=True)
+    for sol, label, style in ((runs[name], "with ESC", dict(color="tab:blue")),
+                              (runs_off[name], "without ESC", dict(color="tab:red", ls="--"))):  # fmt: skip
+        axes[0].plot(sol.t - t0, sol["yaw_rate"] * DEG, label=label, **style)
+        axes[1].plot(sol.t - t0, sol.state("y_c") - sol.state("y_c")[0], label=label, **style)
+        if "M_b_ctrl1" in sol.columns:
+            for i, ls in zip((1, 2, 3, 4), ("-", "--", "-.", ":")):
+                axes[2].plot(sol.t - t0, sol[f"M_b_ctrl{i}"], ls=ls, label=f"wheel {i}")
+    for ax in axes[:2]:
+        for tm in (t_cos + 1.0, t_cos + 1.75):
+            ax.axvline(tm - t0, color="0.6", ls=":", lw=1)
+    axes[0].set_ylabel("yaw rate [deg/s]")
+    axes[1].set_ylabel("lateral displacement [m]")
+    axes[2].set_ylabel("ESC brake torque [N·m]")
+    axes[2].set_xlabel("time after the beginning of steer [s] (dotted: COS + 1 s, COS + 1.75 s)")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+    fig.suptitle(f"FMVSS 126 sine with dwell at {name}, with and without ESC")
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    fig.savefig(target, dpi=110, format="png")
 
 
 def _swd_chart(target, runs, t0, t_cos, rows):

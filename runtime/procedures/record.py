@@ -297,6 +297,10 @@ SINE_WITH_DWELL = Procedure(
         ),
         "passed": ("yes/no", "at most 35 % and 20 %, at least 1.83 m"),
         "steering_angle_0_3g_deg": ("deg", "A, the steering-wheel angle for 0.3 g"),
+        "yaw_rate_ratio_1s_without_esc": ("-", "with --esc: the series run again without ESC, its yaw_rate_ratio_1s"),
+        "yaw_rate_ratio_1_75s_without_esc": ("-", "with --esc: its yaw_rate_ratio_1_75s"),
+        "lateral_displacement_1_07s_without_esc": ("m", "with --esc: its lateral_displacement_1_07s"),
+        "passed_without_esc": ("yes/no", "with --esc: whether the car passes without ESC"),
     },
     options=(Option("speed", "speed_kmh", "km/h", 80.0, _SPEED, "KMH"),),
     not_differentiable={
@@ -304,6 +308,10 @@ SINE_WITH_DWELL = Procedure(
         "lateral_displacement_1_07s": f"a minimum over the runs; {_NOT_YET}",
         "passed": "a pass/fail",
         "steering_angle_0_3g_deg": "the input the slowly increasing steer sets (a linear fit over runs)",
+        "yaw_rate_ratio_1s_without_esc": "the comparison run's; its own run's yaw_rate_ratio_1s is",
+        "yaw_rate_ratio_1_75s_without_esc": _NOT_YET,
+        "lateral_displacement_1_07s_without_esc": _NOT_YET,
+        "passed_without_esc": "a pass/fail",
     },
 )
 
