@@ -47,8 +47,8 @@ def test_shift_inputs_follow_the_shift_schedule():
 def test_approach_2_is_refused():
     car = SimpleNamespace(model=SimpleNamespace(spec={"approach": "2"}))
     with pytest.raises(ParameterError, match="Approach 2"):
-        lon._engine_on_rack(car)
-    lon._engine_on_rack(SimpleNamespace(model=SimpleNamespace(spec={"approach": "1"})))
+        lon.require_engine_on_rack(car)
+    lon.require_engine_on_rack(SimpleNamespace(model=SimpleNamespace(spec={"approach": "1"})))
 
 
 @pytest.mark.parametrize("kwargs, match", [({"speed_kmh": 10.0}, "speed must be between"),
@@ -62,7 +62,8 @@ def test_braking_refuses_settings_out_of_range(kwargs, match):
 def constant_deceleration(monkeypatch, model):
     """braking() on a synthetic run: v0 until the onset, then a constant deceleration a to rest."""
     P = {p["name"]: float(p["default"]) for p in model.manifest["parameters"]}
-    car = SimpleNamespace(values=P, model=SimpleNamespace(variant="synthetic", spec={"approach": "1"}))
+    car = SimpleNamespace(values=P, model=SimpleNamespace(variant="synthetic", spec={"approach": "1"}),
+                          choice=SimpleNamespace(abs=False))  # fmt: skip
     a = 7.0
     seen = {}
 
@@ -74,7 +75,8 @@ def constant_deceleration(monkeypatch, model):
         x = v0 * np.minimum(t, lon.BRAKE_ONSET) + v0 * tb - 0.5 * a * tb**2
         gamma = x / P["r_w"]
         cols = {"t": t, "vx_b": vx, "v": vx, "x_c": x, "n_d": np.full_like(t, 800.0),
-                "ax_b": np.where((t > lon.BRAKE_ONSET) & (vx > 0), -a, 0.0)}  # fmt: skip
+                "ax_b": np.where((t > lon.BRAKE_ONSET) & (vx > 0), -a, 0.0), "psi": 0 * t, "delta_sw": 0 * t,
+                **{f"kappa{i}": 0 * t for i in (1, 2, 3, 4)}}  # fmt: skip
         return Solution(t, cols, np.vstack([gamma] * 4), ["gamma1", "gamma2", "gamma3", "gamma4"])
 
     monkeypatch.setattr(lon, "vehicle", lambda *a_, **k: car)
@@ -93,6 +95,7 @@ def test_braking_kpis_of_a_constant_deceleration_are_analytic(constant_decelerat
     assert k["stopping_time_s"] == pytest.approx((v0 - lon.V_REST) / a, rel=1e-6)
     assert k["peak_deceleration"] == a
     assert k["stopped"] is True and k["max_wheel_rollback"] == 0.0 and k["movement_last_second"] == 0.0
+    assert k["heading_change_deg"] == 0.0 and k["max_steer_deg"] == 0.0 and k["locked_wheels"] == []
     # the brake torque asked of the driver is m r_w times the deceleration, ramped in at the onset
     M_b = seen["inputs"]["M_b"]
     assert M_b.values == (0.0, pytest.approx(P["m"] * 6.0 * P["r_w"]))

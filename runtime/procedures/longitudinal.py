@@ -60,7 +60,7 @@ WHEEL_NAMES = {1: "fl", 2: "fr", 3: "rl", 4: "rr"}
 SHIFT = {"open": 0.1, "gear": 0.15, "close_from": 0.2, "closed": 0.5, "pedal_back": 0.4}  # s after the shift starts
 
 
-def _engine_on_rack(car) -> None:
+def require_engine_on_rack(car) -> None:
     if car.model.spec.get("approach") == "2":
         raise ParameterError(
             "Approach 2 (eq 18) drives the engine by a time law the pedal and the idle governor do not reach; "
@@ -92,7 +92,7 @@ def braking(
     speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
     deceleration = check_range("deceleration", deceleration, 1.0, 12.0, "m/s^2")
     car = vehicle(**model)
-    _engine_on_rack(car)
+    require_engine_on_rack(car)
     P = car.values
     v0 = speed_kmh / 3.6
     gear = gear_for_speed(P, v0)
@@ -227,7 +227,7 @@ def acceleration(
     speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
     shift_rpm = check_range("shift_rpm", shift_rpm, 1500.0, 8000.0, "rpm")
     car = vehicle(**model)
-    _engine_on_rack(car)
+    require_engine_on_rack(car)
     P = car.values
     gears = sorted(int(n[3:]) for n in P if n.startswith("i_g") and n[3:].isdigit())
     loop = ClosedLoop(path=Straight(), speed_control=False, clutch_control=True, traction_control=True)

@@ -27,7 +27,7 @@ from vehicle_eom.runtime.procedures.longitudinal import (
     LOCK_SPEED,
     V_REST,
     WHEEL_NAMES,
-    _engine_on_rack,
+    require_engine_on_rack,
 )
 from vehicle_eom.runtime.procedures.record import PROCEDURES
 
@@ -47,7 +47,7 @@ def split_mu_braking(
     mu_left = check_range("mu_left", mu_left, 0.05, 1.5, "")
     mu_right = check_range("mu_right", mu_right, 0.05, 1.5, "")
     car = vehicle(**model).without("abs")
-    _engine_on_rack(car)
+    require_engine_on_rack(car)
     P = car.values
     v0 = speed_kmh / 3.6
     gear = gear_for_speed(P, v0)
