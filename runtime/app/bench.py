@@ -561,8 +561,9 @@ def bench_gradient(repeat: int) -> dict:
 
 def bench_procedures(repeat: int) -> dict:
     """The test procedures, compiled, warm (libraries built and loaded): one double lane change
-    at 80 km/h, a whole sine-with-dwell series, the whole steady-state-circular procedure, the
-    step steer, braking and 0-100 km/h."""
+    at 80 km/h, a whole sine-with-dwell series, its 11 runs at the car's A without and with ESC
+    (and their ratio), the whole steady-state-circular procedure, the step steer, braking and
+    0-100 km/h."""
     from vehicle_eom.runtime.driver import gear_for_speed
     from vehicle_eom.runtime.driver.paths import LaneChange
     from vehicle_eom.runtime.procedures import avoidance, common, handling, longitudinal
@@ -583,6 +584,12 @@ def bench_procedures(repeat: int) -> dict:
     rows["double lane change, one run at 80 km/h (compiled)"] = timed(lambda: avoidance.lane_change_run(*args))
     avoidance.sine_with_dwell()
     rows["sine with dwell, whole series (slowly increasing steer + 11 runs)"] = timed(avoidance.sine_with_dwell)
+    A = avoidance.sine_with_dwell().kpis["steering_angle_0_3g_deg"]
+    for esc, label in ((False, "without"), (True, "with")):
+        avoidance.sine_with_dwell(esc=esc, compare=False, steering_angle_0_3g_deg=A)
+        rows[f"sine with dwell, series of 11 runs at the car's A, {label} ESC"] = timed(
+            lambda esc=esc: avoidance.sine_with_dwell(esc=esc, compare=False, steering_angle_0_3g_deg=A)
+        )
     handling.steady_state_circular()
     rows["steady-state circular, whole procedure (about 250 s driven)"] = timed(handling.steady_state_circular)
     handling.step_steer()
@@ -591,14 +598,16 @@ def bench_procedures(repeat: int) -> dict:
     rows["braking from 100 km/h to standstill, whole procedure"] = timed(longitudinal.braking)
     longitudinal.acceleration()
     rows["0-100 km/h, whole procedure (a run per shift)"] = timed(longitudinal.acceleration)
+    swd = [v for k, v in rows.items() if k.startswith("sine with dwell, series")]
     return {
         "machine": _machine(),
         "repeat": repeat,
         "seconds": rows,
-        "extra": {},
+        "extra": {"sine-with-dwell series with ESC / without ratio": swd[1] / swd[0]},
         "targets": {
             "double lane change run [s]": ("<=", 0.02),
             "sine-with-dwell series [s]": ("<=", 1.0),
+            "sine-with-dwell series with ESC / without": ("<=", 2.0),
             "steady-state circular [s]": ("<=", 1.0),
         },
     }

@@ -209,9 +209,13 @@ def sine_with_dwell(
     out: Path | None = None,
     max_factor: float = 6.5,
     steering_angle_0_3g_deg: float | None = None,
+    compare: bool = True,
     **model,
 ) -> ProcedureResult:
     """FMVSS 126 / UN R140 sine with dwell at ``speed_kmh``, coasting in gear.
+
+    With ``esc=True`` (the model choice) and ``compare`` the series also runs without ESC (the
+    ``*_without_esc`` KPIs and a second chart).
 
     ``steering_angle_0_3g_deg`` gives A instead of the slowly increasing steer (the series of
     another car's A, or of this car's at other parameters).
@@ -237,7 +241,8 @@ def sine_with_dwell(
     factors = [x for x in np.arange(1.5, max_factor + 1e-9, 0.5) if x * A * DEG <= 270.0 + 1e-9]
     rows, runs = _swd_series(car, A, gear, v, factors, f, dwell, t0)
     kpis = _swd_kpis(rows, A)
-    if car.choice.esc:  # the same series without ESC, for the report
+    compare = compare and car.choice.esc
+    if compare:  # the same series without ESC, for the report
         rows_off, runs_off = _swd_series(car.without("esc"), A, gear, v, factors, f, dwell, t0)
         off = _swd_kpis(rows_off, A)
         kpis.update({f"{k}_without_esc": off[k] for k in ("yaw_rate_ratio_1s", "yaw_rate_ratio_1_75s",
@@ -261,7 +266,7 @@ def sine_with_dwell(
     res.notes.append("one steering direction (left first); the standard runs both")
     res.data.update(rows=rows, A=A, t_cos=t_cos, t0=t0, f=f, dwell=dwell, gear=gear, speed=v, car=car)
     res.charts["sine_with_dwell.png"] = lambda p: _swd_chart(p, runs, t0, t_cos, rows)
-    if car.choice.esc:
+    if compare:
         res.settings["esc"] = "on; the series without ESC in the *_without_esc KPIs and the second chart"
         res.runs.update({f"{k} without ESC": sol for k, sol in runs_off.items()})
         res.data.update(rows_without_esc=rows_off)
