@@ -242,11 +242,15 @@ def sine_with_dwell(
     rows, runs = _swd_series(car, A, gear, v, factors, f, dwell, t0)
     kpis = _swd_kpis(rows, A)
     compare = compare and car.choice.esc
+    off = kpis  # without ESC the series is the one without ESC
     if compare:  # the same series without ESC, for the report
         rows_off, runs_off = _swd_series(car.without("esc"), A, gear, v, factors, f, dwell, t0)
         off = _swd_kpis(rows_off, A)
-        kpis.update({f"{k}_without_esc": off[k] for k in ("yaw_rate_ratio_1s", "yaw_rate_ratio_1_75s",
-                                                           "lateral_displacement_1_07s", "passed")})  # fmt: skip
+    elif car.choice.esc:
+        off = {"yaw_rate_ratio_1s": math.nan, "yaw_rate_ratio_1_75s": math.nan, "lateral_displacement_1_07s": math.nan,
+               "passed": None}  # fmt: skip
+    kpis.update({f"{k}_without_esc": off[k] for k in ("yaw_rate_ratio_1s", "yaw_rate_ratio_1_75s",
+                                                       "lateral_displacement_1_07s", "passed")})  # fmt: skip
     res = ProcedureResult(
         "sine-with-dwell",
         PROCEDURES["sine-with-dwell"].standard,

@@ -297,10 +297,13 @@ SINE_WITH_DWELL = Procedure(
         ),
         "passed": ("yes/no", "at most 35 % and 20 %, at least 1.83 m"),
         "steering_angle_0_3g_deg": ("deg", "A, the steering-wheel angle for 0.3 g"),
-        "yaw_rate_ratio_1s_without_esc": ("-", "with --esc: the series run again without ESC, its yaw_rate_ratio_1s"),
-        "yaw_rate_ratio_1_75s_without_esc": ("-", "with --esc: its yaw_rate_ratio_1_75s"),
-        "lateral_displacement_1_07s_without_esc": ("m", "with --esc: its lateral_displacement_1_07s"),
-        "passed_without_esc": ("yes/no", "with --esc: whether the car passes without ESC"),
+        "yaw_rate_ratio_1s_without_esc": (
+            "-",
+            "yaw_rate_ratio_1s of the series without ESC (with --esc the series runs again without it)",
+        ),
+        "yaw_rate_ratio_1_75s_without_esc": ("-", "the same for yaw_rate_ratio_1_75s"),
+        "lateral_displacement_1_07s_without_esc": ("m", "the same for lateral_displacement_1_07s"),
+        "passed_without_esc": ("yes/no", "whether the car passes without ESC"),
     },
     options=(Option("speed", "speed_kmh", "km/h", 80.0, _SPEED, "KMH"),),
     not_differentiable={

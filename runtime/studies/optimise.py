@@ -88,10 +88,13 @@ def parse_targets(text) -> dict[str, float]:
 
 
 def optimise(procedure: str, targets, free: list[str], bounds: dict | None = None, *, max_evaluations: int = 20,
-             tolerance: float = 1e-4, progress=print, **model) -> OptimiseResult:  # fmt: skip
+             tolerance: float = 1e-4, progress=print, settings: dict | None = None,
+             **model) -> OptimiseResult:  # fmt: skip
     """Meet ``targets`` of ``procedure`` (see the module docstring); returns an `OptimiseResult`.
 
-    ``model``: the car, the model choice of the procedures (`procedures.vehicle`).
+    ``model``: the car, the model choice of the procedures (`procedures.vehicle`), its chassis
+    controllers included (``abs=True``: their parameters, e.g. ``abs_slip``, may be free);
+    ``settings``: the procedure's own keywords (e.g. ``{"deceleration": 8.8}`` for braking).
     """
     from scipy.optimize import least_squares
 
@@ -114,10 +117,14 @@ def optimise(procedure: str, targets, free: list[str], bounds: dict | None = Non
             raise ParameterError(f"--target {k}{why}: {procedure} differentiates {', '.join(probe)}; use one of those")
         if not (math.isfinite(v) and v != 0):
             raise ParameterError(f"--target {k}={v}: a finite, non-zero value")
-    free = car.model.check_free(list(free), "--free")
+    from vehicle_eom.runtime.driver import ClosedLoop
+
+    # the car's model with its chassis controllers, whose parameters may be free too
+    controlled = car.cache.closed_loop(car.model, car.controlled(ClosedLoop(path=None, speed_control=False)))
+    free = controlled.check_free(list(free), "--free")
     if not free:
         raise ParameterError("--free: name the parameters to move, e.g. --free i_s,k_s")
-    table = parameter_table(car.model.manifest)
+    table = parameter_table(controlled.manifest)
     lo = np.array([bound_value(table[n]["low"]) for n in free])
     hi = np.array([bound_value(table[n]["high"]) for n in free])
     for k, (a, b) in (bounds or {}).items():
@@ -138,7 +145,7 @@ def optimise(procedure: str, targets, free: list[str], bounds: dict | None = Non
         if key not in cache:
             values = dict(car.values, **dict(zip(free, x)))
             try:
-                res = record(choice=car.choice, params=values)
+                res = record(choice=car.choice, params=values, **(settings or {}))
                 grad = record.gradients(res, free=free, kpis=keys)
             except SimulationError as err:
                 # a car the procedure cannot run (e.g. no trimmed start): a large miss, so the
