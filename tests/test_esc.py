@@ -66,3 +66,13 @@ def test_esc_is_a_model_choice():
     with pytest.raises(ve.ParameterError, match="esc must be True or False"):
         ve.ModelChoice(esc="yes")
     assert math.isclose(vehicle(esc=True).values["esc_deadband"], 0.02)
+
+
+@pytest.mark.slow
+def test_the_fishhook_with_esc_holds_the_sideslip():
+    """NHTSA fishhook on the default car: no side lifts with or without ESC, and ESC keeps the
+    sideslip below half of what the car reaches without it."""
+    k = ve.procedures.fishhook().kpis
+    assert k["passed_esc"] and k["passed_no_esc"]
+    assert k["max_sideslip_deg_esc"] < 0.5 * k["max_sideslip_deg_no_esc"]
+    assert list(k) == list(ve.procedures.PROCEDURES["fishhook"].kpis)

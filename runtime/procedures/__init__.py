@@ -33,6 +33,7 @@ _LAZY = {
     "braking": "longitudinal",
     "braking_gradient": "longitudinal",
     "split_mu_braking": "split_mu",
+    "fishhook": "rollover",
 }
 
 

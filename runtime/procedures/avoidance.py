@@ -187,7 +187,7 @@ def _dlc_chart(target, sol, path, front, rear, width, kmh):
     fig.savefig(target, dpi=110, format="png")
 
 
-def _steer_for(car, v, gear, a_target=0.3 * G, rate=13.5 / DEG):
+def steer_for_0_3g(car, v, gear, a_target=0.3 * G, rate=13.5 / DEG):
     """FMVSS 126 slowly increasing steer at ``rate`` (rad/s) to 0.5 g, speed held: the
     steering-wheel angle at ``a_target`` from a linear fit of delta_sw on a_y in 0.1 g .. 0.375 g."""
     neutral = 0.5 * G * car.values["i_s"] * car.wheelbase / v**2  # the angle for 0.5 g without understeer
@@ -233,7 +233,7 @@ def sine_with_dwell(
     v = speed_kmh / 3.6
     gear = gear_for_speed(car.values, v)
     if steering_angle_0_3g_deg is None:
-        A, sis = _steer_for(car.without("esc"), v, gear)
+        A, sis = steer_for_0_3g(car.without("esc"), v, gear)
     else:
         A, sis = check_range("steering_angle_0_3g_deg", steering_angle_0_3g_deg, 0.5, 180.0, "deg") / DEG, None
     f, dwell, t0 = 0.7, 0.5, 1.0

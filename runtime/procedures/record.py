@@ -395,6 +395,32 @@ SPLIT_MU_BRAKING = Procedure(
     not_differentiable={k: "a run that may not stop, or a pass/fail or list" for k in _split_mu_kpis()},
 )
 
+
+def _fishhook_kpis() -> dict:
+    out = {}
+    for key, label in (("esc", "with ESC"), ("no_esc", "without ESC")):
+        out.update({
+            f"passed_{key}": ("yes/no", f"{label}: no entry speed lifts both wheels of one side"),
+            f"wheel_lift_speed_kmh_{key}": ("km/h", f"{label}: lowest entry speed that lifts a side (NaN: none)"),
+            f"min_normal_load_{key}": ("N", f"{label}: least normal load of a wheel over the series"),
+            f"max_sideslip_deg_{key}": ("deg", f"{label}: largest sideslip over the series"),
+            f"max_roll_deg_{key}": ("deg", f"{label}: largest roll angle over the series"),
+        })  # fmt: skip
+    out["steering_amplitude_deg"] = ("deg", "6.5 A, A the steering-wheel angle for 0.3 g (slowly increasing steer)")
+    return out
+
+
+FISHHOOK = Procedure(
+    name="fishhook",
+    standard="NHTSA fishhook (dynamic rollover resistance, 49 CFR 575.105 test)",
+    summary="entry at 56, 64, 72 and 80 km/h coasting; steering wheel at 720°/s to 6.5 A, 250 ms dwell, to −6.5 A, "
+    "3 s hold; wheel lift: both wheels of a side unloaded; with and without ESC",
+    function=Lazy("rollover", "fishhook"),
+    gradient=None,
+    kpis=_fishhook_kpis(),
+    not_differentiable={k: "a pass/fail, a search over speeds or a sampled extreme" for k in _fishhook_kpis()},
+)
+
 ACCELERATION = Procedure(
     name="acceleration",
     standard="full-pedal acceleration from standstill (0-100 km/h) with upshifts",
@@ -438,6 +464,7 @@ PROCEDURES: dict[str, Procedure] = {
         BRAKING,
         SPLIT_MU_BRAKING,
         ACCELERATION,
+        FISHHOOK,
     )
 }
 
