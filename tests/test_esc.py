@@ -76,3 +76,13 @@ def test_the_fishhook_with_esc_holds_the_sideslip():
     assert k["passed_esc"] and k["passed_no_esc"]
     assert k["max_sideslip_deg_esc"] < 0.5 * k["max_sideslip_deg_no_esc"]
     assert list(k) == list(ve.procedures.PROCEDURES["fishhook"].kpis)
+
+
+@pytest.mark.slow
+def test_obstacle_avoidance_runs_with_and_without_esc():
+    """ISO 3888-2 at 80 km/h: the lane-centre driver touches cones with and without ESC on the
+    default car (its preview cuts the short transitions), and ESC brings the body closer to
+    the lanes."""
+    k = ve.procedures.obstacle_avoidance(bisection=(40.0, 41.0)).kpis
+    assert list(k) == list(ve.procedures.PROCEDURES["obstacle-avoidance"].kpis)
+    assert k["min_cone_clearance_esc"] > k["min_cone_clearance_no_esc"]

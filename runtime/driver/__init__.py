@@ -8,13 +8,22 @@ from vehicle_eom.runtime.driver.closed_loop import (
     driver_defaults,
     gear_for_speed,
 )
-from vehicle_eom.runtime.driver.paths import Circle, LaneChange, Path, Straight, Table, double_lane_change
+from vehicle_eom.runtime.driver.paths import (
+    Circle,
+    LaneChange,
+    ObstacleAvoidance,
+    Path,
+    Straight,
+    Table,
+    double_lane_change,
+)
 
 __all__ = [
     "DRIVER_PARAMETERS",
     "Circle",
     "ClosedLoop",
     "LaneChange",
+    "ObstacleAvoidance",
     "Path",
     "Straight",
     "Table",

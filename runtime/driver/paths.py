@@ -175,6 +175,37 @@ class LaneChange(Path):
         return out
 
 
+@dataclass(frozen=True)
+class ObstacleAvoidance(LaneChange):
+    """ISO 3888-2 obstacle avoidance (the "moose test") for a vehicle of width ``width`` (m).
+
+    Sections (length, width): 1 entry, 12 m, 1.1 w + 0.25; 2, 13.5 m, the offset; 3 side lane,
+    11 m, w + 1; 4, 12.5 m, back; 5 exit, 12 m, 1.3 w + 0.25 (at least 3 m). Lane 3's right
+    cone line is 1 m to the left of lane 1's left cone line; lane 5's right cone line is in
+    line with lane 1's. Cosine transitions join the lane centres over sections 2 and 4.
+    """
+
+    kind = "obstacle_avoidance"
+
+    @property
+    def sections(self) -> dict[str, tuple[float, float, float, float]]:
+        w = self.width
+        w1, w3, w5 = 1.1 * w + 0.25, w + 1.0, max(1.3 * w + 0.25, 3.0)
+        x1 = self.lead
+        y3 = w1 / 2 + 1.0 + w3 / 2
+        y5 = -w1 / 2 + w5 / 2
+        return {
+            "lane1": (x1, x1 + 12.0, 0.0, w1),
+            "lane3": (x1 + 25.5, x1 + 36.5, y3, w3),
+            "lane5": (x1 + 49.0, x1 + 61.0, y5, w5),
+        }
+
+    def _y(self, x):
+        s = self.sections
+        y3, y5 = s["lane3"][2], s["lane5"][2]
+        return y3 * _blend(x, s["lane1"][1], s["lane3"][0]) + (y5 - y3) * _blend(x, s["lane3"][1], s["lane5"][0])
+
+
 def _blend(x, a: float, b: float):
     """0 before a, 1 after b, a cosine in between (continuous slope; smooth enough for preview)."""
     r = ca.fmin(ca.fmax((x - a) / (b - a), 0.0), 1.0)

@@ -34,6 +34,7 @@ _LAZY = {
     "braking_gradient": "longitudinal",
     "split_mu_braking": "split_mu",
     "fishhook": "rollover",
+    "obstacle_avoidance": "obstacle",
 }
 
 

@@ -421,6 +421,32 @@ FISHHOOK = Procedure(
     not_differentiable={k: "a pass/fail, a search over speeds or a sampled extreme" for k in _fishhook_kpis()},
 )
 
+
+def _obstacle_kpis() -> dict:
+    out = {}
+    for key, label in (("esc", "with ESC"), ("no_esc", "without ESC")):
+        out.update({
+            f"passed_{key}": ("yes/no", f"{label}: no cone touched by the body outline at the test speed"),
+            f"max_passed_speed_kmh_{key}": ("km/h", f"{label}: highest entry speed that passes (bisection, 40–140 km/h "
+                                            "to 1 km/h; NaN: none)"),
+            f"min_cone_clearance_{key}": ("m", f"{label}: least distance of the body outline to a cone"),
+            f"peak_lateral_acceleration_{key}": ("m/s^2", f"{label}: largest absolute a_y at the test speed"),
+        })  # fmt: skip
+    return out
+
+
+OBSTACLE_AVOIDANCE = Procedure(
+    name="obstacle-avoidance",
+    standard="ISO 3888-2 (severe lane-change manoeuvre, obstacle avoidance)",
+    summary="the driver follows the lane centres of the ISO 3888-2 layout at the entry speed (80 km/h), pedal "
+    "released at the entry; with and without ESC",
+    function=Lazy("obstacle", "obstacle_avoidance"),
+    gradient=None,
+    kpis=_obstacle_kpis(),
+    options=(Option("speed", "speed_kmh", "km/h", 80.0, "entry speed", "KMH"),),
+    not_differentiable={k: "a pass/fail, a bisection or a minimum over cones and samples" for k in _obstacle_kpis()},
+)
+
 ACCELERATION = Procedure(
     name="acceleration",
     standard="full-pedal acceleration from standstill (0-100 km/h) with upshifts",
@@ -460,6 +486,7 @@ PROCEDURES: dict[str, Procedure] = {
         STEP_STEER,
         FREQUENCY_RESPONSE,
         DOUBLE_LANE_CHANGE,
+        OBSTACLE_AVOIDANCE,
         SINE_WITH_DWELL,
         BRAKING,
         SPLIT_MU_BRAKING,

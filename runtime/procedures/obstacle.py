@@ -1,0 +1,98 @@
+"""ISO 3888-2 obstacle avoidance (the "moose test") with and without ESC.
+
+The path-following driver drives the lane centres of the standard's cone layout for the
+car's width (`driver.paths.ObstacleAvoidance`) from the entry speed, pedal released at the
+entry of lane 1 (`avoidance.lane_change_run`); the body outline (`avoidance.cone_clearance`)
+must touch no cone. The highest entry speed that passes comes from a bisection over
+40-140 km/h to 1 km/h. Both run with ESC (runtime/driver/chassis.py) and without.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from vehicle_eom.runtime.driver import ObstacleAvoidance, gear_for_speed
+from vehicle_eom.runtime.procedures.avoidance import OVERHANG_FRONT, OVERHANG_REAR, lane_change_run
+from vehicle_eom.runtime.procedures.common import ProcedureResult, check_range, vehicle
+from vehicle_eom.runtime.procedures.record import PROCEDURES
+
+RUNS = {"esc": "with ESC", "no_esc": "without ESC"}
+
+
+def obstacle_avoidance(*, speed_kmh: float = 80.0, out: Path | None = None, bisection: tuple = (40.0, 140.0),
+                       tolerance_kmh: float = 1.0, **model) -> ProcedureResult:  # fmt: skip
+    """ISO 3888-2 at ``speed_kmh`` and the highest passing entry speed, with and without ESC."""
+    speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
+    base = vehicle(**model).without("esc")
+    P = base.values
+    width = max(P["t_f"], P["t_r"]) + 0.25
+    front, rear = P["a"] + OVERHANG_FRONT, P["b"] + OVERHANG_REAR
+    path = ObstacleAvoidance(width=width)
+    kpis, sols = {}, {}
+    for key in RUNS:
+        car = base if key == "no_esc" else vehicle(**{**model, "esc": True})
+
+        def attempt(kmh, car=car):
+            v = kmh / 3.6
+            return lane_change_run(car, v, gear_for_speed(P, v), path, front, rear, width)
+
+        sol, clearance, _ = attempt(speed_kmh)
+        sols[key] = sol
+        lo, hi = bisection
+        best = math.nan
+        if attempt(lo)[1] >= 0:
+            while hi - lo > tolerance_kmh:
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if attempt(mid)[1] >= 0 else (lo, mid)
+            best = lo
+        kpis.update({f"passed_{key}": bool(clearance >= 0), f"max_passed_speed_kmh_{key}": best,
+                     f"min_cone_clearance_{key}": float(clearance),
+                     f"peak_lateral_acceleration_{key}": float(np.max(np.abs(sol["ay_b"])))})  # fmt: skip
+    res = ProcedureResult(
+        "obstacle-avoidance",
+        PROCEDURES["obstacle-avoidance"].standard,
+        {
+            "speed_kmh": speed_kmh,
+            "vehicle_width_m": width,
+            "body_length_m": front + rear,
+            "pedal": "released at the entry of lane 1",
+            "variant": base.model.variant,
+        },  # fmt: skip
+        kpis,
+        runs={RUNS[k]: s for k, s in sols.items()},
+    )
+    res.notes.append("max_passed_speed_kmh_* come from a bisection over runs; NaN: not even the lowest speed passes")
+    res.charts["obstacle_avoidance.png"] = lambda p: _chart(p, sols, path, speed_kmh)
+    if out is not None:
+        res.save(out)
+    return res
+
+
+def _chart(target, sols, path, kmh):
+    from vehicle_eom.runtime.reports.plots import subplots
+
+    fig, axes = subplots(2, 1, figsize=(11, 6.5), sharex=True, height_ratios=(2, 1))
+    x_end = path.sections["lane5"][1] + 10
+    xs, ys = path.centre_line(x_end)
+    axes[0].plot(xs, ys, ":", color="0.5", lw=1, label="lane centres (driver's path)")
+    cones = np.array(path.cones())
+    axes[0].plot(cones[:, 0], cones[:, 1], "^", color="tab:orange", label="cones")
+    axes[0].plot(cones[:, 0], cones[:, 2], "^", color="tab:orange")
+    for key, style in (("esc", dict(color="tab:blue")), ("no_esc", dict(color="tab:red", ls="--"))):
+        sol = sols[key]
+        k = sol.state("x_c") <= x_end
+        axes[0].plot(sol.state("x_c")[k], sol.state("y_c")[k], label=f"centre of mass, {RUNS[key]}", **style)
+        axes[1].plot(sol.state("x_c")[k], sol["ay_b"][k], label=RUNS[key], **style)
+    axes[0].set_ylabel("y [m]")
+    axes[1].set_ylabel("lateral acceleration [m/s²]")
+    axes[1].set_xlabel("x [m]")
+    axes[0].legend(loc="upper left", fontsize=8)
+    axes[1].legend(loc="upper left", fontsize=8)
+    for a in axes:
+        a.grid(alpha=0.3)
+    fig.suptitle(f"ISO 3888-2 obstacle avoidance, entry at {kmh:g} km/h, with and without ESC")
+    fig.tight_layout()
+    fig.savefig(target, dpi=110, format="png")
