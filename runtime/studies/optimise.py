@@ -119,8 +119,10 @@ def optimise(procedure: str, targets, free: list[str], bounds: dict | None = Non
             raise ParameterError(f"--target {k}={v}: a finite, non-zero value")
     from vehicle_eom.runtime.driver import ClosedLoop
 
-    # the car's model with its chassis controllers, whose parameters may be free too
-    controlled = car.cache.closed_loop(car.model, car.controlled(ClosedLoop(path=None, speed_control=False)))
+    controlled = car.model
+    if car.choice is not None and any(car.choice.controllers.values()):
+        # the car's model with its chassis controllers, whose parameters may be free too
+        controlled = car.cache.closed_loop(car.model, car.controlled(ClosedLoop(path=None, speed_control=False)))
     free = controlled.check_free(list(free), "--free")
     if not free:
         raise ParameterError("--free: name the parameters to move, e.g. --free i_s,k_s")
