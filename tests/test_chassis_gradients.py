@@ -1,5 +1,5 @@
 """KPI gradients through the chassis controllers (IDAS adjoints) against central differences of
-the procedure itself: the ABS stop's distance and the ESC's sine-with-dwell yaw-rate ratio."""
+the procedure itself: the ABS stop's distance and a step steer's yaw-rate gain with ESC acting."""
 
 from __future__ import annotations
 
@@ -31,20 +31,21 @@ def test_the_abs_stops_gradient_matches_central_differences():
         assert g[name] == pytest.approx(_central("stopping_distance", run, P, name, 1e-2), rel=0.01), name
 
 
-def test_the_esc_sine_with_dwell_gradient_matches_central_differences():
-    """The BMW 320i with ESC, the series up to 4.5 A (its worst run is the 4.5 A one, where the ESC
-    acts): d(yaw_rate_ratio_1s)/d(mu, m, esc_k_yaw) within 1 %, A held."""
-    src = [ve.procedures.published_vehicle()]
-    first = ve.procedures.sine_with_dwell(esc=True, max_factor=4.5, params=src)
-    A = first.kpis["steering_angle_0_3g_deg"]
+def test_an_esc_kpi_gradient_matches_central_differences():
+    """Step steer to 4 m/s^2 with ESC acting through the whole steady state (dead band 0.002
+    rad/s: a steady brake intervention of some 700 N*m): d(yaw_rate_gain)/d(mu, m, esc_k_yaw)
+    within 1 % (the search of the step's amplitude included). The sine with dwell's ratio is
+    not used here: with ESC its yaw-rate peak sits on the intervention's onset, a kink, and its
+    adjoint gradient misses central differences by about 2 %."""
 
     def run(params):
-        return ve.procedures.sine_with_dwell(esc=True, max_factor=4.5, steering_angle_0_3g_deg=A,
-                                             params=src + [params])  # fmt: skip
+        return ve.procedures.step_steer(esc=True, params={"esc_deadband": 0.002, **params})
 
     base = run({})
-    assert base.kpis["yaw_rate_ratio_1s"] > 0.05  # the ESC shapes this run's yaw rate
-    g = PROCEDURES["sine-with-dwell"].gradients(base, free=["mu", "m", "esc_k_yaw"])["yaw_rate_ratio_1s"]["gradient"]
+    sol = base.runs[list(base.runs)[-1]]
+    assert max(float(abs(sol[f"M_b_ctrl{i}"]).max()) for i in (1, 2, 3, 4)) > 100.0  # the ESC acts
+    g = PROCEDURES["step-steer"].gradients(base, free=["mu", "m", "esc_k_yaw"], kpis=["yaw_rate_gain"])
     P = base.data["car"].values
     for name in ("mu", "m", "esc_k_yaw"):
-        assert g[name] == pytest.approx(_central("yaw_rate_ratio_1s", run, P, name, 1e-3), rel=0.01), name
+        cd = _central("yaw_rate_gain", run, P, name, 1e-3)
+        assert g["yaw_rate_gain"]["gradient"][name] == pytest.approx(cd, rel=0.01), name
