@@ -49,3 +49,13 @@ def test_an_esc_kpi_gradient_matches_central_differences():
     for name in ("mu", "m", "esc_k_yaw"):
         cd = _central("yaw_rate_gain", run, P, name, 1e-3)
         assert g["yaw_rate_gain"]["gradient"][name] == pytest.approx(cd, rel=0.01), name
+
+
+def test_optimise_tunes_a_controller_parameter_by_its_gradient():
+    """abs_slip moved from the tyre's peak slip until the stop at 12 m/s^2 of demand is 46 m long."""
+    from vehicle_eom.runtime.studies.optimise import optimise
+
+    res = optimise("braking", {"stopping_distance": 46.0}, ["abs_slip"], {"abs_slip": (0.05, 0.3)}, abs=True,
+                   settings={"deceleration": 12.0}, max_evaluations=12, progress=None)  # fmt: skip
+    assert res.success and res.kpis["stopping_distance"] == pytest.approx(46.0, abs=0.05)
+    assert res.optimum["abs_slip"] < res.start["abs_slip"]  # a lower target slip: less force, a longer stop
