@@ -63,3 +63,15 @@ def test_split_mu_braking_with_and_without_abs():
     assert k["stopped_abs"] and k["locked_wheels_abs"] == [] and k["yaw_angle_deg_abs"] < 5.0
     assert set(k["locked_wheels_no_abs"]) == {"fl", "fr", "rl", "rr"} and k["yaw_angle_deg_no_abs"] > 45.0
     assert k["max_steer_deg_abs"] < 0.1 * k["max_steer_deg_no_abs"]
+
+
+def test_the_bmw_with_abs_at_a_panic_demand():
+    """The BMW 320i at 12 m/s^2 of demand (beyond its mu g, every wheel under ABS): no lock,
+    heading within 2 deg, MFDD at least 90 % of mu g; without ABS three wheels lock."""
+    src = ve.procedures.published_vehicle()
+    on = ve.procedures.braking(deceleration=12.0, abs=True, params=src)
+    off = ve.procedures.braking(deceleration=12.0, params=src)
+    mu_g = on.data["car"].values["mu"] * 9.81
+    assert on.kpis["locked_wheels"] == [] and on.kpis["heading_change_deg"] <= 2.0
+    assert on.kpis["mean_fully_developed_deceleration"] >= 0.9 * mu_g
+    assert len(off.kpis["locked_wheels"]) >= 2
