@@ -14,7 +14,8 @@ acts is the run without them, and every KPI stays differentiable.
   wheel, tanh: N K_s), the steering compliance k_s against the front trail t_f = t_p + t_c,
   and the lateral forces acting t_f behind the front and t_p behind the rear axle
   (a' = a - t_f, b' = b + t_p, L' = a' + b'). The yaw-moment request (as a brake torque)
-  u = -k_yaw db(r - r_ref, d_r) + k_beta db(beta, beta_max), db a dead band, goes to the
+  u = -k_yaw db(r - r_ref, d_r) + k_beta db(beta, beta_max), db a dead band (C1, its yaw-rate
+  corner smoothed over 0.03 rad/s: sharper corners cost integrator steps), goes to the
   left wheels when positive and to the right ones when negative; to the front wheel when
   it opposes the yaw rate (oversteer: the outer front) and to the rear when it adds to it
   (understeer: the inner rear, weighted by k_under); capped at T_max, faded in from
@@ -196,7 +197,7 @@ def chassis_laws(loop, tyre: str, P: dict, C: dict, Y: dict, U: dict, v, demand:
         K_us = understeer_gradient(P, tyre)
         r_ref = yaw_rate_reference(P, K_us, v, U["delta_sw"])
         r, beta = Y["yaw_rate"], Y["beta"]
-        u = -C["esc_k_yaw"] * dead_band(r - r_ref, C["esc_deadband"], 0.01) + C["esc_k_beta"] * dead_band(
+        u = -C["esc_k_yaw"] * dead_band(r - r_ref, C["esc_deadband"], 0.03) + C["esc_k_beta"] * dead_band(
             beta, C["esc_beta_max"], 0.01
         )
         u = u * smoothstep((v - C["esc_v_min"] / 2) / (C["esc_v_min"] / 2))
