@@ -35,8 +35,8 @@ def test_an_esc_kpi_gradient_matches_central_differences():
     """Step steer to 4 m/s^2 with ESC acting through the whole steady state (dead band 0.002
     rad/s: a steady brake intervention of some 700 N*m): d(yaw_rate_gain)/d(mu, m, esc_k_yaw)
     within 1 % (the search of the step's amplitude included). The sine with dwell's ratio is
-    not used here: with ESC its yaw-rate peak sits on the intervention's onset, a kink, and its
-    adjoint gradient misses central differences by about 2 %."""
+    not used here: with ESC its yaw-rate peak can sit on an intervention's onset, a kink, where
+    the sampled peak's derivative is not the KPI's."""
 
     def run(params):
         return ve.procedures.step_steer(esc=True, params={"esc_deadband": 0.002, **params})
