@@ -3,7 +3,8 @@
 The path-following driver drives the lane centres of the standard's cone layout for the
 car's width (`driver.paths.ObstacleAvoidance`) from the entry speed, pedal released at the
 entry of lane 1 (`avoidance.lane_change_run`); the body outline (`avoidance.cone_clearance`)
-must touch no cone. The highest entry speed that passes comes from a bisection over
+must touch no cone; a side lifts when both its wheels are unloaded at once (`rollover.side_lifted`).
+The highest entry speed that passes comes from a bisection over
 40-140 km/h to 1 km/h. Both run with ESC (runtime/driver/chassis.py) and without.
 """
 
@@ -18,6 +19,7 @@ from vehicle_eom.runtime.driver import ObstacleAvoidance, gear_for_speed
 from vehicle_eom.runtime.procedures.avoidance import OVERHANG_FRONT, OVERHANG_REAR, lane_change_run
 from vehicle_eom.runtime.procedures.common import ProcedureResult, check_range, vehicle
 from vehicle_eom.runtime.procedures.record import PROCEDURES
+from vehicle_eom.runtime.procedures.rollover import side_lifted, static_loads
 
 RUNS = {"esc": "with ESC", "no_esc": "without ESC"}
 
@@ -50,7 +52,8 @@ def obstacle_avoidance(*, speed_kmh: float = 80.0, out: Path | None = None, bise
             best = lo
         kpis.update({f"passed_{key}": bool(clearance >= 0), f"max_passed_speed_kmh_{key}": best,
                      f"min_cone_clearance_{key}": float(clearance),
-                     f"peak_lateral_acceleration_{key}": float(np.max(np.abs(sol["ay_b"])))})  # fmt: skip
+                     f"peak_lateral_acceleration_{key}": float(np.max(np.abs(sol["ay_b"]))),
+                     f"wheel_lift_{key}": side_lifted(sol, static_loads(P))})  # fmt: skip
     res = ProcedureResult(
         "obstacle-avoidance",
         PROCEDURES["obstacle-avoidance"].standard,

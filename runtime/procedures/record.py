@@ -431,6 +431,7 @@ def _obstacle_kpis() -> dict:
                                             "to 1 km/h; NaN: none)"),
             f"min_cone_clearance_{key}": ("m", f"{label}: least distance of the body outline to a cone"),
             f"peak_lateral_acceleration_{key}": ("m/s^2", f"{label}: largest absolute a_y at the test speed"),
+            f"wheel_lift_{key}": ("yes/no", f"{label}: both wheels of a side unloaded at once at the test speed"),
         })  # fmt: skip
     return out
 

@@ -41,6 +41,18 @@ def fishhook_steer(amplitude: float) -> Table:
     return Table((T0, t1, t2, t3, t4, t4 + ramp), (0.0, amplitude, amplitude, -amplitude, -amplitude, 0.0))
 
 
+def static_loads(P: dict) -> dict[int, float]:
+    """Each wheel's static normal load (N) on a flat road."""
+    L = P["a"] + P["b"]
+    return {i: P["m"] * P["g"] * (P["b"] if i < 3 else P["a"]) / (2 * L) for i in (1, 2, 3, 4)}
+
+
+def side_lifted(sol, static: dict[int, float]) -> bool:
+    """Whether both wheels of one side were below `LIFT` of their static loads at once in ``sol``."""
+    off = {i: sol[f"N{i}"] < LIFT * static[i] for i in (1, 2, 3, 4)}
+    return bool(np.any(off[1] & off[3]) or np.any(off[2] & off[4]))
+
+
 def fishhook(*, speeds_kmh: tuple = SPEEDS_KMH, out: Path | None = None, **model) -> ProcedureResult:
     """The fishhook series at ``speeds_kmh`` with and without ESC (module docstring)."""
     speeds = [check_range("speed", float(s), 30.0, 140.0, "km/h") for s in speeds_kmh]
@@ -49,8 +61,7 @@ def fishhook(*, speeds_kmh: tuple = SPEEDS_KMH, out: Path | None = None, **model
     v_a = 80.0 / 3.6
     A, _ = steer_for_0_3g(car, v_a, gear_for_speed(P, v_a))
     steer = fishhook_steer(6.5 * A)
-    L = P["a"] + P["b"]
-    static = {i: P["m"] * P["g"] * (P["b"] if i < 3 else P["a"]) / (2 * L) for i in (1, 2, 3, 4)}
+    static = static_loads(P)
     kpis, runs = {}, {}
     for key in RUNS:
         one = car if key == "no_esc" else vehicle(**{**model, "esc": True})
@@ -61,8 +72,7 @@ def fishhook(*, speeds_kmh: tuple = SPEEDS_KMH, out: Path | None = None, **model
                       "delta_sw": steer}  # fmt: skip
             sol = runs[f"{kmh:g} km/h {RUNS[key]}"] = run(one, ClosedLoop(path=None, speed_control=False), inputs,
                                                           steer.times[-1] + 1.0, v, dt=0.01, throw=False)  # fmt: skip
-            off = {i: sol[f"N{i}"] < LIFT * static[i] for i in (1, 2, 3, 4)}
-            if np.any(off[1] & off[3]) or np.any(off[2] & off[4]) or not sol.success:
+            if side_lifted(sol, static) or not sol.success:
                 lifts.append(kmh)
             n_min = min(n_min, float(min(np.min(sol[f"N{i}"]) for i in (1, 2, 3, 4))))
             beta = max(beta, float(np.max(np.abs(sol["beta"]))) * DEG)
