@@ -144,8 +144,9 @@ def test_stopping_distance_gradient_equals_central_differences_of_the_procedure(
     g = ve.procedures.braking_gradient(braking, free=["r_w", "w_x", "mu", "brake_front", "m"])
     assert g["value"] == pytest.approx(braking.kpis["stopping_distance"], rel=1e-6)
     P = braking.data["car"].values
+    # mu moves the stop by 0.5 mm at a step of 0.1 %, inside the run's own noise: it takes 1 %
     for n, tol in (("r_w", 1e-2), ("w_x", 1e-2), ("mu", 1e-2), ("brake_front", 1e-2), ("m", 2e-2)):
-        h = 1e-3 * P[n]
+        h = (1e-2 if n == "mu" else 1e-3) * P[n]
         up = ve.procedures.braking(params={n: P[n] + h}).kpis["stopping_distance"]
         down = ve.procedures.braking(params={n: P[n] - h}).kpis["stopping_distance"]
         assert g["gradient"][n] == pytest.approx((up - down) / (2 * h), rel=tol), n

@@ -126,7 +126,8 @@ def test_sensitivity_by_adjoint_equals_forward(paper1):
     assert adj["method"].startswith("adjoint") and not fwd["method"].startswith("adjoint")
     np.testing.assert_allclose(adj["t"], fwd["t"])
     for o in ("v", "y_c"):
-        np.testing.assert_allclose(adj["y"][o], fwd["y"][o], rtol=1e-7)
+        # two integrations at rtol 1e-9 (the forward sensitivities take part in IDAS's error test)
+        np.testing.assert_allclose(adj["y"][o], fwd["y"][o], rtol=3e-7)
         scale = np.abs(fwd["dy_dp"][o]).max(axis=0)
         assert np.all(np.abs(adj["dy_dp"][o] - fwd["dy_dp"][o]) <= 1e-4 * scale), o
         np.testing.assert_allclose(adj["S"][o], fwd["S"][o], rtol=1e-3, atol=1e-6)
