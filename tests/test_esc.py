@@ -86,3 +86,17 @@ def test_obstacle_avoidance_runs_with_and_without_esc():
     k = ve.procedures.obstacle_avoidance(bisection=(40.0, 41.0)).kpis
     assert list(k) == list(ve.procedures.PROCEDURES["obstacle-avoidance"].kpis)
     assert k["min_cone_clearance_esc"] > k["min_cone_clearance_no_esc"]
+
+
+@pytest.mark.parametrize("variant", ["a1-mf", "a1-tanh"])
+def test_the_axle_stiffnesses_read_from_the_model_give_the_same_understeer_gradient(variant):
+    """K_us from the tyre law's formula equals K_us from the model's own lateral forces at the
+    static loads (the route a tyre law without a formula takes) within 1e-3."""
+    from vehicle_eom.runtime.driver.chassis import probe_stiffness
+    from vehicle_eom.runtime.model import load_model
+
+    m = load_model(variant)
+    P = m.defaults()
+    C = tuple(float(c) for c in probe_stiffness(m, m.pack_parameters({})))
+    tyre = m.spec["tyre"]
+    assert understeer_gradient(P, tyre, C) == pytest.approx(understeer_gradient(P, tyre), rel=1e-3)

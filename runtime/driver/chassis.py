@@ -13,7 +13,8 @@ acts is the run without them, and every KPI stays differentiable.
   the axle cornering stiffnesses of the tyre law at the static loads (mf: mu N B C per
   wheel, tanh: N K_s), the steering compliance k_s against the front trail t_f = t_p + t_c,
   and the lateral forces acting t_f behind the front and t_p behind the rear axle
-  (a' = a - t_f, b' = b + t_p, L' = a' + b'). The yaw-moment request (as a brake torque)
+  (a' = a - t_f, b' = b + t_p, L' = a' + b'); another tyre law's axle stiffnesses are read from
+  the model's lateral forces at the static loads (`probe_stiffness`). The yaw-moment request (as a brake torque)
   u = -k_yaw db(r - r_ref, d_r) + k_beta db(beta, beta_max), db a dead band (C1, its yaw-rate
   corner smoothed over 0.03 rad/s: sharper corners cost integrator steps), goes to the
   left wheels when positive and to the right ones when negative; to the front wheel when
@@ -148,21 +149,48 @@ def dead_band(x, d, w):
     return ramp(x - d, w) - ramp(-x - d, w)
 
 
-def understeer_gradient(P: dict, tyre: str):
-    """K_us (rad s^2/m) of the car's own linear single-track model (module docstring); P: numbers or symbols."""
+def understeer_gradient(P: dict, tyre: str, stiffness: tuple | None = None):
+    """K_us (rad s^2/m) of the car's own linear single-track model (module docstring); P: numbers or
+    symbols. ``stiffness``: the axle cornering stiffnesses (C_f, C_r) in N/rad, for a tyre law whose
+    stiffness this function does not know (`probe_stiffness` reads them from the model)."""
     m, a, b, g = P["m"], P["a"], P["b"], P["g"]
     L = a + b
     N_f, N_r = m * g * b / (2 * L), m * g * a / (2 * L)
-    if tyre == "mf":
-        per_load = P["mu"] * P["B_mf"] * P["C_mf"]
-    elif tyre == "tanh":
-        per_load = P["K_s"]
+    if stiffness is not None:
+        C_f, C_r = stiffness
+    elif tyre in ("mf", "tanh"):
+        per_load = P["mu"] * P["B_mf"] * P["C_mf"] if tyre == "mf" else P["K_s"]
+        C_f, C_r = 2 * N_f * per_load, 2 * N_r * per_load
     else:
-        raise ParameterError(f"ESC needs the cornering stiffness of the tyre law {tyre!r}; it knows mf and tanh")
-    C_f, C_r = 2 * N_f * per_load, 2 * N_r * per_load
+        raise ParameterError(f"the tyre law {tyre!r} needs its axle stiffnesses (probe_stiffness) for K_us")
     t_f = P["t_p"] + P["t_c"]
     a_, b_ = a - t_f, b + P["t_p"]
     return m / (a_ + b_) * (b_ * (1 / C_f + t_f / P["k_s"]) - a_ / C_r)
+
+
+PROBE_SPEED, PROBE_SLIP = 20.0, 1e-3  # m/s, rad
+
+
+def probe_stiffness(model, p) -> tuple:
+    """(C_f, C_r) in N/rad of the model's own tyres at the static loads: its lateral forces at a
+    state at rest on the springs (ride height h, level), rolling straight at 20 m/s with a slip
+    angle of 1e-3 rad at every wheel, divided by that slip angle (``p``: the packed parameters,
+    numbers or symbols). Any tyre law, load sensitivity included."""
+    from vehicle_eom.runtime.integrate.plan import default_input
+
+    sn, pn, on = model.state_names, model.parameter_names, model.output_names
+    x = [0 * p[0]] * len(sn)
+    x[sn.index("z_c")] = p[pn.index("h")]
+    x[sn.index("x_c_dot")] = PROBE_SPEED + 0 * p[0]
+    x[sn.index("y_c_dot")] = PROBE_SPEED * PROBE_SLIP + 0 * p[0]
+    for i in (1, 2, 3, 4):
+        x[sn.index(f"gamma{i}_dot")] = PROBE_SPEED / p[pn.index("r_w")]
+    u = ca.DM([default_input(n) for n in model.input_names])
+    y = model.outputs(0, ca.vertcat(*x), ca.DM.zeros(model.nz), u, p)
+    F = {i: y[on.index(f"Fy{i}")] for i in (1, 2, 3, 4)}
+    alpha = {i: y[on.index(f"alpha{i}")] for i in (1, 2, 3, 4)}
+    # Fy opposes the slip angle: C = -Fy / alpha
+    return -(F[1] + F[2]) / alpha[1], -(F[3] + F[4]) / alpha[3]
 
 
 def yaw_rate_reference(P: dict, K_us, v, delta_sw):
@@ -183,9 +211,10 @@ class ChassisLaws:
     outputs: dict  # name -> expression
 
 
-def chassis_laws(loop, tyre: str, P: dict, C: dict, Y: dict, U: dict, v, demand: dict, driven: tuple) -> ChassisLaws:
+def chassis_laws(loop, K_us, P: dict, C: dict, Y: dict, U: dict, v, demand: dict, driven: tuple) -> ChassisLaws:
     """The laws of the module docstring.
 
+    ``K_us`` the car's understeer gradient (`understeer_gradient`), for ESC's reference;
     ``P`` vehicle and ``C`` controller parameters by name, ``Y`` the vehicle's outputs (slips,
     yaw rate, sideslip) by name, ``U`` the vehicle inputs as the driver sets them, ``v`` the
     speed, ``demand`` each wheel's brake demand before the controllers, ``driven`` the driven wheels.
@@ -194,7 +223,6 @@ def chassis_laws(loop, tyre: str, P: dict, C: dict, Y: dict, U: dict, v, demand:
     pedal = 1.0
     out = {}
     if loop.esc:
-        K_us = understeer_gradient(P, tyre)
         r_ref = yaw_rate_reference(P, K_us, v, U["delta_sw"])
         r, beta = Y["yaw_rate"], Y["beta"]
         u = -C["esc_k_yaw"] * dead_band(r - r_ref, C["esc_deadband"], 0.03) + C["esc_k_beta"] * dead_band(

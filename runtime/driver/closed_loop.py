@@ -42,7 +42,14 @@ import casadi as ca
 import numpy as np
 
 from vehicle_eom.runtime.driver.chassis import OUTPUT_INFO as CHASSIS_OUTPUTS
-from vehicle_eom.runtime.driver.chassis import WHEEL_SUFFIX, chassis_defaults, chassis_laws, controller_parameters
+from vehicle_eom.runtime.driver.chassis import (
+    WHEEL_SUFFIX,
+    chassis_defaults,
+    chassis_laws,
+    controller_parameters,
+    probe_stiffness,
+    understeer_gradient,
+)
 from vehicle_eom.runtime.driver.paths import Path
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.integrate.trim import driven_wheels
@@ -306,7 +313,12 @@ def _apply_chassis(model: Model, loop: ClosedLoop, sym: _Symbols, laws: _DriverL
     vin = {n: values[n] if n in values else U[n] for n in model.input_names}
     demand = {i: (P["brake_front"] / 2 if i in (1, 2) else (1 - P["brake_front"]) / 2) * vin["M_b"]
               + vin[f"M_b_{w}"] for i, w in WHEEL_SUFFIX.items()}  # fmt: skip
-    ch = chassis_laws(loop, model.spec.get("tyre", "mf"), P, sym.D, Y, vin, sym.v, demand, driven_wheels(model))
+    tyre = model.spec.get("tyre", "mf")
+    K_us = 0 * sym.t
+    if loop.esc:  # another tyre law's stiffnesses read from the model itself
+        stiffness = None if tyre in ("mf", "tanh") else probe_stiffness(model, sym.pv)
+        K_us = understeer_gradient(P, tyre, stiffness)
+    ch = chassis_laws(loop, K_us, P, sym.D, Y, vin, sym.v, demand, driven_wheels(model))
     for i, w in WHEEL_SUFFIX.items():
         values[f"M_b_{w}"] = vin[f"M_b_{w}"] + ch.brake[i]
     values["phi_p"] = ch.pedal * vin["phi_p"]
