@@ -32,6 +32,7 @@ def elements(spec: ModelSpec) -> list:
         if spec.tyre == MF61_TYRE
         else el.Tyres(spec.tyre, rolling_constraints=spec.dof == "variable"),
         el.WheelTorques(rolling_resistance=spec.tyre != MF61_TYRE),
+        el.Brakes(),
         el.SteeringSystem(),
         el.Driveline(spec.driven_axle),
         el.Engine(APPROACHES[spec.approach]),
@@ -196,6 +197,9 @@ def _outputs(kin, ctx) -> tuple[dict[str, sp.Expr], dict[str, str]]:
         for name, unit in (("incl", "rad"), ("Mx", "N*m"), ("My", "N*m"), ("Mz_tyre", "N*m")):
             for i in WHEELS:
                 out[f"{name}{i}"] = (Qs[f"{name}{i}"], unit)
+    for st in ctx.states:  # each wheel's brake torque behind its actuator
+        if st.symbol.name.startswith("M_brake"):
+            out[st.symbol.name] = (st.symbol, "N*m")
     if ctx.constraints:  # variable-DOF variants: modes, number of DOF, sliding velocities
         for c in ctx.constraints:
             out[c.mode.name] = (c.mode, "-")

@@ -12,7 +12,8 @@ evaluated at
   the slip speed of the friction decay, My's speed terms).
 
 The coefficients are the parameters ``front.NAME`` (wheels 1, 2) and ``rear.NAME`` (3, 4) of
-derive/tyre_parameters.py. ``side`` says which side the coefficients describe: a wheel on
+derive/tyre_parameters.py; the road's friction factor under wheel i (the input mu_fl,
+mu_fr, mu_rl or mu_rr, default 1) multiplies its LMUX and LMUY. ``side`` says which side the coefficients describe: a wheel on
 the other side is the mirror image (the sign of ``mf61.iso8855`` is side on the left wheels
 and -side on the right ones); ``pac2002`` is the PAC2002 weight of ``mf61.steady_state``.
 
@@ -63,6 +64,7 @@ from .. import mf61
 from ..kinematics import FRONT, WHEELS
 from ..tyre_parameters import parameter_name
 from .base import ModelContext
+from .brakes import WHEEL_SUFFIX
 
 SYMPY = mf61.Math.of(sp)
 #: the generic wheel's inputs, in the order ``_generic`` takes them
@@ -111,6 +113,9 @@ class MagicFormulaTyres:
             axle = "front" if i in FRONT else "rear"
             left = i in (1, 3)
             P = {n: p[parameter_name(axle, n)] for n in (*_COEFF_NAMES, "INFLPRES", "side", "pac2002")}
+            # the road's friction factor under this wheel scales its friction coefficients
+            road = ctx.u[f"mu_{WHEEL_SUFFIX[i]}"]
+            P["LMUX"], P["LMUY"] = P["LMUX"] * road, P["LMUY"] * road
             v_W = w.centre.vel(N)
             vx = ctx.define(f"vx_w{i}", v_W.dot(w.heading), "m/s", f"longitudinal velocity of wheel centre {i}")
             vy = ctx.define(f"vy_w{i}", v_W.dot(w.lateral), "m/s", f"lateral velocity of wheel centre {i}")

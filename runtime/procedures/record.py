@@ -300,6 +300,13 @@ SINE_WITH_DWELL = Procedure(
         ),
         "passed": ("yes/no", "at most 35 % and 20 %, at least 1.83 m"),
         "steering_angle_0_3g_deg": ("deg", "A, the steering-wheel angle for 0.3 g"),
+        "yaw_rate_ratio_1s_without_esc": (
+            "-",
+            "yaw_rate_ratio_1s of the series without ESC (with --esc the series runs again without it)",
+        ),
+        "yaw_rate_ratio_1_75s_without_esc": ("-", "the same for yaw_rate_ratio_1_75s"),
+        "lateral_displacement_1_07s_without_esc": ("m", "the same for lateral_displacement_1_07s"),
+        "passed_without_esc": ("yes/no", "whether the car passes without ESC"),
     },
     options=(Option("speed", "speed_kmh", "km/h", 80.0, _SPEED, "KMH"),),
     not_differentiable={
@@ -307,6 +314,10 @@ SINE_WITH_DWELL = Procedure(
         "lateral_displacement_1_07s": f"a minimum over the runs; {_NOT_YET}",
         "passed": "a pass/fail",
         "steering_angle_0_3g_deg": "the input the slowly increasing steer sets (a linear fit over runs)",
+        "yaw_rate_ratio_1s_without_esc": "the comparison run's; its own run's yaw_rate_ratio_1s is",
+        "yaw_rate_ratio_1_75s_without_esc": _NOT_YET,
+        "lateral_displacement_1_07s_without_esc": _NOT_YET,
+        "passed_without_esc": "a pass/fail",
     },
 )
 
@@ -334,6 +345,9 @@ BRAKING = Procedure(
         "max_wheel_rollback": ("m", "largest backward turn of a wheel, at its tread"),
         "min_engine_speed_rpm": ("rpm", "lowest crank speed"),
         "movement_last_second": ("m", "travel in the last second"),
+        "heading_change_deg": ("deg", "largest change of the heading from the brake's onset"),
+        "max_steer_deg": ("deg", "largest steering-wheel angle of the driver holding the line"),
+        "locked_wheels": ("-", "the wheels (fl, fr, rl, rr) whose slip ratio fell below −0.9 above 2 m/s; empty: none"),
     },
     options=(
         Option("speed", "speed_kmh", "km/h", 100.0, "initial speed", "KMH"),
@@ -348,7 +362,93 @@ BRAKING = Procedure(
         "max_wheel_rollback": "a maximum of running maxima over samples",
         "min_engine_speed_rpm": f"a sampled minimum; {_NOT_YET}",
         "movement_last_second": "a peak-to-peak over samples, about 0 at rest",
+        "heading_change_deg": f"a sampled maximum; {_NOT_YET}",
+        "max_steer_deg": f"a sampled maximum; {_NOT_YET}",
+        "locked_wheels": "a list of names",
     },
+)
+
+
+def _split_mu_kpis() -> dict:
+    out = {}
+    for key, label in (("abs", "with ABS"), ("no_abs", "without ABS")):
+        out.update({
+            f"stopping_distance_{key}": ("m", f"{label}: brake onset to rest (as the crow flies; NaN: not at rest)"),
+            f"yaw_angle_deg_{key}": ("deg", f"{label}: largest yaw angle after the brake's onset"),
+            f"max_steer_deg_{key}": ("deg", f"{label}: largest steering-wheel angle of the driver holding the line"),
+            f"stopped_{key}": ("yes/no", f"{label}: at rest before the end of the run"),
+            f"locked_wheels_{key}": ("-", f"{label}: wheels whose slip ratio fell below −0.9 above 2 m/s"),
+        })  # fmt: skip
+    return out
+
+
+SPLIT_MU_BRAKING = Procedure(
+    name="split-mu-braking",
+    standard="ISO 14512 (straight-ahead braking on a surface with split coefficient of friction)",
+    summary="from 100 km/h, full brake torque (drv_M_b_max) over 0.2 s from t = 0.5 s, left wheels on μ 0.8 and "
+    "right ones on μ 0.2 (friction factors), the driver holding the line; run with and without ABS",
+    function=Lazy("split_mu", "split_mu_braking"),
+    gradient=None,
+    kpis=_split_mu_kpis(),
+    options=(
+        Option("speed", "speed_kmh", "km/h", 100.0, "initial speed", "KMH"),
+        Option("mu-left", "mu_left", "-", 0.8, "friction of the left wheels' road", "MU"),
+        Option("mu-right", "mu_right", "-", 0.2, "friction of the right wheels' road", "MU"),
+    ),
+    not_differentiable={k: "a run that may not stop, or a pass/fail or list" for k in _split_mu_kpis()},
+)
+
+
+def _fishhook_kpis() -> dict:
+    out = {}
+    for key, label in (("esc", "with ESC"), ("no_esc", "without ESC")):
+        out.update({
+            f"passed_{key}": ("yes/no", f"{label}: no entry speed lifts both wheels of one side"),
+            f"wheel_lift_speed_kmh_{key}": ("km/h", f"{label}: lowest entry speed that lifts a side (NaN: none)"),
+            f"min_normal_load_{key}": ("N", f"{label}: least normal load of a wheel over the series"),
+            f"max_sideslip_deg_{key}": ("deg", f"{label}: largest sideslip over the series"),
+            f"max_roll_deg_{key}": ("deg", f"{label}: largest roll angle over the series"),
+        })  # fmt: skip
+    out["steering_amplitude_deg"] = ("deg", "6.5 A, A the steering-wheel angle for 0.3 g (slowly increasing steer)")
+    return out
+
+
+FISHHOOK = Procedure(
+    name="fishhook",
+    standard="NHTSA fishhook (dynamic rollover resistance, 49 CFR 575.105 test)",
+    summary="entry at 56, 64, 72 and 80 km/h coasting; steering wheel at 720°/s to 6.5 A, 250 ms dwell, to −6.5 A, "
+    "3 s hold; wheel lift: both wheels of a side unloaded; with and without ESC",
+    function=Lazy("rollover", "fishhook"),
+    gradient=None,
+    kpis=_fishhook_kpis(),
+    not_differentiable={k: "a pass/fail, a search over speeds or a sampled extreme" for k in _fishhook_kpis()},
+)
+
+
+def _obstacle_kpis() -> dict:
+    out = {}
+    for key, label in (("esc", "with ESC"), ("no_esc", "without ESC")):
+        out.update({
+            f"passed_{key}": ("yes/no", f"{label}: no cone touched by the body outline at the test speed"),
+            f"max_passed_speed_kmh_{key}": ("km/h", f"{label}: highest entry speed that passes (bisection, 40–140 km/h "
+                                            "to 1 km/h; NaN: none)"),
+            f"min_cone_clearance_{key}": ("m", f"{label}: least distance of the body outline to a cone"),
+            f"peak_lateral_acceleration_{key}": ("m/s^2", f"{label}: largest absolute a_y at the test speed"),
+            f"wheel_lift_{key}": ("yes/no", f"{label}: both wheels of a side unloaded at once at the test speed"),
+        })  # fmt: skip
+    return out
+
+
+OBSTACLE_AVOIDANCE = Procedure(
+    name="obstacle-avoidance",
+    standard="ISO 3888-2 (severe lane-change manoeuvre, obstacle avoidance)",
+    summary="the driver follows the lane centres of the ISO 3888-2 layout at the entry speed (80 km/h), pedal "
+    "released at the entry; with and without ESC",
+    function=Lazy("obstacle", "obstacle_avoidance"),
+    gradient=None,
+    kpis=_obstacle_kpis(),
+    options=(Option("speed", "speed_kmh", "km/h", 80.0, "entry speed", "KMH"),),
+    not_differentiable={k: "a pass/fail, a bisection or a minimum over cones and samples" for k in _obstacle_kpis()},
 )
 
 ACCELERATION = Procedure(
@@ -390,9 +490,12 @@ PROCEDURES: dict[str, Procedure] = {
         STEP_STEER,
         FREQUENCY_RESPONSE,
         DOUBLE_LANE_CHANGE,
+        OBSTACLE_AVOIDANCE,
         SINE_WITH_DWELL,
         BRAKING,
+        SPLIT_MU_BRAKING,
         ACCELERATION,
+        FISHHOOK,
     )
 }
 
