@@ -205,8 +205,8 @@ def trim_guess(model: Model, p, speed, ratio, w, idle=0.0):
     """Fill ``w`` (zeros, NumPy or CasADi) with Newton's start for the trim unknowns.
 
     Ride height h, the driveline pre-wind of a moderate torque (50 N m at the crank) or,
-    idling, a speed inside the governor's band (`idle_speed_guess`); free rolling, the fuel state of Approach 2s at q0 (1e-5 kg if
-    q0 is 0), any other extra state (a driver's) at 0.
+    idling, a speed inside the governor's band (`idle_speed_guess`); free rolling, the fuel
+    state of Approach 2s at q0 (1e-5 kg if q0 is 0), any other extra state (a driver's) at 0.
     """
     P = dict(zip(model.parameter_names, [p[k] for k in range(len(model.parameter_names))]))
     w[POSITIONS.index("z_c")] = P["h"]
