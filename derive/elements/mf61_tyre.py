@@ -15,7 +15,8 @@ The coefficients are the parameters ``front.NAME`` (wheels 1, 2) and ``rear.NAME
 derive/tyre_parameters.py; the road's friction factor under wheel i (the input mu_fl,
 mu_fr, mu_rl or mu_rr, default 1) multiplies its LMUX and LMUY. ``side`` says which side
 the coefficients describe: a wheel on the other side is the mirror image (the sign of
-``mf61.iso8855`` is side on the left wheels and -side on the right ones); ``pac2002`` is the PAC2002 weight of ``mf61.steady_state``.
+``mf61.iso8855`` is side on the left wheels and -side on the right ones); ``pac2002`` is
+the PAC2002 weight of ``mf61.steady_state``.
 
 Inclination (no suspension kinematics in the model): the wheel leans with the body, and a
 static camber and a camber gain per axle add to it,
