@@ -55,7 +55,7 @@ def test_the_trim_starts_each_actuator_at_its_demand(model):
         assert x[f"M_brake{i}"] == pytest.approx(want, rel=1e-9)
 
 
-@pytest.mark.parametrize("variant", ["a1-mf", "a1-tanh"])
+@pytest.mark.parametrize("variant", ["a1-mf", "a1-tanh", "a1-mf61"])
 def test_a_friction_factor_scales_its_wheels_peak_braking_force_and_no_other(variant):
     """At a state of the car, sweep wheel 1's spin from rolling to locked: the largest braking
     force at mu_fl = 0.25 is 0.25 of that at mu_fl = 1 (within 0.2 %), the other wheels' forces

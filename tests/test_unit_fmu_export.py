@@ -146,3 +146,13 @@ def test_no_compiler_is_an_fmu_error(model, tmp_path, monkeypatch):
     with pytest.raises(export.FMUError, match="no C compiler"):
         export.export_fmu(model, tmp_path / "a.fmu", parameters=model.pack_parameters({}), inputs0={"gear": 2.0},
                           initial_speed=5.0)  # fmt: skip
+
+
+def test_large_generated_sources_are_built_without_optimisation(tmp_path):
+    from vehicle_eom.runtime.fmu.export import LARGE_SOURCE_BYTES, SOURCES, optimisation_flag
+
+    for name in SOURCES:
+        (tmp_path / name).write_text("x" * 1000)
+    assert optimisation_flag(tmp_path) == "-O2"
+    (tmp_path / SOURCES[-1]).write_text("x" * LARGE_SOURCE_BYTES)
+    assert optimisation_flag(tmp_path) == "-O0"

@@ -55,7 +55,7 @@ class ControllerParameter:
     source: str
 
 
-_TUNED = "chosen so that the default car passes FMVSS 126 with margin (runtime/driver/chassis.py)"
+_TUNED = "chosen so that the default car and the BMW 320i pass FMVSS 126 (the README's chassis-control section)"
 ABS_PARAMETERS = (
     ControllerParameter("abs_slip", "-", "ABS: target braking slip ratio", 0.02, 0.5,
                         "the tyre's peak slip (Magic Formula: C atan(B s - E (B s - atan B s)) = pi/2)"),
@@ -127,7 +127,7 @@ def chassis_defaults(P: dict, tyre: str) -> dict[str, float]:
     return {
         "abs_slip": peak_slip(P, tyre), "abs_band": 0.02, "abs_release_max": 0.95, "abs_v_fade": 0.5,
         "abs_front_ratio": 1.4, "abs_front_offset": 100.0,
-        "esc_k_yaw": 12000.0, "esc_deadband": 0.02, "esc_beta_max": math.radians(4.0), "esc_k_beta": 20000.0,
+        "esc_k_yaw": 12000.0, "esc_deadband": 0.02, "esc_beta_max": math.radians(4.0), "esc_k_beta": 100000.0,
         "esc_k_under": 0.5, "esc_T_max": 3000.0, "esc_v_min": 5.0, "esc_T_cut": 500.0, "esc_cut": 1.0,
         "tcs_slip_low": 0.06, "tcs_slip_high": 0.1, "tcs_T_max": 2000.0, "tcs_cut": 0.8,
     }  # fmt: skip

@@ -6,7 +6,8 @@ The FMU holds:
 - ``sources/``: the C code CasADi generates from the variant's functions
   (`functions.fmu_functions`), the FMI wrapper ``fmi2_model.c`` and ``model_data.h``
   with the sizes, names, defaults and start values, enough to build the FMU anywhere:
-  ``gcc -shared -fPIC -O2 -ffp-contract=off sources/*.c -lm -o IDENTIFIER.so``;
+  ``gcc -shared -fPIC -O2 -ffp-contract=off sources/*.c -lm -o IDENTIFIER.so`` (-O0 for
+  the large sources of the mf61 variants, `optimisation_flag`);
 - ``binaries/<platform>/IDENTIFIER.so``, built here with the system C compiler.
 
 Start values are those of a scenario (default: the paper's experiment): its parameters,
@@ -40,7 +41,10 @@ from vehicle_eom.runtime.integrate.plan import default_input
 from vehicle_eom.runtime.model import Model
 
 WRAPPER = Path(__file__).with_name("fmi2_model.c")
-CFLAGS = ("-shared", "-fPIC", "-O2", "-ffp-contract=off", "-fvisibility=hidden")
+CFLAGS = ("-shared", "-fPIC", "-ffp-contract=off", "-fvisibility=hidden")
+#: generated C up to this size is built at -O2, larger at -O0: gcc -O2 needs about 100 s for the
+#: 5.6 MB of an mf61 variant (most of it the trim's Newton step, which runs once) and -O0 15 s
+LARGE_SOURCE_BYTES = 2_000_000
 SOURCES = ("fmi2_model.c", "functions.c")
 #: outputs whose column name is also a parameter's take the name they have in the equations
 OUTPUT_NAMES = {"h": "h_rack"}
@@ -387,10 +391,16 @@ class _Description:
         )
 
 
+def optimisation_flag(sources: Path) -> str:
+    """-O2, or -O0 for generated C larger than `LARGE_SOURCE_BYTES` (the README's FMU section)."""
+    size = sum((sources / s).stat().st_size for s in SOURCES)
+    return "-O0" if size > LARGE_SOURCE_BYTES else "-O2"
+
+
 def build_binary(sources: Path, binary: Path, cc: str | None = None) -> None:
     """Compile an FMU's sources/ into ``binary`` (the command the README shows)."""
     cc = cc or find_compiler()
-    cmd = [cc, *CFLAGS, *[str(sources / s) for s in SOURCES], "-o", str(binary), "-lm"]
+    cmd = [cc, *CFLAGS, optimisation_flag(sources), *[str(sources / s) for s in SOURCES], "-o", str(binary), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise FMUError(f"building the FMU's binary failed ({' '.join(cmd)}):\n{proc.stderr[-2000:]}")
