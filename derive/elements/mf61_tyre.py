@@ -66,6 +66,7 @@ from ..kinematics import FRONT, WHEELS
 from ..tyre_parameters import parameter_name
 from .base import ModelContext
 from .brakes import WHEEL_SUFFIX
+from .tyre import wheel_slips
 
 SYMPY = mf61.Math.of(sp)
 #: the generic wheel's inputs, in the order ``_generic`` takes them
@@ -117,17 +118,7 @@ class MagicFormulaTyres:
             # the road's friction factor under this wheel scales its friction coefficients
             road = ctx.u[f"mu_{WHEEL_SUFFIX[i]}"]
             P["LMUX"], P["LMUY"] = P["LMUX"] * road, P["LMUY"] * road
-            v_W = w.centre.vel(N)
-            vx = ctx.define(f"vx_w{i}", v_W.dot(w.heading), "m/s", f"longitudinal velocity of wheel centre {i}")
-            vy = ctx.define(f"vy_w{i}", v_W.dot(w.lateral), "m/s", f"lateral velocity of wheel centre {i}")
-            vden = sp.sqrt(vx**2 + p["v_eps"] ** 2)  # eq 8-9, smooth max(|v_x|, v_eps)
-            kappa = ctx.define(
-                f"kappa{i}",
-                (p["r_w"] * s.speed(f"gamma{i}") - vx) / vden,
-                "-",
-                f"longitudinal slip ratio of wheel {i} (eq 8)",
-            )
-            alpha = ctx.define(f"alpha{i}", sp.atan(vy / vden), "rad", f"slip angle of wheel {i} (eq 9)")
+            vx, kappa, _, alpha = wheel_slips(ctx, i)
             camber = p[parameter_name(axle, "camber")]
             incl = ctx.define(
                 f"incl{i}",

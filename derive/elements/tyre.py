@@ -69,6 +69,26 @@ def tanh_law(sigma, p):
 TYRE_LAWS = {"mf": magic_formula, "tanh": tanh_law}
 
 
+def wheel_slips(ctx: ModelContext, i: int) -> tuple:
+    """(v_x, kappa, tan alpha, alpha) of wheel i, each a named quantity (eq 8-9).
+
+    From the wheel centre's velocity in its own heading and lateral direction, with the
+    paper's max(|v_x|, v_eps) replaced by the smooth sqrt(v_x^2 + v_eps^2); every tyre law
+    of the model takes its slips from here.
+    """
+    p, s, w = ctx.p, ctx.sym, ctx.kin.wheels[i]
+    v_W = w.centre.vel(ctx.kin.N)
+    vx = ctx.define(f"vx_w{i}", v_W.dot(w.heading), "m/s", f"longitudinal velocity of wheel centre {i}")
+    vy = ctx.define(f"vy_w{i}", v_W.dot(w.lateral), "m/s", f"lateral velocity of wheel centre {i}")
+    vden = sp.sqrt(vx**2 + p["v_eps"] ** 2)  # eq 8-9, smooth max(|v_x|, v_eps)
+    kappa = ctx.define(
+        f"kappa{i}", (p["r_w"] * s.speed(f"gamma{i}") - vx) / vden, "-", f"longitudinal slip ratio of wheel {i} (eq 8)"
+    )
+    tan_a = ctx.define(f"tan_alpha{i}", vy / vden, "-", f"tangent of the slip angle of wheel {i} (eq 9)")
+    alpha = ctx.define(f"alpha{i}", sp.atan(tan_a), "rad", f"slip angle of wheel {i} (eq 9)")
+    return vx, kappa, tan_a, alpha
+
+
 class Tyres:
     name = "tyres"
 
@@ -88,18 +108,7 @@ class Tyres:
         loads = []
         for i in WHEELS:
             w = kin.wheels[i]
-            v_W = w.centre.vel(N)
-            vx = ctx.define(f"vx_w{i}", v_W.dot(w.heading), "m/s", f"longitudinal velocity of wheel centre {i}")
-            vy = ctx.define(f"vy_w{i}", v_W.dot(w.lateral), "m/s", f"lateral velocity of wheel centre {i}")
-            vden = sp.sqrt(vx**2 + p["v_eps"] ** 2)  # eq 8-9, smooth max(|v_x|, v_eps)
-            kappa = ctx.define(
-                f"kappa{i}",
-                (p["r_w"] * s.speed(f"gamma{i}") - vx) / vden,
-                "-",
-                f"longitudinal slip ratio of wheel {i} (eq 8)",
-            )
-            tan_a = ctx.define(f"tan_alpha{i}", vy / vden, "-", f"tangent of the slip angle of wheel {i} (eq 9)")
-            ctx.define(f"alpha{i}", sp.atan(tan_a), "rad", f"slip angle of wheel {i} (eq 9)")
+            _, kappa, tan_a, _ = wheel_slips(ctx, i)
             sigma = ctx.define(
                 f"sigma{i}",
                 sp.sqrt(kappa**2 + tan_a**2 + p["sigma_eps"] ** 2),
