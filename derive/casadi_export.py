@@ -25,7 +25,8 @@ combination of modes (J has full row rank: row i holds wheel i's own spin), so I
 sees an index-1 DAE whatever the modes. One more function:
 
 - ``contact``: (t, x, z, u, p) -> (vs, F, F_max, J): sliding velocities, resultant tyre
-  force sqrt(Fx^2 + Fy^2) and friction limit mu N per wheel (the event guards), and J.
+  force sqrt(Fx^2 + Fy^2) and friction limit mu mu_i N per wheel (mu_i the road's friction
+  factor mu_fl ... under it; the event guards), and J.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
+from .elements.brakes import WHEEL_SUFFIX
 from .model import SymbolicModel
 from .parameters import PARAMETERS
 from .to_casadi import SympyToCasadi
@@ -109,7 +111,9 @@ def casadi_functions(model: SymbolicModel) -> dict[str, ca.Function]:
         wheels = (1, 2, 3, 4)
         F = ca.vertcat(*[ca.sqrt(tr(sym_q(model, f"Fx{i}")) ** 2 + tr(sym_q(model, f"Fy{i}")) ** 2) for i in wheels])
         mu = p[[k for k, par in enumerate(PARAMETERS) if par.name == "mu"][0]]
-        F_max = ca.vertcat(*[mu * tr(sym_q(model, f"N{i}")) for i in wheels])
+        # each wheel's friction limit: mu times the road's friction factor under it (mu_fl ...)
+        factor = [u[model.input_names.index(f"mu_{WHEEL_SUFFIX[i]}")] for i in wheels]
+        F_max = ca.vertcat(*[mu * factor[k] * tr(sym_q(model, f"N{i}")) for k, i in enumerate(wheels)])
         outs = ca.cse([vs, F, F_max, J])
         fns["contact"] = ca.Function("contact", [t, x, z, u, p], outs, io, ["vs", "F", "F_max", "J"])
     return fns

@@ -324,6 +324,11 @@ def sweep(
     choice = ModelChoice.of(**model)
     if choice.overrides:
         raise ParameterError("sweep: params must be parameter files (the workers read them); got values")
+    on = [name for name, used in choice.controllers.items() if used]
+    if on:
+        given = ", ".join(f"{n}=True" for n in on)
+        raise ParameterError(f"sweep runs the open-loop scenario without chassis controllers; leave out "
+                             f"{given} (a procedure takes them: ve.procedures.*)")  # fmt: skip
     r = choice.resolve(_scenario(scenario))
     if isinstance(ranges, (str, Path)):
         rng = read_ranges(ranges, r.model.manifest)

@@ -30,6 +30,26 @@ def test_the_target_slip_is_the_tyres_peak(model):
     assert g(s) > g(s - 1e-3) and g(s) > g(s + 1e-3)
 
 
+@pytest.mark.parametrize("sample", ["externdata_sample_225_50R17", "chrono_pac2002_185_80R14"])
+def test_the_mf61_target_slip_and_friction_are_the_tyre_files_own(sample):
+    """With the mf61 tyre abs_slip is the braking slip of the tyre's largest -Fx at each axle's
+    static load (the smaller axle's) and ESC's friction the smaller axle's peak mu_y, here
+    against the tyre alone read from its .tir file (ve.Tyre), not the model's parameters."""
+    from vehicle_eom.runtime.driver.chassis import chassis_defaults, tyre_friction
+    from vehicle_eom.runtime.model import load_model
+
+    tyre = ve.Tyre.sample(sample)
+    P = {**load_model("a1-mf61").defaults(), **ve.tyre_parameters(tyre.path)}
+    L = P["a"] + P["b"]
+    loads = (P["m"] * P["g"] * P["b"] / (2 * L), P["m"] * P["g"] * P["a"] / (2 * L))
+    kappa = np.linspace(-1.0, 0.0, 40001)
+    by_hand = min(-kappa[np.argmin(tyre.forces(kappa, 0.0, Fz).Fx)] for Fz in loads)
+    assert chassis_defaults(P, "mf61")["abs_slip"] == pytest.approx(by_hand, abs=3e-4)
+    assert 0.1 < by_hand < 0.17  # below the mf law's 0.192: these tyres peak earlier
+    mu_y = min(float(tyre.peak_friction(Fz).mu_y) for Fz in loads)
+    assert tyre_friction(P, "mf61")[1] == pytest.approx(mu_y, rel=1e-9)
+
+
 def test_abs_holds_the_commanded_slip_once_settled():
     """At 12 m/s^2 of demand every wheel reaches the band: a wheel the ABS releases (the rear pair
     by the wheel of larger slip, select-low) stays within 0.02 of abs_slip once settled."""

@@ -101,3 +101,29 @@ def test_the_readme_scenario_table_lists_every_input():
         assert f"`{name}`" in section, name
     assert all(f"M_b_{w}" in [n for n, _, _ in INPUTS] and f"mu_{w}" in [n for n, _, _ in INPUTS] for w in WHEELS)
     assert math.isclose(load_model("a1-mf").defaults()["tau_brake"], 0.03)
+
+
+def test_a_friction_factor_scales_the_rolling_constraints_friction_limit():
+    """Variable DOF: the event guards' limit F_max of a wheel is mu mu_i N_i, so a rolling wheel
+    on a patch of mu_fl = 0.25 releases at a quarter of the force of the dry road's."""
+    from vehicle_eom.runtime.integrate.plan import default_input
+
+    model = load_model("a1-mf-vdof")
+    p = model.pack_parameters({})
+    u = np.array([default_input(n) for n in model.input_names], float)
+    u[model.input_names.index("gear")] = 3.0
+    x0, z0 = trim.trim_state(model, p, u, 20.0, 3)
+    u_q = u.copy()
+    u_q[model.input_names.index("mu_fl")] = 0.25
+    contact = model.contact
+    full = np.array(contact(0.0, x0, z0, u, p)[2]).ravel()
+    quarter = np.array(contact(0.0, x0, z0, u_q, p)[2]).ravel()
+    assert quarter[0] == pytest.approx(0.25 * full[0], rel=1e-12)
+    assert np.array_equal(quarter[1:], full[1:])
+
+
+def test_a_friction_factor_of_zero_is_refused_naming_the_input():
+    sim = Simulator(load_model("a1-tanh"))
+    with pytest.raises(ve.ParameterError, match="mu_fl"):
+        sim.run(inputs={"mu_fl": Step(0.5, 1.0, 0.0)}, parameters=sim.model.pack_parameters({}), duration=1.0,
+                output_step=0.1, initial_speed=10.0)  # fmt: skip

@@ -255,3 +255,11 @@ def test_cli_sweep_and_sensitivity(tmp_path):
         == 0
     )
     assert (tmp_path / "sens" / "sensitivity_v.png").exists()
+
+
+def test_a_sweep_with_chassis_controllers_is_refused_naming_them(tmp_path):
+    import vehicle_eom as ve
+
+    with pytest.raises(ParameterError, match="esc=True"):
+        ve.sweep("paper", {"mu": (0.6, 1.0)}, n=2, out=tmp_path / "s", esc=True)
+    assert not (tmp_path / "s").exists()

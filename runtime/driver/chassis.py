@@ -107,10 +107,58 @@ def controller_parameters(abs_: bool, esc: bool, tcs: bool) -> tuple[ControllerP
     return (ABS_PARAMETERS if abs_ else ()) + (ESC_PARAMETERS if esc else ()) + (TCS_PARAMETERS if tcs else ())
 
 
+def _static_axle_loads(P: dict) -> dict:
+    """Each axle's static load per wheel, N: m g b / 2L at the front, m g a / 2L at the rear."""
+    L = P["a"] + P["b"]
+    return {"front": P["m"] * P["g"] * P["b"] / (2 * L), "rear": P["m"] * P["g"] * P["a"] / (2 * L)}
+
+
+def _mf61_at_static_load(P: dict, axle: str, kappa, m):
+    """``mf61.steady_state`` of ``axle``'s tyre (the car's ``front.*`` or ``rear.*`` values) at its
+    static load, upright, slip angle 0, at slip ratio ``kappa``, in the math namespace ``m``."""
+    from vehicle_eom.derive import mf61
+
+    c = {n: P[f"{axle}.{n}"] for n in mf61.COEFFICIENTS}
+    return mf61.steady_state(m, c, kappa, 0.0, _static_axle_loads(P)[axle], 0.0, P[f"{axle}.INFLPRES"], None,
+                             fmt=P[f"{axle}.pac2002"])  # fmt: skip
+
+
+def tyre_friction(P: dict, tyre: str) -> tuple:
+    """(mu_x, mu_y), the friction coefficients of the car's tyres on the road (numbers or CasADi).
+
+    ``mu`` for the mf and tanh laws; for mf61 the smaller over the axles of the peak pure-slip
+    coefficients mu_x, mu_y of each axle's tyre at its static load (4.E13, 4.E23), which the
+    tyre's coefficients (PDX1, PDY1, LMUX, LMUY, ...) set and ``mu`` does not enter.
+    """
+    if tyre != "mf61":
+        return P["mu"], P["mu"]
+    from vehicle_eom.derive import mf61
+
+    symbolic = any(isinstance(v, (ca.SX, ca.MX)) for v in (P["m"], P["front.PDX1"], P["front.PDY1"]))
+    m = mf61.Math.of(ca) if symbolic else mf61.PYTHON_MATH
+    low = ca.fmin if symbolic else min
+    t = {axle: _mf61_at_static_load(P, axle, 0.0, m) for axle in ("front", "rear")}
+    return tuple(low(abs(t["front"][k]), abs(t["rear"][k])) for k in ("mux", "muy"))
+
+
 def peak_slip(P: dict, tyre: str) -> float:
-    """The slip magnitude of the tyre law's largest force: the Magic Formula's
-    C atan(x) = pi/2, x = (1 - E) B s + E atan(B s), solved by Newton's method in B s; the
-    tanh law saturates (no peak) and takes the Magic Formula's default shape's 0.192."""
+    """The slip magnitude of the tyre law's largest force.
+
+    The Magic Formula's C atan(x) = pi/2, x = (1 - E) B s + E atan(B s), solved by Newton's
+    method in B s; for mf61 the braking slip of the largest -Fx of each axle's tyre at its
+    static load (`_mf61_at_static_load` on a grid of 4001 slips from -1 to 0), the smaller of
+    the axles; the tanh law saturates (no peak) and takes the Magic Formula's default
+    shape's 0.192.
+    """
+    if tyre == "mf61":
+        import numpy as np
+
+        from vehicle_eom.derive import mf61
+
+        kappa = np.linspace(-1.0, 0.0, 4001)
+        numpy = mf61.Math.of(np)
+        return min(float(-kappa[np.argmin(_mf61_at_static_load(P, axle, kappa, numpy)["Fx"])])
+                   for axle in ("front", "rear"))  # fmt: skip
     B, C, E = P["B_mf"], P["C_mf"], P["E_mf"]
     if tyre != "mf" or C <= 1.0:
         B, C, E = 12.0, 1.4, 0.2
@@ -193,11 +241,12 @@ def probe_stiffness(model, p) -> tuple:
     return -(F[1] + F[2]) / alpha[1], -(F[3] + F[4]) / alpha[3]
 
 
-def yaw_rate_reference(P: dict, K_us, v, delta_sw):
-    """r_ref = v delta / (L + K_us v^2), delta = delta_sw / i_s, saturated smoothly at mu g / v."""
+def yaw_rate_reference(P: dict, K_us, v, delta_sw, mu_y=None):
+    """r_ref = v delta / (L + K_us v^2), delta = delta_sw / i_s, saturated smoothly at mu_y g / v
+    (``mu_y`` default ``P["mu"]``; `tyre_friction` gives the tyre's)."""
     L = P["a"] + P["b"]
     r_lin = v * delta_sw / P["i_s"] / (L + K_us * v * v)
-    cap = P["mu"] * P["g"] / v
+    cap = (P["mu"] if mu_y is None else mu_y) * P["g"] / v
     e = 0.02 * cap
     return (ca.sqrt((r_lin + cap) ** 2 + e * e) - ca.sqrt((r_lin - cap) ** 2 + e * e)) / 2
 
@@ -211,10 +260,12 @@ class ChassisLaws:
     outputs: dict  # name -> expression
 
 
-def chassis_laws(loop, K_us, P: dict, C: dict, Y: dict, U: dict, v, demand: dict, driven: tuple) -> ChassisLaws:
+def chassis_laws(loop, K_us, P: dict, C: dict, Y: dict, U: dict, v, demand: dict, driven: tuple,
+                 mu_y=None) -> ChassisLaws:  # fmt: skip
     """The laws of the module docstring.
 
-    ``K_us`` the car's understeer gradient (`understeer_gradient`), for ESC's reference;
+    ``K_us`` the car's understeer gradient (`understeer_gradient`) and ``mu_y`` its lateral
+    friction (`tyre_friction`; default ``P["mu"]``), for ESC's reference;
     ``P`` vehicle and ``C`` controller parameters by name, ``Y`` the vehicle's outputs (slips,
     yaw rate, sideslip) by name, ``U`` the vehicle inputs as the driver sets them, ``v`` the
     speed, ``demand`` each wheel's brake demand before the controllers, ``driven`` the driven wheels.
@@ -223,7 +274,7 @@ def chassis_laws(loop, K_us, P: dict, C: dict, Y: dict, U: dict, v, demand: dict
     pedal = 1.0
     out = {}
     if loop.esc:
-        r_ref = yaw_rate_reference(P, K_us, v, U["delta_sw"])
+        r_ref = yaw_rate_reference(P, K_us, v, U["delta_sw"], mu_y)
         r, beta = Y["yaw_rate"], Y["beta"]
         u = -C["esc_k_yaw"] * dead_band(r - r_ref, C["esc_deadband"], 0.03) + C["esc_k_beta"] * dead_band(
             beta, C["esc_beta_max"], 0.01

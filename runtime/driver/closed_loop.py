@@ -48,6 +48,7 @@ from vehicle_eom.runtime.driver.chassis import (
     chassis_laws,
     controller_parameters,
     probe_stiffness,
+    tyre_friction,
     understeer_gradient,
 )
 from vehicle_eom.runtime.driver.paths import Path
@@ -318,7 +319,8 @@ def _apply_chassis(model: Model, loop: ClosedLoop, sym: _Symbols, laws: _DriverL
     if loop.esc:  # another tyre law's stiffnesses read from the model itself
         stiffness = None if tyre in ("mf", "tanh") else probe_stiffness(model, sym.pv)
         K_us = understeer_gradient(P, tyre, stiffness)
-    ch = chassis_laws(loop, K_us, P, sym.D, Y, vin, sym.v, demand, driven_wheels(model))
+    mu_y = tyre_friction(P, tyre)[1] if loop.esc else None
+    ch = chassis_laws(loop, K_us, P, sym.D, Y, vin, sym.v, demand, driven_wheels(model), mu_y)
     for i, w in WHEEL_SUFFIX.items():
         values[f"M_b_{w}"] = vin[f"M_b_{w}"] + ch.brake[i]
     values["phi_p"] = ch.pedal * vin["phi_p"]

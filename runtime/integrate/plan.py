@@ -63,7 +63,8 @@ INPUT_RANGES: dict[str, tuple[float, float, str]] = {
     "M_b": (0.0, math.inf, "a brake torque in N*m, 0 released"),
     "clutch": (0.0, 1.0, "0 open .. 1 closed"),
     **{f"M_b_{w}": (0.0, math.inf, "a brake torque in N*m, 0 released") for w in ("fl", "fr", "rl", "rr")},
-    **{f"mu_{w}": (0.0, 10.0, "a friction factor on mu, 1 the road's mu") for w in ("fl", "fr", "rl", "rr")},
+    # a factor of 0 would divide by zero in the tyre laws (tanh: K_s sigma / mu; MF: B = K / C D)
+    **{f"mu_{w}": (0.01, 10.0, "a friction factor on mu, 1 the road's mu") for w in ("fl", "fr", "rl", "rr")},
 }
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from vehicle_eom.runtime.driver import ClosedLoop
+from vehicle_eom.runtime.driver.chassis import tyre_friction
 from vehicle_eom.runtime.driver.closed_loop import gear_for_speed
 from vehicle_eom.runtime.driver.paths import Straight
 from vehicle_eom.runtime.inputs.maneuvers import Constant, Table
@@ -46,21 +47,25 @@ def split_mu_braking(
     speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
     mu_left = check_range("mu_left", mu_left, 0.05, 1.5, "")
     mu_right = check_range("mu_right", mu_right, 0.05, 1.5, "")
-    car = vehicle(**model).without("abs")
-    require_engine_on_rack(car)
-    P = car.values
+    base = vehicle(**model).without("abs")
+    require_engine_on_rack(base)
+    P = base.values
+    # the road's friction under each side as a factor on the tyres' own (mu, or an mf61 tyre's mu_x)
+    mu_x = tyre_friction(P, base.model.spec.get("tyre", "mf"))[0]
     v0 = speed_kmh / 3.6
     gear = gear_for_speed(P, v0)
     sides = {"fl": mu_left, "rl": mu_left, "fr": mu_right, "rr": mu_right}
     duration = BRAKE_ONSET + BRAKE_RAMP + 1.5 * v0 / (min(mu_left, mu_right) * P["g"]) + 2.0
     kpis, sols = {}, {}
     for key in RUNS:
+        # the ABS run's car resolves with ABS on, so its abs_* defaults are this car's (abs_slip its tyre's peak)
+        car = vehicle(**{**model, "abs": True}) if key == "abs" else base
         loop = ClosedLoop(path=Straight(), speed_control=False, clutch_control=True, abs=key == "abs")
         sim, p = car.simulator(loop)
         full = float(p[sim.model.parameter_names.index("drv_M_b_max")])
         inputs = {"gear": Constant(gear), "phi_p": Constant(0.0), "clutch": Constant(1.0),
                   "M_b": Table((BRAKE_ONSET, BRAKE_ONSET + BRAKE_RAMP), (0.0, full)),
-                  **{f"mu_{w}": Constant(m / P["mu"]) for w, m in sides.items()}}  # fmt: skip
+                  **{f"mu_{w}": Constant(m / mu_x) for w, m in sides.items()}}  # fmt: skip
         sol = sols[key] = run(car, loop, inputs, duration, v0, dt=0.01, throw=False)
         kpis.update({f"{k}_{key}": v for k, v in _kpis(sol, v0).items()})
     res = ProcedureResult(
@@ -72,7 +77,7 @@ def split_mu_braking(
             "mu_right": mu_right,
             "gear": gear,
             "brake_onset_s": BRAKE_ONSET,
-            "variant": car.model.variant,
+            "variant": base.model.variant,
         },  # fmt: skip
         kpis,
         runs=dict(sols),
