@@ -130,20 +130,22 @@ class LaneChange(Path):
     width: float = 1.8
     lead: float = 20.0
     kind = "double_lane_change"
+    #: (start, end) of lanes 1, 3 and 5 in m from lane 1's start
+    LANES = ((0.0, 15.0), (45.0, 70.0), (95.0, 110.0))
+
+    def exit_centre(self, w1: float, w5: float) -> float:
+        """y of lane 5's centre: on lane 1's (y = 0)."""
+        return 0.0
 
     @property
     def sections(self) -> dict[str, tuple[float, float, float, float]]:
         """name -> (x start, x end, lane centre y, lane width) of the three lanes."""
         w = self.width
         w1, w3, w5 = 1.1 * w + 0.25, w + 1.0, max(1.3 * w + 0.25, 3.0)
-        x1 = self.lead
         # lane 1 centred on y = 0; lane 3's right edge 1 m left of lane 1's left edge
         y3 = w1 / 2 + 1.0 + w3 / 2
-        return {
-            "lane1": (x1, x1 + 15.0, 0.0, w1),
-            "lane3": (x1 + 45.0, x1 + 70.0, y3, w3),
-            "lane5": (x1 + 95.0, x1 + 110.0, 0.0, w5),
-        }
+        lanes = zip(("lane1", "lane3", "lane5"), self.LANES, (0.0, y3, self.exit_centre(w1, w5)), (w1, w3, w5))
+        return {name: (self.lead + a, self.lead + b, y, width) for name, (a, b), y, width in lanes}
 
     def _y(self, x):
         s = self.sections
@@ -186,19 +188,11 @@ class ObstacleAvoidance(LaneChange):
     """
 
     kind = "obstacle_avoidance"
+    LANES = ((0.0, 12.0), (25.5, 36.5), (49.0, 61.0))
 
-    @property
-    def sections(self) -> dict[str, tuple[float, float, float, float]]:
-        w = self.width
-        w1, w3, w5 = 1.1 * w + 0.25, w + 1.0, max(1.3 * w + 0.25, 3.0)
-        x1 = self.lead
-        y3 = w1 / 2 + 1.0 + w3 / 2
-        y5 = -w1 / 2 + w5 / 2
-        return {
-            "lane1": (x1, x1 + 12.0, 0.0, w1),
-            "lane3": (x1 + 25.5, x1 + 36.5, y3, w3),
-            "lane5": (x1 + 49.0, x1 + 61.0, y5, w5),
-        }
+    def exit_centre(self, w1: float, w5: float) -> float:
+        """y of lane 5's centre: its right cone line in line with lane 1's."""
+        return -w1 / 2 + w5 / 2
 
     def _y(self, x):
         s = self.sections
