@@ -12,12 +12,13 @@ import numpy as np
 import sympy as sp
 
 from .model import ModelSpec, build_model
-from .parameters import PARAMETERS
-from .symbols import INPUTS
 
 
-def lambdified_rhs(spec: ModelSpec):
-    """Return (rhs(t, x, u, p) -> dx/dt, n_states) built with sympy.lambdify."""
+def lambdified_rhs(spec: ModelSpec, parameter_names=None):
+    """Return (rhs(t, x, u, p) -> dx/dt, n_states) built with sympy.lambdify.
+
+    ``parameter_names``: the order of p (a model set's table; default the variant's own).
+    """
     model = build_model(spec)
     sym = model.sym
     subs = {}
@@ -26,13 +27,14 @@ def lambdified_rhs(spec: ModelSpec):
     M = model.mass_matrix.xreplace(subs)
     f = model.forcing.xreplace(subs)
     rhs_extra = [s.rhs.xreplace(subs) for s in model.states]
+    names = list(parameter_names) if parameter_names is not None else [p.name for p in model.parameters]
     args = [
         sym.t,
         *sym.q,
         *sym.qd,
         *(s.symbol for s in model.states),
-        *(sym.u[n] for n, _, _ in INPUTS),
-        *(sym.p[p.name] for p in PARAMETERS),
+        *(sym.u[n] for n in model.input_names),
+        *(sym.p[n] if n in sym.p else sp.Symbol(n) for n in names),
     ]
     fM = sp.lambdify(args, M, "numpy", cse=True)
     ff = sp.lambdify(args, f, "numpy", cse=True)

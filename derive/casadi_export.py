@@ -34,9 +34,9 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from .elements.brakes import WHEEL_SUFFIX
+from .corners import CORNERS
 from .model import SymbolicModel
-from .parameters import PARAMETERS
+from .shared_trees import SharedPrinter
 from .to_casadi import SympyToCasadi
 from .variants import MF61_TYRE
 
@@ -44,8 +44,16 @@ from .variants import MF61_TYRE
 LAMBDA_REF = 1000.0
 
 
-def casadi_functions(model: SymbolicModel) -> dict[str, ca.Function]:
-    """Build the named CasADi Functions of one variant."""
+def casadi_functions(model: SymbolicModel, parameters: list[str] | None = None) -> dict[str, ca.Function]:
+    """Build the named CasADi Functions of one variant.
+
+    ``parameters``: the names of the packed parameter vector p, the model set's table (a
+    superset of the variant's own; default the variant's own table).
+    """
+    names = list(parameters) if parameters is not None else [par.name for par in model.parameters]
+    missing = [par.name for par in model.parameters if par.name not in names]
+    if missing:
+        raise ValueError(f"the parameter vector lacks {missing} of variant {model.name}")
     sym = model.sym
     nq = len(sym.q)
     nc = len(model.constraints)
@@ -54,7 +62,7 @@ def casadi_functions(model: SymbolicModel) -> dict[str, ca.Function]:
     x = ca.SX.sym("x", nx)
     z = ca.SX.sym("z", nq + nc)
     u = ca.SX.sym("u", len(model.input_names))
-    p = ca.SX.sym("p", len(PARAMETERS))
+    p = ca.SX.sym("p", len(names))
     binding = {sym.t: t}
     for k, s in enumerate(sym.q):
         binding[s] = x[k]
@@ -68,8 +76,9 @@ def casadi_functions(model: SymbolicModel) -> dict[str, ca.Function]:
         binding[sym.u[name]] = u[k]
     for k, c in enumerate(model.constraints):
         binding[c.multiplier] = z[nq + k]
-    for k, par in enumerate(PARAMETERS):
-        binding[sym.p[par.name]] = p[k]
+    for k, name in enumerate(names):
+        if name in sym.p:
+            binding[sym.p[name]] = p[k]
     tr = SympyToCasadi(binding)
     for q in model.quantities:
         tr.bind(q.symbol, tr(q.expr))
@@ -108,11 +117,11 @@ def casadi_functions(model: SymbolicModel) -> dict[str, ca.Function]:
     energy_f = ca.Function("energy", [t, x, z, u, p], energy, io, ["E_kin", "V_grav", "V_el", "P_loads"])
     fns = {"dae": dae, "jac_dae": jac, "outputs": outputs, "energy": energy_f}
     if nc:
-        wheels = (1, 2, 3, 4)
+        wheels = [c.index for c in CORNERS]
         F = ca.vertcat(*[ca.sqrt(tr(sym_q(model, f"Fx{i}")) ** 2 + tr(sym_q(model, f"Fy{i}")) ** 2) for i in wheels])
-        mu = p[[k for k, par in enumerate(PARAMETERS) if par.name == "mu"][0]]
+        mu = p[names.index("mu")]
         # each wheel's friction limit: mu times the road's friction factor under it (mu_fl ...)
-        factor = [u[model.input_names.index(f"mu_{WHEEL_SUFFIX[i]}")] for i in wheels]
+        factor = [u[model.input_names.index(f"mu_{c.suffix}")] for c in CORNERS]
         F_max = ca.vertcat(*[mu * factor[k] * tr(sym_q(model, f"N{i}")) for k, i in enumerate(wheels)])
         outs = ca.cse([vs, F, F_max, J])
         fns["contact"] = ca.Function("contact", [t, x, z, u, p], outs, io, ["vs", "F", "F_max", "J"])
@@ -142,16 +151,43 @@ def sym_q(model: SymbolicModel, name: str) -> sp.Symbol:
     return next(q.symbol for q in model.quantities if q.name == name)
 
 
-def _text(expr) -> str:
-    """An expression as text, its terms in the order SymPy holds them (sorting costs 3x the time)."""
-    return sp.sstr(expr, order="none")
+def _text(expr, memo: dict | None = None) -> str:
+    """An expression as text, its terms in the order SymPy holds them (sorting costs 3x the time).
+
+    ``memo``: the texts of the objects printed before (`SharedPrinter`), shared by a set's variants.
+    """
+    return SharedPrinter(memo).doprint(expr)
 
 
-def render_markdown(model: SymbolicModel) -> str:
-    """A readable rendering of M(q), f and the named quantities, for review."""
-    sym = model.sym
+def _mechanics_markdown(model: SymbolicModel, memo: dict | None = None) -> list[str]:
+    """The lines of M, Q and c in equations.md (alike for the variants that share the mechanics)."""
+    names = [s.name for s in model.sym.q]
+    memo = {} if memo is None else memo
+    lines = []
+    for i in range(len(names)):
+        for j in range(i, len(names)):
+            e = model.mass_matrix[i, j]
+            if e != 0:
+                lines.append(f"M[{names[i]}, {names[j]}] = {_text(e, memo)}")
+    lines += ["```", "", "## Generalised forces Q", "", "```"]
+    for n, e in zip(names, model.generalized_forces):
+        lines.append(f"Q[{n}] = {_text(e, memo)}")
+    c = model.generalized_forces - model.forcing
+    lines += ["```", "", "## Velocity terms c", "", "```"]
+    for n, e in zip(names, c):
+        lines.append(f"c[{n}] = {_text(e, memo)}")
+    return lines
+
+
+def render_markdown(model: SymbolicModel, texts: dict | None = None) -> str:
+    """A readable rendering of M(q), f and the named quantities, for review.
+
+    ``texts``: a caller-owned memo of the texts of the objects printed before (`SharedPrinter`),
+    for the subexpressions that the variants of a set and the rows of c share.
+    """
+    texts = {} if texts is None else texts
     lines = [
-        f"# Equations of variant `{model.spec.name}`",
+        f"# Equations of variant `{model.name or model.spec.name}`",
         "",
         "Generated by `vehicle-eom derive`; do not edit. M(q) q'' = f with f = Q - c "
         "(generalised forces minus velocity terms).",
@@ -160,19 +196,7 @@ def render_markdown(model: SymbolicModel) -> str:
         "",
         "```",
     ]
-    names = [s.name for s in sym.q]
-    for i in range(len(names)):
-        for j in range(i, len(names)):
-            e = model.mass_matrix[i, j]
-            if e != 0:
-                lines.append(f"M[{names[i]}, {names[j]}] = {_text(e)}")
-    lines += ["```", "", "## Generalised forces Q", "", "```"]
-    for n, e in zip(names, model.generalized_forces):
-        lines.append(f"Q[{n}] = {_text(e)}")
-    c = model.generalized_forces - model.forcing
-    lines += ["```", "", "## Velocity terms c", "", "```"]
-    for n, e in zip(names, c):
-        lines.append(f"c[{n}] = {_text(e)}")
+    lines += model.mechanics.memo("markdown", lambda: _mechanics_markdown(model, texts))
     lines += [
         "```",
         "",
@@ -182,7 +206,7 @@ def render_markdown(model: SymbolicModel) -> str:
         "|---|---|---|---|",
     ]
     for q in model.quantities:
-        lines.append(f"| {q.name} | {q.unit} | {q.description} | `{_text(q.expr)}` |")
+        lines.append(f"| {q.name} | {q.unit} | {q.description} | `{_text(q.expr, texts)}` |")
     if model.constraints:
         lines += [
             "",
@@ -197,5 +221,5 @@ def render_markdown(model: SymbolicModel) -> str:
     if model.states:
         lines += ["", "## Extra states", ""]
         for s in model.states:
-            lines.append(f"- d({s.symbol.name})/dt = `{_text(s.rhs)}` [{s.unit}]: {s.description}")
+            lines.append(f"- d({s.symbol.name})/dt = `{_text(s.rhs, texts)}` [{s.unit}]: {s.description}")
     return "\n".join(lines) + "\n"

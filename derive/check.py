@@ -7,6 +7,7 @@ from importlib.metadata import version
 from pathlib import Path
 
 from .hashing import FORMAT, changed_files, source_hash
+from .user import model_file_problems
 from .variants import VARIANTS
 
 
@@ -14,7 +15,9 @@ def check_model_set(path: Path, variants=None) -> list[str]:
     """Return the reasons ``path`` is stale (empty when it is current).
 
     Compares the manifest's source hash and versions with derive/ and this
-    environment, the list of variants, and every file's sha256.
+    environment, the model file's sha256 for a set derived from one (``--model``), the
+    list of variants, and every file's sha256. ``variants``: those the set must hold
+    (default: the package's, or a model file's own).
     """
     path = Path(path)
     manifest_path = path / "manifest.json"
@@ -37,6 +40,9 @@ def check_model_set(path: Path, variants=None) -> list[str]:
             problems.append(f"written with {key} {manifest.get(key)}, this environment has {have}")
     if manifest.get("source_hash") != source_hash():
         problems.append("derive/ sources changed since the set was written (source hash differs)")
+    problems += model_file_problems(manifest)
+    if variants is None and manifest.get("model_file"):
+        variants = []  # a model file's set holds its own variants
     wanted = [v.name for v in (variants if variants is not None else VARIANTS)]
     have_v = list(manifest.get("variants", {}))
     missing = [v for v in wanted if v not in have_v]

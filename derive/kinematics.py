@@ -17,7 +17,9 @@ Front knuckles turn about a kingpin through W_i parallel to B.z.
 
 Bodies: the chassis carries the whole mass m (sprung and unsprung, as the paper's
 equivalent suspension-plus-tyre element implies). The wheels, knuckles and crank add
-rotational inertia only: their mass is already in m.
+rotational inertia only: their mass is already in m. In the -hop variants the element
+of derive/elements/hop.py (`extend_kinematics`) splits m into the sprung body and four
+wheel carriers, and puts the wheels and contact points on the carriers.
 """
 
 from __future__ import annotations
@@ -27,11 +29,8 @@ from dataclasses import dataclass, field
 import sympy as sp
 from sympy.physics.mechanics import Point, ReferenceFrame, RigidBody, inertia
 
+from .corners import CORNERS, FRONT, REAR, WHEELS, corner  # noqa: F401  (FRONT, REAR, WHEELS: re-exported)
 from .symbols import SymbolTable
-
-WHEELS = (1, 2, 3, 4)
-FRONT = (1, 2)
-REAR = (3, 4)
 
 
 @dataclass
@@ -48,6 +47,7 @@ class Wheel:
     steer_angle: sp.Expr  # road-wheel angle about the kingpin
     heading: object  # unit vector, wheel's longitudinal direction in the road plane
     lateral: object  # unit vector, road-plane normal x heading
+    foot: Point | None = None  # the wheel carrier's point on the road at rest (-hop variants)
 
 
 @dataclass
@@ -66,10 +66,10 @@ class Kinematics:
 
 def corner_offset(p, i: int):
     """Body-axis position (x_i, y_i) of corner i relative to the centre of mass."""
-    x = p["a"] if i in FRONT else -p["b"]
-    t = p["t_f"] if i in FRONT else p["t_r"]
-    y = t / 2 if i in (1, 3) else -t / 2
-    return x, y
+    c = corner(i)
+    x = p["a"] if c.front else -p["b"]
+    t = p["t_f"] if c.front else p["t_r"]
+    return x, c.y_sign * t / 2
 
 
 def steer_angles(p, delta, geometry: str):
@@ -111,15 +111,16 @@ def build_kinematics(sym: SymbolTable, steering: str = "parallel") -> Kinematics
 
     left, right = steer_angles(p, c("delta"), steering)
     wheels: dict[int, Wheel] = {}
-    for i in WHEELS:
+    for wheel in CORNERS:
+        i = wheel.index
         x_i, y_i = corner_offset(p, i)
         C = G.locatenew(f"C{i}", x_i * B.x + y_i * B.y - p["h"] * B.z)
         C.v2pt_theory(G, N, B)
         W = C.locatenew(f"W{i}", p["r_w"] * B.z)
         W.v2pt_theory(G, N, B)
-        if i in FRONT:
+        if wheel.front:
             K = ReferenceFrame(f"K{i}")
-            angle = left if i == 1 else right
+            angle = left if wheel.left else right
             K.orient_axis(B, B.z, angle)
             # half the steering inertia on each knuckle, about its kingpin (eq 11)
             bodies.append(RigidBody(f"knuckle{i}", W, K, 0, (inertia(K, 0, 0, p["I_theta"] / 2), W)))

@@ -18,7 +18,8 @@ method.
 from __future__ import annotations
 
 import sympy as sp
-from sympy.physics.mechanics import Force, Torque
+from sympy.physics.mechanics import Force, Point, Torque
+from sympy.physics.vector import Vector
 
 from .kinematics import Kinematics
 
@@ -70,23 +71,48 @@ def velocity_terms(M: sp.Matrix, q, qd) -> sp.Matrix:
 
 
 def generalized_forces(kin: Kinematics, loads) -> sp.Matrix:
-    """Q_j = sum of the loads' virtual power per unit q'_j, in plain symbols."""
+    """Q_j = sum of the loads' virtual power per unit q'_j, in plain symbols.
+
+    The partial velocities of each point and frame the loads act on are formed once
+    (`partial_velocities`), however many loads act there.
+    """
     sym = kin.sym
-    N = kin.N
     Q = sp.zeros(len(sym.q), 1)
+    partials: dict = {}
     for load in loads:
         if isinstance(load, Force):
-            vel = load.point.vel(N)
+            where = load.point
         elif isinstance(load, Torque):
-            vel = load.frame.ang_vel_in(N)
+            where = load.frame
         else:  # pragma: no cover - guarded by model validation
             raise TypeError(f"unsupported load {load!r}")
+        if where not in partials:
+            partials[where] = partial_velocities(kin, where)
         vec = load.vector
-        for j, qdj in enumerate(sym.qd_dyn):
-            partial = vel.diff(qdj, N)
+        for j, partial in enumerate(partials[where]):
             if partial == 0:
                 continue
             term = vec.dot(partial)
             if term != 0:
                 Q[j] += term
     return sym.to_plain(Q)
+
+
+def partial_velocities(kin: Kinematics, where) -> list:
+    """d(v)/dq'_j of a point's velocity (or a frame's angular velocity) in N, one vector per speed.
+
+    Velocities are linear in the speeds and no frame's orientation depends on a speed, so
+    each component is differentiated in its own frame, in plain symbols (ordinary partial
+    derivatives: differentiating by a Derivative of a function of time costs ten times
+    as much). A frame whose orientation does involve a speed is re-expressed in N first.
+    """
+    sym = kin.sym
+    N = kin.N
+    vel = where.vel(N) if isinstance(where, Point) else where.ang_vel_in(N)
+    speeds = set(sym.qd_dyn)
+    parts = []
+    for measure, frame in vel.args:
+        if frame != N and N.dcm(frame).has(*speeds):
+            measure, frame = vel.__class__([(measure, frame)]).express(N).args[0]
+        parts.append((sym.to_plain(measure), frame))
+    return [Vector([(m.diff(qdj), frame) for m, frame in parts]) for qdj in sym.qd]

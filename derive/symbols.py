@@ -1,5 +1,8 @@
 """Symbols of the model: coordinates, speeds, inputs, parameters and named quantities.
 
+The coordinates, inputs and parameters are those the variant's elements declare
+(derive/elements/base.py), in element order.
+
 The mechanics is built with ``sympy.physics.mechanics`` on dynamicsymbols q(t); the
 equations are then moved to plain SymPy symbols (`to_plain`) so that Lagrange's
 equations are formed with ordinary partial derivatives, which is much faster than
@@ -13,52 +16,21 @@ from dataclasses import dataclass
 import sympy as sp
 from sympy.physics.mechanics import dynamicsymbols
 
-from .parameters import PARAMETERS
-from .vocabulary import INPUTS  # SymPy-free, shared with the runtime's scenarios
 
-#: The twelve generalised coordinates in their fixed order (the README's model section).
-COORDINATES: tuple[str, ...] = (
-    "x_c",
-    "y_c",
-    "z_c",  # centre of mass in N
-    "psi",
-    "theta",
-    "phi",  # yaw, pitch, roll (ZYX Tait-Bryan)
-    "gamma1",
-    "gamma2",
-    "gamma3",
-    "gamma4",  # wheel spin angles, 1 FL, 2 FR, 3 RL, 4 RR
-    "delta",  # steer angle about the kingpins (eq 11)
-    "phi_d",  # crank angle (eq 12)
-)
+class Declared(dict):
+    """Symbols by name; a name no element of the model declares is a DerivationError naming it."""
 
-#: Extra inputs of the variable-DOF variants: the mode of each wheel's rolling
-#: constraint, set by the runtime's event handling (1 rolling, 0 slipping).
-MODE_INPUTS: tuple[tuple[str, str, str], ...] = tuple(
-    (f"mode{i}", "-", f"mode of wheel {i}: 1 rolling (constraint on), 0 slipping") for i in (1, 2, 3, 4)
-)
+    def __init__(self, kind: str, items):
+        super().__init__(items)
+        self.kind = kind
 
-#: Multipliers of the rolling constraints (algebraic variables of the variable-DOF
-#: variants): the longitudinal tyre force of a rolling wheel.
-MULTIPLIERS: tuple[tuple[str, str, str], ...] = tuple(
-    (f"lambda{i}", "N", f"multiplier of wheel {i}'s rolling constraint (its longitudinal force)") for i in (1, 2, 3, 4)
-)
+    def __missing__(self, name):
+        from .errors import DerivationError
 
-#: Coordinate units, for the manifest and CSV documentation.
-COORDINATE_UNITS = {
-    "x_c": "m",
-    "y_c": "m",
-    "z_c": "m",
-    "psi": "rad",
-    "theta": "rad",
-    "phi": "rad",
-    "gamma1": "rad",
-    "gamma2": "rad",
-    "gamma3": "rad",
-    "gamma4": "rad",
-    "delta": "rad",
-    "phi_d": "rad",
-}
+        raise DerivationError(
+            f"{self.kind} {name!r} is used but declared by no element of the model; declare it in the "
+            f"{self.kind}s of the element that owns it (declared: {', '.join(self) or 'none'})"
+        )
 
 
 def speed_name(coordinate: str) -> str:
@@ -91,21 +63,30 @@ class Quantity:
 
 
 class SymbolTable:
-    """All symbols of one model build, created once and looked up by name."""
+    """All symbols of one model build, created once from the assembled declarations and looked up by name.
 
-    def __init__(self) -> None:
+    Parameters
+    ----------
+    assembly : derive.elements.base.Assembly
+        The coordinates, parameters and inputs the variant's elements declare.
+    """
+
+    def __init__(self, assembly) -> None:
+        self.coordinates = assembly.coordinate_names
+        if not self.coordinates:
+            raise ValueError("the model has no generalised coordinates; its elements must declare some")
         self.t = sp.Symbol("t", real=True)
-        self.q_dyn = dynamicsymbols(" ".join(COORDINATES))
+        self.q_dyn = dynamicsymbols(" ".join(self.coordinates), seq=True)
         # dynamicsymbols are functions of mechanics' own time symbol (its argument)
         self.t_dyn = self.q_dyn[0].args[0]
         self.qd_dyn = [qi.diff(self.t_dyn) for qi in self.q_dyn]
         self.qdd_dyn = [qi.diff(self.t_dyn, 2) for qi in self.q_dyn]
-        self.q = [sp.Symbol(n, real=True) for n in COORDINATES]
-        self.qd = [sp.Symbol(speed_name(n), real=True) for n in COORDINATES]
-        self.qdd = [sp.Symbol(accel_name(n), real=True) for n in COORDINATES]
-        self.u = {n: sp.Symbol(n, real=True) for n, _, _ in INPUTS + MODE_INPUTS}
-        self.lam = [sp.Symbol(n, real=True) for n, _, _ in MULTIPLIERS]
-        self.p = {par.name: sp.Symbol(par.name, real=True) for par in PARAMETERS}
+        self.q = [sp.Symbol(n, real=True) for n in self.coordinates]
+        self.qd = [sp.Symbol(speed_name(n), real=True) for n in self.coordinates]
+        self.qdd = [sp.Symbol(accel_name(n), real=True) for n in self.coordinates]
+        self.u = Declared("input", {i.name: sp.Symbol(i.name, real=True) for i in assembly.inputs})
+        self.p = Declared("parameter", {par.name: sp.Symbol(par.name, real=True) for par in assembly.parameters})
+        self._index = {n: k for k, n in enumerate(self.coordinates)}
         # dynamicsymbols -> plain symbols (second derivatives first, then first, then q)
         self._plain = {}
         for a, b in zip(self.qdd_dyn, self.qdd):
@@ -116,13 +97,23 @@ class SymbolTable:
             self._plain[a] = b
         self._plain[self.t_dyn] = self.t
 
+    def _at(self, name: str) -> int:
+        if name not in self._index:
+            from .errors import DerivationError
+
+            raise DerivationError(
+                f"coordinate {name!r} is used but declared by no element of the model "
+                f"(coordinates: {', '.join(self.coordinates)}); declare it in an element's coordinates"
+            )
+        return self._index[name]
+
     def coord(self, name: str):
         """The dynamicsymbol of coordinate ``name``."""
-        return self.q_dyn[COORDINATES.index(name)]
+        return self.q_dyn[self._at(name)]
 
     def speed(self, name: str):
         """The time derivative (dynamicsymbol form) of coordinate ``name``."""
-        return self.qd_dyn[COORDINATES.index(name)]
+        return self.qd_dyn[self._at(name)]
 
     def to_plain(self, expr):
         """Replace dynamicsymbols and their derivatives by plain symbols."""

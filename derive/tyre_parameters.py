@@ -265,5 +265,5 @@ def _axle(axle: str) -> tuple[tuple, ...]:
 
 #: The tyre parameters of the model, every name of ``TYRE_NAMES`` on each axle, front first, as the
 #: fields of ``parameters.Parameter`` (name, unit, description, default, source, low, high,
-#: strict_low); derive/parameters.py appends them to ``PARAMETERS``.
+#: strict_low); the mf61 tyre element declares them (derive/elements/mf61_tyre.py).
 TYRE_PARAMETER_ROWS: tuple[tuple, ...] = _axle("front") + _axle("rear")

@@ -27,8 +27,9 @@ def variant_name(
     driven_axle: str = "rear",
     dof: str = "smooth",
     relaxation: bool = False,
+    hop: bool = False,
 ) -> str:
-    """The variant name of these options, e.g. ``a1-mf``, ``a2-tanh-ackermann-vdof`` or ``a1-mf61-relax``.
+    """The variant name of these options, e.g. ``a1-mf``, ``a2-tanh-ackermann-vdof`` or ``a1-mf61-relax-hop``.
 
     The one place variant names are built (ModelSpec.name, scenarios, the command line).
     """
@@ -41,6 +42,8 @@ def variant_name(
         parts.append("vdof")
     if relaxation:
         parts.append("relax")
+    if hop:
+        parts.append("hop")
     return "-".join(parts)
 
 
@@ -65,6 +68,10 @@ class ModelSpec:
     relaxation : bool
         ``mf61`` only: first-order relaxation of each wheel's slip ratio and slip angle
         (eight states beside the twelve DOF).
+    hop : bool
+        Unsprung masses: per corner a wheel carrier with its own vertical coordinate
+        z_u_i, suspension and tyre springs and dampers (16 DOF, derive/elements/hop.py).
+        Not with a variable number of DOF.
     """
 
     approach: str = "1"
@@ -73,6 +80,7 @@ class ModelSpec:
     driven_axle: str = "rear"
     dof: str = "smooth"
     relaxation: bool = False
+    hop: bool = False
 
     def __post_init__(self):
         if self.approach not in APPROACHES:
@@ -95,11 +103,17 @@ class ModelSpec:
             raise DerivationError("the mf61 tyre has no variable-DOF variant; use dof 'smooth'")
         if self.relaxation and self.tyre != MF61_TYRE:
             raise DerivationError(f"tyre relaxation comes with the mf61 tyre only, not {self.tyre!r}")
+        if self.hop and self.dof != "smooth":
+            raise DerivationError(
+                "the unsprung masses (-hop) come with the smooth twelve-DOF tyre forces only; drop '-vdof' or '-hop'"
+            )
 
     @property
     def name(self) -> str:
         """Variant name, e.g. ``a1-mf`` (options other than the defaults are appended)."""
-        return variant_name(self.approach, self.tyre, self.steering, self.driven_axle, self.dof, self.relaxation)
+        return variant_name(
+            self.approach, self.tyre, self.steering, self.driven_axle, self.dof, self.relaxation, self.hop
+        )
 
     @classmethod
     def from_name(cls, name: str) -> ModelSpec:
@@ -116,6 +130,8 @@ class ModelSpec:
                 kw["dof"] = "variable"
             elif b == "relax":
                 kw["relaxation"] = True
+            elif b == "hop":
+                kw["hop"] = True
             else:
                 raise DerivationError(f"unknown option {b!r} in variant name {name!r}")
         return cls(**kw)
@@ -123,9 +139,11 @@ class ModelSpec:
 
 #: The variants exported to generated/: every engine approach with both tyre laws, the
 #: paper's two approaches with a variable number of DOF, and the paper's two approaches
-#: with the Magic Formula 6.1 tyre, without and with relaxation.
+#: with the Magic Formula 6.1 tyre, without and with relaxation; and with unsprung masses
+#: (-hop) the paper's two approaches on the Magic Formula and Approach 1 on Magic Formula 6.1.
 VARIANTS: tuple[ModelSpec, ...] = (
     tuple(ModelSpec(approach=a, tyre=t) for a, t in itertools.product(APPROACHES, SHIPPED_TYRES))
     + (ModelSpec(approach="1", dof="variable"), ModelSpec(approach="2", dof="variable"))
     + tuple(ModelSpec(approach=a, tyre=MF61_TYRE, relaxation=r) for r in (False, True) for a in ("1", "2"))
+    + (ModelSpec(approach="1", hop=True), ModelSpec(approach="2", hop=True), ModelSpec(tyre=MF61_TYRE, hop=True))
 )

@@ -1,7 +1,9 @@
-"""The model's inputs and the descriptions of its output vocabulary (the columns of every CSV).
+"""The inputs a scenario file may set, SymPy-free (the runtime's scenarios check names against `INPUTS`).
 
-SymPy-free: the runtime's scenarios check input names against `INPUTS`, and it reads the
-descriptions from the manifest (CF ``long_name`` attributes).
+The package's elements declare these inputs (derive/elements/, `Input`); this list is
+what a scenario may name before any model is loaded, and tests/test_elements.py checks
+that it equals the inputs the package's elements declare. A model's own inputs and every
+output column's unit and description are in its manifest.
 """
 
 from __future__ import annotations
@@ -23,59 +25,88 @@ INPUTS: tuple[tuple[str, str, str], ...] = (
     ("mu_rr", "-", "friction factor of the road under the rear-right wheel (multiplies mu; default 1)"),
 )
 
-_WHEEL = {1: "front left", 2: "front right", 3: "rear left", 4: "rear right"}
-
-DESCRIPTIONS = {
-    "t": "time",
-    "x_c": "centre of mass, x in the road frame",
-    "y_c": "centre of mass, y in the road frame",
-    "z_c": "centre of mass, z in the road frame",
-    "psi": "yaw angle",
-    "theta": "pitch angle",
-    "phi": "roll angle",
-    "v": "horizontal speed of the centre of mass",
-    "vx_b": "velocity of the centre of mass along the body x axis",
-    "vy_b": "velocity of the centre of mass along the body y axis",
-    "ax_b": "acceleration of the centre of mass along the body x axis",
-    "ay_b": "acceleration of the centre of mass along the body y axis",
-    "yaw_rate": "yaw rate about the body z axis",
-    "beta": "sideslip angle at the centre of mass",
-    "delta": "steer angle of the front wheels",
-    "omega_d": "crankshaft speed",
-    "n_d": "crankshaft speed in rpm",
-    "M_e": "effective engine torque",
-    "M_c": "torque of the driveline at the crank",
-    "q_c": "cyclic fuel delivery",
-    "h": "fuel-pump rack position",
-    "phi_p": "fuel-control pedal angle",
-    "delta_sw": "steering-wheel angle",
-    "gear": "selected gear",
-    "clutch": "clutch command, 0 open .. 1 closed",
-    "omega_cl": "clutch slip speed, crank side",
-    "P_cl": "power dissipated by clutch slip",
-    "dl_twist": "twist of the driveline spring, at the wheels",
-    "n_dof": "number of degrees of freedom",
-}
-for _i, _w in _WHEEL.items():
-    DESCRIPTIONS.update(
-        {
-            f"omega_w{_i}": f"spin rate of wheel {_i} ({_w})",
-            f"N{_i}": f"normal load of wheel {_i} ({_w})",
-            f"Fx{_i}": f"longitudinal tyre force of wheel {_i} ({_w}), in its heading",
-            f"Fy{_i}": f"lateral tyre force of wheel {_i} ({_w}), in its heading",
-            f"kappa{_i}": f"slip ratio of wheel {_i} ({_w})",
-            f"alpha{_i}": f"slip angle of wheel {_i} ({_w})",
-            f"mode{_i}": f"mode of wheel {_i} ({_w}): 1 rolling, 0 slipping",
-            f"vs{_i}": f"sliding velocity of wheel {_i} ({_w})",
-            f"incl{_i}": f"inclination of wheel {_i} ({_w}), ISO: about its heading, top towards -y",
-            f"Mx{_i}": f"overturning moment of tyre {_i} ({_w}), about its heading",
-            f"My{_i}": f"rolling-resistance moment of tyre {_i} ({_w}), about its spin axis",
-            f"Mz_tyre{_i}": f"aligning moment of tyre {_i} ({_w}), about the road normal",
-            f"M_brake{_i}": f"brake torque of wheel {_i} ({_w}) behind its actuator",
-        }
-    )
-
-
-def describe(name: str) -> str:
-    """The description of an output column (its name where none is written)."""
-    return DESCRIPTIONS.get(name, name)
+#: The order of the package's output columns in every CSV (the README's output vocabulary); the
+#: elements declare the columns (`Output`), and a model's columns not named here follow these, in
+#: the order of its elements.
+COLUMN_ORDER: tuple[str, ...] = (  # fmt: skip
+    "t",
+    "x_c",
+    "y_c",
+    "z_c",
+    "psi",
+    "theta",
+    "phi",
+    "v",
+    "vx_b",
+    "vy_b",
+    "ax_b",
+    "ay_b",
+    "yaw_rate",
+    "beta",
+    "delta",
+    "omega_w1",
+    "omega_w2",
+    "omega_w3",
+    "omega_w4",
+    "N1",
+    "N2",
+    "N3",
+    "N4",
+    "Fx1",
+    "Fx2",
+    "Fx3",
+    "Fx4",
+    "Fy1",
+    "Fy2",
+    "Fy3",
+    "Fy4",
+    "kappa1",
+    "kappa2",
+    "kappa3",
+    "kappa4",
+    "alpha1",
+    "alpha2",
+    "alpha3",
+    "alpha4",
+    "omega_d",
+    "n_d",
+    "M_e",
+    "M_c",
+    "q_c",
+    "h",
+    "phi_p",
+    "delta_sw",
+    "gear",
+    "clutch",
+    "omega_cl",
+    "P_cl",
+    "incl1",
+    "incl2",
+    "incl3",
+    "incl4",
+    "Mx1",
+    "Mx2",
+    "Mx3",
+    "Mx4",
+    "My1",
+    "My2",
+    "My3",
+    "My4",
+    "Mz_tyre1",
+    "Mz_tyre2",
+    "Mz_tyre3",
+    "Mz_tyre4",
+    "M_brake1",
+    "M_brake2",
+    "M_brake3",
+    "M_brake4",
+    "mode1",
+    "mode2",
+    "mode3",
+    "mode4",
+    "n_dof",
+    "vs1",
+    "vs2",
+    "vs3",
+    "vs4",
+)

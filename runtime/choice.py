@@ -25,7 +25,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from vehicle_eom.runtime.errors import ModelFileError, ParameterError
+from vehicle_eom.runtime.arguments import check_fields
+from vehicle_eom.runtime.errors import ArgumentTypeError, ModelFileError, ParameterError
 from vehicle_eom.runtime.inputs.params import (
     parameter_file_tyres,
     read_parameter_file,
@@ -43,10 +44,35 @@ DEFAULT_APPROACH, DEFAULT_TYRE, DEFAULT_DOF = "1", "mf", "smooth"
 CACHE_SIZE = 8  # per thread and kind: models, closed-loop models, simulators
 
 
+def tir_names(text: str, option: str = "--tir (tir=)") -> list[str]:
+    """A ``tir`` text as file names: the file itself when it exists as given (a comma in its
+    name stays), else ``FRONT,REAR`` split at the comma; each item a path or the name of a
+    shipped tyre (runtime/inputs/shipped.py)."""
+    from vehicle_eom.runtime.inputs.shipped import is_name, shipped_tyre, shipped_tyres
+
+    if "," not in text or Path(text).exists():
+        return [text]
+    items = [t.strip() for t in text.split(",")]
+    missing = [t for t in items if t and not Path(t).exists() and shipped_tyre(t) is None]
+    if missing:
+        from vehicle_eom.runtime.errors import TyreFileError
+        from vehicle_eom.runtime.suggest import did_you_mean
+
+        names = list(shipped_tyres())
+        hints = "".join(did_you_mean(str(t).removesuffix(".tir"), names) for t in missing if is_name(t))
+        raise TyreFileError(f"{option} {text!r}: no file of that name, nor {' nor '.join(map(repr, missing))} "
+                            f"(FRONT,REAR), nor a shipped tyre{hints}; name each file as it is, e.g. --tir FRONT.tir "
+                            f"--tir REAR.tir (shipped tyres: {', '.join(names)})")  # fmt: skip
+    return items
+
+
 def tyre_files(tir, option: str = "--tir (tir=)") -> tuple:
     """``tir`` as (front, rear) paths: one file (both axles), a pair, a ``"FRONT,REAR"`` text
-    (the command line's), or a mapping with ``front`` (and ``rear``); () for None. Rear
-    defaults to front; each file is read once here, so a bad one fails before any work."""
+    (`tir_names`: a file that exists as given is never split), or a mapping with ``front``
+    (each a path, or the name of a shipped tyre such as ``externdata_sample_225_50R17``;
+    a path that exists wins)
+    (and ``rear``); () for None. Rear defaults to front; each file is read once here, so a
+    bad one fails before any work."""
     if tir is None or (isinstance(tir, (tuple, list)) and not tir):
         return ()
     if isinstance(tir, Mapping):
@@ -55,22 +81,42 @@ def tyre_files(tir, option: str = "--tir (tir=)") -> tuple:
             raise ParameterError(f"{option}: a mapping of tyre files takes front and rear (rear defaults to front), "
                                  f"got {', '.join(map(str, tir)) or 'nothing'}")  # fmt: skip
         items = [tir["front"], tir.get("rear", tir["front"])]
-    elif isinstance(tir, str) and "," in tir:
-        items = [t.strip() for t in tir.split(",")]
-    elif isinstance(tir, (str, Path)):
+    elif isinstance(tir, str):
+        items = tir_names(tir, option)
+    elif isinstance(tir, Path):
         items = [tir]
     elif isinstance(tir, (tuple, list)):
         items = list(tir)
     else:
-        raise ParameterError(f"{option} must be a .tir file or a pair (front, rear) of them, got {type(tir).__name__}")
+        raise ArgumentTypeError(f"{option} must be a .tir file or a pair (front, rear) of them, "
+                                f"got {type(tir).__name__}")  # fmt: skip
     if not 1 <= len(items) <= 2 or not all(isinstance(t, (str, Path)) and str(t).strip() for t in items):
-        raise ParameterError(f"{option}: give FRONT.tir or FRONT.tir,REAR.tir (one file is both axles), got {tir!r}")
-    front, rear = Path(items[0]), Path(items[-1])
+        raise ParameterError(f"{option}: give FRONT.tir, or FRONT.tir and REAR.tir (one file is both axles), got "
+                             f"{tir!r}")  # fmt: skip
+    from vehicle_eom.runtime.inputs.shipped import locate_tyre
     from vehicle_eom.runtime.inputs.tir import read_tir
+
+    front, rear = locate_tyre(items[0], option), locate_tyre(items[-1], option)  # a file as given, else a shipped name
 
     for path in dict.fromkeys((front, rear)):
         read_tir(path)  # its TyreFileError names the file, the line and the key
     return (front, rear)
+
+
+def _value_table(values: Mapping) -> tuple:
+    """A dict's items, or of a `public.Parameters` only the values set on it (its ``overrides``:
+    the defaults behind them never go on top of the scenario's and the tyre files' values)."""
+    overrides = getattr(values, "overrides", None)  # a `public.Parameters` (not imported: public imports this)
+    if isinstance(overrides, Mapping):
+        values = overrides
+    return tuple(dict(values).items())
+
+
+def conflict_message(mode: bool) -> str:
+    """The one-line error of a `SolverOptions` mode that the model choice's contradicts."""
+    other = not mode
+    return (f"options=SolverOptions(compiled={mode}) and the model choice's compiled={other} disagree; give the mode "
+            f"once: compiled={mode} (or leave compiled out of SolverOptions)")
 
 
 def parameter_sources(params) -> tuple:
@@ -78,8 +124,8 @@ def parameter_sources(params) -> tuple:
     (Path) and value tables (tuples of (name, value) pairs)."""
     if params is None:
         return ()
-    if isinstance(params, Mapping):  # a dict or a public.Parameters
-        return (tuple(dict(params).items()),)
+    if isinstance(params, Mapping):
+        return (_value_table(params),)
     if isinstance(params, (str, Path)):
         return (Path(params),)
     if isinstance(params, (list, tuple)):
@@ -88,15 +134,53 @@ def parameter_sources(params) -> tuple:
             if isinstance(source, (str, Path)):
                 out.append(Path(source))
             elif isinstance(source, Mapping):
-                out.append(tuple(dict(source).items()))
+                out.append(_value_table(source))
             elif isinstance(source, tuple) and all(isinstance(e, tuple) and len(e) == 2 for e in source):
                 out.append(source)  # a value table already normalised
             else:
-                raise ParameterError(f"params: each source must be a TOML path or a dict, got {source!r}")
+                raise ArgumentTypeError(f"params: each source must be a TOML path or a dict, got {source!r}")
         return tuple(out)
-    raise ParameterError(
+    raise ArgumentTypeError(
         f"params must be a dict, a TOML path (or a list of them) or a Parameters, got {type(params).__name__}"
     )
+
+
+def scenario_vehicle(scenario):
+    """The car (`VehicleData`) a scenario names in its ``vehicle``, or None."""
+    name = getattr(scenario, "vehicle", None)
+    if not name:
+        return None
+    from vehicle_eom.runtime.inputs.vehicles import find_vehicle
+
+    return find_vehicle(name, option=f"scenario {scenario.name!r} vehicle")
+
+
+def _choose_vehicle(choice) -> None:
+    """A choice's ``vehicle`` as its `VehicleData`, and the car's tyre law where no tyre, variant or file is given."""
+    if choice.vehicle is None:
+        return
+    from vehicle_eom.runtime.inputs.vehicles import find_vehicle
+
+    object.__setattr__(choice, "vehicle", find_vehicle(choice.vehicle))
+    if choice.vehicle.tyre is not None and choice.tyre is None and choice.variant is None and not choice.tir:
+        object.__setattr__(choice, "tyre", choice.vehicle.tyre)  # the law whose coefficients the car gives
+
+
+def choice_road(road):
+    """A choice's ``road``: a `road.Road` as it is, a path read by `road.kinds.read_road`, or None."""
+    if road is None or callable(getattr(road, "surface", None)):
+        return road
+    if isinstance(road, (str, Path)):
+        from vehicle_eom.runtime.road import read_road
+
+        return read_road(road)
+    raise ArgumentTypeError(f"road must be a Road (ve.Road.of(kind=..., ...)) or a TOML file with a [road] table, "
+                            f"got {type(road).__name__}")  # fmt: skip
+
+
+def choice_vehicle(choice, scenario=None):
+    """The car (`VehicleData`) of ``choice``, else of the scenario's ``vehicle``, or None."""
+    return choice.vehicle if choice.vehicle is not None else scenario_vehicle(scenario)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -116,6 +200,10 @@ class ModelChoice:
         constraints that engage and release); the scenario's by default.
     variant : str, optional
         A variant by name (e.g. ``a1-mf-ackermann``); wins over approach, tyre and dof.
+    vehicle : str or Path, optional
+        A car of the vehicle library by name (``ve.vehicles()``) or a vehicle file's path;
+        the scenario's by default. Over the defaults, under the scenario's [parameters] and
+        ``params``; its tyre law where none is chosen; its tyre files on mf61 variants.
     tir : path, (front, rear) paths, or {"front": ..., "rear": ...}, optional
         Tyre property files (.tir: MF 6.1, 6.2, PAC2002), one for both axles or one per
         axle; their coefficients become the parameters ``front.NAME``, ``rear.NAME``
@@ -134,12 +222,18 @@ class ModelChoice:
         control, each off by default. Their parameters (``abs_*``, ``esc_*``, ``tcs_*``) are
         then parameters of the model, their defaults from the car's (e.g. ``abs_slip``: its
         tyre's peak slip).
+    road : Road or path, optional
+        The road under the wheels (``ve.Road.of(kind=..., ...)``, or a TOML file with a
+        ``[road]`` table, read by ``ve.read_road``); the scenario's ``[road]`` by default,
+        and this one wins over it. Composed into the DAE by `road.compose.road_model`
+        before the chassis controllers and the driver (README "Roads").
     """
 
     approach: str | None = None
     tyre: str | None = None
     dof: str | None = None
     variant: str | None = None
+    vehicle: object = None  # a library name, a vehicle file's path, or its VehicleData (kept as VehicleData)
     generated: Path | None = None
     tir: tuple = ()
     params: tuple = ()
@@ -147,28 +241,29 @@ class ModelChoice:
     abs: bool = False
     esc: bool = False
     tcs: bool = False
+    road: object = None  # a `road.Road` (a path is read into one)
 
     def __post_init__(self):
         if isinstance(self.approach, int) and not isinstance(self.approach, bool):
             object.__setattr__(self, "approach", str(self.approach))  # approach=1 as the paper writes it
+        check_fields(self, {n: ("name", None) for n in ("approach", "tyre", "dof", "variant")}
+                     | {n: "flag" for n in ("compiled", "abs", "esc", "tcs")} | {"generated": ("path", None)})
         for name in ("approach", "tyre", "variant"):
             value = getattr(self, name)
-            if value is not None and not (isinstance(value, str) and value):
+            if value is not None and not value:
                 raise ParameterError(f"{name} must be a name (a non-empty string), got {value!r}")
         if self.dof is not None and self.dof not in DOFS:
             raise ParameterError(f"dof {self.dof!r} is not a choice; choose one of {', '.join(DOFS)}")
-        for name in ("compiled", "abs", "esc", "tcs"):
-            if not isinstance(getattr(self, name), bool):
-                raise ParameterError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.generated is not None:
-            if not isinstance(self.generated, (str, Path)):
-                raise ParameterError(f"generated must be a model set folder, got {type(self.generated).__name__}")
             object.__setattr__(self, "generated", Path(self.generated))
         object.__setattr__(self, "params", parameter_sources(self.params))
         object.__setattr__(self, "tir", tyre_files(self.tir))
+        object.__setattr__(self, "road", choice_road(self.road))
+        _choose_vehicle(self)
         manifest = MODELS.manifest(self.generated)
-        if self.tir:
-            self._choose_tir_tyre(manifest)
+        named = [f"parameter file {s} [tyres]" for s in self.files if parameter_file_tyres(s)]
+        if self.tir or named:  # tyre files, given here or in a parameter file, choose the mf61 tyre
+            choose_tir_tyre(self, manifest, "--tir (tir=)" if self.tir else named[-1])
         have = model_choices(manifest)
         for name in ("approach", "tyre") if self.variant is None else ():  # a variant wins over both
             value = getattr(self, name)
@@ -183,34 +278,35 @@ class ModelChoice:
                 f". Derive it with `vehicle-eom derive --variant {self.variant} --out DIR` and pass --generated DIR"
             )
 
-    def _choose_tir_tyre(self, manifest: dict) -> None:
-        """With tyre files: the mf61 tyre where no tyre law is given; another law or variant is an error."""
-        if self.variant is not None:
-            law = manifest.get("variants", {}).get(self.variant, {}).get("spec", {}).get("tyre")
-            if law is not None and law != TIR_TYRE:
-                raise ParameterError(f"--tir (tir=) gives the tyres of a {TIR_TYRE} variant, but --variant "
-                                     f"{self.variant} has the {law} tyre; leave --tir out or choose a {TIR_TYRE} "
-                                     f"variant (e.g. a1-{TIR_TYRE})")  # fmt: skip
-        elif self.tyre is None:
-            object.__setattr__(self, "tyre", TIR_TYRE)
-        elif self.tyre != TIR_TYRE:
-            raise ParameterError(f"--tir (tir=) gives Magic Formula 6.1 tyres, which --tyre {self.tyre} (tyre="
-                                 f"{self.tyre!r}) does not have; leave --tyre out (--tir chooses {TIR_TYRE}) or give "
-                                 f"--tyre {TIR_TYRE}")  # fmt: skip
+    @classmethod
+    def with_options(cls, options=None, **keywords) -> ModelChoice:
+        """`of` the ``keywords``, taking the mode of ``options`` (`SolverOptions`) where it gives one:
+        ``options=SolverOptions(compiled=False)`` interprets, unless ``compiled`` (or a ``choice``
+        that interprets) says otherwise, which is an error naming both."""
+        mode = getattr(options, "compiled", None)
+        if mode is None:
+            return cls.of(**keywords)
+        given = keywords.get("compiled")
+        choice = keywords.get("choice")
+        if given is None and choice is not None and not choice.compiled:
+            given = False  # a choice that interprets was asked for; True is every choice's default
+        if given is not None and given != mode:
+            raise ParameterError(conflict_message(mode))
+        return cls.of(**{**keywords, "compiled": mode})
 
     @classmethod
     def of(cls, choice: ModelChoice | None = None, **keywords) -> ModelChoice:
         """``choice`` (default: every choice left to the scenario) with ``keywords`` on top.
 
-        The keywords are the fields (approach, tyre, dof, variant, generated, tir, params,
-        compiled); a keyword given as None leaves the choice's value.
+        The keywords are the fields (approach, tyre, dof, variant, vehicle, generated, tir,
+        params, compiled, abs, esc, tcs, road); a keyword given as None leaves the choice's value.
         """
         known = [f.name for f in fields(cls)]
         unknown = sorted(set(keywords) - set(known))
         if unknown:
-            raise TypeError(f"unknown model choice {', '.join(unknown)}; the choices are {', '.join(known)}")
+            raise ArgumentTypeError(f"unknown model choice {', '.join(unknown)}; the choices are {', '.join(known)}")
         if choice is not None and not isinstance(choice, ModelChoice):
-            raise ParameterError(f"choice must be a ModelChoice, got {type(choice).__name__}")
+            raise ArgumentTypeError(f"choice must be a ModelChoice, got {type(choice).__name__}")
         given = {k: v for k, v in keywords.items() if v is not None}
         if choice is None:
             return cls(**given)
@@ -245,6 +341,10 @@ class ModelChoice:
                                 dof=self.dof or DEFAULT_DOF)  # fmt: skip
         return scenario.variant(self.approach, self.tyre, self.dof)
 
+    def road_for(self, scenario=None):
+        """The road of the run: ``road``, else the scenario's ``[road]``, else None (the model's plane)."""
+        return self.road if self.road is not None else getattr(scenario, "road", None)
+
     @property
     def controllers(self) -> dict[str, bool]:
         """{abs, esc, tcs: on or off}."""
@@ -254,7 +354,8 @@ class ModelChoice:
         """The `ResolvedModel` of this choice for ``scenario`` (a Scenario or None).
 
         Parameters are the model's defaults, then the tyre files (the last of the
-        scenario's [tyres], the parameter files' [tyres] and ``tir``), then the scenario's
+        vehicle's, the scenario's [tyres], the parameter files' [tyres] and ``tir``), then
+        the vehicle's [parameters] (``vehicle``, else the scenario's), then the scenario's
         [parameters], then the sources of ``params`` in order: a named value such as
         ``front.LMUY`` wins over a file. ``model``: an already loaded variant that wins over
         the choices; ``cache``: where models and simulators are kept (default `MODELS`).
@@ -265,6 +366,9 @@ class ModelChoice:
                 ModelChoice(approach=self.approach or scenario.approach, tyre=self.tyre or scenario.tyre,
                             generated=self.generated)  # fmt: skip
             model = cache.model(self.variant_for(scenario), self.generated)
+        road = self.road_for(scenario)
+        if road is not None:  # the road under the vehicle, then its controllers
+            model = cache.road(model, road)
         if any(self.controllers.values()) and model.vehicle is None:
             if model.variable_dof:
                 raise ParameterError(
@@ -274,6 +378,10 @@ class ModelChoice:
 
             model = cache.closed_loop(model, ClosedLoop(path=None, speed_control=False, **self.controllers))
         values = resolve_parameters(model.manifest)
+        if road is not None:  # the cached model may have been composed for another road of its kind
+            from vehicle_eom.runtime.road.compose import road_parameters
+
+            values.update({n: v for n, v in road_parameters(road).items() if n in values})
         tyres = self.tyre_setup(scenario, model)
         if tyres is not None:
             from vehicle_eom.runtime.inputs.tyre_params import for_model
@@ -282,6 +390,10 @@ class ModelChoice:
             values.update(validate_overrides(model.manifest, for_model(tyres, model),
                                              f"the tyre files {names}"))  # fmt: skip
         given: set[str] = set()
+        car = choice_vehicle(self, scenario)
+        if car is not None:
+            values.update(validate_overrides(model.manifest, car.parameters, f"vehicle {car.key!r} ({car.path})"))
+            given |= set(car.parameters)
         if scenario is not None:
             values.update(validate_overrides(model.manifest, scenario.parameters,
                                              f"scenario {scenario.name!r} [parameters]"))  # fmt: skip
@@ -301,26 +413,12 @@ class ModelChoice:
         return ResolvedModel(self, scenario, model.variant, model, model.pack_parameters(values), values, cache,
                              tyres)  # fmt: skip
 
-    def tyre_sources(self, scenario=None) -> list[tuple[str, tuple]]:
-        """(where, (front, rear)) of every source of tyre files, in the order they apply (the last wins)."""
-        out = []
-        if scenario is not None and getattr(scenario, "tyres", None):
-            out.append((f"scenario {scenario.name!r} [tyres]", scenario.tyres))
-        for source in self.params:
-            if isinstance(source, Path):
-                files = parameter_file_tyres(source)
-                if files:
-                    out.append((f"parameter file {source} [tyres]", files))
-        if self.tir:
-            out.append(("--tir (tir=)", self.tir))
-        return out
-
     def tyre_setup(self, scenario=None, model: Model | None = None):
         """The `TyreSetup` of the tyre files that apply (the last source), or None without any.
 
         On a variant without the mf61 tyre, tyre files are an error naming where they come from.
         """
-        sources = self.tyre_sources(scenario)
+        sources = tyre_sources(self, scenario, model)
         if not sources:
             return None
         where, (front, rear) = sources[-1]
@@ -347,10 +445,13 @@ class ResolvedModel:
     tyres: object = None  # the TyreSetup of the tyre files that apply (runtime/inputs/tyre_params.py), or None
 
     def options(self, options=None):
-        """``options`` (default SolverOptions()) in the choice's mode: its ``compiled`` wins."""
+        """``options`` (default SolverOptions()) in the choice's mode; a mode of ``options`` that is not the
+        choice's is an error (`ModelChoice.with_options` makes the choice take it)."""
         from vehicle_eom.runtime.integrate import SolverOptions
 
         options = options or SolverOptions()
+        if options.compiled is not None and options.compiled != self.choice.compiled:
+            raise ParameterError(conflict_message(options.compiled))
         return options if options.compiled == self.choice.compiled else replace(options, compiled=self.choice.compiled)
 
     def simulator(self, options=None, events=None):
@@ -388,7 +489,7 @@ class ModelCache:
         st = getattr(self._local, "entries", None)
         if st is None:
             st = self._local.entries = SimpleNamespace(**{
-                k: BoundedCache(self.size) for k in ("manifests", "models", "closed_loop", "simulators")
+                k: BoundedCache(self.size) for k in ("manifests", "models", "closed_loop", "roads", "simulators")
             })  # fmt: skip
         return st
 
@@ -411,7 +512,17 @@ class ModelCache:
         """The closed-loop model of ``model`` with the driver ``loop`` (`driver.closed_loop_model`)."""
         from vehicle_eom.runtime.driver import closed_loop_model
 
-        return self.entries.closed_loop.get((model_key(model), repr(loop)), lambda: closed_loop_model(model, loop))
+        # keyed by what the graph depends on: a new path of the same kind reuses the model and its
+        # compiled library (the path's numbers are parameters, `ClosedLoop.path_parameters`)
+        return self.entries.closed_loop.get((model_key(model), loop.key()), lambda: closed_loop_model(model, loop))
+
+    def road(self, model: Model, road) -> Model:
+        """``model`` on ``road`` (`road.compose.road_model`), kept per kind and grid size: a new road of
+        the same kind and size reuses the model and its compiled library (the road's numbers are
+        parameters, `road.compose.road_parameters`)."""
+        from vehicle_eom.runtime.road.compose import road_model
+
+        return self.entries.roads.get((model_key(model), road.key()), lambda: road_model(model, road))
 
     def simulator(self, model: Model, options=None, events=None, loop=None):
         """The simulator of ``model`` with ``options`` (and ``events``), made once per thread.
@@ -422,9 +533,50 @@ class ModelCache:
         from vehicle_eom.runtime.integrate import SolverOptions, make_simulator
 
         options = options or SolverOptions()
-        key = (model_key(model), repr(loop), options, events)
+        key = (model_key(model), None if loop is None else loop.key(), options, events)
         return self.entries.simulators.get(key, lambda: make_simulator(model, options, events))
 
 
 #: the cache of the public functions, the command line and the procedures
 MODELS = ModelCache()
+
+
+def tyre_sources(choice: ModelChoice, scenario=None, model: Model | None = None) -> list[tuple[str, tuple]]:
+    """(where, (front, rear)) of every source of tyre files of ``choice``, in the order they apply
+    (the last wins); a vehicle's only on a variant that reads them (its mf coefficients stand
+    elsewhere)."""
+    out = []
+    car = choice_vehicle(choice, scenario)
+    if car is not None and car.tyres:
+        from vehicle_eom.runtime.inputs.tyre_params import uses_tyre_files
+
+        if model is None or uses_tyre_files(model):
+            out.append((f"vehicle {car.key!r} [tyres]", car.tyres))
+    if scenario is not None and getattr(scenario, "tyres", None):
+        out.append((f"scenario {scenario.name!r} [tyres]", scenario.tyres))
+    for source in choice.params:
+        if isinstance(source, Path):
+            files = parameter_file_tyres(source)
+            if files:
+                out.append((f"parameter file {source} [tyres]", files))
+    if choice.tir:
+        out.append(("--tir (tir=)", choice.tir))
+    return out
+
+
+def choose_tir_tyre(choice: ModelChoice, manifest: dict, where: str = "--tir (tir=)") -> None:
+    """With tyre files (from ``where``): ``choice``'s tyre is the mf61 tyre where no tyre law
+    is given; another law or variant is an error."""
+    leave = "--tir" if where.startswith("--tir") else "the [tyres] table"
+    if choice.variant is not None:
+        law = manifest.get("variants", {}).get(choice.variant, {}).get("spec", {}).get("tyre")
+        if law is not None and law != TIR_TYRE:
+            raise ParameterError(f"{where} gives the tyres of a {TIR_TYRE} variant, but --variant "
+                                 f"{choice.variant} has the {law} tyre; leave {leave} out or choose a "
+                                 f"{TIR_TYRE} variant (e.g. a1-{TIR_TYRE})")  # fmt: skip
+    elif choice.tyre is None:
+        object.__setattr__(choice, "tyre", TIR_TYRE)
+    elif choice.tyre != TIR_TYRE:
+        raise ParameterError(f"{where} gives Magic Formula 6.1 tyres, which --tyre {choice.tyre} (tyre="
+                             f"{choice.tyre!r}) does not have; leave --tyre out (tyre files choose {TIR_TYRE}) or "
+                             f"give --tyre {TIR_TYRE}")  # fmt: skip

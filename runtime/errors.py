@@ -15,6 +15,11 @@ class ParameterError(VehicleEOMError, ValueError):
     """A parameter value or parameter file is invalid; the message names the parameter."""
 
 
+class ArgumentTypeError(ParameterError, TypeError):
+    """An argument of a public function has the wrong type; the message names the function and the
+    argument and says what it takes. A TypeError too, so ``except TypeError`` catches it."""
+
+
 class ScenarioError(VehicleEOMError, ValueError):
     """A scenario or maneuver definition is invalid; the message names the field."""
 

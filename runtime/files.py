@@ -65,12 +65,12 @@ def atomic_write_text(path: Path, text: str) -> None:
 MAX_TEXT_BYTES = 512 * 2**20
 
 
-def read_text(path: Path, what: str, error: type[Exception], fallback_encoding: str | None = None) -> str:
-    """The UTF-8 text of ``path``; any reason it cannot be read raises ``error`` naming the file and the fix.
+def read_bytes(path: Path, what: str, error: type[Exception]) -> bytes:
+    """The bytes of ``path``; any reason it cannot be read raises ``error`` naming the file and the fix.
 
-    Every input file of a command comes through here: only a regular file of at most
-    `MAX_TEXT_BYTES` is read. A FIFO, a device (``/dev/zero``) or a socket is refused before
-    it is read, so nothing waits for a writer or reads without end.
+    Every input file of a command comes through here (`read_text` decodes them): only a
+    regular file of at most `MAX_TEXT_BYTES` is read. A FIFO, a device (``/dev/zero``) or a
+    socket is refused before it is read, so nothing waits for a writer or reads without end.
     """
     path = Path(path)
     try:
@@ -106,11 +106,17 @@ def read_text(path: Path, what: str, error: type[Exception], fallback_encoding: 
             os.close(fd)
     if len(data) > MAX_TEXT_BYTES:  # it grew while read
         raise error(f"{what} {path} has more than the {MAX_TEXT_BYTES // 2**20} MiB read at most; give a smaller file")
+    return data
+
+
+def read_text(path: Path, what: str, error: type[Exception]) -> str:
+    """The UTF-8 text of ``path`` (read by `read_bytes`), with universal newlines; a file that
+    is not UTF-8 raises ``error`` naming it and the fix."""
+    path = Path(path)
+    data = read_bytes(path, what, error)
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as err:
-        if fallback_encoding is not None:  # e.g. vendors' tyre files, often Windows-1252
-            return data.decode(fallback_encoding).replace("\r\n", "\n").replace("\r", "\n")
         raise error(
             f"{what} {path} is not UTF-8 text (byte {err.object[err.start]:#04x} at position {err.start}); "
             "save it as UTF-8, e.g. `iconv -f latin1 -t utf-8 FILE > NEW`"

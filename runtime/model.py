@@ -14,6 +14,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from vehicle_eom.runtime.arguments import checked
 from vehicle_eom.runtime.display import html_table, shortened
 from vehicle_eom.runtime.errors import ModelFileError, ParameterError
 
@@ -45,12 +46,14 @@ def read_manifest(model_dir: Path | None = None) -> dict:
 def staleness(model_dir: Path, manifest: dict, variant: str | None = None) -> list[str]:
     """Reasons a model set cannot be trusted (empty list when it is current)."""
     from vehicle_eom.derive.hashing import changed_files, source_hash  # no SymPy import
+    from vehicle_eom.derive.user import model_file_problems
 
     problems = []
     if manifest.get("casadi") != ca.__version__:
         problems.append(f"it was written by CasADi {manifest.get('casadi')}, this is CasADi {ca.__version__}")
     if manifest.get("source_hash") != source_hash():
         problems.append("derive/ changed since it was written")
+    problems += model_file_problems(manifest)  # a set derived from a model file: that file too
     problems += changed_files(model_dir, manifest, [variant] if variant else list(manifest.get("variants", {})))
     return problems
 
@@ -165,6 +168,9 @@ class Model:
 
     @property
     def coordinates(self) -> list[str]:
+        """The variant's generalised coordinates (its elements declare them)."""
+        if "coordinates" in self.info:
+            return [c["name"] for c in self.info["coordinates"]]
         return list(self.manifest["coordinates"])
 
     @property
@@ -260,6 +266,7 @@ class Model:
         return np.array(M), np.array(f).ravel()
 
 
+@checked()
 def load_model(variant: str = DEFAULT_VARIANT, model_dir: Path | None = None, check: bool = True) -> Model:
     """Load ``variant`` from a model set, after checking that the set is current.
 
@@ -282,10 +289,12 @@ def load_model(variant: str = DEFAULT_VARIANT, model_dir: Path | None = None, ch
     if check:
         problems = staleness(model_dir, manifest, variant)
         if problems:
+            source = manifest.get("model_file", {}).get("path")
             raise ModelFileError(
                 f"the model set at {model_dir} is stale: "
                 + "; ".join(problems)
                 + ". Run `vehicle-eom derive`"
+                + (f" --model {source}" if source else "")
                 + ("" if model_dir == default_model_dir() else f" --out {model_dir}")
             )
     vdir = model_dir / variant

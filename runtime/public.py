@@ -11,9 +11,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 
+from vehicle_eom.runtime.arguments import checked
 from vehicle_eom.runtime.choice import ModelChoice
-from vehicle_eom.runtime.errors import ParameterError
+from vehicle_eom.runtime.errors import ArgumentTypeError, ParameterError
 from vehicle_eom.runtime.files import atomic_write_text, output_path
 from vehicle_eom.runtime.inputs.params import (
     format_toml,
@@ -30,38 +32,53 @@ from vehicle_eom.runtime.solution import Solution
 
 @dataclass(frozen=True, eq=False)
 class Parameters(Mapping):
-    """A complete, validated parameter set: name -> value in SI units, with units and sources.
+    """Validated parameter values set by the user (`overrides`), with the model set's defaults
+    behind them for reading: name -> value in SI units, with units and sources.
 
-    Build with `Parameters.defaults()` or `Parameters.from_toml(path)`; change with
-    `updated({...})`, which validates names and values and returns a new set.
+    Build with `Parameters.defaults()` (nothing set) or `Parameters.from_toml(path)` (the
+    file's values set); change with `updated({...})`, which validates names and values and
+    returns a new value with them set too. Reading (``params["q0"]``, iterating, ``len``) sees
+    every parameter; passed as ``params=`` only `overrides` go on top of the defaults, the
+    tyre files and the scenario's own [parameters], so the defaults behind a `Parameters`
+    never undo a scenario's calibrated values.
     """
 
-    mapping: Mapping[str, float]
+    overrides: Mapping[str, float]
     manifest: dict
 
+    def __post_init__(self):
+        overrides = validate_overrides(self.manifest, dict(self.overrides), "Parameters")
+        object.__setattr__(self, "overrides", MappingProxyType(overrides))
+        object.__setattr__(self, "_values", {**resolve_parameters(self.manifest), **overrides})
+
     @classmethod
+    @checked(generated=("path", None))
     def defaults(cls, generated: Path | None = None) -> Parameters:
-        """The defaults of a model set (the package's generated/ unless ``generated``)."""
-        manifest = read_manifest(generated)
-        return cls(resolve_parameters(manifest), manifest)
+        """The defaults of a model set (the package's generated/ unless ``generated``), nothing set."""
+        return cls({}, read_manifest(generated))
 
     @classmethod
+    @checked(path="path", generated=("path", None))
     def from_toml(cls, path: Path, generated: Path | None = None) -> Parameters:
-        """The defaults overridden by a parameter file (top level or a [parameters] table)."""
-        base = cls.defaults(generated)
-        return base.updated(read_parameter_file(path, base.manifest))
+        """The values of a parameter file (top level or a [parameters] table) set on the defaults."""
+        manifest = read_manifest(generated)
+        return cls(read_parameter_file(path, manifest), manifest)
 
+    @checked(changes="mapping")
     def updated(self, changes: Mapping[str, float]) -> Parameters:
-        """A new set with ``changes`` applied (unknown names and bad values are errors)."""
-        values = dict(self.mapping)
-        values.update(validate_overrides(self.manifest, dict(changes), "Parameters.updated"))
-        return Parameters(values, self.manifest)
+        """A new value with ``changes`` set too (unknown names and bad values are errors)."""
+        if isinstance(changes, Parameters):
+            changes = changes.overrides
+        changed = validate_overrides(self.manifest, dict(changes), "Parameters.updated")
+        return Parameters({**self.overrides, **changed}, self.manifest)
 
+    @checked(path="path")
     def to_toml(self, path: Path) -> Path:
-        """Write the set as a parameter file every command accepts (atomically)."""
-        atomic_write_text(Path(path), format_toml(dict(self.mapping), self.manifest, "vehicle-eom parameters"))
+        """Write the values set (`overrides`) as a parameter file every command accepts (atomically)."""
+        atomic_write_text(Path(path), format_toml(dict(self.overrides), self.manifest, "vehicle-eom parameters"))
         return Path(path)
 
+    @checked(name="name")
     def info(self, name: str) -> dict:
         """Unit, description, source, default and allowed range of a parameter."""
         self[name]  # an unknown name: a KeyError with suggestions
@@ -72,25 +89,26 @@ class Parameters(Mapping):
 
     def __getitem__(self, name: str) -> float:
         try:
-            return self.mapping[name]
+            return self._values[name]
         except (KeyError, TypeError):
             from vehicle_eom.runtime.suggest import did_you_mean
 
             if not isinstance(name, str):
                 raise TypeError(f"Parameters are indexed by name, e.g. params['m'], not by {name!r}") from None
             descriptions = {n: e["description"] for n, e in parameter_table(self.manifest).items()}
-            hint = did_you_mean(name, list(self.mapping), descriptions, "`vehicle-eom params`")
+            hint = did_you_mean(name, list(self._values), descriptions, "`vehicle-eom params`")
             raise KeyError(f"no parameter {name!r}{hint}") from None
 
     def __iter__(self):
-        return iter(self.mapping)
+        return iter(self._values)
 
     def __len__(self) -> int:
-        return len(self.mapping)
+        return len(self._values)
 
     def __repr__(self) -> str:
-        shown = ", ".join(f"{n}={v:.4g}" for n, v in list(self.mapping.items())[:6])
-        return f"Parameters({len(self)} values: {shown}, ...)"
+        shown = ", ".join(f"{n}={v:.4g}" for n, v in list(self.overrides.items())[:6])
+        more = ", ..." if len(self.overrides) > 6 else ""
+        return f"Parameters({len(self.overrides)} set: {shown or 'none'}{more}; defaults behind, {len(self)} in all)"
 
 
 def _scenario(scenario) -> Scenario:
@@ -98,7 +116,8 @@ def _scenario(scenario) -> Scenario:
         return scenario
     if isinstance(scenario, (str, Path)):
         return load_scenario(scenario)
-    raise ParameterError(f"scenario must be a built-in name, a TOML path or a Scenario, got {type(scenario).__name__}")
+    raise ArgumentTypeError(f"scenario must be a built-in name, a TOML path or a Scenario, got "
+                            f"{type(scenario).__name__}")  # fmt: skip
 
 
 def _resolve(scenario, model: dict):
@@ -116,6 +135,7 @@ def resolve(scenario, **model):
     return _resolve(scenario, model).as_tuple()
 
 
+@checked(scenario=(Scenario, "path"), options=(SolverOptions, None))
 def simulate(scenario, *, options: SolverOptions | None = None, throw: bool = True, **model) -> Solution:
     """Run a scenario and return its Solution.
 
@@ -141,9 +161,11 @@ def simulate(scenario, *, options: SolverOptions | None = None, throw: bool = Tr
     """
     from vehicle_eom.runtime.run import run_resolved
 
-    return run_resolved(_resolve(scenario, model), options=options, throw=throw)
+    resolved = ModelChoice.with_options(options, **model).resolve(_scenario(scenario))
+    return run_resolved(resolved, options=options, throw=throw)
 
 
+@checked(scenario=(Scenario, "path"), outputs=("names", "name"))
 def sensitivity(
     scenario,
     *,
@@ -176,6 +198,7 @@ def sensitivity(
                                compiled=r.choice.compiled)  # fmt: skip
 
 
+@checked(scenario=(Scenario, "path"), of=("name", "names"))
 def gradient(
     scenario,
     of,
@@ -211,6 +234,7 @@ def gradient(
                      compiled=r.choice.compiled)  # fmt: skip
 
 
+@checked(scenario=(Scenario, "path"), progress=("callable", None))
 def fit(
     data,
     scenario,
@@ -248,7 +272,14 @@ def fit(
     if out is not None:
         from vehicle_eom.runtime.reports.fit_report import write_dynamic_report
 
-        write_dynamic_report(out, result, exps, r.values, r.model.manifest, r.model.output_names)
+        write_dynamic_report(
+            out,
+            result,
+            exps,
+            r.values,
+            r.model.manifest,
+            r.model.output_names,
+        )
     return result
 
 
@@ -279,6 +310,7 @@ def experiments(data, scenario: Scenario, model: Model, sigma: dict | None = Non
     return exps
 
 
+@checked(ranges=("path", "mapping"))
 def sweep(
     scenario,
     ranges,
@@ -318,7 +350,8 @@ def sweep(
 
     out = output_path(out)
     if not isinstance(scenario, (str, Path)):
-        raise ParameterError("sweep: scenario must be a built-in name or a TOML path (workers load it themselves)")
+        raise ArgumentTypeError(f"sweep: scenario must be a built-in name or a TOML path (the workers load it "
+                                f"themselves), got {type(scenario).__name__}")  # fmt: skip
     if not (isinstance(output_step, (int, float)) and output_step > 0):
         raise ParameterError(f"--output-step must be a positive number of seconds, got {output_step!r}")
     choice = ModelChoice.of(**model)
@@ -339,7 +372,7 @@ def sweep(
     dsg = make_design(design, rng, n, seed)
     generated = str(choice.generated) if choice.generated else None
     task = Task(str(scenario), choice.approach, choice.tyre, tuple(map(str, choice.files)), generated, tuple(rng),
-                choice.compiled, output_step, r.variant, tuple(map(str, choice.tir)))  # fmt: skip
+                choice.compiled, output_step, r.variant, tuple(map(str, choice.tir)), choice.road)  # fmt: skip
     ds = run_sweep(dsg, task, out, workers=workers, scheduler=scheduler, batch_size=batch_size,
                    progress=progress)  # fmt: skip
     return SweepResult(dsg, ds, out)
@@ -375,6 +408,7 @@ def refuse_variable_dof(model: Model, what: str) -> None:
         )
 
 
+@checked(scenario=(Scenario, "path"), fmi=("name", "whole"))
 def export_fmu(
     out: Path,
     *,

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vehicle_eom.derive.corners import WHEELS
 from vehicle_eom.runtime.files import atomic_path, atomic_write_text, output_path
 
 __all__ = ["Solution", "atomic_path", "atomic_write_text"]
@@ -83,7 +84,7 @@ def plausibility_warnings(t: np.ndarray, c: dict) -> list[dict]:
         # distances back from the furthest point reached (trapezoidal rule on the output grid)
         travel = _integral(t, c["vx_b"])
         far = np.maximum.accumulate(travel) - travel > REVERSE_DISTANCE
-        spins = [c[f"omega_w{i}"] for i in (1, 2, 3, 4) if f"omega_w{i}" in c]
+        spins = [c[f"omega_w{i}"] for i in WHEELS if f"omega_w{i}" in c]
         if len(spins) == 4:
             turn = _integral(t, np.mean(spins, axis=0))
             far |= np.maximum.accumulate(turn) - turn > REVERSE_TURN
@@ -93,7 +94,7 @@ def plausibility_warnings(t: np.ndarray, c: dict) -> list[dict]:
             f"turned back by more than {REVERSE_TURN:g} rad or its body by more than {REVERSE_DISTANCE:g} m)"
         )
         first(reversing, "vehicle reversing", text)
-    for i in (1, 2, 3, 4):
+    for i in WHEELS:
         if f"kappa{i}" in c:
             first(c[f"kappa{i}"] < -SLIP_LIMIT, f"wheel {i} locked", f"wheel {i} locks (kappa < -{SLIP_LIMIT:g})")
             first(c[f"kappa{i}"] > SLIP_LIMIT, f"wheel {i} spinning", f"wheel {i} spins (kappa > {SLIP_LIMIT:g})")

@@ -20,6 +20,7 @@ from typing import NamedTuple
 import numpy as np
 
 from vehicle_eom.derive import mf61
+from vehicle_eom.runtime.arguments import checked
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.files import atomic_write_text
 from vehicle_eom.runtime.inputs.tir import TirFile, read_tir
@@ -35,6 +36,17 @@ LOAD_FACTORS = (0.5, 1.0, 1.5, 2.0)
 FORCE_NAMES = ("Fx", "Fy", "Mz", "Mx", "My")
 
 
+def _shown(value, unit: str) -> str:
+    """A number or an array as plain floats (no ``np.float64(...)``), with its unit."""
+    a = np.asarray(value, dtype=float)
+    text = (
+        f"{float(a):.6g}"
+        if a.ndim == 0
+        else np.array2string(a, separator=", ", threshold=8, formatter={"float_kind": lambda x: f"{x:.6g}"})
+    )
+    return f"{text} {unit}" if unit else text
+
+
 class TyreForces(NamedTuple):
     """Steady forces (N) and moments (N*m) of the tyre alone in ISO 8855 wheel axes."""
 
@@ -44,12 +56,19 @@ class TyreForces(NamedTuple):
     Mx: np.ndarray
     My: np.ndarray
 
+    def __repr__(self) -> str:
+        units = {"Fx": "N", "Fy": "N", "Mz": "N*m", "Mx": "N*m", "My": "N*m"}
+        return f"TyreForces({', '.join(f'{k}={_shown(getattr(self, k), u)}' for k, u in units.items())})"
+
 
 class PeakFriction(NamedTuple):
     """The peak friction coefficients mu_x = Dx / Fz and mu_y = Dy / Fz (4.E13, 4.E23), dimensionless."""
 
     mu_x: np.ndarray
     mu_y: np.ndarray
+
+    def __repr__(self) -> str:
+        return f"PeakFriction(mu_x={_shown(self.mu_x, '(-)')}, mu_y={_shown(self.mu_y, '(-)')})"
 
 
 class Tyre:
@@ -59,15 +78,22 @@ class Tyre:
     and works in SI units (N, rad, Pa, m/s).
     """
 
+    @checked(data=TirFile)
     def __init__(self, data: TirFile):
         self.data = data
 
     @classmethod
+    @checked(path="path")
     def from_tir(cls, path) -> Tyre:
-        """Read a .tir file (MF 6.1, 6.2 or PAC2002); raises ``TyreFileError`` naming file, line and key."""
-        return cls(read_tir(path))
+        """Read a .tir file (MF 6.1, 6.2 or PAC2002), or a shipped one by name
+        (``"externdata_sample_225_50R17"``; a path that exists wins); raises ``TyreFileError``
+        naming file, line and key."""
+        from vehicle_eom.runtime.inputs.shipped import locate_tyre
+
+        return cls(read_tir(locate_tyre(path, "tir")))
 
     @classmethod
+    @checked()
     def sample(cls, name: str = "externdata_sample_225_50R17") -> Tyre:
         """A tyre property file shipped with the package (`SAMPLES`; sources and licences in their SOURCES.md)."""
         if name not in SAMPLES:

@@ -32,9 +32,10 @@ def sim_tanh(model_tanh):
 def with_wheels(u) -> np.ndarray:
     """An input vector given as (delta_sw, phi_p, M_b, gear, clutch[, mode1..mode4]) with the
     per-wheel inputs at their run defaults inserted after the first five: M_b_fl..M_b_rr 0,
-    mu_fl..mu_rr 1 (`plan.default_input`)."""
+    mu_fl..mu_rr 1, and before the modes the road under the wheels, z_road, sx_road, sy_road 0
+    (`plan.default_input`)."""
     u = [float(v) for v in u]
-    return np.array(u[:5] + [0.0] * 4 + [1.0] * 4 + u[5:])
+    return np.array(u[:5] + [0.0] * 4 + [1.0] * 4 + [0.0] * 12 + u[5:])
 
 
 def conservative(model, **extra) -> np.ndarray:

@@ -3,6 +3,9 @@ its target, locked wheels, heading and deceleration against mu g, with and witho
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -17,10 +20,16 @@ def full_demand():
     return mu_g, {abs_: ve.procedures.braking(deceleration=mu_g, abs=abs_) for abs_ in (False, True)}
 
 
-def test_the_target_slip_is_the_tyres_peak(model):
-    """The default abs_slip is where the Magic Formula's force peaks: its slope there is zero."""
-    P = model.defaults()
+@pytest.mark.parametrize("car", [None, "commonroad_bmw320i"])
+def test_the_target_slip_is_the_tyres_peak(model, car):
+    """The default abs_slip is where the Magic Formula's force peaks: its slope there is zero
+    (on the default car and on the BMW 320i, whose tyre peaks earlier: the README's 0.149)."""
+    P = {**model.defaults(), **(ve.vehicles()[car].parameters if car else {})}
     s = peak_slip(P, "mf")
+    if car:  # the figure the README quotes
+        readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+        quoted = re.search(r"0\.192 on the default car, ([0-9.]+) on the BMW 320i", readme)
+        assert quoted and f"{s:.3f}" == quoted.group(1)
 
     def g(x):
         Bs = P["B_mf"] * x

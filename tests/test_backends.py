@@ -92,3 +92,79 @@ def test_simulate_takes_the_backend_on_the_command_line(tmp_path):
         assert main(args) == 0
         finals[b] = json.loads((out / "summary.json").read_text())["v_final"]
     assert abs(finals["cvodes"] - finals["idas"]) < 1e-3
+
+
+class _CountingIdas:
+    """A user's backend: IDAS, counting the integrators it builds (the protocol only, no base class)."""
+
+    name = "counting-idas"
+
+    def __init__(self):
+        from vehicle_eom.runtime.integrate.idas import IdasBackend
+
+        self.inner = IdasBackend()
+        self.built = 0
+
+    def check(self, model) -> None:
+        self.inner.check(model)
+
+    def integrator(self, functions, options, grid, **kw):
+        self.built += 1
+        return self.inner.integrator(functions, options, grid, **kw)
+
+
+def test_a_backend_object_or_class_of_ones_own_runs_the_scenario(model, paper):
+    import vehicle_eom as ve
+
+    p = model.pack_parameters({})
+    reference = Simulator(model, SolverOptions()).run_scenario(paper, p, outputs=["v", "y_c"])
+    mine = _CountingIdas()
+    run = Simulator(model, SolverOptions(backend=mine)).run_scenario(paper, p, outputs=["v", "y_c"])
+    assert mine.built >= 1 and run.status == 0
+    np.testing.assert_allclose(run["v"], reference["v"], rtol=1e-12)
+    made = SolverOptions(backend=_CountingIdas)  # a class is made once, with no arguments
+    assert isinstance(made.backend, _CountingIdas) and made.backend_name == "counting-idas"
+    assert Simulator(model, made).backend is made.backend
+    sol = ve.simulate("paper", approach="1", compiled=False, options=SolverOptions(backend=mine))
+    assert sol.status == 0 and mine.built >= 2
+
+
+def test_a_backend_that_lacks_the_protocol_is_named_with_what_it_lacks():
+    class Half:
+        name = "half"
+
+        def check(self, model):
+            pass
+
+    with pytest.raises(ParameterError, match=r"lacks integrator; give it name, check\(model\) and integrator"):
+        SolverOptions(backend=Half())
+    with pytest.raises(ParameterError, match=r"lacks name \(a string\), check, integrator"):
+        SolverOptions(backend=object())
+
+    class NeedsArgs(_CountingIdas):
+        def __init__(self, scale):
+            super().__init__()
+
+    with pytest.raises(ParameterError, match="cannot be made with no arguments.*pass an instance"):
+        SolverOptions(backend=NeedsArgs)
+
+
+def test_the_command_line_reads_its_choices_from_the_tables(monkeypatch, capsys):
+    """--backend from `BACKENDS` (a row added there is offered, with its help), --dof from the
+    model set's manifest (the help) and the model choice's table (the check)."""
+    from vehicle_eom.runtime.app import cli
+    from vehicle_eom.runtime.integrate.backend import Entry
+
+    base = ["simulate", "--scenario", "paper", "--out", "unused"]
+    monkeypatch.setitem(BACKENDS.entries, "mine", Entry("idas", "IdasBackend", "a row of one's own"))
+    parser = cli.build_parser()
+    assert parser.parse_args([*base, "--backend", "mine"]).backend == "mine"
+    monkeypatch.setattr(cli, "_shipped_choices", lambda: {"approach": ["1"], "tyre": ["mf"], "dof": ["smooth", "x"]})
+    with pytest.raises(SystemExit):
+        cli.main(["simulate", "--help"])
+    shown = " ".join(capsys.readouterr().out.split())
+    assert "mine (a row of one's own)" in shown
+    assert "degrees of freedom: smooth (12 DOF" in shown and ", x (a --generated DIR" in shown
+    monkeypatch.undo()
+    assert cli.main([*base, "--dof", "bogus", "--no-plots"]) != 0
+    assert "dof 'bogus' is not a choice; choose one of smooth, variable" in capsys.readouterr().err

@@ -119,8 +119,10 @@ def test_the_cache_is_bounded(short):
 def test_compiled_is_the_default_and_compiled_false_interprets(short, cache):
     assert ModelChoice().compiled
     assert ve.simulate(short).meta["compiled"]
-    sol = ve.simulate(short, compiled=False, options=SolverOptions(compiled=True))  # the choice decides the mode
-    assert not sol.meta["compiled"]
+    assert not ve.simulate(short, compiled=False, options=SolverOptions(rtol=1e-6)).meta["compiled"]
+    assert not ve.simulate(short, options=SolverOptions(compiled=False)).meta["compiled"]  # the options' mode
+    with pytest.raises(ParameterError, match=r"SolverOptions\(compiled=True\) and the model choice's compiled=False"):
+        ve.simulate(short, compiled=False, options=SolverOptions(compiled=True))  # two modes: refused
     r = ModelChoice(compiled=False).resolve(short)
     assert not r.simulator().options.compiled and r.options(SolverOptions(rtol=1e-8)).rtol == 1e-8
     parser = build_parser()

@@ -119,9 +119,10 @@ def test_every_parameter_used_by_some_variant(model):
 def test_quantity_may_not_shadow_a_parameter():
     from vehicle_eom.derive import elements as el
     from vehicle_eom.derive.kinematics import build_kinematics
+    from vehicle_eom.derive.model import elements
     from vehicle_eom.derive.symbols import SymbolTable
 
-    ctx = el.ModelContext(build_kinematics(SymbolTable()))
+    ctx = el.ModelContext(build_kinematics(SymbolTable(el.assemble(elements("a1-mf")))))
     with pytest.raises(ValueError, match="shadow"):
         ctx.define("h", sp.Integer(1), "m", "clashes with the centre-of-mass height")
 

@@ -178,9 +178,17 @@ def test_stopping_distance_gradient_equals_central_differences_of_the_procedure(
 
 @pytest.mark.slow
 def test_optimise_meets_a_stopping_distance_target():
+    """The README's optimise example: the optimum and the number of evaluations it quotes."""
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    quoted = re.search(r"the drag coefficient, 0\.42 →\s+([0-9.]+) kg/m, in (\d+) evaluations", readme)
+    assert quoted, "the README's optimise example lost its figures"
     res = ve.optimise("braking", {"stopping_distance": 62.0}, ["w_x"], progress=None)
     assert res.success and res.kpis["stopping_distance"] == pytest.approx(62.0, rel=1e-3)
-    assert res.optimum["w_x"] > 1.0  # more drag: a shorter stop
+    assert res.start["w_x"] == 0.42 and res.optimum["w_x"] > 1.0  # more drag: a shorter stop
+    assert f"{res.optimum['w_x']:.4g}" == quoted.group(1) and len(res.history) == int(quoted.group(2))
 
 
 @pytest.mark.slow

@@ -8,6 +8,7 @@ import pytest
 from vehicle_eom.runtime.app.cli import main
 from vehicle_eom.runtime.errors import DataError, ParameterError
 from vehicle_eom.runtime.inputs.data import read_measurement
+from vehicle_eom.runtime.inputs.params import read_parameter_file
 from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
 from vehicle_eom.runtime.run import prepare
 from vehicle_eom.runtime.studies.fit import (
@@ -151,6 +152,10 @@ def test_cli_fit_writes_report_and_flags_non_convergence(tmp_path, paper2):
     assert main([*fit_args, "--sigma", "v=0.05,n_d=10", "--out", str(out)]) == 0
     for name in ("fitted.toml", "report.md", "report.json", "fit_experiment0.png"):
         assert (out / name).exists()
+    # the estimates alone: no Magic Formula 6.1 coefficient of the mf61 variants, no default
+    written = set(read_parameter_file(out / "fitted.toml", model.manifest))
+    assert written == {"alpha", "q1"}
+    assert not any(n.startswith(("front.", "rear.")) for n in written)
     # the fitted file is a parameter file simulate accepts
     sim_args = ["simulate", "--scenario", "paper", "--approach", "2", "--params", str(out / "fitted.toml")]
     assert main([*sim_args, "--out", str(tmp_path / "sim"), "--no-plots"]) == 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ctypes
+import re
 import shlex
 import subprocess
 import zipfile
@@ -63,7 +64,12 @@ def test_the_fmu_passes_fmpy_validation_and_lists_units(exported, capsys):
         assert f" {unit} " in text
     md = read_model_description(str(info.path))
     names = {v.name for v in md.modelVariables}
-    assert set(model.parameter_names) <= names and {"delta_sw", "phi_p", "M_b", "gear", "h_rack"} <= names
+    assert {"delta_sw", "phi_p", "M_b", "gear", "h_rack"} <= names
+    used = [n for n in model.parameter_names if n not in model.info["unused_parameters"]]
+    exposed = [v.name for v in md.modelVariables if v.causality == "parameter"]
+    assert exposed == [*used, "initial_speed", "trim"] and not any(n.startswith("front.") for n in exposed)
+    assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", md.generationDateAndTime)
+    assert "Generation Date None" not in text and f"Generation Date    {md.generationDateAndTime}" in text
     assert md.modelExchange.providesDirectionalDerivative
     with zipfile.ZipFile(info.path) as zf:
         listed = set(zf.namelist())

@@ -62,7 +62,7 @@ def test_deriving_is_deterministic_across_hash_seeds(tmp_path):
 def test_failed_derive_leaves_previous_set_intact(small_set):
     before = {p.name: p.read_bytes() for p in small_set.rglob("*") if p.is_file()}
     with pytest.raises(DerivationError, match="forced failure"):
-        write_model_set(small_set, ONE * 2, show_progress=False, _fail_after=1)
+        write_model_set(small_set, [*ONE, ModelSpec()], show_progress=False, _fail_after=1)
     after = {p.name: p.read_bytes() for p in small_set.rglob("*") if p.is_file()}
     assert after == before
     leftovers = [p.name for p in small_set.parent.iterdir() if p.name.startswith(".")]

@@ -186,12 +186,12 @@ def test_rankings_leave_out_g_and_the_road_unless_asked_and_mark_parameters_at_z
     assert set(ve.sensitivity("paper", outputs=["v"], output_step=0.5, settings=True)["names"]) >= set(SETTINGS)
     assert "b4" in res.reference  # at zero: normalised by a reference value
     fig = sensitivity_figure(res, "v", top=12)
-    shown = [n for n, _ in res.ranking("v")[:12]]
-    assert "b4" in shown  # b4 ranks high on its reference value
+    shown = [tk.get_text().split()[0] for tk in fig.axes[0].get_yticklabels()]
+    assert "b4" in shown and "b4" not in [n for n, _ in res.ranking("v")]  # shown below the line, ranked apart
     plain = [res["names"].index(n) for n in shown if n not in res.reference]
     assert fig.axes[0].images[0].get_clim()[1] == pytest.approx(np.abs(res["S"]["v"][:, plain]).max())
     assert main(["gradient", "--scenario", "paper", "--of", "v@10", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "to 1 result" not in out and "1 result to" in out and " g " not in out
-    assert "* at zero, normalised by a reference value" in out and "b4" in out
+    assert "* at zero, normalised by a reference value and ranked apart" in out and "; at zero: b4*" in out
     assert main(["gradient", "--scenario", "paper", "--of", "v@10", "--include-settings", "--out", str(tmp_path)]) == 0

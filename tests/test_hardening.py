@@ -194,11 +194,13 @@ def test_readme_lists_every_maneuver_and_its_fields():
     from vehicle_eom.runtime.inputs.maneuvers import KINDS
 
     text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    rows = {line.split("|")[1].strip(" `"): line.split("|")[2] for line in text.splitlines() if line.startswith("| `")}
-    for kind, cls in KINDS.items():
-        assert kind in rows, kind
-        for f in dataclasses.fields(cls):
-            assert f.name in rows[kind], (kind, f.name)
+    lines = [line for line in text.splitlines() if line.startswith("| `")]
+    rows = [(line.split("|")[1].strip(" `"), line.split("|")[2]) for line in lines]
+    for kind, cls in KINDS.items():  # a road kind may share the name (`step`): one of the rows lists the fields
+        cells = [cell for name, cell in rows if name == kind]
+        assert cells, kind
+        names = [f.name for f in dataclasses.fields(cls)]
+        assert any(all(n in cell for n in names) for cell in cells), (kind, names)
 
 
 def _bad_inputs(tmp_path):

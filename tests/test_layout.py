@@ -42,7 +42,9 @@ class Findings:
 
 
 #: Names with a leading underscore that their library documents as public.
-DOCUMENTED = {"os._exit"}  # the process ends without running cleanup (library finalisers)
+#: os._exit: the process ends without running cleanup (library finalisers); super()._print: a
+#: SymPy printer's dispatch, which a printer subclass wraps (derive/shared_trees.py: SharedPrinter)
+DOCUMENTED = {"os._exit", "super()._print"}
 
 
 def _private(name: str) -> bool:

@@ -17,13 +17,15 @@ import pytest
 
 import vehicle_eom as ve
 from vehicle_eom.derive import mf61
-from vehicle_eom.derive.parameters import PARAMETERS
+from vehicle_eom.derive.elements import assemble
+from vehicle_eom.derive.model import elements
 from vehicle_eom.derive.tyre_parameters import AXLES, TYRE_NAMES
 from vehicle_eom.runtime.inputs.tir import read_tir
 from vehicle_eom.runtime.procedures import handling
 from vehicle_eom.runtime.tyre import SAMPLE_DIR, Tyre
 
 SAMPLE = SAMPLE_DIR / "externdata_sample_225_50R17.tir"
+PARAMETERS = assemble(elements("a1-mf61")).parameters  # the variant's table, assembled from its elements
 DEFAULTS = {p.name: p.default for p in PARAMETERS}
 SIDE = {1: "left", 2: "right", 3: "left", 4: "right"}
 AXLE = {1: "front", 2: "front", 3: "rear", 4: "rear"}

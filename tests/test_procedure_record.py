@@ -160,7 +160,8 @@ def test_procedure_gradient_command_takes_include_settings_and_marks_zeros(monke
     assert main(["procedure", "braking", "--gradient", "--include-settings", "--out", str(tmp_path / "b")]) == 0
     assert {"g", "alpha_x", "alpha_y"} <= set(seen[-1])
     out = capsys.readouterr().out
-    assert "alpha_x* 7" in out and "* at zero, normalised by a reference value: alpha_x 0.5" in out
+    assert "; at zero: alpha_x* 7" in out and "rises with p" in out  # listed apart, signed
+    assert "* at zero, normalised by a reference value and ranked apart: alpha_x 0.5" in out
     grads = json.loads((tmp_path / "b" / "kpi_gradients.json").read_text())
     assert "g" in grads["stopping_distance"]["gradient"]
     assert "g" not in json.loads((tmp_path / "a" / "kpi_gradients.json").read_text())["stopping_distance"]["gradient"]
@@ -203,3 +204,44 @@ def test_the_kpi_gradient_chart_and_json_carry_each_kpis_value_and_unit(monkeypa
     assert titles == [f"stopping_distance = {value:.4g} m"]
     assert "(p / KPI) dKPI/dp [-]" in labels[0] and "stopping_distance [m]" in labels[0]
     assert json.loads((tmp_path / "kpi_gradients.json").read_text())["stopping_distance"]["unit"] == "m"
+
+
+def _own_record(function, gradient=None):
+    kpis = {"lap_time_s": ("s", "time of one lap")}
+    why = {} if gradient is not None else {"lap_time_s": "not differentiated"}
+    return Procedure(name="own-lap", standard="a test of one's own", summary="one lap", function=function,
+                     gradient=gradient, kpis=kpis, not_differentiable=why)  # fmt: skip
+
+
+def test_a_record_names_a_function_outside_the_package_by_dotted_path_or_callable(tmp_path, monkeypatch):
+    pkg = tmp_path / "own_tests_pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "laps.py").write_text(
+        "def lap(speed_kmh=80.0):\n    return {'lap_time_s': 3600.0 / speed_kmh}\n\n"
+        "def lap_gradient(result, free):\n    return {'kpi': 'lap_time_s', 'gradient': {n: 0.5 for n in free}}\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    rec = _own_record("own_tests_pkg.laps:lap", gradient="own_tests_pkg.laps:lap_gradient")
+    assert repr(rec.function) == "own_tests_pkg.laps:lap"
+    assert rec(speed_kmh=120.0) == {"lap_time_s": 30.0}
+    got = rec.gradients(rec(), free=["m"])
+    assert got == {"lap_time_s": {"kpi": "lap_time_s", "gradient": {"m": 0.5}, "unit": "s"}}
+
+    def lap(speed_kmh=80.0):
+        return {"lap_time_s": 1.0}
+
+    by_callable = _own_record(lap)
+    assert by_callable(speed_kmh=1.0) == {"lap_time_s": 1.0}
+    assert by_callable.function.resolve() is lap and "lap" in repr(by_callable.function)
+
+
+def test_a_record_of_ones_own_with_a_bad_function_is_named():
+    with pytest.raises(ve.ParameterError, match=r"function 'laps\.lap' is not a dotted path: write it as"):
+        _own_record("laps.lap")
+    with pytest.raises(ve.ParameterError, match="give a callable or a dotted path"):
+        _own_record(42)
+    with pytest.raises(ve.ParameterError, match="cannot import the module no_such_module_xyz"):
+        _own_record("no_such_module_xyz:lap")()
+    with pytest.raises(ve.ParameterError, match="has no function 'no_such_function'"):
+        _own_record("vehicle_eom.runtime.procedures.record:no_such_function")()

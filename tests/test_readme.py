@@ -134,13 +134,24 @@ def test_every_readme_python_block_runs_as_copied(tmp_path):
     assert "warning" not in (res.stdout + res.stderr).lower(), res.stdout[-2000:] + res.stderr[-2000:]
 
 
-def test_the_readme_mass_example_ends_slower():
-    """The API example's heavier car ends slower than the default one (same fuel, more mass)."""
+@pytest.mark.slow
+def test_the_readme_mass_example_ends_slower(tmp_path, monkeypatch, capsys):
+    """The README's first Python block, run as copied: the heavier car (its Parameters set on the
+    defaults) ends slower than the paper scenario's, whose calibrated q0, q1, alpha it keeps."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    first = python_blocks()[0]
+    assert 've.Parameters.defaults().updated({"m": 1700.0})' in first and "more mass: slower" in first
+    monkeypatch.chdir(tmp_path)
+    exec(compile(first, "README.md", "exec"), {})  # noqa: S102 - the README's own code
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    light, heavy = (float(x) for x in re.fullmatch(r"1400 kg (\S+) m/s, 1700 kg (\S+) m/s", line).groups())
+    assert light == pytest.approx(15.0, abs=5e-3) and heavy < light - 0.5, line
     import vehicle_eom as ve
 
-    assert '{"m": 1700.0}' in README
-    light, heavy = (ve.simulate("paper", approach="2", params={"m": m})["v"][-1] for m in (1400.0, 1700.0))
-    assert light == pytest.approx(15.0, abs=5e-3) and heavy < light - 0.5
+    dict_run = ve.simulate("paper", approach="2", params={"m": 1700.0})["v"][-1]
+    assert heavy == pytest.approx(dict_run, abs=5e-3)  # a Parameters and a dict of what it sets agree
 
 
 def _help(argv, capsys) -> str:

@@ -85,7 +85,8 @@ def test_sensitivity_result_reads_as_the_dict_it_was(sens):
     assert sens["S"]["v"] is sens.S["v"] and sens["S"]["v"].shape == (4, 3)
     assert sens["names"] == ["m", "q1", "b4"] and sens.get("reference") == sens.reference
     assert set(sens.reference) == {"b4"}
-    assert sens.ranking("v") == ranking(sens, "v") and {n for n, _ in sens.ranking("v")} == {"m", "q1", "b4"}
+    assert sens.ranking("v") == ranking(sens, "v") and {n for n, _ in sens.ranking("v")} == {"m", "q1"}
+    assert [n for n, _ in sens.ranking_at_zero("v")] == ["b4"]  # at zero: ranked apart
     assert sens.units["v"] == "m/s" and sens.units["m"] == "kg"
     with pytest.raises(KeyError, match="keys: t, names"):
         sens["x"]

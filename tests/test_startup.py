@@ -1,5 +1,6 @@
 """Start-up of the command and the package: ``--help`` and ``--version`` import none of the
-numerics, and a Ctrl-C or SIGTERM at any moment of a command exits 130 with one line."""
+numerics, and a Ctrl-C or SIGTERM at any moment of a command, from the console command's
+first module on, exits 130 with one line (before that, the interpreter's own death by it)."""
 
 from __future__ import annotations
 
@@ -44,28 +45,76 @@ def test_import_vehicle_eom_is_lazy_and_its_dir_is_the_api():
         ve.no_such_thing  # noqa: B018
 
 
+LONG = ('[scenario]\nname = "long"\nduration = 50000.0\noutput_step = 10.0\n[inputs]\nphi_p = 0.05\n'
+        '[inputs.delta_sw]\nkind = "sine"\namplitude = 0.3\nfrequency = 1.0\n')  # fmt: skip
+LINE = "interrupted; files on disk are unchanged or complete"
+
+
 def _command() -> list[str]:
     script = Path(sys.executable).with_name("vehicle-eom")
     if script.exists() or shutil.which("vehicle-eom"):
         return [str(script if script.exists() else shutil.which("vehicle-eom"))]
-    return [sys.executable, "-m", "vehicle_eom.runtime.app.cli"]
+    return [sys.executable, "-c", "from vehicle_eom.runtime.app.console import entry; entry()"]
 
 
-@pytest.mark.parametrize("sig, after", [(signal.SIGINT, 0.3), (signal.SIGINT, 1.0), (signal.SIGTERM, 0.6)])
-def test_an_interrupt_at_start_up_exits_130_with_one_line(sig, after, tmp_path):
-    """During the imports, the model's loading or the run: never a traceback."""
+def _start(tmp_path) -> subprocess.Popen:
+    """`vehicle-eom simulate` of a run that outlasts every test here (50000 s of simulated time)."""
+    (tmp_path / "long.toml").write_text(LONG)
     env = dict(os.environ, PYTHONWARNINGS="ignore")
-    proc = subprocess.Popen([*_command(), "simulate", "--scenario", "paper", "--out", str(tmp_path / "o")],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)  # fmt: skip
+    return subprocess.Popen([*_command(), "simulate", "--scenario", str(tmp_path / "long.toml"), "--out",
+                             str(tmp_path / "o")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env)  # fmt: skip
+
+
+def _handler_installed(pid: int) -> bool:
+    """Whether process ``pid`` has a handler on SIGTERM (Linux: SigCgt of /proc/PID/status), which the
+    console command's first module installs: the sign that the process runs vehicle-eom's own code."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+    return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="waits for the handler through /proc (Linux)")
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("after", [0.0, 0.3, 1.0])
+def test_an_interrupt_at_start_up_exits_130_with_one_line(sig, after, tmp_path):
+    """From the moment the handler is in place (the console command's first module), during the
+    command line's imports, the model's loading or the run: 130, one line, never a traceback."""
+    proc = _start(tmp_path)
+    try:
+        deadline = time.monotonic() + 60
+        while not _handler_installed(proc.pid):
+            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+            time.sleep(0.002)
+        time.sleep(after)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and err.strip().splitlines() == [LINE], err
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("after", [0.0, 0.05, 0.15])
+def test_an_interrupt_before_the_handler_ends_the_process_by_the_signal(sig, after, tmp_path):
+    """Earlier, while the interpreter itself starts, the signal ends the process as the interpreter
+    does (killed by the signal); from the handler on, 130 and the one line. Nothing else, at any speed."""
+    proc = _start(tmp_path)
     time.sleep(after)
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=30)
-    if proc.returncode == 0:  # the run finished before the signal came: nothing to check
-        pytest.skip("the run ended before the signal")
-    assert proc.returncode == 130, err
-    assert "Traceback" not in err and err.strip().splitlines() == [
-        "interrupted; files on disk are unchanged or complete"
-    ], err
+    try:
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    # the interpreter's own start-up fails on a Ctrl-C while it imports `site` (status 1, its own words)
+    in_site = sig == signal.SIGINT and proc.returncode == 1 and "init_import_site" in err
+    assert proc.returncode in (130, -sig) or in_site, err
+    if proc.returncode == 130:
+        assert "Traceback" not in err and err.strip().splitlines() == [LINE], err
 
 
 def test_bench_startup_times_the_three_commands(capsys):

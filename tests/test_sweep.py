@@ -174,14 +174,15 @@ def test_compiled_sensitivities_match_finite_differences():
     assert r["method"] == "compiled, no second-order terms"
     ref = Simulator(model, SolverOptions(rtol=1e-10, atol=1e-11))
     for j, n in enumerate(names):
-        fd = _central_differences(ref, sc, p, n)
+        # steps of 1e-3 p: at 1e-4 p the tight runs' own noise moves the differences of mu by 1.3e-4
+        fd = _central_differences(ref, sc, p, n, h_rel=1e-3)
         assert np.abs(r["dy_dp"]["v"][:, j] - fd).max() <= 1e-4 * np.abs(fd).max(), n  # measured <= 5.1e-5
 
 
 def test_sensitivity_to_a_parameter_at_zero():
     """b4 = 0 (the omega^2 term of Approach 1's fuel map): a unit seed would put 1e8 into
     the sensitivity states and IDAS's initialisation failed; the seed now has the
-    parameter's natural scale."""
+    change that moves the fuel map by its own value at the trimmed start, q_c / omega_p^2."""
     from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
     from vehicle_eom.runtime.run import prepare
     from vehicle_eom.runtime.studies.sensitivity import local_sensitivities
@@ -191,9 +192,13 @@ def test_sensitivity_to_a_parameter_at_zero():
     r = local_sensitivities(Simulator(model), sc, p, ["v"], ["b4", "m", "alpha_x"], dt=0.5)
     assert set(r["reference"]) == {"b4", "alpha_x"}  # m is normalised by itself
     assert r["reference"]["alpha_x"] == (0.5, "half range")  # the slope's range is +-0.5 rad
-    assert r["reference"]["b4"][1] == "natural scale" and 1e-10 < r["reference"]["b4"][0] < 1e-6
+    start = Simulator(model).run(
+        inputs=sc.inputs, parameters=p, duration=0.5, output_step=0.5, initial_speed=sc.initial_speed
+    )  # eq 16 at t = 0, from the run's own outputs: q_c and omega_p = i_p omega_d
+    omega_p = p[model.parameter_names.index("i_p")] * start["omega_d"][0]
+    assert r["reference"]["b4"] == (pytest.approx(start["q_c"][0] / omega_p**2, rel=1e-6), "map scale")
     ref = Simulator(model, SolverOptions(rtol=1e-10, atol=1e-11))
-    fd = _central_differences(ref, sc, p, "b4", h=1e-12)  # natural scale about 2e-8
+    fd = _central_differences(ref, sc, p, "b4", h=1e-12)  # map scale about 2.5e-9
     assert np.abs(fd).max() > 0
     assert np.abs(r["dy_dp"]["v"][:, 0] - fd).max() <= 1e-4 * np.abs(fd).max()
 

@@ -23,6 +23,7 @@ from vehicle_eom.runtime.errors import ParameterError, ScenarioError, TyreFileEr
 from vehicle_eom.runtime.inputs.params import parameter_file_tyres, read_parameter_file
 from vehicle_eom.runtime.inputs.scenario import load_scenario, scenario_from_dict
 from vehicle_eom.runtime.inputs.tir import read_tir
+from vehicle_eom.runtime.inputs.tir_keys import VALUE_RANGES
 from vehicle_eom.runtime.inputs.tyre_params import RELAXATION, left_out_of_rankings, tyre_parameters, tyre_setup
 from vehicle_eom.runtime.solution import Solution
 from vehicle_eom.runtime.tyre import NUMPY, Tyre
@@ -118,10 +119,10 @@ def test_the_side_follows_tyreside_and_use_mode_and_missing_relaxation_is_noted(
 def test_every_command_that_loads_a_model_takes_tir():
     parser = build_parser()
     for command, rest in COMMANDS.items():
-        args = parser.parse_args([command, *rest, "--tir", "f.tir,r.tir"])
-        assert args.tir == "f.tir,r.tir", command
+        args = parser.parse_args([command, *rest, "--tir", str(MF61_FILE), "--tir", str(PAC_FILE)])
+        assert args.tir == [str(MF61_FILE), str(PAC_FILE)], command
         if command != "compare":  # compare passes it to run_comparison by name
-            assert _model(args)["tir"] == "f.tir,r.tir", command
+            assert _model(args)["tir"] == (str(MF61_FILE), str(PAC_FILE)), command
 
 
 def test_tir_takes_one_file_or_a_pair_and_refuses_another_tyre_law(tmp_path):
@@ -134,7 +135,7 @@ def test_tir_takes_one_file_or_a_pair_and_refuses_another_tyre_law(tmp_path):
         ModelChoice(tir=MF61_FILE, tyre="tanh")
     with pytest.raises(ParameterError, match=r"--variant a2-mf has the mf tyre; leave --tir out or choose a mf61"):
         ModelChoice(tir=MF61_FILE, variant="a2-mf")
-    with pytest.raises(ParameterError, match="FRONT.tir or FRONT.tir,REAR.tir"):
+    with pytest.raises(ParameterError, match="FRONT.tir, or FRONT.tir and REAR.tir"):
         ModelChoice(tir=[MF61_FILE, PAC_FILE, MF61_FILE])
 
 
@@ -201,8 +202,9 @@ def test_tyre_files_apply_first_and_every_named_value_overrides_them(tmp_path):
     # only the parameter file's [tyres]: its files, relative to it
     r2 = ModelChoice(tyre="mf61", params=[car]).resolve(sc)
     assert r2.tyres.files["rear"] == MF61_FILE and r2.values["front.LMUY"] == 0.7
-    with pytest.raises(ParameterError, match=r"parameter file .*car.toml \[tyres\] names tyre files, which need"):
+    with pytest.raises(ParameterError, match=r"parameter file .*car.toml \[tyres\] gives Magic Formula 6.1 tyres"):
         ModelChoice(tyre="mf", params=[car]).resolve(sc)
+    assert ModelChoice(params=[car]).resolve(sc).variant == "a1-mf61"  # the files alone choose the mf61 tyre
     # what a run records for its range warnings: the files, or the defaults' file; nothing without the tyre
     from vehicle_eom.runtime.tyre_ranges import run_tyres
 
@@ -316,3 +318,263 @@ def test_params_lists_the_values_tyre_files_set_under_the_named_ones(tmp_path, c
     assert rows["rear.pac2002"]["value"] == 1.0 and rows["front.LKY"]["value"] == 1.25  # the named value wins
     assert rows["front.LKY"]["source"] == str(car)
     assert rows["m"]["source"] != str(PAC_FILE)
+
+
+# --- files that read well but poison every result ------------------------------------------
+
+
+def with_value(tmp_path: Path, key: str, value: str, source: Path = MF61_FILE, name: str = "v.tir") -> Path:
+    """A copy of ``source`` with ``KEY = value``: the line replaced, or added after its section's header."""
+    from vehicle_eom.runtime.inputs.tir import _KEY_SECTIONS
+
+    lines = source.read_text(encoding="latin-1").splitlines()
+    at = [i for i, line in enumerate(lines) if line.split("=", 1)[0].strip().upper() == key and "=" in line]
+    if at:
+        lines[at[0]] = f"{key} = {value}"
+    else:
+        section = _KEY_SECTIONS[key][0]
+        head = next((i for i, line in enumerate(lines) if line.strip().upper() == f"[{section}]"), None)
+        if head is None:  # a section the file does not have
+            lines += [f"[{section}]", f"{key} = {value}"]
+        else:
+            lines.insert(head + 1, f"{key} = {value}")
+    path = tmp_path / name
+    path.write_text("\n".join(lines) + "\n", encoding="latin-1")
+    return path
+
+
+def _line(path: Path, key: str) -> int:
+    return next(i for i, t in enumerate(path.read_text(encoding="latin-1").split("\n"), 1)
+                if t.split("=", 1)[0].strip() == key)  # fmt: skip
+
+
+@pytest.mark.parametrize("key, value", [("PDY1", "nan"), ("PKY1", "-inf"), ("PDX1", "1e400"), ("QSX1", "-NaN")])
+def test_a_value_that_is_not_finite_is_an_error_naming_file_line_and_key(tmp_path, capsys, key, value):
+    path = with_value(tmp_path, key, value)
+    expected = rf"^{path}:{_line(path, key)}: {key}: '{value}' is not a finite number; write"
+    for read in (read_tir, Tyre.from_tir, tyre_parameters):
+        with pytest.raises(TyreFileError, match=expected):
+            read(path)
+    out = tmp_path / "out"
+    assert main(["tyre", "--tir", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{path}:{_line(path, key)}: {key}:" in err[0] and not (out / "tyre.json").exists()
+
+
+def test_a_value_that_overflows_in_si_units_is_an_error(tmp_path):
+    text = MF61_FILE.read_text(encoding="latin-1").replace("LENGTH              = 'meter'", "LENGTH = 'km'")
+    path = tmp_path / "km.tir"
+    path.write_text(text.replace("UNLOADED_RADIUS          = 0.3135", "UNLOADED_RADIUS = 1e306"), encoding="latin-1")
+    with pytest.raises(TyreFileError, match=rf"{path}:\d+: UNLOADED_RADIUS: '1e306' overflows in SI units"):
+        read_tir(path)
+
+
+def _bad_value(bound: str) -> str:
+    return "-1" if bound == ">= 0" else "0"
+
+
+@pytest.mark.parametrize("key", sorted(VALUE_RANGES))
+def test_every_value_the_equations_divide_by_is_range_checked_with_the_range_in_the_message(tmp_path, key):
+    bound, _, _ = VALUE_RANGES[key]
+    path = with_value(tmp_path, key, _bad_value(bound))
+    with pytest.raises(TyreFileError) as err:
+        read_tir(path, check=False)  # the values are checked even without the forces' check
+    text = str(err.value)
+    assert text.startswith(f"{path}:{_line(path, key)}: {key}: {_bad_value(bound)} is out of range: it must be "
+                           f"{bound} (range "), text  # fmt: skip
+    assert "\n" not in text
+    # the file's own value, and a value just inside the range, read
+    inside = with_value(tmp_path, key, "0" if bound == ">= 0" else "1.5", name="in.tir")
+    assert read_tir(inside, check=False).values[key] == float("0" if bound == ">= 0" else "1.5")
+
+
+def test_a_zero_nominal_load_or_pressure_never_reaches_the_equations(tmp_path, capsys):
+    for key in ("FNOMIN", "NOMPRES"):
+        path = with_value(tmp_path, key, "0", name=f"{key}.tir")
+        code = main(["simulate", "--scenario", "paper", "--out", str(tmp_path / "o"), "--tir", str(path)])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(err) == 1 and f"{path}:{_line(path, key)}: {key}: 0 is out of range" in err[0]
+    pac = with_value(tmp_path, "NOMPRES", "0", source=PAC_FILE, name="pac.tir")  # PAC2002's NOMPRES divides too
+    with pytest.raises(TyreFileError, match=r"NOMPRES: 0 is out of range"):
+        tyre_parameters(pac)
+    swapped = with_value(tmp_path, "FZMIN", "20000", name="fz.tir")
+    with pytest.raises(TyreFileError, match=rf"{swapped}:{_line(swapped, 'FZMIN')}: FZMIN: 20000 is not below FZMAX"):
+        read_tir(swapped)
+
+
+@pytest.mark.parametrize(
+    "source, key, value, quantity",
+    [(MF61_FILE, "PKX3", "-20000", "Fx is nan"), (PAC_FILE, "PKX3", "-20000", "Fx is nan"),
+     (MF61_FILE, "PDY1", "30", "|Fy| / Fz = 30"), (MF61_FILE, "QSX1", "1e4", "Mx ="),
+     (MF61_FILE, "QDZ1", "1e3", "Mz =")],
+    ids=["overflow", "overflow-pac2002", "friction", "overturning", "aligning"],
+)  # fmt: skip
+def test_forces_that_overflow_or_no_tyre_has_name_the_file_and_the_coefficient(tmp_path, source, key, value, quantity):
+    path = with_value(tmp_path, key, value, source=source)
+    with pytest.raises(TyreFileError) as err:
+        Tyre.from_tir(path)
+    text = str(err.value)
+    assert text.startswith(f"{path}: the tyre's forces over the file's own ranges are not plausible: ")
+    assert "\n" not in text
+    assert quantity in text and f"{key} = {value} (line {_line(path, key)}) makes it so" in text, text
+    tyre = Tyre(read_tir(path, check=False))  # check=False reads it, to look at
+    with np.errstate(all="ignore"):
+        forces = tyre.forces(np.linspace(-1, 1, 21), 0.3, np.linspace(200, 9000, 21))
+    f = getattr(forces, quantity[:2]) if quantity[:2] in ("Fx", "Mx", "Mz") else forces.Fy
+    assert not np.all(np.isfinite(f)) or np.max(np.abs(f)) > 5 * 200  # the check does not see ghosts
+
+
+def test_the_shipped_files_pass_the_forces_check_on_a_small_grid_over_their_ranges(tmp_path):
+    from vehicle_eom.runtime.inputs import tir_check
+    from vehicle_eom.runtime.inputs.tir_keys import RANGE_PAIRS
+
+    for path in (MF61_FILE, PAC_FILE):
+        tir = read_tir(path)  # checked
+        g = tir_check.grid(tir)
+        assert len(g["Fz"]) <= np.prod(tir_check.GRID) * 2**3  # zero added to three axes, three pressures
+        assert g["Fz"].min() >= tir.ranges["load"][0] and g["Fz"].max() == tir.ranges["load"][1]
+        assert g["kappa"].min() == tir.ranges["slip_ratio"][0] and 0.0 in g["alpha"]
+    # a file without ranges is checked over the defaults
+    limits = {k for pair in RANGE_PAIRS for k in pair}
+    text = "".join(line + "\n" for line in MF61_FILE.read_text(encoding="latin-1").splitlines()
+                   if line.split("=")[0].strip() not in limits)  # fmt: skip
+    (tmp_path / "t.tir").write_text(text, encoding="latin-1")
+    tir = read_tir(tmp_path / "t.tir")
+    assert tir.ranges == {} and tir_check.grid(tir)["Fz"].max() == 2.0 * tir.coefficients["FNOMIN"]
+
+
+# --- encodings and line ends ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("mark", [b"\x85", b"\x0b", b"\x0c", b"\x1c", "\u2028".encode(), b"\x85\xe9"])
+def test_line_numbers_count_only_newlines_whatever_a_comment_holds(tmp_path, mark):
+    data = MF61_FILE.read_bytes().replace(b"$Free tyre radius", b"$Free tyre radius" + mark + b"see below", 1)
+    data = data.replace(b"PKY1                     = -15.324", b"PKY1 = -15.3x", 1)
+    path = tmp_path / "t.tir"
+    path.write_bytes(data)
+    line = data[: data.index(b"PKY1 = -15.3x")].count(b"\n") + 1
+    with pytest.raises(TyreFileError, match=rf"^{path}:{line}: PKY1: '-15.3x' is not a number"):
+        read_tir(path)
+    path.write_bytes(data.replace(b"-15.3x", b"-15.3"))
+    assert read_tir(path).lines["PKY2"] == line + 1
+
+
+def test_a_file_is_decoded_as_it_says_or_as_windows_1252(tmp_path):
+    from vehicle_eom.runtime.inputs.tir import _decode
+
+    text = MF61_FILE.read_text(encoding="latin-1").replace("$Free tyre radius", "$Free tyre radius \u2026 \u20ac", 1)
+    for name, data in (("cp1252", text.encode("cp1252")), ("utf8", text.encode("utf-8")),
+                       ("bom", b"\xef\xbb\xbf" + text.encode("utf-8")), ("utf16", text.encode("utf-16")),
+                       ("declared", ("$ coding: latin-1\n" + text.replace(" \u2026 \u20ac", " \xe9")).encode("cp1252")),
+                       ("crlf", text.replace("\n", "\r\n").encode("cp1252"))):  # fmt: skip
+        path = tmp_path / f"{name}.tir"
+        path.write_bytes(data)
+        assert ("\u2026 \u20ac" in _decode(path)) == (name != "declared"), name
+        shift = name == "declared"
+        assert read_tir(path).lines["PKY1"] == _line(MF61_FILE, "PKY1") + shift, name
+    path = tmp_path / "wrong.tir"
+    path.write_bytes(b"$ coding: utf-8\n" + text.encode("cp1252"))
+    with pytest.raises(TyreFileError, match=rf"{path}:\d+: coding: byte 0x85 is not utf-8 text, as the file declares"):
+        read_tir(path)
+    path.write_bytes(b"$ coding: klingon\n" + text.encode("utf-8"))
+    with pytest.raises(TyreFileError, match=rf"{path}:1: coding: unknown encoding 'klingon'"):
+        read_tir(path)
+
+
+# --- tyre file names with commas, --tir twice ----------------------------------------------------
+
+
+def test_a_file_that_exists_as_given_is_never_split_and_tir_may_be_given_twice(tmp_path, capsys):
+    odd = tmp_path / "my,tyre.tir"
+    odd.write_bytes(MF61_FILE.read_bytes())
+    assert ModelChoice(tir=str(odd)).tir == (odd, odd)
+    args = build_parser().parse_args(["simulate", "--scenario", "paper", "--out", "o", "--tir", str(odd)])
+    assert _model(args)["tir"] == (str(odd),)
+    assert ModelChoice(tir=_model(args)["tir"]).tir == (odd, odd)
+    args = build_parser().parse_args(["simulate", "--scenario", "paper", "--out", "o", "--tir", str(odd),
+                                      "--tir", str(PAC_FILE)])  # fmt: skip
+    assert ModelChoice(tir=_model(args)["tir"]).tir == (odd, PAC_FILE)
+    args = build_parser().parse_args(["simulate", "--scenario", "paper", "--out", "o", "--tir",
+                                      f"{MF61_FILE},{PAC_FILE}"])  # fmt: skip
+    assert ModelChoice(tir=_model(args)["tir"]).tir == (MF61_FILE, PAC_FILE)  # FRONT,REAR still reads
+    with pytest.raises(TyreFileError, match=r"'a,b.tir': no file of that name, nor 'a' nor 'b.tir' .* --tir FRONT.tir "
+                       "--tir REAR.tir"):  # fmt: skip
+        ModelChoice(tir="a,b.tir")
+    code = main(["simulate", "--scenario", "paper", "--out", str(tmp_path / "o"), "--tir", str(odd), "--tir",
+                 str(odd), "--tir", str(odd)])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and "FRONT.tir, or FRONT.tir and REAR.tir" in err and len(err.strip().splitlines()) == 1
+
+
+# --- vendors' keys ----------------------------------------------------------------------------------
+
+
+def test_reading_is_linear_in_a_vendors_keys_and_notes_them_once_per_section(tmp_path, monkeypatch):
+    import difflib
+
+    from vehicle_eom.runtime.app.bench import vendor_file
+
+    calls = {"n": 0}
+    real = difflib.SequenceMatcher.ratio
+
+    def counted(self):
+        calls["n"] += 1
+        return real(self)
+
+    monkeypatch.setattr(difflib.SequenceMatcher, "ratio", counted)
+    counts = {}
+    for n in (1_000, 10_000):
+        tir = read_tir(vendor_file(tmp_path / f"v{n}.tir", n))
+        counts[n], calls["n"] = calls["n"], 0
+        vendor = [note for note in tir.notes if "VENDOR_KEY_0" in note]
+        assert vendor == [f"[MODEL] {', '.join(f'VENDOR_KEY_{k} (line {18 + k})' for k in range(8))} and {n - 8} more "
+                          "are not keys this reader knows; not read"]  # fmt: skip
+    assert counts[10_000] <= counts[1_000] + 10  # the exact comparison runs only for near misses, not per key
+    # a misspelled key among them is still found, at its line
+    path = vendor_file(tmp_path / "typo.tir", 5_000)
+    path.write_text(path.read_text(encoding="latin-1").replace("VENDOR_KEY_4000 ", "TYRESIDEE "), encoding="latin-1")
+    with pytest.raises(TyreFileError, match=rf"{path}:{18 + 4000}: TYRESIDEE: unknown key in \[MODEL\]; did you mean "
+                       "TYRESIDE"):  # fmt: skip
+        read_tir(path)
+
+
+def test_the_misspelling_check_agrees_with_difflib():
+    import difflib
+    import random
+
+    from vehicle_eom.runtime.inputs import tir_keys
+    from vehicle_eom.runtime.inputs.tir import _misspelled
+
+    rng = random.Random(7)
+    for section in ("MODEL", "VERTICAL", "DIMENSION", "STRUCTURAL", "INERTIA"):
+        known = tir_keys.SECTIONS[section]
+        for _ in range(300):
+            k = list(rng.choice(known))
+            for _ in range(rng.randint(0, 4)):
+                i, op = rng.randrange(len(k)), rng.random()
+                if op < 0.4:
+                    k[i] = rng.choice("ABXZ_0139")
+                elif op < 0.7:
+                    k.insert(i, rng.choice("AQ_9\u00c9"))
+                elif len(k) > 2:
+                    del k[i]
+            name = "".join(k)
+            assert (_misspelled([name], known) is not None) == bool(difflib.get_close_matches(name, known, 1, 0.85))
+
+
+def test_a_file_with_100000_vendor_keys_reads(tmp_path):
+    from vehicle_eom.runtime.app.bench import vendor_file
+
+    tir = read_tir(vendor_file(tmp_path / "v.tir", 100_000))
+    assert tir.coefficients == read_tir(MF61_FILE).coefficients
+    assert tir.lines["PKY1"] == _line(MF61_FILE, "PKY1") + 100_000
+    assert sum("and 99992 more" in n for n in tir.notes) == 1
+
+
+def test_peak_friction_and_forces_print_plain_floats_with_units():
+    tyre = Tyre.from_tir(MF61_FILE)
+    mu = tyre.peak_friction(4000.0)
+    assert repr(mu) == f"PeakFriction(mu_x={float(mu.mu_x):.6g} (-), mu_y={float(mu.mu_y):.6g} (-))"
+    assert "np." not in repr(tyre.peak_friction(np.array([3000.0, 4000.0])))
+    text = repr(tyre.forces(0.05, 0.02, 4000.0))
+    assert "np." not in text and text.startswith("TyreForces(Fx=") and " N, Fy=" in text and " N*m)" in text

@@ -22,8 +22,9 @@ from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.integrate import trim
 from vehicle_eom.runtime.model import load_model
 
-WHEEL_INPUTS = ["M_b_fl", "M_b_fr", "M_b_rl", "M_b_rr", "mu_fl", "mu_fr", "mu_rl", "mu_rr"]
-WHEEL_DEFAULTS = (0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0)
+ROAD_INPUTS = [f"{n}{i}" for i in range(1, 5) for n in ("z_road", "sx_road", "sy_road")]  # the runtime sets them
+WHEEL_INPUTS = ["M_b_fl", "M_b_fr", "M_b_rl", "M_b_rr", "mu_fl", "mu_fr", "mu_rl", "mu_rr", *ROAD_INPUTS]
+WHEEL_DEFAULTS = (0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0) + (0.0,) * len(ROAD_INPUTS)
 
 
 @pytest.fixture(scope="module")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 
+import numpy as np
 import pytest
 
 from vehicle_eom.runtime.fmu.description import Variable, base_units, derivative_unit, model_description
@@ -104,3 +105,33 @@ def test_model_structure_lists_1_based_indices_and_dependencies():
     assert [(u.get("index"), u.get("dependencies")) for u in ders] == [("2", "1 3")]
     init = ms.find("InitialUnknowns").findall("Unknown")
     assert [u.get("index") for u in init] == ["2", "4"] and all(u.get("dependencies") is None for u in init)
+
+
+def test_the_generation_time_is_iso_8601_utc_or_left_out():
+    V, plain = _document()
+    assert ET.fromstring(plain).get("generationDateAndTime") is None  # not given: left out, not "None"
+    args = dict(model_name="toy", identifier="toy_id", guid="{abc}", description="a toy", tool="t", variables=V,
+                outputs=[4], derivatives=[2], initial_unknowns=[2, 4], sources=["a.c"], stop_time=3.0,
+                tolerance=1e-6)  # fmt: skip
+    root = ET.fromstring(model_description(**args, generated="2026-12-25T10:00:00Z"))
+    assert root.get("generationDateAndTime") == "2026-12-25T10:00:00Z"
+    with pytest.raises(ValueError, match="ISO 8601 UTC"):
+        model_description(**args, generated="25.12.2026")
+
+
+def test_the_description_lists_only_the_parameters_the_variant_uses(tmp_path, monkeypatch):
+    """An mf variant's FMU has no Magic Formula 6.1 coefficient: the variables come from `_variables`."""
+    from vehicle_eom.runtime.fmu import export
+    from vehicle_eom.runtime.model import load_model
+
+    model = load_model("a2-mf")
+    unused = set(model.info["unused_parameters"])
+    assert any(n.startswith("front.P") for n in unused)
+    lay = export._Layout.of(model, [], model.input_names.index("gear"), 5)
+    x0 = np.zeros(model.nx)
+    u0 = np.zeros(len(model.input_names))
+    u0[model.input_names.index("gear")] = 2
+    V = export._variables(model, lay, [], x0, u0, model.pack_parameters({}), 5.0)
+    params = [v.name for v in V if v.causality == "parameter"]
+    assert params == [n for n in model.parameter_names if n not in unused] + ["initial_speed", "trim"]
+    assert all(v.vr == lay.vr_p + model.parameter_names.index(v.name) for v in V if v.name in model.parameter_names)

@@ -6,6 +6,7 @@ FMPy's schema check), its determinism, and the errors raised before anything is 
 
 from __future__ import annotations
 
+import re
 import xml.etree.ElementTree as ET
 import zipfile
 
@@ -54,7 +55,11 @@ def test_every_state_input_output_and_parameter_is_a_variable_with_its_unit(expo
     svs = {s.get("name"): s for s in root.iter("ScalarVariable")}
     unit = {s.get("name"): next(iter(s)).get("unit") for s in root.iter("ScalarVariable")}
     pinfo = {p["name"]: p for p in model.manifest["parameters"]}
+    unused = set(model.info["unused_parameters"])
+    assert unused and not unused & set(svs)  # only the parameters the variant uses: no MF 6.1 coefficient
     for n in model.parameter_names:
+        if n in unused:
+            continue
         assert svs[n].get("causality") == "parameter"
         want = pinfo[n]["unit"]
         assert unit[n] == (None if want in ("", "-") else want), n
@@ -71,8 +76,9 @@ def test_every_state_input_output_and_parameter_is_a_variable_with_its_unit(expo
         assert name in svs, n
         want = oinfo[n]["unit"]
         assert unit[name] == (None if want in ("", "-") else want), n
-    assert sum(s.get("causality") == "parameter" for s in svs.values()) == len(model.parameter_names) + 2
-    assert info.n_parameters == len(model.parameter_names) and info.n_states == model.nx
+    used = len(model.parameter_names) - len(unused)
+    assert sum(s.get("causality") == "parameter" for s in svs.values()) == used + 2
+    assert info.n_parameters == used and info.n_states == model.nx
     assert float(next(iter(svs["initial_speed"])).get("start")) == 7.0
 
 
@@ -84,12 +90,29 @@ def test_the_description_passes_the_fmi_schema(exported):
 
 def test_value_references_are_unique_and_in_the_wrapper_order(exported, model):
     _, root, _, data_h, _ = exported
-    vrs = [int(s.get("valueReference")) for s in root.iter("ScalarVariable")]
-    assert vrs == list(range(len(vrs)))
+    named = {s.get("name"): int(s.get("valueReference")) for s in root.iter("ScalarVariable")}
+    vrs = list(named.values())
     defines = dict(line.split()[1:3] for line in data_h.splitlines() if line.startswith("#define ") and
                    len(line.split()) == 3)  # fmt: skip
+    # the wrapper's order; an unused parameter's reference VR_P + j is left out, the others keep theirs
+    assert vrs == sorted(set(vrs)) and vrs[-1] == int(defines["VR_TRIM"])
+    vr_p = int(defines["VR_P"])
+    assert vrs[:vr_p] == list(range(vr_p))
+    for j, n in enumerate(model.parameter_names):
+        assert named.get(n, vr_p + j) == vr_p + j
     assert int(defines["NX"]) == model.nx and int(defines["VR_DX"]) == model.nx
-    assert int(defines["VR_GEAR"]) == len(vrs) - 2 and int(defines["VR_TRIM"]) == len(vrs) - 1
+    assert int(defines["VR_GEAR"]) == int(defines["VR_P"]) + len(model.parameter_names) + 1
+    assert int(defines["VR_TRIM"]) == int(defines["VR_GEAR"]) + 1
+
+
+def test_the_description_carries_its_generation_time(exported, monkeypatch):
+    root = exported[1]
+    assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", root.get("generationDateAndTime"))
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1798156800")
+    assert export.generation_time() == "2026-12-25T00:00:00Z"  # reproducible builds: the date they give
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "soon")
+    with pytest.raises(export.FMUError, match="SOURCE_DATE_EPOCH='soon'.*unset it"):
+        export.generation_time()
 
 
 def test_the_zip_is_deterministic(tmp_path):

@@ -91,9 +91,11 @@ def point(model):
     """A trimmed state at 8 m/s in 2nd gear, its inputs and parameters."""
     p = model.pack_parameters({})
     wheels = ("fl", "fr", "rl", "rr")
-    names = ["delta_sw", "phi_p", "M_b", "gear", "clutch", *(f"M_b_{w}" for w in wheels), *(f"mu_{w}" for w in wheels)]
+    road = [f"{n}{i}" for i in range(1, 5) for n in ("z_road", "sx_road", "sy_road")]  # the plane: 0
+    names = ["delta_sw", "phi_p", "M_b", "gear", "clutch", *(f"M_b_{w}" for w in wheels), *(f"mu_{w}" for w in wheels),
+             *road]  # fmt: skip
     assert list(model.input_names) == names
-    u0 = np.array([0.05, 0.1, 0.0, 2.0, 1.0] + [0.0] * 4 + [1.0] * 4)
+    u0 = np.array([0.05, 0.1, 0.0, 2.0, 1.0] + [0.0] * 4 + [1.0] * 4 + [0.0] * len(road))
     x0, z0 = trim.trim_state(model, p, u0, 8.0, 2)
     return np.asarray(x0, float).ravel(), np.asarray(z0, float).ravel(), u0, p
 

@@ -51,7 +51,7 @@ def test_approach_2_is_refused():
     lon.require_engine_on_rack(SimpleNamespace(model=SimpleNamespace(spec={"approach": "1"})))
 
 
-@pytest.mark.parametrize("kwargs, match", [({"speed_kmh": 10.0}, "speed must be between"),
+@pytest.mark.parametrize("kwargs, match", [({"speed_kmh": 10.0}, "speed_kmh must be between"),
                                            ({"deceleration": 20.0}, "deceleration must be between")])  # fmt: skip
 def test_braking_refuses_settings_out_of_range(kwargs, match):
     with pytest.raises(ParameterError, match=match):

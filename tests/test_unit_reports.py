@@ -102,9 +102,14 @@ def test_animate_writes_a_gif_and_refuses_what_it_cannot_draw(run, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.gif"]
 
 
-def test_animate_a_10_s_run_in_seconds_with_a_progress_bar(tmp_path, capfd):
-    """126 frames of a 10 s run (12.5 per second), static parts drawn once: well under 30 s."""
+def test_animate_a_10_s_run_in_seconds_with_a_progress_bar(tmp_path, capfd, monkeypatch):
+    """126 frames of a 10 s run (12.5 per second), static parts drawn once: well under 30 s; the bar
+    is drawn on a terminal (here: standard error taken for one), never in a pipe."""
     import time
+
+    from vehicle_eom.runtime import progress
+
+    monkeypatch.setattr(progress, "shown", lambda stream=None: True)
 
     from PIL import Image
 
@@ -172,6 +177,7 @@ def test_dynamic_fit_report_files(model, tmp_path):
 
     fitted = read_parameter_file(tmp_path / "fitted.toml", model.manifest)
     assert fitted["alpha"] == pytest.approx(1.2) and fitted["q1"] == pytest.approx(2e-5)
+    assert set(fitted) == set(res.estimate)  # the estimates only: never the defaults over a scenario's values
 
 
 class _MapFit:
@@ -192,6 +198,9 @@ def test_map_fit_report_files(model, tmp_path):
     fit_report.write_map_report(tmp_path, [_MapFit({"a1": values["a1"]})], model.manifest, values, data)
     assert {"fitted.toml", "report.json", "report.md", "map_family.png"} <= {p.name for p in tmp_path.iterdir()}
     assert "## eq15: n = 30, R² = 0.999000" in (tmp_path / "report.md").read_text()
+    from vehicle_eom.runtime.inputs.params import read_parameter_file
+
+    assert read_parameter_file(tmp_path / "fitted.toml", model.manifest) == {"a1": values["a1"]}
 
 
 def _sensitivity():
@@ -214,8 +223,18 @@ def test_sensitivity_figure_and_report(tmp_path):
     assert {"report.md", "ranking.json", "sensitivities.npz", "sensitivity_v.png"} <= {
         p.name for p in tmp_path.iterdir()
     }
-    rank = json.loads((tmp_path / "ranking.json").read_text())["v"]
-    assert rank[0][0] == "m" and rank[0][1] == pytest.approx(0.5, rel=1e-12)  # mean of 0.5 t over [0, 2]
+    doc = json.loads((tmp_path / "ranking.json").read_text())
+    rank = doc["ranking"]["v"]
+    # signed: m's S = -0.5 t has the time-averaged |S| 0.5 (mean of 0.5 t over [0, 2]) and falls with m
+    assert (
+        rank[0][0] == "m"
+        and rank[0][1] == pytest.approx(-0.5, rel=1e-12)
+        and rank[1][0] == "mu"
+        and rank[1][1] == pytest.approx(0.1)
+    )
+    assert doc["at_zero"]["v"] == [["k_s", 0.0]] and "+ means" in doc["score"]  # apart, not ranked with m, mu
+    text = (tmp_path / "report.md").read_text()
+    assert "signed: + means" in text and "| 1 | m | -0.5 |" in text and "| k_s | 1000 (typical) | 0 |" in text
     npz = np.load(tmp_path / "sensitivities.npz")
     assert np.array_equal(npz["S_v"], res.S["v"])
 

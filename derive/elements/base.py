@@ -1,30 +1,154 @@
-"""What a force element is, and the context it builds its loads in.
+"""The element base: what an element declares and brings, and the context it builds its loads in.
 
-A force element is a small object with ``to_loads(ctx)``: it may define named
-quantities (``ctx.define``), extra states (``ctx.add_state``) and elastic energy
-(``ctx.add_potential``), and returns a list of ``sympy.physics.mechanics`` loads
-(``Force(point, vector)``, ``Torque(frame, vector)``). The model is the list of its
-elements; the Lagrange and Kane formulations just join the lists.
+An element (a subclass of `Element`, the package's and a user's alike) declares
+
+- ``coordinates``: generalised coordinates it adds (`Coordinate`: name, unit, description);
+- ``parameters``: its parameters (`Parameter`: name, unit, description, default, source,
+  allowed range);
+- ``inputs``: the inputs u(t) it reads (`Input`: name, unit, description);
+
+and in ``to_loads(ctx)`` it may define named quantities (``ctx.define``), extra
+first-order states (``ctx.add_state``) and elastic energy (``ctx.add_potential``), and
+returns a list of ``sympy.physics.mechanics`` loads (``Force(point, vector)``,
+``Torque(frame, vector)``). ``outputs(ctx)`` returns its output columns (`Output`: name,
+expression, unit, description), called once every element has built its loads.
+
+A model is a list of elements: the coordinate vector, the parameter table, the inputs and
+the outputs of a variant are assembled from its elements (`assemble`) in their order, and
+the Lagrange and Kane formulations just join the lists of loads. An element may use what
+another element of the model declares (the body's ``m``, a wheel's ``r_w``); a name that
+no element declares is an error naming it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
 
 import sympy as sp
 
+from ..errors import DerivationError
 from ..kinematics import Kinematics
-from ..symbols import Quantity
+from ..parameters import Parameter
+from ..symbols import Declared, Quantity  # noqa: F401  (Declared: re-exported)
 
 
-class ForceElement(Protocol):
-    """Protocol of a force element."""
+@dataclass(frozen=True)
+class Coordinate:
+    """A generalised coordinate an element adds (its speed ``NAME_dot`` comes with it)."""
 
     name: str
+    unit: str
+    description: str
 
-    def to_loads(self, ctx: ModelContext) -> list:  # pragma: no cover - protocol
-        ...
+
+@dataclass(frozen=True)
+class Input:
+    """An input u(t) an element reads, set by a scenario, a driver or a controller.
+
+    ``scenario=False`` marks an input the runtime sets itself (the modes of the rolling
+    constraints), which a scenario may not give.
+    """
+
+    name: str
+    unit: str
+    description: str
+    scenario: bool = True
+
+
+@dataclass(frozen=True)
+class Output:
+    """An output column: its expression in the model's symbols, unit and description."""
+
+    name: str
+    expr: object
+    unit: str
+    description: str
+
+
+class Element:
+    """Base of every element of the model (the package's and a user's).
+
+    Subclasses set ``name`` and override what they bring; ``coordinates``,
+    ``parameters`` and ``inputs`` may be class attributes or properties (when they depend
+    on the element's options).
+    """
+
+    name: str = "element"
+    coordinates: tuple[Coordinate, ...] = ()
+    parameters: tuple[Parameter, ...] = ()
+    inputs: tuple[Input, ...] = ()
+
+    def extend_kinematics(self, kin: Kinematics) -> None:
+        """Add bodies or points to the vehicle's kinematics before any loads are built (default: none)."""
+
+    def to_loads(self, ctx: ModelContext) -> list:
+        """The element's loads (default: none)."""
+        return []
+
+    def outputs(self, ctx: ModelContext) -> list[Output]:
+        """The element's output columns (default: none)."""
+        return []
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name!r})"
+
+
+@dataclass(frozen=True)
+class Assembly:
+    """What the elements of one variant declare, merged in element order."""
+
+    coordinates: tuple[Coordinate, ...]
+    parameters: tuple[Parameter, ...]
+    inputs: tuple[Input, ...]
+
+    @property
+    def coordinate_names(self) -> tuple[str, ...]:
+        return tuple(c.name for c in self.coordinates)
+
+
+def assemble(elements) -> Assembly:
+    """Merge the declarations of ``elements``; the same name twice must be the same declaration.
+
+    Every problem is collected and raised once, naming the elements and the name.
+    """
+    problems = []
+    merged: dict[str, dict] = {"coordinate": {}, "parameter": {}, "input": {}}
+    owner: dict[tuple[str, str], str] = {}
+    names = []
+    for element in elements:
+        if not isinstance(element, Element):
+            problems.append(
+                f"{element!r} is not an element; subclass vehicle_eom.derive.elements.Element and give it a name"
+            )
+            continue
+        names.append(element.name)
+        for kind, items, cls in (
+            ("coordinate", element.coordinates, Coordinate),
+            ("parameter", element.parameters, Parameter),
+            ("input", element.inputs, Input),
+        ):
+            for item in items:
+                if not isinstance(item, cls):
+                    problems.append(f"element {element.name!r} declares {item!r} as a {kind}; use {cls.__name__}(...)")
+                    continue
+                table = merged[kind]
+                if item.name in table and (kind == "coordinate" or table[item.name] != item):
+                    problems.append(
+                        f"{kind} {item.name!r} is declared by both {owner[kind, item.name]!r} and {element.name!r}"
+                        + ("" if kind == "coordinate" else " with different values")
+                        + "; declare it once (import the other element's declaration) or rename one"
+                    )
+                    continue
+                table.setdefault(item.name, item)
+                owner.setdefault((kind, item.name), element.name)
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        problems.append(f"two elements share the name(s) {dup}; give each element of a model its own name")
+    if problems:
+        raise DerivationError("the elements do not fit together:\n  - " + "\n  - ".join(problems))
+    return Assembly(
+        tuple(merged["coordinate"].values()), tuple(merged["parameter"].values()), tuple(merged["input"].values())
+    )
 
 
 @dataclass(frozen=True)

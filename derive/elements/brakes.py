@@ -23,27 +23,53 @@ from __future__ import annotations
 import sympy as sp
 from sympy.physics.mechanics import Torque
 
-from ..kinematics import FRONT, WHEELS
-from .base import ModelContext
+from ..corners import CORNERS, WHEEL_SUFFIX  # noqa: F401  (WHEEL_SUFFIX: re-exported)
+from ..parameters import NUMERICAL, Parameter, param
+from .base import Element, Input, ModelContext, Output
 
-#: the suffix of each wheel's inputs (M_b_fl, mu_fl, ...): 1 front left .. 4 rear right
-WHEEL_SUFFIX = {1: "fl", 2: "fr", 3: "rl", 4: "rr"}
+#: the smoothing of sign(dgamma/dt), shared with rolling resistance (tyre.py)
+OMEGA_EPS = param("omega_eps", "rad/s", "smoothing of sign(dgamma/dt) in eq 6", 0.5, NUMERICAL, 0, 100.0, True)
+
+#: the brakes (eq 6)
+BRAKE_PARAMETERS: tuple[Parameter, ...] = (
+    param("brake_front", "-", "front share of the brake torque", 0.65, "typical brake balance", 0, 1.0),
+    param(
+        "tau_brake",
+        "s",
+        "time constant of each wheel's first-order brake actuator (pressure build-up)",
+        0.03,
+        "hydraulic brake with ABS modulator: pressure rise times of 20-50 ms, Reif (ed.), Brakes, "
+        "Brake Control and Driver Assistance Systems (2014)",
+        0,
+        1.0,
+        True,
+    ),
+    OMEGA_EPS,
+)
+
+#: the driver's total brake torque and each wheel's own demand
+BRAKE_INPUTS: tuple[Input, ...] = (Input("M_b", "N*m", "total brake torque, split by brake_front"),) + tuple(
+    Input(f"M_b_{c.suffix}", "N*m", f"brake torque demand of the {c.axle}-{c.side} wheel, on top of its share of M_b")
+    for c in CORNERS
+)
 
 
-class Brakes:
+class Brakes(Element):
     name = "brakes"
+    parameters = BRAKE_PARAMETERS
+    inputs = BRAKE_INPUTS
 
     def to_loads(self, ctx: ModelContext) -> list:
         p, kin, s = ctx.p, ctx.kin, ctx.sym
         loads = []
-        for i in WHEELS:
-            w = kin.wheels[i]
-            share = p["brake_front"] / 2 if i in FRONT else (1 - p["brake_front"]) / 2
+        for corner in CORNERS:
+            i, w = corner.index, kin.wheels[corner.index]
+            share = p["brake_front"] / 2 if corner.front else (1 - p["brake_front"]) / 2
             demand = ctx.define(
                 f"M_b_demand{i}",
-                share * ctx.u["M_b"] + ctx.u[f"M_b_{WHEEL_SUFFIX[i]}"],
+                share * ctx.u["M_b"] + ctx.u[f"M_b_{corner.suffix}"],
                 "N*m",
-                f"brake demand of wheel {i}: its share of M_b plus M_b_{WHEEL_SUFFIX[i]}",
+                f"brake demand of wheel {i}: its share of M_b plus M_b_{corner.suffix}",
             )
             state = sp.Symbol(f"M_brake{i}", real=True)
             ctx.add_state(
@@ -58,3 +84,14 @@ class Brakes:
             loads.append(Torque(w.frame, -M_bi * axle))
             loads.append(Torque(w.knuckle, M_bi * axle))
         return loads
+
+    def outputs(self, ctx: ModelContext) -> list[Output]:
+        return [
+            Output(
+                f"M_brake{c.index}",
+                sp.Symbol(f"M_brake{c.index}", real=True),
+                "N*m",
+                f"brake torque of wheel {c.index} ({c.label}) behind its actuator",
+            )  # fmt: skip
+            for c in CORNERS
+        ]

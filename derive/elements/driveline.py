@@ -33,9 +33,63 @@ from __future__ import annotations
 import sympy as sp
 from sympy.physics.mechanics import Torque
 
-from .base import ModelContext
+from ..corners import AXLES
+from ..parameters import NUMERICAL, Parameter, param
+from .base import Element, Input, ModelContext, Output
 
-DRIVEN = {"rear": (3, 4), "front": (1, 2)}
+#: the wheels of each axle that can be driven
+DRIVEN = AXLES
+_GEAR = "assumed: typical five-speed manual gearbox of a 1.9 l diesel car"
+
+#: the driveline (M_c of eq 12)
+DRIVELINE_PARAMETERS: tuple[Parameter, ...] = (
+    param("i_0", "-", "final-drive ratio", 3.94, _GEAR, 0, 20.0, True),
+    param("i_g1", "-", "first gear ratio", 3.78, _GEAR, 0, 20.0, True),
+    param("i_g2", "-", "second gear ratio", 2.12, _GEAR, 0, 20.0, True),
+    param("i_g3", "-", "third gear ratio", 1.36, _GEAR, 0, 20.0, True),
+    param("i_g4", "-", "fourth gear ratio", 0.97, _GEAR, 0, 20.0, True),
+    param("i_g5", "-", "fifth gear ratio", 0.76, _GEAR, 0, 20.0, True),
+    param(
+        "k_dl",
+        "N*m/rad",
+        "driveline torsional stiffness at the driven wheels",
+        8000.0,
+        "gives a 3 to 4 Hz shuffle mode in second gear",
+        0,
+        10000000.0,
+        True,
+    ),
+    param(
+        "c_dl",
+        "N*m*s/rad",
+        "driveline torsional damping at the driven wheels",
+        200.0,
+        "damping ratio about 0.3 of the shuffle mode",
+        0,
+        1000000.0,
+        True,
+    ),
+    param(
+        "T_cl_max",
+        "N*m",
+        "clutch torque capacity at the crank, clutch input 1 (fully closed)",
+        400.0,
+        "1.6 x the engine's peak torque, a usual clutch reserve (Naunheimer et al., Automotive Transmissions, 2011)",
+        0,
+        100000.0,
+        True,
+    ),
+    param(
+        "M_cl_eps",
+        "N*m",
+        "smoothing width of the clutch's lock/slip transition, at the crank",
+        1.0,
+        NUMERICAL,
+        0,
+        100.0,
+        True,
+    ),
+)
 
 
 def gear_ratio(p, gear):
@@ -54,8 +108,13 @@ def smooth_saturation(x, c, eps):
     return (sp.sqrt((x + c) ** 2 + eps**2) - sp.sqrt((x - c) ** 2 + eps**2)) / 2
 
 
-class Driveline:
+class Driveline(Element):
     name = "driveline"
+    parameters = DRIVELINE_PARAMETERS
+    inputs = (
+        Input("gear", "-", "selected gear, 1..5 (piecewise constant)"),
+        Input("clutch", "-", "clutch command, 0 open .. 1 closed (sets the clutch capacity)"),
+    )
 
     def __init__(self, driven_axle: str = "rear"):
         if driven_axle not in DRIVEN:
@@ -96,3 +155,13 @@ class Driveline:
             w = kin.wheels[i]
             loads += [Torque(w.frame, T / 2 * w.knuckle.y), Torque(B, -T / 2 * w.knuckle.y)]
         return loads
+
+    def outputs(self, ctx: ModelContext) -> list[Output]:
+        q = ctx.quantity
+        return [
+            Output("M_c", q("M_c"), "N*m", "torque of the driveline at the crank"),
+            Output("gear", ctx.u["gear"], "-", "selected gear"),
+            Output("clutch", ctx.u["clutch"], "-", "clutch command, 0 open .. 1 closed"),
+            Output("omega_cl", q("omega_cl"), "rad/s", "clutch slip speed, crank side"),
+            Output("P_cl", q("P_cl"), "W", "power dissipated by clutch slip"),
+        ]

@@ -62,11 +62,14 @@ import sympy as sp
 from sympy.physics.mechanics import Force, Torque
 
 from .. import mf61
-from ..kinematics import FRONT, WHEELS
-from ..tyre_parameters import parameter_name
-from .base import ModelContext
-from .brakes import WHEEL_SUFFIX
-from .tyre import wheel_slips
+from ..corners import CORNERS
+from ..parameters import Parameter
+from ..tyre_parameters import TYRE_PARAMETER_ROWS, parameter_name
+from .base import Element, ModelContext, Output
+from .tyre import ROAD_INPUTS, SLIP_PARAMETERS, slip_outputs, wheel_slips
+
+#: the 170 parameters per axle, front.NAME and rear.NAME (derive/tyre_parameters.py)
+MF61_PARAMETERS: tuple[Parameter, ...] = tuple(Parameter(*row) for row in TYRE_PARAMETER_ROWS)
 
 SYMPY = mf61.Math.of(sp)
 #: the generic wheel's inputs, in the order ``_generic`` takes them
@@ -96,10 +99,12 @@ def _generic(relaxation: bool) -> tuple:
     return x, c, tuple(replacements), tuple(reduced)
 
 
-class MagicFormulaTyres:
+class MagicFormulaTyres(Element):
     """The tyres of the mf61 variants: Magic Formula 6.1 / PAC2002 forces and moments (module docstring)."""
 
     name = "mf61_tyres"
+    parameters = SLIP_PARAMETERS + MF61_PARAMETERS
+    inputs = ROAD_INPUTS
 
     def __init__(self, relaxation: bool = False):
         self.relaxation = relaxation
@@ -110,13 +115,12 @@ class MagicFormulaTyres:
         phi = s.coord("phi")
         x, c, replacements, reduced = _generic(self.relaxation)
         loads = []
-        for i in WHEELS:
-            w = kin.wheels[i]
-            axle = "front" if i in FRONT else "rear"
-            left = i in (1, 3)
+        for corner in CORNERS:
+            i, w = corner.index, kin.wheels[corner.index]
+            axle, left = corner.axle, corner.left
             P = {n: p[parameter_name(axle, n)] for n in (*_COEFF_NAMES, "INFLPRES", "side", "pac2002")}
             # the road's friction factor under this wheel scales its friction coefficients
-            road = ctx.u[f"mu_{WHEEL_SUFFIX[i]}"]
+            road = ctx.u[f"mu_{corner.suffix}"]
             P["LMUX"], P["LMUY"] = P["LMUX"] * road, P["LMUY"] * road
             vx, kappa, _, alpha = wheel_slips(ctx, i)
             camber = p[parameter_name(axle, "camber")]
@@ -179,8 +183,21 @@ class MagicFormulaTyres:
             loads.append(Force(w.contact_knuckle, Fx * w.heading + Fy * w.lateral))
             loads.append(Torque(w.frame, -p["r_w"] * Fx * w.knuckle.y + My * w.knuckle.y))
             loads.append(Torque(w.knuckle, p["r_w"] * Fx * w.knuckle.y))
-            Mz = Mz_t - p["t_c"] * Fy if i in FRONT else Mz_t
-            about = "the road normal and kingpin" if i in FRONT else "the road normal"
+            Mz = Mz_t - p["t_c"] * Fy if corner.front else Mz_t
+            about = "the road normal and kingpin" if corner.front else "the road normal"
             Mz = ctx.define(f"Mz{i}", Mz, "N*m", f"aligning moment of wheel {i} about {about}")
             loads.append(Torque(w.knuckle, Mz * N.z + Mx * w.heading))
         return loads
+
+    def outputs(self, ctx: ModelContext) -> list:
+        rows = (
+            ("incl", "rad", "inclination of wheel {i} ({w}), ISO: about its heading, top towards -y"),
+            ("Mx", "N*m", "overturning moment of tyre {i} ({w}), about its heading"),
+            ("My", "N*m", "rolling-resistance moment of tyre {i} ({w}), about its spin axis"),
+            ("Mz_tyre", "N*m", "aligning moment of tyre {i} ({w}), about the road normal"),
+        )
+        return slip_outputs(ctx) + [
+            Output(f"{name}{c.index}", ctx.quantity(f"{name}{c.index}"), unit, text.format(i=c.index, w=c.label))
+            for name, unit, text in rows
+            for c in CORNERS
+        ]

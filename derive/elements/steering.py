@@ -11,12 +11,53 @@ from __future__ import annotations
 
 from sympy.physics.mechanics import Torque
 
-from ..kinematics import FRONT
-from .base import ModelContext
+from ..corners import FRONT
+from ..parameters import Parameter, param
+from .base import Coordinate, Element, Input, ModelContext, Output
+
+#: the steering system (eq 11)
+STEERING_PARAMETERS: tuple[Parameter, ...] = (
+    param(
+        "I_theta",
+        "kg*m^2",
+        "steering inertia about the kingpins, both sides (eq 11)",
+        1.0,
+        "assumed: two knuckles with wheels about their kingpins",
+        0,
+        100.0,
+        True,
+    ),
+    param(
+        "i_s",
+        "-",
+        "steering ratio, steering-wheel angle to road-wheel angle",
+        16.0,
+        "typical passenger car",
+        0,
+        100.0,
+        True,
+    ),
+    param(
+        "k_s",
+        "N*m/rad",
+        "steering-system torsional stiffness at the road wheels",
+        20000.0,
+        "typical steering compliance",
+        0,
+        10000000.0,
+        True,
+    ),
+    param(
+        "c_s", "N*m*s/rad", "steering-system damping at the road wheels", 200.0, "damping ratio about 0.7", 0, 1000000.0
+    ),
+)
 
 
-class SteeringSystem:
+class SteeringSystem(Element):
     name = "steering"
+    coordinates = (Coordinate("delta", "rad", "steer angle about the kingpins (eq 11)"),)
+    parameters = STEERING_PARAMETERS
+    inputs = (Input("delta_sw", "rad", "steering-wheel angle"),)
 
     def to_loads(self, ctx: ModelContext) -> list:
         p, kin, s = ctx.p, ctx.kin, ctx.sym
@@ -33,3 +74,10 @@ class SteeringSystem:
             K = kin.wheels[i].knuckle
             loads += [Torque(K, M_s / 2 * kin.B.z), Torque(kin.B, -M_s / 2 * kin.B.z)]
         return loads
+
+    def outputs(self, ctx: ModelContext) -> list[Output]:
+        delta = ctx.sym.q[ctx.sym.coordinates.index("delta")]
+        return [
+            Output("delta", delta, "rad", "steer angle of the front wheels"),
+            Output("delta_sw", ctx.u["delta_sw"], "rad", "steering-wheel angle"),
+        ]

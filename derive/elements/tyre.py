@@ -23,9 +23,9 @@ The friction at wheel i is mu_i = mu * mu_fl (mu_fr, mu_rl, mu_rr): the road's m
 the wheel's friction-factor input (1 by default), so a road can give each wheel its own
 friction (split-mu, a wet patch, a mu step). A shape function sees mu_i as its ``mu``.
 
-To add a tyre law, register one function g(sigma, p) in ``TYRE_LAWS`` under the short name
-that variant names use (``a1-NAME``); ``vehicle-eom derive --variant a1-NAME --out DIR``
-then exports it, and ``--tyre NAME --generated DIR`` runs it.
+To add a tyre law, register a `TyreLaw` (the function g(sigma, p) and the parameters it
+declares) in ``TYRE_LAWS`` under the short name that variant names use (``a1-NAME``), or
+write a model file with a tyre element of your own (README, "Changing the model").
 
 With rolling constraints (the variable-DOF variants), each wheel also has the sliding
 velocity of its contact point along its heading,
@@ -46,13 +46,112 @@ adds to it about the kingpin (the paper's steering stabilising moments, eq 11).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+
 import sympy as sp
 from sympy.physics.mechanics import Force, Torque
 
+from ..corners import CORNERS
 from ..errors import DerivationError
-from ..kinematics import FRONT, WHEELS
-from .base import ModelContext, RollingConstraint
-from .brakes import WHEEL_SUFFIX
+from ..parameters import NUMERICAL, Parameter, param
+from .base import Declared, Element, Input, ModelContext, Output, RollingConstraint
+from .brakes import OMEGA_EPS
+
+#: every combined-slip tyre law (eq 8-10)
+TYRE_PARAMETERS: tuple[Parameter, ...] = (
+    param("mu", "-", "tyre-road friction coefficient (eq 10)", 0.9, "dry asphalt", 0, 3.0, True),
+    param("sigma_eps", "-", "regularisation of the combined slip magnitude", 1e-4, NUMERICAL, 0, 0.1, True),
+    param("t_p", "m", "pneumatic trail (self-aligning moment)", 0.03, "typical, Pacejka (2012) ch. 1", 0, 0.5),
+)
+
+#: the slips of every tyre (eq 8-9) and the caster trail
+SLIP_PARAMETERS: tuple[Parameter, ...] = (
+    param("v_eps", "m/s", "regularising speed of eq 8-9, max(|v_x|, v_eps) smoothed", 0.2, NUMERICAL, 0, 10.0, True),
+    param("t_c", "m", "caster trail of the front wheels", 0.02, "typical passenger car", 0, 0.5),
+)
+
+#: the Magic Formula law ``mf``
+MF_PARAMETERS: tuple[Parameter, ...] = (
+    param(
+        "B_mf",
+        "-",
+        "Magic Formula stiffness factor B",
+        12.0,
+        "gives about 15 N/N/rad cornering stiffness with C_mf and mu, cf. Pacejka (2012) ch. 4",
+        0,
+        1000.0,
+        True,
+    ),
+    param("C_mf", "-", "Magic Formula shape factor C", 1.4, "Pacejka (2012), passenger-car lateral", 0, 2.0, True),
+    param("E_mf", "-", "Magic Formula curvature factor E", 0.2, "Pacejka (2012), passenger-car range", -10.0, 1.0),
+)
+
+#: the tanh law ``tanh``
+TANH_PARAMETERS: tuple[Parameter, ...] = (
+    param(
+        "K_s",
+        "1/rad",
+        "slip stiffness per unit load of the tanh tyre law",
+        15.0,
+        "typical cornering stiffness of a passenger-car tyre, cf. Rajamani (2012) ch. 2",
+        0,
+        1000.0,
+        True,
+    ),
+)
+
+#: the rolling constraints of the variable-DOF variants
+CONSTRAINT_PARAMETERS: tuple[Parameter, ...] = (
+    param(
+        "tau_c",
+        "s",
+        "time constant of the drift stabilisation of the rolling constraints (variable-DOF variants)",
+        0.01,
+        "numerical: a fraction of the tyre relaxation time, Baumgarte (1972)",
+        0,
+        10.0,
+        True,
+    ),
+)
+
+#: rolling resistance (eq 6)
+ROLLING_RESISTANCE_PARAMETERS: tuple[Parameter, ...] = (
+    param(
+        "f_r", "-", "rolling-resistance coefficient (eq 6)", 0.012, "radial tyre on asphalt, Gillespie (2021)", 0, 0.1
+    ),
+)
+
+#: The road's friction factor under each wheel, read by every tyre element.
+ROAD_INPUTS: tuple[Input, ...] = tuple(
+    Input(
+        f"mu_{c.suffix}",
+        "-",
+        f"friction factor of the road under the {c.axle}-{c.side} wheel (multiplies mu; default 1)",
+    )
+    for c in CORNERS
+)
+#: Inputs of the variable-DOF variants: the mode of each wheel's rolling constraint, set by
+#: the runtime's event handling (1 rolling, 0 slipping).
+MODE_INPUTS: tuple[Input, ...] = tuple(
+    Input(f"mode{c.index}", "-", f"mode of wheel {c.index}: 1 rolling (constraint on), 0 slipping", scenario=False)
+    for c in CORNERS
+)
+
+
+def slip_outputs(ctx: ModelContext) -> list[Output]:
+    """Fx, Fy, kappa and alpha of every wheel: the output columns every tyre element gives."""
+    rows = (
+        ("Fx", "N", "longitudinal tyre force of wheel {i} ({w}), in its heading"),
+        ("Fy", "N", "lateral tyre force of wheel {i} ({w}), in its heading"),
+        ("kappa", "-", "slip ratio of wheel {i} ({w})"),
+        ("alpha", "rad", "slip angle of wheel {i} ({w})"),
+    )
+    return [
+        Output(f"{name}{c.index}", ctx.quantity(f"{name}{c.index}"), unit, text.format(i=c.index, w=c.label))
+        for name, unit, text in rows
+        for c in CORNERS
+    ]
 
 
 def magic_formula(sigma, p):
@@ -64,9 +163,31 @@ def tanh_law(sigma, p):
     return sp.tanh(p["K_s"] * sigma / p["mu"])
 
 
-#: Shape functions g(sigma, parameters) of the combined slip magnitude, by the short name
-#: of the variant names (``a1-mf``, ``a2-tanh``).
-TYRE_LAWS = {"mf": magic_formula, "tanh": tanh_law}
+@dataclass(frozen=True)
+class TyreLaw:
+    """A shape function g(sigma, p) of the combined slip magnitude and the parameters it declares."""
+
+    shape: Callable
+    parameters: tuple[Parameter, ...] = ()
+
+
+#: Shape functions of the combined slip magnitude, by the short name of the variant names
+#: (``a1-mf``, ``a2-tanh``). A plain function g(sigma, p) may stand for a `TyreLaw`: it may
+#: then use the parameters of the package's laws.
+TYRE_LAWS = {"mf": TyreLaw(magic_formula, MF_PARAMETERS), "tanh": TyreLaw(tanh_law, TANH_PARAMETERS)}
+
+
+def tyre_law(name: str) -> TyreLaw:
+    """The registered law ``name`` as a `TyreLaw`."""
+    if name not in TYRE_LAWS:
+        raise DerivationError(
+            f"unknown tyre law {name!r}; registered laws: {', '.join(sorted(TYRE_LAWS))} "
+            "(register a TyreLaw(g, parameters) in vehicle_eom.derive.elements.tyre.TYRE_LAWS)"
+        )
+    law = TYRE_LAWS[name]
+    if isinstance(law, TyreLaw):
+        return law
+    return TyreLaw(law, MF_PARAMETERS + TANH_PARAMETERS)
 
 
 def wheel_slips(ctx: ModelContext, i: int) -> tuple:
@@ -89,25 +210,32 @@ def wheel_slips(ctx: ModelContext, i: int) -> tuple:
     return vx, kappa, tan_a, alpha
 
 
-class Tyres:
+class Tyres(Element):
+    """Combined-slip tyres of one law (module docstring), optionally with rolling constraints."""
+
     name = "tyres"
 
     def __init__(self, law: str = "mf", rolling_constraints: bool = False):
-        if law not in TYRE_LAWS:
-            raise DerivationError(
-                f"unknown tyre law {law!r}; registered laws: {', '.join(sorted(TYRE_LAWS))} "
-                "(register a function g(sigma, p) in derive.elements.tyre.TYRE_LAWS)"
-            )
         self.law = law
+        self._law = tyre_law(law)
         self.rolling_constraints = rolling_constraints
+
+    @property
+    def parameters(self) -> tuple[Parameter, ...]:
+        extra = CONSTRAINT_PARAMETERS if self.rolling_constraints else ()
+        return TYRE_PARAMETERS + SLIP_PARAMETERS + self._law.parameters + extra
+
+    @property
+    def inputs(self) -> tuple[Input, ...]:
+        return ROAD_INPUTS + (MODE_INPUTS if self.rolling_constraints else ())
 
     def to_loads(self, ctx: ModelContext) -> list:
         p, kin, s = ctx.p, ctx.kin, ctx.sym
         N = kin.N
-        shape = TYRE_LAWS[self.law]
+        shape = self._law.shape
         loads = []
-        for i in WHEELS:
-            w = kin.wheels[i]
+        for corner in CORNERS:
+            i, w = corner.index, kin.wheels[corner.index]
             _, kappa, tan_a, _ = wheel_slips(ctx, i)
             sigma = ctx.define(
                 f"sigma{i}",
@@ -116,7 +244,7 @@ class Tyres:
                 f"combined slip magnitude of wheel {i}",
             )
             # the road's friction at this wheel: mu times the wheel's friction factor (split-mu, a patch)
-            at_wheel = dict(p, mu=p["mu"] * ctx.u[f"mu_{WHEEL_SUFFIX[i]}"])
+            at_wheel = Declared("parameter", {**p, "mu": p["mu"] * ctx.u[f"mu_{corner.suffix}"]})
             F = ctx.define(
                 f"F{i}",
                 at_wheel["mu"] * ctx.quantity(f"N{i}") * shape(sigma, at_wheel),
@@ -131,7 +259,7 @@ class Tyres:
                     "m/s",
                     f"longitudinal sliding velocity of wheel {i}'s contact point (0 while rolling)",
                 )
-                mode, lam = ctx.u[f"mode{i}"], s.lam[i - 1]
+                mode, lam = ctx.u[f"mode{i}"], sp.Symbol(f"lambda{i}", real=True)
                 ctx.constraints.append(RollingConstraint(f"rolling{i}", vs, lam, mode))
                 Fx = ctx.define(
                     f"Fx{i}",
@@ -147,14 +275,32 @@ class Tyres:
             loads.append(Force(w.contact_knuckle, Fx * w.heading + Fy * w.lateral))
             loads.append(Torque(w.frame, -p["r_w"] * Fx * w.knuckle.y))
             loads.append(Torque(w.knuckle, p["r_w"] * Fx * w.knuckle.y))
-            trail = p["t_p"] + (p["t_c"] if i in FRONT else 0)
-            about = "the road normal and kingpin" if i in FRONT else "the road normal"
+            trail = p["t_p"] + (p["t_c"] if corner.front else 0)
+            about = "the road normal and kingpin" if corner.front else "the road normal"
             Mz = ctx.define(f"Mz{i}", -trail * Fy, "N*m", f"aligning moment of wheel {i} about {about}")
             loads.append(Torque(w.knuckle, Mz * N.z))
         return loads
 
+    def outputs(self, ctx: ModelContext) -> list[Output]:
+        out = slip_outputs(ctx)
+        if self.rolling_constraints:  # modes, number of DOF, sliding velocities
+            labels = {f"mode{c.index}": f"mode of wheel {c.index} ({c.label}): 1 rolling, 0 slipping" for c in CORNERS}
+            out += [Output(c.mode.name, c.mode, "-", labels[c.mode.name]) for c in ctx.constraints]
+            n_dof = len(ctx.sym.coordinates) - sum(c.mode for c in ctx.constraints)
+            out.append(Output("n_dof", n_dof, "-", "number of degrees of freedom"))
+            out += [
+                Output(
+                    f"vs{c.index}",
+                    ctx.quantity(f"vs{c.index}"),
+                    "m/s",
+                    f"sliding velocity of wheel {c.index} ({c.label})",
+                )
+                for c in CORNERS
+            ]
+        return out
 
-class WheelTorques:
+
+class WheelTorques(Element):
     """Rolling resistance f_r N_i r_w, opposing spin (eq 6; the brakes are brakes.py's).
 
     sign(dgamma/dt) is smoothed as tanh(dgamma/dt / omega_eps). Rolling resistance is a
@@ -168,12 +314,16 @@ class WheelTorques:
     def __init__(self, rolling_resistance: bool = True):
         self.rolling_resistance = rolling_resistance
 
+    @property
+    def parameters(self) -> tuple[Parameter, ...]:
+        return ROLLING_RESISTANCE_PARAMETERS + (OMEGA_EPS,) if self.rolling_resistance else ()
+
     def to_loads(self, ctx: ModelContext) -> list:
         if not self.rolling_resistance:
             return []
         p, kin, s = ctx.p, ctx.kin, ctx.sym
         loads = []
-        for i in WHEELS:
+        for i in (c.index for c in CORNERS):
             w = kin.wheels[i]
             sgn = sp.tanh(s.speed(f"gamma{i}") / p["omega_eps"])
             M_r = ctx.define(

@@ -1,7 +1,8 @@
-"""Benchmarks: ``vehicle-eom bench derive``, ``simulate``, ..., ``startup``.
+"""Benchmarks: ``vehicle-eom bench derive``, ``simulate``, ..., ``startup``, ``tir``.
 
 Each prints a table of medians (and JSON with --json). ``simulate`` measures the paper
-scenario (10 s simulated, both approaches) interpreted and compiled, and a baseline in
+scenario (10 s simulated, both approaches) interpreted and compiled (12 DOF, with unsprung
+masses, -hop, and on the mf61 tyre), and a baseline in
 the same run: the same equations through sympy.lambdify and scipy's solve_ivp (BDF),
 integrated segment by segment between the same input breakpoints. The baseline is the
 one place the runtime reaches into derive/ (it measures the SymPy route). The same
@@ -137,7 +138,7 @@ def _baseline(spec_approach, sc, p, model, x0, repeat=3, rtol=1e-6, atol=1e-6):
     from vehicle_eom.runtime.integrate.plan import default_input
 
     t_build = time.perf_counter()
-    rhs, _ = lambdified_rhs(ModelSpec(approach=spec_approach, tyre=sc.tyre))
+    rhs, _ = lambdified_rhs(ModelSpec(approach=spec_approach, tyre=sc.tyre), model.parameter_names)
     build = time.perf_counter() - t_build
     # every input the scenario leaves unset at the value a run gives it (clutch closed, gear 2)
     man = [sc.inputs.get(name, Constant(default_input(name))) for name in model.input_names]
@@ -176,7 +177,7 @@ def _step_counts(sim, sc, p) -> dict:
     z = np.zeros(m.nz)
     steps = calls = 0
     for seg in plan.segments(sim.options.max_chunk):
-        if sim.options.backend == "idas":
+        if sim.options.backend_name == "idas":
             F = idas_integrator("idas", sim.functions.dae(), seg.key, idas_options(m, sim.options))
             res = F(x0=x, z0=z, p=p, u=seg.U)
             z = np.array(res["zf"])[:, -1]
@@ -215,22 +216,33 @@ def _backend_rows(a, model, sc, p, repeat, rows, extra) -> None:
     extra[f"approach{a}_cvodes_v_final_minus_idas"] = finals["cvodes"] - finals["idas"]
 
 
-def _mf61_rows(a, csim, sc, p, repeat, rows, extra) -> None:
-    """The paper run with the Magic Formula 6.1 tyre (``a{a}-mf61``) against the mf run, both
-    compiled, alternating in the same minute."""
+#: variants run against the 12-DOF mf run of the same approach in `bench_simulate`, alternating in
+#: the same minute: suffix -> (the base run's row, the variant's row, the ratio's key)
+AGAINST_MF = {
+    "mf61": ("compiled, mf tyre (alternating with mf61)", "compiled, mf61 tyre (Magic Formula 6.1)",
+             "ratio_mf61_over_mf_compiled"),
+    "mf-hop": ("compiled, 12 DOF (alternating with -hop)", "compiled, unsprung masses (-hop, 16 DOF)",
+               "ratio_hop_over_12dof_compiled"),
+}  # fmt: skip
+
+
+def _against_mf_rows(a, suffix, csim, sc, p, repeat, rows, extra) -> None:
+    """The paper run of ``a{a}-{suffix}`` (`AGAINST_MF`) against the mf run, both compiled,
+    alternating in the same minute."""
     from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
     from vehicle_eom.runtime.run import prepare
 
-    _, model, mp, _ = prepare(sc, variant=f"a{a}-mf61")
-    msim = Simulator(model, SolverOptions(compiled=True))
-    _time_runs(msim, sc, mp, 1)
-    mf, mf61 = [], []
+    base_row, row, ratio = AGAINST_MF[suffix]
+    _, model, vp, _ = prepare(sc, variant=f"a{a}-{suffix}")
+    vsim = Simulator(model, SolverOptions(compiled=True))
+    _time_runs(vsim, sc, vp, 1)
+    base, other = [], []
     for _ in range(repeat):
-        mf += _time_runs(csim, sc, p, 1)[0]
-        mf61 += _time_runs(msim, sc, mp, 1)[0]
-    rows[f"Approach {a}: compiled, mf tyre (alternating with mf61)"] = statistics.median(mf)
-    rows[f"Approach {a}: compiled, mf61 tyre (Magic Formula 6.1)"] = statistics.median(mf61)
-    extra[f"approach{a}_ratio_mf61_over_mf_compiled"] = statistics.median(mf61) / statistics.median(mf)
+        base += _time_runs(csim, sc, p, 1)[0]
+        other += _time_runs(vsim, sc, vp, 1)[0]
+    rows[f"Approach {a}: {base_row}"] = statistics.median(base)
+    rows[f"Approach {a}: {row}"] = statistics.median(other)
+    extra[f"approach{a}_{ratio}"] = statistics.median(other) / statistics.median(base)
 
 
 def bench_simulate(repeat: int, baseline: bool = True) -> dict:
@@ -274,7 +286,8 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
             rows[f"Approach {a}: variable DOF, compiled"] / rows[f"Approach {a}: compiled"]
         )
         _backend_rows(a, model, sc, p, repeat, rows, extra)
-        _mf61_rows(a, csim, sc, p, repeat, rows, extra)
+        for suffix in AGAINST_MF:
+            _against_mf_rows(a, suffix, csim, sc, p, repeat, rows, extra)
         kept, again = _repeated_simulate(csim, sc, p, a, repeat)
         rows[f"Approach {a}: repeated ve.simulate call (its simulator kept)"] = again
         extra[f"approach{a}_ratio_repeated_call_over_kept_run"] = again / kept
@@ -309,6 +322,7 @@ def bench_simulate(repeat: int, baseline: bool = True) -> dict:
             "baseline / compiled": (">=", 50.0),
             "variable DOF / smooth, compiled": ("<=", 3.0),
             "mf61 tyre / mf tyre, compiled": ("<=", 2.0),
+            "-hop (16 DOF) / 12 DOF, compiled": ("<=", 2.0),
             "repeated ve.simulate call / kept Simulator.run": ("<=", 1.5),
         },
     }
@@ -657,6 +671,44 @@ def bench_startup(repeat: int) -> dict:
     }
 
 
+def vendor_file(path: Path, n_keys: int) -> Path:
+    """The shipped MF 6.1 sample with ``n_keys`` keys this reader does not know added to [MODEL]
+    (a vendor's extras), written to ``path``."""
+    from vehicle_eom.runtime.inputs.tyre_params import DEFAULT_FILE
+
+    lines = DEFAULT_FILE.read_text(encoding="latin-1").split("\n")
+    at = next(i for i, line in enumerate(lines) if line.strip().upper().startswith("[MODEL]")) + 1
+    extra = [f"VENDOR_KEY_{k} = {k}" for k in range(n_keys)]
+    path.write_text("\n".join(lines[:at] + extra + lines[at:]), encoding="latin-1")
+    return path
+
+
+def bench_tir(repeat: int) -> dict:
+    """Reading a tyre property file (``read_tir``): the shipped MF 6.1 sample, its check of the
+    forces over the file's ranges alone, and the sample with 10,000 and 100,000 unknown keys."""
+    from vehicle_eom.runtime.inputs import tir_check
+    from vehicle_eom.runtime.inputs.tir import read_tir, sample_coefficients
+    from vehicle_eom.runtime.inputs.tyre_params import DEFAULT_FILE
+
+    sample = read_tir(DEFAULT_FILE, check=False)
+    rows = {
+        "read_tir, the MF 6.1 sample": _median_time(lambda: read_tir(DEFAULT_FILE), repeat),
+        "  its forces' check over the file's ranges alone": _median_time(
+            lambda: tir_check.check_forces(sample, sample_coefficients), repeat
+        ),
+    }
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in (10_000, 100_000):
+            path = vendor_file(Path(tmp) / f"vendor{n}.tir", n)
+            rows[f"read_tir, the sample with {n:,} unknown keys"] = _median_time(lambda p=path: read_tir(p), repeat)
+    return {
+        "machine": _machine(),
+        "repeat": repeat,
+        "seconds": rows,
+        "targets": {"read_tir with 100,000 unknown keys [s]": ("<", 2.0), "the forces' check [s]": ("<", 0.1)},
+    }
+
+
 def _print(result: dict) -> None:
     print(f"machine: {result['machine']}; medians of {result['repeat']} runs")
     print(f"{'benchmark':62s} {'median':>12s}")
@@ -694,6 +746,8 @@ def run_bench(what: str, repeat: int | None = None, as_json: bool = False) -> in
         result = bench_procedures(repeat or 5)
     elif what == "startup":
         result = bench_startup(repeat or 9)
+    elif what == "tir":
+        result = bench_tir(repeat or 5)
     else:
         result = bench_simulate(repeat or 7)
     if as_json:

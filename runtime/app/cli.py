@@ -14,8 +14,9 @@ animate          an animation of a run (from above and from behind), GIF or MP4
 optimise         move parameters so that a procedure's KPIs meet targets (adjoint gradients)
 export-fmu       the model as an FMI 2.0 Model Exchange FMU (checked with FMPy)
 tyre             a tyre property file (.tir) alone: its standard charts and tyre.json
+modes            the model linearised at a straight run: state space and modes (modes.json, modes.png)
 calibrate-paper  recalibrate the paper scenario's transient parameters
-bench            benchmarks (derive, simulate, fit, sweep, fmu, procedures, gradient), a table of medians
+bench            benchmarks (derive, simulate, fit, sweep, fmu, procedures, gradient, tir), a table of medians
 
 Only derive imports SymPy (lazily), so the other commands start fast.
 """
@@ -32,6 +33,7 @@ import threading
 import time
 from pathlib import Path
 
+from vehicle_eom.runtime import signals
 from vehicle_eom.runtime.errors import ParameterError, SimulationError, VehicleEOMError
 
 
@@ -60,13 +62,13 @@ def _procedure_epilog() -> str:
 
     lines = ["procedures (KPIs [unit]; * differentiated by --gradient):"]
     for p in PROCEDURES.values():
-        kpis = ", ".join(f"{k}{'*' if k in p.differentiated else ''} [{u}]" for k, (u, _) in p.kpis.items())
+        kpis = ", ".join(f"{k}{'*' if k in p.differentiated else ''} [{u}]" for k, (u, *_) in p.kpis.items())
         lines.append(f"  {p.name}: {p.standard}\n      {kpis}")
     return "\n".join(lines)
 
 
 def _shipped_choices() -> dict[str, list[str]]:
-    """The engine approaches and tyre laws of the package's model set, read from its manifest.json
+    """The engine approaches, tyre laws and DOF choices of the package's model set, read from its manifest.json
     as plain JSON (the help must stay fast: no CasADi, no NumPy); empty where it cannot be read."""
     import importlib.util
     import json
@@ -76,8 +78,8 @@ def _shipped_choices() -> dict[str, list[str]]:
         folder = Path(next(iter(spec.submodule_search_locations)))
         specs = [v.get("spec", {}) for v in json.loads((folder / "manifest.json").read_text())["variants"].values()]
     except (ImportError, AttributeError, StopIteration, OSError, ValueError, KeyError, TypeError):
-        return {"approach": [], "tyre": []}
-    return {key: sorted({str(s[key]) for s in specs if key in s}) for key in ("approach", "tyre")}
+        return {"approach": [], "tyre": [], "dof": []}
+    return {key: sorted({str(s[key]) for s in specs if key in s}) for key in ("approach", "tyre", "dof")}
 
 
 #: what the engine approaches and tyre laws of the package's model set are
@@ -85,6 +87,8 @@ APPROACH_HELP = {"1": "quasi-steady (eq 15-16)", "1l": "quasi-steady on eq 13", 
                  "(eq 18)", "2s": "eq 18's state form"}  # fmt: skip
 TYRE_HELP = {"mf": "Magic Formula", "mf61": "Magic Formula 6.1 / PAC2002 from tyre property files (--tir)",
              "tanh": "the tanh law"}  # fmt: skip
+DOF_HELP = {"smooth": "(12 DOF, every tyre force from the slip law)", "variable": "(rolling constraints that "
+            "engage and release with wheel slip: the '-vdof' variants)"}  # fmt: skip
 
 
 def _choice_help(what: str, key: str, names: dict, default: str) -> str:
@@ -105,6 +109,7 @@ def _add_model_args(p, approach=True, default: str | dict = "the scenario's"):
         metavar="DIR",
         help="model set to load (default: the package's generated/)",
     )
+    _add_vehicle_arg(p)
     if approach:
         p.add_argument(
             "--variant",
@@ -126,21 +131,56 @@ def _add_model_args(p, approach=True, default: str | dict = "the scenario's"):
         )
         p.add_argument(
             "--dof",
-            choices=["smooth", "variable"],
             default=None,
-            help="smooth: 12 DOF, every tyre force from the slip law; variable: rolling constraints that "
-            f"engage and release with wheel slip (the '-vdof' variants; default: {_default(default, 'dof')})",
+            metavar="DOF",
+            help=_choice_help("degrees of freedom", "dof", DOF_HELP, _default(default, "dof")),
         )
         _add_tir_arg(p)
 
 
+VEHICLE_HELP = ("a car of the vehicle library by name (`vehicle-eom vehicles` lists them) or a vehicle file: its "
+                "parameters over the defaults, under those of a scenario and of --params")  # fmt: skip
+
+
+def _add_vehicle_arg(p):
+    p.add_argument("--vehicle", default=None, metavar="NAME", help=VEHICLE_HELP)
+
+
+ROAD_HELP = ("a TOML file with a [road] table (kind = \"split_mu\", \"grade\", ...: README \"Roads\"), the road "
+             "under the wheels, composed into the DAE; wins over the [road] table of a scenario file")  # fmt: skip
+
+
+def _add_road_arg(p):
+    p.add_argument("--road", type=Path, default=None, metavar="FILE", help=ROAD_HELP)
+
+
+def _road(args):
+    """The road of ``--road FILE`` (read here, so a bad file fails before any work), or None."""
+    path = getattr(args, "road", None)
+    if path is None:
+        return None
+    from vehicle_eom.runtime.road import read_road
+
+    return read_road(path)
+
+
 def _add_tir_arg(p):
-    p.add_argument("--tir", default=None, metavar="FRONT.tir[,REAR.tir]", help=TIR_HELP)
+    p.add_argument("--tir", action="append", default=None, metavar="FILE", help=TIR_HELP)
 
 
-TIR_HELP = ("tyre property files (MF 6.1, 6.2, PAC2002): one for both axles, or front,rear; their coefficients "
-            "are the parameters front.NAME, rear.NAME, under every named value (--params). Chooses the mf61 "
-            "tyre")  # fmt: skip
+TIR_HELP = ("tyre property file (MF 6.1, 6.2, PAC2002), or a shipped one by name (e.g. "
+            "externdata_sample_225_50R17): once for both axles, twice for front and rear "
+            "(--tir FRONT.tir --tir REAR.tir, or FRONT.tir,REAR.tir); its coefficients are the parameters "
+            "front.NAME, rear.NAME, under every named value (--params). Chooses the mf61 tyre")  # fmt: skip
+
+
+def _tir(values) -> tuple | None:
+    """The --tir options as tyre file names: each as given if such a file exists, else split at commas."""
+    if not values:
+        return None
+    from vehicle_eom.runtime.choice import tir_names
+
+    return tuple(name for value in values for name in tir_names(value, "--tir"))
 
 
 def _add_mode_args(p):
@@ -162,8 +202,11 @@ def _add_controller_args(p):
 def _model(args) -> dict:
     """The model choice of the common options: the keywords of `ModelChoice` the public functions take."""
     controllers = {k: bool(getattr(args, k)) for k in ("abs", "esc", "tcs") if getattr(args, k, False)}
+    road = _road(args)
+    if road is not None:
+        controllers["road"] = road
     return dict(approach=args.approach, tyre=args.tyre, dof=args.dof, variant=args.variant, generated=args.generated,
-                tir=args.tir, params=list(args.params) or None,
+                vehicle=getattr(args, "vehicle", None), tir=_tir(args.tir), params=list(args.params) or None,
                 compiled=not getattr(args, "interpreted", False), **controllers)  # fmt: skip
 
 
@@ -233,6 +276,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_procedure_commands(sub)
     _add_tool_commands(sub)
     _add_tyre_commands(sub)
+    _add_vehicles_command(sub)
+    _add_modes_command(sub)
     return ap
 
 
@@ -247,6 +292,9 @@ def _add_model_set_commands(sub) -> None:
         metavar="NAME",
         help="variant(s) to derive, e.g. a1-mf or a2-tanh-ackermann (default: all standard variants)",
     )
+    d.add_argument("--model", type=Path, default=None, metavar="FILE",
+                   help="a Python file of your own that defines MODEL or MODELS (elements on the package's base; "
+                   "README, 'Changing the model'); needs --out")  # fmt: skip
     d.add_argument("--check", action="store_true", help="only check that the model set matches derive/")
     d.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -266,6 +314,8 @@ def _add_model_set_commands(sub) -> None:
 
 def _add_run_commands(sub) -> None:
     """The subcommands simulate and compare: runs of a scenario."""
+    from vehicle_eom.runtime.integrate.backend import BACKENDS  # the table of names, no numerics
+
     s = sub.add_parser("simulate", help="run a scenario")
     s.add_argument("--scenario", required=True, help="built-in scenario name (e.g. paper) or a TOML file")
     s.add_argument("--params", type=Path, action="append", default=[], metavar="FILE", help="parameter file(s)")
@@ -276,14 +326,14 @@ def _add_run_commands(sub) -> None:
     s.add_argument("--max-steps", type=int, default=20000, help="integrator step limit per segment")
     s.add_argument(
         "--backend",
-        choices=("idas", "cvodes"),
-        default="idas",
-        help="integrator: idas (the DAE M(q) z = f; every variant, the default) or cvodes (the ODE form "
-        "x' = [dq/dt, M^-1 f]; smooth variants); see the README's Layout section",
+        choices=list(BACKENDS),
+        default=next(iter(BACKENDS)),
+        help=f"integrator: {BACKENDS.help()}; see the README's Layout section",
     )
     s.add_argument("--no-plots", action="store_true")
     _add_controller_args(s)
     _add_model_args(s)
+    _add_road_arg(s)
 
     c = sub.add_parser("compare", help="the paper's experiment: both approaches under identical conditions")
     c.add_argument(
@@ -294,13 +344,10 @@ def _add_run_commands(sub) -> None:
     _add_mode_args(c)
     c.add_argument("--tyre", default=None, metavar="LAW",
                    help=_choice_help("tyre law", "tyre", TYRE_HELP, "the scenario's"))  # fmt: skip
-    c.add_argument(
-        "--dof",
-        choices=["smooth", "variable"],
-        default="smooth",
-        help="variable: wheels switch between rolling (constraint) and slipping (default: smooth)",
-    )
+    c.add_argument("--dof", default="smooth", metavar="DOF",
+                   help=_choice_help("degrees of freedom", "dof", DOF_HELP, "smooth"))  # fmt: skip
     c.add_argument("--generated", type=Path, default=None, metavar="DIR")
+    _add_vehicle_arg(c)
     _add_tir_arg(c)
 
 
@@ -324,6 +371,7 @@ def _add_fit_commands(sub) -> None:
     f.add_argument("--max-iterations", type=int, default=50)
     f.add_argument("--out", type=Path, required=True, metavar="DIR")
     _add_model_args(f)
+    _add_road_arg(f)
 
     fm = sub.add_parser("fit-map", help="fit the static engine maps (eq 14, 15, 16) to tables")
     fm.add_argument("--data", type=Path, action="append", required=True, metavar="FILE.csv")
@@ -354,7 +402,8 @@ def _add_study_commands(sub) -> None:
                     "zero)")  # fmt: skip
     se.add_argument("--include-settings", action="store_true", help=SETTINGS_HELP)
     se.add_argument("--times", default=None, help="rank at these times (s), e.g. 2,5,10 (default: time average)")
-    se.add_argument("--output-step", type=float, default=0.1)
+    se.add_argument("--output-step", type=float, default=None, help="output step of the run (s, default: the "
+                    "scenario's, as ve.sensitivity)")
     se.add_argument(
         "--rtol",
         type=float,
@@ -369,6 +418,7 @@ def _add_study_commands(sub) -> None:
                     "are fewer than the parameters")  # fmt: skip
     se.add_argument("--out", type=Path, required=True, metavar="DIR")
     _add_model_args(se)
+    _add_road_arg(se)
 
     gr = sub.add_parser("gradient", help="exact gradients of scalar results of a run (IDAS adjoints)")
     gr.add_argument("--scenario", required=True)
@@ -390,6 +440,7 @@ def _add_study_commands(sub) -> None:
     gr.add_argument("--out", type=Path, required=True, metavar="DIR")
     _add_mode_args(gr)
     _add_model_args(gr)
+    _add_road_arg(gr)
 
     sw = sub.add_parser("sweep", help="global sweep over parameter ranges (grid, random, lhs, sobol, morris)")
     sw.add_argument("--design", choices=["grid", "random", "lhs", "sobol", "morris"], required=True)
@@ -408,6 +459,7 @@ def _add_study_commands(sub) -> None:
     sw.add_argument("--output-step", type=float, default=0.1)
     _add_mode_args(sw)
     _add_model_args(sw)
+    _add_road_arg(sw)
 
 
 #: the model choice of a procedure, which has no scenario (runtime/choice.py's DEFAULT_APPROACH, ...)
@@ -431,6 +483,7 @@ def _add_procedure_commands(sub) -> None:
     pc.add_argument("--include-settings", action="store_true", help=f"with --gradient: {SETTINGS_HELP}")
     _add_controller_args(pc)
     _add_model_args(pc, default=_PROCEDURE_DEFAULT)
+    _add_road_arg(pc)
 
     an = sub.add_parser("animate", help="an animation (GIF or MP4) of a run written by simulate")
     an.add_argument(
@@ -478,35 +531,64 @@ def _add_tool_commands(sub) -> None:
     b = sub.add_parser("bench", help="benchmarks; prints a table of medians")
     b.add_argument(
         "what",
-        choices=["derive", "simulate", "fit", "sweep", "fmu", "procedures", "gradient", "startup"],
+        choices=["derive", "simulate", "fit", "sweep", "fmu", "procedures", "gradient", "startup", "tir"],
         help="which benchmark",
     )
     b.add_argument("--repeat", type=int, default=None, help="repetitions (default per benchmark)")
     b.add_argument("--json", action="store_true", help="print JSON instead of a table")
 
 
+def _add_vehicles_command(sub) -> None:
+    """The subcommand vehicles: the vehicle library, and each car checked."""
+    ve_ = sub.add_parser("vehicles", help="the vehicle library: each car's mass, wheelbase, source and licence; "
+                         "--check runs ISO 4138 on each")  # fmt: skip
+    ve_.add_argument("--check", action="store_true", help="run the steady-state circular test (ISO 4138) on each car "
+                     "and compare its understeer and roll gradients with those of passenger cars")  # fmt: skip
+    ve_.add_argument("--vehicle", action="append", default=None, metavar="NAME",
+                     help="with --check: only this car (may be given several times)")  # fmt: skip
+    ve_.add_argument("--out", type=Path, default=None, metavar="DIR",
+                     help="with --check: write DIR/vehicles.md (the README's table) and DIR/vehicles.json")  # fmt: skip
+    ve_.add_argument("--tyres", action="store_true", help="list the shipped tyre property files instead")
+    ve_.add_argument("--interpreted", action="store_true")
+
+
 def _add_tyre_commands(sub) -> None:
     """The subcommand tyre: a tyre property file on its own."""
     ty = sub.add_parser("tyre", help="a tyre property file (.tir) alone: the standard charts and tyre.json")
-    ty.add_argument("--tir", type=Path, required=True, metavar="FILE", help="the .tir file (MF 6.1, 6.2 or PAC2002)")
+    ty.add_argument("--tir", type=Path, required=True, metavar="FILE",
+                    help="the .tir file (MF 6.1, 6.2 or PAC2002), or a shipped one by name")  # fmt: skip
     ty.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for tyre.png and tyre.json")
+
+
+def _add_modes_command(sub) -> None:
+    """The subcommand modes: modal analysis at a trimmed straight run."""
+    mo = sub.add_parser("modes", help="the model linearised at a straight run: its modes (modes.json, modes.png)")
+    mo.add_argument("--speed", type=float, required=True, metavar="KMH", help="speed of the straight run, km/h")
+    mo.add_argument("--gear", type=int, default=None, help="gear (default: engine speed nearest 2500 rpm)")
+    mo.add_argument("--scenario", default=None, help="scenario whose model choice and [parameters] to use "
+                    "(default: the car of the test procedures)")  # fmt: skip
+    mo.add_argument("--params", type=Path, action="append", default=[], metavar="FILE")
+    mo.add_argument("--out", type=Path, required=True, metavar="DIR")
+    mo.add_argument("--no-plots", action="store_true")
+    _add_model_args(mo, default=_PROCEDURE_DEFAULT)
 
 
 def main(argv=None) -> int:
     """The ``vehicle-eom`` command: parse ``argv``, run the command, return its exit status.
 
     A Ctrl-C (SIGINT) or SIGTERM at any moment, imports included, ends it with status 130
-    and one line on stderr. Each command imports what it needs, so ``--help`` and
-    ``--version`` import none of the numerics.
+    and one line on stderr (runtime/signals.py); a signal the process was started with
+    ignored (a background job's SIGINT) stays ignored. Each command imports what it needs,
+    so ``--help`` and ``--version`` import none of the numerics.
     """
     previous: dict = {}
     try:
-        previous = _stop_on_sigterm()
+        previous = signals.install()
         return _run(argv)
     except KeyboardInterrupt:
         _ignore_interrupts()  # a second Ctrl-C while the line is printed stays quiet
-        print("interrupted; files on disk are unchanged or complete", file=sys.stderr)
-        return 130
+        signals.report(sys.stderr)
+        return signals.STATUS
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
@@ -515,43 +597,37 @@ def main(argv=None) -> int:
 def entry() -> None:
     """The console command: `main`, then exit with its status.
 
-    After an interruption the process ends at once (``os._exit``), without the
-    interpreter's finalisation: a signal can land inside a C extension's import or call
-    (CasADi's), whose state finalisation then trips over ("Fatal Python error" and status
-    -6 instead of 130). Every file is written whole or not at all, so nothing is lost.
+    The last resort is armed (a second signal, or a command still running a moment after
+    the first, ends the process at once: runtime/signals.py). After an interruption the
+    process ends at once (``os._exit``), without the interpreter's finalisation: a signal
+    can land inside a C extension's import or call (CasADi's), whose state finalisation
+    then trips over ("Fatal Python error" and status -6 instead of 130). Every file is
+    written whole or not at all, so nothing is lost.
     """
+    signals.arm()
     code = main()
-    if code == 130:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(130)
+    if code == signals.STATUS:
+        signals.flush_and_exit()
     sys.exit(code)
-
-
-def _stop_on_sigterm() -> dict:
-    """SIGTERM raises KeyboardInterrupt, as SIGINT does; the handlers it replaced (main thread only)."""
-    if threading.current_thread() is not threading.main_thread():
-        return {}
-    previous = {signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)}
-    if previous[signal.SIGTERM] is not signal.SIG_IGN:  # an ignored signal (nohup, a background job) stays so
-        signal.signal(signal.SIGTERM, signal.default_int_handler)
-    if previous[signal.SIGINT] in (signal.SIG_DFL, None):
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-    return previous
 
 
 def _ignore_interrupts() -> None:
     if threading.current_thread() is threading.main_thread():
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(signum, signal.SIG_IGN)
+        for signum in signals.SIGNALS:
+            if signal.getsignal(signum) is not signal.SIG_IGN:
+                signal.signal(signum, signal.SIG_IGN)
 
 
 def _run(argv) -> int:
+    started = time.perf_counter()
     args = build_parser().parse_args(argv)
+    args.started = started  # the command's wall time counts from here
     try:
+        from vehicle_eom.runtime.arguments import on_command_line
         from vehicle_eom.runtime.integrate.interrupts import interruptible
 
-        with interruptible():  # Ctrl-C and SIGTERM stop IDAS at once: exit 130, finished files kept
+        # Ctrl-C and SIGTERM stop IDAS at once: exit 130, finished files kept; messages name the options
+        with interruptible(), on_command_line():
             return COMMANDS[args.command](args)
     except SimulationError as err:
         print(f"error: {err}", file=sys.stderr)
@@ -572,37 +648,97 @@ def _run(argv) -> int:
         return 1
 
 
-def cmd_derive(args) -> int:
-    from vehicle_eom.derive.check import check_model_set
+def _variant_spec(name: str):
+    """The `ModelSpec` of ``--variant NAME``; a name that is no variant is an error naming it, the
+    standard variants and the closest of them."""
+    from vehicle_eom.derive.errors import DerivationError
     from vehicle_eom.derive.variants import VARIANTS, ModelSpec
+    from vehicle_eom.runtime.suggest import did_you_mean
+
+    try:
+        return ModelSpec.from_name(name)
+    except (DerivationError, ValueError) as err:
+        known = [v.name for v in VARIANTS]
+        why = str(err).split(";")[0]
+        raise ParameterError(f"--variant {name}: not a variant name ({why}); the standard variants are "
+                             f"{', '.join(known)} (options: -ackermann, -frontwd, -vdof, -relax)"
+                             f"{did_you_mean(name, known)}") from None  # fmt: skip
+
+
+def _recorded_model_file(folder) -> str | None:
+    """The model file a set at ``folder`` was derived from (its manifest's record), or None."""
+    try:
+        manifest = json.loads((Path(folder) / "manifest.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    source = manifest.get("model_file") if isinstance(manifest, dict) else None
+    return source.get("path") if isinstance(source, dict) else None
+
+
+def _read_variants(folder) -> list[str]:
+    try:
+        return list(json.loads((Path(folder) / "manifest.json").read_text(encoding="utf-8")).get("variants", {}))
+    except (OSError, ValueError, AttributeError):
+        return []
+
+
+#: entries of SymPy's expression cache in a derive (SymPy's default, 1000, is evicted between
+#: variants; 10000 takes a fifth off the CPU time for some 10 MB: README, Benchmarks)
+SYMPY_CACHE_SIZE = "10000"
+
+
+def cmd_derive(args) -> int:
+    if "sympy" not in sys.modules:  # read once, when SymPy is first imported; the user's setting wins
+        os.environ.setdefault("SYMPY_CACHE_SIZE", SYMPY_CACHE_SIZE)
+    from vehicle_eom.derive.check import check_model_set
+    from vehicle_eom.derive.errors import DerivationError
+    from vehicle_eom.derive.variants import VARIANTS
     from vehicle_eom.runtime.model import default_model_dir
 
     out = args.out or default_model_dir()
-    variants = [ModelSpec.from_name(v) for v in args.variant] if args.variant else list(VARIANTS)
+    if args.model is not None and (args.out is None or args.variant):
+        raise DerivationError("--model FILE needs --out DIR (a folder of its own) and derives the file's own "
+                              "variants: leave out --variant")  # fmt: skip
+    if args.model is not None:
+        from vehicle_eom.derive.user import load_model_file
+
+        variants = load_model_file(args.model)
+    else:
+        variants = [_variant_spec(v) for v in args.variant] if args.variant else list(VARIANTS)
     if args.check:
         t0 = time.perf_counter()
-        problems = check_model_set(out, variants)
+        # without --model or --variant: the set's own variants (a model file's set records its file)
+        problems = check_model_set(out, variants if args.model or args.variant else None)
         dt = time.perf_counter() - t0
+        recorded = _recorded_model_file(out)
+        model = args.model or recorded
         if problems:
             print(f"{out} is stale:", file=sys.stderr)
             for p in problems:
                 print(f"  - {p}", file=sys.stderr)
-            print(
-                "run `vehicle-eom derive`" + (f" --out {out}" if args.out else "") + " and commit the result",
-                file=sys.stderr,
-            )
+            again = f"vehicle-eom derive --model {model} --out {out}" if model else (
+                "vehicle-eom derive" + (f" --out {out}" if args.out else ""))  # fmt: skip
+            print(f"run `{again}`" + ("" if model or args.out else " and commit the result"), file=sys.stderr)
             return 1
-        print(f"{out} matches derive/ ({len(variants)} variants, checked in {dt:.2f} s)")
+        n = len(_read_variants(out)) if model and not args.model else len(variants)
+        source = f"derive/ and {model}" if model else "derive/"
+        print(f"{out} matches {source} ({n} variant{'s' if n != 1 else ''}, checked in {dt:.2f} s)")
         return 0
     from vehicle_eom.derive.export import write_model_set
+    from vehicle_eom.derive.user import model_sources
 
     t0 = time.perf_counter()
-    times = write_model_set(out, variants, show_progress=not args.no_progress)
+    sources = model_sources(args.model) if args.model else None
+    from vehicle_eom.runtime.progress import shown
+
+    show = not args.no_progress and shown()  # a bar on a terminal only
+    times = write_model_set(out, variants, show_progress=show, sources=sources)
     total = time.perf_counter() - t0
-    print(f"wrote {len(variants)} variants to {out}")
+    plural = "s" if len(variants) != 1 else ""
+    print(f"wrote {len(variants)} variant{plural} to {out} (CPU per stage, summed over the processes)")
     for stage, sec in times.items():
         print(f"  {stage:32s} {sec:7.2f} s")
-    print(f"  {'total':32s} {total:7.2f} s")
+    print(f"  {'total (wall)':32s} {total:7.2f} s")
     return 0
 
 
@@ -621,7 +757,12 @@ def cmd_params(args) -> int:
 
     manifest = read_manifest(args.generated)
     values = resolve_parameters(manifest)
-    files = [parameter_file_tyres(f) for f in args.params] + [tyre_files(args.tir, "--tir")]
+    car = None
+    if args.vehicle is not None:
+        from vehicle_eom.runtime.inputs.vehicles import find_vehicle
+
+        car = find_vehicle(args.vehicle, option="--vehicle")
+    files = [parameter_file_tyres(f) for f in args.params] + [tyre_files(_tir(args.tir), "--tir")]
     files = [f for f in files if f]
     table = {p["name"]: dict(p) for p in manifest["parameters"]}
     if files:  # the last source of tyre files, before every named value (as a run's model choice)
@@ -630,6 +771,10 @@ def cmd_params(args) -> int:
                                          "the tyre files"))  # fmt: skip
         for name in setup.values.keys() & values.keys():
             table[name]["source"] = str(setup.files[name.split(".", 1)[0]])
+    if car is not None:  # over the defaults and tyre files, under --params (as a run's model choice)
+        values.update(validate_overrides(manifest, car.parameters, f"vehicle {car.key!r} ({car.path})"))
+        for name in car.parameters:
+            table[name]["source"] = car.sources.get(name, f"vehicle {car.key} ({car.source})")
     for f in args.params:
         named = read_parameter_file(f, manifest)
         values.update(named)
@@ -655,7 +800,15 @@ def cmd_simulate(args) -> int:
 
     opts = SolverOptions(rtol=args.rtol, atol=args.atol, max_num_steps=args.max_steps, backend=args.backend)
     t0 = time.perf_counter()
-    sol = ve.simulate(args.scenario, options=opts, throw=False, **_model(args))
+    try:
+        sol = ve.simulate(args.scenario, options=opts, throw=False, **_model(args))
+    except SimulationError as err:  # a start that cannot be trimmed: what it tried, to look at
+        from vehicle_eom.runtime.integrate.trim import write_failure
+
+        path = write_failure(err, args.out)
+        if path is None:
+            raise
+        raise SimulationError(f"{err}; wrote {path} (the initial guess and the residual by equation)") from err
     wall = time.perf_counter() - t0
     out = args.out
     sol.meta["wall_time_s"] = wall
@@ -667,7 +820,8 @@ def cmd_simulate(args) -> int:
     print(
         f"{sol.meta['scenario']} [{sol.meta['variant']}]: t = {s['t_end']:.3f} s, "
         f"v {s.get('v_initial', float('nan')):.3f} -> {s.get('v_final', float('nan')):.3f} m/s, "
-        f"wrote {', '.join(str(w) for w in written)} ({wall:.2f} s)"
+        f"wrote {', '.join(str(w) for w in written)} "
+        f"({time.perf_counter() - args.started:.2f} s, of it the run {wall:.2f} s)"
     )
     for e in sol.meta.get("events", []):
         print(f"  t = {e['t']:.6f} s: wheel {e['wheel']} {e['kind']}")
@@ -691,7 +845,8 @@ def cmd_compare(args) -> int:
         compiled=not args.interpreted,
         tyre=args.tyre,
         dof=args.dof,
-        tir=args.tir,
+        tir=_tir(args.tir),
+        vehicle=args.vehicle,
     )
     wall = time.perf_counter() - t0
     dof = ", variable DOF" if args.dof == "variable" else ""
@@ -769,7 +924,8 @@ def _count(items, noun: str) -> str:
 def cmd_sensitivity(args) -> int:
     from vehicle_eom.runtime.public import sensitivity
     from vehicle_eom.runtime.reports.sensitivity_report import write_sensitivity_report
-    from vehicle_eom.runtime.studies.sensitivity import ranking
+    from vehicle_eom.runtime.studies.reference import SIGNED
+    from vehicle_eom.runtime.studies.sensitivity import ranking, ranking_at_zero
 
     free = [n.strip() for n in args.free.split(",") if n.strip()] if args.free else None
     outputs = [o.strip() for o in args.outputs.split(",")]
@@ -782,13 +938,12 @@ def cmd_sensitivity(args) -> int:
                          **_model(args))  # fmt: skip
     write_sensitivity_report(args.out, result, times)
     print(f"IDAS sensitivities of {len(result['names'])} parameters ({result['method']})")
-    ref = result.get("reference", {})
+    basis = "largest at t = " + ", ".join(f"{t:g}" for t in times) + " s" if times else "time-averaged"
+    print(f"  normalised sensitivity (p/y) dy/dp, {basis}, {SIGNED}:")
     for o in outputs:
-        top = ", ".join(f"{n}{'*' if n in ref else ''} {v:.3g}" for n, v in ranking(result, o, times)[:5])
-        print(f"  {o}: {top}")
-    if ref:
-        refs = ", ".join(f"{n} {v:.3g} ({h})" for n, (v, h) in ref.items())
-        print(f"  * at zero, normalised by a reference value: {refs}")
+        top = ", ".join(f"{n} {v:.3g}" for n, v in ranking(result, o, times)[:5])
+        print(f"  {o}: {top}{_at_zero(ranking_at_zero(result, o, times))}")
+    _print_references({n: f"{v:.3g} ({h})" for n, (v, h) in result.get("reference", {}).items()})
     print(f"wrote {args.out}/report.md, ranking.json, sensitivities.npz and plots ({time.perf_counter() - t0:.1f} s)")
     return 0
 
@@ -809,8 +964,21 @@ def _times(text: str | None, option: str, example: str) -> list[float] | None:
     return out
 
 
+def _at_zero(apart, n: int = 2) -> str:
+    """The largest scores of the parameters at zero, to follow a ranking on its line."""
+    return "; at zero: " + ", ".join(f"{k}* {v:.3g}" for k, v in apart[:n]) if apart else ""
+
+
+def _print_references(refs: dict[str, str]) -> None:
+    """The line that names each parameter at zero and its reference value."""
+    if refs:
+        shown = ", ".join(f"{n} {v}" for n, v in refs.items())
+        print(f"  * at zero, normalised by a reference value and ranked apart: {shown}")
+
+
 def cmd_gradient(args) -> int:
     import vehicle_eom as ve
+    from vehicle_eom.runtime.studies.reference import SIGNED, ranked_apart
 
     if args.dof == "variable":
         raise ParameterError("--dof variable: the mode switches are not differentiable; leave --dof out")
@@ -822,13 +990,12 @@ def cmd_gradient(args) -> int:
     print(
         f"gradients of {_count(g.results, 'result')} to {_count(g.free, 'parameter')} ({g.method}, {g.seconds:.2f} s):"
     )
+    print(f"  normalised gradient (p/y) dy/dp, {SIGNED}:")
     for r in g.results:
-        top = sorted(g.normalised[r].items(), key=lambda kv: -abs(kv[1]))[:5]
-        print(f"  {r} = {g.values[r]:.6g}; largest (p/y) dy/dp: "
-              + ", ".join(f"{n}{'*' if n in g.reference else ''} {v:.3g}" for n, v in top))  # fmt: skip
-    if g.reference:
-        refs = ", ".join(f"{n} {v:.3g}" for n, v in g.reference.items())
-        print(f"  * at zero, normalised by a reference value: {refs}")
+        top, apart = ranked_apart(g.normalised[r], g.reference)
+        print(f"  {r} = {g.values[r]:.6g}; largest: " + ", ".join(f"{n} {v:.3g}" for n, v in top[:5])
+              + _at_zero(apart))  # fmt: skip
+    _print_references({n: f"{v:.3g}" for n, v in g.reference.items()})
     print(f"wrote {', '.join(str(w) for w in written)} ({time.perf_counter() - t0:.1f} s)")
     return 0
 
@@ -878,26 +1045,33 @@ def cmd_procedure(args) -> int:
                              f"differentiated: {have}); leave --gradient out")  # fmt: skip
     if args.include_settings and not args.gradient:
         raise ParameterError("--include-settings ranks the KPI gradients' parameters: give it with --gradient")
+    from vehicle_eom.runtime.progress import Stages
+
     t0 = time.perf_counter()
-    result = record(**kwargs)
-    written = result.save(args.out)
-    grads = record.gradients(result, settings=args.include_settings) if args.gradient else {}
-    if grads:
-        written += ve.procedures.save_kpi_gradient(grads, args.out)
+    names = ["the runs", "writing"] + (["the KPIs' gradients (adjoint runs)"] if args.gradient else [])
+    with Stages(f"procedure {args.name}", names) as stages:
+        stages.next()
+        result = record(**kwargs)
+        stages.next()
+        written = result.save(args.out)
+        stages.next()
+        grads = record.gradients(result, settings=args.include_settings) if args.gradient else {}
+        if grads:
+            written += ve.procedures.save_kpi_gradient(grads, args.out)
     print(f"{result.name} ({result.standard}):")
-    for k, v in result.kpis.items():
-        shown = f"{v:.4g}" if isinstance(v, float) else ", ".join(f"{e:.4g}" for e in v) if isinstance(v, list) else v
-        unit = result.kpi(k).unit
-        print(f"  {k:40s} {shown}" + (f" {unit}" if unit not in ("", "-", "yes/no") else ""))
+    for k, shown in result.formatted().items():
+        print(f"  {k:40s} {shown}")
     reference = {}
+    if grads:
+        from vehicle_eom.runtime.studies.reference import SIGNED, ranked_apart
+
+        print(f"  normalised KPI gradient (p/g) dg/dp, {SIGNED.replace('result', 'KPI')}:")
     for k, g in grads.items():
         ref = g.get("reference_values", {})
         reference |= ref
-        top = sorted(g["normalised"].items(), key=lambda kv: -abs(kv[1]))[:5]
-        print(f"  {k}: largest (p/g) dg/dp: " + ", ".join(f"{n}{'*' if n in ref else ''} {v:.3g}" for n, v in top))
-    if reference:
-        refs = ", ".join(f"{n} {v:.3g}" for n, v in reference.items())
-        print(f"  * at zero, normalised by a reference value: {refs}")
+        top, apart = ranked_apart(g["normalised"], ref)
+        print(f"  {k}: largest: " + ", ".join(f"{n} {v:.3g}" for n, v in top[:5]) + _at_zero(apart))
+    _print_references({n: f"{v:.3g}" for n, v in reference.items()})
     for w in result.warnings:
         print(f"warning: {w['message']}")
     print(f"wrote {', '.join(str(w) for w in written)} ({time.perf_counter() - t0:.1f} s)")
@@ -972,12 +1146,50 @@ def cmd_calibrate(args) -> int:
     return 0
 
 
+def cmd_vehicles(args) -> int:
+    if args.tyres:
+        from vehicle_eom.runtime.inputs.shipped import shipped_tyres
+
+        for name, path in shipped_tyres().items():
+            print(f"{name:32s} {path}")
+        return 0
+    if not args.check:
+        if args.out is not None or args.vehicle:
+            raise ParameterError("--out and --vehicle go with --check (vehicle-eom vehicles --check --out DIR)")
+        from vehicle_eom.runtime.inputs.vehicles import vehicles
+
+        print(vehicles())
+        return 0
+    from vehicle_eom.runtime.studies.vehicle_check import check_vehicles
+
+    t0 = time.perf_counter()
+    result = check_vehicles(args.vehicle, out=args.out, compiled=not args.interpreted)
+    print(result.markdown(), end="")
+    print(result)
+    if args.out is not None:
+        print(f"wrote {args.out}/vehicles.md, {args.out}/vehicles.json ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
 def cmd_tyre(args) -> int:
     from vehicle_eom.runtime.tyre import Tyre, tyre_report
 
     t0 = time.perf_counter()
     written = tyre_report(args.tir, args.out)
     print(Tyre.from_tir(args.tir))
+    print(f"wrote {', '.join(str(w) for w in written)} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+def cmd_modes(args) -> int:
+    from vehicle_eom.runtime.studies.modes import check_speed, linearise
+
+    check_speed(args.speed)  # before the model is loaded
+    t0 = time.perf_counter()
+    model = {k: v for k, v in _model(args).items() if k != "compiled"}  # evaluated as CasADi functions
+    modes = linearise(args.scenario, speed_kmh=args.speed, gear=args.gear, **model).modes()
+    written = modes.save(args.out, plots=not args.no_plots)
+    print(modes)
     print(f"wrote {', '.join(str(w) for w in written)} ({time.perf_counter() - t0:.1f} s)")
     return 0
 
@@ -1005,6 +1217,8 @@ COMMANDS = {
     "calibrate-paper": cmd_calibrate,
     "bench": cmd_bench,
     "tyre": cmd_tyre,
+    "vehicles": cmd_vehicles,
+    "modes": cmd_modes,
 }
 
 

@@ -39,10 +39,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from vehicle_eom.derive.corners import FRONT, LEFT, WHEEL_SUFFIX, WHEELS  # noqa: F401  (SymPy-free; re-exported)
 from vehicle_eom.runtime.errors import ParameterError
-
-WHEEL_SUFFIX = {1: "fl", 2: "fr", 3: "rl", 4: "rr"}
-FRONT, LEFT = (1, 2), (1, 3)
 
 
 @dataclass(frozen=True)
@@ -55,7 +53,7 @@ class ControllerParameter:
     source: str
 
 
-_TUNED = "chosen so that the default car and the BMW 320i pass FMVSS 126 (the README's chassis-control section)"
+_TUNED = "chosen so that the default car passes FMVSS 126 (the README's chassis-control section)"
 ABS_PARAMETERS = (
     ControllerParameter("abs_slip", "-", "ABS: target braking slip ratio", 0.02, 0.5,
                         "the tyre's peak slip (Magic Formula: C atan(B s - E (B s - atan B s)) = pi/2)"),
@@ -73,8 +71,7 @@ ABS_PARAMETERS = (
 ESC_PARAMETERS = (
     ControllerParameter("esc_k_yaw", "N*m*s/rad", "ESC: brake torque per rad/s of yaw-rate error", 0.0, 1e6, _TUNED),
     ControllerParameter("esc_deadband", "rad/s", "ESC: yaw-rate error that gives no intervention", 0.0, 1.0,
-                        "0.02 rad/s: above a yaw-rate sensor's noise; wider bands let the BMW 320i's rear "
-                        "snap back after the dwell (FMVSS 126 fails at 0.05)"),
+                        "0.02 rad/s: above a yaw-rate sensor's noise (the README's chassis-control section)"),
     ControllerParameter("esc_beta_max", "rad", "ESC: sideslip beyond which it intervenes", 0.005, 0.5,
                         "4 deg: the sideslip a driver still controls, van Zanten (2000)"),
     ControllerParameter("esc_k_beta", "N*m/rad", "ESC: brake torque per rad of sideslip beyond esc_beta_max",
@@ -231,12 +228,12 @@ def probe_stiffness(model, p) -> tuple:
     x[sn.index("z_c")] = p[pn.index("h")]
     x[sn.index("x_c_dot")] = PROBE_SPEED + 0 * p[0]
     x[sn.index("y_c_dot")] = PROBE_SPEED * PROBE_SLIP + 0 * p[0]
-    for i in (1, 2, 3, 4):
+    for i in WHEELS:
         x[sn.index(f"gamma{i}_dot")] = PROBE_SPEED / p[pn.index("r_w")]
     u = ca.DM([default_input(n) for n in model.input_names])
     y = model.outputs(0, ca.vertcat(*x), ca.DM.zeros(model.nz), u, p)
-    F = {i: y[on.index(f"Fy{i}")] for i in (1, 2, 3, 4)}
-    alpha = {i: y[on.index(f"alpha{i}")] for i in (1, 2, 3, 4)}
+    F = {i: y[on.index(f"Fy{i}")] for i in WHEELS}
+    alpha = {i: y[on.index(f"alpha{i}")] for i in WHEELS}
     # Fy opposes the slip angle: C = -Fy / alpha
     return -(F[1] + F[2]) / alpha[1], -(F[3] + F[4]) / alpha[3]
 
@@ -270,7 +267,7 @@ def chassis_laws(loop, K_us, P: dict, C: dict, Y: dict, U: dict, v, demand: dict
     yaw rate, sideslip) by name, ``U`` the vehicle inputs as the driver sets them, ``v`` the
     speed, ``demand`` each wheel's brake demand before the controllers, ``driven`` the driven wheels.
     """
-    add = {i: 0.0 for i in (1, 2, 3, 4)}
+    add = {i: 0.0 for i in WHEELS}
     pedal = 1.0
     out = {}
     if loop.esc:
@@ -284,7 +281,7 @@ def chassis_laws(loop, K_us, P: dict, C: dict, Y: dict, U: dict, v, demand: dict
         rear = 0.5 * (1 + ca.tanh(u * r / 10.0))
         T_left = C["esc_T_max"] * ca.tanh(ramp(u, 10.0) / C["esc_T_max"])
         T_right = C["esc_T_max"] * ca.tanh(ramp(-u, 10.0) / C["esc_T_max"])
-        for i in (1, 2, 3, 4):
+        for i in WHEELS:
             side = T_left if i in LEFT else T_right
             add[i] = add[i] + side * ((1 - rear) if i in FRONT else rear * C["esc_k_under"])
         pedal = pedal * (1 - C["esc_cut"] * smoothstep(u * u / C["esc_T_cut"] ** 2))
@@ -297,22 +294,22 @@ def chassis_laws(loop, K_us, P: dict, C: dict, Y: dict, U: dict, v, demand: dict
         worst = ca.fmax(Y[f"kappa{driven[0]}"], Y[f"kappa{driven[1]}"])
         pedal = pedal * (1 - C["tcs_cut"] * smoothstep((worst - C["tcs_slip_low"]) / band))
     if loop.abs:
-        D = {i: demand[i] + add[i] for i in (1, 2, 3, 4)}
+        D = {i: demand[i] + add[i] for i in WHEELS}
         fade = smoothstep(v / C["abs_v_fade"])
         s_lo, w = C["abs_slip"] - C["abs_band"], 2 * C["abs_band"]
-        rel = {i: C["abs_release_max"] * fade * smoothstep((-Y[f"kappa{i}"] - s_lo) / w) for i in (1, 2, 3, 4)}
+        rel = {i: C["abs_release_max"] * fade * smoothstep((-Y[f"kappa{i}"] - s_lo) / w) for i in WHEELS}
         eps = 0.01
         low = (rel[3] + rel[4] + ca.sqrt((rel[3] - rel[4]) ** 2 + eps * eps) - eps) / 2  # select-low, 0 at (0, 0)
         rel[3] = rel[4] = low
-        T = {i: D[i] * (1 - rel[i]) for i in (1, 2, 3, 4)}
+        T = {i: D[i] * (1 - rel[i]) for i in WHEELS}
         cut = {
             1: ramp(T[1] - (C["abs_front_ratio"] * T[2] + C["abs_front_offset"]), 20.0),
             2: ramp(T[2] - (C["abs_front_ratio"] * T[1] + C["abs_front_offset"]), 20.0),
         }
-        for i in (1, 2, 3, 4):
+        for i in WHEELS:
             add[i] = add[i] - rel[i] * D[i] - cut.get(i, 0.0)
             out[f"abs_release{i}"] = rel[i] + 0 * v
-    for i in (1, 2, 3, 4):
+    for i in WHEELS:
         out[f"M_b_ctrl{i}"] = add[i] + 0 * v
     return ChassisLaws(add, pedal, out)
 
@@ -321,7 +318,7 @@ OUTPUT_INFO = {
     "yaw_rate_ref": ("rad/s", "ESC: yaw-rate reference of the car's single-track model, limited by mu g / v"),
     "esc_request": ("N*m", "ESC: signed brake-torque request (> 0 brakes the left wheels)"),
     "K_us": ("rad*s^2/m", "ESC: understeer gradient of the car's single-track model"),
-    **{f"abs_release{i}": ("-", f"ABS: release of wheel {i}'s brake demand") for i in (1, 2, 3, 4)},
+    **{f"abs_release{i}": ("-", f"ABS: release of wheel {i}'s brake demand") for i in WHEELS},
     **{f"M_b_ctrl{i}": ("N*m", f"brake demand the controllers add at wheel {i} (negative: released)")
-       for i in (1, 2, 3, 4)},
+       for i in WHEELS},
 }  # fmt: skip

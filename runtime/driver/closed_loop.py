@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from vehicle_eom.derive.corners import WHEELS
 from vehicle_eom.runtime.driver.chassis import OUTPUT_INFO as CHASSIS_OUTPUTS
 from vehicle_eom.runtime.driver.chassis import (
     WHEEL_SUFFIX,
@@ -165,6 +166,16 @@ class ClosedLoop:
         parts += [name for name in ("abs", "esc", "tcs") if getattr(self, name)]
         return "+driver(" + ",".join(parts) + ")"
 
+    def key(self) -> tuple:
+        """What the composed model's graph depends on: the switches and the path's kind, not its
+        numbers (those are the composed model's ``path_*`` parameters; `path_parameters`)."""
+        path = None if self.path is None else self.path.key()
+        return (path, self.speed_control, self.clutch_control, self.traction_control, self.abs, self.esc, self.tcs)
+
+    def path_parameters(self) -> dict[str, float]:
+        """The path's geometry, the values of the composed model's ``path_*`` parameters."""
+        return {} if self.path is None else self.path.parameters()
+
 
 def _pos(a):
     return 0.5 * (a + ca.sqrt(a * a + SMOOTH * SMOOTH))
@@ -209,6 +220,7 @@ class _Symbols:
         pn = model.parameter_names
         drv_p = [d.name for d in DRIVER_PARAMETERS] + [c.name for c in controller_parameters(loop.abs, loop.esc,
                                                                                                loop.tcs)]  # fmt: skip
+        drv_p += list(loop.path_parameters())
         drv_x = (["drv_delta_sw"] if loop.path is not None else []) + (["drv_speed_int"] if loop.speed_control else [])
         computed = (["delta_sw"] if loop.path is not None else []) + (["phi_p", "M_b"] if loop.speed_control else [])
         new_u = [n for n in model.input_names if n not in computed]
@@ -265,8 +277,9 @@ def _driver_laws(model: Model, loop: ClosedLoop, sym: _Symbols) -> _DriverLaws:
         L = P["a"] + P["b"]
         Lp = ca.sqrt((v * D["drv_T_p"]) ** 2 + D["drv_L_min"] ** 2)
         px, py = X["x_c"] + Lp * ca.cos(X["psi"]), X["y_c"] + Lp * ca.sin(X["psi"])
-        e_prev, kappa = loop.path.offset_curvature(px, py)
-        laws.e_path, _ = loop.path.offset_curvature(X["x_c"], X["y_c"])
+        q = {n: D[n] for n in loop.path_parameters()}  # the path's geometry: parameters, not constants
+        e_prev, kappa = loop.path.offset_curvature(px, py, q)
+        laws.e_path, _ = loop.path.offset_curvature(X["x_c"], X["y_c"], q)
         k_lat = 4 * D["drv_zeta"] ** 2 * L / Lp**2
         # a car on a curved path, heading along it, sees the path curve away by kappa Lp^2 / 2
         # at its preview point: that part of the offset is not an error
@@ -377,7 +390,7 @@ def _composed_manifest(model: Model, loop: ClosedLoop, sym: _Symbols) -> tuple[s
     units = {"drv_delta_sw": ("rad", "driver: steering-wheel angle (lagged command)"),
              "drv_speed_int": ("-", "driver: integral state of the speed control")}  # fmt: skip
     info["states"] = info["states"] + [{"name": n, "unit": units[n][0], "description": units[n][1]} for n in sym.drv_x]
-    in_info = {d["name"]: d for d in manifest["inputs"]}
+    in_info = {d["name"]: d for d in info.get("inputs", manifest["inputs"])}
     in_info["v_ref"] = {"name": "v_ref", "unit": "m/s", "description": "target speed of the driver's speed control"}
     release = "0: the speed control works pedal and brake; 1: both released"
     in_info["drive_release"] = {"name": "drive_release", "unit": "-", "description": release}
@@ -411,6 +424,12 @@ def _composed_manifest(model: Model, loop: ClosedLoop, sym: _Symbols) -> tuple[s
         manifest["parameters"].append({"name": c.name, "unit": c.unit, "description": c.description,
                                        "default": float(ctrl[c.name]), "source": c.source, "low": c.low,
                                        "high": c.high, "strict_low": False})  # fmt: skip
+    info_path = loop.path.parameter_info() if loop.path is not None else {}
+    for name, value in loop.path_parameters().items():
+        unit, description, low, high = info_path[name]
+        manifest["parameters"].append({"name": name, "unit": unit, "description": description, "default": value,
+                                       "source": "the driver's path (runtime/driver/paths.py)", "low": low,
+                                       "high": high, "strict_low": False})  # fmt: skip
     manifest["inputs"] = info["inputs"]
     manifest["variants"] = {variant: info}
     return variant, manifest
@@ -419,8 +438,8 @@ def _composed_manifest(model: Model, loop: ClosedLoop, sym: _Symbols) -> tuple[s
 def chassis_output_names(loop: ClosedLoop) -> list[str]:
     """The outputs the chassis controllers of ``loop`` add, in the composed model's order."""
     names = ["yaw_rate_ref", "esc_request", "K_us"] if loop.esc else []
-    names += [f"abs_release{i}" for i in (1, 2, 3, 4)] if loop.abs else []
-    return names + ([f"M_b_ctrl{i}" for i in (1, 2, 3, 4)] if loop.controllers else [])
+    names += [f"abs_release{i}" for i in WHEELS] if loop.abs else []
+    return names + ([f"M_b_ctrl{i}" for i in WHEELS] if loop.controllers else [])
 
 
 def driver_defaults(model: Model) -> dict[str, float]:

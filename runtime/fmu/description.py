@@ -98,20 +98,24 @@ def model_description(
     sources: list[str],
     stop_time: float,
     tolerance: float,
+    generated: str | None = None,
 ) -> bytes:
-    """The XML document; ``outputs``, ``derivatives`` and ``initial_unknowns`` are 1-based indices."""
-    root = ET.Element(
-        "fmiModelDescription",
-        {
-            "fmiVersion": "2.0",
-            "modelName": model_name,
-            "guid": guid,
-            "description": description,
-            "generationTool": tool,
-            "variableNamingConvention": "structured",
-            "numberOfEventIndicators": "0",
-        },
-    )
+    """The XML document; ``outputs``, ``derivatives`` and ``initial_unknowns`` are 1-based indices;
+    ``generated``: generationDateAndTime (ISO 8601 UTC, e.g. 2026-12-25T10:00:00Z), left out if None."""
+    attrs = {
+        "fmiVersion": "2.0",
+        "modelName": model_name,
+        "guid": guid,
+        "description": description,
+        "generationTool": tool,
+        "variableNamingConvention": "structured",
+        "numberOfEventIndicators": "0",
+    }
+    if generated is not None:
+        if not re.fullmatch(r"\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}Z", generated):
+            raise ValueError(f"generationDateAndTime {generated!r}: write ISO 8601 UTC, e.g. 2026-12-25T10:00:00Z")
+        attrs["generationDateAndTime"] = generated
+    root = ET.Element("fmiModelDescription", attrs)
     me = ET.SubElement(
         root,
         "ModelExchange",

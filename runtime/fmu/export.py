@@ -26,6 +26,7 @@ import tempfile
 import uuid
 import zipfile
 from dataclasses import dataclass
+from datetime import UTC, datetime
 from pathlib import Path
 
 import casadi as ca
@@ -153,9 +154,21 @@ def export_fmu(
         raise FMUError("no C compiler found (tried $CC, gcc, cc, clang): an FMU needs one to build its binary")
     folder = platform_folder()
     ident = identifier_of(model.variant)
-    u0, gear_u, n_gears = _start_inputs(model, parameters, inputs0)
+    _start_inputs(model, parameters, inputs0)  # checked before the bar starts
 
+    from vehicle_eom.runtime.progress import Stages
+
+    stages = Stages("export-fmu", ["CasADi functions", "trimmed start", "C code", "compiling the binary", "zip"])
+    with stages:
+        return _export(model, out, parameters, inputs0, initial_speed, stop_time, version, cc, folder, ident, stages)
+
+
+def _export(model, out, parameters, inputs0, initial_speed, stop_time, version, cc, folder, ident, stages):
+    """`export_fmu` after its checks, stage by stage (``stages``: the progress bar)."""
+    stages.next()
+    u0, gear_u, n_gears = _start_inputs(model, parameters, inputs0)
     functions = fmu_functions(model, ident)
+    stages.next()
     ode = functions[0]
     x0, _ = trim.trim_state(model, np.asarray(parameters, float), u0, float(initial_speed), int(u0[gear_u]))
     shared = _shared_names(model, ode, x0, u0, parameters)
@@ -166,6 +179,7 @@ def export_fmu(
     outputs = [i + 1 for i, v in enumerate(variables) if v.causality == "output"]
     description = _Description(model, ident, variables, outputs, stop_time, version)
 
+    stages.next()
     with tempfile.TemporaryDirectory(prefix="vehicle-eom-fmu-") as tmp:
         tmp = Path(tmp)
         src = tmp / "sources"
@@ -184,10 +198,13 @@ def export_fmu(
         suffix = ".dll" if folder.startswith("win") else ".dylib" if folder.startswith("darwin") else ".so"
         binary = tmp / "binaries" / folder / (ident + suffix)
         binary.parent.mkdir(parents=True)
+        stages.next()
         build_binary(src, binary, cc)
+        stages.next()
         with atomic_path(out) as part:
             _zip(tmp, part)
-    return FMUInfo(out, ident, guid, model.nx, len(outputs), len(model.parameter_names), folder)
+    n_parameters = sum(1 for v in variables if v.causality == "parameter" and v.vr < layout.vr_v0)
+    return FMUInfo(out, ident, guid, model.nx, len(outputs), n_parameters, folder)
 
 
 def _checked_target(model: Model, out: Path, fmi: str, kind: str) -> Path:
@@ -262,7 +279,7 @@ def _variables(model: Model, lay: _Layout, shared, x0, u0, parameters, initial_s
     P = dict(zip(pn, parameters))
     pinfo = {p["name"]: p for p in model.manifest["parameters"]}
     sinfo = {s["name"]: s for s in model.info["states"]}
-    uinfo = {s["name"]: s for s in model.manifest["inputs"]}
+    uinfo = {s["name"]: s for s in model.info.get("inputs", model.manifest["inputs"])}
     oinfo = {o["name"]: o for o in model.info["outputs"]}
     unit = _unit
     V: list[Variable] = []
@@ -281,7 +298,10 @@ def _variables(model: Model, lay: _Layout, shared, x0, u0, parameters, initial_s
         n = model.output_names[k]
         V.append(Variable(OUTPUT_NAMES.get(n, n), lay.vr_y + j, "Real", "output", "continuous", None, None,
                              unit(oinfo[n]["unit"]), oinfo[n]["description"]))  # fmt: skip
+    unused = set(model.info.get("unused_parameters", ()))
     for j, n in enumerate(pn):
+        if n in unused:  # kept at its default inside; its value reference VR_P + j stays free
+            continue
         info = pinfo[n]
         V.append(Variable(n, lay.vr_p + j, "Real", "parameter", "tunable", "exact", float(P[n]),
                              unit(info["unit"]), info["description"], minimum=float(info["low"]),
@@ -381,6 +401,7 @@ class _Description:
             else f"vehicle-eom {m.variant}: 12-DOF vehicle model with transient engine "
             f"torque (approach {m.spec.get('approach')}, tyre {m.spec.get('tyre')})",
             tool="" if probe else f"vehicle-eom {self.version}".strip(),
+            generated=None if probe else generation_time(),
             variables=self.variables,
             outputs=self.outputs,
             derivatives=list(range(nx + 1, 2 * nx + 1)),
@@ -389,6 +410,18 @@ class _Description:
             stop_time=self.stop_time,
             tolerance=TOLERANCE,
         )
+
+
+def generation_time() -> str:
+    """The FMU's generationDateAndTime: ISO 8601 UTC to the second, ``$SOURCE_DATE_EPOCH`` where
+    set (the reproducible-builds convention: the same sources then give the same FMU), else now."""
+    epoch = os.environ.get("SOURCE_DATE_EPOCH", "").strip()
+    try:
+        when = datetime.fromtimestamp(int(epoch), UTC) if epoch else datetime.now(UTC)
+    except (ValueError, OverflowError, OSError):
+        raise FMUError(f"SOURCE_DATE_EPOCH={epoch!r} is not a time in seconds since 1970; unset it or give "
+                       "e.g. SOURCE_DATE_EPOCH=1767225600") from None  # fmt: skip
+    return when.strftime("%Y-%m-%dT%H:%M:%SZ")
 
 
 def optimisation_flag(sources: Path) -> str:

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vehicle_eom.runtime.arguments import checked
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.inputs.maneuvers import Constant, Held, Maneuver
 
@@ -59,6 +60,7 @@ def input_signals(inputs: dict[str, Maneuver], duration: float, interval: float)
     return np.array(rows, dtype=dtype)
 
 
+@checked(fmu="path", inputs="mapping", start_values=("mapping", None))
 def simulate_fmu(
     fmu: Path,
     inputs: dict[str, Maneuver],

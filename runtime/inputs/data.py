@@ -20,6 +20,22 @@ import numpy as np
 from vehicle_eom.runtime.errors import DataError
 from vehicle_eom.runtime.files import read_text
 
+#: the measurements shipped with the package, each NAME.csv with NAME.md or README.md beside it
+MEASUREMENTS_DIR = Path(__file__).resolve().parent / "measurements"
+
+
+def measurement_names() -> list[str]:
+    """The names of the shipped measurements (`MEASUREMENTS_DIR`)."""
+    return sorted(p.stem for p in MEASUREMENTS_DIR.glob("*.csv"))
+
+
+def measurement_path(name_or_path) -> Path:
+    """The CSV file of a shipped measurement's name (e.g. ``paper_a2_synthetic_noisy``), or the path given."""
+    path = Path(name_or_path)
+    if not path.suffix and not path.exists() and (MEASUREMENTS_DIR / f"{path.name}.csv").is_file():
+        return MEASUREMENTS_DIR / f"{path.name}.csv"
+    return path
+
 
 @dataclass(frozen=True)
 class Table:
@@ -139,6 +155,7 @@ def read_measurement(
         table = table_from_columns(columns, name or "in memory", required=("t",), allowed=set(vocabulary))
         path = table.path
     else:
+        path = measurement_path(path)
         table = read_table(path, required=("t",), allowed=set(vocabulary))
     t = table["t"]
     bad = np.flatnonzero(np.diff(t) <= 0)

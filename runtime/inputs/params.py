@@ -10,7 +10,8 @@ table (as ``vehicle-eom fit`` writes them)::
 A TOML table gives dotted names: ``[front]`` with ``PKY1 = -15.3`` under it (or
 ``[parameters.front]``) is the parameter ``front.PKY1``, as is ``"front.PKY1" = -15.3``.
 A ``[tyres]`` table names tyre property files, ``front = "a.tir"`` and ``rear = "b.tir"``
-(rear defaults to front; paths relative to the parameter file), which the mf61 variants
+(rear defaults to front; paths relative to the parameter file, or the names of shipped
+tyres such as ``externdata_sample_225_50R17``), which the mf61 variants
 read before every named value (runtime/choice.py).
 
 Unknown names are errors that suggest the closest known name; NaN, infinite and
@@ -136,12 +137,18 @@ def tyre_table(table, where: str, base_dir: Path) -> tuple[Path, Path]:
             raise ParameterError(f"{where}: [tyres] {key} must be the path of a .tir file, got {value!r}")
     if "front" not in table:
         raise ParameterError(f'{where}: [tyres] needs front = "FILE.tir" (rear defaults to front)')
+    from vehicle_eom.runtime.inputs.shipped import shipped_tyre
+
+    paths = {}
     for key, value in table.items():
-        if not (Path(base_dir) / value).is_file():
+        paths[key] = Path(base_dir) / value
+        if not paths[key].is_file():
+            paths[key] = shipped_tyre(value)  # the name of a shipped tyre file
+        if paths[key] is None:
             raise ParameterError(f"{where}: [tyres] {key} = {value!r}: no file {Path(base_dir) / value} (a path "
-                                 "relative to the file's folder, or absolute)")  # fmt: skip
-    front = Path(base_dir) / table["front"]
-    return front, Path(base_dir) / table.get("rear", table["front"])
+                                 "relative to the file's folder, or absolute, or the name of a shipped tyre: "
+                                 "`vehicle-eom vehicles --tyres` lists them)")  # fmt: skip
+    return paths["front"], paths.get("rear", paths["front"])
 
 
 def _parameter_data(path: Path) -> tuple[dict, dict | None]:
@@ -149,7 +156,7 @@ def _parameter_data(path: Path) -> tuple[dict, dict | None]:
     data = dict(read_toml(path, "parameter file", ParameterError))
     tyres = data.pop("tyres", None)
     if "parameters" in data:
-        extra = sorted(set(data) - {"parameters", "meta"})
+        extra = sorted(set(data) - {"parameters", "meta", "vehicle", "sources", "unsprung"})  # a vehicle file too
         if extra:
             raise ParameterError(
                 f"parameter file {path}: unexpected top-level keys {extra}; "

@@ -10,6 +10,7 @@ A scenario is a TOML file::
     approach = "1"         # engine approach (1, 1l, 2, 2s); --approach overrides
     tyre = "mf"            # tyre law (mf, tanh); --tyre overrides
     dof = "smooth"         # smooth (12 DOF, slip law) or variable (rolling constraints)
+    vehicle = "commonroad_bmw320i"  # optional: a car of the vehicle library, or a vehicle file's path
 
     [inputs]
     gear = 2               # a number is a constant input
@@ -26,6 +27,11 @@ A scenario is a TOML file::
     [tyres]                # optional tyre property files (the mf61 tyre; paths relative to this file)
     front = "front.tir"    # rear defaults to front
 
+    [road]                 # optional: the road under the wheels (runtime/road/kinds.py), the keys of
+    kind = "split_mu"      # ve.Road.of; --road FILE (road=) wins over it
+    mu_left = 0.8
+    mu_right = 0.2
+
 Built-in scenarios live in runtime/inputs/scenarios/ and are named without the extension
 (``paper`` is the paper's experiment).
 """
@@ -39,12 +45,14 @@ from pathlib import Path
 
 from vehicle_eom.derive.variants import variant_name  # SymPy-free
 from vehicle_eom.derive.vocabulary import INPUTS
+from vehicle_eom.runtime.arguments import annotated_kinds, check_fields, checked
 from vehicle_eom.runtime.errors import ParameterError, ScenarioError
 from vehicle_eom.runtime.inputs.maneuvers import Maneuver, maneuver_from_dict
 from vehicle_eom.runtime.inputs.params import dotted, read_toml, tyre_table
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "scenarios"
-SCENARIO_KEYS = {"name", "description", "duration", "output_step", "initial_speed", "approach", "tyre", "dof"}
+SCENARIO_KEYS = {"name", "description", "duration", "output_step", "initial_speed", "approach", "tyre", "dof",
+                 "vehicle"}
 INPUT_NAMES = tuple(name for name, _, _ in INPUTS)
 
 
@@ -60,16 +68,26 @@ class Scenario:
     inputs: dict[str, Maneuver] = field(default_factory=dict)
     parameters: dict[str, float] = field(default_factory=dict)
     tyres: tuple = ()  # (front, rear) .tir paths of a [tyres] table, or ()
+    vehicle: str = ""  # a car of the vehicle library by name, or a vehicle file's path; "" for none
+    road: object = None  # the `road.Road` of a [road] table, or None (the model's plane)
     description: str = ""
     source: str = ""
 
     def __post_init__(self):
+        for key in ("approach", "tyre"):  # approach=1 as the paper writes it
+            v = getattr(self, key)
+            if isinstance(v, int) and not isinstance(v, bool):
+                object.__setattr__(self, key, str(v))
+        check_fields(self, {**annotated_kinds(Scenario), "inputs": "mapping", "parameters": "mapping"})
         for key in ("duration", "output_step"):
             v = getattr(self, key)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ScenarioError(f"scenario {self.name!r}: {key} must be a positive number of seconds, got {v!r}")
         if not (math.isfinite(self.initial_speed) and self.initial_speed >= 0):
             raise ScenarioError(f"scenario {self.name!r}: initial_speed must be >= 0 m/s, got {self.initial_speed!r}")
+        if self.road is not None and not callable(getattr(self.road, "surface", None)):
+            raise ScenarioError(f"scenario {self.name!r}: road must be a Road (ve.Road.of(kind=..., ...)), got "
+                                f"{type(self.road).__name__}")  # fmt: skip
         if self.dof not in ("smooth", "variable"):
             raise ScenarioError(f"scenario {self.name!r}: dof must be 'smooth' or 'variable', got {self.dof!r}")
 
@@ -98,6 +116,7 @@ def scenario_path(name_or_path: str | Path) -> Path:
     return path
 
 
+@checked()
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """A built-in scenario by name, or a scenario TOML file by path."""
     path = scenario_path(name_or_path)
@@ -113,11 +132,11 @@ def _number(table: dict, key: str, default: float, where: str) -> float:
 
 
 def scenario_from_dict(data: dict, where: str = "scenario", base_dir: Path | None = None) -> Scenario:
-    extra = sorted(set(data) - {"scenario", "inputs", "parameters", "tyres"})
+    extra = sorted(set(data) - {"scenario", "inputs", "parameters", "tyres", "road"})
     if extra:
         raise ScenarioError(f"{where}: unknown top-level table(s) {extra}; expected [scenario], [inputs], "
-                            "[parameters], [tyres]")  # fmt: skip
-    for table in ("scenario", "inputs", "parameters", "tyres"):
+                            "[parameters], [tyres], [road]")  # fmt: skip
+    for table in ("scenario", "inputs", "parameters", "tyres", "road"):
         if not isinstance(data.get(table, {}), dict):
             raise ScenarioError(f"{where}: '{table}' must be a table ([{table}]), got {data[table]!r}")
     sc = dict(data.get("scenario", {}))
@@ -149,11 +168,33 @@ def scenario_from_dict(data: dict, where: str = "scenario", base_dir: Path | Non
         if "tyre" in sc and str(sc["tyre"]) != "mf61":
             raise ScenarioError(f"{where}: [tyres] gives tyre files, which need tyre = \"mf61\", not "
                                 f"{sc['tyre']!r}; remove the tyre key or set it to \"mf61\"")  # fmt: skip
+    vehicle = sc.get("vehicle", "")
+    if not isinstance(vehicle, str):
+        raise ScenarioError(f'{where}: [scenario] vehicle must be a vehicle\'s name, e.g. "commonroad_bmw320i"')
+    if vehicle and base_dir is not None and (Path(base_dir) / vehicle).exists():
+        vehicle = str(Path(base_dir) / vehicle)  # a vehicle file beside the scenario
+    if vehicle:
+        from vehicle_eom.runtime.inputs.vehicles import find_vehicle
+
+        try:
+            find_vehicle(vehicle, option=f"{where}: [scenario] vehicle")
+        except ParameterError as err:
+            raise ScenarioError(str(err)) from None
+    road = None
+    if "road" in data:
+        from vehicle_eom.runtime.road import road_from_dict
+
+        try:
+            road = road_from_dict(data["road"], f"{where}: [road]")
+        except ParameterError as err:  # its message names the file and the key
+            raise ScenarioError(str(err)) from None
     return Scenario(
+        road=road,
         name=str(sc.get("name", Path(where).stem)),
+        vehicle=vehicle,
         description=str(sc.get("description", "")),
-        duration=sc["duration"],
-        output_step=sc.get("output_step", 0.02),
+        duration=_number(sc, "duration", None, where),
+        output_step=_number(sc, "output_step", 0.02, where),
         initial_speed=_number(sc, "initial_speed", 5.0, where),
         approach=str(sc.get("approach", "1")),
         tyre=str(sc.get("tyre", "mf61" if tyres else "mf")),

@@ -12,20 +12,32 @@ documented default (scaling factors 1, other coefficients 0; PAC2002's fixed PKY
 QSY7 = 1), every default named in ``TirFile.notes``. What a file holds that the equations
 do not use (turn slip, belt dynamics, relaxation lengths, ...) is listed once there too.
 
+The text is decoded as its byte-order mark or a ``$ coding: NAME`` comment in its first two
+lines says, else as UTF-8, else as Windows-1252, and split into lines at \\n and \\r\\n only.
+
 A file that cannot be read raises one ``TyreFileError`` naming the file, the line and the
-key: a missing coefficient the equations need, a value that is not a number, an unknown
-FITTYP, a section or key out of place (with the closest known name).
+key: a missing coefficient the equations need, a value that is not a finite number, an
+unknown FITTYP, a section or key out of place (with the closest known name), a value the
+equations divide by out of its range, or forces over the file's own ranges that are not
+finite or not plausible (tir_check.py).
 """
 
 from __future__ import annotations
 
+import codecs
 import difflib
+import math
+import re
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
+
+import numpy as np
 
 from vehicle_eom.derive import mf61
 from vehicle_eom.runtime.errors import TyreFileError
-from vehicle_eom.runtime.files import read_text
+from vehicle_eom.runtime.files import read_bytes
+from vehicle_eom.runtime.inputs import tir_check
 from vehicle_eom.runtime.inputs import tir_keys as K
 
 #: keys whose value is text, not a number
@@ -87,6 +99,7 @@ class TirFile:
     fittyp: int | None = None
     use_mode: int | None = None
     lines: dict = field(default_factory=dict, repr=False)
+    raw: dict = field(default_factory=dict, repr=False)
 
     @property
     def inflation_pressure(self) -> float | None:
@@ -106,9 +119,57 @@ def _closest(name: str, known) -> str:
     return f"; did you mean {match[0]}?" if match else ""
 
 
+#: byte-order marks and their encodings (UTF-32's first: its LE mark starts with UTF-16's)
+_BOMS = ((codecs.BOM_UTF32_LE, "utf-32"), (codecs.BOM_UTF32_BE, "utf-32"), (codecs.BOM_UTF8, "utf-8-sig"),
+         (codecs.BOM_UTF16_LE, "utf-16"), (codecs.BOM_UTF16_BE, "utf-16"))  # fmt: skip
+#: an encoding declared in a comment of the first two lines, as Python's: ``$ coding: cp1252``
+_CODING = re.compile(rb"^[ \t\f]*[$!].*?coding[:=][ \t]*([-\w.]+)")
+
+
+def _declared_encoding(path: Path, data: bytes) -> str | None:
+    for number, line in enumerate(data.split(b"\n", 2)[:2], start=1):
+        match = _CODING.match(line)
+        if match:
+            name = match.group(1).decode("ascii")
+            try:
+                return codecs.lookup(name).name
+            except LookupError:
+                raise _fail(path, number, "coding", f"unknown encoding {name!r}; write e.g. "
+                            "'$ coding: utf-8' or '$ coding: cp1252'") from None  # fmt: skip
+    return None
+
+
 def _decode(path: Path) -> str:
-    """The file's text: a regular file only (`files.read_text`), UTF-8 or else Latin-1 (keys are ASCII either way)."""
-    return read_text(path, "tyre property file", TyreFileError, fallback_encoding="latin-1")
+    """The file's text: in the encoding of its byte-order mark, else of a ``coding:`` comment
+    in its first two lines, else UTF-8, else Windows-1252 (vendors' files), else Latin-1
+    (every byte a character: the keys are ASCII either way)."""
+    data = read_bytes(path, "tyre property file", TyreFileError)
+    declared = next((enc for bom, enc in _BOMS if data.startswith(bom)), None) or _declared_encoding(path, data)
+    for encoding in (declared,) if declared else ("utf-8", "cp1252", "latin-1"):
+        try:
+            return data.decode(encoding)
+        except UnicodeDecodeError as err:
+            if declared:
+                line = data.count(b"\n", 0, err.start) + 1
+                raise _fail(path, line, "coding", f"byte {data[err.start]:#04x} is not {declared} text, as the "
+                            "file declares; save it in that encoding or change the declaration") from None  # fmt: skip
+    raise AssertionError("latin-1 decodes every byte")  # pragma: no cover
+
+
+def split_lines(text: str) -> list[str]:
+    """The lines of ``text``, split at \\n or \\r\\n only (a file of old Mac line ends at \\r).
+
+    Not ``str.splitlines``: that also splits at \\x85 (Windows-1252's ellipsis read as
+    Latin-1), \\x0b, \\x0c, \\u2028 and others a comment may hold, and every later line
+    number would be off.
+    """
+    if "\n" not in text and "\r" in text:
+        lines = text.split("\r")
+    else:
+        lines = [line.removesuffix("\r") for line in text.split("\n")]
+    if lines and not lines[-1]:
+        lines.pop()  # the end of the last line
+    return lines
 
 
 def _split_value(text: str) -> tuple[str, bool]:
@@ -134,28 +195,31 @@ def _section_header(path, number, stripped, notes) -> str:
     return name
 
 
-def _check_key(path, number, section, key, notes) -> bool:
-    """True to keep the key; raises for a key out of place or misspelled; notes a vendor's extra key."""
+def _check_key(path, number, section, key, vendor) -> bool:
+    """True to keep the key; raises for a key out of place or unknown in a strict section; keeps
+    any other unknown key in ``vendor`` (section -> [(key, line)]): a vendor's extra key, or a
+    misspelled one (`_misspelled`)."""
     if key in K.SECTIONS[section]:
         return True
     if key in _KEY_SECTIONS:
         home = " or ".join(f"[{s}]" for s in _KEY_SECTIONS[key])
         raise _fail(path, number, key, f"belongs in {home}, not in [{section}]; move the line there")
-    hint = _closest(key, K.SECTIONS[section])
-    if section in K.STRICT_SECTIONS or difflib.get_close_matches(key, K.SECTIONS[section], n=1, cutoff=0.85):
-        raise _fail(path, number, key, f"unknown key in [{section}]{hint}")
-    notes.append(f"[{section}] {key} (line {number}) is not a key this reader knows; not read")
+    if section in K.STRICT_SECTIONS:
+        raise _fail(path, number, key, f"unknown key in [{section}]{_closest(key, K.SECTIONS[section])}")
+    vendor.setdefault(section, []).append((key, number))
     return False
 
 
-def parse_entries(text: str, path) -> tuple[dict[str, Entry], dict[str, Entry], dict[str, int], list[str]]:
-    """The file's ``KEY = value`` lines by key, those of [UNITS], the line of each section header, and notes."""
+def parse_entries(lines: list[str], path) -> tuple[dict[str, Entry], dict[str, Entry], dict[str, int], list[str]]:
+    """The file's ``KEY = value`` lines (`split_lines`) by key, those of [UNITS], the line of each
+    section header, and notes."""
     entries: dict[str, Entry] = {}
     units: dict[str, Entry] = {}
     headers: dict[str, int] = {}
     notes: list[str] = []
+    vendor: dict[str, list[tuple[str, int]]] = {}
     section = None
-    for number, line in enumerate(text.splitlines(), start=1):
+    for number, line in enumerate(lines, start=1):
         stripped = line.strip()
         if not stripped or stripped[0] in "$!":
             continue
@@ -171,14 +235,63 @@ def parse_entries(text: str, path) -> tuple[dict[str, Entry], dict[str, Entry], 
         key = key.strip().upper()
         if section is None:
             raise _fail(path, number, key, "comes before any [SECTION] header")
-        if not _check_key(path, number, section, key, notes):
+        if not _check_key(path, number, section, key, vendor):
             continue
         raw, quoted = _split_value(rest)
         target = units if section == "UNITS" else entries  # [UNITS] MASS is not [INERTIA] MASS
         if key in target:
             raise _fail(path, number, key, f"given twice (lines {target[key].line} and {number}); keep one")
         target[key] = Entry(section, number, raw, quoted)
-    return entries, units, headers, notes
+    for section, keys in vendor.items():
+        i = _misspelled([k for k, _ in keys], K.SECTIONS[section])
+        if i is not None:
+            key, number = keys[i]
+            raise _fail(path, number, key, f"unknown key in [{section}]{_closest(key, K.SECTIONS[section])}")
+    return entries, units, headers, notes + [_vendor_note(section, keys) for section, keys in vendor.items()]
+
+
+#: how close (difflib's ratio) an unknown key must be to a known one to be taken as misspelled
+MISSPELLED = 0.85
+
+
+def _misspelled(names: list[str], known, cutoff: float = MISSPELLED) -> int | None:
+    """The index of the first of ``names`` within ``cutoff`` of a ``known`` name (as
+    ``difflib.get_close_matches``), or None.
+
+    In one pass over all names (a vendor's file may hold 100,000 keys): difflib's upper bound
+    ``quick_ratio`` (2 * the characters in common / the sum of the lengths) is computed with
+    NumPy from character counts, and ``ratio`` only for the pairs that pass it.
+    """
+    ascii_ = [i for i, n in enumerate(names) if n.isascii() and len(n) < 256]
+    others = [i for i in range(len(names)) if not names[i].isascii() or len(names[i]) >= 256]
+    hits = [i for i in others if difflib.get_close_matches(names[i], known, n=1, cutoff=cutoff)]
+    if ascii_:
+        lengths = np.array([len(names[i]) for i in ascii_])
+        codes = np.frombuffer("".join(names[i] for i in ascii_).encode("ascii"), dtype=np.uint8)
+        rows = np.repeat(np.arange(len(ascii_)), lengths)
+        counts = np.bincount(rows * 128 + codes, minlength=len(ascii_) * 128).reshape(len(ascii_), 128)
+        counts = counts.astype(np.uint8)
+        for k in known:
+            ck = np.bincount(np.frombuffer(k.encode("ascii"), dtype=np.uint8), minlength=128).astype(np.uint8)
+            total = lengths + len(k)
+            common = np.minimum(counts, ck).sum(axis=1)
+            near = (2.0 * np.minimum(lengths, len(k)) / total >= cutoff) & (2.0 * common / total >= cutoff)
+            for j in np.flatnonzero(near):
+                if difflib.SequenceMatcher(None, k, names[ascii_[j]]).ratio() >= cutoff:
+                    hits.append(ascii_[j])
+    return min(hits, default=None)
+
+
+#: how many of a section's unknown keys a note names
+SHOWN_KEYS = 8
+
+
+def _vendor_note(section: str, keys: list[tuple[str, int]]) -> str:
+    """One note for a section's keys this reader does not know (a vendor's extras)."""
+    shown = ", ".join(f"{k} (line {n})" for k, n in keys[:SHOWN_KEYS])
+    more = f" and {len(keys) - SHOWN_KEYS} more" if len(keys) > SHOWN_KEYS else ""
+    what = "is not a key" if len(keys) == 1 else "are not keys"
+    return f"[{section}] {shown}{more} {what} this reader knows; not read"
 
 
 def _unit_factors(path, units: dict[str, Entry]) -> tuple[dict[str, float], list[str]]:
@@ -218,7 +331,12 @@ def convert(path, entries: dict[str, Entry], factors: dict[str, float]) -> tuple
             number = float(e.raw.replace("D", "E").replace("d", "e"))
         except ValueError:
             raise _fail(path, e.line, key, f"{e.raw!r} is not a number") from None
-        values[key] = number * _si_factor(key, factors)
+        value = number * _si_factor(key, factors)
+        if not math.isfinite(value):
+            said = "is not a finite number" if not math.isfinite(number) else "overflows in SI units"
+            raise _fail(path, e.line, key, f"{e.raw!r} {said}; write the value as a finite number "
+                        "(0 for a term the fit does not use)")  # fmt: skip
+        values[key] = value
     return values, strings
 
 
@@ -317,8 +435,16 @@ def _ranges(values) -> dict:
     return {name: (values[lo], values[hi]) for name, (lo, hi) in pairs.items() if lo in values and hi in values}
 
 
-def read_tir(path) -> TirFile:
+def read_tir(path, *, check: bool = True) -> TirFile:
     """Read a .tir file (MF 6.1, 6.2 or PAC2002) into SI units; see the module docstring.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    check : bool
+        Also evaluate the tyre over the file's own ranges (`tir_check.check_forces`): its
+        forces must be finite and plausible. The values are always checked.
 
     Raises
     ------
@@ -326,15 +452,15 @@ def read_tir(path) -> TirFile:
         One line naming the file, the line and the key, and what to change.
     """
     path = Path(path)
-    text = _decode(path)
-    entries, units, headers, notes = parse_entries(text, path)
+    lines = split_lines(_decode(path))
+    entries, units, headers, notes = parse_entries(lines, path)
     factors, unit_notes = _unit_factors(path, units)
     values, strings = convert(path, entries, factors)
     fmt, fittyp, format_notes = _format(path, entries, values, headers)
     side, use_mode, side_notes = _side(path, entries, values)
-    coeffs, default_notes = coefficients(path, fmt, values, headers, len(text.splitlines()))
+    coeffs, default_notes = coefficients(path, fmt, values, headers, len(lines))
     all_notes = unit_notes + format_notes + side_notes + default_notes + _unused_notes(fmt, values) + notes
-    return TirFile(
+    tir = TirFile(
         path=path,
         fmt=fmt,
         side=side,
@@ -346,4 +472,15 @@ def read_tir(path) -> TirFile:
         fittyp=fittyp,
         use_mode=use_mode,
         lines={k: e.line for k, e in entries.items()},
+        raw={k: e.raw for k, e in entries.items()},
     )
+    tir_check.check_values(tir)
+    if check:
+        tir_check.check_forces(tir, sample_coefficients)
+    return tir
+
+
+@lru_cache(maxsize=2)
+def sample_coefficients(fmt: str) -> dict:
+    """The coefficients of the shipped sample file of format ``fmt`` (`tir_check.REFERENCE`)."""
+    return dict(read_tir(tir_check.SAMPLE_DIR / tir_check.REFERENCE[fmt], check=False).coefficients)

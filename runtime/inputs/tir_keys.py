@@ -376,3 +376,30 @@ UNUSED = {
     "inertia (the model's wheel carries its own)": SECTIONS["INERTIA"],
     "scaling factors of terms not modelled": ("LGYR", "LMP", "LCZ", "LMPHI", "LKYG", "QBZ6"),
 }
+
+#: the coefficients the equations divide by (or raise to a power, or that must be a length),
+#: with the range a file's value must lie in: key -> (bound, unit, why); bound "> 0", ">= 0" or "!= 0"
+VALUE_RANGES = {
+    "FNOMIN": ("> 0", "N", "the loads are divided by Fz0' = LFZO FNOMIN (4.E1-4.E2a); give the nominal load"),
+    "LFZO": ("> 0", "-", "the loads are divided by Fz0' = LFZO FNOMIN (4.E1-4.E2a); 1 leaves FNOMIN as it is"),
+    "NOMPRES": ("> 0", "Pa", "the pressure terms divide by it, dpi = (p - NOMPRES) / NOMPRES (4.E2b)"),
+    "INFLPRES": ("> 0", "Pa", "My raises p / NOMPRES to the power QSY8 (4.E70); give the inflation pressure"),
+    "LONGVL": ("> 0", "m/s", "the slip speed and My divide the speed by it (4.E7, 4.E70); give the test speed"),
+    "VXLOW": ("> 0", "m/s", "the low-speed fade of the shifts divides the speed by it; 1 m/s is usual"),
+    "UNLOADED_RADIUS": ("> 0", "m", "the free radius: the trail and every moment scale with it (4.E42, 4.E69)"),
+    "LMUX": ("> 0", "-", "a scaling of the friction; B_x divides by the peak C_x D_x (4.E13, 4.E16); 1 is neutral"),
+    "LMUY": ("> 0", "-", "a scaling of the friction; B_t and B_r divide by it (4.E40, 4.E45); 1 is neutral"),
+    "LMUV": (">= 0", "-", "LMUX and LMUY are divided by 1 + LMUV V_s / LONGVL (4.E7); 0 turns it off"),
+    "PCX1": ("> 0", "-", "the shape factor C_x: B_x divides by C_x D_x (4.E11, 4.E16)"),
+    "PCY1": ("> 0", "-", "the shape factor C_y: B_y divides by C_y D_y (4.E21, 4.E26)"),
+    "LCX": ("> 0", "-", "scales the shape factor C_x, which B_x divides by (4.E11, 4.E16); 1 is neutral"),
+    "LCY": ("> 0", "-", "scales the shape factor C_y, which B_y divides by (4.E21, 4.E26); 1 is neutral"),
+    "PKY1": ("!= 0", "-", "K_yalpha, which the shifts and the aligning moment divide by, is proportional to it "
+             "(4.E25, 4.E27, 4.E38)"),
+    "PKY2": ("> 0", "-", "K_yalpha divides the load by PKY2 Fz0' (4.E25)"),
+    "PTY2": ("> 0", "-", "the lateral relaxation length divides the load by PTY2 Fz0'"),
+}  # fmt: skip
+
+#: the pairs of a file's ranges: (minimum key, maximum key)
+RANGE_PAIRS = (("FZMIN", "FZMAX"), ("PRESMIN", "PRESMAX"), ("KPUMIN", "KPUMAX"), ("ALPMIN", "ALPMAX"),
+               ("CAMMIN", "CAMMAX"))  # fmt: skip

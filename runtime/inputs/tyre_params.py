@@ -32,6 +32,7 @@ from functools import lru_cache
 from pathlib import Path
 
 from vehicle_eom.derive import mf61
+from vehicle_eom.runtime.arguments import checked
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.inputs.tir import TirFile, read_tir
 
@@ -128,6 +129,7 @@ def tyre_setup(front, rear=None) -> TyreSetup:
     return TyreSetup(values, {a: tyres[a].path for a in AXLES}, tyres, tuple(notes))
 
 
+@checked(front=("path", TirFile), rear=("path", TirFile, None))
 def tyre_parameters(front, rear=None) -> dict[str, float]:
     """``front.NAME`` / ``rear.NAME`` -> value of the tyre files ``front`` and ``rear`` (rear defaults to front).
 

@@ -12,30 +12,37 @@
   and output evaluation, each with its bounded caches;
 - events.py: a variable number of DOF (the mode switching, projection); event_location.py: its
   check grid, guards and event location;
-- simulator.py: the Simulator that composes them, with per-thread caches.
+- simulator.py: the Simulator that composes them, with per-thread caches; make.py: the simulator
+  a variant needs.
 """
 
 from __future__ import annotations
 
-from vehicle_eom.runtime.integrate.events import EventOptions, VariableDofSimulator
-from vehicle_eom.runtime.integrate.options import SolverOptions
-from vehicle_eom.runtime.integrate.plan import Plan, make_plan, output_grid
-from vehicle_eom.runtime.integrate.simulator import Simulator
+import importlib
 
-__all__ = [
-    "EventOptions",
-    "Plan",
-    "Simulator",
-    "SolverOptions",
-    "VariableDofSimulator",
-    "make_plan",
-    "make_simulator",
-    "output_grid",
-]
+#: name -> module of runtime/integrate/ that defines it; imported at first use (PEP 562), so
+#: that the backend table (backend.py) and the options are read without the numerics
+_EXPORTS = {
+    "EventOptions": "events",
+    "Plan": "plan",
+    "Simulator": "simulator",
+    "SolverOptions": "options",
+    "VariableDofSimulator": "events",
+    "make_plan": "plan",
+    "make_simulator": "make",
+    "output_grid": "plan",
+}
+
+__all__ = sorted(_EXPORTS)
 
 
-def make_simulator(model, options: SolverOptions | None = None, events: EventOptions | None = None) -> Simulator:
-    """The simulator a variant needs: `VariableDofSimulator` for a ``-vdof`` variant, else `Simulator`."""
-    if model.variable_dof:
-        return VariableDofSimulator(model, options, events)
-    return Simulator(model, options)
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__

@@ -10,7 +10,8 @@ key is written into the first line of the C file. Without a C compiler the inter
 Function is returned with a message saying so.
 
 A library is code that runs in the process, so the cache is private: its folder is
-created 0700 and its files 0600 (libraries 0700) whatever the umask, nothing is loaded
+created 0700 (in one step, or tightened to it when another process made it first) and its
+files 0600 (libraries 0700) whatever the umask, nothing is loaded
 from a folder or file that is not the user's or that group or others may write, and a
 library is loaded only with the size and sha256 recorded when it was built. A build
 happens in a fresh temporary folder of a random name inside the cache (no name another
@@ -20,6 +21,7 @@ way out; the compiler runs in its own process group, ended on every way out too.
 
 from __future__ import annotations
 
+import contextvars
 import functools
 import hashlib
 import os
@@ -67,16 +69,18 @@ def cache_dir() -> Path:
 
 
 def private_cache(folder: Path | None = None) -> Path:
-    """The cache folder: created 0700 (whatever the umask), or checked to be private if it exists.
+    """The cache folder, 0700 whoever creates it: made with its mode in one step, or, if it exists
+    (another process won the race, or someone made it), checked and tightened to 0700.
 
     Raises CompileCacheError naming the folder and the fix if it cannot be created, or is
-    not a folder, not the user's, or writable by group or others.
+    not a folder, not the user's, or writable by group or others (then it is refused, not
+    tightened: anyone could have put code in it already). A folder of the user's that group
+    or others may only read or enter (``mkdir -p`` under the usual umask) is made 0700.
     """
     folder = Path(folder) if folder is not None else cache_dir()
     try:
         folder.parent.mkdir(parents=True, exist_ok=True)
-        folder.mkdir(mode=0o700)
-        os.chmod(folder, 0o700)  # mkdir's mode is masked by the umask
+        os.mkdir(folder, 0o700)  # the mode in the same call; the umask can only take bits away
     except FileExistsError:
         pass
     except OSError as err:
@@ -84,6 +88,16 @@ def private_cache(folder: Path | None = None) -> Path:
             f"the compile cache {folder} cannot be created ({err.strerror or err}); {ELSEWHERE} you can write"
         ) from err
     check_private(folder, "folder")
+    mode = stat.S_IMODE(os.stat(folder).st_mode)
+    if mode != 0o700:  # a umask that took the owner's bits, or read bits for group or others
+        try:
+            os.chmod(folder, 0o700)
+            mode = stat.S_IMODE(os.stat(folder).st_mode)
+        except OSError as err:
+            mode = f"{mode:04o}, and chmod failed: {err.strerror or err}"
+        if mode != 0o700:
+            raise CompileCacheError(f"the compile cache {folder} cannot be made private (mode {mode}); "
+                                    f"chmod 700 {folder}, {ELSEWHERE}")  # fmt: skip
     return folder
 
 
@@ -121,6 +135,27 @@ def check_private(path: Path, what: str) -> None:
             f"the compile cache {what} {path} is writable by group or others (mode {stat.S_IMODE(st.st_mode):04o}), "
             f"so anyone could replace the code it runs: refused; {fix}, {ELSEWHERE}"
         )
+
+
+#: where compile notices go while standard error is silenced (`segments.quiet_stderr`); None: sys.stderr
+NOTICES: contextvars.ContextVar = contextvars.ContextVar("vehicle_eom_compile_notices", default=None)
+#: why a library is compiled, where the run's own mode does not say it (`compile_reason`)
+_REASON: contextvars.ContextVar = contextvars.ContextVar("vehicle_eom_compile_reason", default="")
+
+
+@contextmanager
+def compile_reason(text: str):
+    """Within: every compile notice says ``text`` (why it compiles, e.g. in interpreted mode)."""
+    token = _REASON.set(text)
+    try:
+        yield
+    finally:
+        _REASON.reset(token)
+
+
+def notice(text: str, end: str = "\n") -> None:
+    """A compile notice on standard error, also where the block around it silences it (`NOTICES`)."""
+    print(text, end=end, file=NOTICES.get() or sys.stderr, flush=True)
 
 
 def find_compiler() -> str | None:
@@ -187,8 +222,8 @@ def _build(cc, folder: Path, lib: Path, digest: str, source, name, derivatives, 
     # one line per library: what it builds, then (when done) how long it took
     what = "the function" + (", its Jacobian, forward and reverse derivatives" if derivatives else "")
     what += ", the forward derivative of its Jacobian" if second_order else ""
-    print(f"compiling {name} ({what}) with {cc} (once; cached in {folder}) ...", end="", file=sys.stderr,
-          flush=True)  # fmt: skip
+    why = f"; {_REASON.get()}" if _REASON.get() else ""
+    notice(f"compiling {name} ({what}) with {cc} (once; cached in {folder}{why}) ...", end="")
     t0 = time.perf_counter()
     work = _cache_io(folder, tempfile.mkdtemp, prefix=f".{lib.stem}.", suffix=".tmp", dir=folder)
     try:
@@ -217,7 +252,7 @@ def _build(cc, folder: Path, lib: Path, digest: str, source, name, derivatives, 
         raise
     finally:
         shutil.rmtree(work, ignore_errors=True)
-        print(f" {ended} in {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
+        notice(f" {ended} in {time.perf_counter() - t0:.1f} s")
 
 
 def _cache_io(folder: Path, op, *args, **kwargs):

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
+from vehicle_eom.runtime.arguments import spelled
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.integrate.idas import absolute_tolerances
 
@@ -35,7 +36,7 @@ def cvodes_options(model, options: SolverOptions) -> dict:
         "reltol": options.rtol,
         "max_num_steps": options.max_num_steps,
         "step0": options.initial_step,
-    }
+    } | ({} if options.max_step is None else {"max_step_size": float(options.max_step)})
 
 
 class CvodesBackend:
@@ -46,9 +47,10 @@ class CvodesBackend:
     def check(self, model) -> None:
         """Refuse a variable-DOF variant (its algebraic variables are constraint multipliers)."""
         if model.variable_dof:
+            idas = spelled("--backend idas", "SolverOptions(backend='idas')")
             raise ParameterError(
                 f"the cvodes backend integrates smooth variants in ODE form; {model.variant} has rolling "
-                "constraints and events, which run on IDAS: use SolverOptions(backend='idas')"
+                f"constraints and events, which run on IDAS: use {idas}"
             )
 
     def integrator(

@@ -43,6 +43,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from vehicle_eom.derive.corners import WHEELS
+from vehicle_eom.runtime.arguments import annotated_kinds, check_fields
 from vehicle_eom.runtime.errors import ModelFileError, ParameterError
 from vehicle_eom.runtime.inputs.maneuvers import Constant, Maneuver, Piece
 from vehicle_eom.runtime.integrate.event_location import CheckGrid, EventLocator, check_grid, first_switch, inputs_at
@@ -52,8 +54,6 @@ from vehicle_eom.runtime.integrate.plan import pieces_u
 from vehicle_eom.runtime.integrate.segments import tiled
 from vehicle_eom.runtime.integrate.simulator import Simulator
 from vehicle_eom.runtime.model import Model
-
-WHEELS = (1, 2, 3, 4)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -83,6 +83,7 @@ class EventOptions:
     modes0: tuple = (1, 1, 1, 1)
 
     def __post_init__(self):
+        check_fields(self, annotated_kinds(EventOptions))
         for name in ("event_step", "time_tol"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):

@@ -136,6 +136,8 @@ class ModelFunctions:
 
     def _tag(self, what: str) -> str:
         name = "".join(c if c.isalnum() else "_" for c in self.model.variant)
+        while "__" in name:  # CasADi's code generator refuses a double underscore ("+road(...)+driver(...)")
+            name = name.replace("__", "_")
         return f"{what}_{name}"
 
     def _get(self, key, build):

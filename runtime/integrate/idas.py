@@ -44,7 +44,7 @@ def idas_options(model, options: SolverOptions, calc_ic: bool = True, step0: flo
         "linear_solver": options.linear_solver,
         "second_order_correction": options.uses_second_order,
         "nonlin_conv_coeff": options.nonlin_conv_coeff,
-    }
+    } | ({} if options.max_step is None else {"max_step_size": float(options.max_step)})
 
 
 def idas_integrator(name: str, dae: ca.Function, grid, opts: dict) -> ca.Function:

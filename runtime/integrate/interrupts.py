@@ -2,8 +2,9 @@
 
 CasADi evaluates Python signal handlers while IDAS runs, and reports an exception raised
 there as a failure of the residual ("res failed: KeyboardInterrupt"); Python's default
-handler is not reached at all. `interruptible` installs a handler that records the
-interrupt and raises, and `reraise_interrupt` turns such a solver error back into
+handler is not reached at all. `interruptible` installs the handler of runtime/signals.py,
+which records the interrupt and raises (the command line installs the same one for the
+whole command), and `reraise_interrupt` turns such a solver error back into
 KeyboardInterrupt, so the command stops within a second and keeps what is complete.
 """
 
@@ -13,28 +14,31 @@ import signal
 import threading
 from contextlib import contextmanager
 
-_interrupted = threading.Event()
-
-
-def _handler(signum, frame):
-    _interrupted.set()
-    raise KeyboardInterrupt
+from vehicle_eom.runtime.signals import handler as _handler
+from vehicle_eom.runtime.signals import interrupted as _interrupted
 
 
 @contextmanager
 def interruptible():
     """Within the block, Ctrl-C (SIGINT) and SIGTERM stop IDAS calls (main thread only; nests).
 
-    A process that ignores SIGINT is left as it is: a sweep's pool worker, whose parent
-    handles Ctrl-C and ends the workers with SIGTERM (which must kill them quietly, not
-    raise a KeyboardInterrupt in them), or a background job started with Ctrl-C ignored.
+    An ignored signal stays ignored, and a process that ignores SIGINT keeps its SIGTERM
+    as it is: a sweep's pool worker, whose parent handles Ctrl-C and ends the workers with
+    SIGTERM (which must kill them quietly, not raise a KeyboardInterrupt in them), or a
+    background job started with Ctrl-C ignored (the command line's own handler is already
+    on its SIGTERM; a library user's default SIGTERM ends the process at once).
     """
-    main = threading.current_thread() is threading.main_thread()
-    if not main or signal.getsignal(signal.SIGINT) in (_handler, signal.SIG_IGN):
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    sigint = signal.getsignal(signal.SIGINT)
+    take = [] if sigint is signal.SIG_IGN else [s for s in (signal.SIGINT, signal.SIGTERM)
+                                                if signal.getsignal(s) not in (_handler, signal.SIG_IGN)]  # fmt: skip
+    if not take:
         yield
         return
     _interrupted.clear()
-    previous = {s: signal.signal(s, _handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    previous = {s: signal.signal(s, _handler) for s in take}
     try:
         yield
     finally:

@@ -24,6 +24,8 @@ from functools import cached_property
 
 import numpy as np
 
+from vehicle_eom.derive.corners import WHEEL_SUFFIX
+from vehicle_eom.runtime.arguments import option, spelled
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.inputs.maneuvers import Constant, Maneuver
 
@@ -62,9 +64,9 @@ INPUT_RANGES: dict[str, tuple[float, float, str]] = {
     "phi_p": (0.0, math.inf, "a pedal angle in rad, 0 released"),
     "M_b": (0.0, math.inf, "a brake torque in N*m, 0 released"),
     "clutch": (0.0, 1.0, "0 open .. 1 closed"),
-    **{f"M_b_{w}": (0.0, math.inf, "a brake torque in N*m, 0 released") for w in ("fl", "fr", "rl", "rr")},
+    **{f"M_b_{w}": (0.0, math.inf, "a brake torque in N*m, 0 released") for w in WHEEL_SUFFIX.values()},
     # a factor of 0 would divide by zero in the tyre laws (tanh: K_s sigma / mu; MF: B = K / C D)
-    **{f"mu_{w}": (0.01, 10.0, "a friction factor on mu, 1 the road's mu") for w in ("fl", "fr", "rl", "rr")},
+    **{f"mu_{w}": (0.01, 10.0, "a friction factor on mu, 1 the road's mu") for w in WHEEL_SUFFIX.values()},
 }
 
 
@@ -84,19 +86,24 @@ def check_size(rows: int, columns: int, what: str, fix: str, max_rows: int | Non
         )
 
 
-def output_grid(t0: float, t_end: float, dt: float, columns: int = 1, max_rows: int = MAX_OUTPUTS) -> np.ndarray:
+def output_grid(t0: float, t_end: float, dt: float, columns: int = 1, max_rows: int = MAX_OUTPUTS,
+                name: str | None = None) -> np.ndarray:  # fmt: skip
     """Output times t0, t0 + dt, ..., t_end (the last one exact), checked (`check_size`) to hold
-    at most ``max_rows`` times and `MAX_VALUES` numbers in ``columns`` columns."""
+    at most ``max_rows`` times and `MAX_VALUES` numbers in ``columns`` columns.
+
+    ``name``: the setting ``dt`` comes from, as messages name it (default `option`'s output_step:
+    ``--output-step`` on the command line)."""
+    name = name or option("output_step")
     if isinstance(dt, bool) or not (isinstance(dt, (int, float, np.integer, np.floating)) and dt > 0
                                     and math.isfinite(dt)):  # fmt: skip
-        raise ParameterError(f"output step must be a positive number of seconds, got {dt!r}")
+        raise ParameterError(f"{name} (the output step) must be a positive number of seconds, got {dt!r}")
     if not t_end > t0:
         raise ParameterError(f"duration must be > 0 s (t_end {t_end} <= t0 {t0})")
     ratio = (t_end - t0) / dt
     n = int(math.floor(ratio + 1e-9)) if ratio < 1e18 else 10**18  # a step of 1e-300 s is "too many" too
     most = min(max_rows, MAX_VALUES // max(1, int(columns)))
-    check_size(n + 1, columns, f"output step {dt:g} s over {t_end - t0:g} s",
-               f"use an output step of at least {(t_end - t0) / max(1, most - 1):.3g} s", max_rows)  # fmt: skip
+    check_size(n + 1, columns, f"{name} {dt:g} s (the output step) over {t_end - t0:g} s",
+               f"give {name} of at least {(t_end - t0) / max(1, most - 1):.3g} s", max_rows)  # fmt: skip
     t = t0 + dt * np.arange(n + 1)
     if t_end - t[-1] > 1e-9 * max(1.0, dt):
         t = np.append(t, t_end)
@@ -344,7 +351,8 @@ def make_plan(
     """
     man = input_list(input_names, inputs)
     if times is None:
-        t_out = output_grid(t0, t0 + duration, output_step)
+        t_out = output_grid(t0, t0 + duration, output_step,
+                            name=spelled("the scenario's [scenario] output_step", "output_step"))  # fmt: skip
     else:
         t_out = np.unique(np.concatenate([[t0], np.asarray(times, dtype=float)]))
         if t_out[0] < t0 or len(t_out) < 2:

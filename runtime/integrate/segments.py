@@ -53,13 +53,20 @@ def grid_key(grid) -> tuple[float, ...]:
 def quiet_stderr():
     """Silence standard error for the block: file descriptor 2 (IDAS prints there) and sys.stderr
     (CasADi's messages go through Python's)."""
+    from vehicle_eom.runtime.integrate.compiled import NOTICES
+
     sys.stderr.flush()
     saved = os.dup(2)
+    notices = NOTICES.get() or os.fdopen(os.dup(saved), "w")  # compile notices still reach the user
+    token = NOTICES.set(notices)
     try:
         with open(os.devnull, "w") as null, redirect_stderr(null):
             os.dup2(null.fileno(), 2)
             yield
     finally:
+        NOTICES.reset(token)
+        if notices is not NOTICES.get():
+            notices.close()
         os.dup2(saved, 2)
         os.close(saved)
 

@@ -19,9 +19,9 @@ from types import SimpleNamespace
 import casadi as ca
 import numpy as np
 
-from vehicle_eom.runtime.errors import ParameterError
+from vehicle_eom.runtime.arguments import checked
+from vehicle_eom.runtime.errors import ArgumentTypeError, ParameterError
 from vehicle_eom.runtime.inputs.maneuvers import Maneuver
-from vehicle_eom.runtime.integrate.backend import BACKENDS
 from vehicle_eom.runtime.integrate.buffered import BufferedCall
 from vehicle_eom.runtime.integrate.functions import BoundedCache, ModelFunctions
 from vehicle_eom.runtime.integrate.idas import absolute_tolerances
@@ -40,13 +40,13 @@ __all__ = ["Simulator", "SolverOptions"]
 
 def _check_arguments(model, options) -> None:
     if not isinstance(model, Model):
-        raise ParameterError(
-            f"Simulator takes a loaded model, got {model!r}: write Simulator(load_model({model!r}))"
+        raise ArgumentTypeError(
+            f"Simulator: model must be a loaded model, got {model!r}: write Simulator(load_model({model!r}))"
             if isinstance(model, str)
-            else f"Simulator takes a loaded model (load_model(...)), got {type(model).__name__}"
+            else f"Simulator: model must be a loaded model (load_model(...)), got {type(model).__name__}"
         )
     if options is not None and not isinstance(options, SolverOptions):
-        raise ParameterError(f"options must be a SolverOptions, got {type(options).__name__}")
+        raise ArgumentTypeError(f"Simulator: options must be a SolverOptions, got {type(options).__name__}")
 
 
 def _packed_parameters(model: Model, parameters) -> np.ndarray:
@@ -78,7 +78,9 @@ class Simulator:
         _check_arguments(model, options)
         self.model = model
         self.options = options or SolverOptions()
-        self.backend = BACKENDS[self.options.backend]
+        if self.options.compiled is None:  # a Simulator made directly interprets unless told
+            self.options = replace(self.options, compiled=False)
+        self.backend = self.options.integrator_backend
         self.backend.check(model)
         self._local = threading.local()
         self._twins: dict = {}
@@ -201,6 +203,7 @@ class Simulator:
         """``parameters`` as a float vector, if it has one value per parameter of the model."""
         return _packed_parameters(self.model, parameters)
 
+    @checked(inputs="mapping", progress=("callable", None))
     def run(
         self,
         *,
@@ -286,7 +289,7 @@ class Simulator:
 
     def finish(self, sol: Solution, failure, throw: bool, what: str | None = None, hint: str = "") -> Solution:
         """Mark a partial solution (status -1, message with time, cause and state); raise if ``throw``."""
-        return mark_failure(self.model, sol, failure, throw, what or f"{self.options.backend.upper()} failed", hint)
+        return mark_failure(self.model, sol, failure, throw, what or f"{self.backend.name.upper()} failed", hint)
 
     def solution(self, t, X, maneuvers, p, Z=None, U=None, names=None) -> Solution:
         """A Solution of states X (and z, NaN where unknown) at times t, with its outputs.
@@ -297,10 +300,7 @@ class Simulator:
         return self.thread_state.outputs.solution(t, X, maneuvers, p, Z, U, names)
 
     def twin(self, compiled: bool, **changes) -> Simulator:
-        """This simulator if it runs with the requested options, else its (cached) twin that does.
-
-        ``changes``: other SolverOptions fields the twin has instead of this simulator's.
-        """
+        """This simulator if it runs with ``compiled`` and the SolverOptions ``changes``, else its cached twin."""
         options = replace(self.options, compiled=compiled, **changes)
         if options == self.options:
             return self

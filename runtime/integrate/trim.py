@@ -4,7 +4,8 @@ Given the initial speed, gear and inputs, solve for the positions that make the 
 quiet, with Newton's method on the generated DAE residual:
 
 - ride height z_c, pitch theta and roll phi such that z_c'' = theta'' = phi'' = 0
-  (static equilibrium under gravity, including the squat from the initial drive torque);
+  (static equilibrium under gravity, including the squat from the initial drive torque),
+  and in the -hop variants each wheel carrier's travel z_u_i such that z_u_i'' = 0;
 - steer angle delta such that delta'' = 0 (steering system against aligning moments);
 - the driveline twist dl_twist (its pre-wind) such that the driveline does not
   accelerate: phi_d'' / (i_g i_0) = mean driven-wheel acceleration;
@@ -28,7 +29,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from vehicle_eom.runtime.errors import SimulationError
+from vehicle_eom.derive.corners import AXLES, WHEELS
+from vehicle_eom.runtime.errors import ParameterError, SimulationError
 from vehicle_eom.runtime.integrate.buffered import BufferedCall
 from vehicle_eom.runtime.model import Model
 
@@ -39,6 +41,14 @@ def n_mechanical(model: Model) -> int:
 
 
 POSITIONS = ("z_c", "theta", "phi", "delta", "dl_twist", "gamma1_dot", "gamma2_dot", "gamma3_dot", "gamma4_dot")
+#: the wheel carriers' travel of the -hop variants, trimmed with z_u_i'' = 0 where the model has them
+CARRIER_TRAVEL = tuple(f"z_u{i}" for i in WHEELS)
+
+
+def positions(model: Model) -> tuple[str, ...]:
+    """The trim's position unknowns of ``model``: `POSITIONS`, then the carrier travel it has."""
+    return POSITIONS + tuple(n for n in CARRIER_TRAVEL if n in model.coordinates)
+
 #: the unknown that is the twist of a rolling start and the crank speed of an idling one
 DRIVELINE = POSITIONS.index("dl_twist")
 
@@ -65,36 +75,36 @@ def state_from_unknowns(model: Model, w, speed, ratio, x, idle=0.0):
     """
     names = model.state_names
     x[names.index("x_c_dot")] = speed
-    for k, n in enumerate(POSITIONS):
+    for k, n in enumerate(positions(model)):
         x[names.index(n)] = w[k]
     left, right = driven_wheels(model)
     wl, wr = POSITIONS.index(f"gamma{left}_dot"), POSITIONS.index(f"gamma{right}_dot")
     x[names.index("phi_d_dot")] = (1 - idle) * ratio * (w[wl] + w[wr]) / 2 + idle * w[DRIVELINE]
     x[names.index("dl_twist")] = (1 - idle) * w[DRIVELINE]
     for k, n in enumerate(other_extra_states(model)):
-        x[names.index(n)] = w[len(POSITIONS) + model.nz + k]
+        x[names.index(n)] = w[len(positions(model)) + model.nz + k]
     return x
 
 
 def driven_wheels(model: Model) -> tuple[int, int]:
-    return (1, 2) if model.spec.get("driven_axle") == "front" else (3, 4)
+    return AXLES["front"] if model.spec.get("driven_axle") == "front" else AXLES["rear"]
 
 
 def trim_residual(model: Model) -> ca.Function:
     """SX Function (w, prm) -> residual of the trim conditions; prm = [p; u0; speed; ratio; t0].
 
-    The unknowns w are `POSITIONS`, the algebraic accelerations and any extra engine state.
+    The unknowns w are `positions(model)`, the algebraic accelerations and any extra engine state.
     """
     names = model.state_names
     npar, nu = len(model.parameter_names), len(model.input_names)
     extra = other_extra_states(model)
-    w = ca.SX.sym("w", len(POSITIONS) + model.nz + len(extra))
+    w = ca.SX.sym("w", len(positions(model)) + model.nz + len(extra))
     prm = ca.SX.sym("prm", npar + nu + 3)
     p, u0, speed, ratio, t0 = prm[:npar], prm[npar : npar + nu], prm[npar + nu], prm[npar + nu + 1], prm[npar + nu + 2]
     r_w = p[model.parameter_names.index("r_w")]
     idle = idling(model, u0)
     x = state_from_unknowns(model, w, speed, ratio, ca.SX.zeros(model.nx), idle)
-    z = w[len(POSITIONS) : len(POSITIONS) + model.nz]
+    z = w[len(positions(model)) : len(positions(model)) + model.nz]
     ode, alg = model.dae(t0, x, z, u0, p)
     zi = {n: k for k, n in enumerate(model.algebraic_names)}
     left, right = driven_wheels(model)
@@ -106,7 +116,8 @@ def trim_residual(model: Model) -> ca.Function:
         (1 - idle) * (z[zi["phi_d_ddot"]] / ratio - (z[zi[f"gamma{left}_ddot"]] + z[zi[f"gamma{right}_ddot"]]) / 2)
         + idle * z[zi["phi_d_ddot"]],
     ]
-    wheel = [r_w * z[zi[f"gamma{i}_ddot"]] - z[zi["x_c_ddot"]] for i in (1, 2, 3, 4)]
+    cond += [z[zi[f"{n}_ddot"]] for n in positions(model)[len(POSITIONS) :]]
+    wheel = [r_w * z[zi[f"gamma{i}_ddot"]] - z[zi["x_c_ddot"]] for i in WHEELS]
     if model.variable_dof:
         # a rolling wheel (mode 1) starts on its constraint, sliding velocity vs_i = 0
         vs = model.contact(t0, x, z, u0, p)[0]
@@ -185,20 +196,129 @@ def trim_state(
     idle = idling(model, u0)
     if newton is None:
         newton = BufferedCall(trim_newton_function(model), ["w", "prm"], ["res", "jac"])
-    w0 = trim_guess(model, p, speed, ratio, np.zeros(len(POSITIONS) + model.nz + len(extra)), idle)
+    check_brake_torque(model, P, u0, speed)
+    note = engine_speed_note(P, speed, ratio, idle)
+    if note:  # beyond the map the engine's torque is a polynomial's extrapolation, not the engine
+        raise ParameterError(f"no trimmed start at v0 = {speed:g} m/s in gear {gear:g}: {note}")
+    w0 = trim_guess(model, p, speed, ratio, np.zeros(len(positions(model)) + model.nz + len(extra)), idle)
     prm = np.concatenate([p, u0, [speed, ratio, t0]])
     sol = _newton(newton, w0, prm)
     if sol is None:
-        raise SimulationError(
+        out = newton(w=w0, prm=prm)
+        residual = np.asarray(out["res"]).ravel()
+        record = failure_record(model, w0, residual, speed, gear)
+        worst = max(record["residual"].items(), key=lambda kv: abs(kv[1]) if np.isfinite(kv[1]) else np.inf)
+        err = SimulationError(
             f"the trimmed initial state could not be found (Newton on ride height, pitch, roll, steer, wheel "
-            f"speeds and driveline pre-wind did not converge at v0 = {speed} m/s, gear {gear}); check the "
-            f"parameters (e.g. stiffnesses, mass, geometry) and the initial inputs"
+            f"speeds and driveline pre-wind did not converge at v0 = {speed} m/s, gear {gear}; at its initial guess "
+            f"the largest residual is {worst[0]}: {worst[1]:.3g}); check the parameters (e.g. stiffnesses, mass, "
+            f"geometry) and the initial inputs"
         )
+        err.trim = record
+        raise err
     x0 = state_from_unknowns(model, sol, speed, ratio, np.zeros(model.nx), idle)
-    z0 = sol[len(POSITIONS) : len(POSITIONS) + model.nz]
+    z0 = sol[len(positions(model)) : len(positions(model)) + model.nz]
     if not np.all(np.isfinite(x0)):
         raise SimulationError("the trimmed initial state is not finite; check the parameters")
     return x0, z0
+
+
+#: below this speed (m/s) the car starts at rest and the brakes hold it without any tyre force
+AT_REST = 0.1
+
+
+def check_brake_torque(model: Model, P: dict, u0, speed: float) -> None:
+    """Refuse a rolling start whose brake torque on an axle exceeds what its tyres carry, mu N r_w
+    (mu: the road's, or an mf61 tyre's own mu_x; N: the axle's load with the transfer of the braking
+    deceleration): that axle's wheels lock, so there is no trimmed start."""
+    if speed < AT_REST:
+        return
+    u = {n: float(u0[k]) for k, n in enumerate(model.input_names)}
+    share = P.get("brake_front", 0.5)
+    torque = {"front": share * u.get("M_b", 0.0) + u.get("M_b_fl", 0.0) + u.get("M_b_fr", 0.0),
+              "rear": (1 - share) * u.get("M_b", 0.0) + u.get("M_b_rl", 0.0) + u.get("M_b_rr", 0.0)}  # fmt: skip
+    if not sum(torque.values()) > 0:
+        return
+    from vehicle_eom.runtime.driver.chassis import tyre_friction
+
+    mu = float(tyre_friction(P, model.spec.get("tyre", "mf"))[0])
+    m, g, r, L, h = P["m"], P["g"], P["r_w"], P["a"] + P["b"], P["h"]
+    decel = sum(torque.values()) / (m * r)
+    loads = {"front": m * (g * P["b"] + decel * h) / L, "rear": m * (g * P["a"] - decel * h) / L}
+    for axle in ("front", "rear"):
+        limit = mu * max(loads[axle], 0.0) * r
+        if torque[axle] > limit:
+            raise ParameterError(
+                f"the brake torque on the {axle} axle at the start, {torque[axle]:.5g} N*m (M_b {u.get('M_b', 0):g} "
+                f"N*m, brake_front {share:g}), exceeds what its tyres carry at v0 = {speed:g} m/s: mu N r_w = "
+                f"{mu:.3g} * {loads[axle]:.5g} N * {r:g} m = {limit:.5g} N*m (N with the load transfer of the "
+                f"braking), so its wheels lock and there is no trimmed start; start with less brake torque and "
+                f"ramp it up after t = 0, or start at rest"
+            )
+
+
+def full_load_range(P: dict) -> tuple[float, float] | None:
+    """(0, n) rpm: where the full-load curve of eq 14, a_fl1 + a_fl2 n + a_fl3 n^2, is positive; None
+    without that curve."""
+    try:
+        a1, a2, a3 = (float(P[k]) for k in ("a_fl1", "a_fl2", "a_fl3"))
+    except KeyError:
+        return None
+    if a3 >= 0:
+        return None  # never falls to zero: no upper end
+    return 0.0, (-a2 - np.sqrt(a2 * a2 - 4 * a3 * a1)) / (2 * a3)
+
+
+def engine_speed_note(P: dict, speed: float, ratio: float, idle: float) -> str:
+    """The engine speed of a start with the clutch closed against the full-load curve's range
+    (`full_load_range`), or "" when it is inside."""
+    span = full_load_range(P)
+    if idle or span is None:
+        return ""
+    n = speed / P["r_w"] * ratio * 30 / np.pi
+    if n <= span[1]:
+        return ""
+    return (f"the engine would turn at {n:.0f} rpm (v0 / r_w * i_g * i_0), above its map's range: the full-load "
+            f"curve (eq 14) falls to zero at {span[1]:.0f} rpm; choose a higher gear or an initial speed of at most "
+            f"{span[1] * np.pi / 30 * P['r_w'] / ratio:.4g} m/s in this gear")
+
+
+def failure_record(model: Model, w0, residual, speed: float, gear) -> dict:
+    """What a failed trim leaves to look at: the start, Newton's initial guess by unknown and the
+    residual there by equation (`trim_residual`'s rows)."""
+    extra = other_extra_states(model)
+    unknowns = [*positions(model), *model.algebraic_names, *extra]
+    left, right = driven_wheels(model)
+    equations = [f"M z - f, row {n}" for n in model.algebraic_names]
+    equations += ["z_c_ddot = 0", "theta_ddot = 0", "phi_ddot = 0", "delta_ddot = 0",
+                  f"phi_d_ddot / (i_g i_0) = (gamma{left}_ddot + gamma{right}_ddot) / 2 (or phi_d_ddot = 0 idling)"]
+    equations += [f"{n}_ddot = 0" for n in positions(model)[len(POSITIONS) :]]
+    equations += [f"r_w gamma{i}_ddot = x_c_ddot" for i in WHEELS]
+    equations += [f"steady {n}" for n in extra]
+    if len(equations) != len(residual):  # a model whose rows are laid out otherwise: numbered rows
+        equations = [f"row {k}" for k in range(len(residual))]
+    return {
+        "initial_speed": float(speed),
+        "gear": float(gear),
+        "initial_guess": {n: float(v) for n, v in zip(unknowns, np.asarray(w0, float))},
+        "residual": {n: float(v) for n, v in zip(equations, residual)},
+    }
+
+
+def write_failure(err: SimulationError, out) -> object:
+    """``out/trim_failure.json`` of a failed trim (``err.trim``), written whole; its path, or None."""
+    record = getattr(err, "trim", None)
+    if record is None:
+        return None
+    import json
+    from pathlib import Path
+
+    from vehicle_eom.runtime.files import atomic_write_text
+
+    path = Path(out) / "trim_failure.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, json.dumps(record, indent=2, default=str) + "\n")
+    return path
 
 
 def trim_guess(model: Model, p, speed, ratio, w, idle=0.0):
@@ -211,13 +331,13 @@ def trim_guess(model: Model, p, speed, ratio, w, idle=0.0):
     P = dict(zip(model.parameter_names, [p[k] for k in range(len(model.parameter_names))]))
     w[POSITIONS.index("z_c")] = P["h"]
     w[DRIVELINE] = (1 - idle) * 50.0 * ratio / P["k_dl"] + idle * idle_speed_guess(P)
-    for i in (1, 2, 3, 4):
+    for i in WHEELS:
         w[POSITIONS.index(f"gamma{i}_dot")] = speed / P["r_w"]
     for k, name in enumerate(other_extra_states(model)):
         if name == "q_fuel":
             q0 = P["q0"]
             start = ca.if_else(q0 != 0, q0, 1e-5) if isinstance(q0, (ca.SX, ca.MX)) else (float(q0) or 1e-5)
-            w[len(POSITIONS) + model.nz + k] = start
+            w[len(positions(model)) + model.nz + k] = start
     return w
 
 
@@ -237,10 +357,10 @@ def idle_speed_guess(P) -> float:
 
 
 def trim_unknowns(model: Model, x0: np.ndarray, z0: np.ndarray, u0: np.ndarray) -> np.ndarray:
-    """The trim unknowns (`POSITIONS`, z, extra states) of a trimmed state: a Newton start."""
+    """The trim unknowns (`positions`, z, extra states) of a trimmed state: a Newton start."""
     names = model.state_names
     idle = idling(model, u0)
-    slots = [("phi_d_dot" if idle and n == "dl_twist" else n) for n in POSITIONS]
+    slots = [("phi_d_dot" if idle and n == "dl_twist" else n) for n in positions(model)]
     return np.concatenate(
         [[x0[names.index(n)] for n in slots], z0, [x0[names.index(n)] for n in other_extra_states(model)]]
     )

@@ -35,6 +35,8 @@ _LAZY = {
     "split_mu_braking": "split_mu",
     "fishhook": "rollover",
     "obstacle_avoidance": "obstacle",
+    "ride": "comfort",
+    "bump": "comfort",
 }
 
 
@@ -60,6 +62,7 @@ def save_kpi_gradient(grads: dict, folder) -> list:
 
     from vehicle_eom.runtime.files import atomic_write_text
     from vehicle_eom.runtime.reports.plots import save_figure, subplots
+    from vehicle_eom.runtime.studies.reference import draw_bars
 
     folder = Path(folder)
     if "kpi" in grads:
@@ -72,25 +75,24 @@ def save_kpi_gradient(grads: dict, folder) -> list:
     fig, axes = subplots(rows, cols, figsize=(6.5 * cols, 5.5 * rows), squeeze=False)
     hatched = False
     for ax, grad in zip(axes.ravel(), grads.values()):
-        ranked = sorted(grad["normalised"].items(), key=lambda kv: -abs(kv[1]))[:15][::-1]
-        ref = grad.get("reference_values", {})
-        bars = ax.barh([k + (" *" if k in ref else "") for k, _ in ranked], [v for _, v in ranked],
-                       color=["tab:red" if v < 0 else "tab:blue" for _, v in ranked])  # fmt: skip
-        for bar, (k, _) in zip(bars, ranked):
-            if k in ref:
-                bar.set_hatch("//")
-                bar.set_alpha(0.6)
-                hatched = True
-        ax.axvline(0, color="0.3", lw=0.8)
+        hatched |= draw_bars(ax, grad["normalised"], grad.get("reference_values", {}))
         unit = grad.get("unit", "")
         shown = f" {unit}" if unit not in ("", "-") else ""
-        ax.set_xlabel(f"normalised gradient (p / KPI) dKPI/dp [-]\nKPI: {grad['kpi']} [{unit or '-'}]")
+        ax.set_xlabel(
+            f"normalised gradient (p / KPI) dKPI/dp [-], + : KPI rises with p\nKPI: {grad['kpi']} [{unit or '-'}]"
+        )
         ax.set_title(f"{grad['kpi']} = {grad['value']:.4g}{shown}", fontsize=10)
         ax.grid(axis="x", alpha=0.3)
     for ax in axes.ravel()[n:]:
         ax.set_visible(False)
     if hatched:
-        fig.text(0.5, 0.01, "* hatched: parameter at 0, normalised by a reference value", ha="center", fontsize=8)
+        fig.text(
+            0.5,
+            0.01,
+            "* hatched, below the line: parameters at 0, normalised by a reference value and ranked apart",
+            ha="center",
+            fontsize=8,
+        )
     fig.tight_layout(rect=(0, 0.04 / rows, 1, 1))
     return [path, save_figure(fig, folder / "kpi_gradients.png")]
 

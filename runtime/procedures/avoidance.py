@@ -14,13 +14,18 @@ axle, 0.95 m behind the rear one).
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from vehicle_eom.derive.corners import WHEELS
+from vehicle_eom.runtime.arguments import checked
 from vehicle_eom.runtime.driver import ClosedLoop, gear_for_speed
+from vehicle_eom.runtime.driver.gates import gate_path
 from vehicle_eom.runtime.driver.paths import LaneChange
-from vehicle_eom.runtime.errors import SimulationError
+from vehicle_eom.runtime.driver.paths import Path as DriverPath
+from vehicle_eom.runtime.errors import ParameterError, SimulationError
 from vehicle_eom.runtime.inputs.maneuvers import Constant, Ramp, SineWithDwell, Step
 from vehicle_eom.runtime.procedures.common import (
     DEG,
@@ -73,17 +78,53 @@ def cone_clearance(sol, path: LaneChange, front: float, rear: float, width: floa
     return worst, where
 
 
-def lane_change_run(car, v, gear, path, front, rear, width, dt=0.01):
-    loop = ClosedLoop(path=path, speed_control=True)
-    x_end = path.sections["lane5"][1] + 10.0
-    t_entry = path.lead / v
+#: the driver's paths through a lane-change course: `driver_path`'s ``path`` argument
+PATHS = ("centre", "gates")
+
+#: least distance (m) the gates path leaves between the body and a cone line
+GATE_CLEARANCE = 0.1
+
+
+#: the driver's gains on the gates path (a test driver: short preview, quick hands), under
+#: the car's own drv_* settings
+GATE_DRIVER = {"drv_T_p": 0.3, "drv_zeta": 1.0, "drv_tau_n": 0.05}
+
+
+def driver_path(course: LaneChange, path: str, width: float, front: float, rear: float) -> DriverPath:
+    """The path the driver follows through ``course``: its lane centres (``"centre"``) or the
+    smoothest path inside its cones for this body (``"gates"``, `driver.gates.gate_path`)."""
+    if check_path(path) == "centre":
+        return course
+    return gate_path(course, width, front, rear, clearance=GATE_CLEARANCE)
+
+
+def check_path(path) -> str:
+    """``path`` if it names one of `PATHS`, else a ParameterError naming the choices."""
+    if path not in PATHS:
+        raise ParameterError(f"path must be one of {', '.join(map(repr, PATHS))}, got {path!r}; "
+                             "'gates' drives the smoothest path inside the cones")  # fmt: skip
+    return path
+
+
+def path_driver(car, path: str):
+    """``car`` with the driver's gains for ``path`` (`GATE_DRIVER` on the gates path)."""
+    return replace(car, driver={**GATE_DRIVER, **car.driver}) if path == "gates" else car
+
+
+def lane_change_run(car, v, gear, course, front, rear, width, dt=0.01, path=None):
+    """One run through ``course`` (its cones) at ``v`` (m/s), the driver following ``path``
+    (None: the course's lane centres): (solution, least cone clearance in m, where)."""
+    loop = ClosedLoop(path=course if path is None else path, speed_control=True)
+    x_end = course.sections["lane5"][1] + 10.0
+    t_entry = course.lead / v
     inputs = {"gear": Constant(gear), "v_ref": Constant(v), "drive_release": Step(t_entry, 0.0, 1.0)}
     sol = run(car, loop, inputs, 1.6 * x_end / v + 2.0, v, dt=dt, throw=False)  # time to coast through
-    clearance, where = cone_clearance(sol, path, front, rear, width)
-    reached = sol.state("x_c")[-1] >= path.sections["lane5"][1]
+    clearance, where = cone_clearance(sol, course, front, rear, width)
+    reached = sol.state("x_c")[-1] >= course.sections["lane5"][1]
     return sol, clearance if reached else -math.inf, where
 
 
+@checked()
 def double_lane_change(
     *,
     speed_kmh: float = 80.0,
@@ -91,25 +132,32 @@ def double_lane_change(
     out: Path | None = None,
     bisection: tuple[float, float] = (40.0, 140.0),
     tolerance_kmh: float = 1.0,
+    path: str = "centre",
     **model,
 ) -> ProcedureResult:
     """ISO 3888-1 double lane change at ``speed_kmh`` and the highest entry speed that passes.
+
+    ``path``: the driver follows the lane centres (``"centre"``) or the smoothest path inside
+    the cones for this car (``"gates"``, `driver.gates.gate_path`, with `GATE_DRIVER`'s gains).
 
     KPIs: passed (no cone touched by the body outline at ``speed_kmh``), max_passed_speed_kmh
     (bisection on the entry speed within ``bisection`` km/h to ``tolerance_kmh``; a search,
     not differentiable), peak_lateral_acceleration (m/s^2, at ``speed_kmh``), min_cone_clearance
     (m, negative when a cone is touched).
     """
-    speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
+    speed_kmh = check_range("speed_kmh", speed_kmh, 20.0, 200.0, "km/h")
+    check_path(path)
     car = vehicle(**model)
     P = car.values
     width = max(P["t_f"], P["t_r"]) + 0.25 if width is None else check_range("width", width, 1.0, 3.0, "m")
     front, rear = P["a"] + OVERHANG_FRONT, P["b"] + OVERHANG_REAR
-    path = LaneChange(width=width)
+    course = LaneChange(width=width)
+    driven = driver_path(course, path, width, front, rear)
+    car = path_driver(car, path)
 
     def attempt(kmh):
         v = kmh / 3.6
-        return lane_change_run(car, v, gear_for_speed(P, v), path, front, rear, width)
+        return lane_change_run(car, v, gear_for_speed(P, v), course, front, rear, width, path=driven)
 
     sol, clearance, where = attempt(speed_kmh)
     lo, hi = bisection
@@ -139,6 +187,7 @@ def double_lane_change(
             "vehicle_width_m": width,
             "body_length_m": front + rear,
             "pedal": "released at the entry of lane 1",
+            "path": path,
             "bisection_kmh": list(bisection),
             "variant": car.model.variant,
         },  # fmt: skip
@@ -148,14 +197,14 @@ def double_lane_change(
     res.notes.append("max_passed_speed_kmh comes from a bisection (a search over runs): it has no derivative")
     if not ok_lo:
         res.notes.append(f"the car does not pass even at {bisection[0]} km/h")
-    res.data.update(path=path, front=front, rear=rear, width=width, where=where)
-    res.charts["double_lane_change.png"] = lambda p: _dlc_chart(p, sol, path, front, rear, width, speed_kmh)
+    res.data.update(path=course, driven=driven, front=front, rear=rear, width=width, where=where)
+    res.charts["double_lane_change.png"] = lambda p: _dlc_chart(p, sol, course, front, rear, width, speed_kmh, driven)
     if out is not None:
         res.save(out)
     return res
 
 
-def _dlc_chart(target, sol, path, front, rear, width, kmh):
+def _dlc_chart(target, sol, path, front, rear, width, kmh, driven=None):
     from matplotlib.patches import Polygon
 
     from vehicle_eom.runtime.reports.plots import subplots
@@ -163,8 +212,8 @@ def _dlc_chart(target, sol, path, front, rear, width, kmh):
     fig, axes = subplots(2, 1, figsize=(11, 6.5), sharex=True, height_ratios=(2, 1))
     ax = axes[0]
     x_end = path.sections["lane5"][1] + 10
-    xs, ys = path.centre_line(x_end)
-    ax.plot(xs, ys, "--", color="0.5", lw=1, label="lane centres (driver's path)")
+    xs, ys = (path if driven is None else driven).centre_line(x_end)
+    ax.plot(xs, ys, "--", color="0.5", lw=1, label="driver's path")
     ax.plot(sol.state("x_c"), sol.state("y_c"), color="tab:blue", label="centre of mass")
     P = _outline(sol.state("x_c"), sol.state("y_c"), sol.state("psi"), front, rear, width)
     for k in np.linspace(0, len(sol.t) - 1, 14).astype(int):
@@ -203,6 +252,7 @@ def steer_for_0_3g(car, v, gear, a_target=0.3 * G, rate=13.5 / DEG):
     return float(np.polyval(A, a_target)), sol
 
 
+@checked()
 def sine_with_dwell(
     *,
     speed_kmh: float = 80.0,
@@ -228,7 +278,7 @@ def sine_with_dwell(
     1.07 s after the beginning of steer; least over the amplitudes of 5 A and more), passed
     (at most 35 %, 20 %, and at least 1.83 m).
     """
-    speed_kmh = check_range("speed", speed_kmh, 40.0, 160.0, "km/h")
+    speed_kmh = check_range("speed_kmh", speed_kmh, 40.0, 160.0, "km/h")
     car = vehicle(**model)
     v = speed_kmh / 3.6
     gear = gear_for_speed(car.values, v)
@@ -249,8 +299,7 @@ def sine_with_dwell(
     elif car.choice.esc:
         off = {"yaw_rate_ratio_1s": math.nan, "yaw_rate_ratio_1_75s": math.nan, "lateral_displacement_1_07s": math.nan,
                "passed": None}  # fmt: skip
-    kpis.update({f"{k}_without_esc": off[k] for k in ("yaw_rate_ratio_1s", "yaw_rate_ratio_1_75s",
-                                                       "lateral_displacement_1_07s", "passed")})  # fmt: skip
+    kpis.update({f"{k}_without_esc": off[k] for k in _COMPARED})
     res = ProcedureResult(
         "sine-with-dwell",
         PROCEDURES["sine-with-dwell"].standard,
@@ -270,6 +319,8 @@ def sine_with_dwell(
     res.notes.append("one steering direction (left first); the standard runs both")
     res.data.update(rows=rows, A=A, t_cos=t_cos, t0=t0, f=f, dwell=dwell, gear=gear, speed=v, car=car)
     res.charts["sine_with_dwell.png"] = lambda p: _swd_chart(p, runs, t0, t_cos, rows)
+    if not car.choice.esc:
+        res.unshown = {f"{k}_without_esc": f"ESC is off: they repeat {', '.join(_COMPARED)}" for k in _COMPARED}
     if compare:
         res.settings["esc"] = "on; the series without ESC in the *_without_esc KPIs and the second chart"
         res.runs.update({f"{k} without ESC": sol for k, sol in runs_off.items()})
@@ -278,6 +329,10 @@ def sine_with_dwell(
     if out is not None:
         res.save(out)
     return res
+
+
+#: the KPIs of the series that sine_with_dwell also gives without ESC (``*_without_esc``)
+_COMPARED = ("yaw_rate_ratio_1s", "yaw_rate_ratio_1_75s", "lateral_displacement_1_07s", "passed")
 
 
 def _swd_series(car, A, gear, v, factors, f, dwell, t0):
@@ -320,7 +375,7 @@ def _swd_kpis(rows, A) -> dict:
 
 def _swd_esc_chart(target, runs, runs_off, t0, t_cos):
     """Yaw rate and lateral displacement of the largest amplitude, with and without ESC."""
-    from vehicle_eom.runtime.reports.plots import subplots
+    from vehicle_eom.runtime.reports.plots import WHEEL_COLOURS, WHEEL_LABELS, subplots
 
     name = list(runs)[-1]
     fig, axes = subplots(3, 1, figsize=(9, 8.5), sharex=True)
@@ -329,8 +384,8 @@ def _swd_esc_chart(target, runs, runs_off, t0, t_cos):
         axes[0].plot(sol.t - t0, sol["yaw_rate"] * DEG, label=label, **style)
         axes[1].plot(sol.t - t0, sol.state("y_c") - sol.state("y_c")[0], label=label, **style)
         if "M_b_ctrl1" in sol.columns:
-            for i, ls in zip((1, 2, 3, 4), ("-", "--", "-.", ":")):
-                axes[2].plot(sol.t - t0, sol[f"M_b_ctrl{i}"], ls=ls, label=f"wheel {i}")
+            for i, ls in zip(WHEELS, ("-", "--", "-.", ":")):
+                axes[2].plot(sol.t - t0, sol[f"M_b_ctrl{i}"], ls=ls, color=WHEEL_COLOURS[i], label=WHEEL_LABELS[i])
     for ax in axes[:2]:
         for tm in (t_cos + 1.0, t_cos + 1.75):
             ax.axvline(tm - t0, color="0.6", ls=":", lw=1)
@@ -373,6 +428,7 @@ def _swd_chart(target, runs, t0, t_cos, rows):
     fig.savefig(target, dpi=110, format="png")
 
 
+@checked(res=ProcedureResult)
 def sine_with_dwell_gradient(res: ProcedureResult, free: list[str] | None = None) -> dict:
     """Gradient of `sine_with_dwell`'s ``yaw_rate_ratio_1s`` with respect to the vehicle's parameters.
 

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vehicle_eom.runtime.arguments import option
 from vehicle_eom.runtime.choice import MODELS, ModelCache, ModelChoice
 from vehicle_eom.runtime.driver import ClosedLoop
 from vehicle_eom.runtime.errors import ParameterError
@@ -26,17 +27,24 @@ from vehicle_eom.runtime.files import atomic_path, atomic_write_text, output_pat
 from vehicle_eom.runtime.integrate.interrupts import interruptible
 from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
 from vehicle_eom.runtime.model import Model
-from vehicle_eom.runtime.procedures.record import PROCEDURES, Kpi
+from vehicle_eom.runtime.procedures.record import PROCEDURES, Kpi, format_kpi
 from vehicle_eom.runtime.tyre_ranges import range_warnings, run_tyres
 
 G = 9.81  # m/s^2 per g in the KPIs' "per g" (the standards' conversion)
 DEG = 180.0 / math.pi
 
 
+def option_name(keyword: str) -> str:
+    """A procedure's keyword as the user gave it: its option (``--mu-left``) on the command line."""
+    flags = {o.keyword: o.flag for p in PROCEDURES.values() for o in p.options}
+    return option(keyword, flags.get(keyword))
+
+
 def check_range(name: str, value: float, low: float, high: float, unit: str) -> float:
-    """``value`` as a float if it is a number in [low, high], else a ParameterError naming it."""
+    """``value`` as a float if it is a number in [low, high], else a ParameterError naming it
+    (``name``: the keyword, shown as its option on the command line, `option_name`)."""
     if not (isinstance(value, (int, float)) and math.isfinite(value) and low <= value <= high):
-        raise ParameterError(f"{name} must be between {low} and {high} {unit}, got {value!r}")
+        raise ParameterError(f"{option_name(name)} must be between {low} and {high} {unit}, got {value!r}".strip())
     return float(value)
 
 
@@ -72,25 +80,41 @@ class Vehicle:
         """The same car with the chassis controllers ``names`` (abs, esc, tcs) off."""
         return replace(self, choice=replace(self.choice, **{n: False for n in names}))
 
-    def simulator(self, loop: ClosedLoop) -> tuple[Simulator, np.ndarray]:
-        """(Simulator of the closed-loop model with the car's controllers, its packed parameters)."""
+    def simulator(self, loop: ClosedLoop, max_step: float | None = None) -> tuple[Simulator, np.ndarray]:
+        """(Simulator of the closed-loop model with the car's controllers, its packed parameters);
+        ``max_step``: the integrator's longest step (s, `SolverOptions.max_step`)."""
         loop = self.controlled(loop)
         cm = self.cache.closed_loop(self.model, loop)
-        sim = self.cache.simulator(cm, SolverOptions(compiled=self.compiled), loop=loop)
-        given = {n: v for n, v in {**self.values, **self.driver}.items() if n in cm.parameter_names}
+        sim = self.cache.simulator(cm, SolverOptions(compiled=self.compiled, max_step=max_step), loop=loop)
+        # the path's geometry last: the cached model may have been composed for another path of its kind
+        given = {n: v for n, v in {**self.values, **self.driver, **loop.path_parameters()}.items()
+                 if n in cm.parameter_names}  # fmt: skip
         return sim, cm.pack_parameters(given)
 
 
-VEHICLES_DIR = Path(__file__).resolve().parent.parent / "inputs" / "vehicles"
-
-
 def published_vehicle(name: str = "commonroad_bmw320i") -> Path:
-    """The parameter file of a published car shipped with the package (``vehicles/*.toml``)."""
-    path = VEHICLES_DIR / f"{name}.toml"
-    if not path.exists():
-        known = ", ".join(sorted(p.stem for p in VEHICLES_DIR.glob("*.toml")))
-        raise ParameterError(f"no published vehicle {name!r}; known: {known}")
-    return path
+    """The file of a car of the vehicle library (runtime/inputs/vehicles.py), which is also a parameter file."""
+    from vehicle_eom.runtime.inputs.vehicles import find_vehicle
+
+    return find_vehicle(name, option="published_vehicle").path
+
+
+#: What every procedure's driver sets and reads: the inputs and output columns its model must have
+#: (a model of one's own that leaves out the element declaring one cannot run the procedures).
+DRIVER_INPUTS = ("delta_sw", "phi_p", "M_b", "gear", "clutch")
+DRIVER_OUTPUTS = ("t", "x_c", "y_c", "psi", "phi", "v", "vx_b", "vy_b", "ax_b", "ay_b", "yaw_rate", "beta", "delta_sw",
+                  "n_d", "gear", "clutch")  # fmt: skip
+
+
+def require(model, inputs=DRIVER_INPUTS, outputs=DRIVER_OUTPUTS, what: str = "the test procedures") -> None:
+    """A ParameterError naming the first input or output ``model`` lacks of those ``what`` needs."""
+    for kind, names, have in (("input", inputs, model.input_names), ("output", outputs, model.output_names)):
+        missing = [n for n in names if n not in have]
+        if missing:
+            raise ParameterError(
+                f"{what} need the {kind} {missing[0]!r}, which the variant {model.variant} ({model.model_dir}) "
+                f"does not have; keep the element that declares it in the model"
+            )
 
 
 def vehicle(**model) -> Vehicle:
@@ -103,6 +127,7 @@ def vehicle(**model) -> Vehicle:
     r = ModelChoice.of(**model).resolve()
     if r.model.variable_dof:
         raise ParameterError("the test procedures run the smooth model; leave --dof out (dof='smooth')")
+    require(r.model.vehicle or r.model)
     if r.model.vehicle is None:
         return Vehicle(r.model, r.values, r.choice, cache=r.cache, tyres=r.tyres)
     # with chassis controllers: the procedures compose them with their own driver (`Vehicle.simulator`)
@@ -122,10 +147,22 @@ class ProcedureResult:
     notes: list[str] = field(default_factory=list)
     charts: dict = field(default_factory=dict)  # file name -> function(path) writing it
     data: dict = field(default_factory=dict)  # what the KPIs came from (e.g. the single-track reference)
+    #: KPIs that kpis.json holds but the summary and report.md leave out, with why (they repeat others)
+    unshown: dict = field(default_factory=dict)
 
     def __repr__(self) -> str:
-        shown = ", ".join(f"{k}={_fmt(v)}" for k, v in self.kpis.items())
+        shown = ", ".join(f"{k}={v}" for k, v in self.formatted().items())
         return f"ProcedureResult({self.name}: {shown})"
+
+    def format(self, key: str) -> str:
+        """The KPI ``key`` as printed: its value with its unit, or what NaN and None mean for it
+        (`record.format_kpi`)."""
+        unit, _, missing = self.kpi(key)
+        return format_kpi(self.kpis[key], unit, missing)
+
+    def formatted(self) -> dict[str, str]:
+        """{kpi: printed value} of the KPIs the summary and report.md show (all but `unshown`)."""
+        return {k: self.format(k) for k in self.kpis if k not in self.unshown}
 
     @property
     def warnings(self) -> list[dict]:
@@ -141,7 +178,7 @@ class ProcedureResult:
     def kpi(self, key: str) -> Kpi:
         """(unit, description) of the KPI ``key``, from the procedure's record ('' where it has none)."""
         record = PROCEDURES.get(self.name)
-        return record.kpi(key) if record is not None else Kpi("", "")
+        return record.kpi(key) if record is not None else Kpi("", "", "not available")
 
     @property
     def units(self) -> dict[str, str]:
@@ -171,27 +208,24 @@ class ProcedureResult:
 
     def report(self, charts: list[str]) -> str:
         lines = [f"# {self.name}", "", f"Standard: {self.standard}.", "", "## Settings", ""]
-        lines += [f"- {k}: {_fmt(v)}" for k, v in self.settings.items()]
+        lines += [f"- {k}: {format_kpi(v)}" for k, v in self.settings.items()]
         lines += ["", "## Results", "", "| key | value | unit | what it is |", "|---|---|---|---|"]
-        for k, v in self.kpis.items():
-            unit, what = (x.replace("|", "\\|") for x in self.kpi(k))
-            lines.append(f"| {k} | {_fmt(v)} | {unit} | {what} |")
-        if self.notes:
-            lines += ["", "## Notes", ""] + [f"- {n}" for n in self.notes]
+        for k, shown in self.formatted().items():
+            unit, what, _ = (x.replace("|", "\\|") for x in self.kpi(k))
+            value = shown.removesuffix(f" {unit}") if unit else shown  # the unit has its own column
+            lines.append(f"| {k} | {value} | {unit} | {what} |")
+        why: dict[str, list[str]] = {}
+        for k, reason in self.unshown.items():
+            why.setdefault(reason, []).append(k)
+        notes = self.notes + [f"{', '.join(ks)}: in kpis.json, left out here ({reason})" for reason, ks in why.items()]
+        if notes:
+            lines += ["", "## Notes", ""] + [f"- {n}" for n in notes]
         warnings = self.warnings
         if warnings:
             lines += ["", "## Warnings", ""] + [f"- {w['message']}" for w in warnings]
         if charts:
             lines += ["", "## Charts", ""] + [f"![{c}]({c})" for c in charts]
         return "\n".join(lines) + "\n"
-
-
-def _fmt(v) -> str:
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, float):
-        return f"{v:.4g}"
-    return str(v)
 
 
 def _jsonable(d):
@@ -207,10 +241,11 @@ def _jsonable(d):
 
 
 def run(car: Vehicle, loop: ClosedLoop, inputs: dict, duration: float, speed: float, dt: float = 0.01,
-        throw: bool = True):  # fmt: skip
+        throw: bool = True, max_step: float | None = None):  # fmt: skip
     """One closed-loop run from a trimmed start at ``speed`` (m/s); raises on an IDAS failure
-    unless ``throw`` is False (then the partial run is returned)."""
-    sim, p = car.simulator(loop)
+    unless ``throw`` is False (then the partial run is returned). ``max_step``: the integrator's
+    longest step (s; a road's short obstacle needs one)."""
+    sim, p = car.simulator(loop, max_step)
     with interruptible():
         sol = sim.run(inputs=inputs, parameters=p, duration=duration, output_step=dt, initial_speed=speed,
                       throw=throw)  # fmt: skip

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vehicle_eom.runtime.arguments import checked
 from vehicle_eom.runtime.driver import Circle, ClosedLoop, gear_for_speed
 from vehicle_eom.runtime.errors import ParameterError, SimulationError
 from vehicle_eom.runtime.inputs.maneuvers import Constant, Maneuver, Piece, Ramp
@@ -50,6 +51,7 @@ def _max_steady(t, y, mask, window: float = 1.0) -> float:
     return float(np.nanmax(ym)) if np.isfinite(ym).any() else float("nan")
 
 
+@checked()
 def steady_state_circular(
     *,
     radius: float = 100.0,
@@ -197,6 +199,7 @@ def _amplitude_for(car, v, gear, a_y: float, t_step=1.0, hold=4.0, tolerance: fl
     return amp, sol, st
 
 
+@checked()
 def step_steer(
     *,
     speed_kmh: float = 80.0,
@@ -216,7 +219,7 @@ def step_steer(
     steering input to 90 % of the steady response), yaw_rate_peak_time_s, yaw_rate_overshoot
     (peak over steady minus 1), yaw_rate_gain (steady yaw rate over steering-wheel angle, 1/s).
     """
-    speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
+    speed_kmh = check_range("speed_kmh", speed_kmh, 20.0, 200.0, "km/h")
     lateral_acceleration = check_range("lateral_acceleration", lateral_acceleration, 0.5, 8.0, "m/s^2")
     car = vehicle(**model)
     v = speed_kmh / 3.6
@@ -333,6 +336,7 @@ def _fourier(f, times, y, t0=0.0):
     return complex(2.0 / n * np.sum(y * np.sin(w)), 2.0 / n * np.sum(y * np.cos(w)))
 
 
+@checked()
 def frequency_response(
     *,
     speed_kmh: float = 80.0,
@@ -353,7 +357,7 @@ def frequency_response(
     (negative: the yaw rate lags). The chart shows the linear single-track model built from
     the run's own stiffnesses.
     """
-    speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
+    speed_kmh = check_range("speed_kmh", speed_kmh, 20.0, 200.0, "km/h")
     freqs = tuple(float(f) for f in frequencies)
     if not freqs or any(not (0.01 <= f <= 10.0) for f in freqs):
         raise ParameterError(f"frequencies must lie between 0.01 and 10 Hz, got {frequencies!r}")
@@ -442,6 +446,7 @@ def _fr_chart(path, f, Hr, Ha, g_r, g_a, track, v):
     fig.savefig(path, dpi=110, format="png")
 
 
+@checked(res=ProcedureResult)
 def step_steer_gradient(res: ProcedureResult, free: list[str] | None = None, samples: int = 11) -> dict:
     """Gradient of the step steer's ``yaw_rate_gain`` with respect to the vehicle's parameters.
 
@@ -487,6 +492,7 @@ def step_steer_gradient(res: ProcedureResult, free: list[str] | None = None, sam
                         not_differentiated=["yaw_rate_peak_time_s (a sampled maximum's time)"])  # fmt: skip
 
 
+@checked(res=ProcedureResult)
 def steady_state_circular_gradient(res: ProcedureResult, free: list[str] | None = None, samples: int = 40) -> dict:
     """Gradient of the understeer gradient of `steady_state_circular` (deg/g) with respect to the
     vehicle's parameters.
@@ -552,6 +558,7 @@ def _relative(y, dy, y0, dy0, span, dspan):
     return (y - y0) / span, ((dy - dy0) * span - (y - y0) * dspan) / span**2
 
 
+@checked(res=ProcedureResult)
 def step_steer_time_gradients(res: ProcedureResult, free: list[str] | None = None) -> dict:
     """Gradients of the step steer's threshold-crossing KPIs with respect to the vehicle's parameters.
 
@@ -628,6 +635,7 @@ def step_steer_time_gradients(res: ProcedureResult, free: list[str] | None = Non
     return grads
 
 
+@checked(res=ProcedureResult)
 def step_steer_gradients(res: ProcedureResult, free: list[str] | None = None, kpis=None) -> dict:
     """{kpi: gradient} of the step steer: yaw_rate_gain (`step_steer_gradient`) and the threshold
     crossings and overshoot (`step_steer_time_gradients`); ``kpis`` picks some (default: all four)."""
@@ -638,6 +646,7 @@ def step_steer_gradients(res: ProcedureResult, free: list[str] | None = None, kp
     return out
 
 
+@checked(res=ProcedureResult)
 def frequency_response_gradients(res: ProcedureResult, free: list[str] | None = None, samples: int = 11) -> dict:
     """Gradients of the frequency response's ``yaw_rate_gain_1hz_ratio`` and ``yaw_rate_phase_1hz_deg``.
 

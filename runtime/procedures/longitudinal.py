@@ -36,6 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
+from vehicle_eom.derive.corners import WHEEL_SUFFIX, WHEELS
+from vehicle_eom.runtime.arguments import checked
 from vehicle_eom.runtime.driver import ClosedLoop
 from vehicle_eom.runtime.driver.closed_loop import gear_for_speed
 from vehicle_eom.runtime.driver.paths import Straight
@@ -56,7 +58,7 @@ V_REST = 0.01  # m/s: at rest below this speed
 MAX_DURATION = 60.0  # s: the longest acceleration run
 ROLLBACK = 5e-3  # m at the tread: more is a wheel turning backwards
 LOCK_SLIP, LOCK_SPEED = -0.9, 2.0  # a wheel is locked when its slip ratio falls below -0.9 above 2 m/s
-WHEEL_NAMES = {1: "fl", 2: "fr", 3: "rl", 4: "rr"}
+WHEEL_NAMES = WHEEL_SUFFIX
 SHIFT = {"open": 0.1, "gear": 0.15, "close_from": 0.2, "closed": 0.5, "pedal_back": 0.4}  # s after the shift starts
 
 
@@ -77,6 +79,7 @@ def _crossing(t, y, level):
     return float(t[k] + (level - y[k]) / (y[k + 1] - y[k]) * (t[k + 1] - t[k]))
 
 
+@checked()
 def braking(
     *,
     speed_kmh: float = 100.0,
@@ -89,7 +92,7 @@ def braking(
     ``deceleration`` (m/s^2) sets the brake torque m r_w a; the default 6 m/s^2 stays below
     the default car's rear-wheel lock (its brake balance puts 65 % on the front).
     """
-    speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
+    speed_kmh = check_range("speed_kmh", speed_kmh, 20.0, 200.0, "km/h")
     deceleration = check_range("deceleration", deceleration, 1.0, 12.0, "m/s^2")
     car = vehicle(**model)
     require_engine_on_rack(car)
@@ -123,7 +126,7 @@ def braking(
     mfdd = ((0.8 * v0) ** 2 - (0.1 * v0) ** 2) / (2 * (s_e - s_b))
     last = t >= t[-1] - 1.0
     rollback = max(float(np.max(np.maximum.accumulate(g) - g)) for g in
-                   (sol.state(f"gamma{i}") * P["r_w"] for i in (1, 2, 3, 4)))  # fmt: skip
+                   (sol.state(f"gamma{i}") * P["r_w"] for i in WHEELS))  # fmt: skip
     crank_min = float(np.min(sol["n_d"]))
     held = float(np.ptp(x[last]))
     moving = after & (sol["v"] > LOCK_SPEED)
@@ -170,7 +173,7 @@ def braking(
 
 
 def _braking_chart(path, sol, t_stop, P):
-    from vehicle_eom.runtime.reports.plots import subplots
+    from vehicle_eom.runtime.reports.plots import WHEEL_COLOURS, WHEEL_LABELS, subplots
 
     fig, axes = subplots(3, 1, figsize=(8, 8.5), sharex=True)
     t = sol.t
@@ -180,8 +183,8 @@ def _braking_chart(path, sol, t_stop, P):
     ax2 = axes[0].twinx()
     ax2.plot(t, -sol["ax_b"], color="tab:red", label="deceleration")
     ax2.set_ylabel("deceleration [m/s²]", color="tab:red")
-    for i, style in zip((1, 2, 3, 4), ("-", "--", "-.", ":")):
-        axes[1].plot(t, sol[f"omega_w{i}"] * P["r_w"] * 3.6, style, label=f"wheel {i}")
+    for i, style in zip(WHEELS, ("-", "--", "-.", ":")):
+        axes[1].plot(t, sol[f"omega_w{i}"] * P["r_w"] * 3.6, style, color=WHEEL_COLOURS[i], label=WHEEL_LABELS[i])
     axes[1].plot(t, sol["v"] * 3.6, color="k", lw=0.8, label="car")
     axes[1].set_ylabel("r_w × wheel speed [km/h]")
     axes[1].legend(loc="upper right", ncol=5, fontsize=8, frameon=False)
@@ -216,6 +219,7 @@ def shift_inputs(shifts: list[float], pedal: float, first_gear: int = 1) -> dict
             "gear": Held(tuple(tg), tuple(vg)), "M_b": Constant(0.0)}  # fmt: skip
 
 
+@checked()
 def acceleration(
     *,
     speed_kmh: float = 100.0,
@@ -224,7 +228,7 @@ def acceleration(
     **model,
 ) -> ProcedureResult:
     """Full-pedal acceleration from rest to ``speed_kmh`` with upshifts at ``shift_rpm`` (module docstring)."""
-    speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
+    speed_kmh = check_range("speed_kmh", speed_kmh, 20.0, 200.0, "km/h")
     shift_rpm = check_range("shift_rpm", shift_rpm, 1500.0, 8000.0, "rpm")
     car = vehicle(**model)
     require_engine_on_rack(car)
@@ -321,6 +325,7 @@ def _acceleration_chart(path, sol, shifts, t100, target, P):
     fig.savefig(path, dpi=110, format="png")
 
 
+@checked(res=ProcedureResult)
 def braking_gradient(res: ProcedureResult, free: list[str] | None = None) -> dict:
     """Gradient of `braking`'s ``stopping_distance`` with respect to the vehicle's parameters.
 

@@ -1,7 +1,9 @@
 """ISO 3888-2 obstacle avoidance (the "moose test") with and without ESC.
 
-The path-following driver drives the lane centres of the standard's cone layout for the
-car's width (`driver.paths.ObstacleAvoidance`) from the entry speed, pedal released at the
+The path-following driver drives, through the standard's cone layout for the car's width
+(`driver.paths.ObstacleAvoidance`), the smoothest path inside the cones for this car
+(``path="gates"``, `driver.gates.gate_path`, computed once per car: it is the same at every
+speed) or the lane centres (``path="centre"``), from the entry speed, pedal released at the
 entry of lane 1 (`avoidance.lane_change_run`); the body outline (`avoidance.cone_clearance`)
 must touch no cone; a side lifts when both its wheels are unloaded at once (`rollover.side_lifted`).
 The highest entry speed that passes comes from a bisection over
@@ -15,8 +17,16 @@ from pathlib import Path
 
 import numpy as np
 
+from vehicle_eom.runtime.arguments import checked
 from vehicle_eom.runtime.driver import ObstacleAvoidance, gear_for_speed
-from vehicle_eom.runtime.procedures.avoidance import OVERHANG_FRONT, OVERHANG_REAR, lane_change_run
+from vehicle_eom.runtime.procedures.avoidance import (
+    OVERHANG_FRONT,
+    OVERHANG_REAR,
+    check_path,
+    driver_path,
+    lane_change_run,
+    path_driver,
+)
 from vehicle_eom.runtime.procedures.common import ProcedureResult, check_range, vehicle
 from vehicle_eom.runtime.procedures.record import PROCEDURES
 from vehicle_eom.runtime.procedures.rollover import side_lifted, static_loads
@@ -24,22 +34,29 @@ from vehicle_eom.runtime.procedures.rollover import side_lifted, static_loads
 RUNS = {"esc": "with ESC", "no_esc": "without ESC"}
 
 
+@checked()
 def obstacle_avoidance(*, speed_kmh: float = 80.0, out: Path | None = None, bisection: tuple = (40.0, 140.0),
-                       tolerance_kmh: float = 1.0, **model) -> ProcedureResult:  # fmt: skip
-    """ISO 3888-2 at ``speed_kmh`` and the highest passing entry speed, with and without ESC."""
-    speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
-    base = vehicle(**model).without("esc")
+                       tolerance_kmh: float = 1.0, path: str = "gates", **model) -> ProcedureResult:  # fmt: skip
+    """ISO 3888-2 at ``speed_kmh`` and the highest passing entry speed, with and without ESC.
+
+    ``path``: ``"gates"`` (the smoothest path inside the cones, `driver.gates.gate_path`, with
+    `avoidance.GATE_DRIVER`'s gains) or ``"centre"`` (the lane centres).
+    """
+    speed_kmh = check_range("speed_kmh", speed_kmh, 20.0, 200.0, "km/h")
+    check_path(path)
+    base = path_driver(vehicle(**model).without("esc"), path)
     P = base.values
     width = max(P["t_f"], P["t_r"]) + 0.25
     front, rear = P["a"] + OVERHANG_FRONT, P["b"] + OVERHANG_REAR
-    path = ObstacleAvoidance(width=width)
+    course = ObstacleAvoidance(width=width)
+    driven = driver_path(course, path, width, front, rear)
     kpis, sols = {}, {}
     for key in RUNS:
-        car = base if key == "no_esc" else vehicle(**{**model, "esc": True})
+        car = base if key == "no_esc" else path_driver(vehicle(**{**model, "esc": True}), path)
 
         def attempt(kmh, car=car):
             v = kmh / 3.6
-            return lane_change_run(car, v, gear_for_speed(P, v), path, front, rear, width)
+            return lane_change_run(car, v, gear_for_speed(P, v), course, front, rear, width, path=driven)
 
         sol, clearance, _ = attempt(speed_kmh)
         sols[key] = sol
@@ -62,25 +79,27 @@ def obstacle_avoidance(*, speed_kmh: float = 80.0, out: Path | None = None, bise
             "vehicle_width_m": width,
             "body_length_m": front + rear,
             "pedal": "released at the entry of lane 1",
+            "path": path,
             "variant": base.model.variant,
         },  # fmt: skip
         kpis,
         runs={RUNS[k]: s for k, s in sols.items()},
     )
     res.notes.append("max_passed_speed_kmh_* come from a bisection over runs; NaN: not even the lowest speed passes")
-    res.charts["obstacle_avoidance.png"] = lambda p: _chart(p, sols, path, speed_kmh)
+    res.data.update(path=course, driven=driven)
+    res.charts["obstacle_avoidance.png"] = lambda p: _chart(p, sols, course, speed_kmh, driven)
     if out is not None:
         res.save(out)
     return res
 
 
-def _chart(target, sols, path, kmh):
+def _chart(target, sols, path, kmh, driven):
     from vehicle_eom.runtime.reports.plots import subplots
 
     fig, axes = subplots(2, 1, figsize=(11, 6.5), sharex=True, height_ratios=(2, 1))
     x_end = path.sections["lane5"][1] + 10
-    xs, ys = path.centre_line(x_end)
-    axes[0].plot(xs, ys, ":", color="0.5", lw=1, label="lane centres (driver's path)")
+    xs, ys = driven.centre_line(x_end)
+    axes[0].plot(xs, ys, ":", color="0.5", lw=1, label="driver's path")
     cones = np.array(path.cones())
     axes[0].plot(cones[:, 0], cones[:, 1], "^", color="tab:orange", label="cones")
     axes[0].plot(cones[:, 0], cones[:, 2], "^", color="tab:orange")

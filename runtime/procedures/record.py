@@ -14,12 +14,14 @@ command line reads the records (for ``--help``) without importing the model's nu
 from __future__ import annotations
 
 import importlib
+import math
 import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import NamedTuple
 
+from vehicle_eom.derive.corners import WHEEL_SUFFIX
 from vehicle_eom.runtime.errors import ParameterError
 
 _PACKAGE = "vehicle_eom.runtime.procedures"
@@ -37,26 +39,129 @@ def gradient_parameters(car, free: list[str] | None, settings: bool = False) -> 
 
 @dataclass(frozen=True)
 class Lazy:
-    """A function named by its module (within runtime/procedures/) and attribute, imported when first called."""
+    """A function named by its module and attribute, imported when first called.
+
+    ``package``: the package ``module`` is in (runtime/procedures/ by default; empty for a
+    module named in full, as a record of one's own names it: `function_of`).
+    """
 
     module: str
     name: str
+    package: str = _PACKAGE
 
     def resolve(self) -> Callable:
-        return getattr(importlib.import_module(f"{_PACKAGE}.{self.module}"), self.name)
+        where = f"{self.package}.{self.module}" if self.package else self.module
+        try:
+            module = importlib.import_module(where)
+        except ImportError as err:
+            raise ParameterError(
+                f"procedure function {self!r}: cannot import the module {where} ({err}); install it or put its "
+                "folder on sys.path"
+            ) from err
+        fn = getattr(module, self.name, None)
+        if not callable(fn):
+            raise ParameterError(
+                f"procedure function {self!r}: the module {where} has no function {self.name!r}; name one it defines"
+            )
+        return fn
 
     def __call__(self, *args, **kwargs):
         return self.resolve()(*args, **kwargs)
 
     def __repr__(self) -> str:
-        return f"{_PACKAGE}.{self.module}.{self.name}"
+        return f"{self.package}.{self.module}.{self.name}" if self.package else f"{self.module}:{self.name}"
+
+
+@dataclass(frozen=True)
+class Given:
+    """A function given as a callable (a record of one's own)."""
+
+    function: Callable
+
+    def resolve(self) -> Callable:
+        return self.function
+
+    def __call__(self, *args, **kwargs):
+        return self.function(*args, **kwargs)
+
+    def __repr__(self) -> str:
+        fn = self.function
+        return f"{getattr(fn, '__module__', '?')}:{getattr(fn, '__qualname__', repr(fn))}"
+
+
+_DOTTED = re.compile(r"[A-Za-z_][\w]*(?:\.[A-Za-z_][\w]*)*:[A-Za-z_][\w]*")
+
+
+def function_of(target, what: str) -> Lazy | Given:
+    """A record's function from ``target``: a `Lazy` (or another object whose ``resolve()`` gives the
+    function), a callable, or a dotted path ``"package.module:function"``.
+
+    The path is imported at the first call (so reading the records imports nothing); a
+    malformed one is a ParameterError naming ``what`` and the form.
+    """
+    if isinstance(target, (Lazy, Given)) or callable(getattr(target, "resolve", None)):
+        return target  # a reference that resolves to its function
+    if isinstance(target, str):
+        if not _DOTTED.fullmatch(target):
+            raise ParameterError(
+                f"{what} {target!r} is not a dotted path: write it as 'package.module:function', e.g. "
+                "'my_tests.cornering:constant_radius'"
+            )
+        module, name = target.split(":")
+        return Lazy(module, name, package="")
+    if callable(target):
+        return Given(target)
+    raise ParameterError(f"{what} is {target!r}; give a callable or a dotted path 'package.module:function'")
 
 
 class Kpi(NamedTuple):
-    """A KPI's unit (``-`` for a ratio, ``yes/no`` for a pass/fail) and what it measures."""
+    """A KPI's unit (``-`` for a ratio, ``yes/no`` for a pass/fail), what it measures, and what
+    a value of NaN or None means (the summary and report.md print that instead of the number)."""
 
     unit: str
     description: str
+    missing: str = "not available"
+
+
+#: units that `format_kpi` never appends (a ratio, a pass/fail)
+UNITLESS = ("", "-", "yes/no")
+
+
+def format_kpi(value, unit: str = "", missing: str = "not available") -> str:
+    """A KPI value as the console summary and report.md print it, for every type a KPI takes.
+
+    A bool is yes or no, None and NaN are ``missing`` (what they mean for this KPI), an
+    integer is printed whole, a float to 4 significant digits, a list or tuple is its
+    elements joined by commas (a wheel name in capitals: FL, RR) or ``none`` when empty, a
+    string as it is; a number or a list of numbers gets ``unit`` unless it is one of `UNITLESS`.
+    """
+    shown, numeric = _format_value(value, missing)
+    return f"{shown} {unit}" if numeric and unit not in UNITLESS else shown
+
+
+WHEELS = tuple(WHEEL_SUFFIX.values())
+
+
+def _format_value(value, missing: str) -> tuple[str, bool]:
+    """(text, whether it is a number a unit belongs to)."""
+    if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):  # numpy scalars and arrays
+        value = value.tolist()
+    if value is None:
+        return missing, False
+    if isinstance(value, bool):
+        return ("yes" if value else "no"), False
+    if isinstance(value, int):
+        return str(value), True
+    if isinstance(value, float):
+        return (missing, False) if math.isnan(value) else (f"{value:.4g}", True)
+    if isinstance(value, (list, tuple)):
+        if not value:
+            return "none", False
+        parts = [_format_value(v, missing) for v in value]
+        numeric = all(n for _, n in parts)
+        return ", ".join(t.upper() if isinstance(v, str) and v in WHEELS else t
+                         for (t, _), v in zip(parts, value)), numeric  # fmt: skip
+    return str(value), False
 
 
 @dataclass(frozen=True)
@@ -70,10 +175,15 @@ class Option:
     flag: str
     keyword: str
     unit: str
-    default: float
+    default: float | str
     help: str
     metavar: str
     type: type = float
+
+    @property
+    def shown_default(self) -> str:
+        """The default as the help and the README print it."""
+        return f"{self.default:g}" if isinstance(self.default, (int, float)) else str(self.default)
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,9 +198,11 @@ class Procedure:
         The standard it follows, as its result and report name it.
     summary : str
         What runs, in a sentence (the README's table).
-    function : Lazy
-        ``function(**options) -> ProcedureResult``; the record is callable the same way.
-    gradient : Lazy or None
+    function : Lazy, callable or str
+        ``function(**options) -> ProcedureResult``; the record is callable the same way. A
+        function outside the package is a callable or its dotted path
+        ``"package.module:function"``, imported at the first call (`function_of`).
+    gradient : Lazy, callable, str or None
         ``gradient(result, free=None[, kpis=None])`` -> one gradient record or {kpi: record};
         None when no KPI is differentiated.
     kpis : Mapping[str, Kpi]
@@ -104,13 +216,17 @@ class Procedure:
     name: str
     standard: str
     summary: str
-    function: Lazy
-    gradient: Lazy | None
+    function: Lazy | Given
+    gradient: Lazy | Given | None
     kpis: Mapping[str, Kpi]
     options: tuple[Option, ...] = ()
     not_differentiable: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self):
+        what = f"procedure record {self.name!r}:"
+        object.__setattr__(self, "function", function_of(self.function, f"{what} function"))
+        if self.gradient is not None:
+            object.__setattr__(self, "gradient", function_of(self.gradient, f"{what} gradient"))
         object.__setattr__(self, "kpis", MappingProxyType({k: Kpi(*v) for k, v in self.kpis.items()}))
         object.__setattr__(self, "not_differentiable", MappingProxyType(dict(self.not_differentiable)))
         object.__setattr__(self, "options", tuple(self.options))
@@ -150,6 +266,11 @@ class Procedure:
             return self.kpis[key]
         shape = re.sub(r"\d+(?:\.\d+)?", "#", key)
         return next((v for k, v in self.kpis.items() if re.sub(r"\d+(?:\.\d+)?", "#", k) == shape), Kpi("", ""))
+
+    def format(self, key: str, value) -> str:
+        """The KPI ``key``'s ``value`` as printed (`format_kpi` with its unit and missing text)."""
+        unit, _, missing = self.kpi(key)
+        return format_kpi(value, unit, missing)
 
     def why_not_differentiated(self) -> str:
         """One line: why the KPIs without a gradient have none."""
@@ -268,7 +389,11 @@ DOUBLE_LANE_CHANGE = Procedure(
             "no cone touched by the body rectangle (width = larger track + 0.25 m, 0.85 m ahead "
             "of the front axle, 0.95 m behind the rear one)",
         ),
-        "max_passed_speed_kmh": ("km/h", "highest entry speed that passes (bisection, 40–140 km/h to 1 km/h)"),
+        "max_passed_speed_kmh": (
+            "km/h",
+            "highest entry speed that passes (bisection, 40–140 km/h to 1 km/h)",
+            "none passes",
+        ),
         "peak_lateral_acceleration": ("m/s^2", "largest absolute a_y at the test speed"),
         "min_cone_clearance": ("m", "least distance of the body outline to a cone (negative: a cone touched)"),
     },
@@ -297,16 +422,22 @@ SINE_WITH_DWELL = Procedure(
         "lateral_displacement_1_07s": (
             "m",
             "lateral displacement 1.07 s after the beginning of steer (least over ≥ 5 A)",
+            "no run of 5 A or more",
         ),
         "passed": ("yes/no", "at most 35 % and 20 %, at least 1.83 m"),
         "steering_angle_0_3g_deg": ("deg", "A, the steering-wheel angle for 0.3 g"),
         "yaw_rate_ratio_1s_without_esc": (
             "-",
             "yaw_rate_ratio_1s of the series without ESC (with --esc the series runs again without it)",
+            "not run",
         ),
-        "yaw_rate_ratio_1_75s_without_esc": ("-", "the same for yaw_rate_ratio_1_75s"),
-        "lateral_displacement_1_07s_without_esc": ("m", "the same for lateral_displacement_1_07s"),
-        "passed_without_esc": ("yes/no", "whether the car passes without ESC"),
+        "yaw_rate_ratio_1_75s_without_esc": ("-", "the same for yaw_rate_ratio_1_75s", "not run"),
+        "lateral_displacement_1_07s_without_esc": (
+            "m",
+            "the same for lateral_displacement_1_07s",
+            "not run, or no run of 5 A or more",
+        ),
+        "passed_without_esc": ("yes/no", "whether the car passes without ESC", "not run"),
     },
     options=(Option("speed", "speed_kmh", "km/h", 80.0, _SPEED, "KMH"),),
     not_differentiable={
@@ -373,7 +504,8 @@ def _split_mu_kpis() -> dict:
     out = {}
     for key, label in (("abs", "with ABS"), ("no_abs", "without ABS")):
         out.update({
-            f"stopping_distance_{key}": ("m", f"{label}: brake onset to rest (as the crow flies; NaN: not at rest)"),
+            f"stopping_distance_{key}": ("m", f"{label}: brake onset to rest (as the crow flies; NaN: not at rest)",
+                                         "not at rest"),
             f"yaw_angle_deg_{key}": ("deg", f"{label}: largest yaw angle after the brake's onset"),
             f"max_steer_deg_{key}": ("deg", f"{label}: largest steering-wheel angle of the driver holding the line"),
             f"stopped_{key}": ("yes/no", f"{label}: at rest before the end of the run"),
@@ -386,7 +518,7 @@ SPLIT_MU_BRAKING = Procedure(
     name="split-mu-braking",
     standard="ISO 14512 (straight-ahead braking on a surface with split coefficient of friction)",
     summary="from 100 km/h, full brake torque (drv_M_b_max) over 0.2 s from t = 0.5 s, left wheels on μ 0.8 and "
-    "right ones on μ 0.2 (friction factors), the driver holding the line; run with and without ABS",
+    "right ones on μ 0.2 (a split_mu road), the driver holding the line; run with and without ABS",
     function=Lazy("split_mu", "split_mu_braking"),
     gradient=None,
     kpis=_split_mu_kpis(),
@@ -404,7 +536,8 @@ def _fishhook_kpis() -> dict:
     for key, label in (("esc", "with ESC"), ("no_esc", "without ESC")):
         out.update({
             f"passed_{key}": ("yes/no", f"{label}: no entry speed lifts both wheels of one side"),
-            f"wheel_lift_speed_kmh_{key}": ("km/h", f"{label}: lowest entry speed that lifts a side (NaN: none)"),
+            f"wheel_lift_speed_kmh_{key}": ("km/h", f"{label}: lowest entry speed that lifts a side (NaN: none)",
+                                            "no lift at any speed"),
             f"min_normal_load_{key}": ("N", f"{label}: least normal load of a wheel over the series"),
             f"max_sideslip_deg_{key}": ("deg", f"{label}: largest sideslip over the series"),
             f"max_roll_deg_{key}": ("deg", f"{label}: largest roll angle over the series"),
@@ -431,7 +564,7 @@ def _obstacle_kpis() -> dict:
         out.update({
             f"passed_{key}": ("yes/no", f"{label}: no cone touched by the body outline at the test speed"),
             f"max_passed_speed_kmh_{key}": ("km/h", f"{label}: highest entry speed that passes (bisection, 40–140 km/h "
-                                            "to 1 km/h; NaN: none)"),
+                                            "to 1 km/h; NaN: none)", "none passes"),
             f"min_cone_clearance_{key}": ("m", f"{label}: least distance of the body outline to a cone"),
             f"peak_lateral_acceleration_{key}": ("m/s^2", f"{label}: largest absolute a_y at the test speed"),
             f"wheel_lift_{key}": ("yes/no", f"{label}: both wheels of a side unloaded at once at the test speed"),
@@ -442,8 +575,8 @@ def _obstacle_kpis() -> dict:
 OBSTACLE_AVOIDANCE = Procedure(
     name="obstacle-avoidance",
     standard="ISO 3888-2 (severe lane-change manoeuvre, obstacle avoidance)",
-    summary="the driver follows the lane centres of the ISO 3888-2 layout at the entry speed (80 km/h), pedal "
-    "released at the entry; with and without ESC",
+    summary="the driver follows the smoothest path inside the cones of the ISO 3888-2 layout (the gates path) at "
+    "the entry speed (80 km/h), pedal released at the entry; with and without ESC",
     function=Lazy("obstacle", "obstacle_avoidance"),
     gradient=None,
     kpis=_obstacle_kpis(),
@@ -482,6 +615,63 @@ ACCELERATION = Procedure(
     },
 )
 
+def _ride_kpis() -> dict:
+    out = {"aw_x": ("m/s^2", "ISO 2631-1 W_d-weighted r.m.s. of the seat's longitudinal acceleration"),
+           "aw_y": ("m/s^2", "ISO 2631-1 W_d-weighted r.m.s. of the seat's lateral acceleration"),
+           "aw_z": ("m/s^2", "ISO 2631-1 W_k-weighted r.m.s. of the seat's vertical acceleration"),
+           "vdv_x": ("m/s^1.75", "ISO 2631-1 vibration dose value, longitudinal (W_d)"),
+           "vdv_y": ("m/s^1.75", "ISO 2631-1 vibration dose value, lateral (W_d)"),
+           "vdv_z": ("m/s^1.75", "ISO 2631-1 vibration dose value, vertical (W_k)")}  # fmt: skip
+    for key, (unit, what) in {"dlc": ("-", "dynamic load coefficient std(N) / mean(N)"),
+                              "N_min": ("N", "least contact force"),
+                              "travel_rms": ("m", "suspension travel r.m.s. about its mean"),
+                              "travel_peak": ("m", "largest suspension travel from its mean")}.items():  # fmt: skip
+        out.update({f"{key}{i}": (unit, f"{what}, wheel {i} ({w})") for i, w in enumerate(WHEELS, 1)})
+    return out
+
+
+_RIDE_NOT_DIFFERENTIATED = {
+    **{k: "an ISO 2631-1 weighting filter over the run; not differentiated yet (the filter as states of the DAE "
+          "would give the adjoint)" for k in ("aw_x", "aw_y", "aw_z", "vdv_x", "vdv_y", "vdv_z")},
+    **{f"dlc{i}": "a standard deviation over samples; " + _NOT_YET for i in range(1, 5)},
+    **{f"N_min{i}": "a sampled minimum; " + _NOT_YET for i in range(1, 5)},
+    **{f"travel_rms{i}": "an r.m.s. over samples; " + _NOT_YET for i in range(1, 5)},
+    **{f"travel_peak{i}": "a sampled maximum; " + _NOT_YET for i in range(1, 5)},
+}
+
+RIDE = Procedure(
+    name="ride",
+    standard="ride comfort on an ISO 8608 road (ISO 2631-1 weighted r.m.s. and VDV)",
+    summary="straight at 72 km/h over 200 m of an ISO 8608 class C road (both tracks, seed 1), the driver "
+    "holding line and speed; KPIs from 2 s on at the seat point (default the centre of mass); chart: "
+    "the seat acceleration's PSD",
+    function=Lazy("comfort", "ride"),
+    gradient=None,
+    kpis=_ride_kpis(),
+    options=(
+        Option("class", "road_class", "", "C", "ISO 8608 road class A-H", "CLASS", str),
+        Option("speed", "speed_kmh", "km/h", 72.0, _SPEED, "KMH"),
+        Option("length", "length", "m", 200.0, "length of road driven", "M"),
+    ),
+    not_differentiable=_RIDE_NOT_DIFFERENTIATED,
+)
+
+BUMP = Procedure(
+    name="bump",
+    standard="ride over an obstacle (ISO 2631-1 weighted r.m.s. and VDV, road holding)",
+    summary="straight at 30 km/h over a cosine bump 0.05 m high, 0.5 m long across both tracks 10 m ahead, the "
+    "driver holding line and speed; KPIs from 2 s on; chart: road, heave, seat acceleration, normal loads",
+    function=Lazy("comfort", "bump"),
+    gradient=None,
+    kpis=_ride_kpis(),
+    options=(
+        Option("height", "height", "m", 0.05, "bump height (negative: a dip)", "M"),
+        Option("length", "length", "m", 0.5, "bump length along the road", "M"),
+        Option("speed", "speed_kmh", "km/h", 30.0, _SPEED, "KMH"),
+    ),
+    not_differentiable=_RIDE_NOT_DIFFERENTIATED,
+)
+
 #: command-line name -> record, in the README's order
 PROCEDURES: dict[str, Procedure] = {
     p.name: p
@@ -496,6 +686,8 @@ PROCEDURES: dict[str, Procedure] = {
         SPLIT_MU_BRAKING,
         ACCELERATION,
         FISHHOOK,
+        RIDE,
+        BUMP,
     )
 }
 
@@ -511,12 +703,12 @@ def options_by_flag() -> dict[str, list[tuple[Procedure, Option]]]:
 
 def option_help(flag: str) -> str:
     """The help of ``--FLAG``: what it sets, in which unit, with each procedure's default."""
-    groups: dict[tuple[str, float], list[str]] = {}
+    groups: dict[tuple[str, str], list[str]] = {}
     for p, o in options_by_flag()[flag]:
-        groups.setdefault((o.help, o.default), []).append(p.name)
+        groups.setdefault((o.help, o.shown_default), []).append(p.name)
     unit = options_by_flag()[flag][0][1].unit
-    return f"in {unit}; " + "; ".join(f"{', '.join(names)}: {what}, default {default:g}"
-                                      for (what, default), names in groups.items())  # fmt: skip
+    return (f"in {unit}; " if unit else "") + "; ".join(f"{', '.join(names)}: {what}, default {default}"
+                                                       for (what, default), names in groups.items())  # fmt: skip
 
 
 def gradient_help() -> str:
@@ -532,8 +724,8 @@ def markdown_table() -> str:
     """The README's table of procedures (the tests check that the README holds this text)."""
     lines = ["| procedure | standard | what runs | options | KPIs [unit] | `--gradient` |", "|---|---|---|---|---|---|"]
     for p in PROCEDURES.values():
-        opts = ", ".join(f"`--{o.flag}` {o.default:g} {o.unit}" for o in p.options)
-        kpis = "; ".join(f"`{k}` [{u}]: {d}" for k, (u, d) in p.kpis.items())
+        opts = ", ".join(f"`--{o.flag}` {o.shown_default} {o.unit}".rstrip() for o in p.options)
+        kpis = "; ".join(f"`{k}` [{u}]: {d}" for k, (u, d, _) in p.kpis.items())
         grad = ", ".join(f"`{k}`" for k in p.differentiated) or "none"
         lines.append(f"| `{p.name}` | {p.standard} | {p.summary} | {opts} | {kpis} | {grad} |")
     return "\n".join(lines) + "\n"

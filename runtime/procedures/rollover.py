@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from vehicle_eom.derive.corners import FRONT, WHEELS
+from vehicle_eom.runtime.arguments import checked
 from vehicle_eom.runtime.driver import ClosedLoop, gear_for_speed
 from vehicle_eom.runtime.inputs.maneuvers import Constant, Table
 from vehicle_eom.runtime.procedures.avoidance import steer_for_0_3g
@@ -44,18 +46,19 @@ def fishhook_steer(amplitude: float) -> Table:
 def static_loads(P: dict) -> dict[int, float]:
     """Each wheel's static normal load (N) on a flat road."""
     L = P["a"] + P["b"]
-    return {i: P["m"] * P["g"] * (P["b"] if i < 3 else P["a"]) / (2 * L) for i in (1, 2, 3, 4)}
+    return {i: P["m"] * P["g"] * (P["b"] if i in FRONT else P["a"]) / (2 * L) for i in WHEELS}
 
 
 def side_lifted(sol, static: dict[int, float]) -> bool:
     """Whether both wheels of one side were below `LIFT` of their static loads at once in ``sol``."""
-    off = {i: sol[f"N{i}"] < LIFT * static[i] for i in (1, 2, 3, 4)}
+    off = {i: sol[f"N{i}"] < LIFT * static[i] for i in WHEELS}
     return bool(np.any(off[1] & off[3]) or np.any(off[2] & off[4]))
 
 
+@checked()
 def fishhook(*, speeds_kmh: tuple = SPEEDS_KMH, out: Path | None = None, **model) -> ProcedureResult:
     """The fishhook series at ``speeds_kmh`` with and without ESC (module docstring)."""
-    speeds = [check_range("speed", float(s), 30.0, 140.0, "km/h") for s in speeds_kmh]
+    speeds = [check_range("speeds_kmh", float(s), 30.0, 140.0, "km/h") for s in speeds_kmh]
     car = vehicle(**model).without("esc")
     P = car.values
     v_a = 80.0 / 3.6
@@ -74,7 +77,7 @@ def fishhook(*, speeds_kmh: tuple = SPEEDS_KMH, out: Path | None = None, **model
                                                           steer.times[-1] + 1.0, v, dt=0.01, throw=False)  # fmt: skip
             if side_lifted(sol, static) or not sol.success:
                 lifts.append(kmh)
-            n_min = min(n_min, float(min(np.min(sol[f"N{i}"]) for i in (1, 2, 3, 4))))
+            n_min = min(n_min, float(min(np.min(sol[f"N{i}"]) for i in WHEELS)))
             beta = max(beta, float(np.max(np.abs(sol["beta"]))) * DEG)
             roll = max(roll, float(np.max(np.abs(sol["phi"]))) * DEG)
         kpis.update({f"passed_{key}": not lifts, f"wheel_lift_speed_kmh_{key}": min(lifts) if lifts else math.nan,
@@ -105,17 +108,16 @@ def fishhook(*, speeds_kmh: tuple = SPEEDS_KMH, out: Path | None = None, **model
 
 
 def _chart(path, on, off, label):
-    from vehicle_eom.runtime.reports.plots import subplots
+    from vehicle_eom.runtime.reports.plots import WHEEL_COLOURS, WHEEL_LABELS, subplots
 
     fig, axes = subplots(4, 1, figsize=(8, 10), sharex=True)
-    colours = {1: "tab:blue", 2: "tab:orange", 3: "tab:green", 4: "tab:purple"}
     for sol, name, ls in ((on, "with ESC", "-"), (off, "without ESC", "--")):
         axes[0].plot(sol.t, sol["delta_sw"] * DEG, ls=ls, color="k", label=name)
         axes[1].plot(sol.t, sol["beta"] * DEG, ls=ls, color="tab:red", label=name)
         axes[2].plot(sol.t, sol["phi"] * DEG, ls=ls, color="tab:brown", label=name)
-        for i in (1, 2, 3, 4):
-            axes[3].plot(sol.t, sol[f"N{i}"] / 1000, ls=ls, color=colours[i],
-                         label=f"N{i} {name}" if name == "with ESC" else None)  # fmt: skip
+        for i in WHEELS:
+            axes[3].plot(sol.t, sol[f"N{i}"] / 1000, ls=ls, color=WHEEL_COLOURS[i],
+                         label=WHEEL_LABELS[i] if name == "with ESC" else None)  # fmt: skip
     axes[0].set_ylabel("steering-wheel angle [deg]")
     axes[1].set_ylabel("sideslip [deg]")
     axes[2].set_ylabel("roll angle [deg]")
@@ -123,9 +125,9 @@ def _chart(path, on, off, label):
     axes[3].set_xlabel("time [s] (solid: with ESC, dashed: without)")
     for ax in axes[:3]:
         ax.legend(loc="upper right", fontsize=8)
-    top = max(float(np.max(sol[f"N{i}"])) for sol in (on, off) for i in (1, 2, 3, 4)) / 1000
+    top = max(float(np.max(sol[f"N{i}"])) for sol in (on, off) for i in WHEELS) / 1000
     axes[3].set_ylim(-0.05 * top, 1.45 * top)  # room for the legend above the loads
-    axes[3].legend(loc="upper right", fontsize=8, ncol=4, title="wheel (1 FL, 2 FR, 3 RL, 4 RR)", title_fontsize=8)
+    axes[3].legend(loc="upper right", fontsize=8, ncol=4, title="wheel", title_fontsize=8)
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.suptitle(f"NHTSA fishhook at {label}, with and without ESC")

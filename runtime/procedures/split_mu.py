@@ -2,25 +2,31 @@
 
 The car brakes from ``speed_kmh`` in the gear for that speed, pedal released, with the
 full brake torque of the driver (``drv_M_b_max`` = mu g m r_w, applied over 0.2 s from
-t = 0.5 s), the left wheels on ``mu_left`` and the right ones on ``mu_right`` (the
-per-wheel friction factors mu_fl..mu_rr = mu_side / mu), while the path-following driver
-holds the straight line. It runs twice, with ABS (runtime/driver/chassis.py) and without,
-and reports for each the stopping distance, the largest yaw angle, the driver's largest
-steering-wheel angle, whether the car came to rest and which wheels locked.
+t = 0.5 s) on a ``split_mu`` road (runtime/road/kinds.py): friction ``mu_left`` on the
+left (y > 0) and ``mu_right`` on the right (y < 0) of the line the car starts on, composed
+into the DAE (runtime/road/compose.py), so each wheel's friction is that of the ground
+under it, while the path-following driver holds the straight line. It runs twice, with
+ABS (runtime/driver/chassis.py) and without, and reports for each the stopping distance,
+the largest yaw angle, the driver's largest steering-wheel angle, whether the car came to
+rest and which wheels locked.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from vehicle_eom.runtime.arguments import checked
 from vehicle_eom.runtime.driver import ClosedLoop
 from vehicle_eom.runtime.driver.chassis import tyre_friction
 from vehicle_eom.runtime.driver.closed_loop import gear_for_speed
 from vehicle_eom.runtime.driver.paths import Straight
+from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.inputs.maneuvers import Constant, Table
-from vehicle_eom.runtime.procedures.common import ProcedureResult, check_range, run, vehicle
+from vehicle_eom.runtime.integrate.plan import INPUT_RANGES
+from vehicle_eom.runtime.procedures.common import ProcedureResult, check_range, option_name, run, vehicle
 from vehicle_eom.runtime.procedures.longitudinal import (
     BRAKE_ONSET,
     BRAKE_RAMP,
@@ -31,10 +37,12 @@ from vehicle_eom.runtime.procedures.longitudinal import (
     require_engine_on_rack,
 )
 from vehicle_eom.runtime.procedures.record import PROCEDURES
+from vehicle_eom.runtime.road.kinds import SplitMu
 
 RUNS = {"abs": "with ABS", "no_abs": "without ABS"}
 
 
+@checked()
 def split_mu_braking(
     *,
     speed_kmh: float = 100.0,
@@ -44,28 +52,39 @@ def split_mu_braking(
     **model,
 ) -> ProcedureResult:
     """Full braking with the left wheels on ``mu_left`` and the right ones on ``mu_right`` (module docstring)."""
-    speed_kmh = check_range("speed", speed_kmh, 20.0, 200.0, "km/h")
+    speed_kmh = check_range("speed_kmh", speed_kmh, 20.0, 200.0, "km/h")
     mu_left = check_range("mu_left", mu_left, 0.05, 1.5, "")
     mu_right = check_range("mu_right", mu_right, 0.05, 1.5, "")
-    base = vehicle(**model).without("abs")
+    if model.get("road") is not None:
+        raise ParameterError("split-mu-braking lays its own split_mu road from --mu-left and --mu-right "
+                             "(mu_left=, mu_right=); leave --road (road=) out")  # fmt: skip
+    road = SplitMu(mu_left=mu_left, mu_right=mu_right)
+    base = vehicle(**model, road=road).without("abs")
     require_engine_on_rack(base)
     P = base.values
-    # the road's friction under each side as a factor on the tyres' own (mu, or an mf61 tyre's mu_x)
+    # the road's friction is a factor on the tyres' own (mu, or an mf61 tyre's mu_x: road_mu_nominal)
     mu_x = tyre_friction(P, base.model.spec.get("tyre", "mf"))[0]
+    low, high, _ = INPUT_RANGES["mu_fl"]
+    for keyword, mu in (("mu_left", mu_left), ("mu_right", mu_right)):
+        if not low <= mu / mu_x <= high:  # the inputs are factors on the tyres' own friction
+            raise ParameterError(
+                f"{option_name(keyword)} {mu:g} is {mu / mu_x:.3g} times this car's tyre friction (mu_x "
+                f"{mu_x:.3g}), outside the factors [{low:g}, {high:g}] a road can put on it; give "
+                f"{option_name(keyword)} between {low * mu_x:.3g} and {high * mu_x:.3g}"
+            )
     v0 = speed_kmh / 3.6
     gear = gear_for_speed(P, v0)
-    sides = {"fl": mu_left, "rl": mu_left, "fr": mu_right, "rr": mu_right}
     duration = BRAKE_ONSET + BRAKE_RAMP + 1.5 * v0 / (min(mu_left, mu_right) * P["g"]) + 2.0
     kpis, sols = {}, {}
     for key in RUNS:
         # the ABS run's car resolves with ABS on, so its abs_* defaults are this car's (abs_slip its tyre's peak)
-        car = vehicle(**{**model, "abs": True}) if key == "abs" else base
+        car = vehicle(**{**model, "abs": True, "road": road}) if key == "abs" else base
+        car = replace(car, values={**car.values, "road_mu_nominal": float(mu_x)})
         loop = ClosedLoop(path=Straight(), speed_control=False, clutch_control=True, abs=key == "abs")
         sim, p = car.simulator(loop)
         full = float(p[sim.model.parameter_names.index("drv_M_b_max")])
         inputs = {"gear": Constant(gear), "phi_p": Constant(0.0), "clutch": Constant(1.0),
-                  "M_b": Table((BRAKE_ONSET, BRAKE_ONSET + BRAKE_RAMP), (0.0, full)),
-                  **{f"mu_{w}": Constant(m / mu_x) for w, m in sides.items()}}  # fmt: skip
+                  "M_b": Table((BRAKE_ONSET, BRAKE_ONSET + BRAKE_RAMP), (0.0, full))}  # fmt: skip
         sol = sols[key] = run(car, loop, inputs, duration, v0, dt=0.01, throw=False)
         kpis.update({f"{k}_{key}": v for k, v in _kpis(sol, v0).items()})
     res = ProcedureResult(

@@ -101,8 +101,11 @@ def animate(
 
     from tqdm import tqdm
 
+    from vehicle_eom.runtime.progress import shown
+
     fig.set_dpi(dpi)
-    bar = tqdm(total=len(frames), desc=f"animate {path.name}", unit="frame", disable=not progress, leave=False)
+    bar = tqdm(total=len(frames), desc=f"animate {path.name}", unit="frame", disable=not (progress and shown()),
+               leave=False)  # fmt: skip
     try:
         with atomic_path(path) as tmp:
             if path.suffix == ".gif":

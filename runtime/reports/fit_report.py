@@ -49,16 +49,21 @@ def experiment_figure(result, k: int, exp, units: dict | None = None):
 
 
 def write_dynamic_report(out: Path, result, experiments, base_values: dict, manifest: dict, model_outputs) -> None:
+    """fitted.toml, report.json, report.md and a figure per experiment of a dynamic fit, in ``out``.
 
+    fitted.toml holds the estimates alone (never a parameter the variant does not use, never the
+    values the run took from elsewhere), so it layers on top of any scenario.
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    values = dict(base_values) | result.estimate
+    # only the estimates: the scenario's, the tyre files' and the default values the fit ran
+    # with stay where they come from, so this file on top of another scenario keeps that one's
     header = (
         "parameters fitted by `vehicle-eom fit`"
         + ("" if result.converged else " (NOT CONVERGED: last iterate)")
-        + f"\nfree: {', '.join(result.free)}"
+        + f"\nfree: {', '.join(result.free)}; every other parameter as in the fit's run (not repeated here)"
     )
-    atomic_write_text(out / "fitted.toml", format_toml(values, manifest, header))
+    atomic_write_text(out / "fitted.toml", format_toml(dict(result.estimate), manifest, header))
     atomic_write_text(out / "report.json", json.dumps(result.to_json(), indent=2) + "\n")
     lines = [
         "# Parameter fit",
@@ -98,7 +103,7 @@ def write_map_report(out: Path, fits: list, manifest: dict, base_values: dict, d
         est |= f.estimate
     atomic_write_text(
         out / "fitted.toml",
-        format_toml(dict(base_values) | est, manifest, "engine maps fitted by `vehicle-eom fit-map`"),
+        format_toml(est, manifest, "engine maps fitted by `vehicle-eom fit-map` (only the maps' coefficients)"),
     )
     atomic_write_text(out / "report.json", json.dumps([f.to_json() for f in fits], indent=2) + "\n")
     lines = ["# Engine map fit", ""]

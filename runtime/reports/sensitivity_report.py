@@ -9,40 +9,47 @@ import numpy as np
 
 from vehicle_eom.runtime.files import atomic_write_text
 from vehicle_eom.runtime.reports.plots import save_figure, subplots
+from vehicle_eom.runtime.studies.reference import SIGNED
 
 
 def write_sensitivity_report(out: Path, result, times=None, top: int = 12) -> None:
     """report.md, ranking.json, sensitivities.npz and a figure per output of a `SensitivityResult`, in ``out``.
 
-    Ranked by the largest |S| at ``times`` (s), or by the time-averaged |S|; ``top`` parameters per output.
+    Ranked by the largest |S| at ``times`` (s), or by the time-averaged |S|, with signed scores;
+    ``top`` parameters per output, and the parameters at zero in a table apart.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    basis = f"max |S| at t = {times} s" if times else "time-averaged |S|"
     lines = [
         "# Local sensitivities",
         "",
-        "S = (p / y) dy/dp; ranking by " + (f"max |S| at t = {times} s" if times else "time-averaged |S|"),
+        f"S = (p / y) dy/dp, {SIGNED} (y: the output); ranking by {basis},",
+        "each score with the sign of S where |S| is largest.",
         f"IDAS forward sensitivities, {result.get('method', 'interpreted')} DAE.",
         "",
     ]
-    if result.get("reference"):
+    ref = result.get("reference", {})
+    if ref:
         lines += [
-            "Parameters at zero are normalised by a reference value instead of p:",
+            "Parameters at zero are normalised by a reference value instead of p, and ranked apart:",
             "",
-            *[f"- {n}: {v:.4g} ({how})" for n, (v, how) in result["reference"].items()],
+            *[f"- {n}: {v:.4g} ({how})" for n, (v, how) in ref.items()],
             "",
         ]
-    summary = {}
+    summary = {"score": f"(p / y) dy/dp, {SIGNED}; ranking by {basis}", "ranking": {}, "at_zero": {},
+               "reference": {n: [v, how] for n, (v, how) in ref.items()}}  # fmt: skip
     for o in result["S"]:
-        rank = result.ranking(o, times)
-        summary[o] = rank
-        ref = result.get("reference", {})
-        lines += [f"## {o}", "", "| rank | parameter | score |", "|---|---|---|"]
-        lines += [
-            f"| {k + 1} | {n}{' (reference)' if n in ref else ''} | {s:.4g} |" for k, (n, s) in enumerate(rank[:top])
-        ]
+        rank, apart = result.ranking(o, times), result.ranking_at_zero(o, times)
+        summary["ranking"][o], summary["at_zero"][o] = rank, apart
+        lines += [f"## {o}", "", "| rank | parameter | signed score |", "|---|---|---|"]
+        lines += [f"| {k + 1} | {n} | {s:.4g} |" for k, (n, s) in enumerate(rank[:top])]
+        if apart:
+            lines += ["", "At zero, per change of the reference value (not ranked with the above):", "",
+                      "| parameter | reference | signed score |", "|---|---|---|"]  # fmt: skip
+            lines += [f"| {n} | {ref[n][0]:.4g} ({ref[n][1]}) | {s:.4g} |" for n, s in apart[:top]]
         lines.append("")
-        save_figure(sensitivity_figure(result, o, times, top, rank), out / f"sensitivity_{o}.png")
+        save_figure(sensitivity_figure(result, o, times, top), out / f"sensitivity_{o}.png")
         lines.append(f"![{o}](sensitivity_{o}.png)")
     atomic_write_text(out / "report.md", "\n".join(lines) + "\n")
     atomic_write_text(out / "ranking.json", json.dumps(summary, indent=1) + "\n")
@@ -61,10 +68,11 @@ def sensitivity_figure(result, output: str, times=None, top: int = 12, rank=None
 
     ``result``: a `SensitivityResult`; ``rank``: its ranking of ``output``, where already made.
     """
-    rank = result.ranking(output, times) if rank is None else rank
     ref = result.reference
-    # parameters at zero, normalised by a reference value, below the others and marked
-    names = [n for n, _ in rank[:top] if n not in ref] + [n for n, _ in rank[:top] if n in ref]
+    rank = result.ranking(output, times) if rank is None else [kv for kv in rank if kv[0] not in ref]
+    apart = result.ranking_at_zero(output, times)
+    # parameters at zero, normalised by a reference value, ranked apart below the others and marked
+    names = [n for n, _ in rank[: max(top - min(len(apart), 3), 1)]] + [n for n, _ in apart[:3]]
     cols = [result["names"].index(n) for n in names]
     labels = [f"{n} (by reference {ref[n][0]:.2g})" if n in ref else n for n in names]
     fig, ax = subplots(1, 2, figsize=(14, 4.8))

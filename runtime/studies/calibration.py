@@ -102,7 +102,7 @@ def write_paper_scenario(values: dict) -> str:
 # motion, and a pedal transient from part load towards full load over 10 s.
 # The transient parameters (pedal staircase, and alpha, q0, q1 of eq 18) are
 # calibrated to the paper's reported speeds by `vehicle-eom calibrate-paper`
-# (runtime/calibration.py), which wrote this file: final speeds
+# (runtime/studies/calibration.py), which wrote this file: final speeds
 # {values["v_final_1"]:.3f} m/s (Approach 1) and {values["v_final_2"]:.3f} m/s (Approach 2).
 
 [scenario]

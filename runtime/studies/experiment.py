@@ -30,12 +30,14 @@ ROWS = (
 
 
 def run_comparison(
-    out: Path, *, scenario="paper", param_files=(), model_dir=None, compiled=True, tyre=None, dof="smooth", tir=None
+    out: Path, *, scenario="paper", param_files=(), model_dir=None, compiled=True, tyre=None, dof="smooth", tir=None,
+    vehicle=None,
 ):
     """Run both approaches, write the files, and return (solutions, summaries, checks).
 
     ``dof="variable"`` runs the variable-DOF variants and also writes modes.png;
-    ``compiled=False`` the interpreted model; ``tir``: tyre property files (`choice.ModelChoice`).
+    ``compiled=False`` the interpreted model; ``tir``: tyre property files, ``vehicle``: a
+    car of the vehicle library (`choice.ModelChoice`).
     """
     from vehicle_eom.runtime.files import output_path
 
@@ -53,6 +55,7 @@ def run_comparison(
             throw=False,
             dof=dof,
             tir=tir,
+            vehicle=vehicle,
         )
         sol.to_csv(out / f"approach{a}.csv")
         sols[a] = sol

@@ -31,13 +31,14 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from vehicle_eom.runtime.arguments import spelled
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.files import atomic_write_text
 from vehicle_eom.runtime.inputs.data import Measurement
 from vehicle_eom.runtime.integrate.interrupts import interruptible, reraise_interrupt
 from vehicle_eom.runtime.integrate.plan import output_grid
 from vehicle_eom.runtime.integrate.simulator import Simulator
-from vehicle_eom.runtime.studies.reference import reference_scales
+from vehicle_eom.runtime.studies.reference import draw_bars, ranked_apart, reference_scales
 
 FUNCTIONALS = ("final", "mean", "rms", "integral", "max", "min", "peak")
 PEAK_SHARPNESS = 500.0
@@ -104,9 +105,26 @@ class GradientResult:
     units: dict[str, str] = field(default_factory=dict)
     reference: dict[str, float] = field(default_factory=dict)  # parameters at 0: the value they are normalised by
 
+    def ranking(self, result: str) -> list[tuple[str, float]]:
+        """The parameters normalised by their own value, by |normalised gradient| of ``result``,
+        signed (+: the result rises with p); those at zero are in `ranking_at_zero`."""
+        return ranked_apart(self._normalised_of(result), self.reference)[0]
+
+    def ranking_at_zero(self, result: str) -> list[tuple[str, float]]:
+        """The parameters at zero (``reference``), ranked apart: their gradients per reference value."""
+        return ranked_apart(self._normalised_of(result), self.reference)[1]
+
+    def _normalised_of(self, result: str) -> dict[str, float]:
+        if result not in self.normalised:
+            raise KeyError(f"no result {result!r} in this gradient (results: {', '.join(self.results)})")
+        return self.normalised[result]
+
     def __repr__(self) -> str:
-        top = {r: max(self.normalised[r].items(), key=lambda kv: abs(kv[1]))[0] for r in self.results}
-        shown = ", ".join(f"{r}={self.values[r]:.4g} (largest: {top[r]})" for r in self.results)
+        def largest(r):
+            top = self.ranking(r) or self.ranking_at_zero(r)
+            return f"{top[0][0]} {top[0][1]:+.3g}" if top else "none"
+
+        shown = ", ".join(f"{r}={self.values[r]:.4g} (largest (p/y) dy/dp: {largest(r)})" for r in self.results)
         return f"GradientResult({len(self.free)} parameters, {self.method}: {shown})"
 
     def save(self, folder: Path) -> list[Path]:
@@ -139,23 +157,15 @@ class GradientResult:
         n = len(self.results)
         fig, axes = subplots(1, n, figsize=(4.6 * n, 0.32 * top + 1.6), squeeze=False)
         for ax, r in zip(axes[0], self.results):
-            ranked = sorted(self.normalised[r].items(), key=lambda kv: -abs(kv[1]))[:top][::-1]
-            names = [k + (" *" if k in self.reference else "") for k, _ in ranked]
-            vals = [v for _, v in ranked]
-            colours = ["tab:red" if v < 0 else "tab:blue" for v in vals]
-            bars = ax.barh(names, vals, color=colours)
-            for bar, (k, _) in zip(bars, ranked):
-                if k in self.reference:
-                    bar.set_hatch("//")
-                    bar.set_alpha(0.6)
-            ax.axvline(0, color="0.3", lw=0.8)
+            draw_bars(ax, self.normalised[r], self.reference, top)
             ax.set_title(f"{r} = {self.values[r]:.4g}", fontsize=10)
-            ax.set_xlabel("normalised gradient (p/y) dy/dp [-]")
+            ax.set_xlabel("normalised gradient (p/y) dy/dp [-], + : y rises with p")
             ax.grid(axis="x", alpha=0.3)
         fig.suptitle(f"largest normalised gradients ({self.method})")
         if self.reference:
-            fig.text(0.5, 0.01, "* hatched: parameter at 0, normalised by a reference value (half its range or its "
-                     "natural scale)", ha="center", fontsize=8)  # fmt: skip
+            fig.text(0.5, 0.01, "* hatched, below the line: parameters at 0, normalised by a reference value "
+                     "(half its range, its map's scale or its natural scale) and ranked apart",
+                     ha="center", fontsize=8)  # fmt: skip
         fig.tight_layout(rect=(0, 0.04, 1, 1))
         return fig
 
@@ -239,11 +249,10 @@ def gradients(sim: Simulator, scenario, p: np.ndarray, results: list[Result], fr
         raise ParameterError(f"method must be 'adjoint' or 'forward', got {method!r}")
     model = sim.model
     free = model.check_free(free, used=False)
+    step = None if dt is not None else spelled("the scenario's [scenario] output_step", "the scenario's output_step")
     dt = scenario.output_step if dt is None else dt
-    try:  # the functionals' grid, checked before anything is built (a step of 0 s, or of 1e-9 s)
-        output_grid(0.0, scenario.duration, dt, max_rows=MAX_GRADIENT_TIMES)
-    except ParameterError as err:
-        raise ParameterError(f"--output-step: {err}") from None
+    # the functionals' grid, checked before anything is built (a step of 0 s, or of 1e-9 s)
+    output_grid(0.0, scenario.duration, dt, max_rows=MAX_GRADIENT_TIMES, name=step)
     idx = [model.parameter_names.index(n) for n in free]
     theta = np.asarray(p, float)[idx]
     t0 = time.perf_counter()
@@ -260,13 +269,18 @@ def gradients(sim: Simulator, scenario, p: np.ndarray, results: list[Result], fr
     tries = [(allow, c) for allow in attempts for c in (caps if allow else caps[-1:])]
     from contextlib import nullcontext
 
+    from vehicle_eom.runtime.integrate.compiled import compile_reason
     from vehicle_eom.runtime.integrate.segments import quiet_stderr
 
     for k, (allow, c) in enumerate(tries):
         run = sim.twin(compiled=allow, max_chunk=c)
+        # the run itself was interpreted: say why the gradient compiles
+        why = nullcontext()
+        if allow and not sim.options.compiled:
+            why = compile_reason(f"the {method} gradient runs on the compiled DAE, also when the run is interpreted")
         try:
             # IDAS prints a failed backward problem's inputs; the next try follows
-            with interruptible(), quiet_stderr() if k + 1 < len(tries) else nullcontext():
+            with interruptible(), why, quiet_stderr() if k + 1 < len(tries) else nullcontext():
                 F, D = _functions(run, scenario, p, results, free, dt, allow, method, theta)
                 values = np.array(F(theta)).ravel()
                 if method == "adjoint":

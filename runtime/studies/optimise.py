@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vehicle_eom.runtime.arguments import checked
 from vehicle_eom.runtime.errors import ParameterError, SimulationError
 from vehicle_eom.runtime.files import atomic_write_text
 
@@ -87,6 +88,7 @@ def parse_targets(text) -> dict[str, float]:
     return out
 
 
+@checked(targets=("name", "mapping"), progress=("callable", None))
 def optimise(procedure: str, targets, free: list[str], bounds: dict | None = None, *, max_evaluations: int = 20,
              tolerance: float = 1e-4, progress=print, settings: dict | None = None,
              **model) -> OptimiseResult:  # fmt: skip

@@ -6,12 +6,14 @@ before the steering input) the instantaneous normalisation is undefined, so y_i(
 replaced by max(|y_i(t)|, 0.01 * max_t |y_i|): the sensitivity is then relative to the
 signal's own scale there. A parameter whose nominal value is zero has no relative change;
 it is normalised by a reference value instead (`reference_scales`: half its allowed range
-where that is finite, e.g. 0.5 rad for a road slope, else the natural scale of its effect
-on the equations), and the result names it.
+where that is finite, e.g. 0.5 rad for a road slope; for an engine-map coefficient the
+change that moves the map by its own value; else the natural scale of its effect on the
+equations), the result names it, and rankings list it apart (`ranking_at_zero`).
+Scores are signed: + means the output rises with the parameter.
 
 The result is a `SensitivityResult`: a short repr, ``plot()`` (the report's heat map and
-time histories), ``to_xarray()`` (output x parameter x time) and ``ranking()``; it also
-reads as a dict of its fields (``result["S"]["v"]``).
+time histories), ``to_xarray()`` (output x parameter x time), ``ranking()`` and
+``ranking_at_zero()``; it also reads as a dict of its fields (``result["S"]["v"]``).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from vehicle_eom.runtime.arguments import spelled
 from vehicle_eom.runtime.display import SHOWN, html_table, shortened, with_unit
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.integrate.functions import signals_function
@@ -30,7 +33,7 @@ from vehicle_eom.runtime.integrate.plan import output_grid
 from vehicle_eom.runtime.integrate.segments import quiet_stderr
 from vehicle_eom.runtime.integrate.simulator import Simulator
 from vehicle_eom.runtime.studies.gradient import Result, gradients
-from vehicle_eom.runtime.studies.reference import reference_scales
+from vehicle_eom.runtime.studies.reference import SIGNED, ranked_apart, reference_scales
 
 # IDAS steps per output interval on the fast path. Plain runs need < 30 and the full sets of
 # both approaches up to about 1 000; a Newton iteration without second-order terms that
@@ -99,39 +102,53 @@ class SensitivityResult(Mapping):
         return len(self.KEYS)
 
     def ranking(self, output: str, times=None) -> list[tuple[str, float]]:
-        """Parameters by |S| of ``output``: the largest at ``times`` (s), or time-averaged (`ranking`)."""
+        """The parameters normalised by their own value, by |S| of ``output``: the largest at
+        ``times`` (s), or time-averaged; each with its signed score (`ranking`)."""
+        self._check_output(output)
+        return ranking(self, output, times)
+
+    def ranking_at_zero(self, output: str, times=None) -> list[tuple[str, float]]:
+        """The parameters at zero (``reference``), ranked apart the same way (`ranking_at_zero`)."""
+        self._check_output(output)
+        return ranking_at_zero(self, output, times)
+
+    def _check_output(self, output: str) -> None:
         if output not in self.S:
             raise KeyError(f"no output {output!r} in this result (outputs: {', '.join(self.S)})")
-        return ranking(self, output, times)
 
     def _span(self) -> str:
         t = self.t
         return f"{len(t)} times (t = {t[0]:g} .. {t[-1]:g} s)" if len(t) else "no times"
 
+    def _apart(self, output: str, n: int) -> str:
+        shown = ", ".join(f"{k}* {v:.3g}" for k, v in self.ranking_at_zero(output)[:n])
+        return f"; at zero: {shown}" if shown else ""
+
     def __repr__(self) -> str:
         lines = [
             f"SensitivityResult of {self.variant or '?'}: {len(self.S)} outputs x {len(self.names)} parameters x "
-            f"{self._span()}; {self.method}"
+            f"{self._span()}; {self.method}",
+            f"  time-averaged normalised sensitivity (p/y) dy/dp, {SIGNED}",
         ]
         for o in self.outputs[:SHOWN]:
             top = ", ".join(f"{n} {v:.3g}" for n, v in self.ranking(o)[:3])
-            lines.append(f"  {with_unit(o, self.units.get(o, ''))}: largest time-averaged |S|: {top}")
+            lines.append(f"  {with_unit(o, self.units.get(o, ''))}: {top}{self._apart(o, 2)}")
         if len(self.S) > SHOWN:
             lines.append(f"  ... ({len(self.S)} outputs in all)")
         if self.reference:
-            lines.append(f"  at zero, normalised by a reference value: {shortened(self.reference)}")
+            lines.append(f"  * at zero, normalised by a reference value, ranked apart: {shortened(self.reference)}")
         return "\n".join(lines)
 
     def _repr_html_(self) -> str:
         rows = []
         for o in self.outputs:
             top = ", ".join(f"{n} {v:.3g}" for n, v in self.ranking(o)[:5])
-            rows.append((o, self.units.get(o, ""), top))
-        note = f"at zero, normalised by a reference value: {', '.join(self.reference)}" if self.reference else ""
+            rows.append((o, self.units.get(o, ""), top + self._apart(o, 3)))
+        note = (f"* at zero, normalised by a reference value, ranked apart: {', '.join(self.reference)}"
+                if self.reference else "")  # fmt: skip
         caption = f"SensitivityResult of {self.variant or '?'}: {len(self.names)} parameters, {self._span()}; "
-        return html_table(
-            ("output", "unit", "largest time-averaged |S| = |(p/y) dy/dp|"), rows, caption + self.method, note
-        )
+        head = f"largest time-averaged (p/y) dy/dp, {SIGNED}"
+        return html_table(("output", "unit", head), rows, caption + self.method, note)
 
     def plot(self, output: str | None = None, times=None, top: int = 12):
         """A matplotlib Figure of one output (the first by default): the heat map of S over time
@@ -212,11 +229,10 @@ def local_sensitivities(
     sim.model.check_free(names, used=False)  # an unused parameter's sensitivity is zero
     if method not in ("forward", "adjoint", "auto"):
         raise ParameterError(f"--method must be forward, adjoint or auto, got {method!r}")
+    step = None if dt is not None else spelled("the scenario's [scenario] output_step", "the scenario's output_step")
     dt = scenario.output_step if dt is None else dt
-    try:  # state and output sensitivities at every output time, checked before anything is allocated
-        output_grid(0.0, scenario.duration, dt, columns=(sim.model.nx + len(outputs)) * max(1, len(names)))
-    except ParameterError as err:
-        raise ParameterError(f"--output-step: {err}") from None
+    # state and output sensitivities at every output time, checked before anything is allocated
+    output_grid(0.0, scenario.duration, dt, columns=(sim.model.nx + len(outputs)) * max(1, len(names)), name=step)
     n_t = int(np.floor(scenario.duration / dt + 1e-9))
     if method == "adjoint" or (method == "auto" and len(outputs) * n_t < len(names)):
         return _adjoint_sensitivities(sim, scenario, p, outputs, names, dt, compiled)
@@ -322,14 +338,27 @@ def _output_jacobians(model, outputs, t, X, U, p):
     return Y, Jx, Jp
 
 
-def ranking(result: Mapping, output: str, times=None) -> list[tuple[str, float]]:
-    """Parameters by |S| at chosen times (largest over them) or by time-integrated |S|."""
-    S = np.abs(result["S"][output])
+def _scores(result: Mapping, output: str, times=None) -> dict[str, float]:
+    """Every parameter's signed score of ``output``: the largest |S| at ``times`` (s) or the
+    time-averaged |S|, with the sign of S where |S| is largest (+: the output rises with p)."""
+    S = np.asarray(result["S"][output])
     t = result["t"]
     if times:
-        idx = [int(np.argmin(np.abs(t - tt))) for tt in times]
-        score = S[idx].max(axis=0)
+        S = S[[int(np.argmin(np.abs(t - tt))) for tt in times]]
+        size = np.abs(S).max(axis=0)
     else:
-        score = np.trapezoid(S, t, axis=0) / (t[-1] - t[0] if len(t) > 1 else 1.0)
-    order = np.argsort(score)[::-1]
-    return [(result["names"][j], float(score[j])) for j in order]
+        size = np.trapezoid(np.abs(S), t, axis=0) / (t[-1] - t[0] if len(t) > 1 else 1.0)
+    sign = np.sign(S[np.argmax(np.abs(S), axis=0), np.arange(S.shape[1])])
+    return {n: float(sign[j] * size[j]) for j, n in enumerate(result["names"])}
+
+
+def ranking(result: Mapping, output: str, times=None) -> list[tuple[str, float]]:
+    """The parameters normalised by their own value, by |S| at chosen times (largest over them)
+    or by time-averaged |S|, each with its signed score (`_scores`). Parameters at zero are
+    listed apart (`ranking_at_zero`): a reference value is a choice of scale."""
+    return ranked_apart(_scores(result, output, times), result.get("reference", {}))[0]
+
+
+def ranking_at_zero(result: Mapping, output: str, times=None) -> list[tuple[str, float]]:
+    """The parameters at zero, ranked as `ranking`, their scores per change of their reference value."""
+    return ranked_apart(_scores(result, output, times), result.get("reference", {}))[1]

@@ -26,12 +26,12 @@ import signal
 import sys
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from vehicle_eom.runtime.errors import ParameterError, ScenarioError
+from vehicle_eom.runtime.errors import ArgumentTypeError, ParameterError, ScenarioError
 from vehicle_eom.runtime.files import atomic_path, output_path
 from vehicle_eom.runtime.model import read_manifest
 from vehicle_eom.runtime.solution import SUMMARY, summary_columns
@@ -180,6 +180,12 @@ class Task:
     output_step: float
     variant: str | None = None
     tir: tuple[str, ...] = ()  # (front, rear) tyre property files, or ()
+    road: object = field(default=None, compare=False)  # a `road.Road` over the scenario's own (road=, --road)
+    road_key: str = ""  # what identifies ``road``: its repr, which holds every key of it
+
+    def __post_init__(self):
+        if self.road is not None and not self.road_key:
+            object.__setattr__(self, "road_key", repr(self.road))
 
 
 _WORKER_SIMS: dict = {}  # per worker process: one loaded model and simulator per task
@@ -205,6 +211,7 @@ def _load_simulator(task: Task):
             model_dir=Path(task.model_dir) if task.model_dir else None,
             variant=task.variant,
             tir=task.tir or None,
+            road=task.road,
         )
         from vehicle_eom.runtime.integrate import make_simulator
 
@@ -318,6 +325,7 @@ def definition(design: Design, task: Task, batch_size: int) -> dict:
         "params": [content(f) for f in task.param_files],
         "files": files,
         "tir": [content(f) for f in task.tir],
+        "road": task.road_key,
         "model_set": read_manifest(Path(task.model_dir) if task.model_dir else None).get("manifest_hash"),
         "compiled": task.compiled,
         "output_step": task.output_step,
@@ -326,7 +334,7 @@ def definition(design: Design, task: Task, batch_size: int) -> dict:
 
 
 #: the value of a key a sweep.json written before the key existed stands for
-RECORD_DEFAULTS = {"tir": []}
+RECORD_DEFAULTS = {"tir": [], "road": ""}
 
 
 def claim_folder(out: Path, wanted: dict) -> None:
@@ -420,20 +428,29 @@ def run_sweep(
     out = output_path(out)
     runs = out / "runs"
     t = sample_times(load_scenario(task.scenario).duration, task.output_step)
-    claim_folder(out, definition(design, task, batch_size))
+    # every setting is checked before anything is written into ``out``: the scheduler is reached first
+    if not (scheduler is None or isinstance(scheduler, str) or hasattr(scheduler, "submit")):
+        raise ArgumentTypeError(f"sweep: scheduler must be an address (tcp://HOST:8786) or a dask Client, got "
+                                f"{type(scheduler).__name__}")  # fmt: skip
+    client = _client(scheduler) if isinstance(scheduler, str) else scheduler
+    try:
+        claim_folder(out, definition(design, task, batch_size))
+        return _run_batches(design, task, out, runs, t, workers, client, batch_size, progress, stop_after)
+    finally:
+        if isinstance(scheduler, str):  # a client made here ends here
+            client.close()
+
+
+def _run_batches(design, task, out, runs, t, workers, client, batch_size, progress, stop_after):
+    """`run_sweep`'s work once the folder is claimed: every batch not on disk, then the Dataset."""
     batches = [(b, design.samples[i : i + batch_size]) for b, i in enumerate(range(0, len(design.samples), batch_size))]
     # a batch of another time axis (a file copied in, a damaged one) is run again
     todo = [(b, s) for b, s in batches if not _batch_done(runs / f"batch_{b:05d}.npz", len(s), t)]
     bar = None
     if progress:
-        from tqdm import tqdm
+        from vehicle_eom.runtime.progress import bar as progress_bar
 
-        bar = tqdm(
-            total=len(design.samples),
-            initial=len(design.samples) - sum(len(s) for _, s in todo),
-            desc="sweep",
-            unit="run",
-        )
+        bar = progress_bar(len(design.samples), "sweep", "run", len(design.samples) - sum(len(s) for _, s in todo))
     failed = 0
     done_batches = 0
 
@@ -447,8 +464,8 @@ def run_sweep(
             bar.set_postfix(failed=failed)
 
     try:
-        if scheduler or workers > 1:
-            _run_parallel(task, todo, finished, workers, scheduler, stop_after)
+        if client is not None or workers > 1:
+            _run_parallel(task, todo, finished, workers, client, stop_after)
         else:
             for b, s in todo:
                 if stop_after is not None and done_batches >= stop_after:
@@ -462,11 +479,10 @@ def run_sweep(
     return assemble(design, task, out, len(batches))
 
 
-def _run_parallel(task, todo, finished, workers, scheduler, stop_after):
-    if scheduler:
+def _run_parallel(task, todo, finished, workers, client, stop_after):
+    if client is not None:
         from distributed import as_completed
 
-        client = _client(scheduler) if isinstance(scheduler, str) else scheduler
         futures = [client.submit(run_batch, task, b, s, pure=False) for b, s in todo]
         try:
             for count, fut in enumerate(as_completed(futures)):
@@ -475,8 +491,6 @@ def _run_parallel(task, todo, finished, workers, scheduler, stop_after):
                     break
         finally:  # done, stopped or interrupted: nothing is left running on the cluster
             client.cancel(futures)
-            if isinstance(scheduler, str):
-                client.close()
         return
     import multiprocessing
 

@@ -1,0 +1,155 @@
+"""Modal analysis (runtime/studies/modes.py): the linearisation against finite differences, the
+yaw/sideslip mode against the linear single-track model, the result's table, chart and files."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import vehicle_eom as ve
+from vehicle_eom.runtime.app.cli import main
+from vehicle_eom.runtime.choice import ModelChoice
+from vehicle_eom.runtime.driver.chassis import probe_stiffness
+from vehicle_eom.runtime.procedures.common import SingleTrack
+
+#: what a single-track model leaves out, switched off: the aligning moments' steering compliance
+#: (pneumatic and caster trail), the roll that a high centre of mass and I_xz couple to the yaw
+SINGLE_TRACK_CAR = {"t_p": 0.0, "t_c": 0.0, "h": 0.05, "I_xz": 0.0}
+#: the same without the trails switched off: the single-track model then carries the compliance
+COMPLIANT_CAR = {"h": 0.05, "I_xz": 0.0}
+
+
+@pytest.fixture(scope="module")
+def lin100():
+    return ve.linearise(speed_kmh=100)
+
+
+def _pair(eigenvalues) -> tuple[float, float]:
+    """(undamped frequency in Hz, damping ratio) of a second-order pair, complex or two real roots."""
+    l1, l2 = eigenvalues
+    wn = math.sqrt((l1 * l2).real)
+    return wn / (2 * math.pi), -(l1 + l2).real / (2 * wn)
+
+
+def _yaw_pair(modes):
+    """The yaw/sideslip pair: the mode the yaw and lateral coordinates move most in and its
+    conjugate, or, if that mode is real, the two real modes they move most in."""
+    top = modes.find("psi", "y_c", n=2)
+    if top[0].oscillatory:
+        return top[0].eigenvalue, top[0].eigenvalue.conjugate()
+    assert not top[1].oscillatory
+    return top[0].eigenvalue, top[1].eigenvalue
+
+
+def _single_track(params, speed_kmh, compliance=False):
+    r = ModelChoice.of(params=params).resolve()
+    P = r.values
+    C_f, C_r = (float(c) for c in probe_stiffness(r.model, ca.DM(r.parameters)))
+    if compliance:  # the aligning moment (C_f (t_p + t_c) per rad) twists the steering system k_s
+        C_f = C_f / (1 + C_f * (P["t_p"] + P["t_c"]) / P["k_s"])
+    st = SingleTrack(m=P["m"], I_z=P["I_zz"], a=P["a"], b=P["b"], C_f=C_f, C_r=C_r, i_s=P["i_s"])
+    return np.linalg.eigvals(st.matrices(speed_kmh / 3.6)[0])
+
+
+@pytest.mark.parametrize("speed_kmh", [80, 120])
+@pytest.mark.parametrize("params, compliance", [(SINGLE_TRACK_CAR, False), (COMPLIANT_CAR, True)],
+                         ids=["single-track car", "steering compliance"])  # fmt: skip
+def test_yaw_mode_is_the_single_track_models(speed_kmh, params, compliance):
+    modes = ve.linearise(speed_kmh=speed_kmh, params=params).modes()
+    f_model, zeta_model = _pair(_yaw_pair(modes))
+    f_ref, zeta_ref = _pair(_single_track(params, speed_kmh, compliance))
+    assert f_model == pytest.approx(f_ref, rel=0.05)
+    assert zeta_model == pytest.approx(zeta_ref, rel=0.05)
+
+
+def test_the_default_cars_yaw_mode_couples_with_roll(lin100):
+    modes = lin100.modes()
+    yaw = modes.find("psi", "y_c")[0]
+    assert yaw.share("phi") > 0.2 and yaw.share("psi", "y_c") > 0.3
+    assert "roll" in yaw.name and "yaw" in yaw.name
+
+
+def _xdot(model, p, x, u):
+    M, f = model.mass_forcing(0.0, x, u, p)
+    z = np.linalg.solve(M, f)
+    return np.array(model.dae(0.0, x, z, u, p)[0]).ravel()
+
+
+def test_a_and_b_are_the_central_difference_jacobians(lin100):
+    r = ModelChoice.of().resolve()
+    m, p = r.model, r.parameters
+    pt = lin100.point
+    x0 = m.pack_state(pt.state)
+    u0 = np.array([pt.inputs[n] for n in m.input_names])
+    for M, names, which in ((lin100.A, lin100.states, "x"), (lin100.B, lin100.inputs, "u")):
+        for k, name in enumerate(names):
+            base = x0 if which == "x" else u0
+            j = (m.state_names if which == "x" else m.input_names).index(name)
+            h = 1e-6 * max(1.0, abs(base[j]))
+            plus, minus = base.copy(), base.copy()
+            plus[j] += h
+            minus[j] -= h
+            args = ((plus, u0), (minus, u0)) if which == "x" else ((x0, plus), (x0, minus))
+            column = (_xdot(m, p, *args[0]) - _xdot(m, p, *args[1])) / (2 * h)
+            scale = max(1.0, np.max(np.abs(M[:, k])))
+            assert np.max(np.abs(column - M[:, k])) <= 1e-4 * scale, f"d x'/d {name}"
+
+
+def test_the_operating_point_is_steady(lin100):
+    pt = lin100.point
+    assert abs(pt.acceleration) < 1e-6
+    assert pt.inputs["phi_p"] > 0 and pt.inputs["delta_sw"] == 0
+    assert pt.state["x_c_dot"] == pytest.approx(100 / 3.6)
+
+
+def test_rigid_body_modes_are_kept_apart(lin100):
+    modes = lin100.modes()
+    rigid = {m.dominant(1)[0] for m in modes.rigid}
+    assert {"x_c", "y_c", "gamma1", "gamma2", "gamma3", "gamma4", "phi_d"} <= rigid
+    assert all(m.rigid and m.eigenvalue == 0 for m in modes.rigid)
+    assert all(abs(m.eigenvalue) > 0 and not m.rigid for m in modes)
+    freqs = [m.frequency for m in modes]
+    assert freqs == sorted(freqs)
+    assert all(abs(sum(m.participation.values()) - 1) < 1e-9 for m in modes)
+
+
+def test_repr_html_chart_and_files(lin100, tmp_path):
+    modes = lin100.modes()
+    text = repr(modes)
+    assert text.splitlines()[0].startswith("Modes of a1-mf at 100 km/h")
+    assert len(text.splitlines()) == len(modes) + 2
+    assert "<table>" in modes._repr_html_() and "steering" in modes._repr_html_()
+    assert "Linearisation of a1-mf" in repr(lin100)
+    fig = modes.plot()
+    assert fig.axes[0].get_xlabel() == "Re λ [1/s]" and "[Hz]" in fig.axes[1].get_xlabel()
+    written = modes.save(tmp_path)
+    data = json.loads((tmp_path / "modes.json").read_text())
+    assert len(data["modes"]) == len(modes) and len(data["rigid_body_modes"]) == len(modes.rigid)
+    assert data["units"]["frequency_hz"] == "Hz"
+    assert (tmp_path / "modes.png").stat().st_size > 10_000 and len(written) == 2
+    assert lin100.matrix("A", ["psi_dot"], ["y_c_dot"]).shape == (1, 1)
+
+
+def test_refusals():
+    with pytest.raises(ve.ParameterError, match="steady turn"):
+        ve.linearise(speed_kmh=80, radius=100)
+    with pytest.raises(ve.ParameterError, match="speed_kmh"):
+        ve.linearise(speed_kmh=-5)
+    with pytest.raises(ve.ParameterError, match="smooth variant"):
+        ve.linearise(speed_kmh=80, dof="variable")
+    with pytest.raises(ve.ParameterError, match="gear"):
+        ve.linearise(speed_kmh=80, gear=9)
+    with pytest.raises(ve.ParameterError, match="abs"):
+        ve.linearise(speed_kmh=80, abs=True)
+
+
+def test_the_command_writes_and_prints(tmp_path, capsys):
+    assert main(["modes", "--speed", "90", "--out", str(tmp_path), "--no-plots"]) == 0
+    out = capsys.readouterr().out
+    assert "Modes of a1-mf at 90 km/h" in out and "steering" in out
+    assert json.loads((tmp_path / "modes.json").read_text())["operating_point"]["speed_kmh"] == pytest.approx(90)
+    assert main(["modes", "--speed", "0", "--out", str(tmp_path)]) == 2

@@ -1,0 +1,46 @@
+"""The ride and bump procedures (runtime/procedures/ride.py) and their records."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vehicle_eom.runtime.errors import ParameterError
+from vehicle_eom.runtime.procedures import PROCEDURES, bump, ride
+
+
+def test_the_records_list_the_ride_kpis_and_the_options():
+    for name in ("ride", "bump"):
+        record = PROCEDURES[name]
+        assert {"aw_z", "vdv_z", "dlc1", "N_min4", "travel_rms1", "travel_peak4"} <= set(record.kpis)
+        assert not record.differentiated and record.why_not_differentiated()
+    assert [o.flag for o in PROCEDURES["ride"].options] == ["class", "speed", "length"]
+    assert PROCEDURES["ride"].options[0].type is str
+
+
+def test_bad_settings_name_the_option():
+    with pytest.raises(ParameterError, match="road_class.*ISO 8608 class"):
+        ride(road_class="Z")
+    with pytest.raises(ParameterError, match="--length 30 m lasts"):
+        ride(length=30.0)
+
+
+def test_a_bump_under_the_hop_car_lifts_its_wheels_and_shakes_the_seat(tmp_path):
+    res = bump(height=0.05, length=0.5, speed_kmh=30.0, variant="a1-mf-hop", compiled=False, out=tmp_path)
+    k, sol = res.kpis, res.runs["bump"]
+    static = float(np.mean(sol["N1"][sol.t < 1.0]))
+    assert np.max(sol["z_road1"]) == pytest.approx(0.05, abs=1e-3) and np.max(sol["z_road3"]) == pytest.approx(
+        0.05, abs=1e-3)  # fmt: skip
+    assert k["N_min1"] < 0.1 * static  # the wheel leaves the road behind the bump
+    assert 0.01 < k["travel_peak1"] < 0.05 + 0.02  # the carrier travels, by about the bump's height
+    assert k["aw_z"] > 10 * k["aw_y"] > 0  # a bump across both tracks: vertical, barely lateral
+    assert {p.name for p in tmp_path.iterdir()} == {"kpis.json", "report.md", "bump.png"}
+
+
+@pytest.mark.slow
+def test_a_rougher_class_scales_the_weighted_rms_by_its_amplitude():
+    a = ride(road_class="B", speed_kmh=72.0, length=120.0, variant="a1-mf-hop", compiled=False).kpis
+    c = ride(road_class="C", speed_kmh=72.0, length=120.0, variant="a1-mf-hop", compiled=False).kpis
+    # the same seed: class C's profile is class B's times 2 (Gd four times), so a near-linear car's r.m.s. doubles
+    assert c["aw_z"] / a["aw_z"] == pytest.approx(2.0, rel=0.1)
+    assert c["travel_rms1"] / a["travel_rms1"] == pytest.approx(2.0, rel=0.1)

@@ -1,0 +1,138 @@
+"""The vehicle library: shipped tyre files by name, vehicles by name, their layering and checks."""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+import vehicle_eom as ve
+from vehicle_eom.runtime.choice import tyre_files
+from vehicle_eom.runtime.inputs.shipped import TYRES_DIR, locate_tyre, shipped_tyres
+
+SAMPLE = "externdata_sample_225_50R17"
+CHRONO = "chrono_pac2002_185_80R14"
+
+
+def test_shipped_tyre_by_name():
+    assert set(shipped_tyres()) == {p.stem for p in TYRES_DIR.glob("*.tir")}
+    assert tyre_files(SAMPLE) == (TYRES_DIR / f"{SAMPLE}.tir",) * 2
+    assert tyre_files(f"{SAMPLE}.tir,{CHRONO}") == (TYRES_DIR / f"{SAMPLE}.tir", TYRES_DIR / f"{CHRONO}.tir")
+    assert tyre_files({"front": CHRONO})[1] == TYRES_DIR / f"{CHRONO}.tir"
+    assert ve.Tyre.from_tir(CHRONO).path == TYRES_DIR / f"{CHRONO}.tir"
+
+
+def test_wrong_tyre_name_suggests_the_closest():
+    with pytest.raises(ve.TyreFileError, match=f"'externdata_sampl'.*did you mean '{SAMPLE}'"):
+        tyre_files("externdata_sampl")
+    with pytest.raises(ve.TyreFileError, match=f"did you mean '{CHRONO}'"):
+        tyre_files(f"{SAMPLE},chrono_pac2002")
+
+
+def test_a_file_that_exists_wins_over_a_name(tmp_path, monkeypatch):
+    shutil.copyfile(TYRES_DIR / f"{CHRONO}.tir", tmp_path / SAMPLE)  # a local file named like a shipped one
+    monkeypatch.chdir(tmp_path)
+    assert locate_tyre(SAMPLE).resolve() == (tmp_path / SAMPLE).resolve()
+    assert tyre_files(SAMPLE)[0].resolve() == (tmp_path / SAMPLE).resolve()
+
+
+def test_tyres_table_takes_a_shipped_name(tmp_path):
+    from vehicle_eom.runtime.inputs.params import parameter_file_tyres
+
+    f = tmp_path / "p.toml"
+    f.write_text(f'[tyres]\nfront = "{SAMPLE}"\nrear = "{CHRONO}.tir"\n[parameters]\nm = 1500.0\n')
+    assert parameter_file_tyres(f) == (TYRES_DIR / f"{SAMPLE}.tir", TYRES_DIR / f"{CHRONO}.tir")
+    f.write_text('[tyres]\nfront = "nope"\n')
+    with pytest.raises(ve.ParameterError, match="nope"):
+        parameter_file_tyres(f)
+
+
+BMW = "commonroad_bmw320i"
+
+
+def test_library_lists_every_car_with_source_and_licence():
+    table = ve.vehicles()
+    assert len(table) >= 4 and "paper" in table and BMW in table
+    for row in table.rows():
+        assert row["source"] and row["licence"] and row["mass_kg"] > 0 and row["wheelbase_m"] > 0
+    assert table["default"].key == "paper"  # an alias
+    assert BMW in repr(table) and "<table>" in table._repr_html_()
+    bmw = table[BMW]
+    assert bmw.unsprung["m_u_f"] > 0 and bmw.unsprung["c_t_f"] > bmw.parameters["c_ok_f"]  # recorded, unused
+
+
+def test_wrong_vehicle_name_suggests_the_closest():
+    with pytest.raises(ve.ParameterError, match=f"'commonroad_bmw32'.*did you mean '{BMW}'"):
+        ve.ModelChoice(vehicle="commonroad_bmw32")
+
+
+def test_layering_defaults_vehicle_scenario_params(tmp_path):
+    """defaults < vehicle < scenario [parameters] < params, each source winning over the one before."""
+    car = ve.vehicles()[BMW].parameters
+    default = ve.ModelChoice().resolve().values
+    r = ve.ModelChoice(vehicle=BMW).resolve()
+    assert r.values["m"] == car["m"] != default["m"] and r.values["k_s"] == default["k_s"]
+    sc = tmp_path / "s.toml"
+    sc.write_text(f'[scenario]\nduration = 1.0\nvehicle = "{BMW}"\n[parameters]\nm = 1200.0\nt_f = 1.4\n')
+    scenario = ve.load_scenario(sc)
+    r = ve.ModelChoice().resolve(scenario)  # the scenario's vehicle, its [parameters] on top
+    assert r.values["m"] == 1200.0 and r.values["I_zz"] == car["I_zz"]
+    r = ve.ModelChoice(params={"m": 1300.0}).resolve(scenario)
+    assert (r.values["m"], r.values["t_f"], r.values["a"]) == (1300.0, 1.4, car["a"])
+    r = ve.ModelChoice(vehicle="paper", params={"t_f": 1.45}).resolve(scenario)  # a vehicle given wins
+    assert (r.values["m"], r.values["a"], r.values["t_f"]) == (1200.0, default["a"], 1.45)
+
+
+def test_scenario_with_an_unknown_vehicle(tmp_path):
+    sc = tmp_path / "s.toml"
+    sc.write_text('[scenario]\nduration = 1.0\nvehicle = "bmw3"\n')
+    with pytest.raises(ve.ScenarioError, match="vehicle 'bmw3'.*did you mean"):
+        ve.load_scenario(sc)
+
+
+def test_vehicle_file_errors_name_the_file(tmp_path):
+    from vehicle_eom.runtime.inputs.vehicles import read_vehicle
+
+    f = tmp_path / "car.toml"
+    f.write_text('[vehicle]\nname = "x"\nclass = "c"\nsource = "s"\n[parameters]\nm = 1000.0\n')
+    with pytest.raises(ve.ParameterError, match="car.toml.*licence"):
+        read_vehicle(f)
+    f.write_text('[vehicle]\nname = "x"\nclass = "c"\nsource = "s"\nlicence = "MIT"\n[parameters]\nmass = 1.0\n')
+    with pytest.raises(ve.ParameterError, match="'mass'.*did you mean 'm'"):
+        ve.ModelChoice(vehicle=f).resolve()
+
+
+def test_cli_vehicle_option_and_listing(capsys):
+    from vehicle_eom.runtime.app.cli import main
+
+    assert main(["params", "--vehicle", BMW, "--format", "json"]) == 0
+    import json
+
+    rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
+    assert rows["k_arb_f"]["value"] == ve.vehicles()[BMW].parameters["k_arb_f"] > 0
+    assert main(["vehicles"]) == 0 and BMW in capsys.readouterr().out
+    assert main(["vehicles", "--tyres"]) == 0 and SAMPLE in capsys.readouterr().out
+
+
+#: cars whose roll gradient lies above 8 deg/g, and why (the README's "Vehicles" section)
+SOFT_IN_ROLL = {
+    "paper": "the paper's car has no anti-roll bars",
+    "commonroad_bmw320i": "US DOT data: CommonRoad's own multibody model gives 8.9 deg/g; here the whole mass rolls",
+    "commonroad_ford_escort": "US DOT data, bar on the front alone; here the whole mass rolls",
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(ve.vehicles()))
+def test_each_car_steady_state(name):
+    """ISO 4138 on each car: understeer gradient 0.5-6 deg/g; roll gradient 2-8 deg/g, or within
+    10 % above 8 for the cars of SOFT_IN_ROLL (strict: a soft car that comes inside 2-8 fails here)."""
+    from vehicle_eom.runtime.studies.vehicle_check import check_vehicle
+
+    c = check_vehicle(name)
+    assert 0.5 <= c.kpis["understeer_gradient_deg_per_g"] <= 6.0
+    roll = c.kpis["roll_gradient_deg_per_g"]
+    if name in SOFT_IN_ROLL:
+        assert 8.0 < roll <= 8.9 * 1.1, SOFT_IN_ROLL[name]  # 10 % above CommonRoad's own 8.9
+    else:
+        assert 2.0 <= roll <= 8.0
