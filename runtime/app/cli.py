@@ -665,21 +665,13 @@ def _variant_spec(name: str):
                              f"{did_you_mean(name, known)}") from None  # fmt: skip
 
 
-def _recorded_model_file(folder) -> str | None:
-    """The model file a set at ``folder`` was derived from (its manifest's record), or None."""
+def _set_manifest(folder) -> dict:
+    """The manifest of the model set at ``folder``, or {} where there is none to read."""
     try:
         manifest = json.loads((Path(folder) / "manifest.json").read_text(encoding="utf-8"))
     except (OSError, ValueError):
-        return None
-    source = manifest.get("model_file") if isinstance(manifest, dict) else None
-    return source.get("path") if isinstance(source, dict) else None
-
-
-def _read_variants(folder) -> list[str]:
-    try:
-        return list(json.loads((Path(folder) / "manifest.json").read_text(encoding="utf-8")).get("variants", {}))
-    except (OSError, ValueError, AttributeError):
-        return []
+        return {}
+    return manifest if isinstance(manifest, dict) else {}
 
 
 #: entries of SymPy's expression cache in a derive (SymPy's default, 1000, is evicted between
@@ -710,8 +702,9 @@ def cmd_derive(args) -> int:
         # without --model or --variant: the set's own variants (a model file's set records its file)
         problems = check_model_set(out, variants if args.model or args.variant else None)
         dt = time.perf_counter() - t0
-        recorded = _recorded_model_file(out)
-        model = args.model or recorded
+        manifest = _set_manifest(out)
+        recorded = manifest.get("model_file")
+        model = args.model or (recorded.get("path") if isinstance(recorded, dict) else None)
         if problems:
             print(f"{out} is stale:", file=sys.stderr)
             for p in problems:
@@ -720,7 +713,7 @@ def cmd_derive(args) -> int:
                 "vehicle-eom derive" + (f" --out {out}" if args.out else ""))  # fmt: skip
             print(f"run `{again}`" + ("" if model or args.out else " and commit the result"), file=sys.stderr)
             return 1
-        n = len(_read_variants(out)) if model and not args.model else len(variants)
+        n = len(manifest.get("variants", {})) if model and not args.model else len(variants)
         source = f"derive/ and {model}" if model else "derive/"
         print(f"{out} matches {source} ({n} variant{'s' if n != 1 else ''}, checked in {dt:.2f} s)")
         return 0
