@@ -19,15 +19,22 @@ scenario and ``vehicle="NAME"`` in the model choice find it. A vehicle file::
     [sources]                               # optional: the source of a value, by name
     m = "parameters_vehicle2.yaml: m"
 
-    [unsprung]                              # optional: recorded, not used by the lumped variants
+    [unsprung]                              # optional: what the -hop variants take (and data kept)
     m_u_f = 63.79   # kg per front corner
+    k_arb_f = 6915  # the bar alone: its value on the -hop variants (`hop_parameters`)
 
     [tyres]                                 # optional: tyre property files of the mf61 variants
     front = "chrono_pac2002_185_80R14"      # a path relative to the file, or a shipped tyre's name
 
 Its parameters lie over the model's defaults and under a scenario's [parameters] and
-every ``--params`` source (runtime/choice.py). [unsprung] and the source tables are read,
-checked for numbers and kept on the `VehicleData`, for variants that carry unsprung masses.
+every ``--params`` source (runtime/choice.py). [unsprung] is read, checked for numbers and
+kept on the `VehicleData`. Its entries named in `HOP_PARAMETERS` (unsprung masses,
+suspension and tyre rates and dampers: parameters only the -hop variants use) join the
+car's parameters, so ``--vehicle NAME --variant a1-mf-hop`` runs on them. Those named in
+`HOP_OVERRIDES` (the sprung body's inertias, the bars alone) mean on the -hop variants what
+[parameters] gives as a lumped value: `VehicleData.hop_parameters` holds both groups, for a
+-hop run to take as ``params``. Other entries (CommonRoad's sprung mass, roll inertias of
+the unsprung masses, ...) are data the model has no place for.
 A vehicle file is also a parameter file (runtime/inputs/params.py reads its [parameters]).
 """
 
@@ -47,6 +54,14 @@ FOLDER_FILE = "vehicle.toml"
 TABLES = ("vehicle", "parameters", "sources", "unsprung", "tyres")
 REQUIRED = ("name", "class", "source", "licence")
 OPTIONAL = ("tyre", "aliases", "description")
+#: the parameters only the -hop variants use (README "Unsprung masses"): an [unsprung] entry of
+#: one of these names joins the car's parameters (the lumped variants leave them unused)
+HOP_PARAMETERS = ("m_u_f", "m_u_r", "c_s_f", "c_s_r", "beta_s_f", "beta_s_r", "c_t_f", "c_t_r", "beta_t_f",
+                  "beta_t_r")  # fmt: skip
+#: parameters that mean one thing on the lumped variants and another on the -hop ones: the
+#: whole car's inertias against the sprung body's, a bar in series with the tyres against the
+#: bar alone. [parameters] gives the lumped value, [unsprung] may give the -hop one.
+HOP_OVERRIDES = ("I_xx", "I_yy", "I_zz", "I_xz", "k_arb_f", "k_arb_r")
 
 
 @dataclass(frozen=True)
@@ -66,6 +81,12 @@ class VehicleData:
     tyre: str | None = None
     aliases: tuple[str, ...] = ()
     description: str = ""
+
+    @property
+    def hop_parameters(self) -> dict[str, float]:
+        """The [unsprung] values the -hop variants take over [parameters]: `HOP_PARAMETERS` and
+        `HOP_OVERRIDES` (``ve.ModelChoice(variant="a1-mf-hop", vehicle=car, params=[car.hop_parameters])``)."""
+        return {n: v for n, v in self.unsprung.items() if n in HOP_PARAMETERS + HOP_OVERRIDES}
 
     def value(self, name: str, defaults: Mapping[str, float] | None = None) -> float:
         """A parameter of this car: its own value, else the model's default (NaN without one)."""
@@ -134,6 +155,13 @@ def read_vehicle(path: Path, key: str | None = None) -> VehicleData:
     if not (isinstance(sources, dict) and all(isinstance(v, str) for v in dotted(sources).values())):
         raise ParameterError(f'{where}: [sources] gives each value\'s source as text, e.g. m = "MASS, slug"')
     tyres = tyre_table(data["tyres"], where, path.parent) if "tyres" in data else ()
+    parameters = _numbers(data.get("parameters", {}), where, "parameters")
+    unsprung = _numbers(data.get("unsprung", {}), where, "unsprung")
+    twice = sorted(n for n in unsprung if n in HOP_PARAMETERS and n in parameters)
+    if twice:
+        raise ParameterError(f"{where}: {twice} given in both [parameters] and [unsprung]; give each once "
+                             "(in [unsprung], where the -hop variants' values belong)")  # fmt: skip
+    parameters.update({n: v for n, v in unsprung.items() if n in HOP_PARAMETERS})
     return VehicleData(
         key=key or _key_of(path),
         name=meta["name"],
@@ -141,9 +169,9 @@ def read_vehicle(path: Path, key: str | None = None) -> VehicleData:
         source=meta["source"],
         licence=meta["licence"],
         path=path,
-        parameters=_numbers(data.get("parameters", {}), where, "parameters"),
+        parameters=parameters,
         sources=dotted(sources),
-        unsprung=_numbers(data.get("unsprung", {}), where, "unsprung"),
+        unsprung=unsprung,
         tyres=tyres,
         tyre=tyre,
         aliases=tuple(aliases),
