@@ -120,19 +120,64 @@ SOFT_IN_ROLL = {
     "commonroad_bmw320i": "US DOT data: CommonRoad's own multibody model gives 8.9 deg/g; here the whole mass rolls",
     "commonroad_ford_escort": "US DOT data, bar on the front alone; here the whole mass rolls",
 }
+#: cars whose ride figures lie outside 1-2 Hz (body) or 8-16 Hz (wheel hop), and why (README "Vehicles")
+OVERDAMPED_RIDE = {
+    "chrono_sedan": "Chrono's dampers and tyre damping (2000 N s/m) overdamp the wheel hop: no oscillating hop mode",
+    "chrono_vw_microbus": "Chrono's front damper (43 kN s/m at its mount) overdamps the wheel hop and the body",
+}
+
+
+def test_hop_values_join_the_parameters_and_hop_overrides_do_not(tmp_path):
+    from vehicle_eom.runtime.inputs.vehicles import read_vehicle
+
+    f = tmp_path / "car.toml"
+    head = '[vehicle]\nname = "x"\nclass = "c"\nsource = "s"\nlicence = "MIT"\n'
+    f.write_text(head + "[parameters]\nk_arb_f = 1000.0\n[unsprung]\nm_u_f = 50.0\nk_arb_f = 1500.0\nm_s = 900.0\n")
+    car = read_vehicle(f)
+    assert car.parameters == {"k_arb_f": 1000.0, "m_u_f": 50.0}  # the lumped bar stays; m_s is data only
+    assert car.hop_parameters == {"m_u_f": 50.0, "k_arb_f": 1500.0}
+    r = ve.ModelChoice(vehicle=f, variant="a1-mf-hop", params=[car.hop_parameters]).resolve()
+    assert (r.values["m_u_f"], r.values["k_arb_f"]) == (50.0, 1500.0)
+    f.write_text(head + "[parameters]\nm_u_f = 45.0\n[unsprung]\nm_u_f = 50.0\n")
+    with pytest.raises(ve.ParameterError, match="car.toml.*'m_u_f'.*both"):
+        read_vehicle(f)
+
+
+def test_table_marks_figures_outside_and_missing():
+    from vehicle_eom.runtime.studies.vehicle_check import VehicleCheck, VehicleChecks
+
+    kpis = {"understeer_gradient_deg_per_g": 1.0, "roll_gradient_deg_per_g": 9.0, "sideslip_gradient_deg_per_g": -2.0}
+    lumped = VehicleCheck("a", "A", "c", 1000.0, 2.5, kpis, "s", "MIT")
+    hop = VehicleCheck("b", "B", "c", 1000.0, 2.5, {**kpis, "body_frequency_low_hz": 1.2, "body_frequency_high_hz": 1.5,
+                                                    "wheel_hop_low_hz": 7.0, "wheel_hop_high_hz": 12.0}, "s", "MIT")
+    assert lumped.outside == ["roll_gradient_deg_per_g"]
+    assert hop.outside == ["roll_gradient_deg_per_g", "wheel_hop_low_hz"]
+    table = VehicleChecks((lumped, hop)).markdown().splitlines()
+    assert "sideslip gradient (deg/g)" in table[0] and "wheel hop (Hz)" in table[0]
+    assert "| 9.00 (outside) | -2.00 | - | - |" in table[2]
+    assert "| 1.20-1.50 | 7.0-12.0 (outside) |" in table[3]
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(ve.vehicles()))
-def test_each_car_steady_state(name):
+def test_each_car_checked(name):
     """ISO 4138 on each car: understeer gradient 0.5-6 deg/g; roll gradient 2-8 deg/g, or within
-    10 % above 8 for the cars of SOFT_IN_ROLL (strict: a soft car that comes inside 2-8 fails here)."""
-    from vehicle_eom.runtime.studies.vehicle_check import check_vehicle
+    10 % above 8 for the cars of SOFT_IN_ROLL (strict: a soft car that comes inside 2-8 fails here);
+    with unsprung data, the -hop variant's body modes 1-2 Hz and wheel hops 8-16 Hz, or outside for
+    the cars of OVERDAMPED_RIDE (strict too)."""
+    from vehicle_eom.runtime.studies.vehicle_check import RIDE_KPIS, check_vehicle
 
     c = check_vehicle(name)
     assert 0.5 <= c.kpis["understeer_gradient_deg_per_g"] <= 6.0
+    assert c.kpis["sideslip_gradient_deg_per_g"] < 0  # the rear slips more as the turn tightens
     roll = c.kpis["roll_gradient_deg_per_g"]
     if name in SOFT_IN_ROLL:
         assert 8.0 < roll <= 8.9 * 1.1, SOFT_IN_ROLL[name]  # 10 % above CommonRoad's own 8.9
     else:
         assert 2.0 <= roll <= 8.0
+    if "m_u_f" not in ve.vehicles()[name].unsprung:
+        assert not set(RIDE_KPIS) & set(c.kpis)
+        return
+    ride = [k for k in c.outside if k in RIDE_KPIS]
+    assert bool(ride) == (name in OVERDAMPED_RIDE), (ride, OVERDAMPED_RIDE.get(name))
+    assert c.kpis["body_frequency_low_hz"] <= c.kpis["body_frequency_high_hz"] < c.kpis["wheel_hop_high_hz"]
