@@ -543,7 +543,8 @@ def _add_vehicles_command(sub) -> None:
     ve_ = sub.add_parser("vehicles", help="the vehicle library: each car's mass, wheelbase, source and licence; "
                          "--check runs ISO 4138 on each")  # fmt: skip
     ve_.add_argument("--check", action="store_true", help="run the steady-state circular test (ISO 4138) on each car "
-                     "and compare its understeer and roll gradients with those of passenger cars")  # fmt: skip
+                     "(understeer, roll, sideslip gradients) and, with unsprung data, the -hop variant's "
+                     "ride modes, against the ranges of passenger cars")  # fmt: skip
     ve_.add_argument("--vehicle", action="append", default=None, metavar="NAME",
                      help="with --check: only this car (may be given several times)")  # fmt: skip
     ve_.add_argument("--out", type=Path, default=None, metavar="DIR",
