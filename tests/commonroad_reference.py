@@ -131,3 +131,28 @@ def conversion(key: str) -> dict[str, float]:
         "m_u_f": p.m_uf / 2, "m_u_r": p.m_ur / 2, "c_s_f": p.K_sf, "c_s_r": p.K_sr,
         "beta_s_f": p.K_sdf, "beta_s_r": p.K_sdr, "c_t_f": p.K_zt, "c_t_r": p.K_zt,
     }  # fmt: skip
+
+
+def fishhook(key: str, speed: float, times, steer) -> dict[str, float]:
+    """CommonRoad's model of ``key`` coasting from ``speed`` (m/s) through a road-wheel steer history
+    (``times`` s, ``steer`` rad, linear between): whether a side lifted (both its tyres below 1 % of
+    their static loads at once; CommonRoad's linear tyre then pulls, so nothing after it is a car's
+    motion), when, and the largest roll (deg) up to then. CommonRoad's steer-rate limit (0.4 rad/s,
+    a motion planner's bound, not a car's) is lifted so that the steer follows the history."""
+    p = parameters(key)
+    p.steering.v_max, p.steering.v_min = 10.0, -10.0
+    times, steer = np.asarray(times, float), np.asarray(steer, float)
+    from scipy.integrate import solve_ivp
+    from vehiclemodels.init_mb import init_mb
+
+    x0 = init_mb([0.0, 0.0, 0.0, speed, 0.0, 0.0, 0.0], p)
+    t = np.arange(0.0, times[-1], 0.005)
+    sol = solve_ivp(_rhs(p, lambda s: float(np.interp(s, times, steer)), speed, 0.0), (0.0, t[-1]), x0,
+                    method="LSODA", t_eval=t, rtol=1e-6, atol=1e-8, max_step=0.005)  # fmt: skip
+    loads = _loads(p, sol.y)
+    static = np.array([p.m_s * G * p.b / (p.a + p.b) + p.m_uf * G, p.m_s * G * p.a / (p.a + p.b) + p.m_ur * G]) / 2
+    off = loads < 0.01 * static[[0, 0, 1, 1], None]
+    lifted = (off[0] & off[2]) | (off[1] & off[3])
+    end = int(np.argmax(lifted)) if lifted.any() else len(sol.t)
+    return {"lifted": bool(lifted.any()), "t_lift": float(sol.t[end]) if lifted.any() else math.nan,
+            "max_roll_deg": float(np.max(np.abs(sol.y[6][: max(end, 1)]))) * 180 / math.pi}  # fmt: skip
