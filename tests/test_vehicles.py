@@ -52,13 +52,13 @@ BMW = "commonroad_bmw320i"
 
 def test_library_lists_every_car_with_source_and_licence():
     table = ve.vehicles()
-    assert len(table) >= 4 and "paper" in table and BMW in table
+    assert len(table) >= 6 and "paper" in table and BMW in table
     for row in table.rows():
         assert row["source"] and row["licence"] and row["mass_kg"] > 0 and row["wheelbase_m"] > 0
     assert table["default"].key == "paper"  # an alias
     assert BMW in repr(table) and "<table>" in table._repr_html_()
     bmw = table[BMW]
-    assert bmw.unsprung["m_u_f"] > 0 and bmw.unsprung["c_t_f"] > bmw.parameters["c_ok_f"]  # recorded, unused
+    assert bmw.parameters["m_u_f"] > 0 and bmw.parameters["c_t_f"] > bmw.parameters["c_ok_f"]  # the -hop variants'
 
 
 def test_wrong_vehicle_name_suggests_the_closest():
