@@ -185,7 +185,7 @@ def scenario_from_dict(data: dict, where: str = "scenario", base_dir: Path | Non
         from vehicle_eom.runtime.road import road_from_dict
 
         try:
-            road = road_from_dict(data["road"], f"{where}: [road]")
+            road = road_from_dict(data["road"], f"{where}: [road]", base_dir)
         except ParameterError as err:  # its message names the file and the key
             raise ScenarioError(str(err)) from None
     return Scenario(

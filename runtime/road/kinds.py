@@ -17,6 +17,7 @@ import numpy as np
 
 from vehicle_eom.runtime.arguments import check
 from vehicle_eom.runtime.errors import ArgumentTypeError, ParameterError
+from vehicle_eom.runtime.road.crg import crg_surface, locate_crg
 from vehicle_eom.runtime.road.iso8608 import profiles as iso8608_profiles
 from vehicle_eom.runtime.road.surface import Surface, even_grid
 
@@ -409,14 +410,31 @@ def _pair(patch: dict, key: str) -> tuple[float, float]:
     return float(v[0]), float(v[1])
 
 
+@dataclass(frozen=True)
+class CRG(Road):
+    """The road of an OpenCRG file ``file``, resampled at ``step`` m (None: the file's increments);
+    a straight reference line placed as the file says (runtime/road/crg.py)."""
+
+    file: str = ""
+    step: float | None = None
+    mu: float | None = None
+    kind = "crg"
+
+    def surface(self):
+        step = None if self.step is None else _num(self.kind, "step", self.step, 0.0, strict=True)
+        mu = None if self.mu is None else _num(self.kind, "mu", self.mu, 0.0)
+        return crg_surface(self.file, step, mu)
+
+
 KINDS = {c.kind: c for c in (Flat, Grade, HeightMap, ISO8608, Bump, Pothole, Step, Sine, SplitMu, MuJump,
-                             FrictionMap)}  # fmt: skip
+                             FrictionMap, CRG)}  # fmt: skip
 #: keys of a [road] table spelt otherwise in Python
 RENAMED = {"class": "class_"}
 
 
-def road_from_dict(table: dict, where: str = "[road]") -> Road:
-    """The road of a ``[road]`` table: ``kind`` and that kind's keys."""
+def road_from_dict(table: dict, where: str = "[road]", base_dir=None) -> Road:
+    """The road of a ``[road]`` table: ``kind`` and that kind's keys; a file it names (``crg``)
+    is read relative to ``base_dir`` (the table's TOML file's folder) first."""
     if not isinstance(table, dict) or "kind" not in table:
         raise ParameterError(f"{where}: a road table needs kind = one of {', '.join(KINDS)}")
     if not isinstance(table["kind"], str):
@@ -440,6 +458,8 @@ def road_from_dict(table: dict, where: str = "[road]") -> Road:
         args[name] = tuple(tuple(v) if isinstance(v, list) else v for v in value) if isinstance(value, list) \
             else value  # fmt: skip
     try:
+        if cls is CRG and "file" in args:
+            args["file"] = str(locate_crg(args["file"], base_dir))
         road = cls(**args)
         road.surface()  # every check now, with the file's name
     except ParameterError as err:
@@ -448,16 +468,18 @@ def road_from_dict(table: dict, where: str = "[road]") -> Road:
 
 
 def read_road(path) -> Road:
-    """The road of a TOML file's ``[road]`` table (``--road FILE``)."""
+    """The road of a TOML file's ``[road]`` table, or of an OpenCRG file (``.crg``; ``--road FILE``)."""
     from pathlib import Path
 
     from vehicle_eom.runtime.inputs.params import read_toml
 
     check("read_road", "path", path, "path")
     path = Path(path)
+    if path.suffix.lower() == ".crg":  # its messages name the file
+        road = CRG(file=str(locate_crg(path)))
+        road.surface()
+        return road
     data = read_toml(path, "road file", ParameterError)
     if "road" not in data:
         raise ParameterError(f"{path}: no [road] table; give [road] with kind = one of {', '.join(KINDS)}")
-    return road_from_dict(data["road"], str(path))
-
-
+    return road_from_dict(data["road"], str(path), path.parent)
