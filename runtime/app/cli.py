@@ -146,7 +146,8 @@ def _add_vehicle_arg(p):
     p.add_argument("--vehicle", default=None, metavar="NAME", help=VEHICLE_HELP)
 
 
-ROAD_HELP = ("a TOML file with a [road] table (kind = \"split_mu\", \"grade\", ...: README \"Roads\"), the road "
+ROAD_HELP = ("a TOML file with a [road] table (kind = \"split_mu\", \"grade\", ...: README \"Roads\") or an "
+             "OpenCRG file (.crg), the road "
              "under the wheels, composed into the DAE; wins over the [road] table of a scenario file")  # fmt: skip
 
 

@@ -4,6 +4,7 @@
 - runtime/road/kinds.py: the kinds (grade, height map, ISO 8608, obstacles, friction maps)
   and the ``[road]`` table of a file;
 - runtime/road/iso8608.py: ISO 8608 random profiles;
+- runtime/road/crg.py: OpenCRG road files (pycrg, the ASAM OpenCRG library's binding);
 - runtime/road/compose.py: a road composed into a model's DAE (friction and slopes);
 - runtime/road/iso2631.py: ISO 2631-1 frequency weightings, weighted r.m.s. and VDV.
 """
