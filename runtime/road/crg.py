@@ -106,7 +106,7 @@ def open_dataset(path: Path):
     return ds
 
 
-@lru_cache(maxsize=16)
+@lru_cache(maxsize=4)
 def _surface(path: str, mtime_ns: int, size: int, step: float | None, mu: float | None) -> Surface:
     """The Surface of the file at ``path`` (its modification time and size key the cache)."""
     pycrg = _pycrg()
