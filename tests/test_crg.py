@@ -131,6 +131,17 @@ def test_a_scenario_names_a_crg_file_beside_it_and_the_shipped_road_by_its_name(
     assert coarse.surface().shape == (89, 13) and coarse.key() != shipped.key()
 
 
+def test_a_road_high_above_the_datum_reads_as_heights_above_its_start(tmp_path):
+    path = write_crg(tmp_path / "high.crg", np.full((11, 3), 0.01), 1.0, [-1.0, 0.0, 1.0], (3.0, 1.0), 0.2)
+    path.write_text(path.read_text().replace("REFERENCE_LINE_START_U = 0.0", "REFERENCE_LINE_START_U = 0.0\n"
+                                             "REFERENCE_LINE_START_Z = 300.0"))  # fmt: skip
+    with pycrg.DataSet.open(path, apply_modifiers=False) as ds:
+        assert ds.grid().ref_z[0] == 300.0
+    road = ve.read_road(path)
+    x, y = 3.0 + 5.0 * math.cos(0.2), 1.0 + 5.0 * math.sin(0.2)  # 5 m along the reference line
+    assert road.at(x, y)["z"] == pytest.approx(0.01, abs=1e-6)
+
+
 def test_the_missing_values_at_the_border_are_filled_from_their_cross_section():
     with open_dataset(SAMPLE) as ds:
         z = ds.grid().z

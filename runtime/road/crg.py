@@ -11,9 +11,10 @@ heights, linear across y).
 - Placement: the reference line starts where the file puts it (``REFERENCE_LINE_START_X``,
   ``_Y``, ``_PHI``; x, y of the road plane, y to the left, as v). A file with a
   ``$ROAD_CRG_MODS`` block gets its modifiers applied; one without keeps its placement
-  (OpenCRG's default modifiers would move the start to the origin), and only its missing
-  values (NaN) are filled, each from the last valid value of its cross section
-  (OpenCRG's ``GRID_NAN_KEEP_LAST``).
+  in x, y and heading (OpenCRG's default modifiers would move the start to the origin);
+  its heights are taken from the reference line's start height (``REFERENCE_LINE_START_Z``
+  0: heights above the model's road plane) and its missing values (NaN) are filled, each
+  from the last valid value of its cross section (OpenCRG's ``GRID_NAN_KEEP_LAST``).
 - A straight reference line at any heading: the grid covers the road's bounding box in
   x, y at ``step`` m (the file's u increment by default, and its v increment across);
   with heading 0 the nodes are the file's own. Beyond the file's data the edge values
@@ -96,9 +97,12 @@ def open_dataset(path: Path):
         raise ParameterError(f"{where}: not a readable OpenCRG file ({_reason(err)}); give a .crg file of ASAM "
                              "OpenCRG (KRBI, KDBI, LRFI or LDFI)") from None  # fmt: skip
     try:
-        if header.modifiers is None:  # no $ROAD_CRG_MODS: keep the file's placement, fill border NaNs
+        if header.modifiers is None:  # no $ROAD_CRG_MODS: keep the file's placement, fill NaNs
+            start_z = float(ds.grid().ref_z[0])
             ds.modifier_remove_all()
             ds.modifier_set_int(pycrg.MOD_GRID_NAN_MODE, pycrg.GRID_NAN_KEEP_LAST)
+            if start_z != 0.0:  # heights above the model's road plane: the reference line starts at 0
+                ds.modifier_set_double(pycrg.MOD_REF_LINE_OFFSET_Z, -start_z)
         ds.modifiers_apply()
     except pycrg.OpenCRGError as err:
         ds.close()
