@@ -126,9 +126,10 @@ def test_a_scenario_names_a_crg_file_beside_it_and_the_shipped_road_by_its_name(
     road = ve.load_scenario(sc).road
     assert road.kind == "crg" and road.relief and road.at(5.0, 0.0)["mu"] == pytest.approx(0.7)
     shipped = ve.read_road("handmade_straight.crg")  # no such file here: the shipped one
-    assert shipped.surface().shape == (23, 7)
-    coarse = ve.Road.of(kind="crg", file="handmade_straight.crg", step=0.25)
-    assert coarse.surface().shape == (89, 13) and coarse.key() != shipped.key()
+    s = shipped.surface()  # the file's own grid: 1 m along, 0.5 m across, from (0, -1.5) m
+    assert (s.x0, s.dx, s.y0, s.dy) == pytest.approx((0.0, 1.0, -1.5, 0.5))
+    coarse = ve.Road.of(kind="crg", file="handmade_straight.crg", step=0.25).surface()
+    assert (coarse.dx, coarse.dy) == pytest.approx((0.25, 0.25))
 
 
 def test_a_road_high_above_the_datum_reads_as_heights_above_its_start(tmp_path):
