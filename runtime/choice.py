@@ -350,7 +350,19 @@ class ModelChoice:
         """{abs, esc, tcs: on or off}."""
         return {"abs": self.abs, "esc": self.esc, "tcs": self.tcs}
 
-    def resolve(self, scenario=None, *, model: Model | None = None, cache: ModelCache | None = None):
+    def loop(self, driver=None):
+        """The driver ``driver`` (a `driver.ClosedLoop`) with this choice's chassis controllers switched on;
+        without a driver the controllers alone, or None when they are off too."""
+        on = {name: True for name, used in self.controllers.items() if used}
+        if driver is not None:
+            return replace(driver, **on) if on else driver
+        if not on:
+            return None
+        from vehicle_eom.runtime.driver import ClosedLoop
+
+        return ClosedLoop(path=None, speed_control=False, **on)
+
+    def resolve(self, scenario=None, *, model: Model | None = None, cache: ModelCache | None = None, driver=None):
         """The `ResolvedModel` of this choice for ``scenario`` (a Scenario or None).
 
         Parameters are the model's defaults, then the tyre files (the last of the
@@ -358,7 +370,11 @@ class ModelChoice:
         the vehicle's [parameters] (``vehicle``, else the scenario's), then the scenario's
         [parameters], then the sources of ``params`` in order: a named value such as
         ``front.LMUY`` wins over a file. ``model``: an already loaded variant that wins over
-        the choices; ``cache``: where models and simulators are kept (default `MODELS`).
+        the choices; ``cache``: where models and simulators are kept (default `MODELS`);
+        ``driver``: a `driver.ClosedLoop` the run's model carries, with the chassis controllers
+        of the choice (`loop`). The model is composed by `ModelCache.compose` (the variant on its
+        road, then the driver with the controllers) when the result's ``model`` is first read:
+        the parameters need only the composed model's parameter table (`closed_loop_manifest`).
         """
         cache = cache if cache is not None else MODELS
         if model is None:
@@ -367,50 +383,59 @@ class ModelChoice:
                             generated=self.generated)  # fmt: skip
             model = cache.model(self.variant_for(scenario), self.generated)
         road = self.road_for(scenario)
-        if road is not None:  # the road under the vehicle, then its controllers
-            model = cache.road(model, road)
-        if any(self.controllers.values()) and model.vehicle is None:
-            if model.variable_dof:
-                raise ParameterError(
-                    f"the chassis controllers run on smooth variants; {model.variant} has variable DOF"
-                )
-            from vehicle_eom.runtime.driver import ClosedLoop
+        if "road" in model.spec:  # a model given on its road: that road's numbers, nothing composed again
+            if road is not None and road.kind != model.spec["road"]:
+                raise ParameterError(f"model {model.variant} runs on a {model.spec['road']} road, not the "
+                                     f"{road.kind} road of the run; give the variant without a road")  # fmt: skip
+            vehicle = model
+        else:  # the vehicle a driver and the chassis controllers compose with
+            vehicle = cache.compose(model, road)
+        if vehicle.vehicle is not None and driver is not None:
+            raise ParameterError(f"model {vehicle.variant} carries a driver already; give the vehicle variant "
+                                 f"({vehicle.vehicle.variant}) to compose another")  # fmt: skip
+        loop = self.loop(driver) if vehicle.vehicle is None else None  # a model given with its driver stays as it is
+        if loop is not None and vehicle.variable_dof:
+            what = "closed-loop driver runs" if driver is not None else "chassis controllers run"
+            raise ParameterError(f"the {what} on smooth variants; {vehicle.variant} has variable DOF")
+        from vehicle_eom.runtime.driver.closed_loop import closed_loop_manifest
 
-            model = cache.closed_loop(model, ClosedLoop(path=None, speed_control=False, **self.controllers))
-        values = resolve_parameters(model.manifest)
+        variant, manifest = closed_loop_manifest(vehicle, loop) if loop is not None else (vehicle.variant,
+                                                                                         vehicle.manifest)  # fmt: skip
+        values = resolve_parameters(manifest)
         if road is not None:  # the cached model may have been composed for another road of its kind
             from vehicle_eom.runtime.road.compose import road_parameters
 
             values.update({n: v for n, v in road_parameters(road).items() if n in values})
-        tyres = self.tyre_setup(scenario, model)
+        tyres = self.tyre_setup(scenario, vehicle)
         if tyres is not None:
             from vehicle_eom.runtime.inputs.tyre_params import for_model
 
             names = ", ".join(sorted({p.name for p in tyres.files.values()}))
-            values.update(validate_overrides(model.manifest, for_model(tyres, model),
-                                             f"the tyre files {names}"))  # fmt: skip
+            values.update(validate_overrides(manifest, for_model(tyres, vehicle), f"the tyre files {names}"))
         given: set[str] = set()
         car = choice_vehicle(self, scenario)
         if car is not None:
-            values.update(validate_overrides(model.manifest, car.parameters, f"vehicle {car.key!r} ({car.path})"))
+            values.update(validate_overrides(manifest, car.parameters, f"vehicle {car.key!r} ({car.path})"))
             given |= set(car.parameters)
         if scenario is not None:
-            values.update(validate_overrides(model.manifest, scenario.parameters,
+            values.update(validate_overrides(manifest, scenario.parameters,
                                              f"scenario {scenario.name!r} [parameters]"))  # fmt: skip
             given |= set(scenario.parameters)
         for source in self.params:
             if isinstance(source, Path):
-                read = read_parameter_file(source, model.manifest)
+                read = read_parameter_file(source, manifest)
             else:
-                read = validate_overrides(model.manifest, dict(source), "overrides")
+                read = validate_overrides(manifest, dict(source), "overrides")
             values.update(read)
             given |= set(read)
         if any(self.controllers.values()):  # the controllers' defaults for this car
             from vehicle_eom.runtime.driver.chassis import chassis_defaults
 
-            car = chassis_defaults(values, model.spec.get("tyre", "mf"))
-            values.update({n: car[n] for n in values if n in car and n not in given})
-        return ResolvedModel(self, scenario, model.variant, model, model.pack_parameters(values), values, cache,
+            defaults = chassis_defaults(values, vehicle.spec.get("tyre", "mf"))
+            values.update({n: defaults[n] for n in values if n in defaults and n not in given})
+        if loop is not None:  # the path's geometry: the cached model may have been composed for another path
+            values.update(loop.path_parameters())
+        return ResolvedModel(self, scenario, variant, vehicle, loop, pack_values(manifest, values), values, cache,
                              tyres)  # fmt: skip
 
     def tyre_setup(self, scenario=None, model: Model | None = None):
@@ -431,18 +456,39 @@ class ModelChoice:
         return tyre_setup(front, rear)
 
 
+def pack_values(manifest: dict, values: Mapping[str, float]) -> np.ndarray:
+    """The packed parameter vector of a model with ``manifest`` from ``values`` (every one of its
+    parameters, checked against its range)."""
+    checked = validate_overrides(manifest, dict(values))
+    missing = [p["name"] for p in manifest["parameters"] if p["name"] not in checked]
+    if missing:
+        raise ParameterError(f"parameter {missing[0]!r} has no value")
+    return np.array([checked[p["name"]] for p in manifest["parameters"]], dtype=float)
+
+
 @dataclass(frozen=True, eq=False)
 class ResolvedModel:
-    """A `ModelChoice` resolved: the variant, the loaded model, packed and named parameters."""
+    """A `ModelChoice` resolved: the variant, its model, packed and named parameters.
+
+    ``vehicle`` is the variant on its road; ``loop`` the driver and chassis controllers the
+    run's model carries (None: none). ``model`` is their composition (`ModelCache.compose`),
+    made when it is first read and kept in the cache.
+    """
 
     choice: ModelChoice
     scenario: object  # the Scenario resolved for, or None
     variant: str
-    model: Model
+    vehicle: Model
+    loop: object  # a `driver.ClosedLoop`, or None
     parameters: np.ndarray
     values: dict[str, float]
     cache: ModelCache
     tyres: object = None  # the TyreSetup of the tyre files that apply (runtime/inputs/tyre_params.py), or None
+
+    @property
+    def model(self) -> Model:
+        """The run's model: ``vehicle`` with ``loop`` composed (`ModelCache.compose`)."""
+        return self.cache.compose(self.vehicle, loop=self.loop)
 
     def options(self, options=None):
         """``options`` (default SolverOptions()) in the choice's mode; a mode of ``options`` that is not the
@@ -456,7 +502,7 @@ class ResolvedModel:
 
     def simulator(self, options=None, events=None):
         """This model's simulator in the choice's mode, kept in the cache (`ModelCache.simulator`)."""
-        return self.cache.simulator(self.model, self.options(options), events)
+        return self.cache.simulator(self.model, self.options(options), events, loop=self.loop)
 
     def as_tuple(self) -> tuple:
         """(scenario, model, packed parameters, parameter dict), as `public.resolve` returns them."""
@@ -515,6 +561,16 @@ class ModelCache:
         # keyed by what the graph depends on: a new path of the same kind reuses the model and its
         # compiled library (the path's numbers are parameters, `ClosedLoop.path_parameters`)
         return self.entries.closed_loop.get((model_key(model), loop.key()), lambda: closed_loop_model(model, loop))
+
+    def compose(self, model: Model, road=None, loop=None) -> Model:
+        """``model`` on ``road`` (`road`), then with the driver and chassis controllers of ``loop``
+        (`closed_loop`): the one place, and the one order, in which a run's model is composed. Each
+        layer is kept, so a composition is built once per thread (per kind of road and of driver)."""
+        if road is not None:
+            model = self.road(model, road)
+        if loop is not None:
+            model = self.closed_loop(model, loop)
+        return model
 
     def road(self, model: Model, road) -> Model:
         """``model`` on ``road`` (`road.compose.road_model`), kept per kind and grid size: a new road of

@@ -181,18 +181,35 @@ def _pos(a):
     return 0.5 * (a + ca.sqrt(a * a + SMOOTH * SMOOTH))
 
 
+def _passive(loop: ClosedLoop) -> bool:
+    """True when ``loop`` computes nothing (the model stays as it is)."""
+    return loop.path is None and not (loop.speed_control or loop.clutch_control or loop.traction_control
+                                      or loop.controllers)  # fmt: skip
+
+
 def closed_loop_model(model: Model, loop: ClosedLoop) -> Model:
     """``model`` with the driver of ``loop`` inside its DAE (a new Model; see the module docstring)."""
     if model.variable_dof:
         raise ParameterError(f"the closed-loop driver runs on smooth variants; {model.variant} has variable DOF")
-    if loop.path is None and not (loop.speed_control or loop.clutch_control or loop.traction_control
-                                  or loop.controllers):  # fmt: skip
+    if _passive(loop):
         return model
     sym = _Symbols.of(model, loop)
     laws = _driver_laws(model, loop, sym)
     dae, outputs, energy, steady, jac = _composed_functions(model, loop, sym, laws)
-    variant, manifest = _composed_manifest(model, loop, sym)
+    variant, manifest = closed_loop_manifest(model, loop)
     return Model(variant, model.model_dir, manifest, dae, outputs, energy, jacobians=jac, steady=steady, vehicle=model)
+
+
+def _names(model: Model, loop: ClosedLoop) -> tuple[list, list, list]:
+    """(the driver's states, the composed model's inputs, the driver's and controllers' parameters) of ``loop``."""
+    drv_p = [d.name for d in DRIVER_PARAMETERS] + [c.name for c in controller_parameters(loop.abs, loop.esc,
+                                                                                           loop.tcs)]  # fmt: skip
+    drv_p += list(loop.path_parameters())
+    drv_x = (["drv_delta_sw"] if loop.path is not None else []) + (["drv_speed_int"] if loop.speed_control else [])
+    computed = (["delta_sw"] if loop.path is not None else []) + (["phi_p", "M_b"] if loop.speed_control else [])
+    new_u = [n for n in model.input_names if n not in computed]
+    new_u += ["v_ref", "drive_release"] if loop.speed_control else []
+    return drv_x, new_u, drv_p
 
 
 @dataclass(frozen=True)
@@ -218,13 +235,7 @@ class _Symbols:
     @classmethod
     def of(cls, model: Model, loop: ClosedLoop) -> _Symbols:
         pn = model.parameter_names
-        drv_p = [d.name for d in DRIVER_PARAMETERS] + [c.name for c in controller_parameters(loop.abs, loop.esc,
-                                                                                               loop.tcs)]  # fmt: skip
-        drv_p += list(loop.path_parameters())
-        drv_x = (["drv_delta_sw"] if loop.path is not None else []) + (["drv_speed_int"] if loop.speed_control else [])
-        computed = (["delta_sw"] if loop.path is not None else []) + (["phi_p", "M_b"] if loop.speed_control else [])
-        new_u = [n for n in model.input_names if n not in computed]
-        new_u += ["v_ref", "drive_release"] if loop.speed_control else []
+        drv_x, new_u, drv_p = _names(model, loop)
         t = ca.SX.sym("t")
         x = ca.SX.sym("x", model.nx + len(drv_x))
         z = ca.SX.sym("z", model.nz)
@@ -381,15 +392,19 @@ def _composed_functions(model: Model, loop: ClosedLoop, sym: _Symbols, laws: _Dr
     return dae, outputs, energy, steady_fn, jac
 
 
-def _composed_manifest(model: Model, loop: ClosedLoop, sym: _Symbols) -> tuple[str, dict]:
-    """(variant, manifest) of the composed model: the driver's states, inputs, outputs and parameters added."""
+def closed_loop_manifest(model: Model, loop: ClosedLoop) -> tuple[str, dict]:
+    """(variant, manifest) of ``closed_loop_model(model, loop)``: the driver's states, inputs, outputs and
+    parameters added, without building its CasADi functions (the parameter table a resolution needs)."""
+    if _passive(loop):
+        return model.variant, model.manifest
+    drv_x, new_u, _ = _names(model, loop)
     pn = model.parameter_names
     manifest = copy.deepcopy(model.manifest)
     variant = model.variant + loop.tag()
     info = copy.deepcopy(model.info)
     units = {"drv_delta_sw": ("rad", "driver: steering-wheel angle (lagged command)"),
              "drv_speed_int": ("-", "driver: integral state of the speed control")}  # fmt: skip
-    info["states"] = info["states"] + [{"name": n, "unit": units[n][0], "description": units[n][1]} for n in sym.drv_x]
+    info["states"] = info["states"] + [{"name": n, "unit": units[n][0], "description": units[n][1]} for n in drv_x]
     in_info = {d["name"]: d for d in info.get("inputs", manifest["inputs"])}
     in_info["v_ref"] = {"name": "v_ref", "unit": "m/s", "description": "target speed of the driver's speed control"}
     release = "0: the speed control works pedal and brake; 1: both released"
@@ -397,7 +412,7 @@ def _composed_manifest(model: Model, loop: ClosedLoop, sym: _Symbols) -> tuple[s
     if loop.clutch_control:
         command = "driver's clutch command: 1 drive (closing with engine speed), 0 held open"
         in_info["clutch"] = {"name": "clutch", "unit": "-", "description": command}
-    info["inputs"] = [in_info[n] for n in sym.new_u]
+    info["inputs"] = [in_info[n] for n in new_u]
     info["outputs"] = info["outputs"] + [
         {"name": n, "unit": unit, "description": d} for n, (unit, d) in EXTRA_OUTPUTS.items()
     ]

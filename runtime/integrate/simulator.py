@@ -59,6 +59,25 @@ def _packed_parameters(model: Model, parameters) -> np.ndarray:
     return p
 
 
+def refuse_unresolved(model: Model, scenario, packed: bool) -> None:
+    """A ParameterError for what of ``scenario`` a run of ``model`` would drop: its [road] when the model
+    carries none, and without ``packed`` parameters its [parameters], vehicle and [tyres] (one line, naming
+    ve.simulate, which resolves them all)."""
+    name = getattr(scenario, "name", "")
+    road = getattr(scenario, "road", None)
+    if road is not None and "road" not in model.spec:
+        raise ParameterError(f"scenario {name!r} has a [road] ({road.kind}), which the simulator's model "
+                             f"{model.variant} does not carry; run it with ve.simulate(scenario), which composes "
+                             f"the road (or simulate the model of ve.resolve(scenario))")  # fmt: skip
+    given = [what for what, there in (("[parameters]", getattr(scenario, "parameters", None)),
+                                      ("vehicle", getattr(scenario, "vehicle", None)),
+                                      ("[tyres]", getattr(scenario, "tyres", None))) if there]  # fmt: skip
+    if given and not packed:
+        raise ParameterError(f"scenario {name!r} gives {' and '.join(given)}, which Simulator.run_scenario does not "
+                             f"resolve; run it with ve.simulate(scenario), or pass its packed parameters: "
+                             f"run_scenario(scenario, ve.resolve(scenario)[2])")  # fmt: skip
+
+
 class Simulator:
     """Run a loaded model; holds the caches of the integration core, one set per thread.
 
@@ -269,13 +288,16 @@ class Simulator:
         """`run` with the inputs, duration, output step and initial speed of a Scenario.
 
         ``scenario``: a Scenario, a built-in name or a TOML path; ``parameters``: a packed
-        vector (default: the model's defaults; the scenario's own [parameters] are not applied
-        here, use ve.simulate for that).
+        vector, such as ``ve.resolve(scenario)[2]`` (the one resolution of a run's parameters,
+        `choice.ModelChoice.resolve`); the model's defaults when not given. What the simulator
+        cannot take from the scenario is an error, never dropped: without ``parameters``, a
+        scenario's [parameters], vehicle or [tyres]; a [road] on a model without one.
         """
         if isinstance(scenario, (str, Path)):
             from vehicle_eom.runtime.inputs.scenario import load_scenario
 
             scenario = load_scenario(scenario)
+        refuse_unresolved(self.model, scenario, parameters is not None)
         if parameters is None:
             parameters = self.model.pack_parameters({})
         return self.run(

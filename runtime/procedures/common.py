@@ -72,9 +72,8 @@ class Vehicle:
         return self.values["a"] + self.values["b"]
 
     def controlled(self, loop: ClosedLoop) -> ClosedLoop:
-        """``loop`` with the chassis controllers of the car's model choice switched on."""
-        on = {k: v for k, v in self.choice.controllers.items() if v}
-        return replace(loop, **on) if on else loop
+        """``loop`` with the chassis controllers of the car's model choice switched on (`ModelChoice.loop`)."""
+        return self.choice.loop(loop)
 
     def without(self, *names: str) -> Vehicle:
         """The same car with the chassis controllers ``names`` (abs, esc, tcs) off."""
@@ -84,7 +83,7 @@ class Vehicle:
         """(Simulator of the closed-loop model with the car's controllers, its packed parameters);
         ``max_step``: the integrator's longest step (s, `SolverOptions.max_step`)."""
         loop = self.controlled(loop)
-        cm = self.cache.closed_loop(self.model, loop)
+        cm = self.cache.compose(self.model, loop=loop)  # the car's road is in self.model: composed by `vehicle`
         sim = self.cache.simulator(cm, SolverOptions(compiled=self.compiled, max_step=max_step), loop=loop)
         # the path's geometry last: the cached model may have been composed for another path of its kind
         given = {n: v for n, v in {**self.values, **self.driver, **loop.path_parameters()}.items()
@@ -125,14 +124,13 @@ def vehicle(**model) -> Vehicle:
     ``choice=ModelChoice(...)`` with keywords on top.
     """
     r = ModelChoice.of(**model).resolve()
-    if r.model.variable_dof:
+    if r.vehicle.variable_dof:
         raise ParameterError("the test procedures run the smooth model; leave --dof out (dof='smooth')")
-    require(r.model.vehicle or r.model)
-    if r.model.vehicle is None:
-        return Vehicle(r.model, r.values, r.choice, cache=r.cache, tyres=r.tyres)
-    # with chassis controllers: the procedures compose them with their own driver (`Vehicle.simulator`)
+    require(r.vehicle)
+    # the chassis controllers' parameters are resolved with the car; they are composed with the driver of
+    # each run (`Vehicle.simulator`), once with it, never alone
     values = {n: v for n, v in r.values.items() if not n.startswith("drv_")}
-    return Vehicle(r.model.vehicle, values, r.choice, cache=r.cache, tyres=r.tyres)
+    return Vehicle(r.vehicle, values, r.choice, cache=r.cache, tyres=r.tyres)
 
 
 @dataclass
