@@ -145,6 +145,18 @@ def parameter_sources(params) -> tuple:
     )
 
 
+def as_scenario(scenario):
+    """``scenario`` as a `Scenario`: a built-in name or a TOML path loaded (`load_scenario`); None stays None."""
+    from vehicle_eom.runtime.inputs.scenario import Scenario, load_scenario
+
+    if scenario is None or isinstance(scenario, Scenario):
+        return scenario
+    if isinstance(scenario, (str, Path)):
+        return load_scenario(scenario)
+    raise ArgumentTypeError(f"scenario must be a built-in name, a TOML path or a Scenario, got "
+                            f"{type(scenario).__name__}")  # fmt: skip
+
+
 def scenario_vehicle(scenario):
     """The car (`VehicleData`) a scenario names in its ``vehicle``, or None."""
     name = getattr(scenario, "vehicle", None)
@@ -363,7 +375,7 @@ class ModelChoice:
         return ClosedLoop(path=None, speed_control=False, **on)
 
     def resolve(self, scenario=None, *, model: Model | None = None, cache: ModelCache | None = None, driver=None):
-        """The `ResolvedModel` of this choice for ``scenario`` (a Scenario or None).
+        """The `ResolvedModel` of this choice for ``scenario`` (a Scenario, a built-in name, a TOML path, or None).
 
         Parameters are the model's defaults, then the tyre files (the last of the
         vehicle's, the scenario's [tyres], the parameter files' [tyres] and ``tir``), then
@@ -377,6 +389,7 @@ class ModelChoice:
         the parameters need only the composed model's parameter table (`closed_loop_manifest`).
         """
         cache = cache if cache is not None else MODELS
+        scenario = as_scenario(scenario)
         if model is None:
             if scenario is not None and self.variant is None:  # the scenario's choices where none is given
                 ModelChoice(approach=self.approach or scenario.approach, tyre=self.tyre or scenario.tyre,

@@ -14,7 +14,7 @@ from pathlib import Path
 from types import MappingProxyType
 
 from vehicle_eom.runtime.arguments import checked
-from vehicle_eom.runtime.choice import ModelChoice
+from vehicle_eom.runtime.choice import ModelChoice, as_scenario
 from vehicle_eom.runtime.errors import ArgumentTypeError, ParameterError
 from vehicle_eom.runtime.files import atomic_write_text, output_path
 from vehicle_eom.runtime.inputs.params import (
@@ -24,7 +24,7 @@ from vehicle_eom.runtime.inputs.params import (
     resolve_parameters,
     validate_overrides,
 )
-from vehicle_eom.runtime.inputs.scenario import Scenario, load_scenario
+from vehicle_eom.runtime.inputs.scenario import Scenario
 from vehicle_eom.runtime.integrate import SolverOptions, make_simulator
 from vehicle_eom.runtime.model import Model, read_manifest
 from vehicle_eom.runtime.solution import Solution
@@ -112,16 +112,13 @@ class Parameters(Mapping):
 
 
 def _scenario(scenario) -> Scenario:
-    if isinstance(scenario, Scenario):
-        return scenario
-    if isinstance(scenario, (str, Path)):
-        return load_scenario(scenario)
-    raise ArgumentTypeError(f"scenario must be a built-in name, a TOML path or a Scenario, got "
-                            f"{type(scenario).__name__}")  # fmt: skip
+    if scenario is None:
+        raise ArgumentTypeError("scenario must be a built-in name, a TOML path or a Scenario, got None")
+    return as_scenario(scenario)
 
 
 def _resolve(scenario, model: dict):
-    """The `ResolvedModel` of ``scenario`` and the model-choice keywords ``model``."""
+    """The `ResolvedModel` of ``scenario`` and the model-choice keywords ``model`` (`ModelChoice.resolve`)."""
     return ModelChoice.of(**model).resolve(_scenario(scenario))
 
 

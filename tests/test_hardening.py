@@ -297,7 +297,9 @@ def test_python_api_errors_say_what_to_pass(model):
     numbers = sim.run(inputs={"phi_p": 0.05}, parameters=model.pack_parameters({}), duration=1.0)
     maneuvers = sim.run(inputs={"phi_p": Constant(0.05)}, parameters=model.pack_parameters({}), duration=1.0)
     assert np.array_equal(numbers.x, maneuvers.x)  # a number is a constant input
-    assert sim.run_scenario("paper").success
+    with pytest.raises(ParameterError, match=r"gives \[parameters\].*ve.simulate"):  # never dropped silently
+        sim.run_scenario("paper")
+    assert sim.run_scenario("paper", ve.ModelChoice(variant=model.variant).resolve("paper").parameters).success
 
 
 def test_every_option_has_help_without_markup(capsys):

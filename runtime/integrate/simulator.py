@@ -68,14 +68,15 @@ def refuse_unresolved(model: Model, scenario, packed: bool) -> None:
     if road is not None and "road" not in model.spec:
         raise ParameterError(f"scenario {name!r} has a [road] ({road.kind}), which the simulator's model "
                              f"{model.variant} does not carry; run it with ve.simulate(scenario), which composes "
-                             f"the road (or simulate the model of ve.resolve(scenario))")  # fmt: skip
+                             f"the road (or simulate the model of ve.ModelChoice().resolve(scenario))")  # fmt: skip
     given = [what for what, there in (("[parameters]", getattr(scenario, "parameters", None)),
                                       ("vehicle", getattr(scenario, "vehicle", None)),
                                       ("[tyres]", getattr(scenario, "tyres", None))) if there]  # fmt: skip
     if given and not packed:
         raise ParameterError(f"scenario {name!r} gives {' and '.join(given)}, which Simulator.run_scenario does not "
-                             f"resolve; run it with ve.simulate(scenario), or pass its packed parameters: "
-                             f"run_scenario(scenario, ve.resolve(scenario)[2])")  # fmt: skip
+                             f"resolve; run it with ve.simulate(scenario), or pass the packed parameters of its "
+                             f"resolution: run_scenario(scenario, ve.ModelChoice(variant=...).resolve(scenario)"
+                             f".parameters)")  # fmt: skip
 
 
 class Simulator:
@@ -288,8 +289,8 @@ class Simulator:
         """`run` with the inputs, duration, output step and initial speed of a Scenario.
 
         ``scenario``: a Scenario, a built-in name or a TOML path; ``parameters``: a packed
-        vector, such as ``ve.resolve(scenario)[2]`` (the one resolution of a run's parameters,
-        `choice.ModelChoice.resolve`); the model's defaults when not given. What the simulator
+        vector, such as ``ve.ModelChoice(variant=...).resolve(scenario).parameters`` (the one
+        resolution of a run's parameters); the model's defaults when not given. What the simulator
         cannot take from the scenario is an error, never dropped: without ``parameters``, a
         scenario's [parameters], vehicle or [tyres]; a [road] on a model without one.
         """

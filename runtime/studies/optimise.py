@@ -119,15 +119,15 @@ def optimise(procedure: str, targets, free: list[str], bounds: dict | None = Non
             raise ParameterError(f"--target {k}{why}: {procedure} differentiates {', '.join(probe)}; use one of those")
         if not (math.isfinite(v) and v != 0):
             raise ParameterError(f"--target {k}={v}: a finite, non-zero value")
-    from vehicle_eom.runtime.driver import ClosedLoop
     from vehicle_eom.runtime.driver.closed_loop import closed_loop_manifest
     from vehicle_eom.runtime.model import Model
 
-    # the parameter table of the car with its chassis controllers, whose parameters may be free too; nothing is
-    # composed here (the procedure composes them with its driver), so check_free reads a model of the table alone
-    variant, manifest = closed_loop_manifest(car.model, car.controlled(ClosedLoop(path=None, speed_control=False)))
-    controlled = Model(variant, car.model.model_dir, manifest, None, None, None) if variant != car.model.variant \
-        else car.model  # fmt: skip
+    controlled = car.model
+    if car.choice is not None and any(car.choice.controllers.values()):
+        # the parameter table of the car with its chassis controllers, whose parameters may be free too; nothing
+        # is composed here (the procedure composes them with its driver): check_free reads the table alone
+        variant, manifest = closed_loop_manifest(car.model, car.choice.loop())
+        controlled = Model(variant, car.model.model_dir, manifest, None, None, None)
     free = controlled.check_free(list(free), "--free")
     if not free:
         raise ParameterError("--free: name the parameters to move, e.g. --free i_s,k_s")
