@@ -369,7 +369,8 @@ def sweep(
     dsg = make_design(design, rng, n, seed)
     generated = str(choice.generated) if choice.generated else None
     task = Task(str(scenario), choice.approach, choice.tyre, tuple(map(str, choice.files)), generated, tuple(rng),
-                choice.compiled, output_step, r.variant, tuple(map(str, choice.tir)), choice.road)  # fmt: skip
+                choice.compiled, output_step, r.variant, tuple(map(str, choice.tir)), choice.road,
+                vehicle="" if choice.vehicle is None else str(choice.vehicle.path))  # fmt: skip
     ds = run_sweep(dsg, task, out, workers=workers, scheduler=scheduler, batch_size=batch_size,
                    progress=progress)  # fmt: skip
     return SweepResult(dsg, ds, out)

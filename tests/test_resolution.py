@@ -177,3 +177,17 @@ def test_sine_with_dwell_with_esc_equals_the_run_composed_by_hand(compositions):
         if factor == 2.0:
             assert max(abs(sol[f"M_b_ctrl{i}"]).max() for i in (1, 2, 3, 4)) > 100.0  # the ESC acts
     assert res.kpis["yaw_rate_ratio_1s"] == pytest.approx(max(ratios), abs=1e-9)
+
+
+def test_a_sweep_runs_the_car_of_its_model_choice(tmp_path):
+    """sweep's workers resolve what the sweep resolved: ``vehicle=`` too (the car's parameters)."""
+    path = tmp_path / "s.toml"
+    path.write_text(SCENARIO.replace('vehicle = "commonroad_bmw320i"\n', "").split("[road]")[0])
+    result = ve.sweep(path, {"mu": (0.8, 0.9)}, design="random", n=2, out=tmp_path / "sweep", output_step=0.5,
+                      progress=False, vehicle="commonroad_vw_vanagon", compiled=False)  # fmt: skip
+    design, ds = result
+    for k, (mu,) in enumerate(design.samples):
+        sol = ve.simulate(path, vehicle="commonroad_vw_vanagon", params={"mu": float(mu)}, compiled=False)
+        assert float(ds["v"][k, -1]) == pytest.approx(sol["v"][-1], rel=1e-9)
+    plain = ve.simulate(path, params={"mu": float(design.samples[0, 0])}, compiled=False)
+    assert abs(plain["v"][-1] - float(ds["v"][0, -1])) > 1e-3  # another car

@@ -182,6 +182,7 @@ class Task:
     tir: tuple[str, ...] = ()  # (front, rear) tyre property files, or ()
     road: object = field(default=None, compare=False)  # a `road.Road` over the scenario's own (road=, --road)
     road_key: str = ""  # what identifies ``road``: its repr, which holds every key of it
+    vehicle: str = ""  # the vehicle file of the model choice's car (``vehicle=``, --vehicle), or ""
 
     def __post_init__(self):
         if self.road is not None and not self.road_key:
@@ -212,6 +213,7 @@ def _load_simulator(task: Task):
             variant=task.variant,
             tir=task.tir or None,
             road=task.road,
+            vehicle=task.vehicle or None,
         )
         from vehicle_eom.runtime.integrate import make_simulator
 
@@ -326,6 +328,7 @@ def definition(design: Design, task: Task, batch_size: int) -> dict:
         "files": files,
         "tir": [content(f) for f in task.tir],
         "road": task.road_key,
+        "vehicle": content(task.vehicle) if task.vehicle else "",
         "model_set": read_manifest(Path(task.model_dir) if task.model_dir else None).get("manifest_hash"),
         "compiled": task.compiled,
         "output_step": task.output_step,
@@ -334,7 +337,7 @@ def definition(design: Design, task: Task, batch_size: int) -> dict:
 
 
 #: the value of a key a sweep.json written before the key existed stands for
-RECORD_DEFAULTS = {"tir": [], "road": ""}
+RECORD_DEFAULTS = {"tir": [], "road": "", "vehicle": ""}
 
 
 def claim_folder(out: Path, wanted: dict) -> None:
