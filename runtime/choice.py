@@ -414,38 +414,7 @@ class ModelChoice:
 
         variant, manifest = closed_loop_manifest(vehicle, loop) if loop is not None else (vehicle.variant,
                                                                                          vehicle.manifest)  # fmt: skip
-        values = resolve_parameters(manifest)
-        if road is not None:  # the cached model may have been composed for another road of its kind
-            from vehicle_eom.runtime.road.compose import road_parameters
-
-            values.update({n: v for n, v in road_parameters(road).items() if n in values})
-        tyres = self.tyre_setup(scenario, vehicle)
-        if tyres is not None:
-            from vehicle_eom.runtime.inputs.tyre_params import for_model
-
-            names = ", ".join(sorted({p.name for p in tyres.files.values()}))
-            values.update(validate_overrides(manifest, for_model(tyres, vehicle), f"the tyre files {names}"))
-        given: set[str] = set()
-        car = choice_vehicle(self, scenario)
-        if car is not None:
-            values.update(validate_overrides(manifest, car.parameters, f"vehicle {car.key!r} ({car.path})"))
-            given |= set(car.parameters)
-        if scenario is not None:
-            values.update(validate_overrides(manifest, scenario.parameters,
-                                             f"scenario {scenario.name!r} [parameters]"))  # fmt: skip
-            given |= set(scenario.parameters)
-        for source in self.params:
-            if isinstance(source, Path):
-                read = read_parameter_file(source, manifest)
-            else:
-                read = validate_overrides(manifest, dict(source), "overrides")
-            values.update(read)
-            given |= set(read)
-        if any(self.controllers.values()):  # the controllers' defaults for this car
-            from vehicle_eom.runtime.driver.chassis import chassis_defaults
-
-            defaults = chassis_defaults(values, vehicle.spec.get("tyre", "mf"))
-            values.update({n: defaults[n] for n in values if n in defaults and n not in given})
+        values, tyres = layered_values(self, scenario, vehicle, manifest, road)
         if loop is not None:  # the path's geometry: the cached model may have been composed for another path
             values.update(loop.path_parameters())
         return ResolvedModel(self, scenario, variant, vehicle, loop, pack_values(manifest, values), values, cache,
@@ -520,6 +489,44 @@ class ResolvedModel:
     def as_tuple(self) -> tuple:
         """(scenario, model, packed parameters, parameter dict), as `public.resolve` returns them."""
         return self.scenario, self.model, self.parameters, self.values
+
+
+def layered_values(choice: ModelChoice, scenario, vehicle: Model, manifest: dict, road=None) -> tuple[dict, object]:
+    """(parameter values, `TyreSetup` or None) of `ModelChoice.resolve`: the layers of its docstring in
+    order, checked against ``manifest`` (the composed model's table), ``vehicle`` the variant on its road."""
+    values = resolve_parameters(manifest)
+    if road is not None:  # the cached model may have been composed for another road of its kind
+        from vehicle_eom.runtime.road.compose import road_parameters
+
+        values.update({n: v for n, v in road_parameters(road).items() if n in values})
+    tyres = choice.tyre_setup(scenario, vehicle)
+    if tyres is not None:
+        from vehicle_eom.runtime.inputs.tyre_params import for_model
+
+        names = ", ".join(sorted({p.name for p in tyres.files.values()}))
+        values.update(validate_overrides(manifest, for_model(tyres, vehicle), f"the tyre files {names}"))
+    given: set[str] = set()
+    car = choice_vehicle(choice, scenario)
+    if car is not None:
+        values.update(validate_overrides(manifest, car.parameters, f"vehicle {car.key!r} ({car.path})"))
+        given |= set(car.parameters)
+    if scenario is not None:
+        values.update(validate_overrides(manifest, scenario.parameters,
+                                         f"scenario {scenario.name!r} [parameters]"))  # fmt: skip
+        given |= set(scenario.parameters)
+    for source in choice.params:
+        if isinstance(source, Path):
+            read = read_parameter_file(source, manifest)
+        else:
+            read = validate_overrides(manifest, dict(source), "overrides")
+        values.update(read)
+        given |= set(read)
+    if any(choice.controllers.values()):  # the controllers' defaults for this car
+        from vehicle_eom.runtime.driver.chassis import chassis_defaults
+
+        defaults = chassis_defaults(values, vehicle.spec.get("tyre", "mf"))
+        values.update({n: defaults[n] for n in values if n in defaults and n not in given})
+    return values, tyres
 
 
 def model_key(model: Model) -> tuple:

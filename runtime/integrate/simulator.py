@@ -288,12 +288,9 @@ class Simulator:
     def run_scenario(self, scenario, parameters: np.ndarray | None = None, **kwargs) -> Solution:
         """`run` with the inputs, duration, output step and initial speed of a Scenario.
 
-        ``scenario``: a Scenario, a built-in name or a TOML path; ``parameters``: a packed
-        vector, such as ``ve.ModelChoice(variant=...).resolve(scenario).parameters`` (the one
-        resolution of a run's parameters); the model's defaults when not given. What the simulator
-        cannot take from the scenario is an error, never dropped: without ``parameters``, a
-        scenario's [parameters], vehicle or [tyres]; a [road] on a model without one.
-        """
+        ``scenario``: a Scenario, a built-in name or a TOML path; ``parameters``: a packed vector
+        (``ve.ModelChoice(...).resolve(scenario).parameters``), else the defaults: what it cannot
+        take from the scenario is an error (`refuse_unresolved`)."""
         if isinstance(scenario, (str, Path)):
             from vehicle_eom.runtime.inputs.scenario import load_scenario
 
