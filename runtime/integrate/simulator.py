@@ -59,6 +59,26 @@ def _packed_parameters(model: Model, parameters) -> np.ndarray:
     return p
 
 
+def refuse_unresolved(model: Model, scenario, packed: bool) -> None:
+    """A ParameterError for what of ``scenario`` a run of ``model`` would drop: its [road] when the model
+    carries none, and without ``packed`` parameters its [parameters], vehicle and [tyres] (one line, naming
+    ve.simulate, which resolves them all)."""
+    name = getattr(scenario, "name", "")
+    road = getattr(scenario, "road", None)
+    if road is not None and "road" not in model.spec:
+        raise ParameterError(f"scenario {name!r} has a [road] ({road.kind}), which the simulator's model "
+                             f"{model.variant} does not carry; run it with ve.simulate(scenario), which composes "
+                             f"the road (or simulate the model of ve.ModelChoice().resolve(scenario))")  # fmt: skip
+    given = [what for what, there in (("[parameters]", getattr(scenario, "parameters", None)),
+                                      ("vehicle", getattr(scenario, "vehicle", None)),
+                                      ("[tyres]", getattr(scenario, "tyres", None))) if there]  # fmt: skip
+    if given and not packed:
+        raise ParameterError(f"scenario {name!r} gives {' and '.join(given)}, which Simulator.run_scenario does not "
+                             f"resolve; run it with ve.simulate(scenario), or pass the packed parameters of its "
+                             f"resolution: run_scenario(scenario, ve.ModelChoice(variant=...).resolve(scenario)"
+                             f".parameters)")  # fmt: skip
+
+
 class Simulator:
     """Run a loaded model; holds the caches of the integration core, one set per thread.
 
@@ -268,14 +288,14 @@ class Simulator:
     def run_scenario(self, scenario, parameters: np.ndarray | None = None, **kwargs) -> Solution:
         """`run` with the inputs, duration, output step and initial speed of a Scenario.
 
-        ``scenario``: a Scenario, a built-in name or a TOML path; ``parameters``: a packed
-        vector (default: the model's defaults; the scenario's own [parameters] are not applied
-        here, use ve.simulate for that).
-        """
+        ``scenario``: a Scenario, a built-in name or a TOML path; ``parameters``: a packed vector
+        (``ve.ModelChoice(...).resolve(scenario).parameters``), else the defaults: what it cannot
+        take from the scenario is an error (`refuse_unresolved`)."""
         if isinstance(scenario, (str, Path)):
             from vehicle_eom.runtime.inputs.scenario import load_scenario
 
             scenario = load_scenario(scenario)
+        refuse_unresolved(self.model, scenario, parameters is not None)
         if parameters is None:
             parameters = self.model.pack_parameters({})
         return self.run(
