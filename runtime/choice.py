@@ -510,6 +510,9 @@ def layered_values(choice: ModelChoice, scenario, vehicle: Model, manifest: dict
     if car is not None:
         values.update(validate_overrides(manifest, car.parameters, f"vehicle {car.key!r} ({car.path})"))
         given |= set(car.parameters)
+        if "z_u1" in vehicle.state_names and car.hop_parameters:  # unsprung masses: the car's [unsprung]
+            values.update(validate_overrides(manifest, car.hop_parameters, f"vehicle {car.key!r} [unsprung]"))
+            given |= set(car.hop_parameters)
     if scenario is not None:
         values.update(validate_overrides(manifest, scenario.parameters,
                                          f"scenario {scenario.name!r} [parameters]"))  # fmt: skip

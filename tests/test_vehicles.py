@@ -136,8 +136,11 @@ def test_hop_values_join_the_parameters_and_hop_overrides_do_not(tmp_path):
     car = read_vehicle(f)
     assert car.parameters == {"k_arb_f": 1000.0, "m_u_f": 50.0}  # the lumped bar stays; m_s is data only
     assert car.hop_parameters == {"m_u_f": 50.0, "k_arb_f": 1500.0}
-    r = ve.ModelChoice(vehicle=f, variant="a1-mf-hop", params=[car.hop_parameters]).resolve()
+    r = ve.ModelChoice(vehicle=f, variant="a1-mf-hop").resolve()  # a -hop variant takes [unsprung] over them
     assert (r.values["m_u_f"], r.values["k_arb_f"]) == (50.0, 1500.0)
+    assert ve.ModelChoice(vehicle=f, variant="a1-mf").resolve().values["k_arb_f"] == 1000.0
+    over = ve.ModelChoice(vehicle=f, variant="a1-mf-hop", params={"k_arb_f": 1200.0}).resolve()
+    assert over.values["k_arb_f"] == 1200.0  # --params still wins
     f.write_text(head + "[parameters]\nm_u_f = 45.0\n[unsprung]\nm_u_f = 50.0\n")
     with pytest.raises(ve.ParameterError, match="car.toml.*'m_u_f'.*both"):
         read_vehicle(f)

@@ -2,9 +2,9 @@
 
 `check_vehicles` runs the steady-state circular procedure (ISO 4138, runtime/procedures/
 handling.py) on every car (or the ones named): its understeer, roll and sideslip gradients.
-A car with unsprung data (an [unsprung] m_u_f) is also linearised on the -hop variant
-(`ve.linearise(speed_kmh=RIDE_SPEED_KMH, variant=RIDE_VARIANT).modes()`, the car's
-`hop_parameters` on top): the body's two heave/pitch modes and the four wheel hops, the
+A car with unsprung data (an unsprung mass m_u_f in its [parameters] or [unsprung]) is also
+linearised on the -hop variant (`ve.linearise(speed_kmh=RIDE_SPEED_KMH, variant=RIDE_VARIANT).modes()`,
+which takes the car's `hop_parameters` over its [parameters]): the body's two heave/pitch modes and the four wheel hops, the
 lowest and highest frequency of each. Each figure is compared with the range of its class
 (`RANGES`). The result is the README's
 "Vehicles" table (`VehicleChecks.markdown`); ``vehicle-eom vehicles --check --out DIR``
@@ -118,8 +118,7 @@ def ride_frequencies(car, speed_kmh: float = RIDE_SPEED_KMH, variant: str = RIDE
     from vehicle_eom.runtime.studies.modes import linearise
 
     model = {k: v for k, v in model.items() if k not in ("variant", "tyre", "approach", "tir")}
-    params = [car.hop_parameters, *model.pop("params", [])]
-    modes = linearise(speed_kmh=speed_kmh, variant=variant, vehicle=car.key, params=params, **model).modes()
+    modes = linearise(speed_kmh=speed_kmh, variant=variant, vehicle=car.key, **model).modes()
     body = [m.frequency for m in modes.find("z_c", "theta", n=2)]
     hops = [m.frequency for m in modes.find("z_u1", "z_u2", "z_u3", "z_u4", n=4)]
     return {"body_frequency_low_hz": min(body), "body_frequency_high_hz": max(body), "wheel_hop_low_hz": min(hops),
@@ -137,7 +136,7 @@ def check_vehicle(name: str, **model) -> VehicleCheck:
     row = next(r for r in table.rows() if r["name"] == car.key)
     res = steady_state_circular(vehicle=car.key, **model)
     kpis = {k: float(res.kpis[k]) for k in KPIS}
-    if "m_u_f" in car.unsprung:
+    if "m_u_f" in car.unsprung or "m_u_f" in car.parameters:
         kpis.update(ride_frequencies(car, **model))
     return VehicleCheck(car.key, car.name, car.vehicle_class, row["mass_kg"], row["wheelbase_m"], kpis, car.source,
                         car.licence)  # fmt: skip
