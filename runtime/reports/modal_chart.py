@@ -47,7 +47,7 @@ def modes_figure(modes):
     for a in ax:
         a.grid(alpha=0.3)
     p = modes.point
-    fig.suptitle(f"Modes of {p.variant} at {p.speed_kmh:.4g} km/h straight, gear {p.gear} "
+    fig.suptitle(f"Modes of {p.variant} at {p.describe()}, gear {p.gear} "
                  f"({len(modes.rigid)} rigid-body modes not shown)", fontsize=11)  # fmt: skip
     handles, labels = ax[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=7.5, frameon=False)

@@ -1,14 +1,17 @@
-"""Modal analysis: the model linearised at a trimmed straight run (the README's "Modal analysis").
+"""Modal analysis: the model linearised at a trimmed operating point (the README's "Modal analysis").
 
-The operating point is the car rolling straight at a constant speed: the trimmed state of
-runtime/integrate/trim.py (ride height, pitch, roll, steer, wheel speeds, driveline
-pre-wind; steering wheel centred, brakes released) with the pedal that holds the speed,
-x_c'' = 0, found by bisection on the trim's longitudinal acceleration.
+The operating point is the car rolling straight at a constant speed, or in a steady turn.
+Straight: the trimmed state of runtime/integrate/trim.py (ride height, pitch, roll, steer,
+wheel speeds, driveline pre-wind; steering wheel centred, brakes released) with the pedal
+that holds the speed, x_c'' = 0, found by bisection on the trim's longitudinal acceleration.
+A steady turn: that state continued to the turn's yaw rate by Newton's method on the
+model in the heading frame, steering wheel and pedal included (runtime/studies/steady_turn.py).
 
 The DAE of the model set is semi-explicit: x' = f(x, z, u), 0 = g(x, z, u) with
-g = M(q) z - f and g_z = M(q), the mass matrix (eq 3-5), never singular. Its exact CasADi
-Jacobians at the operating point give, with the algebraic accelerations eliminated (the
-Schur complement of M),
+g = M(q) z - f and g_z = M(q), the mass matrix (eq 3-5), never singular. It is linearised
+in the heading frame (the velocity of the centre of mass in axes turned by psi), where a
+steady turn is an equilibrium. Its exact CasADi Jacobians at the operating point give, with
+the algebraic accelerations eliminated (the Schur complement of M),
 
     x' = A x + B u,   A = f_x - f_z M^-1 g_x,   B = f_u - f_z M^-1 g_u,
     y  = C x + D u,   C = h_x - h_z M^-1 g_x,   D = h_u - h_z M^-1 g_u,
@@ -45,16 +48,39 @@ class OperatingPoint:
     variant: str
     speed: float  # m/s
     gear: int
-    state: dict  # name -> value (SI)
+    state: dict  # name -> value (SI); x_c_dot, y_c_dot in the heading frame
     inputs: dict  # name -> value (SI)
-    acceleration: float  # m/s^2: x_c'' left at the trimmed pedal (0 up to the trim's tolerance)
+    acceleration: float  # m/s^2: the speed's rate left at the trimmed pedal (0 up to the trim's tolerance)
+    radius: float = math.inf  # m: of the centre of mass's path, a left turn (inf: straight)
 
     @property
     def speed_kmh(self) -> float:
         return self.speed * 3.6
 
+    @property
+    def lateral_acceleration(self) -> float:
+        """V^2 / R, m/s^2 (0 straight)."""
+        return self.speed**2 / self.radius
+
+    @property
+    def yaw_rate(self) -> float:
+        """V / R, rad/s (0 straight)."""
+        return self.speed / self.radius
+
+    @property
+    def straight(self) -> bool:
+        return math.isinf(self.radius)
+
+    def describe(self) -> str:
+        """``72 km/h straight`` or ``72 km/h in a 100 m left turn (4 m/s^2)``."""
+        if self.straight:
+            return f"{self.speed_kmh:.4g} km/h straight"
+        return f"{self.speed_kmh:.4g} km/h in a {self.radius:.4g} m left turn ({self.lateral_acceleration:.3g} m/s^2)"
+
     def to_dict(self) -> dict:
         return {"variant": self.variant, "speed_m_s": self.speed, "speed_kmh": self.speed_kmh, "gear": self.gear,
+                "radius_m": None if self.straight else self.radius,
+                "lateral_acceleration_m_s2": self.lateral_acceleration, "yaw_rate_rad_s": self.yaw_rate,
                 "state": self.state, "inputs": self.inputs, "acceleration_m_s2": self.acceleration}  # fmt: skip
 
 
@@ -108,14 +134,14 @@ class Linearisation:
 
     def __repr__(self) -> str:
         p = self.point
-        return (f"Linearisation of {p.variant} at {p.speed_kmh:.4g} km/h straight, gear {p.gear}, pedal "
+        return (f"Linearisation of {p.variant} at {p.describe()}, gear {p.gear}, pedal "
                 f"{p.inputs.get('phi_p', 0.0):.4g} rad\n  A {self.A.shape[0]}x{self.A.shape[1]}, "
                 f"B {self.B.shape[0]}x{self.B.shape[1]} (inputs {', '.join(self.inputs)}), C {self.C.shape[0]}x"
                 f"{self.C.shape[1]}, D; .modes() for the modes")  # fmt: skip
 
     def _repr_html_(self) -> str:
         p = self.point
-        rows = [("operating point", f"{p.speed_kmh:.4g} km/h straight, gear {p.gear}"),
+        rows = [("operating point", f"{p.describe()}, gear {p.gear}"),
                 ("states", len(self.states)), ("inputs", ", ".join(self.inputs)), ("outputs", len(self.outputs))]
         return html_table(("", f"Linearisation of {p.variant}"), rows)  # fmt: skip
 
@@ -144,23 +170,25 @@ def check_speed(speed_kmh) -> float:
 def linearise(
     scenario=None,
     *,
-    speed_kmh: float,
+    speed_kmh: float | None = None,
     radius: float | None = None,
     lateral_acceleration: float | None = None,
     gear: int | None = None,
     **model,
 ) -> Linearisation:
-    """The model linearised at a trimmed straight run at ``speed_kmh`` (module docstring).
+    """The model linearised at a trimmed straight run or steady turn (module docstring).
 
     Parameters
     ----------
     scenario : str, Path or Scenario, optional
         Whose model choice and [parameters] to use (as `simulate`); without one, the car of
         the test procedures (Approach 1, Magic Formula, 12 DOF, the defaults).
-    speed_kmh : float
-        Speed of the straight run, km/h.
+    speed_kmh : float, optional
+        Speed of the centre of mass, km/h.
     radius, lateral_acceleration : float, optional
-        A steady turn (m, m/s^2); not linearised yet, so giving either is an error.
+        A steady left turn: the radius of the centre of mass's path (m) and its lateral
+        acceleration V^2 / R (m/s^2). Any two of speed_kmh, radius and lateral_acceleration
+        set the operating point; speed_kmh alone (or lateral_acceleration 0) is the straight run.
     gear : int, optional
         Gear of the run; default the one whose engine speed is nearest 2500 rpm.
     **model
@@ -172,10 +200,9 @@ def linearise(
     Linearisation
         A, B, C, D with named states, inputs and outputs, the operating point, ``.modes()``.
     """
-    speed_kmh = check_speed(speed_kmh)
-    if radius is not None or lateral_acceleration is not None:
-        raise ParameterError("linearise: a steady turn (radius, lateral_acceleration) is not linearised; the "
-                             "operating point is the straight run at speed_kmh, so leave both out")  # fmt: skip
+    from vehicle_eom.runtime.studies.steady_turn import turn_of, turn_trim
+
+    speed, radius, _ = turn_of(speed_kmh, radius, lateral_acceleration)
     from vehicle_eom.runtime.choice import ModelChoice
 
     choice = ModelChoice.of(**model)
@@ -186,17 +213,22 @@ def linearise(
     if m.variable_dof:
         raise ParameterError(f"linearise: the rolling constraints of {m.variant} switch (they are not "
                              "differentiable there); use a smooth variant (dof='smooth', --dof smooth)")  # fmt: skip
-    speed = speed_kmh / 3.6
     gear = _gear(r.values, speed, gear)
     x0, z0, u0 = cruise_trim(m, r.parameters, speed, gear)
-    A, B, C, D, inputs, outputs = state_space(m, r.parameters, x0, z0, u0)
+    if not math.isinf(radius):
+        x0, z0, u0 = turn_trim(m, r.parameters, (x0, z0, u0), speed, radius)
+        if not 0 <= u0[m.input_names.index("phi_p")] <= PEDAL_MAX:
+            raise SimulationError(f"the engine cannot hold {speed * 3.6:.4g} km/h in the {radius:.4g} m turn in "
+                                  f"gear {gear} (pedal beyond 0..{PEDAL_MAX} rad); choose a lower speed or another "
+                                  "gear (--gear)")  # fmt: skip
+    A, B, C, D, inputs, outputs, rates = state_space(m, r.parameters, x0, z0, u0)
     info = m.info
     unit_of = {s["name"]: s.get("unit", "") for s in info["states"]}
     in_unit = {s["name"]: s.get("unit", "") for s in info.get("inputs", m.manifest["inputs"])}
     out_unit = {o["name"]: o.get("unit", "") for o in info["outputs"]}
-    acc = float(z0[m.algebraic_names.index("x_c_ddot")])
+    acc = float(rates[m.state_names.index("x_c_dot")])  # the heading frame's u_h' (= x_c'' straight)
     point = OperatingPoint(m.variant, speed, gear, dict(zip(m.state_names, map(float, x0))),
-                           dict(zip(m.input_names, map(float, u0))), acc)  # fmt: skip
+                           dict(zip(m.input_names, map(float, u0))), acc, radius)  # fmt: skip
     P = r.values
     refs = {"m": P["m"], "I_zz": P["I_zz"], "a": P["a"], "b": P["b"], "i_s": P["i_s"]}
     return Linearisation(A, B, C, D, tuple(m.state_names), tuple(inputs), tuple(outputs),
@@ -269,14 +301,14 @@ def cruise_trim(model, p: np.ndarray, speed: float, gear: int):
 
 
 def state_space(model, p: np.ndarray, x0, z0, u0):
-    """(A, B, C, D, input names, output names) at (x0, z0, u0): exact CasADi Jacobians, z eliminated."""
-    x, z = ca.SX.sym("x", model.nx), ca.SX.sym("z", model.nz)
-    u = ca.SX.sym("u", len(model.input_names))
-    P = ca.DM(p)
-    ode, alg = model.dae(0, x, z, u, P)
-    y = model.outputs(0, x, z, u, P)
-    jac = ca.Function("linearise", [x, z, u], [ca.densify(ca.jacobian(e, v)) for e in (ode, alg, y) for v in (x, z, u)])
-    fx, fz, fu, gx, gz, gu, hx, hz, hu = (np.array(J) for J in jac(x0, z0, u0))
+    """(A, B, C, D, input names, output names, x') at the heading-frame state ``x0`` (z0, u0): exact
+    CasADi Jacobians of the model in the heading frame (runtime/studies/steady_turn.py), z eliminated."""
+    from vehicle_eom.runtime.studies.steady_turn import heading_frame, to_heading_frame
+
+    x, z, u, ode, alg, y = heading_frame(model, p)
+    jac = ca.Function("linearise", [x, z, u], [ode] + [ca.densify(ca.jacobian(e, v)) for e in (ode, alg, y)
+                                                        for v in (x, z, u)])  # fmt: skip
+    rates, fx, fz, fu, gx, gz, gu, hx, hz, hu = (np.array(J) for J in jac(to_heading_frame(model, x0), z0, u0))
     try:
         dz_dx, dz_du = -np.linalg.solve(gz, gx), -np.linalg.solve(gz, gu)  # z(x, u) from 0 = g
     except np.linalg.LinAlgError as err:
@@ -287,4 +319,5 @@ def state_space(model, p: np.ndarray, x0, z0, u0):
     C, D = (hx + hz @ dz_dx)[outs], (hu + hz @ dz_du)[np.ix_(outs, ins)]
     if not all(np.all(np.isfinite(M)) for M in (A, B, C, D)):
         raise SimulationError("the linearisation is not finite at the operating point; check the parameters")
-    return A, B, C, D, [model.input_names[k] for k in ins], [model.output_names[k] for k in outs]
+    inputs, outputs = [model.input_names[k] for k in ins], [model.output_names[k] for k in outs]
+    return A, B, C, D, inputs, outputs, rates.ravel()

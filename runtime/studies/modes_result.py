@@ -141,7 +141,7 @@ class Modes(Sequence):
 
     def _title(self) -> str:
         p = self.point
-        return (f"Modes of {p.variant} at {p.speed_kmh:.4g} km/h straight (gear {p.gear}): {len(self)} modes, "
+        return (f"Modes of {p.variant} at {p.describe()} (gear {p.gear}): {len(self)} modes, "
                 f"{len(self.rigid)} rigid-body left out (.rigid)")  # fmt: skip
 
     def table(self) -> str:
