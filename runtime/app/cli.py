@@ -14,7 +14,7 @@ animate          an animation of a run (from above and from behind), GIF or MP4
 optimise         move parameters so that a procedure's KPIs meet targets (adjoint gradients)
 export-fmu       the model as an FMI 2.0 Model Exchange FMU (checked with FMPy)
 tyre             a tyre property file (.tir) alone: its standard charts and tyre.json
-modes            the model linearised at a straight run: state space and modes (modes.json, modes.png)
+modes            the model linearised at a straight run or steady turn: modes (modes.json, modes.png)
 calibrate-paper  recalibrate the paper scenario's transient parameters
 bench            benchmarks (derive, simulate, fit, sweep, fmu, procedures, gradient, tir), a table of medians
 
@@ -561,9 +561,14 @@ def _add_tyre_commands(sub) -> None:
 
 
 def _add_modes_command(sub) -> None:
-    """The subcommand modes: modal analysis at a trimmed straight run."""
-    mo = sub.add_parser("modes", help="the model linearised at a straight run: its modes (modes.json, modes.png)")
-    mo.add_argument("--speed", type=float, required=True, metavar="KMH", help="speed of the straight run, km/h")
+    """The subcommand modes: modal analysis at a trimmed straight run or steady turn."""
+    mo = sub.add_parser("modes", help="the model linearised at a straight run or a steady turn: its modes "
+                        "(modes.json, modes.png)")  # fmt: skip
+    mo.add_argument("--speed", type=float, default=None, metavar="KMH", help="speed, km/h (straight alone; a turn "
+                    "takes two of --speed, --radius, --lateral-acceleration)")  # fmt: skip
+    mo.add_argument("--radius", type=float, default=None, metavar="M", help="radius of a steady left turn, m")
+    mo.add_argument("--lateral-acceleration", type=float, default=None, metavar="MS2",
+                    help="lateral acceleration V^2/R of a steady left turn, m/s^2")  # fmt: skip
     mo.add_argument("--gear", type=int, default=None, help="gear (default: engine speed nearest 2500 rpm)")
     mo.add_argument("--scenario", default=None, help="scenario whose model choice and [parameters] to use "
                     "(default: the car of the test procedures)")  # fmt: skip
@@ -1175,12 +1180,14 @@ def cmd_tyre(args) -> int:
 
 
 def cmd_modes(args) -> int:
-    from vehicle_eom.runtime.studies.modes import check_speed, linearise
+    from vehicle_eom.runtime.studies.modes import linearise
+    from vehicle_eom.runtime.studies.steady_turn import turn_of
 
-    check_speed(args.speed)  # before the model is loaded
+    turn = {"speed_kmh": args.speed, "radius": args.radius, "lateral_acceleration": args.lateral_acceleration}
+    turn_of(*turn.values())  # before the model is loaded
     t0 = time.perf_counter()
     model = {k: v for k, v in _model(args).items() if k != "compiled"}  # evaluated as CasADi functions
-    modes = linearise(args.scenario, speed_kmh=args.speed, gear=args.gear, **model).modes()
+    modes = linearise(args.scenario, **turn, gear=args.gear, **model).modes()
     written = modes.save(args.out, plots=not args.no_plots)
     print(modes)
     print(f"wrote {', '.join(str(w) for w in written)} ({time.perf_counter() - t0:.1f} s)")
