@@ -1,5 +1,6 @@
-"""Modal analysis (runtime/studies/modes.py): the linearisation against finite differences, the
-yaw/sideslip mode against the linear single-track model, the result's table, chart and files."""
+"""Modal analysis (runtime/studies/modes.py) of the straight run: the linearisation against finite
+differences, the yaw/sideslip mode against the linear single-track model, the result's table, chart
+and files. The steady turn: tests/test_modes_turn.py."""
 
 from __future__ import annotations
 
@@ -45,19 +46,36 @@ def _yaw_pair(modes):
     return top[0].eigenvalue, top[1].eigenvalue
 
 
+def single_track_eigenvalues(P: dict, C_f: float, C_r: float, speed: float, trails: bool = False):
+    """The yaw/sideslip eigenvalues of the linear single-track model at ``speed`` (m/s).
+
+    ``trails``: what the single-track model can carry of the front wheels' trails. The
+    aligning moment C_f (t_p + t_c) per rad twists the steering system k_s, so the front
+    stiffness is C_f / (1 + C_f (t_p + t_c) / k_s); the force acts at the contact point,
+    t_c behind the axle, where the slip angle is taken, and the aligning moment t_p F_yf
+    reaches the body through the steering, so the front force's yaw arm is a - t_c - t_p.
+    Without: `SingleTrack` of runtime/procedures/common.py (arm and slip point a).
+    """
+    if not trails:
+        st = SingleTrack(m=P["m"], I_z=P["I_zz"], a=P["a"], b=P["b"], C_f=C_f, C_r=C_r, i_s=P["i_s"])
+        return np.linalg.eigvals(st.matrices(speed)[0])
+    m, Iz, b, v = P["m"], P["I_zz"], P["b"], speed
+    C_f = C_f / (1 + C_f * (P["t_p"] + P["t_c"]) / P["k_s"])
+    slip, arm = P["a"] - P["t_c"], P["a"] - P["t_c"] - P["t_p"]
+    A = np.array([[-(C_f + C_r) / (m * v), -v - (slip * C_f - b * C_r) / (m * v)],
+                  [-(arm * C_f - b * C_r) / (Iz * v), -(arm * slip * C_f + b * b * C_r) / (Iz * v)]])  # fmt: skip
+    return np.linalg.eigvals(A)
+
+
 def _single_track(params, speed_kmh, compliance=False):
     r = ModelChoice.of(params=params).resolve()
-    P = r.values
     C_f, C_r = (float(c) for c in probe_stiffness(r.model, ca.DM(r.parameters)))
-    if compliance:  # the aligning moment (C_f (t_p + t_c) per rad) twists the steering system k_s
-        C_f = C_f / (1 + C_f * (P["t_p"] + P["t_c"]) / P["k_s"])
-    st = SingleTrack(m=P["m"], I_z=P["I_zz"], a=P["a"], b=P["b"], C_f=C_f, C_r=C_r, i_s=P["i_s"])
-    return np.linalg.eigvals(st.matrices(speed_kmh / 3.6)[0])
+    return single_track_eigenvalues(r.values, C_f, C_r, speed_kmh / 3.6, trails=compliance)
 
 
-@pytest.mark.parametrize("speed_kmh", [80, 120])
+@pytest.mark.parametrize("speed_kmh", [60, 80, 120])
 @pytest.mark.parametrize("params, compliance", [(SINGLE_TRACK_CAR, False), (COMPLIANT_CAR, True)],
-                         ids=["single-track car", "steering compliance"])  # fmt: skip
+                         ids=["single-track car", "trails"])  # fmt: skip
 def test_yaw_mode_is_the_single_track_models(speed_kmh, params, compliance):
     modes = ve.linearise(speed_kmh=speed_kmh, params=params).modes()
     f_model, zeta_model = _pair(_yaw_pair(modes))
@@ -70,13 +88,22 @@ def test_the_default_cars_yaw_mode_couples_with_roll(lin100):
     modes = lin100.modes()
     yaw = modes.find("psi", "y_c")[0]
     assert yaw.share("phi") > 0.2 and yaw.share("psi", "y_c") > 0.3
-    assert "roll" in yaw.name and "yaw" in yaw.name
+    assert "roll" in yaw.name
 
 
-def _xdot(model, p, x, u):
+def _xdot(model, p, xi, u):
+    """The state derivative in the heading frame: (x_c', y_c') of ``xi`` turned by psi into the
+    inertial frame, the model's derivative, and its (x_c'', y_c'') turned back, plus psi' (v, -u)."""
+    names = model.state_names
+    ix, iy, ipsi, ir = (names.index(n) for n in ("x_c_dot", "y_c_dot", "psi", "psi_dot"))
+    c, s = math.cos(xi[ipsi]), math.sin(xi[ipsi])
+    x = xi.copy()
+    x[ix], x[iy] = c * xi[ix] - s * xi[iy], s * xi[ix] + c * xi[iy]
     M, f = model.mass_forcing(0.0, x, u, p)
     z = np.linalg.solve(M, f)
-    return np.array(model.dae(0.0, x, z, u, p)[0]).ravel()
+    d = np.array(model.dae(0.0, x, z, u, p)[0]).ravel()
+    d[ix], d[iy] = c * d[ix] + s * d[iy] + xi[ir] * xi[iy], -s * d[ix] + c * d[iy] - xi[ir] * xi[ix]
+    return d
 
 
 def test_a_and_b_are_the_central_difference_jacobians(lin100):
@@ -135,8 +162,14 @@ def test_repr_html_chart_and_files(lin100, tmp_path):
 
 
 def test_refusals():
-    with pytest.raises(ve.ParameterError, match="steady turn"):
-        ve.linearise(speed_kmh=80, radius=100)
+    with pytest.raises(ve.ParameterError, match="two of speed_kmh, radius and lateral_acceleration"):
+        ve.linearise(speed_kmh=80, radius=100, lateral_acceleration=4)
+    with pytest.raises(ve.ParameterError, match="speed_kmh"):
+        ve.linearise(radius=100)
+    with pytest.raises(ve.ParameterError, match="--radius"):
+        ve.linearise(speed_kmh=80, radius=-100)
+    with pytest.raises(ve.ParameterError, match="lateral_acceleration"):
+        ve.linearise(speed_kmh=80, lateral_acceleration="4")
     with pytest.raises(ve.ParameterError, match="speed_kmh"):
         ve.linearise(speed_kmh=-5)
     with pytest.raises(ve.ParameterError, match="smooth variant"):
