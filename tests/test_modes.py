@@ -67,6 +67,64 @@ def single_track_eigenvalues(P: dict, C_f: float, C_r: float, speed: float, trai
     return np.linalg.eigvals(A)
 
 
+def roll_track_yaw_pair(P: dict, C_f: float, C_r: float, speed: float):
+    """The yaw/sideslip pair of the single-track model with the body's roll (states v, r, phi, p).
+
+    The lateral and yaw equations of `single_track_eigenvalues` (trails included) about the
+    centre of mass, and the roll about it, for the car of the model (no suspension
+    kinematics: the body rolls on the corner springs, which act at the road):
+
+        m (v' + V r) = F_f + F_r
+        I_z r' - I_xz p' = (a - t_c - t_p) F_f - b F_r - H p
+        I_x p' - I_xz r' = h (F_f + F_r) - (K_phi - m g h) phi - D_phi p + H r
+
+    with F_f = -C_f' ((v + (a - t_c) r + d p) / V + G p), F_r = -C_r (v - b r + d p) / V:
+    d = h - r_w, the slip angles being those of the wheel centres; K_phi, D_phi =
+    sum c t^2 / 2 (+ anti-roll bars), beta t^2 / 2 of the corner springs and dampers;
+    I_x, I_z with the wheels' transverse inertia 4 I_wt; H = 4 I_w V / r_w the wheels'
+    spin momentum (gyroscopic moments); G = 2 I_w V / (r_w k_s) the front wheels' gyroscopic
+    steer per roll rate through the steering compliance. Quasi-static: steering, wheel spin.
+    The pair is the two eigenvalues in which v and r take the larger share.
+    """
+    m, a, b, h, V = P["m"], P["a"], P["b"], P["h"], speed
+    C_f = C_f / (1 + C_f * (P["t_p"] + P["t_c"]) / P["k_s"])
+    slip, arm, d = a - P["t_c"], a - P["t_c"] - P["t_p"], h - P["r_w"]
+    Ix, Iz, Ixz = P["I_xx"] + 4 * P["I_wt"], P["I_zz"] + 4 * P["I_wt"], P["I_xz"]
+    K = P["c_ok_f"] * P["t_f"] ** 2 / 2 + P["c_ok_r"] * P["t_r"] ** 2 / 2 + P["k_arb_f"] + P["k_arb_r"]
+    D = P["beta_ok_f"] * P["t_f"] ** 2 / 2 + P["beta_ok_r"] * P["t_r"] ** 2 / 2
+    H = 4 * P["I_w"] * V / P["r_w"]
+    G = 2 * P["I_w"] * V / P["r_w"] / P["k_s"]
+    Ff = -C_f * np.array([1 / V, slip / V, 0.0, d / V + G])  # per (v, r, phi, p)
+    Fr = -C_r / V * np.array([1.0, -b, 0.0, d])
+    E = np.array([[m, 0, 0, 0], [0, Iz, 0, -Ixz], [0, 0, 1, 0], [0, -Ixz, 0, Ix]])
+    A = np.vstack([Ff + Fr - [0, m * V, 0, 0], arm * Ff - b * Fr - [0, 0, 0, H], [0, 0, 0, 1],
+                   h * (Ff + Fr) + [0, H, -(K - m * P["g"] * h), -D]])  # fmt: skip
+    lam, vec = np.linalg.eig(np.linalg.solve(E, A))
+    left = np.linalg.inv(vec)
+    share = [np.sum(np.abs(vec[:2, k] * left[k, :2])) for k in range(4)]
+    return lam[np.argsort(share)[2:]]
+
+
+def operating_stiffness(lin, params):
+    """(C_f, C_r) N/rad at the operating point: each wheel's dFy/dalpha at its trimmed load, slip ratio
+    and slip angle (central differences of the model's outputs in the lateral velocity), summed by axle."""
+    r = ModelChoice.of(params=params).resolve()
+    m, pt = r.model, lin.point
+    x = m.pack_state(pt.state)
+    u = np.array([pt.inputs[n] for n in m.input_names])
+    iy, on = m.state_names.index("y_c_dot"), m.output_names
+
+    def out(dv):
+        xx = x.copy()
+        xx[iy] += dv
+        y = np.array(m.outputs(0, xx, np.zeros(m.nz), u, r.parameters)).ravel()
+        return {n: y[on.index(n)] for n in on}
+
+    hi, lo = out(1e-4), out(-1e-4)
+    C = {i: -(hi[f"Fy{i}"] - lo[f"Fy{i}"]) / (hi[f"alpha{i}"] - lo[f"alpha{i}"]) for i in (1, 2, 3, 4)}
+    return C[1] + C[2], C[3] + C[4], r.values
+
+
 def _single_track(params, speed_kmh, compliance=False):
     r = ModelChoice.of(params=params).resolve()
     C_f, C_r = (float(c) for c in probe_stiffness(r.model, ca.DM(r.parameters)))
@@ -82,6 +140,20 @@ def test_yaw_mode_is_the_single_track_models(speed_kmh, params, compliance):
     f_ref, zeta_ref = _pair(_single_track(params, speed_kmh, compliance))
     assert f_model == pytest.approx(f_ref, rel=0.05)
     assert zeta_model == pytest.approx(zeta_ref, rel=0.05)
+
+
+@pytest.mark.parametrize("speed_kmh", [60, 80, 100, 120])
+def test_the_default_cars_yaw_mode_is_the_single_track_model_with_roll(speed_kmh):
+    """The default car (h 0.55 m, I_xz 60 kg m^2, trails): its roll mode (1.4 Hz) lies in the yaw
+    band, and the single-track model misses the pair by 17-24 %; with the roll it holds to 5 %."""
+    lin = ve.linearise(speed_kmh=speed_kmh)
+    C_f, C_r, P = operating_stiffness(lin, {})
+    f_model, zeta_model = _pair(_yaw_pair(lin.modes()))
+    f_ref, zeta_ref = _pair(roll_track_yaw_pair(P, C_f, C_r, speed_kmh / 3.6))
+    assert f_model == pytest.approx(f_ref, rel=0.05)
+    assert zeta_model == pytest.approx(zeta_ref, rel=0.05)
+    f_plain, _ = _pair(single_track_eigenvalues(P, C_f, C_r, speed_kmh / 3.6, trails=True))
+    assert f_model / f_plain - 1 > 0.1
 
 
 def test_the_default_cars_yaw_mode_couples_with_roll(lin100):

@@ -11,7 +11,14 @@ import numpy as np
 import pytest
 
 import vehicle_eom as ve
-from tests.test_modes import COMPLIANT_CAR, SINGLE_TRACK_CAR, _pair, _yaw_pair, single_track_eigenvalues
+from tests.test_modes import (
+    COMPLIANT_CAR,
+    SINGLE_TRACK_CAR,
+    _pair,
+    _yaw_pair,
+    operating_stiffness,
+    single_track_eigenvalues,
+)
 from vehicle_eom.runtime.app.cli import main
 from vehicle_eom.runtime.choice import ModelChoice
 from vehicle_eom.runtime.studies.steady_turn import CYCLIC
@@ -87,32 +94,12 @@ def test_the_cyclic_coordinates_appear_in_no_row_but_their_own(turn):
     assert A[turn.states.index("y_c"), turn.states.index("psi")] == pytest.approx(turn.point.state["x_c_dot"])
 
 
-def _turn_stiffness(lin, params):
-    """(C_f, C_r) N/rad at the trimmed turn: each wheel's dFy/dalpha at its trimmed load, slip ratio
-    and slip angle (central differences of the model's outputs in the lateral velocity), summed by axle."""
-    r = ModelChoice.of(params=params).resolve()
-    m, pt = r.model, lin.point
-    x = m.pack_state(pt.state)
-    u = np.array([pt.inputs[n] for n in m.input_names])
-    iy, on = m.state_names.index("y_c_dot"), m.output_names
-
-    def out(dv):
-        xx = x.copy()
-        xx[iy] += dv
-        y = np.array(m.outputs(0, xx, np.zeros(m.nz), u, r.parameters)).ravel()
-        return {n: y[on.index(n)] for n in on}
-
-    hi, lo = out(1e-4), out(-1e-4)
-    C = {i: -(hi[f"Fy{i}"] - lo[f"Fy{i}"]) / (hi[f"alpha{i}"] - lo[f"alpha{i}"]) for i in (1, 2, 3, 4)}
-    return C[1] + C[2], C[3] + C[4], r.values
-
-
 @pytest.mark.parametrize("params, trails", [(SINGLE_TRACK_CAR, False), (COMPLIANT_CAR, True)],
                          ids=["single-track car", "trails"])  # fmt: skip
 def test_the_turns_yaw_mode_is_the_single_track_models(params, trails):
     lin = ve.linearise(params=params, **TURN)
-    C_f, C_r, P = _turn_stiffness(lin, params)
-    straight_f, _, _ = _turn_stiffness(ve.linearise(params=params, speed_kmh=72), params)
+    C_f, C_r, P = operating_stiffness(lin, params)
+    straight_f, _, _ = operating_stiffness(ve.linearise(params=params, speed_kmh=72), params)
     assert C_f < 0.9 * straight_f  # the tyres' slope falls with the slip angle: a different operating point
     f_model, zeta_model = _pair(_yaw_pair(lin.modes()))
     f_ref, zeta_ref = _pair(single_track_eigenvalues(P, C_f, C_r, lin.point.speed, trails=trails))
