@@ -567,7 +567,7 @@ def _add_modes_command(sub) -> None:
     mo.add_argument("--speed", type=float, default=None, metavar="KMH", help="speed, km/h (straight alone; a turn "
                     "takes two of --speed, --radius, --lateral-acceleration)")  # fmt: skip
     mo.add_argument("--radius", type=float, default=None, metavar="M", help="radius of a steady left turn, m")
-    mo.add_argument("--lateral-acceleration", type=float, default=None, metavar="MS2",
+    mo.add_argument("--lateral-acceleration", type=float, default=None, metavar="M_S2",
                     help="lateral acceleration V^2/R of a steady left turn, m/s^2")  # fmt: skip
     mo.add_argument("--gear", type=int, default=None, help="gear (default: engine speed nearest 2500 rpm)")
     mo.add_argument("--scenario", default=None, help="scenario whose model choice and [parameters] to use "
