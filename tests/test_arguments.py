@@ -106,6 +106,8 @@ CASES = [
     ("road_model", lambda: ve.road_model("a1-mf", ve.Road.of(kind="split_mu")), "model"),
     ("road_model", lambda: ve.road_model(_model(), {"kind": "bump"}), "road"),
     ("linearise", lambda: ve.linearise(speed_kmh=100.0, gear="5"), "gear"),
+    ("linearise", lambda: ve.linearise(speed_kmh=100.0, radius="100"), "radius"),
+    ("linearise", lambda: ve.linearise(radius=100.0, lateral_acceleration=[4]), "lateral_acceleration"),
     ("vehicles", lambda: ve.vehicles(generated=3), "generated"),
     ("check_vehicles", lambda: ve.check_vehicles(names="paper"), "names"),
     ("check_vehicles", lambda: ve.check_vehicles(out=3), "out"),

@@ -125,3 +125,8 @@ def test_the_command_linearises_a_turn(tmp_path, capsys):
     point = json.loads((tmp_path / "modes.json").read_text())["operating_point"]
     assert point["radius_m"] == pytest.approx(100) and point["lateral_acceleration_m_s2"] == pytest.approx(4)
     assert main(["modes", "--radius", "100", "--out", str(tmp_path)]) == 2
+
+
+def test_a_turn_beyond_the_grip_is_refused():
+    with pytest.raises(ve.SimulationError, match="no steady turn of radius 30 m"):
+        ve.linearise(radius=30, lateral_acceleration=9.5)

@@ -158,14 +158,6 @@ def _indices(names, known, what) -> list[int]:
     return [list(known).index(n) for n in names]
 
 
-def check_speed(speed_kmh) -> float:
-    """``speed_kmh`` as a float if it is a speed above 1 km/h (slip angles need a rolling car)."""
-    if isinstance(speed_kmh, bool) or not (isinstance(speed_kmh, (int, float)) and math.isfinite(speed_kmh)
-                                            and 1.0 <= speed_kmh <= 400.0):  # fmt: skip
-        raise ParameterError(f"--speed (speed_kmh) must be a speed from 1 to 400 km/h, got {speed_kmh!r}")
-    return float(speed_kmh)
-
-
 @checked()
 def linearise(
     scenario=None,

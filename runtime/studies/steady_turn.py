@@ -22,6 +22,8 @@ the steering-wheel angle and the pedal, continued in the yaw rate from the strai
 
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 import numpy as np
 
@@ -38,14 +40,20 @@ STEP_AY = 1.0
 NEWTON_TOL, NEWTON_MAX_ITER = 1e-9, 40
 
 
+def check_speed(speed_kmh) -> float:
+    """``speed_kmh`` as a float if it is a speed above 1 km/h (slip angles need a rolling car)."""
+    if isinstance(speed_kmh, bool) or not (isinstance(speed_kmh, (int, float)) and math.isfinite(speed_kmh)
+                                            and 1.0 <= speed_kmh <= 400.0):  # fmt: skip
+        raise ParameterError(f"--speed (speed_kmh) must be a speed from 1 to 400 km/h, got {speed_kmh!r}")
+    return float(speed_kmh)
+
+
 def turn_of(speed_kmh, radius, lateral_acceleration) -> tuple[float, float, float]:
     """(V in m/s, R in m, a_y in m/s^2) of a turn from any two of them (the third None); a_y = V^2 / R.
 
     A straight run (R and a_y both None, or a_y = 0) has R = inf. ParameterError names the
     argument that is missing, negative or inconsistent.
     """
-    from vehicle_eom.runtime.studies.modes import check_speed
-
     for name, value in (("radius", radius), ("lateral_acceleration", lateral_acceleration)):
         if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
                                   or not np.isfinite(value) or value < 0):  # fmt: skip
@@ -182,4 +190,6 @@ def _newton(f, w, prm):
         except np.linalg.LinAlgError:
             return None
         w = w - dw
+        if np.max(np.abs(dw)) <= 1e-12 * max(1.0, float(np.max(np.abs(w)))):
+            return w  # converged to rounding
     return None
