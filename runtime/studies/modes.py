@@ -89,7 +89,8 @@ class Linearisation:
     """The state-space model x' = A x + B u, y = C x + D u of a variant at an `OperatingPoint`.
 
     x, u and y are deviations from the operating point, in the units of ``state_units``,
-    ``input_units`` and ``output_units`` (SI). ``modes()`` gives the modes of A.
+    ``input_units`` and ``output_units`` (SI); x_c_dot and y_c_dot are the velocity in the
+    heading frame (runtime/studies/steady_turn.py). ``modes()`` gives the modes of A.
     """
 
     A: np.ndarray
