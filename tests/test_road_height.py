@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -17,6 +18,11 @@ from vehicle_eom.runtime.model import load_model
 
 REFERENCE = json.loads((Path(__file__).parent / "data" / "dae_on_the_plane.json").read_text())
 ROAD = [f"{n}{i}" for i in range(1, 5) for n in ("z_road", "sx_road", "sy_road")]
+
+
+def _flat(value) -> np.ndarray:
+    """A CasADi or NumPy value as a flat float array."""
+    return np.asarray(ca.DM(value).full(), float).ravel()
 
 
 def _u(model, names, values, road=None):
@@ -35,8 +41,8 @@ def test_zero_road_inputs_give_the_plane_models_equations(variant):
     p = model.pack_parameters({k: v for k, v in REFERENCE["parameters"].items() if k in model.parameter_names})
     for pt in ref["points"]:
         ode, alg = model.dae(0.0, pt["x"], pt["z"], _u(model, ref["inputs"], pt["u"]), p)
-        np.testing.assert_allclose(np.ravel(ode), pt["ode"], rtol=1e-9, atol=1e-9)
-        np.testing.assert_allclose(np.ravel(alg), pt["alg"], rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(_flat(ode), pt["ode"], rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(_flat(alg), pt["alg"], rtol=1e-9, atol=1e-9)
 
 
 @pytest.mark.parametrize("variant", ["a1-mf", "a1-mf-hop"])
@@ -55,8 +61,8 @@ def test_a_uniform_road_height_equals_the_car_raised_by_it(variant):
         b = model.dae(0.0, raised, pt["z"], _u(model, ref["inputs"], pt["u"], heights), p)
         c = model.dae(0.0, pt["x"], pt["z"], _u(model, ref["inputs"], pt["u"], heights), p)
         for one, two in zip(a, b):
-            np.testing.assert_allclose(np.ravel(two), np.ravel(one), rtol=1e-9, atol=1e-8)
-        assert np.max(np.abs(np.ravel(c[1]) - np.ravel(a[1]))) > 1.0  # the height does act (the forces: alg)
+            np.testing.assert_allclose(_flat(two), _flat(one), rtol=1e-9, atol=1e-8)
+        assert np.max(np.abs(_flat(c[1]) - _flat(a[1]))) > 1.0  # the height does act (the forces: alg)
 
 
 def test_a_road_rising_under_a_wheel_compresses_it_at_the_rate_of_its_slope():
@@ -67,8 +73,8 @@ def test_a_road_rising_under_a_wheel_compresses_it_at_the_rate_of_its_slope():
     p = model.pack_parameters({})
     x = np.array(pt["x"])
     v = x[model.state_names.index("x_c_dot")]
-    y0 = np.ravel(model.outputs(0.0, x, pt["z"], _u(model, ref["inputs"], pt["u"]), p))
-    y1 = np.ravel(model.outputs(0.0, x, pt["z"], _u(model, ref["inputs"], pt["u"], {"sx_road1": 0.1}), p))
+    y0 = _flat(model.outputs(0.0, x, pt["z"], _u(model, ref["inputs"], pt["u"]), p))
+    y1 = _flat(model.outputs(0.0, x, pt["z"], _u(model, ref["inputs"], pt["u"], {"sx_road1": 0.1}), p))
     beta = float(dict(zip(model.parameter_names, p))["beta_ok_f"])
     dN = y1[names.index("N1")] - y0[names.index("N1")]
     assert dN == pytest.approx(beta * 0.1 * v, rel=0.05)  # N1 is far from the lift-off clamp here
