@@ -546,6 +546,8 @@ def _add_vehicles_command(sub) -> None:
     ve_.add_argument("--check", action="store_true", help="run the steady-state circular test (ISO 4138) on each car "
                      "(understeer, roll, sideslip gradients) and, with unsprung data, the -hop variant's "
                      "ride modes, against the ranges of passenger cars")  # fmt: skip
+    ve_.add_argument("--full", action="store_true", help="with --check: also the sine with dwell (with and without "
+                     "ESC), braking with ABS from 100 km/h and the fishhook on each car (some minutes)")  # fmt: skip
     ve_.add_argument("--vehicle", action="append", default=None, metavar="NAME",
                      help="with --check: only this car (may be given several times)")  # fmt: skip
     ve_.add_argument("--out", type=Path, default=None, metavar="DIR",
@@ -1154,8 +1156,8 @@ def cmd_vehicles(args) -> int:
             print(f"{name:32s} {path}")
         return 0
     if not args.check:
-        if args.out is not None or args.vehicle:
-            raise ParameterError("--out and --vehicle go with --check (vehicle-eom vehicles --check --out DIR)")
+        if args.out is not None or args.vehicle or args.full:
+            raise ParameterError("--out, --vehicle and --full go with --check (vehicle-eom vehicles --check --out DIR)")
         from vehicle_eom.runtime.inputs.vehicles import vehicles
 
         print(vehicles())
@@ -1163,11 +1165,11 @@ def cmd_vehicles(args) -> int:
     from vehicle_eom.runtime.studies.vehicle_check import check_vehicles
 
     t0 = time.perf_counter()
-    result = check_vehicles(args.vehicle, out=args.out, compiled=not args.interpreted)
+    result = check_vehicles(args.vehicle, out=args.out, full=args.full, compiled=not args.interpreted)
     print(result.markdown(), end="")
     print(result)
-    if args.out is not None:
-        print(f"wrote {args.out}/vehicles.md, {args.out}/vehicles.json ({time.perf_counter() - t0:.1f} s)")
+    took = f"{time.perf_counter() - t0:.1f} s"
+    print(f"wrote {args.out}/vehicles.md, {args.out}/vehicles.json ({took})" if args.out is not None else took)
     return 0
 
 

@@ -4,9 +4,10 @@
 handling.py) on every car (or the ones named): its understeer, roll and sideslip gradients.
 A car with unsprung data (an unsprung mass m_u_f in its [parameters] or [unsprung]) is also
 linearised on the -hop variant (`ve.linearise(speed_kmh=RIDE_SPEED_KMH, variant=RIDE_VARIANT).modes()`,
-which takes the car's `hop_parameters` over its [parameters]): the body's two heave/pitch modes and the four wheel hops, the
-lowest and highest frequency of each. Each figure is compared with the range of its class
-(`RANGES`). The result is the README's
+which takes the car's `hop_parameters` over its [parameters]): the body's two heave/pitch modes
+and the four wheel hops, the lowest and highest frequency of each. Each figure is compared with the range of its class
+(`RANGES`). With ``full=True`` each car also runs the sine with dwell, braking with ABS and the
+fishhook (runtime/studies/vehicle_procedures.py, its ranges joined to `RANGES`). The result is the README's
 "Vehicles" table (`VehicleChecks.markdown`); ``vehicle-eom vehicles --check --out DIR``
 writes it to DIR/vehicles.md and DIR/vehicles.json.
 """
@@ -19,6 +20,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from vehicle_eom.runtime.arguments import checked
+from vehicle_eom.runtime.studies.vehicle_procedures import (
+    PROCEDURE_RANGES,
+    procedure_cells,
+    procedure_figures,
+    procedure_headings,
+)
 
 #: KPI -> (low, high) of passenger cars, deg/g: roll gradient 2-8 (the README's Vehicles section),
 #: understeer gradient positive and of the size road cars are tuned to
@@ -41,6 +48,7 @@ COLUMNS = {"understeer_gradient_deg_per_g": ("understeer gradient (deg/g)", "{:.
            "wheel_hop_low_hz": ("wheel hop (Hz)", "{:.1f}")}  # fmt: skip
 #: a column showing a range low-high: the low KPI -> the high one
 PAIRS = {"body_frequency_low_hz": "body_frequency_high_hz", "wheel_hop_low_hz": "wheel_hop_high_hz"}
+RANGES = {**RANGES, **PROCEDURE_RANGES}  # the procedures' (`check_vehicle(full=True)`)
 
 
 @dataclass(frozen=True)
@@ -88,12 +96,15 @@ class VehicleChecks:
 
         A figure outside its range is marked "(outside)"; one the car has no data for is "-".
         """
+        procedures = procedure_headings(self.checks)  # none unless a check ran them
         head = ["name", "car", "class", "mass (kg)", "wheelbase (m)", *(h for h, _ in COLUMNS.values()), "source",
                 "licence"]  # fmt: skip
+        head[-2:-2] = procedures
         lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for c in self.checks:
             cells = [f"`{c.name}`", c.car, c.vehicle_class, f"{c.mass_kg:.0f}", f"{c.wheelbase_m:.3f}"]
             cells += [_cell(c, key, fmt) for key, (_, fmt) in COLUMNS.items()]
+            cells += procedure_cells(c, procedures)
             lines.append("| " + " | ".join(cells + [c.source, c.licence]) + " |")
         return "\n".join(lines) + "\n"
 
@@ -125,9 +136,10 @@ def ride_frequencies(car, speed_kmh: float = RIDE_SPEED_KMH, variant: str = RIDE
             "wheel_hop_high_hz": max(hops)}  # fmt: skip
 
 
-def check_vehicle(name: str, **model) -> VehicleCheck:
+def check_vehicle(name: str, full: bool = False, **model) -> VehicleCheck:
     """The steady-state circular test (ISO 4138, its default 100 m circle) of the car ``name`` and,
-    for a car with unsprung data, its ride frequencies (`ride_frequencies`)."""
+    for a car with unsprung data, its ride frequencies (`ride_frequencies`); with ``full``, also the
+    sine with dwell, braking with ABS and the fishhook (`vehicle_procedures.procedure_figures`)."""
     from vehicle_eom.runtime.inputs.vehicles import vehicles
     from vehicle_eom.runtime.procedures.handling import steady_state_circular
 
@@ -138,19 +150,22 @@ def check_vehicle(name: str, **model) -> VehicleCheck:
     kpis = {k: float(res.kpis[k]) for k in KPIS}
     if "m_u_f" in car.unsprung or "m_u_f" in car.parameters:
         kpis.update(ride_frequencies(car, **model))
+    if full:
+        kpis.update(procedure_figures(car.key, **model))
     return VehicleCheck(car.key, car.name, car.vehicle_class, row["mass_kg"], row["wheelbase_m"], kpis, car.source,
                         car.licence)  # fmt: skip
 
 
 @checked()
-def check_vehicles(names: list[str] | None = None, out: Path | None = None, **model) -> VehicleChecks:
-    """`check_vehicle` of every car of the library (or of ``names``); with ``out``, write
-    ``out``/vehicles.md (the table) and ``out``/vehicles.json, each whole or not at all."""
+def check_vehicles(names: list[str] | None = None, out: Path | None = None, full: bool = False,
+                   **model) -> VehicleChecks:
+    """`check_vehicle` of every car of the library (or of ``names``), with ``full`` the procedures too;
+    with ``out``, write ``out``/vehicles.md (the table) and ``out``/vehicles.json, each whole or not at all."""
     from vehicle_eom.runtime.files import atomic_write_text, output_path
     from vehicle_eom.runtime.inputs.vehicles import vehicles
 
     names = list(vehicles(model.get("generated"))) if names is None else list(names)
-    result = VehicleChecks(tuple(check_vehicle(n, **model) for n in names))
+    result = VehicleChecks(tuple(check_vehicle(n, full=full, **model) for n in names))
     if out is not None:
         out = output_path(out)
         out.mkdir(parents=True, exist_ok=True)
