@@ -108,6 +108,7 @@ CASES = [
     ("linearise", lambda: ve.linearise(speed_kmh=100.0, gear="5"), "gear"),
     ("linearise", lambda: ve.linearise(speed_kmh=100.0, radius="100"), "radius"),
     ("linearise", lambda: ve.linearise(radius=100.0, lateral_acceleration=[4]), "lateral_acceleration"),
+    ("check_vehicles", lambda: ve.check_vehicles(full="yes"), "full"),
     ("vehicles", lambda: ve.vehicles(generated=3), "generated"),
     ("check_vehicles", lambda: ve.check_vehicles(names="paper"), "names"),
     ("check_vehicles", lambda: ve.check_vehicles(out=3), "out"),

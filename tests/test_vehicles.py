@@ -184,3 +184,89 @@ def test_each_car_checked(name):
     ride = [k for k in c.outside if k in RIDE_KPIS]
     assert bool(ride) == (name in OVERDAMPED_RIDE), (ride, OVERDAMPED_RIDE.get(name))
     assert c.kpis["body_frequency_low_hz"] <= c.kpis["body_frequency_high_hz"] < c.kpis["wheel_hop_high_hz"]
+
+
+def _procedure_figures(**over) -> dict:
+    from vehicle_eom.runtime.studies.vehicle_procedures import PROCEDURE_KPIS
+
+    nan = float("nan")
+    base = dict.fromkeys(PROCEDURE_KPIS, nan)
+    base.update({"swd_passed_esc": True, "swd_ratio_1s_esc": 0.001, "swd_ratio_1_75s_esc": 0.0,
+                 "swd_passed_no_esc": False, "swd_ratio_1s_no_esc": float("inf"), "swd_ratio_1_75s_no_esc": 0.52,
+                 "swd_side_lift_factor_no_esc": 4.5, "braking_stopping_distance_m": 41.31,
+                 "braking_mfdd_m_per_s2": 9.974, "fishhook_passed_esc": True, "fishhook_peak_roll_deg_esc": 7.49,
+                 "fishhook_passed_no_esc": False, "fishhook_wheel_lift_kmh_no_esc": 64.0,
+                 "fishhook_peak_roll_deg_no_esc": 257.8})  # fmt: skip
+    return {**base, **over}
+
+
+def test_table_procedure_columns():
+    """The columns of `check_vehicles(full=True)`: pass/fail with both ratios and where a side lifts, the
+    ABS stop, the fishhook's lift speeds and rolls; "(outside)" after a cell whose figure is; "-" for a car
+    checked without them, and no such columns when no car ran them."""
+    from vehicle_eom.runtime.studies.vehicle_check import VehicleCheck, VehicleChecks
+
+    kpis = {"understeer_gradient_deg_per_g": 1.0, "roll_gradient_deg_per_g": 5.0, "sideslip_gradient_deg_per_g": -2.0}
+    full = VehicleCheck("a", "A", "c", 1000.0, 2.5, {**kpis, **_procedure_figures()}, "s", "MIT")
+    short = VehicleCheck("b", "B", "c", 1000.0, 2.5, kpis, "s", "MIT")
+    assert full.outside == ["fishhook_passed_no_esc"]
+    head, _, row, other = VehicleChecks((full, short)).markdown().splitlines()
+    assert "| sine with dwell, ESC (ratio 1 s / 1.75 s) | sine with dwell, no ESC (ratio 1 s / 1.75 s) |" in head
+    assert head.endswith("| fishhook peak roll, ESC / no ESC (deg) | source | licence |")
+    assert ("| pass 0.00 / 0.00 | fail ∞ / 0.52, side lifts from 4.5 A | 41.3 | 9.97 | none / 64 (outside) "
+            "| 7.5 / 257.8 (outside) | s | MIT |") in row
+    assert other.endswith("| -2.00 | - | - | - | - | - | - | - | - | s | MIT |")
+    slow = VehicleCheck("c", "C", "c", 1000.0, 2.5, {**kpis, **_procedure_figures(
+        swd_passed_esc=False, braking_mfdd_m_per_s2=7.2, braking_stopping_distance_m=55.0)}, "s", "MIT")  # fmt: skip
+    assert set(slow.outside) == {"swd_passed_esc", "braking_mfdd_m_per_s2", "braking_stopping_distance_m",
+                                 "fishhook_passed_no_esc"}  # fmt: skip
+    assert "| fail 0.00 / 0.00 (outside) |" in VehicleChecks((slow,)).markdown()
+    assert "sine with dwell" not in VehicleChecks((short,)).markdown()
+
+
+#: cars with a procedure figure outside the range of passenger cars, and why (the README's "Vehicles" section)
+PROCEDURES_OUTSIDE = {
+    "commonroad_bmw320i": ({"swd_passed_esc", "fishhook_passed_esc", "fishhook_passed_no_esc"},
+                           "t/2h 1.20 over (1 + roll gradient) is 1.03 g, below the tyre's mu 1.05: a side lifts"),
+    "commonroad_ford_escort": ({"fishhook_passed_esc", "fishhook_passed_no_esc"},
+                               "t/2h 1.26: 1.09 g quasi-static, within the roll overshoot of mu 1.05"),
+    "commonroad_vw_vanagon": ({"swd_passed_esc", "fishhook_passed_esc", "fishhook_passed_no_esc"},
+                              "a van: t/2h 1.04 over (1 + roll gradient) is 0.94 g, below the tyre's mu 1.05"),
+    "chrono_vw_microbus": ({"fishhook_passed_esc", "fishhook_passed_no_esc"},
+                           "the near-rigid front bar (77 % of the roll stiffness) lifts the inner front wheel first"),
+}  # fmt: skip
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(ve.vehicles()))
+def test_each_car_through_the_procedures(name):
+    """Sine with dwell, ABS stop and fishhook on each car (`procedure_figures`): inside `PROCEDURE_RANGES`
+    but the figures of PROCEDURES_OUTSIDE, which must lie outside (strict both ways). Independent of
+    the ranges: the MFDD at most the friction's mu g (and at least 0.8 of it), the stop the distance
+    v^2 / 2 MFDD plus the brake's 0.2 s rise within 10 %, a side lifts in the sine with dwell only on
+    a car it lifts in the fishhook, and a car that lifts no side rolls less than 15 deg."""
+    from vehicle_eom.runtime.procedures.common import vehicle
+    from vehicle_eom.runtime.studies.vehicle_procedures import PROCEDURE_RANGES, procedure_figures
+
+    k = procedure_figures(name, compiled=True)
+    expected, why = PROCEDURES_OUTSIDE.get(name, (set(), ""))
+    for key, (low, high) in PROCEDURE_RANGES.items():
+        inside = low <= float(k[key]) <= high
+        assert inside == (key not in expected), (key, k[key], why)
+    P = vehicle(vehicle=name).values
+    v0 = 100.0 / 3.6
+    assert 0.8 * P["mu"] * P["g"] <= k["braking_mfdd_m_per_s2"] <= 1.01 * P["mu"] * P["g"]
+    s_estimate = v0**2 / (2 * k["braking_mfdd_m_per_s2"]) + v0 * 0.2 / 2
+    assert k["braking_stopping_distance_m"] == pytest.approx(s_estimate, rel=0.1)
+    lifts = not (k["fishhook_passed_esc"] and k["fishhook_passed_no_esc"])
+    swd_lifts = any(k[f"swd_side_lift_factor_{r}"] == k[f"swd_side_lift_factor_{r}"] for r in ("esc", "no_esc"))
+    assert lifts or not swd_lifts
+    if not lifts:
+        assert max(k["fishhook_peak_roll_deg_esc"], k["fishhook_peak_roll_deg_no_esc"]) < 15.0
+
+
+def test_cli_full_goes_with_check(capsys):
+    from vehicle_eom.runtime.app.cli import main
+
+    assert main(["vehicles", "--full"]) != 0
+    assert "--full go with --check" in capsys.readouterr().err
