@@ -191,7 +191,7 @@ def _procedure_figures(**over) -> dict:
 
     nan = float("nan")
     base = dict.fromkeys(PROCEDURE_KPIS, nan)
-    base.update({"swd_passed_esc": True, "swd_ratio_1s_esc": 0.001, "swd_ratio_1_75s_esc": 0.0,
+    base.update({"swd_passed_esc": True, "swd_ratio_1s_esc": -0.0003, "swd_ratio_1_75s_esc": 0.0,
                  "swd_passed_no_esc": False, "swd_ratio_1s_no_esc": float("inf"), "swd_ratio_1_75s_no_esc": 0.52,
                  "swd_side_lift_factor_no_esc": 4.5, "braking_stopping_distance_m": 41.31,
                  "braking_mfdd_m_per_s2": 9.974, "fishhook_passed_esc": True, "fishhook_peak_roll_deg_esc": 7.49,
@@ -231,7 +231,7 @@ PROCEDURES_OUTSIDE = {
     "commonroad_ford_escort": ({"fishhook_passed_esc", "fishhook_passed_no_esc"},
                                "t/2h 1.26: 1.09 g quasi-static, within the roll overshoot of mu 1.05"),
     "commonroad_vw_vanagon": ({"swd_passed_esc", "fishhook_passed_esc", "fishhook_passed_no_esc"},
-                              "a van: t/2h 1.04 over (1 + roll gradient) is 0.94 g, below the tyre's mu 1.05"),
+                              "a van: t/2h 1.04 over (1 + roll gradient) is 0.935 g, below the tyre's mu 1.05"),
     "chrono_vw_microbus": ({"fishhook_passed_esc", "fishhook_passed_no_esc"},
                            "the near-rigid front bar (77 % of the roll stiffness) lifts the inner front wheel first"),
 }  # fmt: skip
@@ -270,3 +270,44 @@ def test_cli_full_goes_with_check(capsys):
 
     assert main(["vehicles", "--full"]) != 0
     assert "--full go with --check" in capsys.readouterr().err
+
+
+def _slow_steer_lifts(name: str, params: dict | None = None) -> dict:
+    """A slowly increasing steer (13.5 deg/s, 60 km/h held) on the car ``name``: {wheel: a_y in g at
+    which it first falls below 1 % of its static load}, and "side": the a_y at which both wheels of
+    a side do (None: never), "peak": the largest a_y before that."""
+    import numpy as np
+
+    from vehicle_eom.runtime.driver import ClosedLoop, gear_for_speed
+    from vehicle_eom.runtime.inputs.maneuvers import Constant, Ramp
+    from vehicle_eom.runtime.procedures.common import run, vehicle
+    from vehicle_eom.runtime.procedures.rollover import LIFT, static_loads
+
+    car = vehicle(vehicle=name, compiled=True, **({"params": params} if params else {}))
+    v = 60.0 / 3.6
+    inputs = {"gear": Constant(gear_for_speed(car.values, v)), "v_ref": Constant(v),
+              "delta_sw": Ramp(1.0, 31.0, 0.0, np.radians(13.5 * 30.0))}  # fmt: skip
+    sol = run(car, ClosedLoop(path=None, speed_control=True), inputs, 31.0, v, dt=0.02, throw=False)
+    ay = np.abs(sol["ay_b"]) / car.values["g"]
+    off = {i: sol[f"N{i}"] < LIFT * n for i, n in static_loads(car.values).items()}
+    side = (off[1] & off[3]) | (off[2] & off[4])
+    k = int(np.argmax(side)) if side.any() else len(ay)
+    out = {i: float(ay[int(np.argmax(o))]) for i, o in off.items() if o[:k + 1].any()}
+    return {**out, "side": float(ay[k]) if k < len(ay) else None, "peak": float(np.max(ay[:k])), "mu": car.values["mu"]}
+
+
+@pytest.mark.slow
+def test_why_a_side_lifts():
+    """The causes the README gives for the fishhook's lifts: the BMW 320i and the Vanagon tip up in
+    a slowly increasing steer below their tyres' mu (t/2h 1.20 and 1.04); the microbus's inner front
+    wheel lifts first (its front bar: 77 % of the roll stiffness) and its side below its mu 0.83,
+    while with a quarter of that bar no wheel lifts up to its grip limit."""
+    for name in ("commonroad_bmw320i", "commonroad_vw_vanagon"):
+        lifts = _slow_steer_lifts(name)
+        assert lifts["side"] is not None and lifts["side"] < lifts["mu"], (name, lifts)
+    bus = _slow_steer_lifts("chrono_vw_microbus")
+    assert bus["side"] is not None and bus["side"] < bus["mu"], bus
+    inner_front = min(v for w, v in bus.items() if w in (1, 2))
+    assert inner_front < min(v for w, v in bus.items() if w in (3, 4)) and inner_front < 0.9 * bus["side"], bus
+    softer = _slow_steer_lifts("chrono_vw_microbus", {"k_arb_f": 20000.0})
+    assert softer["side"] is None and not {1, 2, 3, 4} & set(softer), softer

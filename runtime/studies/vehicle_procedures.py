@@ -44,9 +44,13 @@ RUNS = ("esc", "no_esc")
 
 
 def _number(value: float, fmt: str) -> str:
+    """``value`` by ``fmt``; ``-`` for NaN, ``∞`` for an infinite ratio (a run that ended early), no sign on a zero."""
     if math.isnan(value):
         return "-"
-    return "∞" if math.isinf(value) else fmt.format(value)
+    if math.isinf(value):
+        return "∞"
+    text = fmt.format(value)
+    return text[1:] if text.startswith("-") and float(text) == 0 else text
 
 
 def _swd(kpis: dict, key: str) -> str:
