@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 
 import pytest
@@ -222,6 +223,9 @@ def test_table_procedure_columns():
                                  "fishhook_passed_no_esc"}  # fmt: skip
     assert "| fail 0.00 / 0.00 (outside) |" in VehicleChecks((slow,)).markdown()
     assert "sine with dwell" not in VehicleChecks((short,)).markdown()
+    data = json.loads(json.dumps(VehicleChecks((full,)).to_json(), allow_nan=False))  # strict JSON: null for none
+    assert data["vehicles"][0]["fishhook_wheel_lift_kmh_esc"] is None
+    assert data["vehicles"][0]["braking_mfdd_m_per_s2"] == 9.974 and data["ranges"]["swd_passed_esc"] == [1.0, 1.0]
 
 
 #: cars with a procedure figure outside the range of passenger cars, and why (the README's "Vehicles" section)

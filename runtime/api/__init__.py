@@ -24,7 +24,7 @@ The public Python API::
   every workflow takes as ``tir=`` (the mf61 variants);
 - `vehicles`: the vehicle library (a `VehicleTable`: each car's mass, wheelbase, source and
   licence), whose names every workflow takes as ``vehicle=``; `check_vehicles` runs ISO 4138
-  on each car;
+  on each car (``full=True``: also sine with dwell, ABS braking and the fishhook);
 - `Scenario`, `Parameters`, `Solution`, and the exceptions (all derive from `VehicleEOMError`).
 
 This package is the folder runtime/api of the source tree; the implementation lives in

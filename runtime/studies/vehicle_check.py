@@ -109,9 +109,12 @@ class VehicleChecks:
         return "\n".join(lines) + "\n"
 
     def to_json(self) -> dict:
+        """The table as JSON data; a NaN or infinite figure (none, or a run that ended early) is null."""
         return {"ranges": {k: list(v) for k, v in RANGES.items()},
                 "vehicles": [{"name": c.name, "car": c.car, "class": c.vehicle_class, "mass_kg": c.mass_kg,
-                              "wheelbase_m": c.wheelbase_m, **c.kpis, "outside": c.outside, "source": c.source,
+                              "wheelbase_m": c.wheelbase_m,
+                              **{k: v if not isinstance(v, float) or math.isfinite(v) else None
+                                 for k, v in c.kpis.items()}, "outside": c.outside, "source": c.source,
                               "licence": c.licence} for c in self.checks]}  # fmt: skip
 
 
