@@ -6,12 +6,17 @@ sensitivities, fits) runs it unchanged. The driver (the README's "Driver and tes
 procedures"):
 
 - lateral, when a path is given: a preview point at distance L_p = sqrt((v T_p)^2 + L_min^2)
-  ahead on the body's heading; road-wheel command delta = ff kappa L - k e_p with e_p the
-  point's lateral offset from the path less kappa L_p^2 / 2 (the offset a car on the path
-  sees where the path curves), kappa the path curvature there, L the wheelbase and
-  k = 4 zeta^2 L / L_p^2 (the damping zeta of the kinematic single-track model's offset
-  dynamics under this law); the steering wheel follows i_s delta through a neuromuscular
-  lag tau_n (state ``drv_delta_sw``);
+  ahead on the body's heading; road-wheel command delta = ff kappa (L + ff_us K_us v^2) - k e_p
+  with e_p the point's lateral offset from the path less kappa L_p^2 / 2 (the offset a car on
+  the path sees where the path curves), kappa the path curvature there, L the wheelbase,
+  K_us the understeer gradient of the car's own linear single-track model
+  (`chassis.understeer_gradient`, the ESC's) and k = 4 zeta^2 L / L_p^2 (the damping zeta of
+  the kinematic single-track model's offset dynamics under this law). With ff_us = 0 the
+  feedforward is the kinematic steer; with ff_us = 1 it is the linear model's steady-state
+  steer at the path's lateral acceleration v^2 kappa, which the kinematic steer misses by
+  K_us v^2 kappa (a quarter of the steer at 0.7 g and 60 km/h on the default car), an offset
+  the feedback must first build up. The steering wheel follows i_s delta through a
+  neuromuscular lag tau_n (state ``drv_delta_sw``);
 - longitudinal, with speed control: u = K_p (v_ref - v) + I, saturated smoothly to
   s = tanh(u) in [-1, 1]; s > 0 is pedal phi_max s, s < 0 brake M_b,max (-s) (a smooth
   split); dI/dt = K_i (v_ref - v) + (s - u) / T_aw (back-calculation anti-windup; state
@@ -75,6 +80,8 @@ DRIVER_PARAMETERS = (
     DriverParameter("drv_zeta", "-", "driver: damping of the path-offset dynamics the gain is set for", 0.1, 3.0),
     DriverParameter("drv_tau_n", "s", "driver: neuromuscular lag of the steering wheel", 0.01, 1.0),
     DriverParameter("drv_ff", "-", "driver: weight of the path-curvature feedforward (1: kinematic)", 0.0, 2.0),
+    DriverParameter("drv_ff_us", "-", "driver: weight of the understeer K_us v^2 in the feedforward (1: steady state)",
+                    0.0, 2.0),
     DriverParameter("drv_K_p", "s/m", "driver: proportional gain of the speed control", 0.0, 20.0),
     DriverParameter("drv_K_i", "1/m", "driver: integral gain of the speed control", 0.0, 20.0),
     DriverParameter("drv_T_aw", "s", "driver: anti-windup time constant of the speed control", 0.01, 100.0),
@@ -92,7 +99,8 @@ DRIVER_PARAMETERS = (
 def default_driver_parameters(vehicle: dict[str, float]) -> dict[str, float]:
     """Driver gains from the vehicle's parameters.
 
-    Preview 0.6 s (at least 5 m), damping 0.7, lag 0.1 s; the speed loop has a crossover of
+    Preview 0.6 s (at least 5 m), damping 0.7, lag 0.1 s, the kinematic feedforward (drv_ff_us
+    0: on a steady circle the feedback makes up the understeer with a small offset); the speed loop has a crossover of
     about 2 rad/s: K_p = 2 m / F_ref with F_ref the drive force of 200 N m in 3rd gear, and
     K_i = 0.3 K_p per second (a 2 m/s step: 1 % overshoot, 90 % in 1.6 s); full brake is
     the torque that locks all four wheels at mu g. The clutch is half closed 400 rpm above
@@ -109,6 +117,7 @@ def default_driver_parameters(vehicle: dict[str, float]) -> dict[str, float]:
         "drv_zeta": 0.7,
         "drv_tau_n": 0.1,
         "drv_ff": 1.0,
+        "drv_ff_us": 0.0,
         "drv_K_p": kp,
         "drv_K_i": 0.3 * kp,
         "drv_T_aw": 1.0,
@@ -262,6 +271,7 @@ class _DriverLaws:
     e_prev: ca.SX
     command: ca.SX  # the speed control's command s in [-1, 1]
     chassis: dict = field(default_factory=dict)  # the chassis controllers' outputs by name
+    K_us: ca.SX | None = None  # the understeer gradient of the feedforward, when it has one
 
     def vehicle_inputs(self, model: Model, sym: _Symbols):
         return ca.vertcat(*[self.values[n] if n in self.values else sym.U[n] for n in model.input_names])
@@ -284,7 +294,11 @@ def _driver_laws(model: Model, loop: ClosedLoop, sym: _Symbols) -> _DriverLaws:
         # a car on a curved path, heading along it, sees the path curve away by kappa Lp^2 / 2
         # at its preview point: that part of the offset is not an error
         laws.e_prev = e_prev + 0.5 * kappa * Lp**2
-        cmd = P["i_s"] * (D["drv_ff"] * kappa * L - k_lat * laws.e_prev)
+        steer_length = L  # road-wheel angle per unit curvature
+        if loop.path.kind != "straight":  # a straight line has no curvature to steer for
+            laws.K_us = _understeer(model, sym)
+            steer_length = L + D["drv_ff_us"] * laws.K_us * v**2
+        cmd = P["i_s"] * (D["drv_ff"] * kappa * steer_length - k_lat * laws.e_prev)
         laws.ode.append((cmd - XD["drv_delta_sw"]) / D["drv_tau_n"])
         values["delta_sw"] = XD["drv_delta_sw"]
     if loop.speed_control:
@@ -318,6 +332,14 @@ def _driver_laws(model: Model, loop: ClosedLoop, sym: _Symbols) -> _DriverLaws:
     return laws
 
 
+def _understeer(model: Model, sym: _Symbols):
+    """K_us (rad s^2/m) of the car's linear single-track model: from the mf or tanh law's own
+    stiffness, another law's read from the model at the static loads (`probe_stiffness`)."""
+    tyre = model.spec.get("tyre", "mf")
+    stiffness = None if tyre in ("mf", "tanh") else probe_stiffness(model, sym.pv)
+    return understeer_gradient(sym.P, tyre, stiffness)
+
+
 def _apply_chassis(model: Model, loop: ClosedLoop, sym: _Symbols, laws: _DriverLaws) -> None:
     """The chassis controllers' changes of the wheels' brake demands and of the pedal (chassis.py)."""
     values, U, P = laws.values, sym.U, sym.P
@@ -329,9 +351,8 @@ def _apply_chassis(model: Model, loop: ClosedLoop, sym: _Symbols, laws: _DriverL
               + vin[f"M_b_{w}"] for i, w in WHEEL_SUFFIX.items()}  # fmt: skip
     tyre = model.spec.get("tyre", "mf")
     K_us = 0 * sym.t
-    if loop.esc:  # another tyre law's stiffnesses read from the model itself
-        stiffness = None if tyre in ("mf", "tanh") else probe_stiffness(model, sym.pv)
-        K_us = understeer_gradient(P, tyre, stiffness)
+    if loop.esc:  # the driver's, when its feedforward has it (one probe of another tyre law)
+        K_us = laws.K_us if laws.K_us is not None else _understeer(model, sym)
     mu_y = tyre_friction(P, tyre)[1] if loop.esc else None
     ch = chassis_laws(loop, K_us, P, sym.D, Y, vin, sym.v, demand, driven_wheels(model), mu_y)
     for i, w in WHEEL_SUFFIX.items():

@@ -85,9 +85,9 @@ PATHS = ("centre", "gates")
 GATE_CLEARANCE = 0.1
 
 
-#: the driver's gains on the gates path (a test driver: short preview, quick hands), under
-#: the car's own drv_* settings
-GATE_DRIVER = {"drv_T_p": 0.3, "drv_zeta": 1.0, "drv_tau_n": 0.05}
+#: the driver's gains on the gates path (a test driver: short preview, quick hands, who steers
+#: for the car's understeer: the feedforward is its steady-state steer), under the car's own drv_* settings
+GATE_DRIVER = {"drv_T_p": 0.3, "drv_zeta": 1.0, "drv_tau_n": 0.05, "drv_ff_us": 1.0}
 
 
 def driver_path(course: LaneChange, path: str, width: float, front: float, rear: float) -> DriverPath:
