@@ -3,8 +3,10 @@ and the ISO 3888-2 procedure that drives it."""
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import pytest
+from scipy.optimize import linprog
 
 import vehicle_eom as ve
 from vehicle_eom.runtime.driver.gates import gate_path
@@ -28,6 +30,53 @@ def _lanes_3888_1(w: float, lead: float) -> list[tuple[float, float, float, floa
     return [(lead, lead + 15.0, -w1 / 2, w1 / 2),
             (lead + 45.0, lead + 70.0, w1 / 2 + 1.0, w1 / 2 + 1.0 + w3),
             (lead + 95.0, lead + 110.0, -w5 / 2, w5 / 2)]  # fmt: skip
+
+
+def _least_curvature(w: float, lead: float, step: float = 0.25) -> float:
+    """The least peak |y''| (1/m) of any centre-of-mass path y(x) through ISO 3888-2's cones for a
+    body of width ``w``, by a linear programme on a grid (independent of gates.py and of IPOPT).
+
+    Necessary for a body that touches no cone: where the centre of mass passes a cone pair's x,
+    the body's section there (at least ``w`` wide, centred on the centre of mass) lies between
+    the cones. The car starts at x = 0, y = 0, heading +x. On the grid, |y''| <= k gives
+    |y[i-1] - 2 y[i] + y[i+1]| <= k h^2 and |y[1] - y[0]| <= k h^2 / 2, so the programme's k is
+    a lower bound of the continuous path's peak curvature (to the slope's factor (1 + y'^2)^1.5).
+    """
+    lanes = _lanes_3888_2(w, lead)
+    n = int(round(lanes[-1][1] / step)) + 1
+    rows = []
+    for i in range(1, n - 1):
+        row = np.zeros(n + 1)
+        row[i - 1 : i + 2], row[-1] = (1.0, -2.0, 1.0), -step**2
+        rows += [row, np.r_[-row[:-1], row[-1]]]
+    for sign in (1.0, -1.0):
+        row = np.zeros(n + 1)
+        row[1], row[-1] = sign, -(step**2) / 2
+        rows.append(row)
+    bounds = [(None, None)] * n + [(0.0, None)]
+    bounds[0] = (0.0, 0.0)
+    for x0, x1, right, left in lanes:
+        for x in (x0, x1):
+            bounds[int(round(x / step))] = (right + w / 2, left - w / 2)
+    res = linprog(np.r_[np.zeros(n), 1.0], A_ub=np.array(rows), b_ub=np.zeros(len(rows)), bounds=bounds,
+                  method="highs")  # fmt: skip
+    assert res.status == 0, res.message
+    return float(res.x[-1])
+
+
+def test_no_path_through_the_iso_3888_2_cones_is_less_curved_than_the_programme_allows(path_1_75):
+    """The gates path is one path through the cones: its peak curvature is at least the least one
+    (`_least_curvature`), and within 1.5 times it (the lanes' clearance and the body's length cost)."""
+    c, path = path_1_75
+    w = c.width
+    x = ca.SX.sym("x")
+    curvature = ca.Function("kappa", [x], [path.offset_curvature(x, 0.0)[1]]).map(1200)
+    kappa = float(np.max(np.abs(curvature(np.linspace(0.0, c.sections["lane5"][1], 1200)))))
+    least = _least_curvature(w, c.lead)
+    # a circle's worth of check: an S of two arcs over section 2 alone (straight at lane 1's end
+    # and lane 3's start, offset 1 m + w) needs 4 (1 + w) / 13.5^2, far more: the path turns inside the lanes
+    assert least < kappa < 1.5 * least, (least, kappa)
+    assert least < 0.5 * 4 * (1 + w) / 13.5**2
 
 
 @pytest.mark.parametrize(("course", "lanes", "width"), [
@@ -54,11 +103,16 @@ def test_the_gates_path_keeps_half_the_width_and_the_clearance_from_every_cone_l
     assert max(used) > 0.5, used
 
 
-def test_the_gates_path_is_smoother_than_the_lane_centres():
+@pytest.fixture(scope="module")
+def path_1_75():
+    """(course, gates path) of ISO 3888-2 for a body 1.75 m wide, 2.0 m ahead of and 2.4 m behind its centre of mass."""
+    c = ObstacleAvoidance(width=1.75)
+    return c, gate_path(c, 1.75, front=2.0, rear=2.4)
+
+
+def test_the_gates_path_is_smoother_than_the_lane_centres(path_1_75):
     """Its largest curvature is below the lane centres' (cosine transitions between the centres)."""
-    w = 1.75
-    c = ObstacleAvoidance(width=w)
-    path = gate_path(c, w, front=2.0, rear=2.4)
+    c, path = path_1_75
     xs = np.linspace(0.0, c.sections["lane5"][1], 600)
     k_gates = max(abs(float(path.profile(x)[2])) for x in xs)
     xc, yc = c.centre_line(c.sections["lane5"][1], n=6001)
@@ -81,13 +135,26 @@ def test_an_unknown_driver_path_is_refused_with_the_choices():
 
 
 @pytest.mark.slow
-def test_the_default_car_passes_iso_3888_2_at_40_kmh_and_fails_faster():
-    """On the gates path the default car passes at 40 km/h (the lane centres do not) and its
-    largest passing speed lies inside the search, so a faster entry fails."""
+def test_the_default_car_passes_iso_3888_2_from_40_to_above_60_kmh_within_its_tyres():
+    """On the gates path the default car passes at 40 km/h (the lane centres do not) and up to
+    above 60 km/h, and fails faster. Its largest passing run is within what the tyres give: the
+    least curvature of any path through the cones (`_least_curvature`) at the run's lowest speed
+    in the course needs no more than mu g."""
     res = ve.procedures.obstacle_avoidance(speed_kmh=40.0, bisection=(40.0, 100.0), tolerance_kmh=2.0)
     k = res.kpis
     assert k["passed_no_esc"] and k["passed_esc"], k
     for key in ("no_esc", "esc"):
-        assert 50.0 <= k[f"max_passed_speed_kmh_{key}"] < 98.0, k
+        assert 60.0 <= k[f"max_passed_speed_kmh_{key}"] < 98.0, k
+    best = k["max_passed_speed_kmh_no_esc"]
+    fastest = ve.procedures.obstacle_avoidance(speed_kmh=best, bisection=(40.0, 41.0))
+    assert fastest.kpis["passed_no_esc"], fastest.kpis
+    sol, course = fastest.runs["without ESC"], fastest.data["path"]
+    x = sol.state("x_c")
+    inside = (x >= course.sections["lane1"][0]) & (x <= course.sections["lane5"][1])
+    v_low = float(np.min(sol["v"][inside]))
+    slope = float(np.max(np.abs(np.tan(sol.state("psi")[inside] + sol["beta"][inside]))))
+    P = ve.ModelChoice().resolve().values
+    least = _least_curvature(course.width, course.lead) / (1 + slope**2) ** 1.5
+    assert v_low**2 * least <= P["mu"] * P["g"], (v_low, least)
     centre = ve.procedures.obstacle_avoidance(speed_kmh=40.0, bisection=(40.0, 41.0), path="centre").kpis
     assert not centre["passed_no_esc"], centre
