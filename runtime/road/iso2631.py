@@ -60,11 +60,19 @@ def weight(signal, fs: float, weighting: str = "Wk") -> np.ndarray:
     analogue filter, as second-order sections (fs well above 200 Hz keeps the band limit's shape)."""
     from scipy import signal as sig
 
+    return sig.sosfilt(sections(weighting, fs), np.asarray(signal, float))
+
+
+def sections(weighting: str, fs: float) -> np.ndarray:
+    """The second-order sections (rows b0 b1 b2 1 a1 a2) of ``weighting`` at ``fs`` Hz that `weight`
+    runs: the bilinear transform of the analogue filter."""
+    from scipy import signal as sig
+
     if not (isinstance(fs, (int, float)) and fs > 0):
         raise ParameterError(f"fs must be a positive sampling rate in Hz, got {fs!r}")
     num, den = analogue(weighting)
     b, a = sig.bilinear(num, den, fs)
-    return sig.sosfilt(sig.tf2sos(b, a), np.asarray(signal, float))
+    return sig.tf2sos(b, a)
 
 
 def weighted_rms(signal, fs: float, weighting: str = "Wk") -> float:

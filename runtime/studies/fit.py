@@ -62,9 +62,11 @@ def _differentiable(sim: Simulator) -> Simulator:
 
 
 def trajectory_function(
-    sim: Simulator, exp: Experiment, p_nominal: np.ndarray, free: list[str], allow_compiled: bool = False
+    sim: Simulator, exp: Experiment, p_nominal: np.ndarray, free: list[str], allow_compiled: bool = False,
+    states: tuple[str, ...] = (),
 ) -> ca.Function:
-    """Function(p_free) -> model signals at the measurement times, stacked by signal.
+    """Function(p_free) -> model signals at the measurement times, stacked by signal, then the
+    ``states`` named (e.g. ``z_c_dot``, which no output holds) at the same times.
 
     The simulator is replaced by its full-Newton-matrix twin (`_differentiable`) unless
     ``allow_compiled`` (its sensitivities then run as configured, see `local_sensitivities`).
@@ -76,6 +78,11 @@ def trajectory_function(
     # one mapped call (one node in the graph, so its derivatives are built once)
     sel = [m.output_names.index(n) for n in exp.measurement.signals]
     Y = signals_function(m, sel).map("signals_map", "serial", len(t_meas), [3], [])(t_meas[None, :], X, U, p)
+    if states:
+        unknown = [n for n in states if n not in m.state_names]
+        if unknown:
+            raise ParameterError(f"states {unknown} are not states of {m.variant}; name some of {m.state_names}")
+        Y = ca.vertcat(Y, X[[m.state_names.index(n) for n in states], :])
     return ca.Function("trajectory", [pf], [ca.vec(Y.T)], ["p_free"], ["y"])
 
 

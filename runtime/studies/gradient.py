@@ -245,14 +245,95 @@ def gradients(sim: Simulator, scenario, p: np.ndarray, results: list[Result], fr
     (IDAS forward sensitivities, one direction per parameter). ``compiled``: the compiled
     DAE where a C compiler is found, else (or where it fails) the interpreted one.
     """
+    dt = _checked(sim, scenario, dt, method)
+    free = sim.model.check_free(free, used=False)
+    theta = np.asarray(p, float)[[sim.model.parameter_names.index(n) for n in free]]
+
+    def build(run, allow):
+        F = result_function(run, scenario, p, results, free, dt, allow_compiled=allow)
+        # max and min are sample vectors in the graph: the extreme sample is picked at theta
+        return _pick(F, results, np.array(F(theta)).ravel(), theta)[0]
+
+    key = ("gradient", tuple(results))
+    times = result_times(scenario, results, dt)
+    return _differentiate(sim, scenario, p, free, dt, method, compiled, times, build, key, [r.text for r in results])
+
+
+@dataclass(frozen=True)
+class SeriesResults:
+    """Scalar results written as CasADi expressions of whole series of a run on the output grid
+    (0, dt, ..., duration), e.g. a filter, an r.m.s. or a least value over the run.
+
+    ``outputs`` and ``states`` name the series they read; ``expressions(t, series, parameter)``
+    gives one MX scalar per name of ``names``, with ``series[name]`` a (1, len(t)) MX row and
+    ``parameter(name)`` the MX of a model parameter (its free symbol, else its value).
+    ``key``: what else identifies the expressions (the built functions are kept by it).
+    """
+
+    names: tuple[str, ...]
+    outputs: tuple[str, ...]
+    states: tuple[str, ...]
+    expressions: object
+    key: tuple = ()
+
+
+def series_function(sim: Simulator, scenario, p: np.ndarray, series: SeriesResults, free: list[str], dt: float,
+                    allow_compiled: bool = True) -> ca.Function:  # fmt: skip
+    """Function p_free -> the values of ``series`` (`SeriesResults`), one IDAS call per output time."""
+    from vehicle_eom.runtime.studies.fit import Experiment, trajectory_function
+
+    times = output_grid(0.0, scenario.duration, dt, max_rows=MAX_GRADIENT_TIMES)
+    outs = list(series.outputs)
+    meas = Measurement(None, times, {o: 0 * times for o in outs}, {o: 1.0 for o in outs})
+    exp = Experiment(meas, scenario.inputs, scenario.initial_speed)
+    traj = trajectory_function(sim, exp, p, free, allow_compiled=allow_compiled, states=tuple(series.states))
+    pf = traj.mx_in(0)
+    names = outs + list(series.states)
+    Y = ca.reshape(traj(pf), len(times), len(names)).T  # (series, times), t = 0 (the trimmed start) first
+    rows = {n: Y[k, :] for k, n in enumerate(names)}
+    model = sim.model
+
+    def parameter(name):
+        if name in free:
+            return pf[free.index(name)]
+        return ca.MX(float(p[model.parameter_names.index(name)]))
+
+    exprs = list(series.expressions(times, rows, parameter))
+    if len(exprs) != len(series.names):
+        raise ParameterError(f"the series results give {len(exprs)} expressions for {len(series.names)} names")
+    return ca.Function("results", [pf], [ca.vertcat(*exprs)])
+
+
+def series_gradients(sim: Simulator, scenario, p: np.ndarray, series: SeriesResults, free: list[str],
+                     dt: float | None = None, method: str = "adjoint",
+                     compiled: bool = True) -> GradientResult:  # fmt: skip
+    """Values and gradients of the results of ``series`` (`SeriesResults`) with respect to ``free``:
+    one reverse sweep through the run for all of them (``method``, ``compiled``: as `gradients`)."""
+    dt = _checked(sim, scenario, dt, method)
+    free = sim.model.check_free(free, used=False)
+    times = output_grid(0.0, scenario.duration, dt, max_rows=MAX_GRADIENT_TIMES)
+
+    def build(run, allow):
+        return series_function(run, scenario, p, series, free, dt, allow_compiled=allow)
+
+    key = ("series", series.names, series.outputs, series.states, series.key)
+    return _differentiate(sim, scenario, p, free, dt, method, compiled, times, build, key, list(series.names))
+
+
+def _checked(sim, scenario, dt, method) -> float:
+    """The functionals' step, checked with ``method`` before anything is built (a step of 0 s, or of 1e-9 s)."""
     if method not in ("adjoint", "forward"):
         raise ParameterError(f"method must be 'adjoint' or 'forward', got {method!r}")
-    model = sim.model
-    free = model.check_free(free, used=False)
     step = None if dt is not None else spelled("the scenario's [scenario] output_step", "the scenario's output_step")
     dt = scenario.output_step if dt is None else dt
-    # the functionals' grid, checked before anything is built (a step of 0 s, or of 1e-9 s)
     output_grid(0.0, scenario.duration, dt, max_rows=MAX_GRADIENT_TIMES, name=step)
+    return dt
+
+
+def _differentiate(sim, scenario, p, free, dt, method, compiled, times, build, key, names) -> GradientResult:
+    """Values and the Jacobian of ``build(run, allow_compiled)`` (a Function p_free -> values) at p,
+    on the compiled DAE where it works, else shorter IDAS calls, else the interpreted one."""
+    model = sim.model
     idx = [model.parameter_names.index(n) for n in free]
     theta = np.asarray(p, float)[idx]
     t0 = time.perf_counter()
@@ -262,9 +343,7 @@ def gradients(sim: Simulator, scenario, p: np.ndarray, results: list[Result], fr
     # only at the end of a call (seeds at intermediate output times make IDASolveB fail,
     # casadi issue 3104). Long backward calls of this DAE can fail too: then shorter calls
     # (CHUNK_CAP, then a fifth of it), then the interpreted DAE
-    times = result_times(scenario, results, dt)
     chunk = float(np.min(np.diff(times))) if len(times) > 1 else scenario.duration
-    # where IDAS's backward problem still fails: shorter calls, then the interpreted DAE
     caps = sorted({chunk, min(chunk, CHUNK_CAP), min(chunk, CHUNK_CAP / 5)}, reverse=True)
     tries = [(allow, c) for allow in attempts for c in (caps if allow else caps[-1:])]
     from contextlib import nullcontext
@@ -281,7 +360,7 @@ def gradients(sim: Simulator, scenario, p: np.ndarray, results: list[Result], fr
         try:
             # IDAS prints a failed backward problem's inputs; the next try follows
             with interruptible(), why, quiet_stderr() if k + 1 < len(tries) else nullcontext():
-                F, D = _functions(run, scenario, p, results, free, dt, allow, method, theta)
+                F, D = _functions(run, scenario, p, free, dt, allow, method, key, build)
                 values = np.array(F(theta)).ravel()
                 if method == "adjoint":
                     J = np.array(D(theta, values, np.eye(len(values)))).reshape(len(free), len(values)).T
@@ -297,7 +376,6 @@ def gradients(sim: Simulator, scenario, p: np.ndarray, results: list[Result], fr
     plan = sim.plan(scenario.inputs, scenario.duration, dt)
     scale, _ = reference_scales(sim, plan, scenario.initial_speed, np.asarray(p, float), idx)
     scale = np.where(theta != 0, theta, scale)
-    names = [r.text for r in results]
     grads = {n: {f: float(J[i, j]) for j, f in enumerate(free)} for i, n in enumerate(names)}
     normalised = {
         n: {f: float(J[i, j] * scale[j] / (values[i] if values[i] != 0 else 1.0)) for j, f in enumerate(free)}
@@ -310,21 +388,20 @@ def gradients(sim: Simulator, scenario, p: np.ndarray, results: list[Result], fr
                           seconds, units, reference)  # fmt: skip
 
 
-def _functions(run, scenario, p, results, free, dt, allow, method, theta):
-    """The results Function and its reverse (adjoint) or forward derivative, built once per
-    simulator (kept by it, `Simulator.kept`), inputs, results, parameter values and method
-    (CasADi builds its adjoint integrators when the derivative is made: most of a first call)."""
-    key = ("gradient", tuple(sorted(scenario.inputs.items())), scenario.duration, scenario.initial_speed,
-           tuple(results), tuple(free), dt, allow, method, np.asarray(p, float).tobytes())  # fmt: skip
+def _functions(run, scenario, p, free, dt, allow, method, key, build):
+    """The results Function (``build(run, allow)``) and its reverse (adjoint) or forward derivative, built
+    once per simulator (kept by it, `Simulator.kept`), inputs, results (``key``), parameter
+    values and method (CasADi builds its adjoint integrators when the derivative is made: most
+    of a first call)."""
+    key = (key, tuple(sorted(scenario.inputs.items())), scenario.duration, scenario.initial_speed,
+           tuple(free), dt, allow, method, np.asarray(p, float).tobytes())  # fmt: skip
 
-    def build():
-        F = result_function(run, scenario, p, results, free, dt, allow_compiled=allow)
-        # max and min are sample vectors in the graph: the extreme sample is picked at theta
-        F, values = _pick(F, results, np.array(F(theta)).ravel(), theta)
-        D = F.reverse(len(values)) if method == "adjoint" else F.forward(len(free))
+    def made():
+        F = build(run, allow)
+        D = F.reverse(F.size1_out(0)) if method == "adjoint" else F.forward(len(free))
         return F, D
 
-    return run.kept(key, build)
+    return run.kept(key, made)
 
 
 def _pick(F: ca.Function, results: list[Result], values: np.ndarray, theta):
