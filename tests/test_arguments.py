@@ -95,6 +95,8 @@ CASES = [
     ("procedures.split_mu_braking", lambda: ve.procedures.split_mu_braking(mu_left="0.8"), "mu_left"),
     ("procedures.ride", lambda: ve.procedures.ride(speed_kmh="72"), "speed_kmh"),
     ("procedures.bump", lambda: ve.procedures.bump(height="0.05"), "height"),
+    ("procedures.ride_gradient", lambda: ve.procedures.ride_gradient("res"), "res"),
+    ("procedures.ride_gradient", lambda: ve.procedures.ride_gradient(_result(), kpis="aw_z"), "kpis"),
     ("procedures.obstacle_avoidance", lambda: ve.procedures.obstacle_avoidance(tolerance_kmh=None), "tolerance_kmh"),
     ("procedures.sine_with_dwell", lambda: ve.procedures.sine_with_dwell(compare="no"), "compare"),
     ("linearise", lambda: ve.linearise(speed_kmh="100"), "speed_kmh"),

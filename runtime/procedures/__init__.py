@@ -37,6 +37,7 @@ _LAZY = {
     "obstacle_avoidance": "obstacle",
     "ride": "comfort",
     "bump": "comfort",
+    "ride_gradient": "comfort",
 }
 
 

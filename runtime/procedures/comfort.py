@@ -27,8 +27,8 @@ from vehicle_eom.runtime.driver.closed_loop import gear_for_speed
 from vehicle_eom.runtime.driver.paths import Straight
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.inputs.maneuvers import Constant
-from vehicle_eom.runtime.procedures.common import ProcedureResult, check_range, run, vehicle
-from vehicle_eom.runtime.procedures.record import PROCEDURES
+from vehicle_eom.runtime.procedures.common import ProcedureResult, check_range, kpi_gradient, run, vehicle
+from vehicle_eom.runtime.procedures.record import PROCEDURES, gradient_parameters
 from vehicle_eom.runtime.road.iso8608 import CLASSES
 from vehicle_eom.runtime.road.kinds import ISO8608, Bump
 from vehicle_eom.runtime.studies import ride as ride_study
@@ -71,13 +71,17 @@ def _seat(x_s, y_s, z_s) -> tuple[float, float, float]:
     return tuple(check_range(n, v, -5.0, 5.0, "m") for n, v in (("x_s", x_s), ("y_s", y_s), ("z_s", z_s)))
 
 
-def _drive(car, road_len: float, v: float, feature: float):
-    """The run over ``road_len`` m at ``v`` m/s; the integrator's steps at most a quarter of the time
-    a wheel takes over ``feature`` m (the road's shortest feature), so no step passes over it."""
+def _drive(car, road_len: float, v: float, feature: float, seat) -> tuple:
+    """(the run over ``road_len`` m at ``v`` m/s, what it came from: `ride_gradient` runs it again);
+    the integrator's steps at most a quarter of the time a wheel takes over ``feature`` m (the
+    road's shortest feature), so no step passes over it."""
     P = car.values
     loop = ClosedLoop(path=Straight(), speed_control=True)
     inputs = {"gear": Constant(gear_for_speed(P, v)), "v_ref": Constant(v)}
-    return run(car, loop, inputs, road_len / v, v, dt=STEP, max_step=min(0.25 * feature / v, 0.01))
+    max_step = min(0.25 * feature / v, 0.01)
+    sol = run(car, loop, inputs, road_len / v, v, dt=STEP, max_step=max_step)
+    return sol, {"car": car, "loop": loop, "inputs": inputs, "speed": v, "duration": road_len / v,
+                 "max_step": max_step, "seat": seat}  # fmt: skip
 
 
 @checked()
@@ -100,11 +104,11 @@ def ride(*, road_class: str = "C", speed_kmh: float = 72.0, length: float = 200.
                              f"{least:.0f} m (the KPIs start after {T_SETTLE:g} s)")  # fmt: skip
     road = ISO8608(class_=road_class, length=length + 20.0, seed=int(seed), start=-5.0)
     car = vehicle(**model, road=road)
-    sol = _drive(car, length, v, np.inf)  # a continuous profile: the steps are only capped
+    sol, data = _drive(car, length, v, np.inf, seat)  # a continuous profile: the steps are only capped
     res = ProcedureResult("ride", PROCEDURES["ride"].standard,
                           {"road_class": road_class, "speed_kmh": speed_kmh, "length_m": length, "seed": int(seed),
                            "seat_m": list(seat), "kpis_from_s": T_SETTLE, "variant": car.model.variant},
-                          _kpis(sol, car, seat), runs={"ride": sol})  # fmt: skip
+                          _kpis(sol, car, seat), runs={"ride": sol}, data=data)  # fmt: skip
     res.notes.append(f"ISO 8608 class {road_class} (both tracks, seed {seed}); KPIs from {T_SETTLE:g} s on")
     res.charts["seat_acceleration_psd.png"] = lambda path: ride_study.psd_chart(sol, path, *seat, t_start=T_SETTLE)
     if out is not None:
@@ -127,11 +131,11 @@ def bump(*, height: float = 0.05, length: float = 0.5, speed_kmh: float = 30.0, 
     road = Bump(height=height, length=length, position=start, track="both")
     car = vehicle(**model, road=road)
     travelled = start + length + probe.wheelbase + 2.0 * v  # and 2 s to settle after the rear axle
-    sol = _drive(car, travelled, v, length)
+    sol, data = _drive(car, travelled, v, length, seat)
     res = ProcedureResult("bump", PROCEDURES["bump"].standard,
                           {"height_m": height, "length_m": length, "speed_kmh": speed_kmh, "bump_at_m": start,
                            "seat_m": list(seat), "kpis_from_s": T_SETTLE, "variant": car.model.variant},
-                          _kpis(sol, car, seat), runs={"bump": sol})  # fmt: skip
+                          _kpis(sol, car, seat), runs={"bump": sol}, data=data)  # fmt: skip
     res.notes.append(f"cosine bump {height:g} m high, {length:g} m long across both tracks, {start:g} m ahead")
     res.charts["bump.png"] = lambda path: _bump_chart(path, sol, car, seat)
     if out is not None:
@@ -160,3 +164,42 @@ def _bump_chart(path, sol, car, seat):
     fig.suptitle(f"over a bump at {sol['v'][0] * 3.6:.0f} km/h ({car.model.variant})")
     fig.tight_layout(rect=(0, 0, 1, 0.96))
     fig.savefig(path, dpi=110, format="png")
+
+
+@checked(res=ProcedureResult)
+def ride_gradient(res: ProcedureResult, free: list[str] | None = None, kpis: list[str] | None = None) -> dict:
+    """Gradients of the KPIs of `ride` or `bump` (``res``; all, or those of ``kpis``) with respect
+    to the vehicle's parameters ``free`` (default: every one the variant uses but g, the road
+    slopes and the road's own data ``road_*``, `record.gradient_parameters`).
+
+    The run is repeated as one CasADi graph of the parameters, with the outputs and states the
+    KPIs read on its output grid; the KPI pipeline (the spline to the weighting filters' grid,
+    the ISO 2631-1 filters as their recursion, r.m.s., VDV, DLC, least force, travel) is written
+    on those samples (runtime/studies/ride_graph.py), so one IDAS adjoint sweep gives every
+    KPI's gradient. The least force and the travel's peak: the derivative of the extreme
+    sample (exact unless two samples tie). Returns {kpi: gradient record} (`kpi_gradient`).
+    """
+    from vehicle_eom.runtime.inputs.scenario import Scenario
+    from vehicle_eom.runtime.studies import ride_graph
+    from vehicle_eom.runtime.studies.gradient import SeriesResults, series_gradients
+
+    if res.name not in ("ride", "bump") or "loop" not in res.data:
+        raise ParameterError("ride_gradient: give the result of ride or bump (ve.procedures.ride(...) or .bump(...))")
+    data, car = res.data, res.data["car"]
+    names = tuple(kpis) if kpis else tuple(res.kpis)
+    hop = "z_u1" in car.model.output_names
+    outputs, states = ride_graph.series_needed(names, hop)
+    seat = tuple(data["seat"])
+
+    def expressions(t, series, parameter):
+        return ride_graph.kpi_expressions(t, series, parameter, seat, T_SETTLE, names, hop)
+
+    series = SeriesResults(names, outputs, states, expressions, key=("ride", seat, T_SETTLE, hop))
+    sim, p = car.simulator(data["loop"], data["max_step"])
+    free_names = gradient_parameters(car, free)
+    sc = Scenario(name=res.name, duration=data["duration"], output_step=STEP, initial_speed=data["speed"],
+                  inputs=data["inputs"])  # fmt: skip
+    g = series_gradients(sim, sc, p, series, free_names, dt=STEP)
+    how = f"IDAS adjoints through the run and the KPI pipeline on its samples ({g.method})"
+    return {k: kpi_gradient(k, g.values[k], [g.gradients[k][n] for n in free_names], free_names, car, g.reference,
+                            how) for k in names}  # fmt: skip

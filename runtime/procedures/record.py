@@ -30,11 +30,15 @@ _PACKAGE = "vehicle_eom.runtime.procedures"
 def gradient_parameters(car, free: list[str] | None, settings: bool = False) -> list[str]:
     """The vehicle parameters a KPI gradient is taken to: ``free``, or every one the variant uses
     but g and the road slopes (`public.SETTINGS`, which ``settings=True`` adds), the tyre
-    switches and the tyre coefficients at zero (`public.used_parameters`)."""
+    switches, the tyre coefficients at zero (`public.used_parameters`) and the road's data
+    (``road_*``: a road's profile and friction)."""
     from vehicle_eom.runtime.public import used_parameters
 
-    names = list(free) if free else used_parameters(car.model, settings, car.values)
-    return [n for n in names if not n.startswith("drv_")]
+    if free:
+        return [n for n in free if not n.startswith("drv_")]
+    # the road's own data (its profile's samples, its friction) are the road's, not the car's
+    names = used_parameters(car.model, settings, car.values)
+    return [n for n in names if not n.startswith(("drv_", "road_"))]
 
 
 @dataclass(frozen=True)
@@ -630,15 +634,6 @@ def _ride_kpis() -> dict:
     return out
 
 
-_RIDE_NOT_DIFFERENTIATED = {
-    **{k: "an ISO 2631-1 weighting filter over the run; not differentiated yet (the filter as states of the DAE "
-          "would give the adjoint)" for k in ("aw_x", "aw_y", "aw_z", "vdv_x", "vdv_y", "vdv_z")},
-    **{f"dlc{i}": "a standard deviation over samples; " + _NOT_YET for i in range(1, 5)},
-    **{f"N_min{i}": "a sampled minimum; " + _NOT_YET for i in range(1, 5)},
-    **{f"travel_rms{i}": "an r.m.s. over samples; " + _NOT_YET for i in range(1, 5)},
-    **{f"travel_peak{i}": "a sampled maximum; " + _NOT_YET for i in range(1, 5)},
-}
-
 RIDE = Procedure(
     name="ride",
     standard="ride comfort on an ISO 8608 road (ISO 2631-1 weighted r.m.s. and VDV)",
@@ -646,14 +641,13 @@ RIDE = Procedure(
     "holding line and speed; KPIs from 2 s on at the seat point (default the centre of mass); chart: "
     "the seat acceleration's PSD",
     function=Lazy("comfort", "ride"),
-    gradient=None,
+    gradient=Lazy("comfort", "ride_gradient"),
     kpis=_ride_kpis(),
     options=(
         Option("class", "road_class", "", "C", "ISO 8608 road class A-H", "CLASS", str),
         Option("speed", "speed_kmh", "km/h", 72.0, _SPEED, "KMH"),
         Option("length", "length", "m", 200.0, "length of road driven", "M"),
     ),
-    not_differentiable=_RIDE_NOT_DIFFERENTIATED,
 )
 
 BUMP = Procedure(
@@ -662,14 +656,13 @@ BUMP = Procedure(
     summary="straight at 30 km/h over a cosine bump 0.05 m high, 0.5 m long across both tracks 10 m ahead, the "
     "driver holding line and speed; KPIs from 2 s on; chart: road, heave, seat acceleration, normal loads",
     function=Lazy("comfort", "bump"),
-    gradient=None,
+    gradient=Lazy("comfort", "ride_gradient"),
     kpis=_ride_kpis(),
     options=(
         Option("height", "height", "m", 0.05, "bump height (negative: a dip)", "M"),
         Option("length", "length", "m", 0.5, "bump length along the road", "M"),
         Option("speed", "speed_kmh", "km/h", 30.0, _SPEED, "KMH"),
     ),
-    not_differentiable=_RIDE_NOT_DIFFERENTIATED,
 )
 
 #: command-line name -> record, in the README's order
