@@ -49,6 +49,8 @@ def test_the_table_is_the_only_list_of_procedures():
         "frequency-response",
         "sine-with-dwell",
         "braking",
+        "ride",
+        "bump",
     }
 
 

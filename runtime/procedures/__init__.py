@@ -73,7 +73,8 @@ def save_kpi_gradient(grads: dict, folder) -> list:
     n = len(grads)
     cols = min(n, 2)
     rows = (n + cols - 1) // cols
-    fig, axes = subplots(rows, cols, figsize=(6.5 * cols, 5.5 * rows), squeeze=False)
+    height = 5.5 * rows  # inches
+    fig, axes = subplots(rows, cols, figsize=(6.5 * cols, height), squeeze=False)
     hatched = False
     for ax, grad in zip(axes.ravel(), grads.values()):
         hatched |= draw_bars(ax, grad["normalised"], grad.get("reference_values", {}))
@@ -89,12 +90,12 @@ def save_kpi_gradient(grads: dict, folder) -> list:
     if hatched:
         fig.text(
             0.5,
-            0.01,
+            0.08 / height,  # inches from the bottom, below the last row's axis labels whatever the rows
             "* hatched, below the line: parameters at 0, normalised by a reference value and ranked apart",
             ha="center",
             fontsize=8,
         )
-    fig.tight_layout(rect=(0, 0.04 / rows, 1, 1))
+    fig.tight_layout(rect=(0, 0.3 / height, 1, 1))
     return [path, save_figure(fig, folder / "kpi_gradients.png")]
 
 

@@ -55,7 +55,9 @@ def _times(solution, t_start: float) -> tuple[np.ndarray, np.ndarray]:
     return t, t >= t_start
 
 
-def _fine_grid(t: np.ndarray, t_start: float) -> np.ndarray:
+def fine_grid(t: np.ndarray, t_start: float) -> np.ndarray:
+    """The weighting filters' even grid (s) from ``t_start`` to the end of the run's times ``t``:
+    the run's own step where it is finer than 1 / `WEIGHT_RATE`."""
     dt = float(np.median(np.diff(t)))
     step = min(dt, 1.0 / WEIGHT_RATE)
     return np.arange(t_start, t[-1] + step / 2, step)
@@ -73,7 +75,7 @@ def seat_acceleration(solution, x_s: float = 0.0, y_s: float = 0.0, z_s: float =
     from scipy.interpolate import CubicSpline
 
     t, _ = _times(solution, t_start)
-    tf = _fine_grid(t, t_start)
+    tf = fine_grid(t, t_start)
 
     def spline(name):
         return CubicSpline(t, _signal(solution, name))

@@ -115,7 +115,7 @@ def seat_acceleration(t, series, seat, t_start: float):
     """The seat point's acceleration along the body axes (rows x, y, z) on the weighting filters' grid
     and that grid (s), as `ride.seat_acceleration` from the samples at ``t`` of ``series``
     (ax_b, ay_b, z_c_dot, phi_dot, theta_dot, psi_dot)."""
-    tf = ride_study._fine_grid(np.asarray(t, float), t_start)
+    tf = ride_study.fine_grid(np.asarray(t, float), t_start)
     spline = CubicSplineOperator(t, tf)
     a_c = (spline(series["ax_b"]), spline(series["ay_b"]), spline(series["z_c_dot"], derivative=True))
     rates = [series[n] for n in ("phi_dot", "theta_dot", "psi_dot")]
