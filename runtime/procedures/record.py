@@ -706,10 +706,11 @@ def option_help(flag: str) -> str:
 
 def gradient_help() -> str:
     """The help of ``--gradient``: which KPIs each procedure differentiates."""
-    parts = [f"{p.name}: {', '.join(p.differentiated)}" for p in PROCEDURES.values() if p.differentiated]
+    parts = [f"{p.name}: " + ("every KPI" if len(p.differentiated) == len(p.kpis) else ", ".join(p.differentiated))
+             for p in PROCEDURES.values() if p.differentiated]  # fmt: skip
     none = [p.name for p in PROCEDURES.values() if not p.differentiated]
-    return ("also the KPIs' gradients with respect to every parameter the variant uses but g and the road "
-            "slopes (IDAS adjoints; "
+    return ("also the KPIs' gradients with respect to every parameter the variant uses but g, the road "
+            "slopes and the road's data road_* (IDAS adjoints; "
             + "; ".join(parts) + f"; none of {', '.join(none)}): kpi_gradients.json and kpi_gradients.png")  # fmt: skip
 
 
