@@ -13,7 +13,7 @@ def test_the_records_list_the_ride_kpis_and_the_options():
     for name in ("ride", "bump"):
         record = PROCEDURES[name]
         assert {"aw_z", "vdv_z", "dlc1", "N_min4", "travel_rms1", "travel_peak4"} <= set(record.kpis)
-        assert not record.differentiated and record.why_not_differentiated()
+        assert record.differentiated == tuple(record.kpis) and not record.not_differentiable
     assert [o.flag for o in PROCEDURES["ride"].options] == ["class", "speed", "length"]
     assert PROCEDURES["ride"].options[0].type is str
 

@@ -12,7 +12,8 @@ values at the seat point (x_s, y_s, z_s) (m, body axes from the centre of mass),
 dynamic load coefficient and least contact force per wheel, and the suspension travel's
 r.m.s. and peak about its mean per wheel (the -hop variants: the carriers' travel z_u; the
 lumped variants: the corner's compression over the road). Charts: the seat acceleration's
-PSD (``ride``), the run over the bump (``bump``).
+PSD (``ride``), the run over the bump (``bump``). `ride_gradient`: every KPI's gradient with
+respect to the car's parameters, by one adjoint sweep through the run.
 """
 
 from __future__ import annotations
