@@ -103,10 +103,42 @@ def test_a_new_road_of_a_kind_has_the_same_graph():
     a = road_from_dict({"kind": "iso8608", "class": "C", "length": 200.0, "seed": 1})
     b = road_from_dict({"kind": "iso8608", "class": "D", "length": 200.0, "seed": 2})
     assert a.key() == b.key()
-    f = surface_function(*a.surface().shape)
-    assert f.serialize() == surface_function(*b.surface().shape).serialize()
+    f = surface_function(*a.surface().key())
+    assert f.serialize() == surface_function(*b.surface().key()).serialize()
     assert not np.array_equal(a.surface().data(), b.surface().data())  # the data differ, not the graph
     assert Bump(height=0.1, length=2.0).key() == Bump(height=0.03, length=0.3, position=50.0).key()
+
+
+def test_two_random_profiles_of_one_size_class_share_one_graph_and_the_data_are_not_differentiated():
+    """Roads of different lengths in one size class give one run DAE (the compiled library's key is a
+    sha256 of its serialised graph, runtime/integrate/compiled.py) whose p-Jacobian has no entry in
+    the data's columns; each run's heights are its own road's."""
+    import vehicle_eom as ve
+    from vehicle_eom.runtime.integrate.functions import run_dae
+    from vehicle_eom.runtime.road.compose import road_model, road_parameters
+    from vehicle_eom.runtime.road.kinds import ISO8608
+
+    a, b = ISO8608(class_="C", length=210.0, seed=1), ISO8608(class_="D", length=250.0, seed=2)
+    assert a.surface().shape != b.surface().shape and a.key() == b.key()
+    car = ve.load_model("a1-mf-hop")
+    ma, mb = road_model(car, a), road_model(car, b)
+    fa, fb = run_dae(ma), run_dae(mb)
+    assert fa.serialize() == fb.serialize()
+    n_car = len(car.parameter_names) + 1  # and road_mu_nominal
+    assert ma.parameter_names[n_car] == "road_0"
+    for k in (0, 1):  # ode and alg of the run DAE (t, x, z, p, u) with respect to p
+        assert not any(c >= n_car for c in fa.sparsity_jac(3, k).get_col())
+    J = ma.jac_dae.sparsity_out(2)
+    assert J.shape[1] == len(ma.parameter_names) and not any(c >= n_car for c in J.get_col())
+    assert J.nnz() > 0  # the car's parameters are differentiated
+    for road, m in ((a, ma), (b, mb)):
+        p = m.pack_parameters(road_parameters(road))
+        x = np.zeros(m.nx)
+        x[m.state_names.index("x_c")] = 37.3
+        y = np.array(m.outputs(0.0, x, np.zeros(m.nz), np.zeros(len(m.input_names)), p)).ravel()
+        P = m.defaults()
+        z_fl = y[m.output_names.index("z_road1")]
+        assert z_fl == pytest.approx(float(road.at(37.3 + P["a"], P["t_f"] / 2)["z"]), abs=1e-12)
 
 
 def _run(model, inputs, p, duration=3.0, step=0.05):

@@ -26,7 +26,10 @@ The contact points are the wheel centres' ground projections from the state, x_c
 and yaw psi with the corner positions (a, t_f/2), (a, -t_f/2), (-b, t_r/2), (-b, -t_r/2)
 in the body's heading frame (roll and pitch are left out: a few millimetres). The road's
 data (`Surface.data`) are the composed model's parameters ``road_0`` ... (`road_parameters`),
-so a new road of the same kind and grid size compiles nothing. The outputs gain
+after the car's: a new road of the same kind and grid size class (`Surface.key`) compiles
+nothing, and the DAE's Jacobians with respect to the data are structural zeros (the data are
+read, never differentiated), so derivatives with respect to the car's parameters cost what
+they cost without a road. The outputs gain
 ``z_road1..4`` and ``mu_road1..4`` under the wheels (1 fl, 2 fr, 3 rl, 4 rr).
 
 A model without the road inputs (a model set of one's own without them) takes no road
@@ -100,13 +103,15 @@ def road_model(model: Model, road: Road) -> Model:
     set_here = ([f"mu_{w}" for w in WHEELS] if friction else []) + (height_inputs if relief else [])
     new_u = [n for n in un if n not in set_here]
     t, x, z = ca.SX.sym("t"), ca.SX.sym("x", model.nx), ca.SX.sym("z", model.nz)
-    u, p = ca.SX.sym("u", len(new_u)), ca.SX.sym("p", len(pn) + len(extra_p))
-    P = {n: p[k] for k, n in enumerate(pn)}
-    E = {n: p[len(pn) + k] for k, n in enumerate(extra_p)}
+    # the car's parameters and road_mu_nominal, then the road's data: the data's Jacobian
+    # columns are structural zeros (surface.py), so they are not differentiated at all
+    u, p_car, dvec = ca.SX.sym("u", len(new_u)), ca.SX.sym("p", len(pn) + 1), ca.SX.sym("road", len(data))
+    p = ca.vertcat(p_car, dvec)
+    P = {n: p_car[k] for k, n in enumerate(pn)}
+    E = {"road_mu_nominal": p_car[len(pn)]}
     U = {n: u[k] for k, n in enumerate(new_u)}
     X = {n: x[k] for k, n in enumerate(model.state_names)}
-    dvec = ca.vertcat(*[E[n] for n in data])
-    f = surface_function(*surface.shape)
+    f = surface_function(*surface.key())
     at = [f(ca.vertcat(px, py), dvec) for px, py in wheel_points(X, P)]
     cog = f(ca.vertcat(X["x_c"], X["y_c"]), dvec)
     mu_nom = _nominal(model, P, E)
@@ -128,8 +133,12 @@ def road_model(model: Model, road: Road) -> Model:
     steady = None
     if model.steady is not None:
         steady = ca.Function("steady", args, [model.steady(t, x, z, uv, pv)], names, ["res"])
-    jac = ca.Function("jac_dae", args, [ca.jacobian(ode, x), ca.jacobian(ode, z), ca.jacobian(ode, p),
-                                        ca.jacobian(alg, x), ca.jacobian(alg, z), ca.jacobian(alg, p)],
+
+    def by_p(e):  # the data's columns: structural zeros
+        return ca.horzcat(ca.jacobian(e, p_car), ca.SX(e.numel(), len(data)))
+
+    jac = ca.Function("jac_dae", args, [ca.jacobian(ode, x), ca.jacobian(ode, z), by_p(ode),
+                                        ca.jacobian(alg, x), ca.jacobian(alg, z), by_p(alg)],
                       names, list(model.jac_dae.name_out()))  # fmt: skip
     variant, manifest = _manifest(model, road, new_u, extra_p, data)
     # a vehicle on a road is still the vehicle that a driver or the chassis controllers compose with

@@ -11,9 +11,18 @@ coefficients mu on a grid of ``nx`` x ``ny`` points, x from ``x0`` in steps ``dx
 - beyond the grid the nearest edge's values hold (flat beyond its ends).
 
 The CasADi side is built over the grid's index, so the graph depends only on the grid's
-size (`Surface.key`): the grid's origin, steps, heights' B-spline coefficients and
-frictions are one data vector (`Surface.data`), an argument of `surface_function`, never
-constants in the graph. A new road of the same kind and grid size compiles nothing.
+size class (`Surface.key`: the number of points along x rounded up to a power of two, at
+least `LEAST_CLASS`, and the number across): the grid's origin, steps, length, heights'
+B-spline coefficients and frictions are one data vector (`Surface.data`, padded to the
+class), an argument of `surface_function`, never constants in the graph. A new road of the
+same kind and size class (a 600 m and a 1 km ISO 8608 road at 0.05 m: 32768 points)
+compiles nothing.
+
+The data are read, not differentiated: the look-ups of the coefficients and frictions
+declare their data argument non-differentiable (CasADi's ``is_diff_in``), so the
+Jacobians with respect to the data are structural zeros, whatever the grid's size. The
+road stays differentiable in the point (x, y): the slopes come from the spline's weights,
+the friction's from the interpolation between the grid's points.
 """
 
 from __future__ import annotations
@@ -25,6 +34,16 @@ import casadi as ca
 import numpy as np
 
 from vehicle_eom.runtime.errors import ParameterError
+
+#: the least size class along x (grid points): the obstacles' 241 points, a flat road's 4, share it
+LEAST_CLASS = 256
+#: the data vector's head: x0, dx, y0, dy and the number of grid points along x
+HEAD = 5
+
+
+def size_class(nx: int) -> int:
+    """The grid points along x a graph is built for: ``nx`` rounded up to a power of two (>= `LEAST_CLASS`)."""
+    return max(LEAST_CLASS, 1 << (int(nx) - 1).bit_length())
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,8 +79,8 @@ class Surface:
         return self.z.shape
 
     def key(self) -> tuple:
-        """What the graph depends on: the grid's size."""
-        return self.shape
+        """What the graph depends on: the grid's size class (`size_class` along x, the points across)."""
+        return size_class(self.shape[0]), self.shape[1]
 
     @property
     def xs(self) -> np.ndarray:
@@ -72,10 +91,15 @@ class Surface:
         return self.y0 + self.dy * np.arange(self.shape[1])
 
     def data(self) -> np.ndarray:
-        """The data vector of `surface_function`: (x0, dx, y0, dy, height coefficients, frictions)."""
-        coeffs = _spline_coefficients(self.z)
-        return np.concatenate([[self.x0, self.dx, self.y0, self.dy], coeffs.ravel(order="F"),
-                               self.mu.ravel(order="F")])  # fmt: skip
+        """The data vector of `surface_function` (`key`): (x0, dx, y0, dy, nx, height coefficients,
+        frictions), the coefficients and frictions padded with zeros to the size class."""
+        nx, ny = self.shape
+        nc, _ = self.key()
+        coeffs, mu = np.zeros((nc + 2, ny)), np.zeros((nc, ny))
+        coeffs[: nx + 2] = _spline_coefficients(self.z)
+        mu[:nx] = self.mu
+        return np.concatenate([[self.x0, self.dx, self.y0, self.dy, nx], coeffs.ravel(order="F"),
+                               mu.ravel(order="F")])  # fmt: skip
 
     def at(self, x, y) -> dict[str, np.ndarray]:
         """Height (m), slopes dz/dx and dz/dy (-) and friction (-) at the points (x, y) (m, arrays).
@@ -104,7 +128,7 @@ class Surface:
 
     def casadi_at(self, x: float, y: float) -> dict[str, float]:
         """`at` of one point through the CasADi function the composed models use."""
-        out = surface_function(*self.shape)([x, y], self.data())
+        out = surface_function(*self.key())([x, y], self.data())
         return {k: float(v) for k, v in zip(("z", "dz_dx", "dz_dy", "mu"), out)}
 
 
@@ -144,40 +168,52 @@ def _basis_slope(t):
 
 
 @lru_cache(maxsize=32)
-def surface_function(nx: int, ny: int) -> ca.Function:
-    """SX Function (xy[2], data) -> (z, dz_dx, dz_dy, mu) at one point, of a grid of nx x ny points.
+def surface_function(nc: int, ny: int) -> ca.Function:
+    """SX Function (xy[2], data) -> (z, dz_dx, dz_dy, mu) at one point, of a grid of size class
+    nc x ny (`Surface.key`; the data's own nx <= nc points along x are used).
 
     The coefficients and frictions are read through CasADi's parametric linear
-    interpolants (at whole indices, where they return the entry itself), so the data are
-    the interpolants' arguments and the graph depends on (nx, ny) alone.
+    interpolants over the grid's indices (at whole indices, where they return the entry
+    itself), so the data are the interpolants' arguments and the graph depends on (nc, ny)
+    alone. The look-ups take no derivative with respect to the data (module docstring).
     """
     q = ca.SX.sym("q", 2)
-    nc = (nx + 2) * ny
-    data = ca.SX.sym("data", 4 + nc + nx * ny)
-    x0, dx, y0, dy = data[0], data[1], data[2], data[3]
-    coeffs, mu_vals = data[4 : 4 + nc], data[4 + nc :]
-    ix = ca.fmin(ca.fmax((q[0] - x0) / dx, 0.0), nx - 1.0)
+    ncoef = (nc + 2) * ny
+    data = ca.SX.sym("data", HEAD + ncoef + nc * ny)
+    read_head = _reader("road_head", HEAD, 2, 2 * HEAD, (False, False))  # the grid too is read, not differentiated
+    head = [read_head(ca.vertcat(k, 0), ca.vertcat(data[:HEAD], data[:HEAD])) for k in range(HEAD)]
+    x0, dx, y0, dy, n = head
+    coeffs, mu_vals = data[HEAD : HEAD + ncoef], data[HEAD + ncoef :]
+    ix = ca.fmin(ca.fmax((q[0] - x0) / dx, 0.0), n - 1.0)
     iy = ca.fmin(ca.fmax((q[1] - y0) / dy, 0.0), ny - 1.0)
-    i = ca.fmin(ca.floor(ix), nx - 2.0)
+    i = ca.fmin(ca.floor(ix), n - 2.0)
     j = ca.fmin(ca.floor(iy), ny - 2.0)
     t, s = ix - i, iy - j
-    look = ca.interpolant("road_coefficients", "linear", [list(map(float, range(nc)))], 1)
+    look = _reader("road_coefficients", nc + 2, ny, ncoef, (False, False))  # piecewise constant in (x, y)
     w = _basis(t)
     dw = _basis_slope(t)
     cols = []
     for jj in (j, j + 1):
-        c = [look(i + k + (nx + 2) * jj, coeffs) for k in range(4)]
+        c = [look(ca.vertcat(i + k, jj), coeffs) for k in range(4)]
         cols.append((sum(wk * ck for wk, ck in zip(w, c)), sum(wk * ck for wk, ck in zip(dw, c))))
     z = (1 - s) * cols[0][0] + s * cols[1][0]
     dz_di = (1 - s) * cols[0][1] + s * cols[1][1]
     dz_dj = cols[1][0] - cols[0][0]
-    inside_x = ca.logic_and(q[0] >= x0, q[0] <= x0 + (nx - 1) * dx)
+    inside_x = ca.logic_and(q[0] >= x0, q[0] <= x0 + (n - 1) * dx)
     inside_y = ca.logic_and(q[1] >= y0, q[1] <= y0 + (ny - 1) * dy)
-    mu_f = ca.interpolant("road_friction", "linear", [list(map(float, range(nx))), list(map(float, range(ny)))], 1)
-    mu = mu_f(ca.vertcat(ix, iy), mu_vals)
+    mu = _reader("road_friction", nc, ny, nc * ny, (True, False))(ca.vertcat(ix, iy), mu_vals)
     return ca.Function("road_point", [q, data], [z, ca.if_else(inside_x, dz_di / dx, 0.0),
                                                  ca.if_else(inside_y, dz_dj / dy, 0.0), mu],
                        ["xy", "data"], ["z", "dz_dx", "dz_dy", "mu"])  # fmt: skip
+
+
+def _reader(name: str, rows: int, cols: int, size: int, diff: tuple[bool, bool]) -> ca.Function:
+    """(index[2], values) -> the linear interpolation of a rows x cols table (column-major) at the
+    index; ``diff``: which of the two arguments is differentiated (CasADi's ``is_diff_in``)."""
+    table = ca.interpolant(name, "linear", [list(map(float, range(rows))), list(map(float, range(cols)))], 1)
+    at, values = ca.SX.sym("at", 2), ca.SX.sym("values", size)
+    return ca.Function(f"{name}_read", [at, values], [table(at, values)], ["at", "values"], ["value"],
+                       {"is_diff_in": list(diff)})  # fmt: skip
 
 
 def even_grid(start: float, end: float, step: float, what: str) -> np.ndarray:
