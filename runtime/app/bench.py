@@ -1,4 +1,4 @@
-"""Benchmarks: ``vehicle-eom bench derive``, ``simulate``, ..., ``startup``, ``tir``.
+"""Benchmarks: ``vehicle-eom bench derive``, ``simulate``, ..., ``startup``, ``tir``, ``road``.
 
 Each prints a table of medians (and JSON with --json). ``simulate`` measures the paper
 scenario (10 s simulated, both approaches) interpreted and compiled (12 DOF, with unsprung
@@ -709,6 +709,49 @@ def bench_tir(repeat: int) -> dict:
     }
 
 
+def bench_road(repeat: int, length: float = 1000.0) -> dict:
+    """The floor of a ride over ``length`` m of ISO 8608 class C on a1-mf-hop, against the compiled
+    paper run (a1-mf) of the same invocation: composing the road, one residual and one Jacobian
+    call of the run DAE (interpreted), the road's data size, and the steps each run needs (the
+    ride's integrator step is capped at 0.01 s, `procedures.comfort`)."""
+    import casadi as ca
+
+    from vehicle_eom.runtime.integrate.functions import run_dae
+    from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
+    from vehicle_eom.runtime.model import load_model
+    from vehicle_eom.runtime.road.compose import road_model, road_parameters
+    from vehicle_eom.runtime.road.kinds import ISO8608
+
+    sc, prepared = _paper_runs()
+    _, model, p, _ = prepared["1"]
+    csim = Simulator(model, SolverOptions(compiled=True))
+    _time_runs(csim, sc, p, 1)
+    rows = {"paper run a1-mf, compiled (10 s simulated)": statistics.median(_time_runs(csim, sc, p, repeat)[0])}
+    counts = _step_counts(csim, sc, p)
+    road = ISO8608(class_="C", length=length, seed=1)
+    car = load_model("a1-mf-hop")
+    t0 = time.perf_counter()
+    rm = road_model(car, road)
+    rows[f"compose a1-mf-hop with {length:g} m of class C (road_model)"] = time.perf_counter() - t0
+    f = run_dae(rm)
+    args = [0.0, np.zeros(rm.nx), np.zeros(rm.nz), rm.pack_parameters(road_parameters(road)),
+            np.zeros(f.size1_in(4))]  # fmt: skip
+    rows["  one residual of its run DAE (interpreted)"] = _median_time(lambda: f(*args), max(repeat, 5))
+    t0 = time.perf_counter()
+    J = f.jacobian()
+    rows["  building the run DAE's Jacobian"] = time.perf_counter() - t0
+    rows["  one Jacobian call (interpreted)"] = _median_time(lambda: J(*args, *[ca.DM.zeros(f.sparsity_out(k).shape)
+                                                                             for k in range(f.n_out())]), repeat)
+    ride_steps = int(np.ceil(length / (72 / 3.6) / 0.01))
+    extra = {"paper_run_steps": counts["steps"], "paper_run_rhs_calls": counts["calls"],
+             "road_data_values": len(road_parameters(road)), "road_size_class": str(road.key()),
+             "ride_least_steps (50 s at max_step 0.01 s)": ride_steps,
+             "ratio_residual_over_paper_run_per_step": rows["  one residual of its run DAE (interpreted)"]
+             / (rows["paper run a1-mf, compiled (10 s simulated)"] / max(counts["steps"], 1))}  # fmt: skip
+    return {"machine": _machine(), "repeat": repeat, "seconds": rows, "extra": extra,
+            "targets": {"compiled ride over 1 km class C / compiled paper run": ("<=", 100.0)}}  # fmt: skip
+
+
 def _print(result: dict) -> None:
     print(f"machine: {result['machine']}; medians of {result['repeat']} runs")
     print(f"{'benchmark':62s} {'median':>12s}")
@@ -748,6 +791,8 @@ def run_bench(what: str, repeat: int | None = None, as_json: bool = False) -> in
         result = bench_startup(repeat or 9)
     elif what == "tir":
         result = bench_tir(repeat or 5)
+    elif what == "road":
+        result = bench_road(repeat or 5)
     else:
         result = bench_simulate(repeat or 7)
     if as_json:

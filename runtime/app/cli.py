@@ -16,7 +16,7 @@ export-fmu       the model as an FMI 2.0 Model Exchange FMU (checked with FMPy)
 tyre             a tyre property file (.tir) alone: its standard charts and tyre.json
 modes            the model linearised at a straight run: state space and modes (modes.json, modes.png)
 calibrate-paper  recalibrate the paper scenario's transient parameters
-bench            benchmarks (derive, simulate, fit, sweep, fmu, procedures, gradient, tir), a table of medians
+bench            benchmarks (derive, simulate, fit, sweep, fmu, procedures, gradient, tir, road), a table of medians
 
 Only derive imports SymPy (lazily), so the other commands start fast.
 """
@@ -531,7 +531,7 @@ def _add_tool_commands(sub) -> None:
     b = sub.add_parser("bench", help="benchmarks; prints a table of medians")
     b.add_argument(
         "what",
-        choices=["derive", "simulate", "fit", "sweep", "fmu", "procedures", "gradient", "startup", "tir"],
+        choices=["derive", "simulate", "fit", "sweep", "fmu", "procedures", "gradient", "startup", "tir", "road"],
         help="which benchmark",
     )
     b.add_argument("--repeat", type=int, default=None, help="repetitions (default per benchmark)")
