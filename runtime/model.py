@@ -58,6 +58,35 @@ def staleness(model_dir: Path, manifest: dict, variant: str | None = None) -> li
     return problems
 
 
+class Names(list):
+    """A read-only list of names whose ``in`` and ``index`` are dictionary lookups."""
+
+    def __init__(self, names=()):
+        super().__init__(names)
+        self._at = {}
+        for k, n in enumerate(self):
+            self._at.setdefault(n, k)
+
+    def __contains__(self, name) -> bool:
+        try:
+            return name in self._at
+        except TypeError:  # an unhashable value is no name
+            return False
+
+    def index(self, name, *bounds) -> int:
+        k = self._at.get(name) if not bounds else None
+        return k if k is not None else super().index(name, *bounds)
+
+    def __reduce__(self):
+        return Names, (list(self),)
+
+    def _read_only(self, *args, **kwargs):
+        raise TypeError("a model's names are read-only; copy them with list(...)")
+
+    append = extend = insert = remove = pop = clear = sort = reverse = _read_only
+    __setitem__ = __delitem__ = __iadd__ = __imul__ = _read_only
+
+
 @dataclass(repr=False)
 class Model:
     """One loaded variant: its CasADi Functions and the names of its packed vectors.
@@ -160,7 +189,14 @@ class Model:
 
     @property
     def parameter_names(self) -> list[str]:
-        return [p["name"] for p in self.manifest["parameters"]]
+        """The parameters' names in the parameter vector's order: one read-only `Names` list, kept
+        while the manifest's parameter list stays the same (a road's data are thousands of
+        parameters, runtime/road/compose.py: membership and ``index`` are lookups, not scans)."""
+        params = self.manifest["parameters"]
+        memo = self.__dict__.get("_parameter_names")
+        if memo is None or memo[0] is not params or memo[1] != len(params):
+            memo = self.__dict__["_parameter_names"] = (params, len(params), Names(p["name"] for p in params))
+        return memo[2]
 
     @property
     def output_names(self) -> list[str]:
@@ -251,13 +287,17 @@ class Model:
     def mass_forcing_function(self) -> ca.Function:
         """(t, x, u, p) -> (M, f), recovered from the DAE residual alg = M z - f (built once)."""
         if self._mf is None:
-            z = ca.SX.sym("z", self.nz)
-            t, x = ca.SX.sym("t"), ca.SX.sym("x", self.nx)
-            u, p = ca.SX.sym("u", len(self.input_names)), ca.SX.sym("p", len(self.parameter_names))
+            S = ca.MX if self.dae.is_a("MXFunction") else ca.SX  # MX: a model on a road (runtime/road/compose.py)
+            z = S.sym("z", self.nz)
+            t, x = S.sym("t"), S.sym("x", self.nx)
+            u, p = S.sym("u", len(self.input_names)), S.sym("p", len(self.parameter_names))
             alg = self.dae(t, x, z, u, p)[1]
-            self._mf = ca.Function(
-                "mass_forcing", [t, x, u, p], [ca.jacobian(alg, z), -ca.substitute(alg, z, ca.SX.zeros(self.nz))]
-            )
+            M, f = ca.jacobian(alg, z), -alg  # alg = M z - f is linear in z: both at z = 0
+            if S is ca.MX:
+                M, f = ca.Function("mf", [t, x, z, u, p], [M, f])(t, x, S.zeros(self.nz), u, p)
+            else:
+                M, f = ca.substitute([M, f], [z], [S.zeros(self.nz)])
+            self._mf = ca.Function("mass_forcing", [t, x, u, p], [M, f])
         return self._mf
 
     def mass_forcing(self, t, x, u, p):

@@ -710,44 +710,66 @@ def bench_tir(repeat: int) -> dict:
 
 
 def bench_road(repeat: int, length: float = 1000.0) -> dict:
-    """The floor of a ride over ``length`` m of ISO 8608 class C on a1-mf-hop, against the compiled
-    paper run (a1-mf) of the same invocation: composing the road, one residual and one Jacobian
-    call of the run DAE (interpreted), the road's data size, and the steps each run needs (the
-    ride's integrator step is capped at 0.01 s, `procedures.comfort`)."""
-    import casadi as ca
+    """A compiled ride over ``length`` m of ISO 8608 class C on a1-mf-hop at 72 km/h (the ride
+    procedure's run, `procedures.comfort`: path-following driver, steps at most 0.01 s) against the
+    compiled paper run (a1-mf) of the same invocation: medians, the steps each needs, their ratio;
+    the road library's build (once), and a second road of the kind (another seed), which must
+    compile nothing (the cache's libraries counted before and after)."""
+    from types import SimpleNamespace
 
-    from vehicle_eom.runtime.integrate.functions import run_dae
+    from vehicle_eom.runtime.driver import ClosedLoop
+    from vehicle_eom.runtime.driver.closed_loop import gear_for_speed
+    from vehicle_eom.runtime.driver.paths import Straight
+    from vehicle_eom.runtime.integrate.compiled import cache_dir
     from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
-    from vehicle_eom.runtime.model import load_model
-    from vehicle_eom.runtime.road.compose import road_model, road_parameters
+    from vehicle_eom.runtime.inputs.maneuvers import Constant
+    from vehicle_eom.runtime.procedures import comfort
+    from vehicle_eom.runtime.procedures.common import vehicle
     from vehicle_eom.runtime.road.kinds import ISO8608
 
     sc, prepared = _paper_runs()
     _, model, p, _ = prepared["1"]
     csim = Simulator(model, SolverOptions(compiled=True))
     _time_runs(csim, sc, p, 1)
-    rows = {"paper run a1-mf, compiled (10 s simulated)": statistics.median(_time_runs(csim, sc, p, repeat)[0])}
+    paper = statistics.median(_time_runs(csim, sc, p, repeat)[0])
     counts = _step_counts(csim, sc, p)
-    road = ISO8608(class_="C", length=length, seed=1)
-    car = load_model("a1-mf-hop")
+    v = 72 / 3.6
+
+    def libraries() -> int:
+        return len(list(cache_dir().glob("*.so")))
+
+    def ride(seed: int) -> tuple:
+        road = ISO8608(class_="C", length=length + 20.0, seed=seed, start=-5.0)
+        car = vehicle(variant="a1-mf-hop", compiled=True, road=road)
+        return car, lambda: comfort._drive(car, length, v, np.inf)
+
+    before = libraries()
     t0 = time.perf_counter()
-    rm = road_model(car, road)
-    rows[f"compose a1-mf-hop with {length:g} m of class C (road_model)"] = time.perf_counter() - t0
-    f = run_dae(rm)
-    args = [0.0, np.zeros(rm.nx), np.zeros(rm.nz), rm.pack_parameters(road_parameters(road)),
-            np.zeros(f.size1_in(4))]  # fmt: skip
-    rows["  one residual of its run DAE (interpreted)"] = _median_time(lambda: f(*args), max(repeat, 5))
+    car, run = ride(1)
+    run()
+    first = time.perf_counter() - t0
+    built = libraries() - before
+    ride_time = _median_time(run, repeat)
+    loop = ClosedLoop(path=Straight(), speed_control=True)
+    sim, pr = car.simulator(loop, 0.01)  # the ride's longest step (`comfort._drive`)
+    inputs = {"gear": Constant(gear_for_speed(car.values, v)), "v_ref": Constant(v)}
+    ride_counts = _step_counts(sim, SimpleNamespace(inputs=inputs, duration=length / v, output_step=comfort.STEP,
+                                                    initial_speed=v), pr)  # fmt: skip
+    before = libraries()
     t0 = time.perf_counter()
-    J = f.jacobian()
-    rows["  building the run DAE's Jacobian"] = time.perf_counter() - t0
-    rows["  one Jacobian call (interpreted)"] = _median_time(lambda: J(*args, *[ca.DM.zeros(f.sparsity_out(k).shape)
-                                                                             for k in range(f.n_out())]), repeat)
-    ride_steps = int(np.ceil(length / (72 / 3.6) / 0.01))
-    extra = {"paper_run_steps": counts["steps"], "paper_run_rhs_calls": counts["calls"],
-             "road_data_values": len(road_parameters(road)), "road_size_class": str(road.key()),
-             "ride_least_steps (50 s at max_step 0.01 s)": ride_steps,
-             "ratio_residual_over_paper_run_per_step": rows["  one residual of its run DAE (interpreted)"]
-             / (rows["paper run a1-mf, compiled (10 s simulated)"] / max(counts["steps"], 1))}  # fmt: skip
+    ride(2)[1]()
+    second = time.perf_counter() - t0
+    rows = {"paper run a1-mf, compiled (10 s simulated)": paper,
+            f"ride a1-mf-hop, {length:g} m class C at 72 km/h, compiled ({length / v:g} s)": ride_time,
+            "  its first run (composing the road, building the libraries)": first,
+            "  a second road of the kind (seed 2), first run": second}  # fmt: skip
+    extra = {"ratio ride / paper run": ride_time / paper, "paper_run_steps": counts["steps"],
+             "paper_run_residuals": counts["calls"], "ride_steps": ride_counts["steps"],
+             "ride_residuals": ride_counts["calls"], "road_data_values": len(car.model.parameter_names)
+             - len(car.model.vehicle.parameter_names if car.model.vehicle else []),
+             "libraries built by the first road": built, "libraries built by the second road": libraries() - before,
+             "paper run per step (ms)": 1e3 * paper / max(counts["steps"], 1),
+             "ride per step (ms)": 1e3 * ride_time / max(ride_counts["steps"], 1)}  # fmt: skip
     return {"machine": _machine(), "repeat": repeat, "seconds": rows, "extra": extra,
             "targets": {"compiled ride over 1 km class C / compiled paper run": ("<=", 100.0)}}  # fmt: skip
 

@@ -225,11 +225,12 @@ class _Symbols:
         computed = (["delta_sw"] if loop.path is not None else []) + (["phi_p", "M_b"] if loop.speed_control else [])
         new_u = [n for n in model.input_names if n not in computed]
         new_u += ["v_ref", "drive_release"] if loop.speed_control else []
-        t = ca.SX.sym("t")
-        x = ca.SX.sym("x", model.nx + len(drv_x))
-        z = ca.SX.sym("z", model.nz)
-        u = ca.SX.sym("u", len(new_u))
-        p = ca.SX.sym("p", len(pn) + len(drv_p))
+        S = ca.MX if model.dae.is_a("MXFunction") else ca.SX  # MX: a car on a road (runtime/road/compose.py)
+        t = S.sym("t")
+        x = S.sym("x", model.nx + len(drv_x))
+        z = S.sym("z", model.nz)
+        u = S.sym("u", len(new_u))
+        p = S.sym("p", len(pn) + len(drv_p))
         xv, xd = x[: model.nx], x[model.nx :]
         pv = p[: len(pn)]
         X = {n: xv[k] for k, n in enumerate(model.state_names)}

@@ -56,17 +56,27 @@ def input_values(u, t, n_inputs: int):
     return s, ca.vertcat(*values)
 
 
+def symbolic(fn: ca.Function):
+    """The symbol type a wrapper of ``fn`` builds in: ``ca.MX`` for an MX Function (a model on a road,
+    runtime/road/compose.py: expanding it to SX would copy the road's data into every look-up),
+    else ``ca.SX``."""
+    return ca.MX if fn.is_a("MXFunction") else ca.SX
+
+
 def run_dae(model: Model) -> ca.Function:
-    """SX Function (t, x, z, p, u) -> (ode, alg, quad, zero) of a run; ``u`` as `plan.u_names`."""
-    t = ca.SX.sym("t")
-    x = ca.SX.sym("x", model.nx)
-    z = ca.SX.sym("z", model.nz)
-    p = ca.SX.sym("p", len(model.parameter_names))
-    u = ca.SX.sym("u", len(u_names(model.input_names)))
+    """Function (t, x, z, p, u) -> (ode, alg, quad, zero) of a run; ``u`` as `plan.u_names`.
+
+    SX, or MX when the model's DAE is an MX Function (`symbolic`)."""
+    S = symbolic(model.dae)
+    t = S.sym("t")
+    x = S.sym("x", model.nx)
+    z = S.sym("z", model.nz)
+    p = S.sym("p", len(model.parameter_names))
+    u = S.sym("u", len(u_names(model.input_names)))
     s, values = input_values(u, t, len(model.input_names))
     ode, alg = model.dae(s, x, z, values, p)
     return ca.Function(
-        "run_dae", [t, x, z, p, u], [ode, alg, ca.SX(0, 1), ca.SX(0, 1)], ["t", "x", "z", "p", "u"],
+        "run_dae", [t, x, z, p, u], [ode, alg, S(0, 1), S(0, 1)], ["t", "x", "z", "p", "u"],
         ["ode", "alg", "quad", "zero"],
     )  # fmt: skip
 
@@ -109,7 +119,8 @@ def full_jacobian_wrapper(fn: ca.Function) -> ca.Function:
     the interpreted mode then evaluates the same SX Jacobian, so both give IDAS the same
     Newton matrix and their runs agree to round-off instead of to the Newton tolerance.
     """
-    inner = ca.Function(fn.name(), fn.sx_in(), fn.call(fn.sx_in()), fn.name_in(), fn.name_out(), {"jac_penalty": 0})
+    ins = fn.mx_in() if fn.is_a("MXFunction") else fn.sx_in()
+    inner = ca.Function(fn.name(), ins, fn.call(ins), fn.name_in(), fn.name_out(), {"jac_penalty": 0})
     ins = [ca.MX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
     return ca.Function(fn.name(), ins, inner.call(ins), fn.name_in(), fn.name_out())
 
@@ -213,8 +224,9 @@ class ModelFunctions:
 
         def build():
             m = self.model
-            t, x, z = ca.SX.sym("t"), ca.SX.sym("x", m.nx), ca.SX.sym("z", m.nz)
-            u, p = ca.SX.sym("u", len(m.input_names)), ca.SX.sym("p", len(m.parameter_names))
+            S = symbolic(m.contact)
+            t, x, z = S.sym("t"), S.sym("x", m.nx), S.sym("z", m.nz)
+            u, p = S.sym("u", len(m.input_names)), S.sym("p", len(m.parameter_names))
             vs, F, Fm, _ = m.contact(t, x, z, u, p)
             return ca.Function("guards", [t, x, z, u, p], [vs, Fm - F])
 
@@ -222,9 +234,10 @@ class ModelFunctions:
 
 
 def selected_outputs(model: Model, names) -> ca.Function:
-    """SX Function (t, x, z, u, p) -> the named outputs: only their operations are kept."""
+    """Function (t, x, z, u, p) -> the named outputs: only their operations are kept (SX; MX for
+    an MX model, `symbolic`, where the composed outputs are evaluated whole)."""
     sel = [model.output_names.index(n) for n in names]
-    ins = model.outputs.sx_in()
+    ins = model.outputs.mx_in() if model.outputs.is_a("MXFunction") else model.outputs.sx_in()
     y = model.outputs(*ins)
     return ca.Function("outputs_" + _digest(names), ins, [y[sel]], model.outputs.name_in(), ["y"])
 
@@ -248,8 +261,9 @@ def signals_function(model: Model, sel: list[int]) -> ca.Function:
     the accelerations the symbolic solve). An MX graph would evaluate every output and the
     solve, with their derivatives in every direction, at every time point.
     """
-    t, x = ca.SX.sym("t"), ca.SX.sym("x", model.nx)
-    u, p = ca.SX.sym("u", len(model.input_names)), ca.SX.sym("p", len(model.parameter_names))
+    S = symbolic(model.outputs)  # an MX model (a road's): its MX graph, `symbolic`
+    t, x = S.sym("t"), S.sym("x", model.nx)
+    u, p = S.sym("u", len(model.input_names)), S.sym("p", len(model.parameter_names))
     M, f = model.mass_forcing_function(t, x, u, p)
-    y = model.outputs(t, x, ca.solve(M, f), u, p)
+    y = model.outputs(t, x, ca.solve(M, f) if S is ca.SX else ca.solve(M, f, "qr"), u, p)
     return ca.Function("signals", [t, x, u, p], [y[sel]])

@@ -91,19 +91,21 @@ def driven_wheels(model: Model) -> tuple[int, int]:
 
 
 def trim_residual(model: Model) -> ca.Function:
-    """SX Function (w, prm) -> residual of the trim conditions; prm = [p; u0; speed; ratio; t0].
+    """SX Function (w, prm) -> residual of the trim conditions; prm = [p; u0; speed; ratio; t0]
+    (MX for a model whose DAE is an MX Function: a model on a road, runtime/road/compose.py).
 
     The unknowns w are `positions(model)`, the algebraic accelerations and any extra engine state.
     """
     names = model.state_names
     npar, nu = len(model.parameter_names), len(model.input_names)
     extra = other_extra_states(model)
-    w = ca.SX.sym("w", len(positions(model)) + model.nz + len(extra))
-    prm = ca.SX.sym("prm", npar + nu + 3)
+    S = ca.MX if model.dae.is_a("MXFunction") else ca.SX
+    w = S.sym("w", len(positions(model)) + model.nz + len(extra))
+    prm = S.sym("prm", npar + nu + 3)
     p, u0, speed, ratio, t0 = prm[:npar], prm[npar : npar + nu], prm[npar + nu], prm[npar + nu + 1], prm[npar + nu + 2]
     r_w = p[model.parameter_names.index("r_w")]
     idle = idling(model, u0)
-    x = state_from_unknowns(model, w, speed, ratio, ca.SX.zeros(model.nx), idle)
+    x = state_from_unknowns(model, w, speed, ratio, S.zeros(model.nx), idle)
     z = w[len(positions(model)) : len(positions(model)) + model.nz]
     ode, alg = model.dae(t0, x, z, u0, p)
     zi = {n: k for k, n in enumerate(model.algebraic_names)}
@@ -150,7 +152,7 @@ def trim_solver(model: Model) -> ca.Function:
 def trim_newton_function(model: Model) -> ca.Function:
     """SX Function (w, prm) -> (res, d res / d w, dense): one Newton step's ingredients."""
     G = trim_residual(model)
-    w, prm = G.sx_in()
+    w, prm = G.mx_in() if G.is_a("MXFunction") else G.sx_in()
     res = G(w, prm)
     return ca.Function("trim_newton", [w, prm], [res, ca.densify(ca.jacobian(res, w))], ["w", "prm"], ["res", "jac"])
 

@@ -102,18 +102,18 @@ def road_model(model: Model, road: Road) -> Model:
     friction = surface.friction
     set_here = ([f"mu_{w}" for w in WHEELS] if friction else []) + (height_inputs if relief else [])
     new_u = [n for n in un if n not in set_here]
-    t, x, z = ca.SX.sym("t"), ca.SX.sym("x", model.nx), ca.SX.sym("z", model.nz)
-    # the car's parameters and road_mu_nominal, then the road's data: the data's Jacobian
-    # columns are structural zeros (surface.py), so they are not differentiated at all
-    u, p_car, dvec = ca.SX.sym("u", len(new_u)), ca.SX.sym("p", len(pn) + 1), ca.SX.sym("road", len(data))
-    p = ca.vertcat(p_car, dvec)
-    P = {n: p_car[k] for k, n in enumerate(pn)}
-    E = {"road_mu_nominal": p_car[len(pn)]}
+    # in MX: the car's own (SX) Functions and the road's look-ups are called, never expanded, so
+    # the look-ups read the road's data in the parameter vector in place (surface.py)
+    n_car = len(pn) + 1  # the car's parameters and road_mu_nominal
+    t, x, z = ca.MX.sym("t"), ca.MX.sym("x", model.nx), ca.MX.sym("z", model.nz)
+    u, pc, p = ca.MX.sym("u", len(new_u)), ca.MX.sym("pc", n_car), ca.MX.sym("p", n_car + len(data))
+    P = {n: pc[k] for k, n in enumerate(pn)}
+    E = {"road_mu_nominal": pc[len(pn)]}
     U = {n: u[k] for k, n in enumerate(new_u)}
     X = {n: x[k] for k, n in enumerate(model.state_names)}
-    f = surface_function(*surface.key())
-    at = [f(ca.vertcat(px, py), dvec) for px, py in wheel_points(X, P)]
-    cog = f(ca.vertcat(X["x_c"], X["y_c"]), dvec)
+    f = surface_function(*surface.key(), offset=n_car, size=p.numel())
+    at = [f(ca.vertcat(px, py), p) for px, py in wheel_points(X, P)]
+    cog = f(ca.vertcat(X["x_c"], X["y_c"]), p) if not relief else None
     mu_nom = _nominal(model, P, E)
     values = {f"mu_{w}": at[i][3] / mu_nom for i, w in enumerate(WHEELS)} if friction else {}
     if relief:
@@ -121,29 +121,53 @@ def road_model(model: Model, road: Road) -> Model:
     uv = ca.vertcat(*[values[n] if n in values else U[n] for n in un])
     slopes = {} if relief else {"alpha_x": -ca.atan(cog[1]), "alpha_y": -ca.atan(cog[2])}
     pv = ca.vertcat(*[slopes.get(n, P[n]) for n in pn])
-    ode, alg = model.dae(t, x, z, uv, pv)
-    y = model.outputs(t, x, z, uv, pv)
     mu_out = [a[3] if friction else mu_nom * U[f"mu_{w}"] for a, w in zip(at, WHEELS)]
-    y_all = ca.vertcat(y, *[a[0] for a in at], *mu_out)
-    args, names = [t, x, z, u, p], ["t", "x", "z", "u", "p"]
-    dae = ca.Function("dae", args, [ode, alg], names, ["ode", "alg"])
-    outputs = ca.Function("outputs", args, [y_all], names, ["y"])
-    E_out = model.energy(t, x, z, uv, pv)
-    energy = ca.Function("energy", args, list(E_out), names, list(model.energy.name_out()))
+    inner = [t, x, z, u, pc, p]
+
+    def composed(name, outs, out_names):
+        # the car's parameters from a short slice of p, the data read in p itself and not
+        # differentiated: the p-Jacobians' data columns are structural zeros, and building
+        # them costs what the car's parameters cost
+        core = ca.Function(f"{name}_on_road", inner, outs, ["t", "x", "z", "u", "pc", "p"], out_names,
+                           {"is_diff_in": [True] * 5 + [False], "jac_penalty": 0})  # fmt: skip
+        a = [ca.MX.sym(n, v.sparsity()) for n, v in zip("txzu", (t, x, z, u))] + [ca.MX.sym("p", p.sparsity())]
+        return ca.Function(name, a, core.call([*a[:4], a[4][:n_car], a[4]]), ["t", "x", "z", "u", "p"], out_names,
+                           {"jac_penalty": 0})  # fmt: skip
+
+    car = {k: _whole_jacobian(getattr(model, k)) for k in ("dae", "outputs", "energy", "steady")}
+    ode, alg = car["dae"](t, x, z, uv, pv)
+    dae = composed("dae", [ode, alg], ["ode", "alg"])
+    outputs = composed("outputs", [ca.vertcat(car["outputs"](t, x, z, uv, pv), *[a[0] for a in at], *mu_out)],
+                       ["y"])  # fmt: skip
+    energy = composed("energy", list(car["energy"](t, x, z, uv, pv)), list(model.energy.name_out()))
     steady = None
     if model.steady is not None:
-        steady = ca.Function("steady", args, [model.steady(t, x, z, uv, pv)], names, ["res"])
-
-    def by_p(e):  # the data's columns: structural zeros
-        return ca.horzcat(ca.jacobian(e, p_car), ca.SX(e.numel(), len(data)))
-
-    jac = ca.Function("jac_dae", args, [ca.jacobian(ode, x), ca.jacobian(ode, z), by_p(ode),
-                                        ca.jacobian(alg, x), ca.jacobian(alg, z), by_p(alg)],
-                      names, list(model.jac_dae.name_out()))  # fmt: skip
+        steady = composed("steady", [car["steady"](t, x, z, uv, pv)], ["res"])
+    jac = _jacobians(dae, list(model.jac_dae.name_out()))
     variant, manifest = _manifest(model, road, new_u, extra_p, data)
     # a vehicle on a road is still the vehicle that a driver or the chassis controllers compose with
     return Model(variant, model.model_dir, manifest, dae, outputs, energy, jacobians=jac, steady=steady,
                  vehicle=model.vehicle)  # fmt: skip
+
+
+def _whole_jacobian(fn: ca.Function | None) -> ca.Function | None:
+    """``fn`` (SX) whose derivatives in any number of directions come from its whole Jacobian (one
+    call, CasADi's ``jac_penalty`` 0), not one sweep per direction: an MX graph calling it then
+    differentiates it as cheaply as the car alone."""
+    if fn is None or not fn.is_a("SXFunction"):
+        return fn
+    ins = fn.sx_in()
+    return ca.Function(fn.name(), ins, fn.call(ins), fn.name_in(), fn.name_out(), {"jac_penalty": 0})
+
+
+def _jacobians(dae: ca.Function, out_names: list[str]) -> ca.Function:
+    """jac_dae of a composed ``dae``: d(ode, alg)/d(x, z, p)."""
+    args = dae.mx_in()
+    ode, alg = dae(*args)
+    x, z, p = args[1], args[2], args[4]
+    return ca.Function("jac_dae", args, [ca.jacobian(ode, x), ca.jacobian(ode, z), ca.jacobian(ode, p),
+                                         ca.jacobian(alg, x), ca.jacobian(alg, z), ca.jacobian(alg, p)],
+                       dae.name_in(), out_names)  # fmt: skip
 
 
 def _manifest(model: Model, road: Road, new_u, extra_p, data) -> tuple[str, dict]:

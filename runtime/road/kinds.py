@@ -91,11 +91,15 @@ class Road:
 
 
 def _profile_surface(x: np.ndarray, profile_left, profile_right, track_w, mu, kind: str) -> Surface:
-    """Left and right profiles along an even x on the `TRACK_ROWS` (the track weights ``track_w``)."""
+    """Left and right profiles along an even x on the `TRACK_ROWS` (the track weights ``track_w``);
+    across both tracks the two inner rows alone (beyond them the edge's values hold: the same road
+    on half the data)."""
     z = np.column_stack([profile_right * track_w[0], profile_right * track_w[1], profile_left * track_w[2],
                          profile_left * track_w[3]])  # fmt: skip
     m = 1.0 if mu is None else _num(kind, "mu", mu, 0.0)
     y0, dy = _even_y(TRACK_ROWS)
+    if np.all(np.asarray(track_w) == 1.0):
+        z, y0, dy = z[:, 1:3], y0 + dy, 2 * dy
     return Surface(float(x[0]), float(x[1] - x[0]), y0, dy, z, np.full_like(z, m), True, mu is not None)
 
 

@@ -37,13 +37,18 @@ from vehicle_eom.runtime.errors import ParameterError
 
 #: the least size class along x (grid points): the obstacles' 241 points, a flat road's 4, share it
 LEAST_CLASS = 256
-#: the data vector's head: x0, dx, y0, dy and the number of grid points along x
-HEAD = 5
+#: the data vector's head: x0, dx, y0, dy, the number of grid points along x and the friction mu0
+HEAD = 6
+#: size classes per doubling of the grid: ``nx`` is padded by less than 1 / CLASSES_PER_OCTAVE
+CLASSES_PER_OCTAVE = 4
 
 
 def size_class(nx: int) -> int:
-    """The grid points along x a graph is built for: ``nx`` rounded up to a power of two (>= `LEAST_CLASS`)."""
-    return max(LEAST_CLASS, 1 << (int(nx) - 1).bit_length())
+    """The grid points along x a graph is built for: ``nx`` rounded up to the next of
+    m 2^e (m = 4 .. 7, `CLASSES_PER_OCTAVE`), at least `LEAST_CLASS`: 20001 points -> 20480."""
+    nx = max(int(nx), LEAST_CLASS)
+    e = max(nx.bit_length() - 3, 0)  # nx < 8 * 2^e
+    return -(-nx // (1 << e)) * (1 << e)
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,8 +84,9 @@ class Surface:
         return self.z.shape
 
     def key(self) -> tuple:
-        """What the graph depends on: the grid's size class (`size_class` along x, the points across)."""
-        return size_class(self.shape[0]), self.shape[1]
+        """What the graph depends on: the grid's size class (`size_class` along x), the points
+        across and whether the road sets the friction."""
+        return size_class(self.shape[0]), self.shape[1], self.friction
 
     @property
     def xs(self) -> np.ndarray:
@@ -91,15 +97,20 @@ class Surface:
         return self.y0 + self.dy * np.arange(self.shape[1])
 
     def data(self) -> np.ndarray:
-        """The data vector of `surface_function` (`key`): (x0, dx, y0, dy, nx, height coefficients,
-        frictions), the coefficients and frictions padded with zeros to the size class."""
+        """The data vector of `surface_function` (`key`): (x0, dx, y0, dy, nx, mu0), the height
+        coefficients and, for a road that sets the friction, the frictions, the coefficients and
+        frictions padded with zeros to the size class. mu0 is the friction of a road that leaves
+        it alone (the nominal 1)."""
         nx, ny = self.shape
-        nc, _ = self.key()
-        coeffs, mu = np.zeros((nc + 2, ny)), np.zeros((nc, ny))
+        nc = self.key()[0]
+        coeffs = np.zeros((nc + 2, ny))
         coeffs[: nx + 2] = _spline_coefficients(self.z)
-        mu[:nx] = self.mu
-        return np.concatenate([[self.x0, self.dx, self.y0, self.dy, nx], coeffs.ravel(order="F"),
-                               mu.ravel(order="F")])  # fmt: skip
+        parts = [[self.x0, self.dx, self.y0, self.dy, nx, float(self.mu.flat[0])], coeffs.ravel(order="F")]
+        if self.friction:
+            mu = np.zeros((nc, ny))
+            mu[:nx] = self.mu
+            parts.append(mu.ravel(order="F"))
+        return np.concatenate(parts)
 
     def at(self, x, y) -> dict[str, np.ndarray]:
         """Height (m), slopes dz/dx and dz/dy (-) and friction (-) at the points (x, y) (m, arrays).
@@ -168,52 +179,49 @@ def _basis_slope(t):
 
 
 @lru_cache(maxsize=32)
-def surface_function(nc: int, ny: int) -> ca.Function:
-    """SX Function (xy[2], data) -> (z, dz_dx, dz_dy, mu) at one point, of a grid of size class
+def surface_function(nc: int, ny: int, friction: bool = True, offset: int = 0, size: int | None = None) -> ca.Function:
+    """MX Function (xy[2], data) -> (z, dz_dx, dz_dy, mu) at one point, of a grid of size class
     nc x ny (`Surface.key`; the data's own nx <= nc points along x are used).
 
-    The coefficients and frictions are read through CasADi's parametric linear
-    interpolants over the grid's indices (at whole indices, where they return the entry
-    itself), so the data are the interpolants' arguments and the graph depends on (nc, ny)
-    alone. The look-ups take no derivative with respect to the data (module docstring).
+    ``data`` is a vector of ``size`` values (default: the data alone) holding `Surface.data`
+    from index ``offset`` on: a composed model passes its whole parameter vector, the data
+    after the car's parameters. Each coefficient and friction is read at an index computed
+    from the point (CasADi's parametric indexing ``data[k]``), so the generated code reads
+    the caller's vector in place: no copy of the data, whatever their size. The data input
+    is not differentiated (``is_diff_in``; module docstring).
     """
-    q = ca.SX.sym("q", 2)
     ncoef = (nc + 2) * ny
-    data = ca.SX.sym("data", HEAD + ncoef + nc * ny)
-    read_head = _reader("road_head", HEAD, 2, 2 * HEAD, (False, False))  # the grid too is read, not differentiated
-    head = [read_head(ca.vertcat(k, 0), ca.vertcat(data[:HEAD], data[:HEAD])) for k in range(HEAD)]
-    x0, dx, y0, dy, n = head
-    coeffs, mu_vals = data[HEAD : HEAD + ncoef], data[HEAD + ncoef :]
+    need = offset + HEAD + ncoef + (nc * ny if friction else 0)
+    size = need if size is None else int(size)
+    if size < need:
+        raise ParameterError(f"road grid: a data vector of {size} values cannot hold {need - offset} from {offset} on")
+    q, data = ca.MX.sym("q", 2), ca.MX.sym("data", size)
+    x0, dx, y0, dy, n, mu0 = (data[offset + k] for k in range(HEAD))
     ix = ca.fmin(ca.fmax((q[0] - x0) / dx, 0.0), n - 1.0)
     iy = ca.fmin(ca.fmax((q[1] - y0) / dy, 0.0), ny - 1.0)
     i = ca.fmin(ca.floor(ix), n - 2.0)
     j = ca.fmin(ca.floor(iy), ny - 2.0)
     t, s = ix - i, iy - j
-    look = _reader("road_coefficients", nc + 2, ny, ncoef, (False, False))  # piecewise constant in (x, y)
-    w = _basis(t)
-    dw = _basis_slope(t)
+    w, dw = _basis(t), _basis_slope(t)
     cols = []
     for jj in (j, j + 1):
-        c = [look(ca.vertcat(i + k, jj), coeffs) for k in range(4)]
+        base = offset + HEAD + i + (nc + 2) * jj
+        c = [data[base + k] for k in range(4)]
         cols.append((sum(wk * ck for wk, ck in zip(w, c)), sum(wk * ck for wk, ck in zip(dw, c))))
     z = (1 - s) * cols[0][0] + s * cols[1][0]
     dz_di = (1 - s) * cols[0][1] + s * cols[1][1]
     dz_dj = cols[1][0] - cols[0][0]
     inside_x = ca.logic_and(q[0] >= x0, q[0] <= x0 + (n - 1) * dx)
     inside_y = ca.logic_and(q[1] >= y0, q[1] <= y0 + (ny - 1) * dy)
-    mu = _reader("road_friction", nc, ny, nc * ny, (True, False))(ca.vertcat(ix, iy), mu_vals)
+    if friction:
+        m0 = offset + HEAD + ncoef + i + nc * j
+        m = [[data[m0 + a + nc * b] for b in (0, 1)] for a in (0, 1)]
+        mu = (1 - t) * ((1 - s) * m[0][0] + s * m[0][1]) + t * ((1 - s) * m[1][0] + s * m[1][1])
+    else:
+        mu = mu0
     return ca.Function("road_point", [q, data], [z, ca.if_else(inside_x, dz_di / dx, 0.0),
                                                  ca.if_else(inside_y, dz_dj / dy, 0.0), mu],
-                       ["xy", "data"], ["z", "dz_dx", "dz_dy", "mu"])  # fmt: skip
-
-
-def _reader(name: str, rows: int, cols: int, size: int, diff: tuple[bool, bool]) -> ca.Function:
-    """(index[2], values) -> the linear interpolation of a rows x cols table (column-major) at the
-    index; ``diff``: which of the two arguments is differentiated (CasADi's ``is_diff_in``)."""
-    table = ca.interpolant(name, "linear", [list(map(float, range(rows))), list(map(float, range(cols)))], 1)
-    at, values = ca.SX.sym("at", 2), ca.SX.sym("values", size)
-    return ca.Function(f"{name}_read", [at, values], [table(at, values)], ["at", "values"], ["value"],
-                       {"is_diff_in": list(diff)})  # fmt: skip
+                       ["xy", "data"], ["z", "dz_dx", "dz_dy", "mu"], {"is_diff_in": [True, False]})  # fmt: skip
 
 
 def even_grid(start: float, end: float, step: float, what: str) -> np.ndarray:
