@@ -360,10 +360,12 @@ def _composed_functions(model: Model, loop: ClosedLoop, sym: _Symbols, laws: _Dr
 
     args = [t, x, z, sym.u, sym.p]
     names = ["t", "x", "z", "u", "p"]
-    dae = ca.Function("dae", args, [ca.vertcat(ode, *laws.ode), alg], names, ["ode", "alg"])
-    outputs = ca.Function("outputs", args, [ca.vertcat(y, *extra_y)], names, ["y"])
-    energy = ca.Function("energy", args, list(E), names, list(model.energy.name_out()))
-    steady_fn = ca.Function("steady", args, [ca.vertcat(*steady)], names, ["res"])
+    # MX (a car on a road): derivatives in many directions from the whole Jacobian, one call
+    opts = {"jac_penalty": 0} if isinstance(t, ca.MX) else {}
+    dae = ca.Function("dae", args, [ca.vertcat(ode, *laws.ode), alg], names, ["ode", "alg"], opts)
+    outputs = ca.Function("outputs", args, [ca.vertcat(y, *extra_y)], names, ["y"], opts)
+    energy = ca.Function("energy", args, list(E), names, list(model.energy.name_out()), opts)
+    steady_fn = ca.Function("steady", args, [ca.vertcat(*steady)], names, ["res"], opts)
     ode_all, alg_all = dae(*args)
     jac = ca.Function(
         "jac_dae",

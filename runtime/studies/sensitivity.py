@@ -325,7 +325,7 @@ def _output_jacobians(model, outputs, t, X, U, p):
     """(y (n_t, n_y), dy/dx (n_t, n_y, nx), dy/dp (n_t, n_y, n_par)) at the output times."""
     sel = [model.output_names.index(o) for o in outputs]
     sig = signals_function(model, sel)
-    tt, x, u, pp = sig.sx_in()
+    tt, x, u, pp = sig.mx_in() if sig.is_a("MXFunction") else sig.sx_in()  # MX: a car on a road
     y = sig(tt, x, u, pp)
     fn = ca.Function("output_jacobians", [tt, x, u, pp], [y, ca.jacobian(y, x), ca.jacobian(y, pp)])
     n_t = len(t)
