@@ -720,11 +720,11 @@ def bench_road(repeat: int, length: float = 1000.0) -> dict:
     from vehicle_eom.runtime.driver import ClosedLoop
     from vehicle_eom.runtime.driver.closed_loop import gear_for_speed
     from vehicle_eom.runtime.driver.paths import Straight
+    from vehicle_eom.runtime.inputs.maneuvers import Constant
     from vehicle_eom.runtime.integrate.compiled import cache_dir
     from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
-    from vehicle_eom.runtime.inputs.maneuvers import Constant
     from vehicle_eom.runtime.procedures import comfort
-    from vehicle_eom.runtime.procedures.common import vehicle
+    from vehicle_eom.runtime.procedures.common import run, vehicle
     from vehicle_eom.runtime.road.kinds import ISO8608
 
     sc, prepared = _paper_runs()
@@ -738,26 +738,28 @@ def bench_road(repeat: int, length: float = 1000.0) -> dict:
     def libraries() -> int:
         return len(list(cache_dir().glob("*.so")))
 
+    loop = ClosedLoop(path=Straight(), speed_control=True)  # the ride procedure's run (`comfort.ride`)
+
     def ride(seed: int) -> tuple:
         road = ISO8608(class_="C", length=length + 20.0, seed=seed, start=-5.0)
         car = vehicle(variant="a1-mf-hop", compiled=True, road=road)
-        return car, lambda: comfort._drive(car, length, v, np.inf)
+        inputs = {"gear": Constant(gear_for_speed(car.values, v)), "v_ref": Constant(v)}
+        return car, road, lambda: run(car, loop, inputs, length / v, v, dt=comfort.STEP, max_step=0.01)
 
     before = libraries()
     t0 = time.perf_counter()
-    car, run = ride(1)
-    run()
+    car, road, go = ride(1)
+    go()
     first = time.perf_counter() - t0
     built = libraries() - before
-    ride_time = _median_time(run, repeat)
-    loop = ClosedLoop(path=Straight(), speed_control=True)
-    sim, pr = car.simulator(loop, 0.01)  # the ride's longest step (`comfort._drive`)
+    ride_time = _median_time(go, repeat)
+    sim, pr = car.simulator(loop, 0.01)  # the ride's longest step
     inputs = {"gear": Constant(gear_for_speed(car.values, v)), "v_ref": Constant(v)}
     ride_counts = _step_counts(sim, SimpleNamespace(inputs=inputs, duration=length / v, output_step=comfort.STEP,
                                                     initial_speed=v), pr)  # fmt: skip
     before = libraries()
     t0 = time.perf_counter()
-    ride(2)[1]()
+    ride(2)[2]()
     second = time.perf_counter() - t0
     rows = {"paper run a1-mf, compiled (10 s simulated)": paper,
             f"ride a1-mf-hop, {length:g} m class C at 72 km/h, compiled ({length / v:g} s)": ride_time,
@@ -765,8 +767,7 @@ def bench_road(repeat: int, length: float = 1000.0) -> dict:
             "  a second road of the kind (seed 2), first run": second}  # fmt: skip
     extra = {"ratio ride / paper run": ride_time / paper, "paper_run_steps": counts["steps"],
              "paper_run_residuals": counts["calls"], "ride_steps": ride_counts["steps"],
-             "ride_residuals": ride_counts["calls"], "road_data_values": len(car.model.parameter_names)
-             - len(car.model.vehicle.parameter_names if car.model.vehicle else []),
+             "ride_residuals": ride_counts["calls"], "road_data_values": len(road.surface().data()),
              "libraries built by the first road": built, "libraries built by the second road": libraries() - before,
              "paper run per step (ms)": 1e3 * paper / max(counts["steps"], 1),
              "ride per step (ms)": 1e3 * ride_time / max(ride_counts["steps"], 1)}  # fmt: skip
