@@ -109,3 +109,21 @@ def test_two_random_profiles_of_one_size_class_give_one_run_dae_without_copies_o
             copies += 1
             assert max(map(int, re.findall(r"\b\d+\b", line)), default=0) < 1000, line  # no copy of the data
     assert reads >= 8 and copies > 0  # the look-up function (called per wheel) reads 8 coefficients
+
+
+@pytest.mark.slow
+def test_a_second_road_of_a_size_class_compiles_nothing():
+    """Two 1 km class C profiles (the ride of `vehicle-eom bench road`): the second's compiled run DAE
+    is the first's library, and no library is built for it."""
+    from vehicle_eom.runtime.integrate.compiled import cache_dir
+    from vehicle_eom.runtime.integrate.functions import ModelFunctions
+
+    libraries = []
+    for seed in (1, 2):
+        model, _, _ = _closed_loop_run_dae(ISO8608(class_="C", length=1020.0, seed=seed, start=-5.0))
+        before = set(cache_dir().glob("*.so"))
+        fns = ModelFunctions(model, compiled=True)
+        assert fns.dae().is_a("External"), fns.compile_message
+        libraries.append((fns.compile_message, set(cache_dir().glob("*.so")) - before))
+    assert libraries[0][0] == libraries[1][0]  # "compiled model <the same library>"
+    assert libraries[1][1] == set()

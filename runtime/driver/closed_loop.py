@@ -341,15 +341,21 @@ def _apply_chassis(model: Model, loop: ClosedLoop, sym: _Symbols, laws: _DriverL
     laws.chassis = ch.outputs
 
 
+def _call(fn: ca.Function, *args) -> list:
+    """``fn(*args)``, inlined in MX (a car on a road): the road's data then reach its look-ups as
+    slices of one parameter vector, and derivatives seed only the entries they need."""
+    return fn.call(list(args), isinstance(args[0], ca.MX), False)
+
+
 def _composed_functions(model: Model, loop: ClosedLoop, sym: _Symbols, laws: _DriverLaws):
     """The composed model's (dae, outputs, energy, steady, jac_dae) Functions."""
     t, x, z, xv, pv, X, U = sym.t, sym.x, sym.z, sym.xv, sym.pv, sym.X, sym.U
     uv = laws.vehicle_inputs(model, sym)
-    ode, alg = model.dae(t, xv, z, uv, pv)
-    y = model.outputs(t, xv, z, uv, pv)
+    ode, alg = _call(model.dae, t, xv, z, uv, pv)
+    y = _call(model.outputs, t, xv, z, uv, pv)[0]
     brake = laws.values.get("M_b", U.get("M_b", 0 * t))
     extra_y = [laws.e_path, laws.e_prev, U.get("v_ref", 0 * t), brake, laws.command, *laws.chassis.values()]
-    E = model.energy(t, xv, z, uv, pv)
+    E = _call(model.energy, t, xv, z, uv, pv)
     # the steady rows of the driver's states for the trim: lag at its command, dv/dt = 0
     zi = {n: k for k, n in enumerate(model.algebraic_names)}
     steady = [ode[2 * len(model.coordinates) :]]

@@ -74,10 +74,13 @@ def run_dae(model: Model) -> ca.Function:
     p = S.sym("p", len(model.parameter_names))
     u = S.sym("u", len(u_names(model.input_names)))
     s, values = input_values(u, t, len(model.input_names))
-    ode, alg = model.dae(s, x, z, values, p)
+    mx = S is ca.MX
+    # MX: the model's graph inlined, and derivatives in forward mode, so that no derivative seeds
+    # or sums the whole parameter vector (a road's data, read but not differentiated)
+    ode, alg = model.dae.call([s, x, z, values, p], mx, False)
     return ca.Function(
         "run_dae", [t, x, z, p, u], [ode, alg, S(0, 1), S(0, 1)], ["t", "x", "z", "p", "u"],
-        ["ode", "alg", "quad", "zero"],
+        ["ode", "alg", "quad", "zero"], {"ad_weight": 0, "ad_weight_sp": 0} if mx else {},
     )  # fmt: skip
 
 
