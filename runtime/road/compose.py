@@ -29,7 +29,14 @@ data (`Surface.data`) are the composed model's parameters ``road_0`` ... (`road_
 after the car's: a new road of the same kind and grid size class (`Surface.key`) compiles
 nothing, and the DAE's Jacobians with respect to the data are structural zeros (the data are
 read, never differentiated), so derivatives with respect to the car's parameters cost what
-they cost without a road. The outputs gain
+they cost without a road.
+
+The composed Functions are MX: they call the car's own SX Functions (with derivatives from
+their whole Jacobian) and the look-up `surface.surface_function` at each wheel, which reads
+the data in the parameter vector in place; expanding them to SX would copy the data into
+every look-up, and CasADi refuses it (the look-up's indexing has no SX form). What is built
+on them (runtime/integrate/functions.py, trim.py, the driver's closed loop) builds in MX
+too. The outputs gain
 ``z_road1..4`` and ``mu_road1..4`` under the wheels (1 fl, 2 fr, 3 rl, 4 rr).
 
 A model without the road inputs (a model set of one's own without them) takes no road
