@@ -1,4 +1,4 @@
-"""Benchmarks: ``vehicle-eom bench derive``, ``simulate``, ..., ``startup``, ``tir``.
+"""Benchmarks: ``vehicle-eom bench derive``, ``simulate``, ..., ``startup``, ``tir``, ``road``.
 
 Each prints a table of medians (and JSON with --json). ``simulate`` measures the paper
 scenario (10 s simulated, both approaches) interpreted and compiled (12 DOF, with unsprung
@@ -709,6 +709,72 @@ def bench_tir(repeat: int) -> dict:
     }
 
 
+def bench_road(repeat: int, length: float = 1000.0) -> dict:
+    """A compiled ride over ``length`` m of ISO 8608 class C on a1-mf-hop at 72 km/h (the ride
+    procedure's run, `procedures.comfort`: path-following driver, steps at most 0.01 s) against the
+    compiled paper run (a1-mf) of the same invocation: medians, the steps each needs, their ratio;
+    the road library's build (once), and a second road of the kind (another seed), which must
+    compile nothing (the cache's libraries counted before and after)."""
+    from types import SimpleNamespace
+
+    from vehicle_eom.runtime.driver import ClosedLoop
+    from vehicle_eom.runtime.driver.closed_loop import gear_for_speed
+    from vehicle_eom.runtime.driver.paths import Straight
+    from vehicle_eom.runtime.inputs.maneuvers import Constant
+    from vehicle_eom.runtime.integrate.compiled import cache_dir
+    from vehicle_eom.runtime.integrate.simulator import Simulator, SolverOptions
+    from vehicle_eom.runtime.procedures import comfort
+    from vehicle_eom.runtime.procedures.common import run, vehicle
+    from vehicle_eom.runtime.road.kinds import ISO8608
+
+    sc, prepared = _paper_runs()
+    _, model, p, _ = prepared["1"]
+    csim = Simulator(model, SolverOptions(compiled=True))
+    _time_runs(csim, sc, p, 1)
+    paper = statistics.median(_time_runs(csim, sc, p, repeat)[0])
+    counts = _step_counts(csim, sc, p)
+    v = 72 / 3.6
+
+    def libraries() -> int:
+        return len(list(cache_dir().glob("*.so")))
+
+    loop = ClosedLoop(path=Straight(), speed_control=True)  # the ride procedure's run (`comfort.ride`)
+
+    def ride(seed: int) -> tuple:
+        road = ISO8608(class_="C", length=length + 20.0, seed=seed, start=-5.0)
+        car = vehicle(variant="a1-mf-hop", compiled=True, road=road)
+        inputs = {"gear": Constant(gear_for_speed(car.values, v)), "v_ref": Constant(v)}
+        return car, road, lambda: run(car, loop, inputs, length / v, v, dt=comfort.STEP, max_step=0.01)
+
+    before = libraries()
+    t0 = time.perf_counter()
+    car, road, go = ride(1)
+    go()
+    first = time.perf_counter() - t0
+    built = libraries() - before
+    ride_time = _median_time(go, repeat)
+    sim, pr = car.simulator(loop, 0.01)  # the ride's longest step
+    inputs = {"gear": Constant(gear_for_speed(car.values, v)), "v_ref": Constant(v)}
+    ride_counts = _step_counts(sim, SimpleNamespace(inputs=inputs, duration=length / v, output_step=comfort.STEP,
+                                                    initial_speed=v), pr)  # fmt: skip
+    before = libraries()
+    t0 = time.perf_counter()
+    ride(2)[2]()
+    second = time.perf_counter() - t0
+    rows = {"paper run a1-mf, compiled (10 s simulated)": paper,
+            f"ride a1-mf-hop, {length:g} m class C at 72 km/h, compiled ({length / v:g} s)": ride_time,
+            "  its first run (composing the road, building the libraries)": first,
+            "  a second road of the kind (seed 2), first run": second}  # fmt: skip
+    extra = {"ratio ride / paper run": ride_time / paper, "paper_run_steps": counts["steps"],
+             "paper_run_residuals": counts["calls"], "ride_steps": ride_counts["steps"],
+             "ride_residuals": ride_counts["calls"], "road_data_values": len(road.surface().data()),
+             "libraries built by the first road": built, "libraries built by the second road": libraries() - before,
+             "paper run per step (ms)": 1e3 * paper / max(counts["steps"], 1),
+             "ride per step (ms)": 1e3 * ride_time / max(ride_counts["steps"], 1)}  # fmt: skip
+    return {"machine": _machine(), "repeat": repeat, "seconds": rows, "extra": extra,
+            "targets": {"compiled ride over 1 km class C / compiled paper run": ("<=", 100.0)}}  # fmt: skip
+
+
 def _print(result: dict) -> None:
     print(f"machine: {result['machine']}; medians of {result['repeat']} runs")
     print(f"{'benchmark':62s} {'median':>12s}")
@@ -748,6 +814,8 @@ def run_bench(what: str, repeat: int | None = None, as_json: bool = False) -> in
         result = bench_startup(repeat or 9)
     elif what == "tir":
         result = bench_tir(repeat or 5)
+    elif what == "road":
+        result = bench_road(repeat or 5)
     else:
         result = bench_simulate(repeat or 7)
     if as_json:

@@ -245,11 +245,12 @@ class _Symbols:
     def of(cls, model: Model, loop: ClosedLoop) -> _Symbols:
         pn = model.parameter_names
         drv_x, new_u, drv_p = _names(model, loop)
-        t = ca.SX.sym("t")
-        x = ca.SX.sym("x", model.nx + len(drv_x))
-        z = ca.SX.sym("z", model.nz)
-        u = ca.SX.sym("u", len(new_u))
-        p = ca.SX.sym("p", len(pn) + len(drv_p))
+        S = ca.MX if model.dae.is_a("MXFunction") else ca.SX  # MX: a car on a road (runtime/road/compose.py)
+        t = S.sym("t")
+        x = S.sym("x", model.nx + len(drv_x))
+        z = S.sym("z", model.nz)
+        u = S.sym("u", len(new_u))
+        p = S.sym("p", len(pn) + len(drv_p))
         xv, xd = x[: model.nx], x[model.nx :]
         pv = p[: len(pn)]
         X = {n: xv[k] for k, n in enumerate(model.state_names)}
@@ -372,15 +373,21 @@ def _apply_chassis(model: Model, loop: ClosedLoop, sym: _Symbols, laws: _DriverL
     laws.chassis = ch.outputs
 
 
+def _call(fn: ca.Function, *args) -> list:
+    """``fn(*args)``, inlined in MX (a car on a road): the road's data then reach its look-ups as
+    slices of one parameter vector, and derivatives seed only the entries they need."""
+    return fn.call(list(args), isinstance(args[0], ca.MX), False)
+
+
 def _composed_functions(model: Model, loop: ClosedLoop, sym: _Symbols, laws: _DriverLaws):
     """The composed model's (dae, outputs, energy, steady, jac_dae) Functions."""
     t, x, z, xv, pv, X, U = sym.t, sym.x, sym.z, sym.xv, sym.pv, sym.X, sym.U
     uv = laws.vehicle_inputs(model, sym)
-    ode, alg = model.dae(t, xv, z, uv, pv)
-    y = model.outputs(t, xv, z, uv, pv)
+    ode, alg = _call(model.dae, t, xv, z, uv, pv)
+    y = _call(model.outputs, t, xv, z, uv, pv)[0]
     brake = laws.values.get("M_b", U.get("M_b", 0 * t))
     extra_y = [laws.e_path, laws.e_prev, U.get("v_ref", 0 * t), brake, laws.command, *laws.chassis.values()]
-    E = model.energy(t, xv, z, uv, pv)
+    E = _call(model.energy, t, xv, z, uv, pv)
     # the steady rows of the driver's states for the trim: lag at its command, dv/dt = 0
     zi = {n: k for k, n in enumerate(model.algebraic_names)}
     steady = [ode[2 * len(model.coordinates) :]]
@@ -391,10 +398,12 @@ def _composed_functions(model: Model, loop: ClosedLoop, sym: _Symbols, laws: _Dr
 
     args = [t, x, z, sym.u, sym.p]
     names = ["t", "x", "z", "u", "p"]
-    dae = ca.Function("dae", args, [ca.vertcat(ode, *laws.ode), alg], names, ["ode", "alg"])
-    outputs = ca.Function("outputs", args, [ca.vertcat(y, *extra_y)], names, ["y"])
-    energy = ca.Function("energy", args, list(E), names, list(model.energy.name_out()))
-    steady_fn = ca.Function("steady", args, [ca.vertcat(*steady)], names, ["res"])
+    # MX (a car on a road): derivatives in many directions from the whole Jacobian, one call
+    opts = {"jac_penalty": 0} if isinstance(t, ca.MX) else {}
+    dae = ca.Function("dae", args, [ca.vertcat(ode, *laws.ode), alg], names, ["ode", "alg"], opts)
+    outputs = ca.Function("outputs", args, [ca.vertcat(y, *extra_y)], names, ["y"], opts)
+    energy = ca.Function("energy", args, list(E), names, list(model.energy.name_out()), opts)
+    steady_fn = ca.Function("steady", args, [ca.vertcat(*steady)], names, ["res"], opts)
     ode_all, alg_all = dae(*args)
     jac = ca.Function(
         "jac_dae",

@@ -26,7 +26,17 @@ The contact points are the wheel centres' ground projections from the state, x_c
 and yaw psi with the corner positions (a, t_f/2), (a, -t_f/2), (-b, t_r/2), (-b, -t_r/2)
 in the body's heading frame (roll and pitch are left out: a few millimetres). The road's
 data (`Surface.data`) are the composed model's parameters ``road_0`` ... (`road_parameters`),
-so a new road of the same kind and grid size compiles nothing. The outputs gain
+after the car's: a new road of the same kind and grid size class (`Surface.key`) compiles
+nothing, and the DAE's Jacobians with respect to the data are structural zeros (the data are
+read, never differentiated), so derivatives with respect to the car's parameters cost what
+they cost without a road.
+
+The composed Functions are MX: they call the car's own SX Functions (with derivatives from
+their whole Jacobian) and the look-up `surface.surface_function` at each wheel, which reads
+the data in the parameter vector in place; expanding them to SX would copy the data into
+every look-up, and CasADi refuses it (the look-up's indexing has no SX form). What is built
+on them (runtime/integrate/functions.py, trim.py, the driver's closed loop) builds in MX
+too. The outputs gain
 ``z_road1..4`` and ``mu_road1..4`` under the wheels (1 fl, 2 fr, 3 rl, 4 rr).
 
 A model without the road inputs (a model set of one's own without them) takes no road
@@ -99,16 +109,18 @@ def road_model(model: Model, road: Road) -> Model:
     friction = surface.friction
     set_here = ([f"mu_{w}" for w in WHEELS] if friction else []) + (height_inputs if relief else [])
     new_u = [n for n in un if n not in set_here]
-    t, x, z = ca.SX.sym("t"), ca.SX.sym("x", model.nx), ca.SX.sym("z", model.nz)
-    u, p = ca.SX.sym("u", len(new_u)), ca.SX.sym("p", len(pn) + len(extra_p))
-    P = {n: p[k] for k, n in enumerate(pn)}
-    E = {n: p[len(pn) + k] for k, n in enumerate(extra_p)}
+    # in MX: the car's own (SX) Functions and the road's look-ups are called, never expanded, so
+    # the look-ups read the road's data in the parameter vector in place (surface.py)
+    n_car = len(pn) + 1  # the car's parameters and road_mu_nominal
+    t, x, z = ca.MX.sym("t"), ca.MX.sym("x", model.nx), ca.MX.sym("z", model.nz)
+    u, pc, p = ca.MX.sym("u", len(new_u)), ca.MX.sym("pc", n_car), ca.MX.sym("p", n_car + len(data))
+    P = {n: pc[k] for k, n in enumerate(pn)}
+    E = {"road_mu_nominal": pc[len(pn)]}
     U = {n: u[k] for k, n in enumerate(new_u)}
     X = {n: x[k] for k, n in enumerate(model.state_names)}
-    dvec = ca.vertcat(*[E[n] for n in data])
-    f = surface_function(*surface.shape)
-    at = [f(ca.vertcat(px, py), dvec) for px, py in wheel_points(X, P)]
-    cog = f(ca.vertcat(X["x_c"], X["y_c"]), dvec)
+    f = surface_function(*surface.key(), offset=n_car, size=p.numel())
+    at = [f(ca.vertcat(px, py), p) for px, py in wheel_points(X, P)]
+    cog = f(ca.vertcat(X["x_c"], X["y_c"]), p) if not relief else None
     mu_nom = _nominal(model, P, E)
     values = {f"mu_{w}": at[i][3] / mu_nom for i, w in enumerate(WHEELS)} if friction else {}
     if relief:
@@ -116,25 +128,53 @@ def road_model(model: Model, road: Road) -> Model:
     uv = ca.vertcat(*[values[n] if n in values else U[n] for n in un])
     slopes = {} if relief else {"alpha_x": -ca.atan(cog[1]), "alpha_y": -ca.atan(cog[2])}
     pv = ca.vertcat(*[slopes.get(n, P[n]) for n in pn])
-    ode, alg = model.dae(t, x, z, uv, pv)
-    y = model.outputs(t, x, z, uv, pv)
     mu_out = [a[3] if friction else mu_nom * U[f"mu_{w}"] for a, w in zip(at, WHEELS)]
-    y_all = ca.vertcat(y, *[a[0] for a in at], *mu_out)
-    args, names = [t, x, z, u, p], ["t", "x", "z", "u", "p"]
-    dae = ca.Function("dae", args, [ode, alg], names, ["ode", "alg"])
-    outputs = ca.Function("outputs", args, [y_all], names, ["y"])
-    E_out = model.energy(t, x, z, uv, pv)
-    energy = ca.Function("energy", args, list(E_out), names, list(model.energy.name_out()))
+    inner = [t, x, z, u, pc, p]
+
+    def composed(name, outs, out_names):
+        # the car's parameters from a short slice of p, the data read in p itself and not
+        # differentiated: the p-Jacobians' data columns are structural zeros, and building
+        # them costs what the car's parameters cost
+        core = ca.Function(f"{name}_on_road", inner, outs, ["t", "x", "z", "u", "pc", "p"], out_names,
+                           {"is_diff_in": [True] * 5 + [False], "jac_penalty": 0})  # fmt: skip
+        a = [ca.MX.sym(n, v.sparsity()) for n, v in zip("txzu", (t, x, z, u))] + [ca.MX.sym("p", p.sparsity())]
+        return ca.Function(name, a, core.call([*a[:4], a[4][:n_car], a[4]]), ["t", "x", "z", "u", "p"], out_names,
+                           {"jac_penalty": 0})  # fmt: skip
+
+    car = {k: _whole_jacobian(getattr(model, k)) for k in ("dae", "outputs", "energy", "steady")}
+    ode, alg = car["dae"](t, x, z, uv, pv)
+    dae = composed("dae", [ode, alg], ["ode", "alg"])
+    outputs = composed("outputs", [ca.vertcat(car["outputs"](t, x, z, uv, pv), *[a[0] for a in at], *mu_out)],
+                       ["y"])  # fmt: skip
+    energy = composed("energy", list(car["energy"](t, x, z, uv, pv)), list(model.energy.name_out()))
     steady = None
     if model.steady is not None:
-        steady = ca.Function("steady", args, [model.steady(t, x, z, uv, pv)], names, ["res"])
-    jac = ca.Function("jac_dae", args, [ca.jacobian(ode, x), ca.jacobian(ode, z), ca.jacobian(ode, p),
-                                        ca.jacobian(alg, x), ca.jacobian(alg, z), ca.jacobian(alg, p)],
-                      names, list(model.jac_dae.name_out()))  # fmt: skip
+        steady = composed("steady", [car["steady"](t, x, z, uv, pv)], ["res"])
+    jac = _jacobians(dae, list(model.jac_dae.name_out()))
     variant, manifest = _manifest(model, road, new_u, extra_p, data)
     # a vehicle on a road is still the vehicle that a driver or the chassis controllers compose with
     return Model(variant, model.model_dir, manifest, dae, outputs, energy, jacobians=jac, steady=steady,
                  vehicle=model.vehicle)  # fmt: skip
+
+
+def _whole_jacobian(fn: ca.Function | None) -> ca.Function | None:
+    """``fn`` (SX) whose derivatives in any number of directions come from its whole Jacobian (one
+    call, CasADi's ``jac_penalty`` 0), not one sweep per direction: an MX graph calling it then
+    differentiates it as cheaply as the car alone."""
+    if fn is None or not fn.is_a("SXFunction"):
+        return fn
+    ins = fn.sx_in()
+    return ca.Function(fn.name(), ins, fn.call(ins), fn.name_in(), fn.name_out(), {"jac_penalty": 0})
+
+
+def _jacobians(dae: ca.Function, out_names: list[str]) -> ca.Function:
+    """jac_dae of a composed ``dae``: d(ode, alg)/d(x, z, p)."""
+    args = dae.mx_in()
+    ode, alg = dae(*args)
+    x, z, p = args[1], args[2], args[4]
+    return ca.Function("jac_dae", args, [ca.jacobian(ode, x), ca.jacobian(ode, z), ca.jacobian(ode, p),
+                                         ca.jacobian(alg, x), ca.jacobian(alg, z), ca.jacobian(alg, p)],
+                       dae.name_in(), out_names)  # fmt: skip
 
 
 def _manifest(model: Model, road: Road, new_u, extra_p, data) -> tuple[str, dict]:
