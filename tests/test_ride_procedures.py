@@ -44,3 +44,20 @@ def test_a_rougher_class_scales_the_weighted_rms_by_its_amplitude():
     # the same seed: class C's profile is class B's times 2 (Gd four times), so a near-linear car's r.m.s. doubles
     assert c["aw_z"] / a["aw_z"] == pytest.approx(2.0, rel=0.1)
     assert c["travel_rms1"] / a["travel_rms1"] == pytest.approx(2.0, rel=0.1)
+
+
+@pytest.mark.slow
+def test_the_ride_tolerances_keep_the_kpis_of_the_default_tolerances(monkeypatch):
+    """The ride's looser integration (fewer steps a road cell) gives the KPIs of the solver's default."""
+    from vehicle_eom.runtime.integrate.options import SolverOptions
+    from vehicle_eom.runtime.procedures import comfort
+
+    kwargs = {"road_class": "C", "length": 100.0, "speed_kmh": 72.0, "variant": "a1-mf-hop", "compiled": False}
+    loose = ride(**kwargs)
+    assert loose.data["tolerances"] == comfort.RIDE_TOLERANCES
+    default = SolverOptions()
+    assert comfort.RIDE_TOLERANCES[0] >= 10 * default.rtol  # the two runs differ in their tolerances
+    monkeypatch.setattr(comfort, "RIDE_TOLERANCES", (default.rtol, default.atol))
+    tight = ride(**kwargs)
+    for k in ("aw_z", "vdv_z", "dlc1", "dlc3", "N_min1", "travel_rms1", "travel_peak3"):
+        assert loose.kpis[k] == pytest.approx(tight.kpis[k], rel=1e-3), k

@@ -744,7 +744,8 @@ def bench_road(repeat: int, length: float = 1000.0) -> dict:
         road = ISO8608(class_="C", length=length + 20.0, seed=seed, start=-5.0)
         car = vehicle(variant="a1-mf-hop", compiled=True, road=road)
         inputs = {"gear": Constant(gear_for_speed(car.values, v)), "v_ref": Constant(v)}
-        return car, road, lambda: run(car, loop, inputs, length / v, v, dt=comfort.STEP, max_step=0.01)
+        return car, road, lambda: run(car, loop, inputs, length / v, v, dt=comfort.STEP, max_step=0.01,
+                                      tolerances=comfort.RIDE_TOLERANCES)  # fmt: skip
 
     before = libraries()
     t0 = time.perf_counter()
@@ -753,7 +754,7 @@ def bench_road(repeat: int, length: float = 1000.0) -> dict:
     first = time.perf_counter() - t0
     built = libraries() - before
     ride_time = _median_time(go, repeat)
-    sim, pr = car.simulator(loop, 0.01)  # the ride's longest step
+    sim, pr = car.simulator(loop, 0.01, comfort.RIDE_TOLERANCES)  # the ride's longest step and tolerances
     inputs = {"gear": Constant(gear_for_speed(car.values, v)), "v_ref": Constant(v)}
     ride_counts = _step_counts(sim, SimpleNamespace(inputs=inputs, duration=length / v, output_step=comfort.STEP,
                                                     initial_speed=v), pr)  # fmt: skip

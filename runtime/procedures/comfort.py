@@ -41,6 +41,12 @@ BUMP_AHEAD = 10.0
 #: s: output step of the runs (the weighting filters resample to 500 Hz)
 STEP = 0.005
 WHEEL = {1: "fl", 2: "fr", 3: "rl", 4: "rr"}
+#: (rtol, atol) of the ride's run: on a random profile IDAS takes several steps per grid cell
+#: of the heights' spline, fewer the looser the test; at these the KPIs of 100 m of class C at
+#: 72 km/h differ from those at the solver's default (1e-6, 1e-6) by less than 3e-5 of their
+#: values, at 0.38 of the steps (README "Roads"). The bump keeps the default: its wheels leave
+#: the road, and its KPIs move by 3e-4 of their values at these.
+RIDE_TOLERANCES = (1e-4, 1e-4)
 
 
 def _travel(sol, car) -> dict[int, np.ndarray]:
@@ -72,17 +78,18 @@ def _seat(x_s, y_s, z_s) -> tuple[float, float, float]:
     return tuple(check_range(n, v, -5.0, 5.0, "m") for n, v in (("x_s", x_s), ("y_s", y_s), ("z_s", z_s)))
 
 
-def _drive(car, road_len: float, v: float, feature: float, seat) -> tuple:
+def _drive(car, road_len: float, v: float, feature: float, seat, tolerances: tuple | None = None) -> tuple:
     """(the run over ``road_len`` m at ``v`` m/s, what it came from: `ride_gradient` runs it again);
     the integrator's steps at most a quarter of the time a wheel takes over ``feature`` m (the
-    road's shortest feature), so no step passes over it."""
+    road's shortest feature), so no step passes over it; ``tolerances`` (rtol, atol), None: the
+    solver's defaults."""
     P = car.values
     loop = ClosedLoop(path=Straight(), speed_control=True)
     inputs = {"gear": Constant(gear_for_speed(P, v)), "v_ref": Constant(v)}
     max_step = min(0.25 * feature / v, 0.01)
-    sol = run(car, loop, inputs, road_len / v, v, dt=STEP, max_step=max_step)
+    sol = run(car, loop, inputs, road_len / v, v, dt=STEP, max_step=max_step, tolerances=tolerances)
     return sol, {"car": car, "loop": loop, "inputs": inputs, "speed": v, "duration": road_len / v,
-                 "max_step": max_step, "seat": seat}  # fmt: skip
+                 "max_step": max_step, "tolerances": tolerances, "seat": seat}  # fmt: skip
 
 
 @checked()
@@ -105,7 +112,7 @@ def ride(*, road_class: str = "C", speed_kmh: float = 72.0, length: float = 200.
                              f"{least:.0f} m (the KPIs start after {T_SETTLE:g} s)")  # fmt: skip
     road = ISO8608(class_=road_class, length=length + 20.0, seed=int(seed), start=-5.0)
     car = vehicle(**model, road=road)
-    sol, data = _drive(car, length, v, np.inf, seat)  # a continuous profile: the steps are only capped
+    sol, data = _drive(car, length, v, np.inf, seat, RIDE_TOLERANCES)  # a continuous profile: steps only capped
     res = ProcedureResult("ride", PROCEDURES["ride"].standard,
                           {"road_class": road_class, "speed_kmh": speed_kmh, "length_m": length, "seed": int(seed),
                            "seat_m": list(seat), "kpis_from_s": T_SETTLE, "variant": car.model.variant},
@@ -196,7 +203,7 @@ def ride_gradient(res: ProcedureResult, free: list[str] | None = None, kpis: lis
         return ride_graph.kpi_expressions(t, series, parameter, seat, T_SETTLE, names, hop)
 
     series = SeriesResults(names, outputs, states, expressions, key=("ride", seat, T_SETTLE, hop))
-    sim, p = car.simulator(data["loop"], data["max_step"])
+    sim, p = car.simulator(data["loop"], data["max_step"], data["tolerances"])
     free_names = gradient_parameters(car, free)
     sc = Scenario(name=res.name, duration=data["duration"], output_step=STEP, initial_speed=data["speed"],
                   inputs=data["inputs"])  # fmt: skip

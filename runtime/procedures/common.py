@@ -79,12 +79,15 @@ class Vehicle:
         """The same car with the chassis controllers ``names`` (abs, esc, tcs) off."""
         return replace(self, choice=replace(self.choice, **{n: False for n in names}))
 
-    def simulator(self, loop: ClosedLoop, max_step: float | None = None) -> tuple[Simulator, np.ndarray]:
+    def simulator(self, loop: ClosedLoop, max_step: float | None = None, tolerances: tuple | None = None
+                  ) -> tuple[Simulator, np.ndarray]:  # fmt: skip
         """(Simulator of the closed-loop model with the car's controllers, its packed parameters);
-        ``max_step``: the integrator's longest step (s, `SolverOptions.max_step`)."""
+        ``max_step``: the integrator's longest step (s, `SolverOptions.max_step`); ``tolerances``:
+        (rtol, atol) of the integration (None: `SolverOptions`' own)."""
         loop = self.controlled(loop)
         cm = self.cache.compose(self.model, loop=loop)  # the car's road is in self.model: composed by `vehicle`
-        sim = self.cache.simulator(cm, SolverOptions(compiled=self.compiled, max_step=max_step), loop=loop)
+        tol = {} if tolerances is None else {"rtol": tolerances[0], "atol": tolerances[1]}
+        sim = self.cache.simulator(cm, SolverOptions(compiled=self.compiled, max_step=max_step, **tol), loop=loop)
         # the path's geometry last: the cached model may have been composed for another path of its kind
         given = {n: v for n, v in {**self.values, **self.driver, **loop.path_parameters()}.items()
                  if n in cm.parameter_names}  # fmt: skip
@@ -239,11 +242,12 @@ def _jsonable(d):
 
 
 def run(car: Vehicle, loop: ClosedLoop, inputs: dict, duration: float, speed: float, dt: float = 0.01,
-        throw: bool = True, max_step: float | None = None):  # fmt: skip
+        throw: bool = True, max_step: float | None = None, tolerances: tuple | None = None):  # fmt: skip
     """One closed-loop run from a trimmed start at ``speed`` (m/s); raises on an IDAS failure
     unless ``throw`` is False (then the partial run is returned). ``max_step``: the integrator's
-    longest step (s; a road's short obstacle needs one)."""
-    sim, p = car.simulator(loop, max_step)
+    longest step (s; a road's short obstacle needs one); ``tolerances``: (rtol, atol) (None: the
+    solver's defaults)."""
+    sim, p = car.simulator(loop, max_step, tolerances)
     with interruptible():
         sol = sim.run(inputs=inputs, parameters=p, duration=duration, output_step=dt, initial_speed=speed,
                       throw=throw)  # fmt: skip
