@@ -45,7 +45,8 @@ WHEEL = {1: "fl", 2: "fr", 3: "rl", 4: "rr"}
 #: of the heights' spline, fewer the looser the test; at these the KPIs of 100 m of class C at
 #: 72 km/h differ from those at the solver's default (1e-6, 1e-6) by less than 3e-5 of their
 #: values, at 0.38 of the steps (README "Roads"). The bump keeps the default: its wheels leave
-#: the road, and its KPIs move by 3e-4 of their values at these.
+#: the road, and its KPIs move by 3e-4 of their values at these; `ride_gradient`'s adjoint
+#: sweep keeps the default too.
 RIDE_TOLERANCES = (1e-4, 1e-4)
 
 
@@ -185,7 +186,9 @@ def ride_gradient(res: ProcedureResult, free: list[str] | None = None, kpis: lis
     the ISO 2631-1 filters as their recursion, r.m.s., VDV, DLC, least force, travel) is written
     on those samples (runtime/studies/ride_graph.py), so one IDAS adjoint sweep gives every
     KPI's gradient. The least force and the travel's peak: the derivative of the extreme
-    sample (exact unless two samples tie). Returns {kpi: gradient record} (`kpi_gradient`).
+    sample (exact unless two samples tie). The sweep runs at the solver's default tolerances,
+    whatever the run's (`RIDE_TOLERANCES`): at the ride's looser ones the KPIs of its
+    forward pass move by 1e-3. Returns {kpi: gradient record} (`kpi_gradient`).
     """
     from vehicle_eom.runtime.inputs.scenario import Scenario
     from vehicle_eom.runtime.studies import ride_graph
@@ -203,7 +206,7 @@ def ride_gradient(res: ProcedureResult, free: list[str] | None = None, kpis: lis
         return ride_graph.kpi_expressions(t, series, parameter, seat, T_SETTLE, names, hop)
 
     series = SeriesResults(names, outputs, states, expressions, key=("ride", seat, T_SETTLE, hop))
-    sim, p = car.simulator(data["loop"], data["max_step"], data["tolerances"])
+    sim, p = car.simulator(data["loop"], data["max_step"])  # the adjoint sweep at the solver's own tolerances
     free_names = gradient_parameters(car, free)
     sc = Scenario(name=res.name, duration=data["duration"], output_step=STEP, initial_speed=data["speed"],
                   inputs=data["inputs"])  # fmt: skip
