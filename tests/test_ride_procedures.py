@@ -61,3 +61,30 @@ def test_the_ride_tolerances_keep_the_kpis_of_the_default_tolerances(monkeypatch
     tight = ride(**kwargs)
     for k in ("aw_z", "vdv_z", "dlc1", "dlc3", "N_min1", "travel_rms1", "travel_peak3"):
         assert loose.kpis[k] == pytest.approx(tight.kpis[k], rel=1e-3), k
+
+
+def test_the_lead_in_fades_the_profile_in_from_the_level_road():
+    """The iso8608 road's ``lead_in``: level (0) before and at its start, the raised cosine of the
+    same profile over the lead-in, the profile itself after it."""
+    from vehicle_eom.runtime.road.kinds import ISO8608
+
+    plain = ISO8608(class_="C", length=100.0, seed=4, start=3.0).surface()
+    faded = ISO8608(class_="C", length=100.0, seed=4, start=3.0, lead_in=5.0).surface()
+    x = np.array([-2.0, 3.0, 4.0, 5.5, 7.0, 8.0, 20.0, 50.0])
+    for y in (0.75, -0.75):
+        zp, zf = plain.at(x, np.full_like(x, y))["z"], faded.at(x, np.full_like(x, y))["z"]
+        assert np.all(zf[:2] == 0.0) and np.all(np.abs(zp[:2]) > 0)  # the car stands on level ground
+        fade = 0.5 * (1 - np.cos(np.pi * np.clip((x - 3.0) / 5.0, 0, 1)))
+        np.testing.assert_allclose(zf, zp * fade, atol=2e-4 * np.max(np.abs(zp)))  # spline between the nodes
+        np.testing.assert_allclose(zf[-3:], zp[-3:], rtol=1e-9, atol=1e-12)
+    with pytest.raises(ParameterError, match="lead_in"):
+        ISO8608(length=100.0, lead_in=120.0).surface()
+
+
+def test_the_ride_starts_on_level_ground_whatever_the_profile():
+    """A profile whose first metres twist the car (80 m of class C, seed 1: 2-4 cm between the
+    wheels' heights) trims and runs: the car stands before the road's lead-in."""
+    res = ride(length=80.0, seed=1, variant="a1-mf-hop", compiled=False)
+    sol = res.runs["ride"]
+    assert all(abs(sol[f"z_road{i}"][0]) < 1e-12 for i in range(1, 5))
+    assert 0.2 < res.kpis["aw_z"] < 2.0 and all(res.kpis[f"N_min{i}"] > 0 for i in range(1, 5))

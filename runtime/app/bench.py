@@ -741,7 +741,8 @@ def bench_road(repeat: int, length: float = 1000.0) -> dict:
     loop = ClosedLoop(path=Straight(), speed_control=True)  # the ride procedure's run (`comfort.ride`)
 
     def ride(seed: int) -> tuple:
-        road = ISO8608(class_="C", length=length + 20.0, seed=seed, start=-5.0)
+        road = ISO8608(class_="C", length=length + 20.0, seed=seed, start=comfort.ROAD_START,
+                      lead_in=comfort.LEAD_IN)
         car = vehicle(variant="a1-mf-hop", compiled=True, road=road)
         inputs = {"gear": Constant(gear_for_speed(car.values, v)), "v_ref": Constant(v)}
         return car, road, lambda: run(car, loop, inputs, length / v, v, dt=comfort.STEP, max_step=0.01,

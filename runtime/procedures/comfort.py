@@ -1,7 +1,9 @@
 """Ride comfort and road holding on a rough road (``ride``) and over an obstacle (``bump``).
 
 ``ride``: the car drives straight at ``speed_kmh`` over ``length`` m of an ISO 8608 random
-road of class ``road_class`` (runtime/road/iso8608.py, both tracks, seed ``seed``);
+road of class ``road_class`` (runtime/road/iso8608.py, both tracks, seed ``seed``), which
+begins `ROAD_START` m ahead of the car's centre and fades in over `LEAD_IN` m, so the car is
+trimmed on level ground whatever the profile;
 ``bump``: over a cosine bump of ``height`` and ``length`` across both tracks, 10 m ahead
 (or farther, so that the front wheels meet it half a second after ``T_SETTLE``).
 The road is composed into the DAE (runtime/road/compose.py: the road's height under each
@@ -36,6 +38,10 @@ from vehicle_eom.runtime.studies import ride as ride_study
 
 #: s: the KPIs start here, after the trimmed start has met the road
 T_SETTLE = 2.0
+#: m: the ride's profile begins this far ahead of the centre of mass at t = 0 (beyond the front
+#: wheels of a passenger car) and fades in from the level road over `LEAD_IN` m
+ROAD_START = 3.0
+LEAD_IN = 5.0
 #: m: where the bump starts ahead of the front axle at t = 0
 BUMP_AHEAD = 10.0
 #: s: output step of the runs (the weighting filters resample to 500 Hz)
@@ -111,7 +117,7 @@ def ride(*, road_class: str = "C", speed_kmh: float = 72.0, length: float = 200.
         least = np.ceil((T_SETTLE + 2.0) * v)
         raise ParameterError(f"--length {length:g} m lasts {length / v:.3g} s at {speed_kmh:g} km/h; give at least "
                              f"{least:.0f} m (the KPIs start after {T_SETTLE:g} s)")  # fmt: skip
-    road = ISO8608(class_=road_class, length=length + 20.0, seed=int(seed), start=-5.0)
+    road = ISO8608(class_=road_class, length=length + 20.0, seed=int(seed), start=ROAD_START, lead_in=LEAD_IN)
     car = vehicle(**model, road=road)
     sol, data = _drive(car, length, v, np.inf, seat, RIDE_TOLERANCES)  # a continuous profile: steps only capped
     res = ProcedureResult("ride", PROCEDURES["ride"].standard,

@@ -188,7 +188,12 @@ class HeightMap(Road):
 @dataclass(frozen=True)
 class ISO8608(Road):
     """A random profile of ISO 8608 class ``class_`` (``class`` in a file) over ``length`` m from
-    ``start``, seed ``seed``, tracks of coherence ``coherence`` (runtime/road/iso8608.py)."""
+    ``start``, seed ``seed``, tracks of coherence ``coherence`` (runtime/road/iso8608.py).
+
+    ``lead_in`` (m, 0: none): the profile fades in from the level road over its first
+    ``lead_in`` metres by a raised cosine, so a car standing before ``start`` starts on
+    level ground (beyond the grid the edge's height, here 0, holds).
+    """
 
     class_: str = "C"
     length: float = 100.0
@@ -197,10 +202,18 @@ class ISO8608(Road):
     step: float = 0.05
     start: float = 0.0
     mu: float | None = None
+    lead_in: float = 0.0
     kind = "iso8608"
 
     def surface(self):
         x, zl, zr = iso8608_profiles(self.class_, self.length, self.step, self.seed, self.coherence)
+        lead = _num(self.kind, "lead_in", self.lead_in, 0.0)
+        if lead > 0:
+            if lead >= self.length:
+                raise ParameterError(f"iso8608 road: lead_in ({lead:g} m) must be shorter than its length "
+                                     f"({self.length:g} m)")  # fmt: skip
+            fade = 0.5 * (1.0 - np.cos(np.pi * np.clip((x - x[0]) / lead, 0.0, 1.0)))
+            zl, zr = zl * fade, zr * fade
         _, w = _track_rows("both", self.kind)
         return _profile_surface(x + _num(self.kind, "start", self.start), zl, zr, w, self.mu, self.kind)
 
