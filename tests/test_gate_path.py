@@ -3,6 +3,9 @@ and the ISO 3888-2 procedure that drives it."""
 
 from __future__ import annotations
 
+import math
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -64,14 +67,19 @@ def _least_curvature(w: float, lead: float, step: float = 0.25) -> float:
     return float(res.x[-1])
 
 
+def _peak_curvature(course, path) -> float:
+    """The largest |curvature| (1/m) of ``path`` from x = 0 to the end of ``course``'s last lane, on 1200 points."""
+    x = ca.SX.sym("x")
+    curvature = ca.Function("kappa", [x], [path.offset_curvature(x, 0.0)[1]]).map(1200)
+    return float(np.max(np.abs(curvature(np.linspace(0.0, course.sections["lane5"][1], 1200)))))
+
+
 def test_no_path_through_the_iso_3888_2_cones_is_less_curved_than_the_programme_allows(path_1_75):
     """The gates path is one path through the cones: its peak curvature is at least the least one
     (`_least_curvature`), and within 1.5 times it (the lanes' clearance and the body's length cost)."""
     c, path = path_1_75
     w = c.width
-    x = ca.SX.sym("x")
-    curvature = ca.Function("kappa", [x], [path.offset_curvature(x, 0.0)[1]]).map(1200)
-    kappa = float(np.max(np.abs(curvature(np.linspace(0.0, c.sections["lane5"][1], 1200)))))
+    kappa = _peak_curvature(c, path)
     least = _least_curvature(w, c.lead)
     # a circle's worth of check: an S of two arcs over section 2 alone (straight at lane 1's end
     # and lane 3's start, offset 1 m + w) needs 4 (1 + w) / 13.5^2, far more: the path turns inside the lanes
@@ -158,3 +166,67 @@ def test_the_default_car_passes_iso_3888_2_from_40_to_above_60_kmh_within_its_ty
     assert v_low**2 * least <= P["mu"] * P["g"], (v_low, least)
     centre = ve.procedures.obstacle_avoidance(speed_kmh=40.0, bisection=(40.0, 41.0), path="centre").kpis
     assert not centre["passed_no_esc"], centre
+
+
+def _readme_gates_table() -> dict[str, list[str]]:
+    """The README's table of largest passing ISO 3888-2 entry speeds on the gates path: name -> its cells
+    (width, mu, without ESC, with ESC, kappa_g, speed, kappa_min, speed)."""
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    lines = [line.strip() for line in text.splitlines()]
+    start = next(i for i, line in enumerate(lines) if line.startswith("| vehicle |") and "gates path" in line)
+    rows = {}
+    for line in lines[start + 2 :]:
+        if not line.startswith("|"):
+            break
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        rows[cells[0].strip("`")] = cells[1:]
+    return rows
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(ve.vehicles()))
+def test_each_car_passes_iso_3888_2_at_40_kmh_and_fails_where_its_gates_path_needs_more_than_mu_g(name):
+    """Two runs of the procedure's own (`obstacle_avoidance`'s car, course, gates path and
+    `lane_change_run`) per car, with bounds independent of each other: it passes at 40 km/h, the
+    standard's lowest speeds, without ESC; and it fails, with ESC and without, 2 km/h above the speed
+    at which its gates path's peak curvature kappa_g asks mu g at constant speed, sqrt(mu g / kappa_g).
+    The README's table of largest passing speeds (a bisection) has each car's row, with its width,
+    mu, kappa_g, kappa_min (`_least_curvature`) and speeds as computed here, its passing speeds between the two."""
+    from vehicle_eom.runtime.driver import gear_for_speed
+    from vehicle_eom.runtime.procedures.avoidance import (
+        OVERHANG_FRONT,
+        OVERHANG_REAR,
+        driver_path,
+        lane_change_run,
+        path_driver,
+    )
+    from vehicle_eom.runtime.procedures.common import vehicle
+
+    no_esc = path_driver(vehicle(vehicle=name).without("esc"), "gates")
+    esc = path_driver(vehicle(vehicle=name, esc=True), "gates")
+    P = no_esc.values
+    width = max(P["t_f"], P["t_r"]) + 0.25
+    front, rear = P["a"] + OVERHANG_FRONT, P["b"] + OVERHANG_REAR
+    course = ObstacleAvoidance(width=width)
+    path = driver_path(course, "gates", width, front, rear)
+    kappa = _peak_curvature(course, path)
+    v_mu = math.sqrt(P["mu"] * P["g"] / kappa)  # m/s
+    v_fail = v_mu + 2.0 / 3.6
+
+    def clearance(car, v):
+        return lane_change_run(car, v, gear_for_speed(P, v), course, front, rear, width, path=path)[1]
+
+    assert clearance(no_esc, 40.0 / 3.6) >= 0.0, name
+    for car in (no_esc, esc):
+        assert clearance(car, v_fail) < 0.0, (name, car.choice.esc, v_fail * 3.6)
+
+    row = _readme_gates_table()[name]
+    least = _least_curvature(width, course.lead)
+    assert float(row[0]) == pytest.approx(width, abs=0.006), row
+    assert float(row[1]) == pytest.approx(P["mu"], abs=6e-4), row
+    assert float(row[4]) == pytest.approx(kappa, abs=6e-5), (row, kappa)
+    assert float(row[5]) == pytest.approx(v_mu * 3.6, abs=0.06), (row, v_mu * 3.6)
+    assert float(row[6]) == pytest.approx(least, abs=6e-5), (row, least)
+    assert float(row[7]) == pytest.approx(math.sqrt(P["mu"] * P["g"] / least) * 3.6, abs=0.06), row
+    for cell in row[2:4]:
+        assert 40.0 <= float(cell) < v_fail * 3.6, (row, v_fail * 3.6)
