@@ -229,4 +229,5 @@ def test_each_car_passes_iso_3888_2_at_40_kmh_and_fails_where_its_gates_path_nee
     assert float(row[6]) == pytest.approx(least, abs=6e-5), (row, least)
     assert float(row[7]) == pytest.approx(math.sqrt(P["mu"] * P["g"] / least) * 3.6, abs=0.06), row
     for cell in row[2:4]:
+        assert cell != "-", f"the README's gates table has no passing speeds of {name}: run obstacle_avoidance on it"
         assert 40.0 <= float(cell) < v_fail * 3.6, (row, v_fail * 3.6)
