@@ -71,7 +71,7 @@ def _peak_curvature(course, path) -> float:
     """The largest |curvature| (1/m) of ``path`` from x = 0 to the end of ``course``'s last lane, on 1200 points."""
     x = ca.SX.sym("x")
     curvature = ca.Function("kappa", [x], [path.offset_curvature(x, 0.0)[1]]).map(1200)
-    return float(np.max(np.abs(curvature(np.linspace(0.0, course.sections["lane5"][1], 1200)))))
+    return float(np.max(np.abs(curvature(np.linspace(0.0, course.sections["lane5"][1], 1200)).full())))
 
 
 def test_no_path_through_the_iso_3888_2_cones_is_less_curved_than_the_programme_allows(path_1_75):
