@@ -179,7 +179,8 @@ def test_each_car_checked(name):
         assert 8.0 < roll <= 8.9 * 1.1, SOFT_IN_ROLL[name]  # 10 % above CommonRoad's own 8.9
     else:
         assert 2.0 <= roll <= 8.0
-    if "m_u_f" not in ve.vehicles()[name].unsprung:
+    car = ve.vehicles()[name]
+    if "m_u_f" not in car.unsprung and "m_u_f" not in car.parameters:
         assert not set(RIDE_KPIS) & set(c.kpis)
         return
     ride = [k for k in c.outside if k in RIDE_KPIS]
