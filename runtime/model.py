@@ -58,6 +58,18 @@ def staleness(model_dir: Path, manifest: dict, variant: str | None = None) -> li
     return problems
 
 
+def symbolic(fn: ca.Function):
+    """The symbol type a wrapper of ``fn`` builds in: ``ca.MX`` for an MX Function (a model on a road,
+    runtime/road/compose.py: expanding it to SX would copy the road's data into every look-up),
+    else ``ca.SX``."""
+    return ca.MX if fn.is_a("MXFunction") else ca.SX
+
+
+def symbolic_inputs(fn: ca.Function) -> list:
+    """Symbols for ``fn``'s inputs, of its own kind (`symbolic`)."""
+    return fn.mx_in() if fn.is_a("MXFunction") else fn.sx_in()
+
+
 class Names(list):
     """A read-only list of names whose ``in`` and ``index`` are dictionary lookups."""
 
@@ -287,7 +299,7 @@ class Model:
     def mass_forcing_function(self) -> ca.Function:
         """(t, x, u, p) -> (M, f), recovered from the DAE residual alg = M z - f (built once)."""
         if self._mf is None:
-            S = ca.MX if self.dae.is_a("MXFunction") else ca.SX  # MX: a model on a road (runtime/road/compose.py)
+            S = symbolic(self.dae)
             z = S.sym("z", self.nz)
             t, x = S.sym("t"), S.sym("x", self.nx)
             u, p = S.sym("u", len(self.input_names)), S.sym("p", len(self.parameter_names))

@@ -60,7 +60,7 @@ from vehicle_eom.runtime.driver.chassis import (
 from vehicle_eom.runtime.driver.paths import Path
 from vehicle_eom.runtime.errors import ParameterError
 from vehicle_eom.runtime.integrate.trim import driven_wheels
-from vehicle_eom.runtime.model import Model
+from vehicle_eom.runtime.model import Model, symbolic
 
 SMOOTH = 1e-3  # width of the smooth split between pedal and brake (of the command in [-1, 1])
 
@@ -245,7 +245,7 @@ class _Symbols:
     def of(cls, model: Model, loop: ClosedLoop) -> _Symbols:
         pn = model.parameter_names
         drv_x, new_u, drv_p = _names(model, loop)
-        S = ca.MX if model.dae.is_a("MXFunction") else ca.SX  # MX: a car on a road (runtime/road/compose.py)
+        S = symbolic(model.dae)  # MX: a car on a road (runtime/road/compose.py)
         t = S.sym("t")
         x = S.sym("x", model.nx + len(drv_x))
         z = S.sym("z", model.nz)

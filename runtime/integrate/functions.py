@@ -17,7 +17,7 @@ import casadi as ca
 from vehicle_eom.runtime.integrate.compiled import compile_function
 from vehicle_eom.runtime.integrate.plan import COEFFICIENTS, u_names
 from vehicle_eom.runtime.integrate.trim import trim_newton_function
-from vehicle_eom.runtime.model import Model
+from vehicle_eom.runtime.model import Model, symbolic, symbolic_inputs
 
 
 class BoundedCache:
@@ -54,13 +54,6 @@ def input_values(u, t, n_inputs: int):
         for k in range(n_inputs)
     ]
     return s, ca.vertcat(*values)
-
-
-def symbolic(fn: ca.Function):
-    """The symbol type a wrapper of ``fn`` builds in: ``ca.MX`` for an MX Function (a model on a road,
-    runtime/road/compose.py: expanding it to SX would copy the road's data into every look-up),
-    else ``ca.SX``."""
-    return ca.MX if fn.is_a("MXFunction") else ca.SX
 
 
 def run_dae(model: Model) -> ca.Function:
@@ -122,7 +115,7 @@ def full_jacobian_wrapper(fn: ca.Function) -> ca.Function:
     the interpreted mode then evaluates the same SX Jacobian, so both give IDAS the same
     Newton matrix and their runs agree to round-off instead of to the Newton tolerance.
     """
-    ins = fn.mx_in() if fn.is_a("MXFunction") else fn.sx_in()
+    ins = symbolic_inputs(fn)
     inner = ca.Function(fn.name(), ins, fn.call(ins), fn.name_in(), fn.name_out(), {"jac_penalty": 0})
     ins = [ca.MX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
     return ca.Function(fn.name(), ins, inner.call(ins), fn.name_in(), fn.name_out())
@@ -240,7 +233,7 @@ def selected_outputs(model: Model, names) -> ca.Function:
     """Function (t, x, z, u, p) -> the named outputs: only their operations are kept (SX; MX for
     an MX model, `symbolic`, where the composed outputs are evaluated whole)."""
     sel = [model.output_names.index(n) for n in names]
-    ins = model.outputs.mx_in() if model.outputs.is_a("MXFunction") else model.outputs.sx_in()
+    ins = symbolic_inputs(model.outputs)
     y = model.outputs(*ins)
     return ca.Function("outputs_" + _digest(names), ins, [y[sel]], model.outputs.name_in(), ["y"])
 

@@ -32,7 +32,7 @@ import numpy as np
 from vehicle_eom.derive.corners import AXLES, WHEELS
 from vehicle_eom.runtime.errors import ParameterError, SimulationError
 from vehicle_eom.runtime.integrate.buffered import BufferedCall
-from vehicle_eom.runtime.model import Model
+from vehicle_eom.runtime.model import Model, symbolic, symbolic_inputs
 
 
 def n_mechanical(model: Model) -> int:
@@ -99,7 +99,7 @@ def trim_residual(model: Model) -> ca.Function:
     names = model.state_names
     npar, nu = len(model.parameter_names), len(model.input_names)
     extra = other_extra_states(model)
-    S = ca.MX if model.dae.is_a("MXFunction") else ca.SX
+    S = symbolic(model.dae)
     w = S.sym("w", len(positions(model)) + model.nz + len(extra))
     prm = S.sym("prm", npar + nu + 3)
     p, u0, speed, ratio, t0 = prm[:npar], prm[npar : npar + nu], prm[npar + nu], prm[npar + nu + 1], prm[npar + nu + 2]
@@ -152,7 +152,7 @@ def trim_solver(model: Model) -> ca.Function:
 def trim_newton_function(model: Model) -> ca.Function:
     """SX Function (w, prm) -> (res, d res / d w, dense): one Newton step's ingredients."""
     G = trim_residual(model)
-    w, prm = G.mx_in() if G.is_a("MXFunction") else G.sx_in()
+    w, prm = symbolic_inputs(G)
     res = G(w, prm)
     return ca.Function("trim_newton", [w, prm], [res, ca.densify(ca.jacobian(res, w))], ["w", "prm"], ["res", "jac"])
 

@@ -32,6 +32,7 @@ from vehicle_eom.runtime.integrate.interrupts import reraise_interrupt
 from vehicle_eom.runtime.integrate.plan import output_grid
 from vehicle_eom.runtime.integrate.segments import quiet_stderr
 from vehicle_eom.runtime.integrate.simulator import Simulator
+from vehicle_eom.runtime.model import symbolic_inputs
 from vehicle_eom.runtime.studies.gradient import Result, gradients
 from vehicle_eom.runtime.studies.reference import SIGNED, ranked_apart, reference_scales
 
@@ -325,7 +326,7 @@ def _output_jacobians(model, outputs, t, X, U, p):
     """(y (n_t, n_y), dy/dx (n_t, n_y, nx), dy/dp (n_t, n_y, n_par)) at the output times."""
     sel = [model.output_names.index(o) for o in outputs]
     sig = signals_function(model, sel)
-    tt, x, u, pp = sig.mx_in() if sig.is_a("MXFunction") else sig.sx_in()  # MX: a car on a road
+    tt, x, u, pp = symbolic_inputs(sig)  # MX: a car on a road
     y = sig(tt, x, u, pp)
     fn = ca.Function("output_jacobians", [tt, x, u, pp], [y, ca.jacobian(y, x), ca.jacobian(y, pp)])
     n_t = len(t)
